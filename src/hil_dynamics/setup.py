@@ -14,7 +14,10 @@ setup(
     zip_safe=True,
     maintainer='hil-fault-lab developers',
     maintainer_email='dev@hil-fault-lab.invalid',
-    description='Vehicle dynamics (6DOF rigid body, actuators, airframes), environment (WGS84 gravity, ISA, WMM, geodesy) and flight tasks for hil-fault-lab.',
+    description=(
+        'Vehicle dynamics (6DOF rigid body, actuators, airframes), environment (WGS84 gravity, ISA, '
+        'WMM, geodesy) and flight tasks for hil-fault-lab.'
+    ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,0 +1,13 @@
+"""The one error type of hil_dynamics.
+
+``DynamicsError`` subclasses ``ValueError`` so callers that guard numeric input with
+``except ValueError`` keep working; every message names the field and the allowed values.
+"""
+
+from __future__ import annotations
+
+__all__ = ["DynamicsError"]
+
+
+class DynamicsError(ValueError):
+    """Bad input to a hil_dynamics model, config file, task or node parameter."""

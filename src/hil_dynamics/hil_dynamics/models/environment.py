@@ -1,0 +1,375 @@
+"""Environment models of Algorithm 1 lines 5-8 (FPGA paper): geodesy, gravity, atmosphere, magnetism.
+
+- ``ned_to_lla`` / ``lla_to_ned``: flat-earth about a home point (the MATLAB flat2lla model: the
+  meridian and prime-vertical radii of curvature of WGS84 at the home latitude). Valid for a few
+  km; the error grows with distance squared (see the README table against pymap3d).
+- ``gravity_wgs84_mps2``: WGS84 normal gravity, Somigliana's closed form on the ellipsoid plus the
+  second-order free-air correction in height (NIMA TR8350.2 eq. 4-1 and 4-3).
+- ``isa``: the International Standard Atmosphere (ICAO / US Standard Atmosphere 1976 layers) from
+  -610 m to 84 852 m geopotential altitude; ``geopotential_altitude_m`` converts geometric heights.
+- ``MagneticField``: World Magnetic Model 2025 through pygeomag (its shipped WMM.COF), evaluated on
+  a coarse lazily-filled grid and interpolated trilinearly, because one pygeomag call costs ~1 ms.
+- ``AmbientTemperature``: ISA temperature shifted to a configured sea-level temperature, plus an
+  optional piecewise-linear schedule of offsets over sim time (for temperature fault cases).
+
+All functions take scalars or arrays and broadcast; shapes are stated per function.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import math
+from collections.abc import Mapping
+from functools import lru_cache
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from hil_dynamics.errors import DynamicsError
+
+__all__ = [
+    "ISA_P0_PA",
+    "ISA_T0_K",
+    "R_AIR_JPKGK",
+    "WGS84_A_M",
+    "WGS84_E2",
+    "WGS84_F",
+    "AmbientTemperature",
+    "MagneticField",
+    "decimal_year_from_utc",
+    "geopotential_altitude_m",
+    "gravity_wgs84_mps2",
+    "isa",
+    "lla_to_ned",
+    "ned_to_lla",
+]
+
+FloatArray = NDArray[np.float64]
+
+# ---------------------------------------------------------------------------------- WGS84
+WGS84_A_M = 6378137.0  # semi-major axis
+WGS84_F = 1.0 / 298.257223563  # flattening
+WGS84_E2 = WGS84_F * (2.0 - WGS84_F)  # first eccentricity squared
+WGS84_GM_M3PS2 = 3.986004418e14
+WGS84_OMEGA_RADPS = 7.292115e-5
+WGS84_GAMMA_E_MPS2 = 9.7803253359  # normal gravity at the equator
+WGS84_GAMMA_P_MPS2 = 9.8321849378  # normal gravity at the poles
+WGS84_B_M = WGS84_A_M * (1.0 - WGS84_F)
+_SOMIGLIANA_K = (WGS84_B_M * WGS84_GAMMA_P_MPS2) / (WGS84_A_M * WGS84_GAMMA_E_MPS2) - 1.0
+_WGS84_M = WGS84_OMEGA_RADPS**2 * WGS84_A_M**2 * WGS84_B_M / WGS84_GM_M3PS2
+
+
+def _check_lat(lat_deg: FloatArray, name: str = "lat_deg") -> None:
+    if np.any(~np.isfinite(lat_deg)) or np.any(np.abs(lat_deg) > 90.0):
+        raise DynamicsError(f"{name}: must be finite and within [-90, 90] deg")
+
+
+def gravity_wgs84_mps2(lat_deg: ArrayLike, alt_m: ArrayLike = 0.0) -> FloatArray | float:
+    """Magnitude of WGS84 normal gravity [m/s^2] at geodetic latitude and ellipsoidal height.
+
+    Somigliana: ``g0 = g_e (1 + k sin^2 phi) / sqrt(1 - e^2 sin^2 phi)``; free air:
+    ``g = g0 (1 - 2/a (1 + f + m - 2 f sin^2 phi) h + 3 h^2 / a^2)``. Shapes broadcast; a scalar
+    input gives a float. In NED the vector is ``[0, 0, g]`` (deflection from the normal ignored).
+    """
+    lat = np.asarray(lat_deg, dtype=float)
+    h = np.asarray(alt_m, dtype=float)
+    _check_lat(lat)
+    s2 = np.sin(np.radians(lat)) ** 2
+    g0 = WGS84_GAMMA_E_MPS2 * (1.0 + _SOMIGLIANA_K * s2) / np.sqrt(1.0 - WGS84_E2 * s2)
+    g = g0 * (1.0 - 2.0 / WGS84_A_M * (1.0 + WGS84_F + _WGS84_M - 2.0 * WGS84_F * s2) * h
+              + 3.0 / WGS84_A_M**2 * h**2)
+    return float(g) if g.ndim == 0 else g
+
+
+# ---------------------------------------------------------------------------------- flat earth
+def _radii(lat0_deg: float) -> tuple[float, float]:
+    """Meridian (north) and prime-vertical (east) radii of curvature [m] at ``lat0_deg``."""
+    s2 = math.sin(math.radians(lat0_deg)) ** 2
+    rn = WGS84_A_M / math.sqrt(1.0 - WGS84_E2 * s2)
+    rm = rn * (1.0 - WGS84_E2) / (1.0 - WGS84_E2 * s2)
+    return rm, rn
+
+
+def _home(home_lla: ArrayLike) -> tuple[float, float, float]:
+    h = np.asarray(home_lla, dtype=float).reshape(-1)
+    if h.shape != (3,) or not np.all(np.isfinite(h)):
+        raise DynamicsError("home_lla: must be three finite numbers (lat_deg, lon_deg, alt_m)")
+    if abs(h[0]) >= 90.0:
+        raise DynamicsError("home_lla: latitude must be within (-90, 90) deg for the flat-earth model")
+    if abs(h[1]) > 180.0:
+        raise DynamicsError("home_lla: longitude must be within [-180, 180] deg")
+    return float(h[0]), float(h[1]), float(h[2])
+
+
+def ned_to_lla(pos_ned_m: ArrayLike, home_lla: ArrayLike) -> FloatArray:
+    """Flat-earth NED position(s) ``(3,)``/``(N, 3)`` about ``home_lla`` to ``[lat_deg, lon_deg, alt_m]``.
+
+    ``lat = lat0 + dN / (R_M + h0)``, ``lon = lon0 + dE / ((R_N + h0) cos lat0)``, ``h = h0 - dD``;
+    longitude wrapped to [-180, 180).
+    """
+    lat0, lon0, h0 = _home(home_lla)
+    p = np.asarray(pos_ned_m, dtype=float)
+    if p.shape[-1:] != (3,):
+        raise DynamicsError(f"pos_ned_m: shape {p.shape}, expected (3,) or (N, 3)")
+    rm, rn = _radii(lat0)
+    lat = lat0 + np.degrees(p[..., 0] / (rm + h0))
+    lon = lon0 + np.degrees(p[..., 1] / ((rn + h0) * math.cos(math.radians(lat0))))
+    lon = (lon + 180.0) % 360.0 - 180.0
+    alt = h0 - p[..., 2]
+    return np.stack([lat, lon, alt], axis=-1)
+
+
+def lla_to_ned(lla: ArrayLike, home_lla: ArrayLike) -> FloatArray:
+    """Inverse of ``ned_to_lla``: ``[lat_deg, lon_deg, alt_m]`` ``(3,)``/``(N, 3)`` to flat-earth NED [m]."""
+    lat0, lon0, h0 = _home(home_lla)
+    g = np.asarray(lla, dtype=float)
+    if g.shape[-1:] != (3,):
+        raise DynamicsError(f"lla: shape {g.shape}, expected (3,) or (N, 3)")
+    _check_lat(g[..., 0], "lla latitude")
+    rm, rn = _radii(lat0)
+    dlon = (g[..., 1] - lon0 + 180.0) % 360.0 - 180.0
+    north = np.radians(g[..., 0] - lat0) * (rm + h0)
+    east = np.radians(dlon) * (rn + h0) * math.cos(math.radians(lat0))
+    down = h0 - g[..., 2]
+    return np.stack([north, east, down], axis=-1)
+
+
+# ---------------------------------------------------------------------------------- ISA
+ISA_T0_K = 288.15
+ISA_P0_PA = 101325.0
+R_AIR_JPKGK = 287.05287  # specific gas constant of dry air (ISA)
+ISA_G0_MPS2 = 9.80665
+EARTH_RADIUS_GEOPOTENTIAL_M = 6356766.0
+# layer base geopotential altitude [m], lapse rate [K/m]
+_ISA_H = np.array([0.0, 11000.0, 20000.0, 32000.0, 47000.0, 51000.0, 71000.0, 84852.0])
+_ISA_L = np.array([-0.0065, 0.0, 0.001, 0.0028, 0.0, -0.0028, -0.002])
+_ISA_MIN_M = -610.0
+
+
+def _isa_bases() -> tuple[FloatArray, FloatArray]:
+    t = [ISA_T0_K]
+    p = [ISA_P0_PA]
+    for i, lapse in enumerate(_ISA_L[:-1]):
+        dh = _ISA_H[i + 1] - _ISA_H[i]
+        t1 = t[i] + lapse * dh
+        if lapse == 0.0:
+            p1 = p[i] * math.exp(-ISA_G0_MPS2 * dh / (R_AIR_JPKGK * t[i]))
+        else:
+            p1 = p[i] * (t1 / t[i]) ** (-ISA_G0_MPS2 / (lapse * R_AIR_JPKGK))
+        t.append(t1)
+        p.append(p1)
+    return np.array(t), np.array(p)
+
+
+_ISA_TB, _ISA_PB = _isa_bases()
+
+
+def geopotential_altitude_m(h_geometric_m: ArrayLike) -> FloatArray | float:
+    """Geopotential altitude ``H = r h / (r + h)`` [m] of geometric height ``h`` (r = 6 356 766 m)."""
+    h = np.asarray(h_geometric_m, dtype=float)
+    out = EARTH_RADIUS_GEOPOTENTIAL_M * h / (EARTH_RADIUS_GEOPOTENTIAL_M + h)
+    return float(out) if out.ndim == 0 else out
+
+
+def isa(alt_m: ArrayLike) -> tuple[Any, Any, Any]:
+    """ISA ``(pressure_pa, temp_k, density_kgpm3)`` at geopotential altitude ``alt_m`` (any shape).
+
+    Valid from -610 m to 84 852 m (the 1976 layers up to the mesopause base); outside raises
+    ``DynamicsError``. At the vehicle heights of this project (< 10 km) geometric and geopotential
+    altitude differ by < 16 m; ``geopotential_altitude_m`` converts where it matters.
+    """
+    h = np.asarray(alt_m, dtype=float)
+    if np.any(~np.isfinite(h)) or np.any(h < _ISA_MIN_M) or np.any(h > _ISA_H[-1]):
+        raise DynamicsError(f"alt_m: ISA is defined from {_ISA_MIN_M} m to {_ISA_H[-1]} m geopotential")
+    i = np.clip(np.searchsorted(_ISA_H, h, side="right") - 1, 0, len(_ISA_L) - 1)
+    lapse = _ISA_L[i]
+    tb = _ISA_TB[i]
+    pb = _ISA_PB[i]
+    dh = h - _ISA_H[i]
+    temp = tb + lapse * dh
+    iso = lapse == 0.0
+    safe_lapse = np.where(iso, 1.0, lapse)
+    p_grad = pb * (temp / tb) ** (-ISA_G0_MPS2 / (safe_lapse * R_AIR_JPKGK))
+    p_iso = pb * np.exp(-ISA_G0_MPS2 * dh / (R_AIR_JPKGK * tb))
+    p = np.where(iso, p_iso, p_grad)
+    rho = p / (R_AIR_JPKGK * temp)
+    if h.ndim == 0:
+        return float(p), float(temp), float(rho)
+    return p, temp, rho
+
+
+# ---------------------------------------------------------------------------------- time
+def decimal_year_from_utc(epoch_utc: str | _dt.datetime) -> float:
+    """Decimal year of an ISO-8601 UTC time (``'2025-06-01T12:00:00Z'``), counting seconds exactly."""
+    if isinstance(epoch_utc, str):
+        try:
+            t = _dt.datetime.fromisoformat(epoch_utc.replace("Z", "+00:00"))
+        except ValueError:
+            raise DynamicsError(
+                f"start_epoch_utc: {epoch_utc!r} is not ISO-8601 (e.g. '2025-06-01T12:00:00Z')"
+            ) from None
+    else:
+        t = epoch_utc
+    if t.tzinfo is None:
+        t = t.replace(tzinfo=_dt.UTC)
+    t = t.astimezone(_dt.UTC)
+    y0 = _dt.datetime(t.year, 1, 1, tzinfo=_dt.UTC)
+    y1 = _dt.datetime(t.year + 1, 1, 1, tzinfo=_dt.UTC)
+    return t.year + (t - y0).total_seconds() / (y1 - y0).total_seconds()
+
+
+# ---------------------------------------------------------------------------------- WMM
+@lru_cache(maxsize=1)
+def _geomag() -> Any:
+    try:
+        from pygeomag import GeoMag
+    except ImportError:  # pragma: no cover - pinned dependency
+        raise DynamicsError("MagneticField: pygeomag (>= 1.1, ships WMM2025) is not installed") from None
+    gm = GeoMag()  # the package default WMM.COF: WMM-2025
+    if not str(gm.model).startswith("WMM-2025"):
+        raise DynamicsError(f"MagneticField: pygeomag loaded {gm.model}, expected WMM-2025 (pygeomag >= 1.1)")
+    return gm
+
+
+class MagneticField:
+    """World Magnetic Model 2025 at a fixed decimal year; field in NED tesla.
+
+    ``grid_deg`` / ``grid_alt_m`` set the interpolation grid (default 0.05 deg ~ 5.5 km and 500 m:
+    the interpolation error is below 1 nT for mid-latitude gradients); ``grid_deg=0`` evaluates
+    pygeomag at every point (slow, exact). Grid nodes are computed on first use and cached.
+    """
+
+    def __init__(
+        self,
+        decimal_year: float,
+        *,
+        grid_deg: float = 0.05,
+        grid_alt_m: float = 500.0,
+        allow_outside_lifespan: bool = False,
+    ) -> None:
+        gm = _geomag()
+        y0, y1 = gm.life_span
+        if not np.isfinite(decimal_year) or (not allow_outside_lifespan and not y0 <= decimal_year <= y1):
+            raise DynamicsError(
+                f"decimal_year: {decimal_year} outside the WMM-2025 life span [{y0}, {y1}] "
+                "(pass allow_outside_lifespan=True to extrapolate)"
+            )
+        if grid_deg < 0 or grid_alt_m <= 0:
+            raise DynamicsError("MagneticField: grid_deg must be >= 0 and grid_alt_m > 0")
+        self.decimal_year = float(decimal_year)
+        self.grid_deg = float(grid_deg)
+        self.grid_alt_m = float(grid_alt_m)
+        self._allow = bool(allow_outside_lifespan)
+        self._nodes: dict[tuple[int, int, int], FloatArray] = {}
+
+    @property
+    def model(self) -> str:
+        """The coefficient set in use (``'WMM-2025'``)."""
+        return str(_geomag().model)
+
+    def _exact_nt(self, lat_deg: float, lon_deg: float, alt_m: float) -> FloatArray:
+        r = _geomag().calculate(
+            glat=float(lat_deg), glon=float(lon_deg), alt=float(alt_m) / 1000.0, time=self.decimal_year,
+            allow_date_outside_lifespan=self._allow,
+        )
+        return np.array([r.x, r.y, r.z], dtype=float)
+
+    def _node(self, i: int, j: int, k: int) -> FloatArray:
+        key = (i, j, k)
+        v = self._nodes.get(key)
+        if v is None:
+            lat = max(-90.0, min(90.0, i * self.grid_deg))
+            lon = (j * self.grid_deg + 180.0) % 360.0 - 180.0
+            v = self._exact_nt(lat, lon, k * self.grid_alt_m)
+            self._nodes[key] = v
+        return v
+
+    def _one_nt(self, lat: float, lon: float, alt: float) -> FloatArray:
+        if self.grid_deg == 0.0:
+            return self._exact_nt(lat, lon, alt)
+        fi, fj, fk = lat / self.grid_deg, lon / self.grid_deg, alt / self.grid_alt_m
+        i, j, k = math.floor(fi), math.floor(fj), math.floor(fk)
+        a, b, c = fi - i, fj - j, fk - k
+        out = np.zeros(3)
+        for di, wi in ((0, 1.0 - a), (1, a)):
+            for dj, wj in ((0, 1.0 - b), (1, b)):
+                for dk, wk in ((0, 1.0 - c), (1, c)):
+                    w = wi * wj * wk
+                    if w != 0.0:
+                        out += w * self._node(i + di, j + dj, k + dk)
+        return out
+
+    def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
+        """Field ``[north, east, down]`` [T], shape ``(3,)`` for scalars or ``(N, 3)`` (inputs broadcast).
+
+        ``alt_m`` is height above the WGS84 ellipsoid, valid -1 km to 850 km.
+        """
+        lat, lon, alt = np.broadcast_arrays(
+            np.asarray(lat_deg, dtype=float), np.asarray(lon_deg, dtype=float), np.asarray(alt_m, dtype=float)
+        )
+        _check_lat(lat)
+        bad_alt = np.any(~np.isfinite(alt)) or np.any(alt < -1000.0) or np.any(alt > 850e3)
+        if np.any(~np.isfinite(lon)) or bad_alt:
+            raise DynamicsError("MagneticField: lon_deg must be finite and alt_m within [-1000, 850000] m")
+        flat = [self._one_nt(a, b, c) for a, b, c in zip(lat.ravel(), lon.ravel(), alt.ravel(), strict=True)]
+        out = np.array(flat, dtype=float).reshape(lat.shape + (3,)) * 1e-9
+        return out
+
+
+# ---------------------------------------------------------------------------------- temperature
+_TEMP_KEYS = ("sea_level_temp_degc", "schedule")
+
+
+class AmbientTemperature:
+    """Outside air temperature: ISA shifted to ``sea_level_temp_degc`` plus a scheduled offset.
+
+    ``profile`` (a mapping, all keys optional):
+    - ``sea_level_temp_degc`` (float, default 15.0, within [-90, 60]): ISA + (value - 15) K at all heights.
+    - ``schedule``: list of ``[t_s, offset_degc]`` pairs, ``t_s`` strictly increasing; the offset
+      is interpolated linearly in sim time and held before the first and after the last point.
+    Unknown keys raise ``DynamicsError``.
+    """
+
+    def __init__(self, profile: Mapping[str, Any] | None = None) -> None:
+        profile = dict(profile or {})
+        unknown = [k for k in profile if k not in _TEMP_KEYS]
+        if unknown:
+            raise DynamicsError(
+                f"ambient temperature profile: unknown keys {unknown}; allowed {list(_TEMP_KEYS)}"
+            )
+        t0 = profile.get("sea_level_temp_degc", 15.0)
+        try:
+            t0 = float(t0)
+        except (TypeError, ValueError):
+            raise DynamicsError("sea_level_temp_degc: must be a number in degC within [-90, 60]") from None
+        if not -90.0 <= t0 <= 60.0:
+            raise DynamicsError(f"sea_level_temp_degc: {t0} outside [-90, 60] degC")
+        self.sea_level_temp_degc = t0
+        sched = profile.get("schedule") or []
+        try:
+            arr = np.asarray(sched, dtype=float).reshape(-1, 2) if len(sched) else np.zeros((0, 2))
+        except (TypeError, ValueError):
+            raise DynamicsError("schedule: must be a list of [t_s, offset_degc] pairs") from None
+        if arr.shape[0] > 1 and np.any(np.diff(arr[:, 0]) <= 0):
+            raise DynamicsError("schedule: t_s must be strictly increasing")
+        if not np.all(np.isfinite(arr)):
+            raise DynamicsError("schedule: values must be finite")
+        self._sched_t_s = arr[:, 0].copy()
+        self._sched_off = arr[:, 1].copy()
+
+    def offset_degc(self, t_ns: ArrayLike) -> FloatArray | float:
+        """Scheduled offset [degC] at sim time(s) ``t_ns`` (0 without a schedule)."""
+        t_s = np.asarray(t_ns, dtype=float) * 1e-9
+        if self._sched_t_s.size == 0:
+            out = np.zeros_like(t_s)
+        else:
+            out = np.interp(t_s, self._sched_t_s, self._sched_off)
+        return float(out) if np.ndim(out) == 0 else out
+
+    def temp_degc(self, t_ns: ArrayLike, alt_m: ArrayLike) -> FloatArray | float:
+        """Air temperature [degC] at sim time(s) ``t_ns`` and geopotential altitude(s) ``alt_m``."""
+        _, temp_k, _ = isa(alt_m)
+        out = (np.asarray(temp_k) - 273.15 + (self.sea_level_temp_degc - 15.0)
+               + np.asarray(self.offset_degc(t_ns)))
+        return float(out) if np.ndim(out) == 0 else out
