@@ -84,6 +84,6 @@ colcon --log-base "$ROOT/log/colcon" build --base-paths src --symlink-install \
   --event-handlers console_cohesion- status- summary- \
   --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$ROOT/log/colcon-build.log" 2>&1 \
   || { tail -40 "$ROOT/log/colcon-build.log" >&2; echo "[setup] colcon build failed (log/colcon-build.log)" >&2; exit 1; }
-"$VENV/bin/python" -c 'from hil_msgs.srv import InjectFault' \
+bash -c 'source "$1/scripts/env.sh" && python -c "from hil_msgs.srv import InjectFault"' _ "$ROOT" \
   || { echo "[setup] hil_msgs does not import after the build" >&2; exit 1; }
 log "ready: source scripts/env.sh"

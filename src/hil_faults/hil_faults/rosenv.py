@@ -1,0 +1,42 @@
+"""Process-wide ROS environment defaults shared by every entry point of the project.
+
+This lab must never send DDS discovery traffic off the machine: every console script calls
+:func:`ensure_loopback_discovery` before ``rclpy.init`` so that, unless the user chose otherwise,
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` holds (Fast DDS then uses loopback locators only and
+opens no multicast discovery socket). Shell entry points get the same default from scripts/env.sh.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import MutableMapping
+
+__all__ = ["DISCOVERY_DEFAULT", "ensure_loopback_discovery", "loopback_env"]
+
+DISCOVERY_DEFAULT = "LOCALHOST"
+_VALID = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
+
+
+def ensure_loopback_discovery(environ: MutableMapping[str, str] | None = None) -> str:
+    """Set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` to LOCALHOST unless already set; return the value.
+
+    An explicit user choice is kept; an empty value counts as unset. A value rclpy would not
+    understand raises ``ValueError`` naming the variable and the allowed values.
+    """
+    env = os.environ if environ is None else environ
+    value = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip()
+    if not value:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_DEFAULT
+        return DISCOVERY_DEFAULT
+    if value.upper() not in _VALID:
+        raise ValueError(
+            f"ROS_AUTOMATIC_DISCOVERY_RANGE={value!r} is not one of {', '.join(_VALID)}"
+        )
+    return value
+
+
+def loopback_env(base: MutableMapping[str, str] | None = None) -> dict[str, str]:
+    """A copy of ``base`` (default: os.environ) for a child process, with the loopback default."""
+    env = dict(os.environ if base is None else base)
+    ensure_loopback_discovery(env)
+    return env
