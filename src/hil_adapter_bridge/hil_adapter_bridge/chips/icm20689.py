@@ -1,0 +1,296 @@
+"""TDK InvenSense ICM-20689 6-axis IMU on SPI: register file, sampling clock and FIFO.
+
+Design: a pure state machine driven by SPI transactions with explicit time. Physical samples
+(the faulted gyro/accel in the sensor body frame FRD, at 8 kHz / 4 kHz) are pushed in batches;
+every transaction first advances the chip to its ``t_ns``: the sampling clock ticks on the
+absolute grid ``k * sample_period`` and each tick takes the last pushed sample at or before it
+(zero-order hold), updates the data registers, sets DATA_RDY and, when enabled, appends one FIFO
+record in the layout FIFO_EN selects (accel 6, temp 2, gyro x/y/z 2 each, big-endian int16).
+
+Axes: the chip's own frame is +x forward, +y left, +z up (PX4's invensense drivers flip y and z).
+With PX4 board rotation ``R`` (``body = R @ sensor_frd``) the chip registers hold
+``diag(1, -1, -1) @ R.T @ body_frd``.
+
+Rates (datasheet register map, the subset drivers use): gyro 8 kHz when DLPF_CFG is 0 or 7 (or
+FCHOICE_B != 0; the 32 kHz mode is modelled as 8 kHz), otherwise 1 kHz / (1 + SMPLRT_DIV); accel
+4 kHz with ACCEL_FCHOICE_B, otherwise 1 kHz. FIFO records are written at the gyro sample rate;
+the accel value of a record is the sample of the accel clock tick at or before it, so at 8/4 kHz
+each accel value appears in exactly two consecutive records (the pattern PX4 checks).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from ..errors import BridgeError
+from ._common import SampleBuffer, quantize_int16, rotation_matrix
+
+__all__ = ['Icm20689', 'REG', 'WHO_AM_I_VALUE', 'TEMP_LSB_PER_DEGC', 'TEMP_OFFSET_DEGC', 'G_MPS2']
+
+G_MPS2 = 9.80665
+WHO_AM_I_VALUE = 0x98
+TEMP_LSB_PER_DEGC = 326.8
+TEMP_OFFSET_DEGC = 25.0
+ACCEL_OFFSET_G_PER_LSB = 0.98e-3          # XA_OFFSET step (15-bit value in bits 15:1)
+FIFO_EMPTY_READ_VALUE = 0xFF
+
+REG = {
+    'SELF_TEST_X_GYRO': 0x00, 'SELF_TEST_Y_GYRO': 0x01, 'SELF_TEST_Z_GYRO': 0x02,
+    'SELF_TEST_X_ACCEL': 0x0D, 'SELF_TEST_Y_ACCEL': 0x0E, 'SELF_TEST_Z_ACCEL': 0x0F,
+    'XG_OFFS_USRH': 0x13, 'SMPLRT_DIV': 0x19, 'CONFIG': 0x1A, 'GYRO_CONFIG': 0x1B,
+    'ACCEL_CONFIG': 0x1C, 'ACCEL_CONFIG2': 0x1D, 'LP_MODE_CFG': 0x1E, 'FIFO_EN': 0x23,
+    'FSYNC_INT': 0x36, 'INT_PIN_CFG': 0x37, 'INT_ENABLE': 0x38, 'INT_STATUS': 0x3A,
+    'ACCEL_XOUT_H': 0x3B, 'TEMP_OUT_H': 0x41, 'GYRO_XOUT_H': 0x43, 'GYRO_ZOUT_L': 0x48,
+    'SIGNAL_PATH_RESET': 0x68, 'ACCEL_INTEL_CTRL': 0x69, 'USER_CTRL': 0x6A, 'PWR_MGMT_1': 0x6B,
+    'PWR_MGMT_2': 0x6C, 'FIFO_COUNTH': 0x72, 'FIFO_COUNTL': 0x73, 'FIFO_R_W': 0x74,
+    'WHO_AM_I': 0x75, 'XA_OFFSET_H': 0x77, 'XA_OFFSET_L': 0x78, 'YA_OFFSET_H': 0x7A,
+    'YA_OFFSET_L': 0x7B, 'ZA_OFFSET_H': 0x7D, 'ZA_OFFSET_L': 0x7E,
+}
+_R = REG
+_READ_ONLY = frozenset([_R['INT_STATUS'], *range(0x3B, 0x49), _R['FIFO_COUNTH'], _R['FIFO_COUNTL'],
+                        _R['WHO_AM_I']])
+_ACCEL_OFFSET_REGS = ((0x77, 0x78), (0x7A, 0x7B), (0x7D, 0x7E))
+_CHIP_FROM_FRD = np.diag([1.0, -1.0, -1.0])   # +x forward, +y left, +z up
+
+# INT_STATUS bits
+DATA_RDY_INT = 0x01
+FIFO_OFLOW_INT = 0x10
+
+
+class Icm20689:
+    """ICM-20689 register-level emulator (SPI, mode 0/3, bit 7 of the address byte = read).
+
+    Parameters
+    ----------
+    rotation:
+        PX4 board rotation id (0..15) or (3, 3) DCM with ``body = R @ sensor_frd``.
+    factory_accel_offset:
+        Signed 15-bit factory trims written to XA/YA/ZA_OFFSET at reset (bits 15:1). They read back
+        unchanged; a driver that writes other values shifts the output by the difference
+        (0.98 mg per step), as the silicon does.
+    """
+
+    supported_spi_modes = (0, 3)
+    max_spi_clock_hz = 8_000_000
+
+    def __init__(self, rotation: int | ArrayLike = 0,
+                 factory_accel_offset: tuple[int, int, int] = (-1201, 532, 1907)) -> None:
+        for v in factory_accel_offset:
+            if not -16384 <= int(v) <= 16383:
+                raise BridgeError('factory_accel_offset: each value must be a signed 15-bit integer '
+                                  '(-16384..16383)')
+        self._factory_offset = tuple(int(v) for v in factory_accel_offset)
+        self._m_chip_from_body = _CHIP_FROM_FRD @ rotation_matrix(rotation).T
+        self._gyro = SampleBuffer(3)
+        self._accel = SampleBuffer(3)
+        self._temp = SampleBuffer(1)
+        self._t_last_ns: int | None = None
+        self.reset()
+
+    # ------------------------------------------------------------------ public interface
+    def reset(self) -> None:
+        """Power-on / DEVICE_RESET: reset values, empty FIFO, sleep (PWR_MGMT_1 = 0x40)."""
+        self.regs = bytearray(128)
+        self.regs[_R['WHO_AM_I']] = WHO_AM_I_VALUE
+        self.regs[_R['PWR_MGMT_1']] = 0x40
+        for (hi, lo), v in zip(_ACCEL_OFFSET_REGS, self._factory_offset, strict=True):
+            word = (v << 1) & 0xFFFF
+            self.regs[hi], self.regs[lo] = word >> 8, word & 0xFF
+        self.fifo = bytearray()
+        self.reset_count = getattr(self, 'reset_count', -1) + 1
+
+    def push_samples(self, t_ns: int, gyro_frd_radps: ArrayLike, accel_frd_mps2: ArrayLike,
+                     temp_degc: float, gyro_dt_ns: int = 125_000, accel_dt_ns: int = 250_000) -> None:
+        """Queue physical samples (sensor body frame FRD, faulted) for the chip's ADCs.
+
+        ``gyro_frd_radps`` (N, 3) at ``t_ns + i * gyro_dt_ns``; ``accel_frd_mps2`` (M, 3) at
+        ``t_ns + j * accel_dt_ns`` (both series start at ``t_ns``, as in hil_msgs/ImuBatch);
+        ``temp_degc`` the die temperature from ``t_ns`` on.
+        """
+        g = np.asarray(gyro_frd_radps, dtype=np.float64).reshape(-1, 3)
+        a = np.asarray(accel_frd_mps2, dtype=np.float64).reshape(-1, 3)
+        if gyro_dt_ns <= 0 or accel_dt_ns <= 0:
+            raise BridgeError('gyro_dt_ns/accel_dt_ns: sample periods must be > 0 ns')
+        t0 = int(t_ns)
+        self._gyro.push(t0 + np.arange(len(g), dtype=np.int64) * int(gyro_dt_ns), g, 'gyro_frd_radps')
+        self._accel.push(t0 + np.arange(len(a), dtype=np.int64) * int(accel_dt_ns), a, 'accel_frd_mps2')
+        self._temp.push([t0], [[float(temp_degc)]], 'temp_degc')
+
+    def spi_transfer(self, mosi: bytes, t_ns: int) -> bytes:
+        """One chip-select frame: ``mosi[0]`` is the address byte, the rest data. Returns MISO.
+
+        Reads (bit 7 set) auto-increment, except that a burst reaching FIFO_R_W keeps popping the
+        FIFO. Writes store with the register's side effects (reset, self-clearing bits).
+        """
+        self.advance(t_ns)
+        n = len(mosi)
+        if n == 0:
+            return b''
+        addr = mosi[0] & 0x7F
+        if mosi[0] & 0x80:
+            return b'\x00' + self._read_burst(addr, n - 1)
+        for i in range(1, n):
+            reg = addr if addr == _R['FIFO_R_W'] else (addr + i - 1) & 0x7F
+            self._write(reg, mosi[i])
+        return bytes(n)
+
+    # ------------------------------------------------------------------ derived settings
+    @property
+    def sleeping(self) -> bool:
+        return bool(self.regs[_R['PWR_MGMT_1']] & 0x40)
+
+    @property
+    def gyro_lsb_per_dps(self) -> float:
+        return 32768.0 / (250.0 * (1 << ((self.regs[_R['GYRO_CONFIG']] >> 3) & 3)))
+
+    @property
+    def accel_lsb_per_g(self) -> float:
+        return 32768.0 / (2.0 * (1 << ((self.regs[_R['ACCEL_CONFIG']] >> 3) & 3)))
+
+    @property
+    def sample_period_ns(self) -> int:
+        """FIFO / data-register update period set by CONFIG, GYRO_CONFIG and SMPLRT_DIV."""
+        dlpf = self.regs[_R['CONFIG']] & 0x07
+        if (self.regs[_R['GYRO_CONFIG']] & 0x03) or dlpf in (0, 7):
+            return 125_000
+        return 1_000_000 * (1 + self.regs[_R['SMPLRT_DIV']])
+
+    @property
+    def accel_period_ns(self) -> int:
+        return 250_000 if self.regs[_R['ACCEL_CONFIG2']] & 0x08 else 1_000_000
+
+    @property
+    def fifo_size(self) -> int:
+        return 512 << ((self.regs[_R['ACCEL_CONFIG2']] >> 6) & 3)
+
+    @property
+    def fifo_record_size(self) -> int:
+        en = self.regs[_R['FIFO_EN']]
+        return 6 * bool(en & 0x08) + 2 * (bool(en & 0x80) + bool(en & 0x40) + bool(en & 0x20) + bool(en & 0x10))
+
+    # ------------------------------------------------------------------ sampling clock
+    def advance(self, t_ns: int) -> None:
+        """Run the sampling clock up to ``t_ns`` (called by every transaction)."""
+        t_ns = int(t_ns)
+        last = self._t_last_ns
+        if last is not None and t_ns < last:
+            raise BridgeError(f't_ns: time went backwards ({t_ns} < {last})')
+        self._t_last_ns = t_ns
+        if last is None or self.sleeping:
+            return
+        period = self.sample_period_ns
+        k0, k1 = last // period + 1, t_ns // period
+        if k1 < k0:
+            return
+        n_ticks = k1 - k0 + 1
+        rec = self.fifo_record_size
+        fifo_on = bool(self.regs[_R['USER_CTRL']] & 0x40) and rec > 0
+        stop_when_full = bool(self.regs[_R['CONFIG']] & 0x40)
+        cap = self.fifo_size
+        if fifo_on:
+            free = cap - len(self.fifo)
+            need = -(-free // rec) if stop_when_full else -(-cap // rec) + 1
+            n_eval = min(n_ticks, max(need, 1))
+        else:
+            n_eval = 1
+        if stop_when_full and fifo_on:
+            ks = np.arange(k0, k0 + n_eval, dtype=np.int64)
+            if ks[-1] != k1:
+                ks = np.append(ks, k1)           # the data registers still follow the newest tick
+        else:
+            ks = np.arange(k1 - n_eval + 1, k1 + 1, dtype=np.int64)
+        t = ks * period
+        raw = self._raw_at(t)                   # (n, 7) int16: ax ay az temp gx gy gz
+        last_raw = raw[-1]
+        self.regs[0x3B:0x49] = last_raw.astype('>i2').tobytes()
+        self.regs[_R['INT_STATUS']] |= DATA_RDY_INT
+        if fifo_on:
+            if stop_when_full and len(ks) > n_eval:
+                raw = raw[:n_eval]
+            cols = []
+            en = self.regs[_R['FIFO_EN']]
+            if en & 0x08:
+                cols += [0, 1, 2]
+            if en & 0x80:
+                cols.append(3)
+            cols += [c for bit, c in ((0x40, 4), (0x20, 5), (0x10, 6)) if en & bit]
+            data = raw[:, cols].astype('>i2').tobytes()
+            total_new = n_ticks * rec
+            if len(self.fifo) + total_new > cap:
+                self.regs[_R['INT_STATUS']] |= FIFO_OFLOW_INT
+                if stop_when_full:
+                    self.fifo += data[:cap - len(self.fifo)]
+                else:
+                    self.fifo = (self.fifo + data)[-cap:]
+            else:
+                self.fifo += data
+        self._gyro.trim(int(t[-1]))
+        self._accel.trim(int(t[-1]) - self.accel_period_ns)
+        self._temp.trim(int(t[-1]))
+
+    def _raw_at(self, t: np.ndarray) -> np.ndarray:
+        g = self._gyro.value_at(t)
+        a = self._accel.value_at((t // self.accel_period_ns) * self.accel_period_ns)
+        temp = self._temp.value_at(t)[:, 0]
+        m = self._m_chip_from_body
+        g_chip = np.nan_to_num(g) @ m.T
+        a_chip = np.nan_to_num(a) @ m.T
+        offs = np.empty(3)
+        for i, ((hi, lo), f) in enumerate(zip(_ACCEL_OFFSET_REGS, self._factory_offset, strict=True)):
+            word = np.int16(np.uint16((self.regs[hi] << 8) | self.regs[lo]).view(np.int16)) >> 1
+            offs[i] = (int(word) - f) * ACCEL_OFFSET_G_PER_LSB
+        out = np.empty((len(t), 7))
+        out[:, 0:3] = (a_chip / G_MPS2 + offs) * self.accel_lsb_per_g
+        out[:, 3] = (np.nan_to_num(temp, nan=TEMP_OFFSET_DEGC) - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
+        out[:, 4:7] = np.degrees(g_chip) * self.gyro_lsb_per_dps
+        return quantize_int16(out)
+
+    # ------------------------------------------------------------------ register access
+    def _read_burst(self, addr: int, n: int) -> bytes:
+        out = bytearray(n)
+        count = len(self.fifo)
+        read_status = False
+        for i in range(n):
+            if addr == _R['FIFO_R_W']:
+                k = n - i
+                popped = self.fifo[:k]
+                del self.fifo[:k]
+                out[i:i + len(popped)] = popped
+                out[i + len(popped):] = bytes([FIFO_EMPTY_READ_VALUE]) * (k - len(popped))
+                break
+            if addr == _R['FIFO_COUNTH']:
+                out[i] = (count >> 8) & 0xFF
+            elif addr == _R['FIFO_COUNTL']:
+                out[i] = count & 0xFF
+            else:
+                out[i] = self.regs[addr]
+                read_status |= addr == _R['INT_STATUS']
+            addr = (addr + 1) & 0x7F
+        if read_status or (n and self.regs[_R['INT_PIN_CFG']] & 0x10):
+            # INT_STATUS clears when read (or on any read with INT_RD_CLEAR set)
+            self.regs[_R['INT_STATUS']] = 0
+        return bytes(out)
+
+    def _write(self, reg: int, value: int) -> None:
+        if reg in _READ_ONLY:
+            return
+        if reg == _R['FIFO_R_W']:
+            return                                # host writes to the FIFO are not modelled
+        if reg == _R['PWR_MGMT_1'] and value & 0x80:
+            self.reset()
+            return
+        if reg == _R['SIGNAL_PATH_RESET']:
+            if value & 0x07:
+                self.regs[0x3B:0x49] = bytes(14)
+            self.regs[reg] = value & ~0x07 & 0xFF
+            return
+        if reg == _R['USER_CTRL']:
+            if value & 0x04:
+                self.fifo.clear()
+                self.regs[_R['INT_STATUS']] &= ~FIFO_OFLOW_INT & 0xFF
+            if value & 0x01:
+                self.regs[0x3B:0x49] = bytes(14)
+            self.regs[reg] = value & ~0x0D & 0xFF
+            return
+        self.regs[reg] = value & 0xFF

@@ -1,0 +1,15 @@
+"""The one error type of hil_adapter_bridge.
+
+Bad input (an unknown register width, a rotation that is not a rotation, a socket address that is
+not loopback, a malformed virtual-bus request) raises :class:`BridgeError` with a message naming
+the field and the allowed values. It subclasses ``ValueError`` so callers that only know the
+standard library still catch it.
+"""
+
+from __future__ import annotations
+
+__all__ = ['BridgeError']
+
+
+class BridgeError(ValueError):
+    """Invalid argument or protocol violation in the chip emulators, buses or links."""
