@@ -1,0 +1,205 @@
+"""A UDP endpoint of the FPGA link: numbers and sends frames, receives, checks and counts them.
+
+One non-blocking socket, bound to 127.0.0.1 unless the caller names another address. Sending
+stamps each datagram with the next sequence number; the first datagram of a session is always a
+HEARTBEAT carrying the session id, so the peer recognises a restart at once. Receiving drains the
+socket: every datagram is checked (``protocol.check_datagram``) and its payload decoded; rejects
+are counted by reason and dropped, duplicates and stale stragglers are counted and dropped,
+reordered datagrams are counted and delivered. The peer is either fixed or learned from the last
+valid datagram, so a peer that restarts on another port is picked up again. An optional
+``corrupt`` hook rewrites each datagram just before it goes on the wire (communication faults on
+the ``udp`` line). The caller drives everything (``receive``, ``send``); there is no thread.
+"""
+
+from __future__ import annotations
+
+import errno
+import os
+import select
+import socket
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from hil_adapter_bridge.errors import BridgeError
+from hil_adapter_bridge.link.protocol import (
+    MAX_DATAGRAM,
+    Frame,
+    FrameType,
+    Heartbeat,
+    Role,
+    check_datagram,
+    decode_payload,
+    encode_datagram,
+)
+from hil_adapter_bridge.link.stats import LinkStats
+
+__all__ = ["LinkEndpoint", "Received", "check_address"]
+
+Address = tuple[str, int]
+
+
+def check_address(host: str, port: int, *, field_name: str = "address") -> Address:
+    """Validate ``(host, port)``; the host is used as given (default callers pass 127.0.0.1)."""
+    if not isinstance(port, int) or not 0 <= port <= 65535:
+        raise BridgeError(f"{field_name}: port {port!r} is not allowed (allowed: 0..65535)")
+    try:
+        socket.inet_aton(host)
+    except OSError:
+        raise BridgeError(f"{field_name}: host {host!r} is not an IPv4 address (e.g. 127.0.0.1)") from None
+    return host, port
+
+
+@dataclass(frozen=True, slots=True)
+class Received:
+    """One accepted datagram: its frame, the decoded payload, the sender and the tracker verdict."""
+
+    frame: Frame
+    payload: object
+    sender: Address
+    verdict: str  # ok | gap | reordered | restart
+
+
+class LinkEndpoint:
+    """UDP endpoint speaking the link protocol (see module docstring)."""
+
+    def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None, *,
+                 role: Role = Role.HOST, learn_peer: bool | None = None, session_id: int | None = None,
+                 rcvbuf_bytes: int = 4 << 20, clock_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        bind = check_address(*bind, field_name="bind")
+        self.peer: Address | None = check_address(*peer, field_name="peer") if peer else None
+        self.learn_peer = (peer is None) if learn_peer is None else learn_peer
+        self.role = Role(role)
+        self.session_id = (int.from_bytes(os.urandom(4), "little") if session_id is None
+                           else int(session_id) & 0xFFFFFFFF)
+        self.stats = LinkStats()
+        self.corrupt: Callable[[bytes, int], bytes] | None = None
+        self.peer_session: int | None = None
+        self.last_rx_ns: int | None = None
+        self._clock_ns = clock_ns
+        self._t0_ns = clock_ns()
+        self._seq = 0
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:
+            self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
+            self._sock.bind(bind)
+        except OSError as exc:
+            self._sock.close()
+            raise BridgeError(f"bind: cannot bind UDP {bind[0]}:{bind[1]} ({exc.strerror})") from None
+        self._sock.setblocking(False)
+
+    # ---------------------------------------------------------------- plumbing
+    @property
+    def address(self) -> Address:
+        """The bound (host, port)."""
+        return self._sock.getsockname()
+
+    def fileno(self) -> int:
+        return self._sock.fileno()
+
+    def close(self) -> None:
+        self._sock.close()
+
+    def __enter__(self) -> LinkEndpoint:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    @property
+    def next_seq(self) -> int:
+        return self._seq
+
+    def new_session(self, session_id: int | None = None) -> None:
+        """Start a new session (as a restarted device would): sequence from 0, a new id."""
+        self.session_id = (int.from_bytes(os.urandom(4), "little") if session_id is None
+                           else int(session_id) & 0xFFFFFFFF)
+        self._seq = 0
+
+    # ---------------------------------------------------------------- sending
+    def send(self, frame_type: FrameType, payload: object, *, chip: int = 0, instance: int = 0,
+             t_ns: int = 0) -> int | None:
+        """Encode and send one frame to the peer; returns its sequence number, or None when no peer
+        is known yet or the send failed (counted in ``stats.tx_errors``)."""
+        if self.peer is None:
+            return None
+        if self._seq == 0 and frame_type != FrameType.HEARTBEAT:
+            self.send_heartbeat(t_ns)
+        body = payload if isinstance(payload, (bytes, bytearray)) else payload.encode()  # type: ignore[attr-defined]
+        seq = self._seq
+        datagram = encode_datagram(frame_type, bytes(body), chip=chip, instance=instance, seq=seq, t_ns=t_ns)
+        self._seq = (self._seq + 1) & 0xFFFFFFFF
+        if self.corrupt is not None:
+            datagram = self.corrupt(datagram, t_ns)
+        try:
+            self._sock.sendto(datagram, self.peer)
+        except OSError as exc:
+            # ECONNREFUSED (ICMP from an earlier datagram), ENOBUFS, EAGAIN: the datagram is gone,
+            # exactly as on a wire; the peer counts the gap.
+            if exc.errno not in (errno.ECONNREFUSED, errno.ENOBUFS, errno.EAGAIN, errno.EWOULDBLOCK,
+                                 errno.EHOSTUNREACH, errno.ENETUNREACH):
+                raise
+            self.stats.tx_errors += 1
+            return None
+        self.stats.tx_datagrams += 1
+        return seq
+
+    def send_heartbeat(self, t_ns: int = 0) -> int | None:
+        hb = Heartbeat(self.session_id, ((self._clock_ns() - self._t0_ns) // 1_000_000) & 0xFFFFFFFF, self.role)
+        return self.send(FrameType.HEARTBEAT, hb, t_ns=t_ns)
+
+    # ---------------------------------------------------------------- receiving
+    def wait(self, timeout_s: float) -> bool:
+        """Block until a datagram is ready or the timeout passes; True if one is ready."""
+        r, _, _ = select.select([self._sock], [], [], max(timeout_s, 0.0))
+        return bool(r)
+
+    def receive(self, max_datagrams: int = 1024) -> list[Received]:
+        """Drain up to ``max_datagrams`` pending datagrams (never blocks)."""
+        out: list[Received] = []
+        st = self.stats
+        for _ in range(max_datagrams):
+            try:
+                data, sender = self._sock.recvfrom(MAX_DATAGRAM + 64)
+            except (BlockingIOError, InterruptedError):
+                break
+            except ConnectionRefusedError:
+                continue  # ICMP port unreachable for an earlier send: the peer is away
+            except OSError as exc:
+                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+                    break
+                raise
+            st.rx_datagrams += 1
+            frame, reason = check_datagram(data)
+            if frame is None:
+                st.reject(reason)
+                continue
+            try:
+                payload = decode_payload(frame)
+            except BridgeError:
+                st.bad_payload += 1
+                continue
+            if self.learn_peer and sender != self.peer:
+                self.peer = sender
+                self.stats.tracker.reset()
+                self.peer_session = None
+            elif not self.learn_peer and self.peer is not None and sender != self.peer:
+                st.reject("sender")
+                continue
+            if isinstance(payload, Heartbeat) and payload.session_id != self.peer_session:
+                if self.peer_session is not None:
+                    st.tracker.restarts += 1
+                self.peer_session = payload.session_id
+                st.tracker.reset()
+            verdict = st.tracker.update(frame.seq)
+            if verdict in ("duplicate", "stale"):
+                continue
+            st.rx_ok += 1
+            st.last_seq = frame.seq
+            self.last_rx_ns = self._clock_ns()
+            out.append(Received(frame, payload, sender, verdict))
+        return out
+
+    def peer_alive(self, timeout_s: float) -> bool:
+        """True when a valid datagram arrived within the last ``timeout_s`` seconds."""
+        return self.last_rx_ns is not None and (self._clock_ns() - self.last_rx_ns) <= timeout_s * 1e9
