@@ -1,0 +1,188 @@
+"""Time profile of a fault and its counter-based randomness.
+
+A fault acts on the samples whose stamps ``t_ns`` satisfy ``onset_ns <= t_ns < end_ns``
+(``end_ns = onset_ns + duration_ns``; duration 0 = permanent), all in integer nanoseconds so the
+onset is sample-exact. Inside the window an intermittency schedule may switch it on and off:
+
+- ``periodic``: on for ``duty * period_s`` at the start of every period counted from the onset;
+- ``random``: a random telegraph signal with mean switching rate ``rate_hz``, on at the onset.
+  Switch counts are Poisson per 1 s block and switch times uniform in the block, each block drawn
+  from a generator keyed by ``(seed, block index)``; the state at ``t`` is the parity of switches
+  since the onset, so it is a pure function of ``(seed, t)`` whatever the batching.
+
+The magnitude profile ``envelope`` is 1 (step), a linear rise over ``profile_time_s`` (ramp) or
+``sin(2 pi (t - t_s) / profile_time_s)`` (sine); the effective value of a mode with neutral value
+``n`` is ``n + (magnitude - n) * envelope`` while active and ``n`` otherwise.
+
+Per-sample random numbers (noise, garbage, bus bit errors, satellite choice) come from a SplitMix64
+hash of ``(key, t_ns, lane)``: no generator state at all, so the live node and the offline run draw
+the same numbers for the same stamps.
+"""
+
+from __future__ import annotations
+
+import zlib
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from hil_faults.models.fault import FaultCase
+
+__all__ = [
+    "RANDOM_BLOCK_NS",
+    "active_mask",
+    "effective_value",
+    "envelope",
+    "hash_u64",
+    "intermittency_mask",
+    "stream_key",
+    "uniform01",
+    "standard_normal",
+    "window_mask",
+]
+
+RANDOM_BLOCK_NS = 1_000_000_000  # block of the random intermittency schedule [ns]
+_CHUNK_BLOCKS = 256  # blocks whose switch counts are drawn together
+
+_U64 = np.uint64
+_GOLDEN = _U64(0x9E3779B97F4A7C15)
+_M1 = _U64(0xBF58476D1CE4E5B9)
+_M2 = _U64(0x94D049BB133111EB)
+_MASK64 = (1 << 64) - 1
+
+
+def _as_t_ns(t_ns: ArrayLike) -> NDArray[np.int64]:
+    return np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+
+
+def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """SplitMix64 finaliser, elementwise (uint64 wraps)."""
+    z = z + _GOLDEN
+    z = (z ^ (z >> _U64(30))) * _M1
+    z = (z ^ (z >> _U64(27))) * _M2
+    return z ^ (z >> _U64(31))
+
+
+def stream_key(seed: int, *names: str | int) -> int:
+    """A 64-bit key from a seed and names (mode, target, ...): distinct streams per fault use."""
+    k = np.array([seed & _MASK64], dtype=np.uint64)
+    for name in names:
+        v = zlib.crc32(name.encode()) if isinstance(name, str) else int(name) & _MASK64
+        k = _mix(k ^ np.array([v], dtype=np.uint64))
+    return int(k[0])
+
+
+def hash_u64(key: int, t_ns: ArrayLike, lanes: int | ArrayLike) -> NDArray[np.uint64]:
+    """Hash of (key, t, lane): shape (N, L) for t_ns (N,) and ``lanes`` an int L or lane ids (L,)."""
+    t = _as_t_ns(t_ns).astype(np.uint64)
+    lane_ids = np.arange(lanes, dtype=np.uint64) if np.isscalar(lanes) else np.asarray(lanes, np.uint64)
+    kt = _mix(t ^ _U64(key & _MASK64))
+    return _mix(kt[:, None] + (lane_ids[None, :] + _U64(1)) * _GOLDEN)
+
+
+def uniform01(key: int, t_ns: ArrayLike, lanes: int | ArrayLike) -> NDArray[np.float64]:
+    """Uniform numbers in [0, 1), shape (N, L), a pure function of (key, t_ns, lane)."""
+    h = hash_u64(key, t_ns, lanes)
+    return (h >> _U64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+def standard_normal(key: int, t_ns: ArrayLike, lanes: int) -> NDArray[np.float64]:
+    """Standard normal numbers, shape (N, lanes), by Box-Muller on two hashed uniforms per lane."""
+    u = uniform01(key, t_ns, 2 * lanes)
+    u1 = 1.0 - u[:, 0::2]  # (0, 1]
+    u2 = u[:, 1::2]
+    return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
+
+
+def window_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
+    """True where onset_ns <= t_ns < end_ns (end = never for a permanent fault)."""
+    t = _as_t_ns(t_ns)
+    m = t >= fault.onset_ns
+    end = fault.end_ns
+    if end is not None:
+        m &= t < end
+    return m
+
+
+@lru_cache(maxsize=4096)
+def _chunk_counts(seed: int, rate_hz: float, chunk: int) -> NDArray[np.int64]:
+    rng = np.random.default_rng([seed & _MASK64, 0x7E1E, chunk])
+    counts = rng.poisson(rate_hz * RANDOM_BLOCK_NS * 1e-9, _CHUNK_BLOCKS).astype(np.int64)
+    counts.setflags(write=False)
+    return counts
+
+
+@lru_cache(maxsize=4096)
+def _chunk_prefix_parity(seed: int, rate_hz: float, chunk: int) -> int:
+    """Parity of all switches in chunks before ``chunk``."""
+    if chunk == 0:
+        return 0
+    return (_chunk_prefix_parity(seed, rate_hz, chunk - 1)
+            + int(_chunk_counts(seed, rate_hz, chunk - 1).sum())) & 1
+
+
+@lru_cache(maxsize=8192)
+def _block_switches(seed: int, rate_hz: float, block: int) -> tuple[int, NDArray[np.int64]]:
+    """(parity of switches before the block, sorted switch offsets inside the block [ns])."""
+    chunk, i = divmod(block, _CHUNK_BLOCKS)
+    counts = _chunk_counts(seed, rate_hz, chunk)
+    parity = (_chunk_prefix_parity(seed, rate_hz, chunk) + int(counts[:i].sum())) & 1
+    rng = np.random.default_rng([seed & _MASK64, 0x7E1F, block])
+    offsets = np.sort(rng.integers(0, RANDOM_BLOCK_NS, int(counts[i]), dtype=np.int64))
+    offsets.setflags(write=False)
+    return parity, offsets
+
+
+def intermittency_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
+    """The on/off schedule alone (True = on); times before the onset count as on."""
+    t = _as_t_ns(t_ns)
+    kind = fault.intermittency or "none"
+    if kind == "none":
+        return np.ones(t.shape, dtype=bool)
+    dt = np.maximum(t - fault.onset_ns, 0)
+    if kind == "periodic":
+        period_ns = max(int(round(fault.period_s * 1e9)), 1)
+        on_ns = int(round(fault.duty * period_ns))
+        return (dt % period_ns) < on_ns
+    out = np.ones(t.shape, dtype=bool)
+    blocks = dt // RANDOM_BLOCK_NS
+    offs = dt - blocks * RANDOM_BLOCK_NS
+    for b in np.unique(blocks):
+        sel = blocks == b
+        parity, switches = _block_switches(int(fault.seed), float(fault.rate_hz), int(b))
+        n_before = np.searchsorted(switches, offs[sel], side="right")
+        out[sel] = ((parity + n_before) & 1) == 0
+    return out
+
+
+def active_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
+    """True where the fault acts: inside the window and the intermittency schedule is on."""
+    m = window_mask(fault, t_ns)
+    if (fault.intermittency or "none") != "none" and m.any():
+        m &= intermittency_mask(fault, t_ns)
+    return m
+
+
+def envelope(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.float64]:
+    """Magnitude profile factor where active, 0 elsewhere: step 1, ramp 0..1, sine -1..1."""
+    t = _as_t_ns(t_ns)
+    act = active_mask(fault, t)
+    since_s = (t - fault.onset_ns).astype(np.float64) * 1e-9
+    prof = fault.profile or "step"
+    if prof == "step" or not fault.profile_time_s > 0.0:
+        env = np.ones(t.shape)
+    elif prof == "ramp":
+        env = np.clip(since_s / fault.profile_time_s, 0.0, 1.0)
+    else:  # sine
+        env = np.sin(2.0 * np.pi * since_s / fault.profile_time_s)
+    return np.where(act, env, 0.0)
+
+
+def effective_value(fault: FaultCase, t_ns: ArrayLike, neutral: float,
+                    magnitude: float | None = None) -> NDArray[np.float64]:
+    """neutral + (magnitude - neutral) * envelope: the mode's value per sample (neutral when off)."""
+    mag = fault.magnitude if magnitude is None else magnitude
+    return neutral + (mag - neutral) * envelope(fault, t_ns)

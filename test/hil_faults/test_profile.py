@@ -1,0 +1,62 @@
+"""Time profile: intermittency, magnitude profiles, counter-based randomness."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hil_faults.models import profile
+from hil_faults.models.fault import FaultCase
+
+MS = 1_000_000
+
+
+def fault(**kw: object) -> FaultCase:
+    base = dict(target="imu0", mode="bias", magnitude=2.0, onset_s=1.0, duration_s=10.0, seed=3)
+    base.update(kw)
+    return FaultCase(**base)  # type: ignore[arg-type]
+
+
+def test_periodic_intermittency_is_on_for_duty_of_each_period_from_onset():
+    f = fault(intermittency="periodic", period_s=1.0, duty=0.25)
+    t = np.arange(0, 12_000) * MS
+    a = f.active(t)
+    assert a[1000:1250].all() and not a[1250:2000].any() and a[2000:2250].all()
+    assert a.sum() == 10 * 250
+
+
+def test_random_intermittency_is_a_pure_function_of_seed_and_time():
+    f = fault(intermittency="random", rate_hz=5.0, duration_s=60.0)
+    t = np.arange(0, 61_000) * MS
+    whole = f.active(t)
+    parts = np.concatenate([f.active(t[i:i + 777]) for i in range(0, t.size, 777)])
+    np.testing.assert_array_equal(whole, parts)
+    np.testing.assert_array_equal(whole[::-1], f.active(t[::-1]))
+    switches = np.count_nonzero(np.diff(whole[1000:61_000].astype(int)))
+    assert 300 * 0.7 < switches < 300 * 1.3  # about rate_hz * 60 s
+    assert whole[1000]  # on at the onset
+    other = fault(intermittency="random", rate_hz=5.0, duration_s=60.0, seed=4).active(t)
+    assert not np.array_equal(whole, other)
+
+
+def test_ramp_and_sine_profiles():
+    ramp = fault(profile="ramp", profile_time_s=2.0)
+    t = np.array([0, 1000, 2000, 3000, 5000]) * MS
+    np.testing.assert_allclose(ramp.value(t), [0.0, 0.0, 1.0, 2.0, 2.0])
+    np.testing.assert_allclose(ramp.value(t, neutral=1.0), [1.0, 1.0, 1.5, 2.0, 2.0])
+    sine = fault(profile="sine", profile_time_s=4.0)
+    np.testing.assert_allclose(sine.envelope(np.array([1000, 2000, 3000, 4000]) * MS), [0, 1, 0, -1],
+                               atol=1e-12)
+
+
+def test_hashed_uniforms_depend_only_on_key_time_and_lane():
+    t = np.arange(1000, dtype=np.int64) * 7 * MS
+    u = profile.uniform01(11, t, 3)
+    np.testing.assert_array_equal(u[500:], profile.uniform01(11, t[500:], 3))
+    assert u.min() >= 0.0 and u.max() < 1.0
+    assert abs(u.mean() - 0.5) < 0.03
+    assert not np.array_equal(u, profile.uniform01(12, t, 3))
+
+
+def test_hashed_normals_have_unit_variance():
+    z = profile.standard_normal(5, np.arange(200_000, dtype=np.int64), 1)[:, 0]
+    assert abs(z.mean()) < 0.01 and z.std() == pytest.approx(1.0, abs=0.01)
