@@ -80,6 +80,7 @@ fi
 # shellcheck disable=SC1091
 source "$ROOT/scripts/env.sh"
 log "colcon build"
+mkdir -p "$ROOT/log"
 colcon --log-base "$ROOT/log/colcon" build --base-paths src --symlink-install \
   --event-handlers console_cohesion- status- summary- \
   --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$ROOT/log/colcon-build.log" 2>&1 \
