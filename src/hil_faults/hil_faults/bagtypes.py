@@ -16,12 +16,13 @@ import os
 from functools import lru_cache
 from pathlib import Path
 
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
 from hil_faults.errors import FaultError
 
-__all__ = ["HIL_MSGS_PACKAGE", "find_msg_dir", "hil_msg_types", "make_typestore", "typestore"]
+__all__ = ["HIL_MSGS_PACKAGE", "ensure_type", "find_msg_dir", "hil_msg_types", "make_typestore", "typestore"]
 
 HIL_MSGS_PACKAGE = "hil_msgs"
 
@@ -81,3 +82,36 @@ def make_typestore(msg_dir: str | os.PathLike[str] | None = None) -> Typestore:
 def typestore() -> Typestore:
     """The shared typestore (built once per process; see :func:`make_typestore`)."""
     return make_typestore()
+
+
+def _share_msg_file(msgtype: str) -> Path | None:
+    pkg, _, name = msgtype.partition("/msg/")
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        cand = Path(prefix) / "share" / pkg / "msg" / f"{name}.msg"
+        if prefix and cand.is_file():
+            return cand
+    return None
+
+
+def ensure_type(store: Typestore, msgtype: str) -> None:
+    """Register ``msgtype`` (``pkg/msg/Name``) and the types it uses from ``share/<pkg>/msg`` on
+    AMENT_PREFIX_PATH when the store does not know it yet (e.g. a third-party message)."""
+    todo = [msgtype]
+    found: dict[str, object] = {}
+    while todo:
+        name = todo.pop()
+        if name in store.fielddefs or name in found:
+            continue
+        path = _share_msg_file(name)
+        if path is None:
+            raise FaultError(f"msgtype: {name!r} is neither a Jazzy/hil_msgs type nor found in "
+                             "share/<pkg>/msg on AMENT_PREFIX_PATH")
+        parsed = get_types_from_msg(path.read_text(encoding="utf-8"), name)
+        found.update(parsed)
+        for _consts, fields in parsed.values():  # type: ignore[misc]
+            for _fname, desc in fields:
+                sub = desc[1][0] if desc[0] in (Nodetype.ARRAY, Nodetype.SEQUENCE) else desc
+                if sub[0] == Nodetype.NAME:
+                    todo.append(sub[1])
+    if found:
+        store.register(found)  # type: ignore[arg-type]
