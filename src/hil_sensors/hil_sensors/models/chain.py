@@ -1,0 +1,293 @@
+"""The measurement chain of one sensor quantity, with the faults where FPGA paper eq. 26 puts them.
+
+    truth -> dynamics (static | 2nd order eq. 12 | hysteretic ADAHRS eq. 1)
+          -> C(T) (scale factor, misalignment, soft iron; eq. 6-7, 13)
+          -> u* = pre.scale x C x + b(T) + pre.bias + pre.noise_gain x n + pre.extra_noise   (eq. 26)
+          -> u, valid = post(t, u*)                 (drift, stuck, spike, ... of hil_faults)
+          -> dead zone -> saturation -> quantisation (ADAHRS Fig. 4)
+
+``b(T)`` is fixed + turn-on + Gauss-Markov + temperature bias, ``n`` the chain's own noise (white,
+random walk, bias instability, AR). The clean twin is the same chain without faults and with the
+same draws, so ``clean`` and ``faulted`` differ only where a fault acts. ``pre.temp_offset_degc``
+(a temperature fault) acts through the temperature coefficients of scale and bias.
+
+The chain runs on a fixed sample grid (``fs_hz``); every stage keeps its state, so calling
+``run`` batch by batch gives the numbers of one call over the whole flight. ``faults`` is a
+``hil_faults.models.measurement.MeasurementFaults`` (or anything with its ``pre``/``post``/
+``labels``), or ``None``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import signal
+
+from hil_sensors.errors import SensorError
+from hil_sensors.models.config import ChainConfig, TemperatureConfig
+from hil_sensors.models.stages import (
+    Bias,
+    DeadZone,
+    Hysteresis,
+    Noise,
+    Quantiser,
+    Saturation,
+    ScaleMisalignment,
+    SecondOrderDynamics,
+    misalignment_matrix,
+)
+
+__all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "MeasurementChain"]
+
+FloatArray = NDArray[np.float64]
+
+
+class FaultsLike(Protocol):
+    """What the chain needs of ``hil_faults.models.measurement.MeasurementFaults``."""
+
+    faults: Any
+
+    def pre(self, t_ns: ArrayLike) -> Any: ...
+
+    def post(self, t_ns: ArrayLike, u_star: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]: ...
+
+    def labels(self, t_ns: ArrayLike) -> tuple[list[str], NDArray[np.bool_]]: ...
+
+
+@dataclass(frozen=True)
+class Labels:
+    """Which faults act on which samples: ``active (F, N)`` for ``fault_ids (F,)`` / ``modes (F,)``."""
+
+    fault_ids: tuple[str, ...]
+    modes: tuple[str, ...]
+    active: NDArray[np.bool_]
+
+    @classmethod
+    def none(cls, n: int) -> Labels:
+        return cls((), (), np.zeros((0, n), dtype=bool))
+
+    def __len__(self) -> int:
+        return int(self.active.shape[1])
+
+    def at(self, i: int) -> tuple[list[str], list[str]]:
+        """``(fault_ids, modes)`` acting on sample ``i``."""
+        on = self.active[:, i]
+        return ([f for f, a in zip(self.fault_ids, on, strict=True) if a],
+                [m for m, a in zip(self.modes, on, strict=True) if a])
+
+    def take(self, index: Any) -> Labels:
+        """The labels of a subset of samples (``index`` into the sample axis)."""
+        return Labels(self.fault_ids, self.modes, self.active[:, index])
+
+    @classmethod
+    def merge(cls, parts: list[Labels]) -> Labels:
+        """Union over quantities on the same samples (a fault listed once)."""
+        n = len(parts[0]) if parts else 0
+        ids: list[str] = []
+        modes: list[str] = []
+        rows: list[NDArray[np.bool_]] = []
+        for p in parts:
+            for fid, mode, row in zip(p.fault_ids, p.modes, p.active, strict=True):
+                if fid in ids:
+                    j = ids.index(fid)
+                    rows[j] = rows[j] | row
+                else:
+                    ids.append(fid)
+                    modes.append(mode)
+                    rows.append(row.copy())
+        active = np.array(rows, dtype=bool).reshape(len(ids), n)
+        return cls(tuple(ids), tuple(modes), active)
+
+    @classmethod
+    def concat(cls, parts: list[Labels]) -> Labels:
+        """Join labels of consecutive batches (fault lists may differ between batches)."""
+        ids: list[str] = []
+        modes: list[str] = []
+        for p in parts:
+            for fid, mode in zip(p.fault_ids, p.modes, strict=True):
+                if fid not in ids:
+                    ids.append(fid)
+                    modes.append(mode)
+        total = sum(len(p) for p in parts)
+        active = np.zeros((len(ids), total), dtype=bool)
+        col = 0
+        for p in parts:
+            for fid, row in zip(p.fault_ids, p.active, strict=True):
+                active[ids.index(fid), col:col + len(p)] = row
+            col += len(p)
+        return cls(tuple(ids), tuple(modes), active)
+
+    def equals(self, other: Labels) -> bool:
+        """Same faults acting on the same samples (rows for faults that never act are ignored)."""
+        def act(lab: Labels) -> dict[str, bytes]:
+            return {f: np.packbits(r).tobytes() for f, r in zip(lab.fault_ids, lab.active, strict=True) if r.any()}
+        return len(self) == len(other) and act(self) == act(other)
+
+
+@dataclass(frozen=True)
+class ChainOutput:
+    """One batch through the chain: ``clean``/``faulted`` ``(N, k)``, ``valid (N,)``, labels."""
+
+    clean: FloatArray
+    faulted: FloatArray
+    valid: NDArray[np.bool_]
+    temp_offset_degc: FloatArray
+    labels: Labels
+
+
+def fault_labels(faults: FaultsLike | None, t_ns: NDArray[np.int64]) -> Labels:
+    """Labels of a fault set at ``t_ns`` (modes looked up from the fault list)."""
+    if faults is None:
+        return Labels.none(t_ns.shape[0])
+    ids, active = faults.labels(t_ns)
+    by_id = {f.label(): f.mode for f in getattr(faults, "faults", ())}
+    modes = tuple(by_id.get(i, "") for i in ids)
+    return Labels(tuple(ids), modes, np.asarray(active, dtype=bool).reshape(len(ids), t_ns.shape[0]))
+
+
+class MeasurementChain:
+    """The chain of one quantity on a fixed sample grid (see the module docstring).
+
+    ``rng`` seeds the chain's random stages (one spawned stream per stage), so two chains built
+    from equal generators produce equal numbers.
+    """
+
+    def __init__(
+        self,
+        cfg: ChainConfig,
+        fs_hz: float,
+        rng: np.random.Generator,
+        faults: FaultsLike | None = None,
+    ) -> None:
+        if not (fs_hz > 0 and math.isfinite(fs_hz)):
+            raise SensorError(f"fs_hz: must be > 0, got {fs_hz}")
+        self.cfg = cfg
+        self.fs_hz = float(fs_hz)
+        k = cfg.n_axes
+        self.n_axes = k
+        dyn = cfg.dynamics
+        self._dynamics: SecondOrderDynamics | Hysteresis
+        self._delay: SecondOrderDynamics | None = None
+        if dyn.model == "hysteretic":
+            self._dynamics = Hysteresis(fs_hz, k, dyn.mass, dyn.damping, dyn.stiffness_linear,
+                                        dyn.stiffness_cubic, dyn.stiffness_quintic, dyn.input_gain)
+            if dyn.delay_s > 0:
+                self._delay = SecondOrderDynamics(fs_hz, k, None, 1.0, dyn.delay_s)
+        elif dyn.model == "second_order":
+            self._dynamics = SecondOrderDynamics(fs_hz, k, dyn.natural_frequency_hz, dyn.damping_ratio, dyn.delay_s)
+        elif dyn.model == "static":
+            self._dynamics = SecondOrderDynamics(fs_hz, k, None, 1.0, dyn.delay_s)
+        else:
+            raise SensorError(f"dynamics.model: unknown {dyn.model!r}; allowed: ['static', 'second_order', 'hysteretic']")
+        c = misalignment_matrix(cfg.scale_factor, cfg.misalignment_rad if k == 3 else None)
+        if cfg.soft_iron is not None:
+            c = c @ np.asarray(cfg.soft_iron, dtype=float)
+        self._scale = ScaleMisalignment(c, cfg.scale_temp_coeff_per_k, cfg.scale_reference_temp_degc)
+        bias_rng, noise_rng = rng.spawn(2)
+        self._bias = Bias(fs_hz, k, bias_rng, cfg.bias_fixed, cfg.bias_turn_on_sigma, cfg.bias_gm_sigma,
+                          cfg.bias_gm_tau_s, cfg.bias_temp_coeff_per_k, cfg.bias_reference_temp_degc)
+        self._noise = Noise(fs_hz, k, noise_rng, cfg.noise_density, cfg.random_walk, cfg.bias_instability,
+                            cfg.bias_instability_tau_min_s, cfg.bias_instability_tau_max_s,
+                            ar=None if cfg.ar is None else cfg.ar.as_kwargs())
+        self._dead = DeadZone(cfg.threshold, k)
+        self._sat = Saturation(cfg.full_scale[0], cfg.full_scale[1], k)
+        self._quant = Quantiser(cfg.lsb, k)
+        self.faults = faults
+        self._last_t: int | None = None
+
+    @property
+    def turn_on_bias(self) -> FloatArray:
+        """The run-to-run bias drawn for this instance ``(k,)`` [SU]."""
+        return self._bias.turn_on.copy()
+
+    @property
+    def uses_temperature(self) -> bool:
+        return self._scale.temperature_dependent or self._bias.temperature_dependent
+
+    def set_faults(self, faults: FaultsLike | None) -> None:
+        self.faults = faults
+
+    def _output(self, u: FloatArray) -> FloatArray:
+        return self._quant.apply(self._sat.apply(self._dead.apply(u)))
+
+    def run(self, x: ArrayLike, t_ns: ArrayLike, temp_degc: ArrayLike | None = None) -> ChainOutput:
+        """Push ``x (N, k)`` sampled at ``t_ns (N,)`` (on the chain's grid) through the chain.
+
+        ``temp_degc (N,)`` is the die temperature (needed when a temperature coefficient is set).
+        """
+        x = np.asarray(x, dtype=float)
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        if x.ndim != 2 or x.shape != (t.shape[0], self.n_axes):
+            raise SensorError(f"x: expected shape ({t.shape[0]}, {self.n_axes}) for {t.shape[0]} times, got {x.shape}")
+        n = t.shape[0]
+        if n and self._last_t is not None and t[0] <= self._last_t:
+            raise SensorError(f"t_ns: must keep increasing across calls, got {int(t[0])} after {self._last_t}")
+        if n:
+            self._last_t = int(t[-1])
+        temp = None if temp_degc is None else np.asarray(temp_degc, dtype=float).reshape(n)
+        if temp is None and self.uses_temperature:
+            raise SensorError(f"temp_degc: the {self.cfg.quantity} chain has temperature coefficients, give the die temperature")
+        y = self._dynamics.apply(x)
+        if self._delay is not None:
+            y = self._delay.apply(y)
+        yc = self._scale.apply(y, temp)
+        b = self._bias.random_part(n)
+        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
+        nz = self._noise.draw(n)
+        clean = yc + bc + nz
+        if self.faults is None:
+            out = self._output(clean)
+            return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+        pre = self.faults.pre(t)
+        offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
+        if temp is not None and np.any(offset != 0.0) and self.uses_temperature:
+            tf = temp + offset
+            yf = self._scale.apply(y, tf)
+            bf = b + self._bias.temperature_part(tf) if self._bias.temperature_dependent else b
+        else:
+            yf, bf = yc, bc
+        u_star = pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise
+        u, valid = self.faults.post(t, u_star)
+        return ChainOutput(self._output(clean), self._output(np.asarray(u, dtype=float)),
+                           np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
+
+
+class DieTemperature:
+    """Die temperature on a fixed grid: first-order lag (``time_constant_s``) to ambient + self-heating.
+
+    Starts in equilibrium at the first ambient sample. The reading adds white noise (own stream)
+    and the LSB; ``true`` (for the temperature coefficients) has neither.
+    """
+
+    def __init__(self, cfg: TemperatureConfig, fs_hz: float, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self.fs_hz = float(fs_hz)
+        tau = cfg.time_constant_s
+        self._phi = math.exp(-1.0 / (fs_hz * tau)) if tau > 0 else 0.0
+        self._zi: FloatArray | None = None
+        self._rng = rng
+
+    def true(self, ambient_degc: ArrayLike) -> FloatArray:
+        """Die temperature ``(N,)`` for ambient ``(N,)`` on the grid (stateful)."""
+        u = np.asarray(ambient_degc, dtype=float) + self.cfg.self_heating_k
+        if u.size == 0:
+            return u.copy()
+        if self._phi == 0.0:
+            return u.copy()
+        if self._zi is None:
+            self._zi = np.array([self._phi * u[0]])
+        y, self._zi = signal.lfilter([1.0 - self._phi], [1.0, -self._phi], u, zi=self._zi)
+        return y
+
+    def reading(self, true_degc: FloatArray) -> FloatArray:
+        """What the chip reports: noise (drawn for every sample, stateful stream) and LSB."""
+        y = true_degc
+        if self.cfg.noise_degc > 0:
+            y = y + self.cfg.noise_degc * self._rng.standard_normal(y.shape[0])
+        if self.cfg.lsb_degc > 0:
+            y = np.rint(y / self.cfg.lsb_degc) * self.cfg.lsb_degc
+        return y

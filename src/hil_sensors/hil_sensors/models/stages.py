@@ -1,0 +1,670 @@
+"""Composable stages of the sensor measurement chain (ADAHRS paper Fig. 4, FPGA paper eq. 6-12).
+
+Every stage works on a batch ``x (N, k)`` (N samples in time, k axes) on the stage's fixed sample
+grid (rate ``fs_hz``) and carries its state from one batch to the next: filter memories (the
+``zi`` of :func:`scipy.signal.lfilter` / :func:`scipy.signal.sosfilt`), Gauss-Markov states and a
+random stream of its own (one ``numpy.random.Generator`` per random stage). Random numbers are drawn
+in bulk per batch, in the same order whatever the batching, so a stage fed sample by sample gives
+the same numbers as the same stage fed the whole flight at once.
+
+Slow random processes (Gauss-Markov bias, bias instability, rate random walk, AR noise fitted at a
+lower rate) run on a decimated grid of their own and are linearly interpolated to the stage grid
+(:class:`SlowGrid`), so their cost does not grow with the chip rate.
+
+Stages: :class:`SecondOrderDynamics` (eq. 12 with delay), :class:`Hysteresis` (Wang-Willatzen,
+ADAHRS eq. 1), :class:`ScaleMisalignment` (C matrix of eq. 6-7, 13 with a temperature coefficient
+of scale), :class:`Bias` (fixed, turn-on, Gauss-Markov eq. 9-10, temperature coefficient),
+:class:`Noise` (white eq. 8, random walk, bias instability, AR background noise ADAHRS eq. 7 with
+its high-pass filter, Table 2), :class:`DeadZone`, :class:`Saturation`, :class:`Quantiser`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy import signal
+
+from hil_sensors.errors import SensorError
+
+__all__ = [
+    "ArNoise",
+    "Bias",
+    "DeadZone",
+    "Hysteresis",
+    "Noise",
+    "Quantiser",
+    "Saturation",
+    "ScaleMisalignment",
+    "SecondOrderDynamics",
+    "SlowGrid",
+    "flicker_gm_bank",
+    "misalignment_matrix",
+    "slow_decimation",
+]
+
+FloatArray = NDArray[np.float64]
+
+# Rate at which a slow process is evaluated, in samples per correlation time of its fastest part.
+SLOW_SAMPLES_PER_TAU = 50.0
+# Poles per decade of the Gauss-Markov bank that approximates flicker (bias instability) noise.
+FLICKER_POLES_PER_DECADE = 2.0
+
+
+def _axes(value: ArrayLike, n_axes: int, name: str) -> FloatArray:
+    """Broadcast a scalar or a ``(k,)`` parameter to ``(k,)`` floats, naming the field on error."""
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        return np.full(n_axes, float(arr))
+    if arr.shape != (n_axes,):
+        raise SensorError(f"{name}: expected a scalar or {n_axes} values, got shape {arr.shape}")
+    return arr.copy()
+
+
+def _check_batch(x: ArrayLike, n_axes: int, name: str = "x") -> FloatArray:
+    arr = np.asarray(x, dtype=float)
+    if arr.ndim != 2 or arr.shape[1] != n_axes:
+        raise SensorError(f"{name}: expected an (N, {n_axes}) batch, got shape {arr.shape}")
+    return arr
+
+
+def _positive(value: float, name: str) -> float:
+    value = float(value)
+    if not (value > 0.0 and math.isfinite(value)):
+        raise SensorError(f"{name}: must be a finite number > 0, got {value}")
+    return value
+
+
+def slow_decimation(fs_hz: float, tau_min_s: float) -> int:
+    """Decimation factor of the slow grid for a process whose fastest time constant is ``tau_min_s``."""
+    slow_rate_hz = SLOW_SAMPLES_PER_TAU / tau_min_s
+    return max(1, int(math.floor(fs_hz / slow_rate_hz)))
+
+
+class SlowGrid:
+    """A random process on a decimated grid, read on the fast grid by linear interpolation.
+
+    ``advance(m)`` returns the next ``m`` samples ``(m, k)`` of the slow process (its own state and
+    stream). The fast sample ``i`` reads ``slow[i // D]`` and ``slow[i // D + 1]``; the grid only
+    ever asks ``advance`` for samples in order, so the result does not depend on the batching.
+    """
+
+    def __init__(self, decimation: int, advance: Callable[[int], FloatArray]) -> None:
+        if decimation < 1:
+            raise SensorError(f"decimation: must be >= 1, got {decimation}")
+        self.decimation = int(decimation)
+        self._advance = advance
+        self._buf = np.asarray(advance(1), dtype=float)
+        self._j0 = 0
+        self._n = 0
+
+    def take(self, n: int) -> FloatArray:
+        """The next ``n`` fast-grid samples ``(n, k)``."""
+        if n <= 0:
+            return np.zeros((0, self._buf.shape[1]))
+        d = self.decimation
+        i = np.arange(self._n, self._n + n)
+        j = i // d
+        lookahead = 1 if d > 1 else 0
+        need = int(j[-1]) + lookahead + 1 - (self._j0 + self._buf.shape[0])
+        if need > 0:
+            self._buf = np.vstack([self._buf, self._advance(need)])
+        rel = j - self._j0
+        if d == 1:
+            out = self._buf[rel].copy()
+        else:
+            frac = ((i - j * d) / d)[:, None]
+            lo = self._buf[rel]
+            out = lo + frac * (self._buf[rel + 1] - lo)
+        keep_from = int(j[-1]) - self._j0
+        self._buf = self._buf[keep_from:]
+        self._j0 = int(j[-1])
+        self._n += n
+        return out
+
+
+class _GaussMarkovBank:
+    """Independent first-order Gauss-Markov processes, exact discretisation (eq. 9-10).
+
+    ``x[j+1] = phi x[j] + sigma sqrt(1 - phi^2) w[j]`` with ``phi = exp(-dt / tau)``; the first
+    sample is drawn from the stationary distribution, so the variance is ``sigma^2`` from the start.
+    Columns are processes; ``advance(m)`` draws ``(m, n_proc)`` normals in one call.
+    """
+
+    def __init__(self, sigma: FloatArray, tau_s: FloatArray, dt_s: float, rng: np.random.Generator) -> None:
+        self._sigma = np.asarray(sigma, dtype=float)
+        self._phi = np.exp(-dt_s / np.asarray(tau_s, dtype=float))
+        self._gain = self._sigma * np.sqrt(1.0 - self._phi**2)
+        self._rng = rng
+        self._x: FloatArray | None = None
+
+    def advance(self, m: int) -> FloatArray:
+        out = np.empty((m, self._sigma.size))
+        start = 0
+        if self._x is None:
+            self._x = self._sigma * self._rng.standard_normal(self._sigma.size)
+            out[0] = self._x
+            start = 1
+        if m > start:
+            w = self._rng.standard_normal((m - start, self._sigma.size)) * self._gain
+            for c in range(self._sigma.size):
+                y, _ = signal.lfilter([1.0], [1.0, -self._phi[c]], w[:, c], zi=[self._phi[c] * self._x[c]])
+                out[start:, c] = y
+            self._x = out[-1].copy()
+        return out
+
+
+def flicker_gm_bank(b: float, tau_min_s: float, tau_max_s: float) -> tuple[FloatArray, FloatArray]:
+    """Gauss-Markov bank ``(sigma (M,), tau_s (M,))`` approximating flicker noise of instability ``b``.
+
+    Target: two-sided PSD ``b^2 / (2 pi f)`` between ``1 / (2 pi tau_max)`` and ``1 / (2 pi tau_min)``
+    (IEEE Std 952 convention, Allan deviation floor ``sqrt(2 ln 2 / pi) b = 0.664 b``). With time
+    constants spaced ``Delta = ln(10) / FLICKER_POLES_PER_DECADE`` apart in ``ln tau``, the sum of
+    Lorentzians ``2 q tau / (1 + (2 pi f tau)^2)`` integrates to ``q / (2 Delta f)``; so each
+    process gets variance ``q = Delta b^2 / pi``.
+    """
+    if not 0.0 < tau_min_s < tau_max_s:
+        raise SensorError(f"bias instability band: need 0 < tau_min_s < tau_max_s, got {tau_min_s}, {tau_max_s}")
+    decades = math.log10(tau_max_s / tau_min_s)
+    m = max(2, int(math.ceil(decades * FLICKER_POLES_PER_DECADE)) + 1)
+    tau = np.logspace(math.log10(tau_min_s), math.log10(tau_max_s), m)
+    delta = math.log(tau[1] / tau[0])
+    q = delta * b * b / math.pi
+    return np.full(m, math.sqrt(q)), tau
+
+
+class SecondOrderDynamics:
+    """Probe/transducer dynamics of eq. 12: ``wn^2 / (s^2 + 2 xi wn s + wn^2) e^(-tau s)``.
+
+    Discretised by zero-order hold at ``fs_hz`` (unit DC gain); the delay is an integer number of
+    samples plus a linear-interpolation fractional part, folded into the same ``lfilter``. With
+    ``natural_frequency_hz=None`` the stage is static (delay only; a pure pass-through at zero
+    delay). The filter starts in steady state at the first input sample (no start-up transient).
+    """
+
+    def __init__(
+        self,
+        fs_hz: float,
+        n_axes: int,
+        natural_frequency_hz: float | None = None,
+        damping_ratio: float = 1.0,
+        delay_s: float = 0.0,
+    ) -> None:
+        self.fs_hz = _positive(fs_hz, "fs_hz")
+        self.n_axes = int(n_axes)
+        if delay_s < 0.0 or not math.isfinite(delay_s):
+            raise SensorError(f"delay_s: must be >= 0, got {delay_s}")
+        d = delay_s * self.fs_hz
+        m = int(math.floor(d + 1e-9))
+        f = max(0.0, d - m)
+        b_delay = np.zeros(m + 2)
+        b_delay[m] = 1.0 - f
+        b_delay[m + 1] = f
+        b_delay = np.trim_zeros(b_delay, "b")
+        if natural_frequency_hz is None:
+            b, a = b_delay, np.array([1.0])
+        else:
+            wn = 2.0 * math.pi * _positive(natural_frequency_hz, "natural_frequency_hz")
+            xi = _positive(damping_ratio, "damping_ratio")
+            num, den, _ = signal.cont2discrete(([wn * wn], [1.0, 2.0 * xi * wn, wn * wn]), 1.0 / self.fs_hz, "zoh")
+            b = np.convolve(np.atleast_1d(np.squeeze(num)), b_delay)
+            a = np.asarray(den, dtype=float)
+            b = b / a[0]
+            a = a / a[0]
+        self.passthrough = len(a) == 1 and len(b) == 1 and b[0] == 1.0
+        self._b = b
+        self._a = a
+        self._zi: FloatArray | None = None
+
+    def apply(self, x: ArrayLike) -> FloatArray:
+        x = _check_batch(x, self.n_axes)
+        if self.passthrough or x.shape[0] == 0:
+            return x.copy()
+        if self._zi is None:
+            zi_unit = signal.lfilter_zi(self._b, self._a)
+            self._zi = zi_unit[:, None] * x[0][None, :]
+        y, self._zi = signal.lfilter(self._b, self._a, x, axis=0, zi=self._zi)
+        return y
+
+
+def _hysteresis_kernel(
+    x: FloatArray, u: FloatArray, v: FloatArray, dt: float, n_sub: int,
+    m: float, c: float, alpha: float, beta: float, gamma: float, k_in: float,
+) -> FloatArray:  # pragma: no cover - compiled by numba; the pure-Python fallback runs the same code
+    n, k = x.shape
+    out = np.empty((n, k))
+    h = dt / n_sub
+    for j in range(k):
+        uj = u[j]
+        vj = v[j]
+        for i in range(n):
+            f = k_in * x[i, j]
+            for _ in range(n_sub):
+                # RK4 on (u, v): u' = v, v' = (F - c v - alpha u - beta u^3 - gamma u^5) / m
+                a1 = (f - c * vj - alpha * uj - beta * uj**3 - gamma * uj**5) / m
+                u2 = uj + 0.5 * h * vj
+                v2 = vj + 0.5 * h * a1
+                a2 = (f - c * v2 - alpha * u2 - beta * u2**3 - gamma * u2**5) / m
+                u3 = uj + 0.5 * h * v2
+                v3 = vj + 0.5 * h * a2
+                a3 = (f - c * v3 - alpha * u3 - beta * u3**3 - gamma * u3**5) / m
+                u4 = uj + h * v3
+                v4 = vj + h * a3
+                a4 = (f - c * v4 - alpha * u4 - beta * u4**3 - gamma * u4**5) / m
+                uj = uj + h / 6.0 * (vj + 2.0 * v2 + 2.0 * v3 + v4)
+                vj = vj + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            out[i, j] = uj
+        u[j] = uj
+        v[j] = vj
+    return out
+
+
+try:  # numba turns the per-sample ODE loop into machine code; the same function runs without it
+    import numba
+
+    _hysteresis_loop = numba.njit(cache=True)(_hysteresis_kernel)
+except ImportError:  # pragma: no cover
+    _hysteresis_loop = _hysteresis_kernel
+
+
+class Hysteresis:
+    """Wang-Willatzen hysteretic transducer (ADAHRS eq. 1): ``m u'' + c u' + a u + b u^3 + g u^5 = F``.
+
+    The input ``x`` (sensor units) drives the force ``F = input_gain * x`` (``input_gain`` defaults
+    to ``alpha``, so with ``beta = gamma = 0`` the static gain is 1 and the stage is a mass-spring-
+    damper). A non-convex potential (e.g. ``alpha > 0, beta < 0, gamma > 0``) makes the path jump
+    and the descending branch differ from the rising one. Integrated by RK4 with ``n_sub`` substeps
+    per sample (input held over the sample); the state ``(u, u')`` is carried across batches and
+    starts at the static equilibrium nearest the first input.
+    """
+
+    def __init__(
+        self,
+        fs_hz: float,
+        n_axes: int,
+        mass: float,
+        damping: float,
+        alpha: float,
+        beta: float = 0.0,
+        gamma: float = 0.0,
+        input_gain: float | None = None,
+    ) -> None:
+        self.fs_hz = _positive(fs_hz, "fs_hz")
+        self.n_axes = int(n_axes)
+        self.mass = _positive(mass, "mass")
+        if damping < 0.0:
+            raise SensorError(f"damping: must be >= 0, got {damping}")
+        self.damping = float(damping)
+        self.alpha, self.beta, self.gamma = float(alpha), float(beta), float(gamma)
+        self.input_gain = float(alpha if input_gain is None else input_gain)
+        if self.input_gain == 0.0:
+            raise SensorError("input_gain: must be non-zero (defaults to alpha, which is 0 here)")
+        omega = max(math.sqrt(abs(self.alpha) / self.mass), self.damping / self.mass, 1e-12)
+        dt = 1.0 / self.fs_hz
+        self.n_sub = max(1, int(math.ceil(dt * omega / 0.2)))
+        self._u: FloatArray | None = None
+        self._v = np.zeros(self.n_axes)
+
+    def _equilibrium(self, x0: FloatArray) -> FloatArray:
+        f = self.input_gain * x0
+        u = x0.copy()
+        for _ in range(60):
+            g = self.alpha * u + self.beta * u**3 + self.gamma * u**5 - f
+            dg = self.alpha + 3 * self.beta * u**2 + 5 * self.gamma * u**4
+            dg = np.where(np.abs(dg) < 1e-12, 1e-12, dg)
+            u = u - g / dg
+        return u
+
+    def apply(self, x: ArrayLike) -> FloatArray:
+        x = _check_batch(x, self.n_axes)
+        if x.shape[0] == 0:
+            return x.copy()
+        if self._u is None:
+            self._u = self._equilibrium(x[0])
+        return _hysteresis_loop(
+            np.ascontiguousarray(x), self._u, self._v, 1.0 / self.fs_hz, self.n_sub,
+            self.mass, self.damping, self.alpha, self.beta, self.gamma, self.input_gain,
+        )
+
+
+def misalignment_matrix(scale_factor: ArrayLike, misalignment_rad: Sequence[float] | None = None) -> FloatArray:
+    """``C`` of eq. 6-7 / 13 from scale factors ``(3,)`` and angles ``[xy, xz, yx, yz, zx, zy]`` (rad).
+
+    ``C = [[s_x, mu_xz, -mu_xy], [-mu_yz, s_y, mu_yx], [mu_zy, -mu_zx, s_z]]``. For a one-axis
+    sensor pass one scale factor and no angles: ``C = [[s]]``.
+    """
+    s = np.atleast_1d(np.asarray(scale_factor, dtype=float))
+    if s.size == 1:
+        if misalignment_rad is not None and any(misalignment_rad):
+            raise SensorError("misalignment_rad: a one-axis sensor has no misalignment angles")
+        return s.reshape(1, 1)
+    if s.size != 3:
+        raise SensorError(f"scale_factor: expected 1 or 3 values, got {s.size}")
+    mu = np.zeros(6) if misalignment_rad is None else np.asarray(misalignment_rad, dtype=float)
+    if mu.shape != (6,):
+        raise SensorError(f"misalignment_rad: expected 6 angles [xy, xz, yx, yz, zx, zy], got shape {mu.shape}")
+    xy, xz, yx, yz, zx, zy = mu
+    return np.array([[s[0], xz, -xy], [-yz, s[1], yx], [zy, -zx, s[2]]])
+
+
+class ScaleMisalignment:
+    """``y = C(T) x`` with ``C`` of eq. 6-7 / 13 (times an optional soft-iron matrix for a magnetometer).
+
+    The temperature coefficient of scale (ADAHRS Table 1, %/K) scales row ``i`` of ``C`` by
+    ``1 + k_i (T - T_ref)`` (``k_i`` as a fraction per kelvin; the chip file takes %/K). Stateless.
+    """
+
+    def __init__(
+        self,
+        matrix: ArrayLike,
+        scale_temp_coeff_per_k: ArrayLike = 0.0,
+        reference_temp_degc: float = 25.0,
+    ) -> None:
+        c = np.asarray(matrix, dtype=float)
+        if c.ndim != 2 or c.shape[0] != c.shape[1]:
+            raise SensorError(f"matrix: expected a square (k, k) matrix, got shape {c.shape}")
+        self.matrix = c
+        self.n_axes = c.shape[0]
+        self.temp_coeff = _axes(scale_temp_coeff_per_k, self.n_axes, "scale_temp_coeff_per_k")
+        self.reference_temp_degc = float(reference_temp_degc)
+        self.identity = bool(np.array_equal(c, np.eye(self.n_axes)))
+        self.temperature_dependent = bool(np.any(self.temp_coeff != 0.0))
+
+    def apply(self, x: ArrayLike, temp_degc: ArrayLike | None = None) -> FloatArray:
+        x = _check_batch(x, self.n_axes)
+        y = x.copy() if self.identity else x @ self.matrix.T
+        if self.temperature_dependent:
+            if temp_degc is None:
+                raise SensorError("temp_degc: needed, the scale factor has a temperature coefficient")
+            dt = np.asarray(temp_degc, dtype=float).reshape(-1, 1) - self.reference_temp_degc
+            y *= 1.0 + dt * self.temp_coeff[None, :]
+        return y
+
+
+class Bias:
+    """Bias of eq. 6-7: fixed + turn-on (run-to-run) + Gauss-Markov (eq. 9-10) + temperature term.
+
+    - ``fixed``: constant offset ``(k,)``.
+    - ``turn_on_sigma``: drawn once per instance from the stage's stream, ``N(0, sigma^2)``.
+    - ``gm_sigma``, ``gm_tau_s``: stationary standard deviation and correlation time of the
+      first-order Gauss-Markov bias. Eq. 10 writes the variance as ``sigma^2 f_s``; here ``gm_sigma``
+      is the stationary standard deviation itself (what Allan variance / autocorrelation give).
+      It runs on a slow grid (:class:`SlowGrid`) and is interpolated to the sample grid.
+    - ``temp_coeff``: bias change per kelvin around ``reference_temp_degc`` (ADAHRS Table 1).
+    """
+
+    def __init__(
+        self,
+        fs_hz: float,
+        n_axes: int,
+        rng: np.random.Generator,
+        fixed: ArrayLike = 0.0,
+        turn_on_sigma: ArrayLike = 0.0,
+        gm_sigma: ArrayLike = 0.0,
+        gm_tau_s: ArrayLike = 1.0,
+        temp_coeff_per_k: ArrayLike = 0.0,
+        reference_temp_degc: float = 25.0,
+    ) -> None:
+        self.fs_hz = _positive(fs_hz, "fs_hz")
+        self.n_axes = int(n_axes)
+        turn_rng, gm_rng = rng.spawn(2)
+        sig = _axes(turn_on_sigma, n_axes, "turn_on_sigma")
+        self.turn_on = sig * turn_rng.standard_normal(n_axes)
+        self.constant = _axes(fixed, n_axes, "fixed") + self.turn_on
+        self.gm_sigma = _axes(gm_sigma, n_axes, "gm_sigma")
+        self.gm_tau_s = _axes(gm_tau_s, n_axes, "gm_tau_s")
+        if np.any(self.gm_sigma < 0) or np.any(self.gm_tau_s <= 0):
+            raise SensorError("gm_sigma must be >= 0 and gm_tau_s > 0")
+        self._gm: SlowGrid | None = None
+        if np.any(self.gm_sigma > 0):
+            d = slow_decimation(self.fs_hz, float(np.min(self.gm_tau_s)))
+            bank = _GaussMarkovBank(self.gm_sigma, self.gm_tau_s, d / self.fs_hz, gm_rng)
+            self._gm = SlowGrid(d, bank.advance)
+        self.temp_coeff = _axes(temp_coeff_per_k, n_axes, "temp_coeff_per_k")
+        self.reference_temp_degc = float(reference_temp_degc)
+        self.temperature_dependent = bool(np.any(self.temp_coeff != 0.0))
+
+    def random_part(self, n: int) -> FloatArray:
+        """Constant + Gauss-Markov bias for the next ``n`` samples ``(n, k)`` (stateful)."""
+        out = np.broadcast_to(self.constant, (n, self.n_axes)).copy()
+        if self._gm is not None:
+            out += self._gm.take(n)
+        return out
+
+    def temperature_part(self, temp_degc: ArrayLike) -> FloatArray:
+        """Temperature-dependent bias ``(N, k)`` at die temperatures ``(N,)`` (stateless)."""
+        t = np.asarray(temp_degc, dtype=float).reshape(-1, 1)
+        return (t - self.reference_temp_degc) * self.temp_coeff[None, :]
+
+
+class ArNoise:
+    """AR background noise of ADAHRS eq. 7, ``X_t = c + sum_i rho_i X_{t-i} + eps_t``, then high-pass.
+
+    ``coefficients (k, n)`` per axis (``rho_1..rho_n``), ``constant (k,)``, innovation standard
+    deviation ``sigma (k,)``, fitted at ``fit_rate_hz``. The high-pass filter is ADAHRS Table 2: a
+    Chebyshev type I IIR high-pass of order 4, 0.1 Hz passband edge, 1 dB ripple, applied at the rate
+    of the AR process (the paper's model ran it at 10 f_s because its Simulink block ran at that
+    rate). ``highpass_order=0`` disables it. The process starts from a burn-in drawn at construction
+    (ten of its slowest pole's time constants), so its variance is stationary from the first sample.
+    """
+
+    def __init__(
+        self,
+        n_axes: int,
+        rng: np.random.Generator,
+        coefficients: ArrayLike,
+        sigma: ArrayLike,
+        fit_rate_hz: float,
+        constant: ArrayLike = 0.0,
+        highpass_order: int = 4,
+        highpass_hz: float = 0.1,
+        highpass_ripple_db: float = 1.0,
+    ) -> None:
+        self.n_axes = int(n_axes)
+        rho = np.asarray(coefficients, dtype=float)
+        if rho.ndim == 1:
+            rho = np.broadcast_to(rho, (n_axes, rho.size)).copy()
+        if rho.ndim != 2 or rho.shape[0] != n_axes or rho.shape[1] < 1:
+            raise SensorError(f"ar.coefficients: expected n or ({n_axes}, n) values, got shape {rho.shape}")
+        self.rho = rho
+        self.fit_rate_hz = _positive(fit_rate_hz, "ar.fit_rate_hz")
+        self._a = [np.concatenate([[1.0], -rho[c]]) for c in range(n_axes)]
+        for c, a in enumerate(self._a):
+            if np.any(np.abs(np.roots(a)) >= 1.0):
+                raise SensorError(f"ar.coefficients: axis {c} is not stationary (a root of the AR polynomial is outside the unit circle)")
+        self.sigma = _axes(sigma, n_axes, "ar.sigma")
+        self.constant = _axes(constant, n_axes, "ar.constant")
+        self._rng = rng
+        self._zi = [np.zeros(rho.shape[1]) for _ in range(n_axes)]
+        # Start at the process mean c / (1 - sum rho).
+        for c in range(n_axes):
+            mean = self.constant[c] / (1.0 - rho[c].sum())
+            self._zi[c] = signal.lfilter_zi([1.0], self._a[c]) * mean
+        self._sos: FloatArray | None = None
+        self._sos_zi: list[FloatArray] | None = None
+        if highpass_order > 0:
+            if not 0.0 < highpass_hz < self.fit_rate_hz / 2:
+                raise SensorError(f"ar.highpass_hz: must be in (0, {self.fit_rate_hz / 2}) Hz, got {highpass_hz}")
+            self._sos = signal.cheby1(
+                int(highpass_order), float(highpass_ripple_db), float(highpass_hz),
+                btype="highpass", fs=self.fit_rate_hz, output="sos",
+            )
+        radius = max(float(np.max(np.abs(np.roots(a)))) if a.size > 1 else 0.0 for a in self._a)
+        tau_samples = -1.0 / math.log(radius) if radius > 0 else 1.0
+        burn = int(min(200_000, max(10 * rho.shape[1], math.ceil(10 * tau_samples))))
+        self._ar_step(burn)
+
+    def _ar_step(self, m: int) -> FloatArray:
+        w = self._rng.standard_normal((m, self.n_axes)) * self.sigma + self.constant
+        out = np.empty_like(w)
+        for c in range(self.n_axes):
+            out[:, c], self._zi[c] = signal.lfilter([1.0], self._a[c], w[:, c], zi=self._zi[c])
+        return out
+
+    def advance(self, m: int) -> FloatArray:
+        """The next ``m`` samples ``(m, k)`` at ``fit_rate_hz`` (AR, then the high-pass filter)."""
+        x = self._ar_step(m)
+        if self._sos is None:
+            return x
+        if self._sos_zi is None:
+            zi0 = signal.sosfilt_zi(self._sos)
+            self._sos_zi = [zi0 * x[0, c] for c in range(self.n_axes)]
+        out = np.empty_like(x)
+        for c in range(self.n_axes):
+            out[:, c], self._sos_zi[c] = signal.sosfilt(self._sos, x[:, c], zi=self._sos_zi[c])
+        return out
+
+
+class _RandomWalk:
+    """Rate random walk: ``x[j+1] = x[j] + K sqrt(dt) w[j]``, starting at 0 (Allan ``K sqrt(tau / 3)``)."""
+
+    def __init__(self, k: FloatArray, dt_s: float, rng: np.random.Generator) -> None:
+        self._step = np.asarray(k, dtype=float) * math.sqrt(dt_s)
+        self._rng = rng
+        self._x = np.zeros(self._step.size)
+        self._started = False
+
+    def advance(self, m: int) -> FloatArray:
+        out = np.empty((m, self._step.size))
+        start = 0
+        if not self._started:
+            out[0] = self._x
+            start = 1
+            self._started = True
+        if m > start:
+            inc = self._rng.standard_normal((m - start, self._step.size)) * self._step
+            # Accumulate from the carried state so the sums are the same whatever the batching.
+            out[start:] = np.cumsum(np.vstack([self._x[None, :], inc]), axis=0)[1:]
+            self._x = out[-1].copy()
+        return out
+
+
+class Noise:
+    """Zero-mean noise of the chain: white (eq. 8), random walk, bias instability, AR background.
+
+    - ``white_density``: ``sigma = density sqrt(fs)`` per sample (units SU/sqrt(Hz); the angle /
+      velocity random walk N of an Allan plot, ``sigma_A(tau) = N / sqrt(tau)``).
+    - ``random_walk``: rate random walk K (SU/sqrt(s)), ``sigma_A(tau) = K sqrt(tau / 3)``.
+    - ``bias_instability``: B (SU), flicker approximated by a bank of Gauss-Markov processes with
+      time constants in ``[bi_tau_min_s, bi_tau_max_s]`` (:func:`flicker_gm_bank`), Allan floor
+      ``0.664 B``.
+    - ``ar``: an :class:`ArNoise`; fitted at a rate that divides ``fs`` (interpolated up to it).
+
+    Each component has its own stream (spawned from ``rng``); the white part is drawn at the stage
+    rate, the others on slow grids.
+    """
+
+    def __init__(
+        self,
+        fs_hz: float,
+        n_axes: int,
+        rng: np.random.Generator,
+        white_density: ArrayLike = 0.0,
+        random_walk: ArrayLike = 0.0,
+        bias_instability: ArrayLike = 0.0,
+        bi_tau_min_s: float = 0.1,
+        bi_tau_max_s: float = 1000.0,
+        random_walk_rate_hz: float = 100.0,
+        ar: dict | None = None,
+    ) -> None:
+        self.fs_hz = _positive(fs_hz, "fs_hz")
+        self.n_axes = int(n_axes)
+        white_rng, rw_rng, bi_rng, ar_rng = rng.spawn(4)
+        self.white_density = _axes(white_density, n_axes, "white_density")
+        self.white_sigma = self.white_density * math.sqrt(self.fs_hz)
+        self._white_rng = white_rng if np.any(self.white_sigma > 0) else None
+        self.random_walk = _axes(random_walk, n_axes, "random_walk")
+        self._rw: SlowGrid | None = None
+        if np.any(self.random_walk > 0):
+            d = max(1, int(self.fs_hz // _positive(random_walk_rate_hz, "random_walk_rate_hz")))
+            self._rw = SlowGrid(d, _RandomWalk(self.random_walk, d / self.fs_hz, rw_rng).advance)
+        self.bias_instability = _axes(bias_instability, n_axes, "bias_instability")
+        self._bi: SlowGrid | None = None
+        if np.any(self.bias_instability > 0):
+            sig_list, tau = [], None
+            for b in self.bias_instability:
+                s, tau = flicker_gm_bank(float(b), bi_tau_min_s, bi_tau_max_s)
+                sig_list.append(s)
+            assert tau is not None
+            sig = np.concatenate(sig_list)
+            taus = np.tile(tau, n_axes)
+            d = slow_decimation(self.fs_hz, bi_tau_min_s)
+            bank = _GaussMarkovBank(sig, taus, d / self.fs_hz, bi_rng)
+            m = tau.size
+
+            def advance(count: int, _bank: _GaussMarkovBank = bank, _m: int = m) -> FloatArray:
+                return _bank.advance(count).reshape(count, n_axes, _m).sum(axis=2)
+
+            self._bi = SlowGrid(d, advance)
+        self._ar: SlowGrid | None = None
+        if ar is not None:
+            proc = ArNoise(n_axes, ar_rng, **ar)
+            ratio = self.fs_hz / proc.fit_rate_hz
+            d = int(round(ratio))
+            if d < 1 or abs(ratio - d) > 1e-9:
+                raise SensorError(
+                    f"ar.fit_rate_hz: the sample rate {self.fs_hz} Hz must be an integer multiple of "
+                    f"the AR fit rate, got {proc.fit_rate_hz} Hz"
+                )
+            self._ar = SlowGrid(d, proc.advance)
+
+    @property
+    def enabled(self) -> bool:
+        return any(p is not None for p in (self._white_rng, self._rw, self._bi, self._ar))
+
+    def draw(self, n: int) -> FloatArray:
+        """The next ``n`` noise samples ``(n, k)`` (stateful)."""
+        out = np.zeros((n, self.n_axes))
+        if self._white_rng is not None:
+            out += self._white_rng.standard_normal((n, self.n_axes)) * self.white_sigma
+        for proc in (self._rw, self._bi, self._ar):
+            if proc is not None:
+                out += proc.take(n)
+        return out
+
+
+class DeadZone:
+    """Threshold / dead zone (ADAHRS Table 1): inputs with ``|x| < threshold`` read 0. Stateless."""
+
+    def __init__(self, threshold: ArrayLike, n_axes: int) -> None:
+        self.threshold = _axes(threshold, n_axes, "threshold")
+        if np.any(self.threshold < 0):
+            raise SensorError("threshold: must be >= 0")
+        self.enabled = bool(np.any(self.threshold > 0))
+
+    def apply(self, x: FloatArray) -> FloatArray:
+        if not self.enabled:
+            return x
+        return np.where(np.abs(x) < self.threshold[None, :], 0.0, x)
+
+
+class Saturation:
+    """Full-scale saturation: clip to ``[low, high]`` per axis (NaN stays NaN). Stateless."""
+
+    def __init__(self, low: ArrayLike, high: ArrayLike, n_axes: int) -> None:
+        self.low = _axes(low, n_axes, "full_scale low")
+        self.high = _axes(high, n_axes, "full_scale high")
+        if np.any(self.low >= self.high):
+            raise SensorError("full_scale: low must be < high on every axis")
+
+    def apply(self, x: FloatArray) -> FloatArray:
+        return np.clip(x, self.low[None, :], self.high[None, :])
+
+
+class Quantiser:
+    """ADC quantisation to the chip LSB: ``lsb * rint(x / lsb)``; ``lsb = 0`` disables it. Stateless."""
+
+    def __init__(self, lsb: ArrayLike, n_axes: int) -> None:
+        self.lsb = _axes(lsb, n_axes, "lsb")
+        if np.any(self.lsb < 0):
+            raise SensorError("lsb: must be >= 0")
+        self.enabled = bool(np.all(self.lsb > 0))
+        if np.any(self.lsb > 0) and not self.enabled:
+            raise SensorError("lsb: give every axis an LSB > 0, or 0 on all axes to disable")
+
+    def apply(self, x: FloatArray) -> FloatArray:
+        if not self.enabled:
+            return x
+        return np.rint(x / self.lsb[None, :]) * self.lsb[None, :]
