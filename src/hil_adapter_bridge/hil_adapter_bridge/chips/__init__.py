@@ -8,5 +8,8 @@ explicit time ``t_ns``, so no wall clock is involved. See ``docs/chips.md`` for 
 from .icm20689 import Icm20689
 from .ist8310 import Ist8310
 from .ms5611 import Ms5611, compensate, crc4, inverse_compensation, make_prom
+from .ublox_m8n import TxChunk, UbloxM8n
+from .ubx import GnssSolution, UbxParser, ubx_checksum, ubx_frame
 
-__all__ = ['Icm20689', 'Ist8310', 'Ms5611', 'compensate', 'crc4', 'inverse_compensation', 'make_prom']
+__all__ = ['GnssSolution', 'Icm20689', 'Ist8310', 'Ms5611', 'TxChunk', 'UbloxM8n', 'UbxParser',
+           'compensate', 'crc4', 'inverse_compensation', 'make_prom', 'ubx_checksum', 'ubx_frame']

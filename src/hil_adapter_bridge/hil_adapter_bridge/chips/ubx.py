@@ -1,0 +1,264 @@
+"""UBX protocol: frame codec, streaming parser and the M8 message payloads the emulator sends.
+
+Frame: ``B5 62 class id len(u16 LE) payload CK_A CK_B``, 8-bit Fletcher checksum over class..payload.
+Payload builders take a :class:`GnssSolution` and follow the u-blox 8 / M8 protocol specification
+(protocol 18) field by field; scaling is done once here with named factors.
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass, field
+from datetime import UTC, datetime, timedelta
+
+import numpy as np
+
+from ..errors import BridgeError
+
+__all__ = ['GnssSolution', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
+           'nav_sat', 'nav_svinfo', 'mon_hw', 'mon_ver', 'ack', 'gps_time', 'CLS', 'MSG']
+
+SYNC = b'\xb5\x62'
+CLS = {'NAV': 0x01, 'RXM': 0x02, 'INF': 0x04, 'ACK': 0x05, 'CFG': 0x06, 'MON': 0x0A, 'TIM': 0x0D}
+MSG = {
+    'NAV-PVT': (0x01, 0x07), 'NAV-STATUS': (0x01, 0x03), 'NAV-DOP': (0x01, 0x04), 'NAV-SAT': (0x01, 0x35),
+    'NAV-SVINFO': (0x01, 0x30), 'NAV-POSLLH': (0x01, 0x02), 'NAV-SOL': (0x01, 0x06),
+    'NAV-VELNED': (0x01, 0x12), 'NAV-TIMEGPS': (0x01, 0x20), 'NAV-TIMEUTC': (0x01, 0x21),
+    'MON-HW': (0x0A, 0x09), 'MON-VER': (0x0A, 0x04), 'ACK-ACK': (0x05, 0x01), 'ACK-NAK': (0x05, 0x00),
+    'CFG-PRT': (0x06, 0x00), 'CFG-MSG': (0x06, 0x01), 'CFG-RATE': (0x06, 0x08), 'CFG-CFG': (0x06, 0x09),
+    'CFG-RST': (0x06, 0x04), 'CFG-NAV5': (0x06, 0x24), 'CFG-GNSS': (0x06, 0x3E), 'CFG-SBAS': (0x06, 0x16),
+    'CFG-VALSET': (0x06, 0x8A), 'CFG-VALGET': (0x06, 0x8B), 'CFG-VALDEL': (0x06, 0x8C),
+}
+GPS_EPOCH = datetime(1980, 1, 6, tzinfo=UTC)
+GPS_LEAP_S = 18                                   # GPS - UTC since 2017-01-01
+DEG_1E7 = 1e7
+HEAD_1E5 = 1e5
+DOP_SCALE = 100.0
+MM = 1000.0
+
+
+@dataclass
+class GnssSolution:
+    """One receiver solution, the input of the M8N emulator (NED, WGS84, SI units).
+
+    This is the bridge's own record; the GNSS sensor model's sample maps onto it field by field
+    (see docs/chips.md). Per-satellite arrays share one length K.
+    """
+
+    t_ns: int = 0
+    lat_deg: float = 0.0
+    lon_deg: float = 0.0
+    height_m: float = 0.0                         # above the WGS84 ellipsoid
+    hmsl_m: float = 0.0                           # above mean sea level
+    vel_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    fix_type: int = 3                             # 0 none, 1 DR, 2 2D, 3 3D, 4 GNSS+DR, 5 time only
+    fix_ok: bool = True
+    num_sv: int = 12
+    h_acc_m: float = 1.0
+    v_acc_m: float = 1.5
+    s_acc_mps: float = 0.2
+    head_acc_deg: float = 1.0
+    t_acc_ns: int = 20
+    gdop: float = 1.4
+    pdop: float = 1.2
+    tdop: float = 0.7
+    vdop: float = 0.9
+    hdop: float = 0.8
+    ndop: float = 0.5
+    edop: float = 0.6
+    mag_dec_deg: float = 0.0
+    noise_per_ms: int = 80
+    agc_cnt: int = 5000
+    jam_ind: int = 10
+    antenna_status: int = 2                       # MON-HW aStatus: 0 init, 1 unknown, 2 OK, 3 short, 4 open
+    sv_gnss_id: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
+    sv_id: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.uint8))
+    sv_cno_dbhz: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sv_elev_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sv_azim_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sv_used: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    sv_pr_res_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @property
+    def n_sats(self) -> int:
+        return int(np.size(self.sv_id))
+
+
+def gps_time(t_ns: int, utc_start: datetime) -> tuple[datetime, int, int, int]:
+    """UTC datetime, GPS week, iTOW [ms] and UTC nano residual [ns] at sim time ``t_ns``.
+
+    The datetime is truncated to the whole UTC second; ``nano`` is the fraction [ns, 0..1e9-1].
+    """
+    utc = utc_start + timedelta(microseconds=int(t_ns) // 1000)
+    ns_in_s = (int(t_ns) + int(utc_start.microsecond) * 1000) % 1_000_000_000
+    gps_s = (utc - GPS_EPOCH).total_seconds() + GPS_LEAP_S
+    week = int(gps_s // 604800)
+    itow_ms = int(round((gps_s - week * 604800) * 1000.0))
+    return utc.replace(microsecond=0), week, itow_ms, ns_in_s
+
+
+def ubx_checksum(body: bytes) -> bytes:
+    """8-bit Fletcher checksum (CK_A, CK_B) over class, id, length and payload."""
+    a = np.cumsum(np.frombuffer(body, dtype=np.uint8), dtype=np.int64)
+    return bytes([int(a[-1]) & 0xFF, int(a.sum()) & 0xFF]) if len(body) else b'\x00\x00'
+
+
+def ubx_frame(cls: int, msg_id: int, payload: bytes = b'') -> bytes:
+    body = struct.pack('<BBH', cls, msg_id, len(payload)) + payload
+    return SYNC + body + ubx_checksum(body)
+
+
+class UbxParser:
+    """Streaming parser: ``feed(bytes)`` returns completed (class, id, payload) tuples.
+
+    Frames with a bad checksum are counted in ``bad_checksum`` and dropped. Bytes outside UBX frames
+    are returned by ``take_other()`` (the NMEA parser reads them).
+    """
+
+    MAX_LEN = 4096
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self._other = bytearray()
+        self.bad_checksum = 0
+
+    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
+        self._buf += data
+        out: list[tuple[int, int, bytes]] = []
+        while True:
+            i = self._buf.find(SYNC)
+            if i < 0:
+                keep = 1 if self._buf.endswith(b'\xb5') else 0
+                self._other += self._buf[:len(self._buf) - keep]
+                del self._buf[:len(self._buf) - keep]
+                return out
+            self._other += self._buf[:i]
+            del self._buf[:i]
+            if len(self._buf) < 6:
+                return out
+            n = self._buf[4] | (self._buf[5] << 8)
+            if n > self.MAX_LEN:
+                self._other += self._buf[:1]
+                del self._buf[:1]
+                continue
+            if len(self._buf) < 8 + n:
+                return out
+            frame = bytes(self._buf[:8 + n])
+            del self._buf[:8 + n]
+            if ubx_checksum(frame[2:6 + n]) != frame[6 + n:]:
+                self.bad_checksum += 1
+                continue
+            out.append((frame[2], frame[3], frame[6:6 + n]))
+
+    def take_other(self) -> bytes:
+        b = bytes(self._other)
+        self._other.clear()
+        return b
+
+
+# ---------------------------------------------------------------------- payload builders
+def _i4(x: float) -> int:
+    return int(np.clip(np.rint(x), -2**31, 2**31 - 1))
+
+
+def _u4(x: float) -> int:
+    return int(np.clip(np.rint(x), 0, 2**32 - 1))
+
+
+def _u2(x: float) -> int:
+    return int(np.clip(np.rint(x), 0, 65535))
+
+
+def nav_pvt(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-PVT (0x01 0x07), 92 bytes."""
+    utc, _, itow, nano = gps_time(sol.t_ns, utc_start)
+    has_fix = sol.fix_type >= 2
+    valid = 0x07 if has_fix else 0x00               # validDate, validTime, fullyResolved
+    vn, ve, vd = sol.vel_ned_mps
+    g_speed = float(np.hypot(vn, ve))
+    head = float(np.degrees(np.arctan2(ve, vn)) % 360.0)
+    flags = (0x01 if sol.fix_ok and has_fix else 0x00)
+    flags2 = 0x20 | 0x40 | 0x80 if has_fix else 0x00   # confirmedAvai, confirmedDate, confirmedTime
+    flags3 = 0x00 if has_fix else 0x01                 # invalidLlh
+    return struct.pack(
+        '<IHBBBBBBIiBBBBiiiiIIiiiiiIIHBBBBBBihH',
+        itow, utc.year, utc.month, utc.day, utc.hour, utc.minute, utc.second, valid,
+        _u4(sol.t_acc_ns), nano,
+        int(sol.fix_type), flags, flags2, int(min(sol.num_sv, 255)),
+        _i4(sol.lon_deg * DEG_1E7), _i4(sol.lat_deg * DEG_1E7), _i4(sol.height_m * MM), _i4(sol.hmsl_m * MM),
+        _u4(sol.h_acc_m * MM), _u4(sol.v_acc_m * MM),
+        _i4(vn * MM), _i4(ve * MM), _i4(vd * MM), _i4(g_speed * MM), _i4(head * HEAD_1E5),
+        _u4(sol.s_acc_mps * MM), _u4(sol.head_acc_deg * HEAD_1E5), _u2(sol.pdop * DOP_SCALE),
+        flags3, 0, 0, 0, 0, 0, _i4(head * HEAD_1E5),
+        int(np.clip(np.rint(sol.mag_dec_deg * 100), -32768, 32767)), 100)
+
+
+def nav_status(sol: GnssSolution, utc_start: datetime, ttff_ms: int = 25_000) -> bytes:
+    """NAV-STATUS (0x01 0x03), 16 bytes."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    fix = int(sol.fix_type)
+    flags = (0x01 if sol.fix_ok and fix >= 2 else 0) | 0x04 | 0x08     # gpsFixOk, wknSet, towSet
+    msss = int(sol.t_ns // 1_000_000) & 0xFFFFFFFF
+    return struct.pack('<IBBBBII', itow, fix, flags, 0x00, 0x00, ttff_ms if fix >= 2 else 0, msss)
+
+
+def nav_dop(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-DOP (0x01 0x04), 18 bytes, DOPs scaled by 0.01."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    return struct.pack('<I7H', itow, *(_u2(v * DOP_SCALE) for v in
+                                       (sol.gdop, sol.pdop, sol.tdop, sol.vdop, sol.hdop, sol.ndop, sol.edop)))
+
+
+def nav_sat(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-SAT (0x01 0x35), 8 + 12 K bytes."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    out = bytearray(struct.pack('<IBBH', itow, 1, sol.n_sats, 0))
+    for k in range(sol.n_sats):
+        used = bool(sol.sv_used[k])
+        cno = int(np.clip(np.rint(sol.sv_cno_dbhz[k]), 0, 255))
+        quality = 7 if used else (4 if cno > 0 else 1)
+        flags = quality | (0x08 if used else 0) | (1 << 4) | (0x0900 if used else 0)   # healthy, eph orbit
+        out += struct.pack('<BBBbhhI', int(sol.sv_gnss_id[k]), int(sol.sv_id[k]), cno,
+                           int(np.clip(np.rint(sol.sv_elev_deg[k]), -90, 90)),
+                           int(np.rint(sol.sv_azim_deg[k])) % 360,
+                           int(np.clip(np.rint(sol.sv_pr_res_m[k] * 10), -32768, 32767)), flags)
+    return bytes(out)
+
+
+def nav_svinfo(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-SVINFO (0x01 0x30), 8 + 12 K bytes (chipGen 4 = u-blox 8)."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    out = bytearray(struct.pack('<IBBH', itow, sol.n_sats, 4, 0))
+    for k in range(sol.n_sats):
+        used = bool(sol.sv_used[k])
+        cno = int(np.clip(np.rint(sol.sv_cno_dbhz[k]), 0, 255))
+        flags = (0x01 if used else 0) | 0x04 | 0x08                       # svUsed, orbitAvail, orbitEph
+        quality = 7 if used else (4 if cno > 0 else 1)
+        out += struct.pack('<BBBBBbhi', k, int(sol.sv_id[k]), flags, quality, cno,
+                           int(np.clip(np.rint(sol.sv_elev_deg[k]), -90, 90)),
+                           int(np.rint(sol.sv_azim_deg[k])) % 360, _i4(sol.sv_pr_res_m[k] * 100))
+    return bytes(out)
+
+
+def mon_hw(sol: GnssSolution) -> bytes:
+    """MON-HW (0x0A 0x09), 60 bytes: noise level, AGC, antenna status, jamming indicator."""
+    return struct.pack('<IIIIHHBBBBI17BB2BIII', 0, 0, 0, 0, _u2(sol.noise_per_ms), _u2(sol.agc_cnt),
+                       int(sol.antenna_status), 1, 0x01, 0, 0, *range(17),
+                       int(np.clip(sol.jam_ind, 0, 255)), 0, 0, 0, 0, 0)
+
+
+def mon_ver(sw: str = 'ROM CORE 3.01 (107888)', hw: str = '00080000',
+            extensions: tuple[str, ...] = ('FWVER=SPG 3.01', 'PROTVER=18.00', 'GPS;GLO;GAL;BDS',
+                                           'SBAS;IMES;QZSS')) -> bytes:
+    """MON-VER (0x0A 0x04): swVersion CH[30], hwVersion CH[10], extension CH[30] x N."""
+    def pad(s: str, n: int) -> bytes:
+        b = s.encode('ascii')
+        if len(b) >= n:
+            raise BridgeError(f'mon_ver: string {s!r} longer than {n - 1} characters')
+        return b + bytes(n - len(b))
+    return pad(sw, 30) + pad(hw, 10) + b''.join(pad(e, 30) for e in extensions)
+
+
+def ack(cls: int, msg_id: int, ok: bool = True) -> bytes:
+    """ACK-ACK / ACK-NAK frame for the message (cls, msg_id)."""
+    return ubx_frame(0x05, 0x01 if ok else 0x00, bytes([cls, msg_id]))
