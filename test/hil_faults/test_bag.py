@@ -258,6 +258,19 @@ def test_mcap_chunks_by_time_and_an_independent_reader_validates_the_file(tmp_pa
     assert np.all(np.diff(data["/b"].t_ns) >= 0)
 
 
+def test_no_message_is_lost_at_chunk_edges_with_wall_clock_stamps(tmp_path):
+    t0 = 1_797_165_189_128_642_201  # receive times on the system clock: float64 would round it up
+    t, buf, _ = _imu_block(3_000, t0_ns=t0, dt_ns=333_333)
+    with BagWriter(tmp_path / "bag", chunk_bytes=64 << 10) as bag:
+        bag.add_topic("/a", "sensor_msgs/msg/Imu")
+        for ti, row in zip(t.tolist(), buf, strict=True):
+            bag.write_raw("/a", ti, row.tobytes())
+        bag.write_block("/a", t + 1, buf)
+    data = read_bag(tmp_path / "bag")
+    assert len(data["/a"]) == 6_000
+    np.testing.assert_array_equal(data["/a"].t_ns, np.sort(np.concatenate([t, t + 1])))
+
+
 def test_bag_writer_refuses_bad_requests_by_name(tmp_path):
     with pytest.raises(FaultError, match="storage: 'rosbag1' is not one of mcap, sqlite3"):
         BagWriter(tmp_path / "x", storage="rosbag1")

@@ -497,8 +497,8 @@ class McapStorage:
         t_lo = min(int(g[1][0]) for g in groups if g[1].size)
         t_hi = max(int(g[1][-1]) for g in groups if g[1].size)
         n_chunks = max(1, math.ceil(self.pending_bytes / self.chunk_bytes))
-        edges = np.linspace(t_lo, t_hi + 1, n_chunks + 1).astype(np.int64)
-        edges[-1] = t_hi + 1
+        span = t_hi + 1 - t_lo  # integer edges: wall-clock stamps (~1.8e18 ns) do not fit a float64
+        edges = np.array([t_lo + span * k // n_chunks for k in range(n_chunks + 1)], dtype=np.int64)
         cuts = [np.searchsorted(g[1], edges, side="left") for g in groups]
         for k in range(n_chunks):
             parts = [(g[0], g[1][c[k]:c[k + 1]], g[2][c[k]:c[k + 1]]) for g, c in zip(groups, cuts, strict=True)
