@@ -1,0 +1,11 @@
+"""GNSS receiver at constellation fidelity (ADAHRS paper II.B, III.B).
+
+Layers, each pure numpy and usable alone: ``almanac`` (YUMA/SEM parsers), ``orbits`` (IS-GPS-200
+almanac propagation, Earth rotation and transit-time corrections), ``geometry`` (az/el, masks,
+DOP), ``atmosphere`` (Saastamoinen + Niell troposphere, Klobuchar ionosphere), ``error_sources``
+(receiver oscillator, Gauss-Markov residuals, multipath, DLL/Doppler noise), ``solvers`` (WLS,
+EKF, UKF), ``config`` (the receiver's parameter file), ``receiver`` (the receiver model behind the
+GNSS receiver interface) and ``ins`` (the loosely coupled GNSS/INS filter of the analysis tool).
+"""
+
+from __future__ import annotations
