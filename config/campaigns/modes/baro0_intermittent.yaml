@@ -1,0 +1,6 @@
+# Generated: one fault mode on one sensor over the default hover (base: default.yaml).
+base: ../default.yaml
+name: baro0_intermittent
+description: samples dropped while the intermittency schedule is on (needs periodic or random) (PX4 intermittent); baro0 pressure
+faults:
+  - {fault_id: baro0-intermittent, target: baro0, quantity: pressure, mode: intermittent, onset_s: 8.0, duration_s: 6.0, intermittency: periodic, period_s: 1.0, duty: 0.3}

@@ -1,0 +1,11 @@
+# Generated: one fault mode on one sensor over the default hover (base: default.yaml).
+base: ../default.yaml
+name: gnss0_rx_filter_freeze
+description: the receiver's navigation filter stops updating (output frozen) (ADAHRS Table 3 KF fault)
+sensors:
+  imu0: {chip: icm20689, rate_hz: 1000.0}
+  mag0: {chip: ist8310, rate_hz: 100.0}
+  baro0: {chip: ms5611, rate_hz: 50.0}
+  gnss0: {chip: ublox_m8n, rate_hz: 5.0, fidelity: constellation}
+faults:
+  - {fault_id: gnss0-rx-filter_freeze, target: gnss0, layer: receiver, mode: filter_freeze, onset_s: 8.0, duration_s: 6.0}

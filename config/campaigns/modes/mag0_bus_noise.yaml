@@ -1,0 +1,6 @@
+# Generated: one fault mode on one sensor over the default hover (base: default.yaml).
+base: ../default.yaml
+name: mag0_bus_noise
+description: each selected bit flips with the bit-error rate (param ber, else magnitude), eq. 23 on mag0 line sda (FPGA eq. 23; ArduPilot GPS byte loss (approximately))
+faults:
+  - {fault_id: mag0-bus-noise, target: mag0, layer: communication, mode: noise, params: {line: sda, ber: 0.001}, onset_s: 8.0, duration_s: 6.0}
