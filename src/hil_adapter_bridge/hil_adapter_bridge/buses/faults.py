@@ -1,0 +1,152 @@
+"""Communication faults on the wire (FPGA paper eq. 23-25, 27) and the raw-frame record.
+
+Design: buses call :meth:`BusFaultInjector.apply` on the bytes of one transfer on the line that
+leaves the chip (MISO, SDA, TX). The injector delegates the bit arithmetic to
+``hil_faults.models.communication.apply_bus_faults`` (vectorised with numpy over the transfer) or
+to any callable with the same signature, and records a :class:`RawFrameRecord` (the plain-data
+twin of ``hil_msgs/RawFrame``) for every transfer a fault acted on (or every transfer with
+``record_all``). With no faults the bytes pass through untouched, without numpy work.
+
+:func:`ber_from_noise` is the optional electrical model of Fig. 5: Gaussian noise on a logic level
+against the input thresholds V_off(max) / V_on(min); a level in the non-usable band between them
+reads as 0 or 1 at random.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from ..errors import BridgeError
+
+__all__ = ['RawFrameRecord', 'BusFaultInjector', 'ApplyFn', 'ber_from_noise', 'LOGIC_FAMILIES',
+           'DIR_TO_CHIP', 'DIR_FROM_CHIP']
+
+DIR_TO_CHIP = 0
+DIR_FROM_CHIP = 1
+# (Vcc, V_off(max) = VIL max, V_on(min) = VIH min) [V]
+LOGIC_FAMILIES: dict[str, tuple[float, float, float]] = {
+    'lvcmos33': (3.3, 0.8, 2.0),
+    'lvcmos18': (1.8, 0.63, 1.17),
+    'ttl5': (5.0, 0.8, 2.0),
+    'cmos5': (5.0, 1.5, 3.5),
+}
+ApplyFn = Callable[..., tuple[np.ndarray, np.ndarray, Sequence[str]]]
+
+
+@dataclass
+class RawFrameRecord:
+    """One transfer as it crossed the wire (fields as hil_msgs/RawFrame, without the header)."""
+
+    t_ns: int
+    chip: str
+    instance: int
+    bus: str
+    direction: int
+    sequence: int
+    data: bytes
+    clean_data: bytes
+    fault_mask: bytes
+    fault_ids: tuple[str, ...] = field(default_factory=tuple)
+
+
+def _default_apply_fn() -> ApplyFn:
+    try:
+        from hil_faults.models.communication import apply_bus_faults
+    except ImportError as exc:       # hil_faults is a declared dependency; say so clearly
+        raise BridgeError('faults: hil_faults.models.communication is not importable; pass apply_fn') from exc
+    return apply_bus_faults
+
+
+class BusFaultInjector:
+    """Communication faults for the chips of one bus, plus the raw-frame log.
+
+    Parameters
+    ----------
+    faults: fault cases (hil_faults FaultCase or whatever ``apply_fn`` accepts); swap with
+        :meth:`set_faults`.
+    apply_fn: ``fn(data_u8, faults, t_ns, line, target=...) -> (faulted, flip_mask, acting_ids)``;
+        default ``hil_faults.models.communication.apply_bus_faults``.
+    record_all: record every transfer, not only the faulted ones.
+    on_record: called with each new record (e.g. the node publishing hil_msgs/RawFrame).
+    max_records: records kept in :attr:`records` (oldest dropped).
+    """
+
+    def __init__(self, faults: Iterable[Any] = (), apply_fn: ApplyFn | None = None, record_all: bool = False,
+                 on_record: Callable[[RawFrameRecord], None] | None = None, max_records: int = 10000) -> None:
+        self._apply_fn = apply_fn
+        self.faults: tuple[Any, ...] = tuple(faults)
+        self.record_all = record_all
+        self.on_record = on_record
+        self.max_records = max_records
+        self.records: list[RawFrameRecord] = []
+        self.sequence = 0
+
+    def set_faults(self, faults: Iterable[Any]) -> None:
+        self.faults = tuple(faults)
+
+    def apply(self, data: bytes, t_ns: int, line: str, *, chip: str, instance: int = 0, bus: str = '',
+              direction: int = DIR_FROM_CHIP, target: str | None = None) -> bytes:
+        """The bytes of one transfer after the faults acting on ``line`` at ``t_ns``."""
+        seq = self.sequence
+        self.sequence += 1
+        if not self.faults:
+            if self.record_all:
+                self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, bytes(data),
+                                            bytes(data), b'', ()))
+            return data
+        fn = self._apply_fn or _default_apply_fn()
+        arr = np.frombuffer(bytes(data), dtype=np.uint8)
+        faulted, mask, ids = fn(arr, self.faults, int(t_ns), line, target=target)
+        out = np.asarray(faulted, dtype=np.uint8).tobytes()
+        if ids or self.record_all:
+            m = np.asarray(mask, dtype=np.uint8).tobytes() if ids else b''
+            self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, out, bytes(data), m,
+                                        tuple(ids)))
+        return out
+
+    def _record(self, rec: RawFrameRecord) -> None:
+        self.records.append(rec)
+        if len(self.records) > self.max_records:
+            del self.records[:len(self.records) - self.max_records]
+        if self.on_record is not None:
+            self.on_record(rec)
+
+
+def _q(x: np.ndarray) -> np.ndarray:
+    """Gaussian tail probability P(N(0,1) > x)."""
+    return 0.5 * np.vectorize(math.erfc)(np.asarray(x, dtype=np.float64) / math.sqrt(2.0))
+
+
+def ber_from_noise(noise_rms_v: float | np.ndarray, family: str = 'lvcmos33', *,
+                   vcc_v: float | None = None, v_off_max_v: float | None = None,
+                   v_on_min_v: float | None = None) -> np.ndarray:
+    """Bit error rate of a line whose levels (0 V and Vcc) carry Gaussian noise of ``noise_rms_v``.
+
+    A high level is misread when it drops below V_on(min): fully below V_off(max), at random
+    (probability 1/2) inside the non-usable band; a low level symmetrically. Equiprobable bits:
+    ``BER = (P_high_err + P_low_err) / 2``. Thresholds from ``family`` (:data:`LOGIC_FAMILIES`)
+    unless given. Scalar or array input; returns an array of the same shape.
+    """
+    if family not in LOGIC_FAMILIES:
+        raise BridgeError(f'family: unknown logic family {family!r}; allowed {sorted(LOGIC_FAMILIES)}')
+    vcc, v_off, v_on = LOGIC_FAMILIES[family]
+    vcc = vcc if vcc_v is None else vcc_v
+    v_off = v_off if v_off_max_v is None else v_off_max_v
+    v_on = v_on if v_on_min_v is None else v_on_min_v
+    if not 0.0 < v_off < v_on < vcc:
+        raise BridgeError('thresholds: need 0 < V_off(max) < V_on(min) < Vcc')
+    sigma = np.asarray(noise_rms_v, dtype=np.float64)
+    if np.any(sigma < 0):
+        raise BridgeError('noise_rms_v: must be >= 0 V')
+    s = np.where(sigma > 0, sigma, np.inf)
+    # high level: below v_off -> error; between v_off and v_on -> error with probability 1/2
+    p_hi_below_off = _q((vcc - v_off) / s)
+    p_hi_band = _q((vcc - v_on) / s) - p_hi_below_off
+    p_lo_above_on = _q(v_on / s)
+    p_lo_band = _q(v_off / s) - p_lo_above_on
+    return 0.5 * ((p_hi_below_off + 0.5 * p_hi_band) + (p_lo_above_on + 0.5 * p_lo_band))
