@@ -28,6 +28,7 @@ from hil_faults.sweep import (
     read_index,
     run_sweep,
     set_path,
+    validate_plan,
     verify_run,
 )
 
@@ -38,9 +39,15 @@ name: tiny
 seed: 1
 duration_s: 2.0
 vehicle: quadrotor
-wind: {speed_mps: 0.0}
+wind: {vel_ned_mps: [0.0, 0.0, 0.0], gust_std_mps: 0.0}
+task:
+  legs:
+    - {type: hold, duration_s: -1.0}
+sensors:
+  imu0: {chip: icm20689, rate_hz: 1000.0}
+  mag0: {chip: ist8310, rate_hz: 100.0}
 faults:
-  - id: f1
+  - fault_id: f1
     target: imu0
     quantity: accel
     mode: bias
@@ -74,7 +81,7 @@ def stand_in_run(campaign: Path, out_dir: Path, mode: str = "offline", progress=
     n = int(doc["duration_s"] * 50)
     t_ns = np.arange(n, dtype=np.int64) * 20_000_000
     active = (t_ns >= fault["onset_s"] * 1e9) & (t_ns < (fault["onset_s"] + fault["duration_s"]) * 1e9)
-    values = rng.normal(0.0, 0.1, n) + active * float(fault["magnitude"]) + doc["wind"]["speed_mps"]
+    values = rng.normal(0.0, 0.1, n) + active * float(fault["magnitude"]) + doc["wind"]["gust_std_mps"]
     bag = Path(out_dir) / "bag"
     with Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection("/hil/imu0/value", "std_msgs/msg/Float64", typestore=store)
@@ -109,7 +116,7 @@ base: base.yaml
 seed: 42
 parameters:
   faults.0.magnitude: [0.1, 0.9]
-  faults[id=f1].onset_s: {linspace: [0.2, 1.0, 3]}
+  faults[fault_id=f1].onset_s: {linspace: [0.2, 1.0, 3]}
 """
 
 
@@ -118,12 +125,12 @@ parameters:
 def test_dotted_paths_get_and_set_keys_indices_and_selectors() -> None:
     doc = yaml.safe_load(BASE)
     set_path(doc, "faults.0.magnitude", 2.0)
-    set_path(doc, "faults[id=f1].onset_s", 3.0)
+    set_path(doc, "faults[fault_id=f1].onset_s", 3.0)
     set_path(doc, "faults[0].duration_s", 4.0)
-    set_path(doc, "wind.gust_mps", 1.5)  # a new key in an existing mapping is allowed
+    set_path(doc, "wind.gust_tau_s", 1.5)  # a new key in an existing mapping is allowed
     assert get_path(doc, "faults.0.magnitude") == 2.0
     assert doc["faults"][0]["onset_s"] == 3.0 and doc["faults"][0]["duration_s"] == 4.0
-    assert doc["wind"] == {"speed_mps": 0.0, "gust_mps": 1.5}
+    assert doc["wind"] == {"vel_ned_mps": [0.0, 0.0, 0.0], "gust_std_mps": 0.0, "gust_tau_s": 1.5}
 
 
 def test_a_path_that_does_not_exist_names_what_is_there() -> None:
@@ -131,9 +138,9 @@ def test_a_path_that_does_not_exist_names_what_is_there() -> None:
     with pytest.raises(FaultError, match=r"index 3 out of range for a list of 1 items \(0..0\)"):
         set_path(doc, "faults.3.magnitude", 1.0)
     with pytest.raises(FaultError, match="no key 'windd' in a mapping with keys: name, seed"):
-        set_path(doc, "windd.speed_mps", 1.0)
-    with pytest.raises(FaultError, match=r"\[id=f9\] matches 0 items; allowed values of id: f1"):
-        get_path(doc, "faults[id=f9].onset_s")
+        set_path(doc, "windd.gust_std_mps", 1.0)
+    with pytest.raises(FaultError, match=r"\[fault_id=f9\] matches 0 items; allowed values of fault_id: f1"):
+        get_path(doc, "faults[fault_id=f9].onset_s")
     with pytest.raises(FaultError, match="ends with '.'"):
         get_path(doc, "faults.")
 
@@ -156,13 +163,14 @@ def test_a_path_that_does_not_exist_names_what_is_there() -> None:
     ("base: missing.yaml\nseed: 1\n", r"sweep.yaml:1: base: cannot read .*missing.yaml"),
     ("base: base.yaml\nseed: 1\nparameters:\n  faults.0.onset_s: {linspace: [0, 1, 2.5]}\n",
      r"sweep.yaml:4: parameters.faults.0.onset_s.linspace: n must be a positive integer"),
-    ("base: base.yaml\nseed: 1\nparameters:\n  faults.0.onset_s: [1]\n  faults[id=f1].onset_s: [2]\n",
-     r"sweep.yaml:5: parameters.faults\[id=f1\].onset_s: path faults\[id=f1\].onset_s addresses the same "
+    ("base: base.yaml\nseed: 1\nparameters:\n  faults.0.onset_s: [1]\n  faults[fault_id=f1].onset_s: [2]\n",
+     r"sweep.yaml:5: parameters.faults\[fault_id=f1\].onset_s: path faults\[fault_id=f1\].onset_s addresses the same "
      r"value as faults.0.onset_s \(line 4\)"),
     ("base: base.yaml\nseed: [1\n", r"sweep.yaml:3: not valid YAML"),
 ])
 def test_a_bad_sweep_file_names_file_line_and_field(tmp_path: Path, base_file: Path, body: str,
                                                     message: str) -> None:
+    (tmp_path / "bad_base.yaml").write_text(BASE.replace("duration_s: 2.0", "duration_s: -2.0"))
     with pytest.raises(FaultError, match=message):
         load_sweep(write_sweep(tmp_path, body))
 
@@ -180,12 +188,12 @@ def test_a_grid_expands_to_the_product_with_each_point_in_its_campaign(tmp_path:
     plans = expand(spec)
     assert len(plans) == 2 * 3 * 2
     assert [p.index for p in plans] == list(range(12))
-    points = {(p.params["faults.0.magnitude"], p.params["faults[id=f1].onset_s"], p.replicate) for p in plans}
+    points = {(p.params["faults.0.magnitude"], p.params["faults[fault_id=f1].onset_s"], p.replicate) for p in plans}
     assert points == {(m, o, r) for m in (0.1, 0.9) for o in (0.2, 0.6, 1.0) for r in (0, 1)}
     for plan in plans:
         doc = yaml.safe_load(plan.campaign_text)
         assert doc["faults"][0]["magnitude"] == plan.params["faults.0.magnitude"]
-        assert doc["faults"][0]["onset_s"] == plan.params["faults[id=f1].onset_s"]
+        assert doc["faults"][0]["onset_s"] == plan.params["faults[fault_id=f1].onset_s"]
         assert doc["seed"] == plan.seed == derive_seed(42, plan.run_id)
         assert plan.labels == f"imu0/accel/measurement/bias@{doc['faults'][0]['onset_s']}+0.5"
     assert len({p.seed for p in plans}) == len(plans)
@@ -232,7 +240,7 @@ parameters:
   faults.0.magnitude: {{uniform: [0.1, 2.0], round: 4}}
   faults.0.onset_s: {{loguniform: [0.1, 1.0]}}
   'faults.0.target,faults.0.quantity': [[imu0, accel], [imu0, gyro], [mag0, mag]]
-  wind.speed_mps: {{integers: [0, 3]}}
+  wind.gust_std_mps: {{integers: [0, 3]}}
 """
 
 
@@ -245,7 +253,7 @@ def test_a_random_sample_is_seeded_bounded_and_keeps_its_prefix_when_grown(tmp_p
     assert np.all((onsets >= 0.1) & (onsets <= 1.0))
     pairs = {(p.params["faults.0.target"], p.params["faults.0.quantity"]) for p in plans}
     assert pairs == {("imu0", "accel"), ("imu0", "gyro"), ("mag0", "mag")}
-    assert {p.params["wind.speed_mps"] for p in plans} == {0, 1, 2, 3}
+    assert {p.params["wind.gust_std_mps"] for p in plans} == {0, 1, 2, 3}
     grown = expand(load_sweep(write_sweep(tmp_path, RANDOM.format(n=50))))
     assert [p.campaign_text for p in grown[:40]] == [p.campaign_text for p in plans]
     other = expand(load_sweep(write_sweep(tmp_path, RANDOM.format(n=40).replace("seed: 7", "seed: 8"))))
@@ -314,11 +322,11 @@ def test_a_changed_base_campaign_invalidates_the_finished_runs(tmp_path: Path, b
     spec = load_sweep(write_sweep(tmp_path, GRID))
     out = tmp_path / "out"
     run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN, only=[expand(spec)[0].run_id])
-    base_file.write_text(BASE.replace("duration_s: 2.0", "duration_s: 1.0"))
+    base_file.write_text(BASE.replace("duration_s: 2.0", "duration_s: 1.5"))
     spec2 = load_sweep(tmp_path / "sweep.yaml")
     result = run_sweep(spec2, out, SerialExecutor(), run_fn=STAND_IN, only=[expand(spec2)[0].run_id])
     assert (result.skipped, result.ok) == (0, 1)
-    assert read_index(out)[0]["message_count"] == 50
+    assert read_index(out)[0]["message_count"] == 75
 
 
 def test_replaying_one_run_alone_from_its_recorded_campaign_gives_the_identical_bag(tmp_path: Path,
@@ -417,6 +425,7 @@ def test_the_cli_runs_resumes_and_reports_bad_files(tmp_path: Path, base_file: P
     assert sweep_cli.main([str(sweep), "--dry-run"]) == 0
     listing = capsys.readouterr()
     assert listing.out.count("\n") == 7 and "faults.0.magnitude" in listing.out
+    assert listing.out.count("\tok\n") == 6 and "0 refused by the campaign loader" in listing.err
     monkeypatch.setattr(sweep_mod, "DEFAULT_RUN_FN", STAND_IN)  # the CLI reads it at call time
     out = tmp_path / "cli"
     assert sweep_cli.main([str(sweep), "--out", str(out), "--executor", "serial"]) == 0
@@ -448,3 +457,26 @@ def test_progress_reports_an_eta_from_the_runs_finished_so_far(tmp_path: Path, b
     for s in states[1:]:
         assert 0.0 <= s.eta_s <= (time.perf_counter() - t0) * (6 - s.done) / s.done + 1e-6
     assert "[3/6] ok 3 failed 0 skipped 0" in states[3].line()
+
+
+def test_fault_modes_off_and_null_stay_mode_names_and_inherited_bases_are_flattened(
+        tmp_path: Path, base_file: Path) -> None:
+    (tmp_path / "child.yaml").write_text("base: base.yaml\nname: child\nduration_s: 3.0\n")
+    spec = load_sweep(write_sweep(tmp_path, "base: child.yaml\nseed: 3\nparameters:\n"
+                                            "  faults.0.mode: [off, null, stuck]\n"))
+    plans = expand(spec)
+    assert [p.params["faults.0.mode"] for p in plans] == ["off", "null", "stuck"]
+    for plan in plans:
+        assert validate_plan(plan) == ""
+        doc = yaml.safe_load(plan.campaign_text)
+        assert "base" not in doc and doc["duration_s"] == 3.0 and doc["sensors"]["imu0"]["chip"] == "icm20689"
+    from hil_faults.models.campaign import parse_campaign
+
+    assert [parse_campaign(p.campaign_text).faults[0].mode for p in plans] == ["off", "null", "stuck"]
+
+
+def test_a_point_the_campaign_loader_refuses_is_reported_by_validate_plan(tmp_path: Path, base_file: Path) -> None:
+    spec = load_sweep(write_sweep(tmp_path, "base: base.yaml\nseed: 3\nparameters:\n"
+                                            "  faults.0.target: [imu0, baro7]\n"))
+    errors = [validate_plan(p) for p in expand(spec)]
+    assert errors[0] == "" and "baro7" in errors[1] and "target" in errors[1]

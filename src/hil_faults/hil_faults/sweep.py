@@ -78,6 +78,7 @@ __all__ = [
     "read_index",
     "run_sweep",
     "set_path",
+    "validate_plan",
     "verify_run",
 ]
 
@@ -122,8 +123,26 @@ def _construct(node: yaml.Node, where: tuple[Any, ...], lines: dict[tuple[Any, .
     return _scalar(node)
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.2 scalars as the campaign loader reads them: only true/false are booleans (``off`` is
+    a fault mode, not False) and ``1e-5`` is a float."""
+
+
+_Loader.yaml_implicit_resolvers = {
+    ch: [(tag, rx) for tag, rx in resolvers if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float")]
+    for ch, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
+                              list("tTfF"))
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^(?:[-+]?(?:[0-9][0-9_]*)?\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+"
+               r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
+    list("-+0123456789."))
+
+
 def _scalar(node: yaml.Node) -> Any:
-    loader = yaml.SafeLoader("")
+    loader = _Loader("")
     try:
         return loader.construct_object(node, deep=True)
     finally:
@@ -132,7 +151,7 @@ def _scalar(node: yaml.Node) -> Any:
 
 def _compose(text: str, source: str) -> tuple[Any, dict[tuple[Any, ...], int]]:
     try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
+        node = yaml.compose(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"{source}:{mark.line + 1}" if mark is not None else source
@@ -358,7 +377,7 @@ class SweepSpec:
 
     def base_doc(self) -> Any:
         """A fresh copy of the base campaign document."""
-        return yaml.safe_load(self.base_text)
+        return yaml.load(self.base_text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
 
 
 def _err(source: str, line: int | None, fld: str, message: str) -> FaultError:
@@ -432,6 +451,14 @@ def _parse_param(key: Any, value: Any, strategy: str, source: str, lines: dict[t
                     raise _err(source, line, f"{fld}[{i}]",
                                f"linked paths need lists of {len(paths)} values ({', '.join(paths)}), got {v!r}")
             args = [tuple(v) for v in args]
+        # ``mode: null`` is the null-output fault mode (as in campaign files), not a missing value
+        is_mode = [re.split(r"[.\]]", p)[-1] == "mode" for p in paths]
+        if any(is_mode):
+            if len(paths) == 1:
+                args = ["null" if v is None else v for v in args]
+            else:
+                args = [tuple("null" if (m and x is None) else x for m, x in zip(is_mode, v, strict=True))
+                        for v in args]
     else:
         if len(paths) > 1:
             raise _err(source, line, fld, f"linked paths take an explicit list of value tuples, not {kind}")
@@ -456,6 +483,37 @@ def _parse_param(key: Any, value: Any, strategy: str, source: str, lines: dict[t
         if kind == "normal" and nums[1] < 0:
             raise _err(source, line, f"{fld}.{kind}", "std must be >= 0")
     return Param(paths=paths, kind=kind, args=tuple(args), line=line or 0, round_digits=round_digits)
+
+
+def _thaw(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {k: _thaw(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_thaw(v) for v in value]
+    return value
+
+
+def _base_document(path: Path, source: str, line: int | None) -> dict[str, Any]:
+    """The base campaign as one self-contained document: validated by the campaign loader, with its
+    own ``base:`` inheritance already merged (so the expanded file replays from any directory)."""
+    from hil_faults.models.campaign import load_campaign
+
+    try:
+        campaign = load_campaign(path)
+    except FaultError as exc:
+        raise _err(source, line, "base", f"the base campaign is invalid: {exc}") from None
+    return _thaw(campaign.data)
+
+
+def validate_plan(plan: RunPlan) -> str:
+    """'' when the expanded campaign passes the campaign loader, else its error message."""
+    from hil_faults.models.campaign import parse_campaign
+
+    try:
+        parse_campaign(plan.campaign_text, source=f"runs/{plan.run_id}/{CAMPAIGN_FILE}")
+    except FaultError as exc:
+        return str(exc)
+    return ""
 
 
 def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathLike[str] | None = None) -> SweepSpec:
@@ -507,13 +565,10 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
         raise _err(source, line("base"), "base", "must be a path to a campaign file")
     root = Path(base_dir) if base_dir is not None else Path.cwd()
     base_path = (root / base).resolve()
-    try:
-        base_text = base_path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise _err(source, line("base"), "base", f"cannot read {base_path}: {exc.strerror}") from None
-    base_doc, _ = _compose(base_text, str(base_path))
-    if not isinstance(base_doc, Mapping):
-        raise _err(source, line("base"), "base", f"{base_path} is not a campaign mapping")
+    if not base_path.is_file():
+        raise _err(source, line("base"), "base", f"cannot read {base_path}: no such campaign file")
+    base_doc = _base_document(base_path, source, line("base"))
+    base_text = yaml.safe_dump(base_doc, sort_keys=False, default_flow_style=False, allow_unicode=True)
     seed_path = data.get("seed_path", "seed")
     try:
         if not isinstance(seed_path, str):

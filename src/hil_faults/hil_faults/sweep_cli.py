@@ -40,21 +40,29 @@ def build_parser() -> argparse.ArgumentParser:
                    help="resume check: checksum = SHA-256 of the bag files (default); quick = sizes and "
                         "message count")
     p.add_argument("--only", nargs="+", metavar="RUN_ID", help="run only these run ids")
-    p.add_argument("--dry-run", action="store_true", help="list the expanded runs (id, seed, parameters) and exit")
+    p.add_argument("--dry-run", action="store_true", help="list the expanded runs (id, seed, parameters, campaign-loader check) and exit")
     p.add_argument("--quiet", action="store_true", help="no per-run progress")
     return p
 
 
-def _dry_run(spec, plans) -> None:  # type: ignore[no-untyped-def]
+def _dry_run(spec, plans) -> int:  # type: ignore[no-untyped-def]
+    """Print the expanded runs, each checked by the campaign loader; 2 when any is invalid."""
+    from hil_faults.sweep import validate_plan
+
     paths: list[str] = []
     for plan in plans:
         paths += [p for p in plan.params if p not in paths]
-    print("\t".join(["index", "run_id", "replicate", "seed", *paths, "labels"]))
+    print("\t".join(["index", "run_id", "replicate", "seed", *paths, "labels", "check"]))
+    bad = 0
     for plan in plans:
         vals = [str(plan.params.get(p, "")) for p in paths]
-        print("\t".join([str(plan.index), plan.run_id, str(plan.replicate), str(plan.seed), *vals, plan.labels]))
+        err = validate_plan(plan)
+        bad += bool(err)
+        print("\t".join([str(plan.index), plan.run_id, str(plan.replicate), str(plan.seed), *vals, plan.labels,
+                         err or "ok"]))
     print(f"# sweep {spec.name}: {len(plans)} runs ({spec.strategy}, seed {spec.seed}, seed policy "
-          f"{spec.seed_policy}, base {spec.base_path})", file=sys.stderr)
+          f"{spec.seed_policy}, base {spec.base_path}); {bad} refused by the campaign loader", file=sys.stderr)
+    return 2 if bad else 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,8 +74,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         spec = load_sweep(args.sweep)
         if args.dry_run:
-            _dry_run(spec, expand(spec))
-            return 0
+            return _dry_run(spec, expand(spec))
         executor = make_executor(args.executor, workers=args.workers, address=args.address,
                                  transfer=args.bag_transfer, start_method=args.start_method)
     except FaultError as exc:
