@@ -7,7 +7,7 @@ cd "$ROOT"
 export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"
 export MPLBACKEND=Agg
 echo "== ruff"
-python -m ruff check src test bench
+python -m ruff check .
 echo "== mypy (pure models)"
 python -m mypy src/hil_dynamics/hil_dynamics/models src/hil_sensors/hil_sensors/models \
   src/hil_faults/hil_faults/models src/hil_adapter_bridge/hil_adapter_bridge/chips
