@@ -41,7 +41,12 @@ class _Device:
 
 
 class I2cBus:
-    """An I2C bus with chips at 7-bit addresses (``clock_hz`` sets the byte time: 9 clocks)."""
+    """An I2C bus with chips at 7-bit addresses (``clock_hz`` sets the byte time: 9 clocks).
+
+    A transaction requested at ``t_ns`` starts at ``max(t_ns, free_ns)``: the bus is occupied
+    (address + data bytes, 9 clocks each) until ``free_ns``, and a repeated-start read follows the
+    write phase at its end. The chips see these start times.
+    """
 
     def __init__(self, clock_hz: float = 400e3, injector: BusFaultInjector | None = None) -> None:
         if not clock_hz > 0:
@@ -49,6 +54,13 @@ class I2cBus:
         self.clock_hz = float(clock_hz)
         self.injector = injector or BusFaultInjector()
         self._devices: dict[int, _Device] = {}
+        self.free_ns = 0                         # end of the last transaction on the bus
+
+    def _start(self, t_ns: int, n_bytes: int) -> int:
+        """A transaction starts when the bus is free (no earlier than the previous one ended)."""
+        t0 = max(int(t_ns), self.free_ns)
+        self.free_ns = t0 + (1 + n_bytes) * self.byte_time_ns()
+        return t0
 
     def attach(self, address: int, chip: Any, name: str = '', instance: int = 0, target: str | None = None) -> None:
         """Put ``chip`` (with ``i2c_write(data, t_ns)`` and ``i2c_read(n, t_ns)``) at ``address``."""
@@ -71,10 +83,11 @@ class I2cBus:
 
     def write(self, address: int, data: bytes, t_ns: int) -> I2cResult:
         """START, address+W, data bytes, STOP."""
+        data = bytes(data)
+        t_ns = self._start(t_ns, len(data))
         d = self._devices.get(int(address))
         if d is None:
             return I2cResult(False)
-        data = bytes(data)
         slots = self._faulted(bytes([ACK_SLOT]) * (1 + len(data)), t_ns, d)
         seen = [bool(b & 0x80) for b in slots]
         if not seen[0]:
@@ -89,6 +102,7 @@ class I2cBus:
 
     def read(self, address: int, n: int, t_ns: int) -> I2cResult:
         """START, address+R, ``n`` bytes (master ACKs all but the last), STOP."""
+        t_ns = self._start(t_ns, int(n))
         d = self._devices.get(int(address))
         if d is None:
             return I2cResult(False, b'\xff' * n)
@@ -103,4 +117,4 @@ class I2cBus:
         w = self.write(address, data, t_ns)
         if not w.ack:
             return I2cResult(False, b'\xff' * n, w.acked_bytes)
-        return self.read(address, n, t_ns + (1 + len(data)) * self.byte_time_ns())
+        return self.read(address, n, self.free_ns)

@@ -44,6 +44,9 @@ class SpiBus:
     ----------
     mode: SPI mode 0..3 (CPOL, CPHA). clock_hz: SCLK [Hz] (sets the transfer duration).
     injector: communication faults + raw-frame log (none = clean bus).
+
+    A frame requested at ``t_ns`` starts at ``max(t_ns, free_ns)`` and occupies the bus for
+    ``8 n / clock_hz``; the chip sees the start time.
     """
 
     def __init__(self, mode: int = 3, clock_hz: float = 8e6, injector: BusFaultInjector | None = None) -> None:
@@ -56,6 +59,7 @@ class SpiBus:
         self.injector = injector or BusFaultInjector()
         self._slaves: dict[int, _Slave] = {}
         self.overclocked_transfers = 0
+        self.free_ns = 0                         # end of the last CS frame
 
     def attach(self, cs: int, chip: Any, name: str = '', instance: int = 0, target: str | None = None) -> None:
         """Put ``chip`` (with ``spi_transfer(mosi, t_ns)``) on chip select ``cs``."""
@@ -73,6 +77,8 @@ class SpiBus:
     def transfer(self, cs: int, mosi: bytes, t_ns: int) -> bytes:
         """One CS frame at ``t_ns``; returns MISO as the master samples it (no chip: 0xFF)."""
         mosi = bytes(mosi)
+        t_ns = max(int(t_ns), self.free_ns)      # a frame starts when the previous one ended
+        self.free_ns = t_ns + self.transfer_time_ns(len(mosi))
         s = self._slaves.get(int(cs))
         if s is None:
             return b'\xff' * len(mosi)

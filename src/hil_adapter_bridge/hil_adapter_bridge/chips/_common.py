@@ -68,7 +68,9 @@ class SampleBuffer:
 
     def push(self, t_ns: ArrayLike, values: ArrayLike, field: str) -> None:
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        v = np.asarray(values, dtype=np.float64).reshape(len(t), -1) if np.size(values) else np.zeros((0, self.width))
+        v = np.asarray(values, dtype=np.float64)
+        if v.ndim == 1 and len(t) == 1 and v.size == self.width:
+            v = v.reshape(1, self.width)
         if v.shape != (len(t), self.width):
             raise BridgeError(f'{field}: expected shape ({len(t)}, {self.width}), got {np.shape(values)}')
         if len(t) == 0:
