@@ -4,7 +4,14 @@ interfaces an external driver uses: the virtual-bus socket server and the GPS pt
 No ROS here; the bridge node converts :class:`RawFrameRecord` to hil_msgs/RawFrame.
 """
 
-from .faults import DIR_FROM_CHIP, DIR_TO_CHIP, LOGIC_FAMILIES, BusFaultInjector, RawFrameRecord, ber_from_noise
+from .faults import (
+           DIR_FROM_CHIP,
+           DIR_TO_CHIP,
+           LOGIC_FAMILIES,
+           BusFaultInjector,
+           RawFrameRecord,
+           ber_from_noise,
+)
 from .gps_pty import GpsPty
 from .i2c import I2cBus, I2cResult
 from .socket_server import VirtualBusClient, VirtualBusServer
