@@ -9,3 +9,26 @@ GNSS receiver interface) and ``ins`` (the loosely coupled GNSS/INS filter of the
 """
 
 from __future__ import annotations
+
+from hil_sensors.models.gnss_constellation.adapter import ConstellationGnssReceiver, make_receiver
+from hil_sensors.models.gnss_constellation.almanac import Almanac, load_almanac, parse_sem, parse_yuma
+from hil_sensors.models.gnss_constellation.config import (
+    ConstellationConfig,
+    load_constellation_config,
+    parse_constellation_config,
+)
+from hil_sensors.models.gnss_constellation.receiver import ConstellationOutput, ConstellationReceiver
+
+__all__ = [
+    "Almanac",
+    "ConstellationConfig",
+    "ConstellationGnssReceiver",
+    "ConstellationOutput",
+    "ConstellationReceiver",
+    "load_almanac",
+    "load_constellation_config",
+    "make_receiver",
+    "parse_constellation_config",
+    "parse_sem",
+    "parse_yuma",
+]

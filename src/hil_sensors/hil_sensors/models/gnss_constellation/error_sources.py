@@ -1,7 +1,8 @@
 """Stochastic error sources of the pseudoranges, each a small stateful class vectorised over time.
 
-Every process draws from the ``numpy.random.Generator`` passed to ``step`` and keeps its last value,
-so consecutive batches continue one realisation. Time steps come from the sample times (``dt_s``,
+Every process draws from the ``numpy.random.Generator`` passed to ``step`` (its own stream) and keeps
+its last value, so consecutive batches continue one realisation and draw the same numbers as one
+call over the whole span (the initial state is drawn before the first increments). Time steps come from the sample times (``dt_s``,
 first entry measured from the previous batch; 0 on the very first sample, which then takes the
 initial draw).
 
@@ -62,10 +63,10 @@ class ReceiverClock:
         n = dt_s.shape[0]
         if not self.enabled:
             return np.zeros(n), np.zeros(n)
-        z = rng.standard_normal((n, 2))
-        if self.state is None:
+        if self.state is None:  # the initial draw comes first, so batching does not change the numbers
             self.state = np.array([self.bias0_sigma_s * rng.standard_normal(),
                                    self.drift0_sigma_sps * rng.standard_normal()])
+        z = rng.standard_normal((n, 2))
         dt = np.asarray(dt_s, float)
         # Cholesky of Q(dt) per step, closed form for 2x2
         q11 = self.s_f * dt + self.s_g * dt**3 / 3.0
@@ -103,9 +104,9 @@ class GaussMarkov:
         out_shape = (n,) + self.shape
         if not self.enabled:
             return np.zeros(out_shape)
-        z = rng.standard_normal(out_shape)
-        if self.state is None:
+        if self.state is None:  # initial draw first: batch-by-batch equals one call
             self.state = self.sigma * rng.standard_normal(self.shape)
+        z = rng.standard_normal(out_shape)
         if not np.isfinite(self.tau_s):
             return np.broadcast_to(self.state, out_shape).copy()
         dt = np.asarray(dt_s, float)

@@ -63,6 +63,7 @@ from hil_sensors.models.gnss_constellation.geometry import (
 from hil_sensors.models.gnss_constellation.orbits import transmit_states
 from hil_sensors.models.gnss_constellation.solvers import Epochs, Solution, make_solver
 from hil_sensors.models.gnss_constellation.timebase import C_MPS, gps_seconds_to_datetime
+from hil_sensors.models.stream import StreamBinder
 
 __all__ = ["ConstellationOutput", "ConstellationReceiver", "ReceiverSolution"]
 
@@ -181,6 +182,8 @@ class ConstellationReceiver:
         self._ttff_s = np.nan
         self._doy = _day_of_year(config.start_epoch_gps_s)
         self._floor: dict[str, NDArray[np.float64]] = {}
+        self._binder = StreamBinder("ConstellationReceiver")
+        self._streams: dict[str, np.random.Generator] = {}
 
     # ------------------------------------------------------------------ faults
     def set_faults(self, faults: Iterable[Any]) -> None:
@@ -197,8 +200,18 @@ class ConstellationReceiver:
         return self.cfg.filter
 
     # ------------------------------------------------------------------ main entry
-    def process(self, truth: Any, t_ns: ArrayLike, rng: np.random.Generator) -> ConstellationOutput:
-        """Receiver output at the epochs ``t_ns (T,)`` (strictly increasing, after earlier calls)."""
+    def process(self, truth: Any, t_ns: ArrayLike, rng: np.random.Generator,
+                truth_t_ns: ArrayLike | None = None) -> ConstellationOutput:
+        """Receiver output at the epochs ``t_ns (T,)`` (strictly increasing, after earlier calls).
+
+        ``rng``: the same Generator on every call; each error source draws from its own stream
+        spawned from it on the first call, so batch-by-batch calls equal one call. ``truth_t_ns``:
+        where to sample the truth (default ``t_ns``; the receiver latency shifts it).
+        """
+        if self._binder.bind(rng):
+            names = ("clock", "sat_clock", "orbit", "multipath", "code", "doppler")
+            self._streams = dict(zip(names, rng.spawn(len(names)), strict=True))
+        st = self._streams
         t_ns_arr = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         n = t_ns_arr.shape[0]
         if n == 0:
@@ -209,7 +222,7 @@ class ConstellationReceiver:
             raise SensorError(f"t_ns: {int(t_ns_arr[0])} is not after the previous batch ({self._last_t_ns})")
         cfg = self.cfg
         alm = cfg.almanac
-        tr = truth.interp(t_ns_arr)
+        tr = truth.interp(t_ns_arr if truth_t_ns is None else np.asarray(truth_t_ns, dtype=np.int64))
         t_rel_s = t_ns_arr.astype(np.float64) * 1e-9
         t_gps = cfg.start_epoch_gps_s + t_rel_s
         if self._t_on_s is None:
@@ -234,16 +247,16 @@ class ConstellationReceiver:
         cn0 = cn0_dbhz(el, cc.cn0_zenith_dbhz, cc.cn0_horizon_dbhz)
 
         # 3. error sources (truth) and the receiver's corrections
-        bias_s, drift_sps = self._clock.step(dt_s, rng)
-        sat_clk_m = self._sat_clock.step(dt_s, rng)
-        orbit_rac = self._orbit.step(dt_s, rng)  # (T, S, 3)
+        bias_s, drift_sps = self._clock.step(dt_s, st["clock"])
+        sat_clk_m = self._sat_clock.step(dt_s, st["sat_clock"])
+        orbit_rac = self._orbit.step(dt_s, st["orbit"])  # (T, S, 3)
         orbit_m = _project_rac(orbit_rac, sat.pos_ecef_m, sat.vel_ecef_mps, los_ecef)
-        mp_unit = self._multipath.step(dt_s, rng)
+        mp_unit = self._multipath.step(dt_s, st["multipath"])
         mp = cfg.multipath
         mp_m = mp_unit * multipath_sigma_m(el, mp.zenith_m, mp.low_m, mp.scale_deg) if mp.enabled else 0.0 * el
         el_c = np.maximum(el, np.radians(0.5))  # below-horizon slots never used; keep the maps finite
-        z_code = rng.standard_normal(el.shape)
-        z_dopp = rng.standard_normal(el.shape)
+        z_code = st["code"].standard_normal(el.shape)
+        z_dopp = st["doppler"].standard_normal(el.shape)
         code_sig = dll_sigma_m(cn0, cc.dll_bandwidth_hz, cc.correlator_spacing_chips, cc.integration_s)
         code_m = z_code * code_sig if cc.enabled else 0.0 * el
         dc = cfg.doppler
@@ -388,6 +401,10 @@ class ConstellationReceiver:
             h_acc[ok] = np.sqrt(np.maximum(c_enu[:, 0, 0] + c_enu[:, 1, 1] + fl[:, 0] + fl[:, 1], 0.0))
             v_acc[ok] = np.sqrt(np.maximum(c_enu[:, 2, 2] + fl[:, 2], 0.0))
         s_acc = np.sqrt(np.maximum(np.trace(sol.cov_vel_m2ps2, axis1=1, axis2=2), 0.0))
+        none = sol.fix_mode == 0  # no fix: no position, unbounded accuracy
+        lat[none] = lon[none] = alt[none] = np.nan
+        vel_ned[none] = np.nan
+        h_acc[none] = v_acc[none] = s_acc[none] = np.inf
         return ReceiverSolution(
             lat_deg=lat, lon_deg=lon, alt_m=alt, vel_ned_mps=vel_ned, fix_type=sol.fix_mode.astype(np.uint8),
             satellites_visible=vis.sum(axis=1).astype(np.int64), satellites_used=in_solution.sum(axis=1).astype(np.int64),

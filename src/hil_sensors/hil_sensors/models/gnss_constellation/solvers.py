@@ -226,19 +226,20 @@ class WlsSolver:
                 out["n_used"][k] = n_used[k]
                 if n_used[k] >= 4:
                     last_alt = float(ecef_to_lla(state[k:k + 1, :3])[2][0])
-                self._fill(out, k, last, 0.0)
+                self._fill(out, k, last, 0.0, True)
             elif last is not None and not ep.update[k] and ep.t_s[k] - last_t <= self.p.max_dead_reckoning_s:
-                out["fix_mode"][k] = FIX_DEAD_RECKONING
-                self._fill(out, k, last, ep.t_s[k] - last_t)
+                out["fix_mode"][k] = FIX_DEAD_RECKONING  # frozen: the last fix propagated
+                self._fill(out, k, last, ep.t_s[k] - last_t, True)
             elif last is not None:
-                self._fill(out, k, last, ep.t_s[k] - last_t)  # held for display, fix none
+                self._fill(out, k, last, ep.t_s[k] - last_t, False)  # no fix: last position held
         self.last, self.last_t_s, self.last_alt_m = last, last_t, last_alt
         return Solution(**out)  # type: ignore[arg-type]
 
     @staticmethod
     def _fill(out: dict[str, NDArray[np.float64] | NDArray[np.int64]], k: int,
-              last: dict[str, NDArray[np.float64]], dt: float) -> None:
-        out["pos_ecef_m"][k] = last["pos"] + last["vel"] * dt
+              last: dict[str, NDArray[np.float64]], dt: float, move: bool) -> None:
+        """Epoch ``k`` from the last fix ``dt`` seconds ago: propagated (``move``) or held."""
+        out["pos_ecef_m"][k] = last["pos"] + last["vel"] * (dt if move else 0.0)
         out["vel_ecef_mps"][k] = last["vel"]
         out["clock_bias_m"][k] = last["bias"] + last["drift"] * dt
         out["clock_drift_mps"][k] = last["drift"]
