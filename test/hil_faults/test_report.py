@@ -92,3 +92,33 @@ def test_the_report_command_writes_tables_and_figures(tmp_path, capsys):
 def test_a_missing_bag_is_reported_by_name(tmp_path, capsys):
     assert main([str(tmp_path / "nope")]) == 2
     assert "no metadata.yaml" in capsys.readouterr().err
+
+
+def _imu_only_bag(path, sigma):
+    """An IMU at rest whose accel axes have exactly the RMS deviations ``sigma`` (alternating +-)."""
+    n = 2_000
+    t = np.arange(n, dtype=np.int64) * RATE_NS
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)[:, None]
+    acc = np.array([0.0, 0.0, G]) + sign * np.asarray(sigma)
+    li = layout_of("sensor_msgs/msg/Imu", blank("sensor_msgs/msg/Imu", header=blank("std_msgs/msg/Header",
+                                                                                      frame_id="imu0")))
+    with BagWriter(path) as bag:
+        bag.add_topic("/hil/imu0/imu", "sensor_msgs/msg/Imu")
+        bag.write_block("/hil/imu0/imu", t, li.encode({**stamp_fields(t), "linear_acceleration": acc}))
+
+
+def test_the_credibility_index_of_table_2_inputs(tmp_path):
+    # Table 2: e = 0.000900, 0.000744, 0.000759 and eps = 10 % of sigma_e = 0.002517, 0.002607, 0.002493
+    eps = np.array([0.002517, 0.002607, 0.002493])
+    sigma_e = eps / 0.1
+    sigma_s = sigma_e - np.array([0.000900, 0.000744, 0.000759])
+    _imu_only_bag(tmp_path / "sim", sigma_s)
+    _imu_only_bag(tmp_path / "exp", sigma_e)
+    assert main([str(tmp_path / "sim"), "--out", str(tmp_path / "rep"), "--no-plots",
+                 "--compare", str(tmp_path / "exp"), "--topic", "/hil/imu0/imu"]) == 0
+    with (tmp_path / "rep" / "credibility.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    eta = [float(r["eta"]) for r in rows]
+    assert eta[:3] == pytest.approx([0.9026, 0.9346, 0.9265], abs=2e-4)  # the paper: 90.26, 93.46, 92.65 %
+    assert eta[3] == pytest.approx(0.921, abs=1e-3)  # the mean, the paper: 92.1251 %
+    assert "mean eta" in (tmp_path / "rep" / "credibility.md").read_text()

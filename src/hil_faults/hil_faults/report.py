@@ -405,30 +405,24 @@ def write_tables(rows: Sequence[FaultRow], out: Path, title: str) -> tuple[Path,
 # ====================================================================== credibility (eq. 28)
 def credibility_rows(sim: Trace, exp: Trace, t0_s: float | None = None,
                      t1_s: float | None = None) -> list[dict[str, float | str]]:
-    """Eq. 28 per axis between a simulated and a measured (experimental) trace.
+    """Eq. 28 per axis between a simulated trace and a measured (experimental) one.
 
-    The performance parameter is the RMS value of each trace over the common time span (``t0_s`` ..
-    ``t1_s`` if given); ``hil_faults.models.credibility`` does the arithmetic of eq. 28.
+    Both traces are cut to ``t0_s .. t1_s`` (default: their common time span);
+    ``hil_faults.models.credibility.credibility`` computes the performance parameter (RMS deviation
+    about the mean), the error, the 10 % threshold and eta per axis.
     """
-    from hil_faults.models import credibility
+    from hil_faults.models.credibility import credibility
 
-    def span(tr: Trace) -> NDArray[np.bool_]:
-        t = tr.t_s
-        lo = max(sim.t_s[0], exp.t_s[0]) if t0_s is None else t0_s
-        hi = min(sim.t_s[-1], exp.t_s[-1]) if t1_s is None else t1_s
-        return (t >= lo) & (t <= hi)
-
-    rows: list[dict[str, float | str]] = []
-    s_sel, e_sel = span(sim), span(exp)
-    if not s_sel.any() or not e_sel.any():
-        raise FaultError("credibility: the two traces do not overlap in time (check --t0/--t1)")
-    for i, axis in enumerate(sim.axes):
-        sigma_s = float(np.sqrt(np.mean(sim.values[s_sel, i] ** 2)))
-        sigma_e = float(np.sqrt(np.mean(exp.values[e_sel, i] ** 2)))
-        res = credibility.performance_credibility(sigma_e, sigma_s)
-        rows.append({"axis": axis, "sigma_sim": sigma_s, "sigma_exp": sigma_e, "error": res.error,
-                     "threshold": res.threshold, "eta": res.eta})
-    return rows
+    lo = max(sim.t_s[0], exp.t_s[0]) if t0_s is None else t0_s
+    hi = min(sim.t_s[-1], exp.t_s[-1]) if t1_s is None else t1_s
+    s_sel = (sim.t_s >= lo) & (sim.t_s <= hi)
+    e_sel = (exp.t_s >= lo) & (exp.t_s <= hi)
+    if s_sel.sum() < 2 or e_sel.sum() < 2:
+        raise FaultError(f"credibility: the traces do not overlap in {lo:g}..{hi:g} s (check --t0/--t1)")
+    res = credibility(sim.values[s_sel], exp.values[e_sel])
+    return [{"axis": axis, "sigma_sim": float(res.sigma_sim[i]), "sigma_exp": float(res.sigma_meas[i]),
+             "error": float(res.error[i]), "threshold": float(res.threshold[i]), "eta": float(res.index[i])}
+            for i, axis in enumerate(sim.axes)]
 
 
 # ====================================================================== plots
