@@ -14,7 +14,8 @@ same draws, so ``clean`` and ``faulted`` differ only where a fault acts. ``pre.t
 The chain runs on a fixed sample grid (``fs_hz``); every stage keeps its state, so calling
 ``run`` batch by batch gives the numbers of one call over the whole flight. ``faults`` is a
 ``hil_faults.models.measurement.MeasurementFaults`` (or anything with its ``pre``/``post``/
-``labels``), or ``None``.
+``labels``), or ``None``. A chain built with ``input_is_temperature=True`` reads a temperature: a
+temperature fault's offset is added to its faulted input.
 """
 
 from __future__ import annotations
@@ -41,7 +42,8 @@ from hil_sensors.models.stages import (
     misalignment_matrix,
 )
 
-__all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "MeasurementChain"]
+__all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "MeasurementChain", "attach_faults",
+           "measurement_faults"]
 
 FloatArray = NDArray[np.float64]
 
@@ -149,6 +151,35 @@ def fault_labels(faults: FaultsLike | None, t_ns: NDArray[np.int64]) -> Labels:
     return Labels(tuple(ids), modes, np.asarray(active, dtype=bool).reshape(len(ids), t_ns.shape[0]))
 
 
+# Full scale handed to MeasurementFaults (short/open/garbage) when the chain itself does not saturate.
+_FALLBACK_FULL_SCALE = {"accel": 16 * 9.80665, "gyro": 2000 * math.pi / 180, "mag": 1.6e-3, "pressure": 1.2e5,
+                        "temperature": 150.0, "position": 1.0e7, "velocity": 1000.0}
+
+
+def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
+                       full_scale: ArrayLike | None = None) -> FaultsLike | None:
+    """A ``MeasurementFaults`` for (target, quantity), or None when no fault in ``faults`` aims at it."""
+    mine = [f for f in faults if f.applies_to(target, quantity)]
+    if not mine:
+        return None
+    from hil_faults.models.measurement import MeasurementFaults
+
+    fs = np.broadcast_to(np.asarray(_FALLBACK_FULL_SCALE[quantity] if full_scale is None else full_scale, float),
+                         (n_axes,)).copy()
+    fs[~np.isfinite(fs)] = _FALLBACK_FULL_SCALE[quantity]
+    return MeasurementFaults(mine, target, quantity, n_axes, fs)
+
+
+def attach_faults(chain: MeasurementChain, faults: Any, target: str) -> None:
+    """Give ``chain`` the faults in ``faults`` aimed at (target, its quantity); swap live if it has some."""
+    cur = chain.faults
+    if cur is not None and hasattr(cur, "set_faults"):
+        cur.set_faults(faults)
+        return
+    span = np.maximum(np.abs(chain.cfg.full_scale_low), np.abs(chain.cfg.full_scale_high))
+    chain.set_faults(measurement_faults(faults, target, chain.cfg.quantity, chain.n_axes, span))
+
+
 class MeasurementChain:
     """The chain of one quantity on a fixed sample grid (see the module docstring).
 
@@ -162,6 +193,7 @@ class MeasurementChain:
         fs_hz: float,
         rng: np.random.Generator,
         faults: FaultsLike | None = None,
+        input_is_temperature: bool = False,
     ) -> None:
         if not (fs_hz > 0 and math.isfinite(fs_hz)):
             raise SensorError(f"fs_hz: must be > 0, got {fs_hz}")
@@ -194,9 +226,12 @@ class MeasurementChain:
                             cfg.bias_instability_tau_min_s, cfg.bias_instability_tau_max_s,
                             ar=None if cfg.ar is None else cfg.ar.as_kwargs())
         self._dead = DeadZone(cfg.threshold, k)
-        self._sat = Saturation(cfg.full_scale[0], cfg.full_scale[1], k)
+        self._sat = Saturation(cfg.full_scale_low, cfg.full_scale_high, k)
         self._quant = Quantiser(cfg.lsb, k)
         self.faults = faults
+        self.input_is_temperature = bool(input_is_temperature)
+        if self.input_is_temperature and not (self._dynamics.passthrough and self._delay is None):
+            raise SensorError("a temperature-reading chain must have static dynamics without delay")
         self._last_t: int | None = None
 
     @property
@@ -244,12 +279,14 @@ class MeasurementChain:
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
-        if temp is not None and np.any(offset != 0.0) and self.uses_temperature:
-            tf = temp + offset
-            yf = self._scale.apply(y, tf)
-            bf = b + self._bias.temperature_part(tf) if self._bias.temperature_dependent else b
-        else:
-            yf, bf = yc, bc
+        yf, bf = yc, bc
+        if np.any(offset != 0.0):
+            tf = None if temp is None else temp + offset
+            y_in = y + offset[:, None] if self.input_is_temperature else y
+            if self.input_is_temperature or (tf is not None and self._scale.temperature_dependent):
+                yf = self._scale.apply(y_in, tf)
+            if tf is not None and self._bias.temperature_dependent:
+                bf = b + self._bias.temperature_part(tf)
         u_star = pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise
         u, valid = self.faults.post(t, u_star)
         return ChainOutput(self._output(clean), self._output(np.asarray(u, dtype=float)),

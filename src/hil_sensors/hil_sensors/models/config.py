@@ -252,7 +252,8 @@ class ChainConfig:
     bias_instability_tau_max_s: float = 1000.0
     ar: ArConfig | None = None
     threshold: tuple[float, ...] = ()
-    full_scale: tuple[float, float] = (-math.inf, math.inf)
+    full_scale_low: tuple[float, ...] = ()
+    full_scale_high: tuple[float, ...] = ()
     lsb: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
@@ -260,7 +261,8 @@ class ChainConfig:
         for name, neutral in (("scale_factor", 1.0), ("scale_temp_coeff_per_k", 0.0), ("bias_fixed", 0.0),
                               ("bias_turn_on_sigma", 0.0), ("bias_gm_sigma", 0.0), ("bias_gm_tau_s", 1.0),
                               ("bias_temp_coeff_per_k", 0.0), ("noise_density", 0.0), ("random_walk", 0.0),
-                              ("bias_instability", 0.0), ("threshold", 0.0), ("lsb", 0.0)):
+                              ("bias_instability", 0.0), ("threshold", 0.0), ("lsb", 0.0),
+                              ("full_scale_low", -math.inf), ("full_scale_high", math.inf)):
             v = getattr(self, name)
             if len(v) == 0:
                 object.__setattr__(self, name, (neutral,) * k)
@@ -488,14 +490,15 @@ def _chain(r: _Reader, node: Any, key: str, quantity: str) -> ChainConfig:
         raise r.fail(f"{key}.soft_iron", "soft iron applies to a magnetometer only")
     mis = num("misalignment", "rad", None if "misalignment" in d else zeros.repeat(2), shape=(6,)) if k == 3 else None
     soft = num("soft_iron", "1", None, shape=(3, 3)) if "soft_iron" in d else None
-    fs = num("full_scale", "{SU}", np.array([-math.inf, math.inf]), shape="any")
-    fs = np.atleast_1d(fs)
-    if fs.size == 1:
+    fs = np.atleast_1d(num("full_scale", "{SU}", np.array([-math.inf, math.inf]), shape="any"))
+    if fs.shape == (1,):
         if fs[0] <= 0:
             raise r.fail(f"{key}.full_scale.value", "a single full-scale value must be > 0 (it means +-value)")
         fs = np.array([-fs[0], fs[0]])
-    if fs.shape != (2,) or not fs[0] < fs[1]:
-        raise r.fail(f"{key}.full_scale.value", "expected one value (+-) or [min, max] with min < max")
+    if fs.shape == (2,):
+        fs = np.broadcast_to(fs, (k, 2))
+    if fs.shape != (k, 2) or not np.all(fs[:, 0] < fs[:, 1]):
+        raise r.fail(f"{key}.full_scale.value", f"expected one value (+-), [min, max] or {k} such pairs, with min < max")
     return ChainConfig(
         quantity=quantity,
         unit=su,
@@ -519,7 +522,8 @@ def _chain(r: _Reader, node: Any, key: str, quantity: str) -> ChainConfig:
         bias_instability_tau_max_s=num("bias_instability_tau_max", "s", 1000.0, lo=0, lo_open=True),
         ar=_ar(r, d.get("ar"), f"{key}.ar", su, k),
         threshold=_t(num("threshold", "{SU}", zeros, shape=shp, lo=0)),
-        full_scale=(float(fs[0]), float(fs[1])),
+        full_scale_low=_t(fs[:, 0]),
+        full_scale_high=_t(fs[:, 1]),
         lsb=_t(num("lsb", "{SU}", zeros, shape=shp, lo=0)),
     )
 

@@ -35,7 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_sensors.errors import SensorError
-from hil_sensors.models.chain import FaultsLike, Labels, MeasurementChain
+from hil_sensors.models.chain import Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import ChainConfig, GnssConfig
 from hil_sensors.models.stream import StreamBinder
 
@@ -147,17 +147,6 @@ class GnssReceiver(Protocol):
         ...
 
 
-def _measurement_faults(faults: Sequence[Any], target: str, quantity: str, n_axes: int,
-                        full_scale: float) -> FaultsLike | None:
-    """A ``MeasurementFaults`` for (target, quantity), or None when no fault aims at it."""
-    mine = [f for f in faults if f.applies_to(target, quantity)]
-    if not mine:
-        return None
-    from hil_faults.models.measurement import MeasurementFaults
-
-    return MeasurementFaults(mine, target, quantity, n_axes, full_scale)
-
-
 def _receiver_effects(faults: Sequence[Any], target: str, t: NDArray[np.int64]) -> Any | None:
     mine = [f for f in faults if getattr(f, "layer", "") == "receiver" and f.target == target]
     if not mine:
@@ -207,13 +196,8 @@ class SimpleGnssReceiver:
 
     def _update_chain_faults(self) -> None:
         assert self._pos is not None and self._vel is not None
-        for chain, q in ((self._pos, "position"), (self._vel, "velocity")):
-            cur = chain.faults
-            if cur is not None and hasattr(cur, "set_faults"):
-                cur.set_faults(self._faults)
-            else:
-                chain.set_faults(_measurement_faults(self._faults, self.instance, q, 3,
-                                                     1.0e7 if q == "position" else 1000.0))
+        for chain in (self._pos, self._vel):
+            attach_faults(chain, self._faults, self.instance)
 
     def _bind(self, rng: np.random.Generator) -> None:
         if self._binder.bind(rng):

@@ -113,11 +113,16 @@ class SlowGrid:
             self._buf = np.vstack([self._buf, self._advance(need)])
         rel = j - self._j0
         if d == 1:
-            out = self._buf[rel].copy()
+            out = self._buf[rel]
         else:
-            frac = ((i - j * d) / d)[:, None]
-            lo = self._buf[rel]
-            out = lo + frac * (self._buf[rel + 1] - lo)
+            # Linear interpolation on the slow grid, one np.interp per column. Positions are absolute
+            # (fast index / D against absolute slow indices), so each sample's arithmetic does not
+            # depend on where a batch starts.
+            pos = i / d
+            grid = np.arange(self._j0, self._j0 + self._buf.shape[0], dtype=np.float64)
+            out = np.empty((n, self._buf.shape[1]))
+            for c in range(self._buf.shape[1]):
+                out[:, c] = np.interp(pos, grid, self._buf[:, c])
         keep_from = int(j[-1]) - self._j0
         self._buf = self._buf[keep_from:]
         self._j0 = int(j[-1])
@@ -648,9 +653,13 @@ class Saturation:
         self.high = _axes(high, n_axes, "full_scale high")
         if np.any(self.low >= self.high):
             raise SensorError("full_scale: low must be < high on every axis")
+        self.unbounded = bool(np.all(np.isinf(self.low)) and np.all(np.isinf(self.high)))
 
     def apply(self, x: FloatArray) -> FloatArray:
-        return np.clip(x, self.low[None, :], self.high[None, :])
+        if self.unbounded:
+            return x
+        out = np.minimum(x, self.high[None, :])
+        return np.maximum(out, self.low[None, :], out=out)
 
 
 class Quantiser:
