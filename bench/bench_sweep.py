@@ -1,0 +1,104 @@
+"""Sweep throughput: offline campaign speed for one run, and aggregate speed with 1..N workers.
+
+Runs the real offline runner (``hil_faults.runner.run_campaign``) through the sweep engine on the
+default campaign stretched to ``--duration`` s (quadrotor, the four sensors at default rates, three
+faults, an MCAP bag per run). Figures are simulated seconds per wall second:
+
+- one run: a single run in this process (``--executor serial``), after a warm-up run (imports,
+  numba JIT); the cold figure includes them;
+- sweep: ``--runs`` runs on a process pool of ``w`` workers for each ``w`` in ``--workers``; the pool
+  is warmed (one short run per worker slot) before the clock starts, so the figure is the steady
+  throughput. The sum of the runs' ``sim_s`` over the wall time of the batch is the aggregate.
+
+The last line is ``BENCH_JSON {...}`` for bench/suite.py.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+for pkg in ("hil_dynamics", "hil_sensors", "hil_faults", "hil_adapter_bridge"):
+    p = str(ROOT / "src" / pkg)
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+from hil_faults.executors import LocalPoolExecutor, SerialExecutor  # noqa: E402
+from hil_faults.sweep import load_sweep, run_sweep  # noqa: E402
+
+BASE = ROOT / "config" / "campaigns" / "default.yaml"
+
+
+def sweep_file(directory: Path, name: str, runs: int, duration_s: float, seed: int) -> Path:
+    """A grid of ``runs`` points over the accel-bias magnitude of the default campaign."""
+    text = (f"name: {name}\nbase: {BASE}\nseed: {seed}\nparameters:\n"
+            f"  duration_s: [{duration_s}]\n"
+            f"  faults[fault_id=accel-bias-x].magnitude: {{linspace: [0.2, 1.0, {runs}]}}\n")
+    path = directory / f"{name}.yaml"
+    path.write_text(text)
+    return path
+
+
+def batch(executor, directory: Path, name: str, runs: int, duration_s: float, seed: int) -> dict:
+    spec = load_sweep(sweep_file(directory, name, runs, duration_s, seed))
+    t0 = time.perf_counter()
+    result = run_sweep(spec, directory / name, executor, resume=False)
+    wall = time.perf_counter() - t0
+    if result.failed:
+        errors = {m["error"] for m in result.manifests.values() if m.get("status") == "failed"}
+        raise SystemExit(f"bench_sweep: {result.failed} of {runs} runs failed: {'; '.join(sorted(errors))[:2000]}")
+    walls = [m["wall_s"] for m in result.manifests.values()]
+    msgs = [m["message_count"] for m in result.manifests.values()]
+    return {"runs": runs, "sim_s": result.sim_s_total, "wall_s": wall, "speed": result.sim_s_total / wall,
+            "run_wall_s_mean": sum(walls) / len(walls), "messages_per_run": sum(msgs) / len(msgs)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
+    ap.add_argument("--runs", type=int, default=6, help="runs per sweep batch (default 6)")
+    ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="pool sizes (default 1 2)")
+    ap.add_argument("--target", type=float, default=1000.0, help="aggregate target, x real time (default 1000)")
+    args = ap.parse_args(argv)
+    figures: dict = {"duration_s": args.duration}
+    with tempfile.TemporaryDirectory(prefix="hil-bench-sweep-") as tmp:
+        d = Path(tmp)
+        serial = SerialExecutor()
+        cold = batch(serial, d, "cold", 1, args.duration, 1)
+        warm = batch(serial, d, "one", 1, args.duration, 2)
+        figures["one_run"] = {"speed": warm["speed"], "cold_speed": cold["speed"], "wall_s": warm["wall_s"],
+                              "messages": warm["messages_per_run"]}
+        print(f"offline campaign, one run ({args.duration:g} s, 4 sensors, 3 faults, MCAP): "
+              f"{warm['speed']:.1f}x real time ({warm['wall_s']:.2f} s wall, {warm['messages_per_run']:.0f} "
+              f"messages; cold incl. imports/JIT {cold['speed']:.1f}x)")
+        figures["sweep"] = {}
+        for w in args.workers:
+            pool = LocalPoolExecutor(workers=w)
+            try:
+                batch(pool, d, f"warm{w}", 2 * w, 15.0, 3)  # the last default fault starts at 14 s
+                res = batch(pool, d, f"pool{w}", args.runs, args.duration, 4)
+            finally:
+                pool.close()
+            figures["sweep"][str(w)] = res
+            print(f"sweep, {w} worker{'s' if w > 1 else ''}: {res['speed']:.1f}x real time aggregate "
+                  f"({res['runs']} runs x {args.duration:g} s in {res['wall_s']:.2f} s; {res['run_wall_s_mean']:.2f} s "
+                  f"per run)")
+        ws = [str(w) for w in args.workers]
+        if len(ws) >= 2:
+            scale = figures["sweep"][ws[-1]]["speed"] / figures["sweep"][ws[0]]["speed"]
+            figures["scaling"] = scale
+            print(f"scaling {ws[-1]} vs {ws[0]} workers: {scale:.2f}x")
+        best = max(v["speed"] for v in figures["sweep"].values())
+        figures["target"] = args.target
+        print(f"best aggregate {best:.1f}x = {best / args.target:.2f} of the {args.target:g}x target")
+    print("BENCH_JSON " + json.dumps(figures, sort_keys=True))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
