@@ -285,19 +285,36 @@ class MagneticField:
             self._nodes[key] = v
         return v
 
-    def _one_nt(self, lat: float, lon: float, alt: float) -> FloatArray:
-        if self.grid_deg == 0.0:
-            return self._exact_nt(lat, lon, alt)
-        fi, fj, fk = lat / self.grid_deg, lon / self.grid_deg, alt / self.grid_alt_m
-        i, j, k = math.floor(fi), math.floor(fj), math.floor(fk)
-        a, b, c = fi - i, fj - j, fk - k
-        out = np.zeros(3)
-        for di, wi in ((0, 1.0 - a), (1, a)):
-            for dj, wj in ((0, 1.0 - b), (1, b)):
-                for dk, wk in ((0, 1.0 - c), (1, c)):
-                    w = wi * wj * wk
-                    if w != 0.0:
-                        out += w * self._node(i + di, j + dj, k + dk)
+    def _cells_nt(self, lat: FloatArray, lon: FloatArray, alt: FloatArray) -> FloatArray:
+        """Trilinear interpolation on the grid, vectorised: the distinct cells are looked up once."""
+        fi = lat / self.grid_deg
+        fj = lon / self.grid_deg
+        fk = alt / self.grid_alt_m
+        i0 = np.floor(fi).astype(np.int64)
+        j0 = np.floor(fj).astype(np.int64)
+        k0 = np.floor(fk).astype(np.int64)
+        wa, wb, wc = fi - i0, fj - j0, fk - k0
+        key = ((i0 + 4000) * 10000 + (j0 + 5000)) * 100000 + (k0 + 50000)
+        cells, inv = np.unique(key, return_inverse=True)
+        corners = np.empty((cells.size, 8, 3))
+        for c, kk in enumerate(cells):
+            i = int(kk // (10000 * 100000)) - 4000
+            j = int((kk // 100000) % 10000) - 5000
+            k = int(kk % 100000) - 50000
+            n = 0
+            for di in (0, 1):
+                for dj in (0, 1):
+                    for dk in (0, 1):
+                        corners[c, n] = self._node(i + di, j + dj, k + dk)
+                        n += 1
+        v = corners[inv.reshape(-1)]  # (N, 8, 3)
+        out = np.zeros((lat.size, 3))
+        n = 0
+        for wi in (1.0 - wa, wa):
+            for wj in (1.0 - wb, wb):
+                for wk in (1.0 - wc, wc):
+                    out += (wi * wj * wk)[:, None] * v[:, n]
+                    n += 1
         return out
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
@@ -312,9 +329,13 @@ class MagneticField:
         bad_alt = np.any(~np.isfinite(alt)) or np.any(alt < -1000.0) or np.any(alt > 850e3)
         if np.any(~np.isfinite(lon)) or bad_alt:
             raise DynamicsError("MagneticField: lon_deg must be finite and alt_m within [-1000, 850000] m")
-        flat = [self._one_nt(a, b, c) for a, b, c in zip(lat.ravel(), lon.ravel(), alt.ravel(), strict=True)]
-        out = np.array(flat, dtype=float).reshape(lat.shape + (3,)) * 1e-9
-        return out
+        shape = lat.shape
+        lat, lon, alt = lat.ravel(), ((lon.ravel() + 180.0) % 360.0) - 180.0, alt.ravel()
+        if self.grid_deg == 0.0:
+            flat = np.array([self._exact_nt(a, b, c) for a, b, c in zip(lat, lon, alt, strict=True)]).reshape(-1, 3)
+        else:
+            flat = self._cells_nt(lat, lon, alt)
+        return flat.reshape(shape + (3,)) * 1e-9
 
 
 # ---------------------------------------------------------------------------------- temperature

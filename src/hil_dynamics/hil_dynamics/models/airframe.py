@@ -1,0 +1,468 @@
+"""Airframe files (config/vehicles/*.yaml) -> a validated ``Airframe`` with packed arrays for the kernels.
+
+One loader for the four vehicle kinds of the FPGA paper (multirotor, fixed wing, ground vehicle,
+surface vessel). The file lists the actuators in ActuatorCommand channel order; each is a motor
+(eq. 1: ``omega = (C_R sigma + omega_b) / (T_m s + 1)``, thrust ``k_T omega^2``, reaction torque
+``k_Q omega^2``) or a servo (first-order lag to ``sigma * max_deflection``). From the motor geometry
+the control-effectiveness matrix E of eq. 2 is built (rows: thrust, roll, pitch, yaw moment per
+unit ``omega^2``); the multirotor mixer is its pseudo-inverse. The numeric content is packed into
+float64 arrays (``P``, ``ACT``, ``CP``, ``G``) indexed by the constants in ``hil_dynamics.models.core``
+so the numba kernels take plain arrays.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from numpy.typing import NDArray
+
+from hil_dynamics.errors import DynamicsError
+from hil_dynamics.models import core as L
+
+__all__ = [
+    "KINDS",
+    "Airframe",
+    "list_vehicles",
+    "load_airframe",
+    "vehicles_dir",
+]
+
+KINDS = ("multirotor", "fixed_wing", "rover", "boat")
+_KIND_ID = {"multirotor": L.KIND_MULTIROTOR, "fixed_wing": L.KIND_FIXED_WING, "rover": L.KIND_ROVER,
+            "boat": L.KIND_BOAT}
+_ROLES = {
+    "multirotor": {"motor": ("rotor",), "servo": ()},
+    "fixed_wing": {"motor": ("propeller",), "servo": ("aileron", "elevator", "rudder")},
+    "rover": {"motor": ("drive",), "servo": ("steering",)},
+    "boat": {"motor": ("propeller",), "servo": ("rudder",)},
+}
+_ROLE_ID = {"rotor": L.ROLE_ROTOR, "propeller": L.ROLE_PROPELLER, "drive": L.ROLE_DRIVE,
+            "aileron": L.ROLE_AILERON, "elevator": L.ROLE_ELEVATOR, "rudder": L.ROLE_RUDDER,
+            "steering": L.ROLE_STEERING}
+
+
+def vehicles_dir() -> Path:
+    """``config/vehicles`` of the workspace (env ``HIL_ROOT`` or the source tree)."""
+    import os
+
+    root = os.environ.get("HIL_ROOT")
+    candidates = [Path(root)] if root else []
+    here = Path(__file__).resolve()
+    candidates += [p for p in here.parents]
+    for c in candidates:
+        d = c / "config" / "vehicles"
+        if d.is_dir():
+            return d
+    raise DynamicsError("vehicle: cannot find config/vehicles (set HIL_ROOT to the workspace root)")
+
+
+def list_vehicles() -> list[str]:
+    """Names of the airframe files in ``config/vehicles``."""
+    return sorted(p.stem for p in vehicles_dir().glob("*.yaml"))
+
+
+# --------------------------------------------------------------------------- small validators
+class _Reader:
+    """Typed access to one mapping of the file; errors name the file and the key path."""
+
+    def __init__(self, data: Mapping[str, Any], where: str, allowed: tuple[str, ...]) -> None:
+        if not isinstance(data, Mapping):
+            raise DynamicsError(f"{where}: must be a mapping")
+        unknown = [k for k in data if k not in allowed]
+        if unknown:
+            raise DynamicsError(f"{where}: unknown keys {unknown}; allowed {sorted(allowed)}")
+        self.d = data
+        self.where = where
+
+    def has(self, key: str) -> bool:
+        return key in self.d
+
+    def num(self, key: str, default: float | None = None, *, lo: float = -math.inf, hi: float = math.inf,
+            lo_open: bool = False) -> float:
+        if key not in self.d:
+            if default is None:
+                raise DynamicsError(f"{self.where}.{key}: required (a number in [{lo}, {hi}])")
+            return float(default)
+        v = self.d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
+            raise DynamicsError(f"{self.where}.{key}: {v!r} is not a finite number")
+        v = float(v)
+        if v < lo or v > hi or (lo_open and v == lo):
+            raise DynamicsError(f"{self.where}.{key}: {v} outside {'(' if lo_open else '['}{lo}, {hi}]")
+        return v
+
+    def vec(self, key: str, n: int, default: Any = None) -> NDArray[np.float64]:
+        if key not in self.d:
+            if default is None:
+                raise DynamicsError(f"{self.where}.{key}: required (a list of {n} numbers)")
+            return np.asarray(default, dtype=float)
+        v = self.d[key]
+        try:
+            arr = np.asarray(v, dtype=float)
+        except (TypeError, ValueError):
+            raise DynamicsError(f"{self.where}.{key}: must be a list of {n} numbers") from None
+        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+            raise DynamicsError(f"{self.where}.{key}: must be a list of {n} finite numbers, got {v!r}")
+        return arr
+
+    def text(self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None) -> str:
+        if key not in self.d:
+            if default is None:
+                raise DynamicsError(f"{self.where}.{key}: required" + (f" (one of {list(choices)})" if choices else ""))
+            return default
+        v = self.d[key]
+        if not isinstance(v, str) or (choices is not None and v not in choices):
+            raise DynamicsError(f"{self.where}.{key}: {v!r} not allowed; allowed {list(choices or ['a string'])}")
+        return v
+
+    def flag(self, key: str, default: bool) -> bool:
+        v = self.d.get(key, default)
+        if not isinstance(v, bool):
+            raise DynamicsError(f"{self.where}.{key}: must be true or false")
+        return v
+
+    def sub(self, key: str, allowed: tuple[str, ...]) -> _Reader:
+        return _Reader(self.d.get(key) or {}, f"{self.where}.{key}", allowed)
+
+
+# --------------------------------------------------------------------------- the dataclass
+@dataclass(frozen=True, eq=False)
+class Airframe:
+    """A validated vehicle: physical parameters, actuators, contacts, controller gains, packed arrays."""
+
+    name: str
+    kind: str
+    mass_kg: float
+    inertia_kgm2: NDArray[np.float64]
+    actuator_names: tuple[str, ...]
+    actuator_roles: tuple[str, ...]
+    P: NDArray[np.float64]  # scalar parameters (core.P_*)
+    ACT: NDArray[np.float64]  # (n_act, core.A_N)
+    CP: NDArray[np.float64]  # (n_contacts, core.C_N)
+    G: NDArray[np.float64]  # controller gains (core.G_*)
+    E: NDArray[np.float64]  # (4, n_act) control effectiveness of the motors: thrust, Mx, My, Mz per omega^2
+    MIX: NDArray[np.float64]  # (n_act, 4) pseudo-inverse of E (zeros for non-multirotors)
+    source: str = ""
+    raw: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_act(self) -> int:
+        return int(self.ACT.shape[0])
+
+    @property
+    def kind_id(self) -> int:
+        return _KIND_ID[self.kind]
+
+    def motor_indices(self) -> list[int]:
+        return [i for i, r in enumerate(self.actuator_roles) if r in ("rotor", "propeller", "drive")]
+
+    def hover_omega_radps(self, g_mps2: float) -> NDArray[np.float64]:
+        """Motor speeds [rad/s] that hold the multirotor's weight with zero moments."""
+        if self.kind != "multirotor":
+            raise DynamicsError(f"hover_omega_radps: vehicle {self.name} is a {self.kind}, not a multirotor")
+        w2 = self.MIX @ np.array([self.mass_kg * g_mps2, 0.0, 0.0, 0.0])
+        return np.sqrt(np.maximum(w2, 0.0))
+
+
+# --------------------------------------------------------------------------- loader
+_TOP_KEYS = ("name", "kind", "description", "sources", "mass_kg", "inertia_kgm2", "drag", "actuators",
+             "contacts", "aero", "ground", "hydro", "controller")
+
+
+def load_airframe(vehicle: str | Path | Mapping[str, Any]) -> Airframe:
+    """Load an airframe from a name in config/vehicles, a YAML path, or an already parsed mapping."""
+    if isinstance(vehicle, Mapping):
+        data = dict(vehicle)
+        where = f"vehicle {data.get('name', '<dict>')}"
+        source = "<dict>"
+    else:
+        path = Path(vehicle)
+        if not path.suffix:
+            path = vehicles_dir() / f"{vehicle}.yaml"
+            if not path.is_file():
+                raise DynamicsError(f"vehicle: {vehicle!r} unknown; available {list_vehicles()}")
+        if not path.is_file():
+            raise DynamicsError(f"vehicle: file {str(path)!r} not found")
+        try:
+            data = yaml.safe_load(path.read_text()) or {}
+        except yaml.YAMLError as exc:
+            raise DynamicsError(f"vehicle file {path}: not valid YAML: {exc}") from None
+        where = str(path)
+        source = str(path)
+    top = _Reader(data, where, _TOP_KEYS)
+    kind = top.text("kind", choices=KINDS)
+    name = str(data.get("name", Path(source).stem if source != "<dict>" else "vehicle"))
+    mass = top.num("mass_kg", lo=0.0, hi=10000.0, lo_open=True)
+    inertia = _inertia(data.get("inertia_kgm2"), f"{where}.inertia_kgm2")
+
+    P = np.zeros(L.P_N)
+    P[L.P_KIND] = _KIND_ID[kind]
+    P[L.P_MASS] = mass
+    P[L.P_J : L.P_J + 9] = inertia.ravel()
+    P[L.P_JINV : L.P_JINV + 9] = np.linalg.inv(inertia).ravel()
+
+    drag = top.sub("drag", ("force_n_per_mps2", "moment_nm_per_radps2", "moment_nm_per_radps"))
+    P[L.P_DRAG : L.P_DRAG + 3] = drag.vec("force_n_per_mps2", 3, [0.0, 0.0, 0.0])
+    P[L.P_DAMPQ : L.P_DAMPQ + 3] = drag.vec("moment_nm_per_radps2", 3, [0.0, 0.0, 0.0])
+    P[L.P_DAMPL : L.P_DAMPL + 3] = drag.vec("moment_nm_per_radps", 3, [0.0, 0.0, 0.0])
+    if np.any(P[L.P_DRAG : L.P_DAMPL + 3] < 0):
+        raise DynamicsError(f"{where}.drag: coefficients must be >= 0")
+
+    names, roles, ACT = _actuators(data.get("actuators"), f"{where}.actuators", kind)
+    CP = _contacts(data.get("contacts"), f"{where}.contacts", kind, mass)
+    _kind_params(top, where, kind, P, ACT, roles)
+
+    E = np.zeros((4, len(names)))
+    for i, role in enumerate(roles):
+        if role != "rotor":
+            continue
+        a = ACT[i]
+        axis = a[L.A_AX : L.A_AX + 3]
+        pos = a[L.A_PX : L.A_PX + 3]
+        f = a[L.A_KT] * axis
+        m = np.cross(pos, f) - a[L.A_YAWSIGN] * a[L.A_KQ] * axis
+        E[:, i] = [-f[2], m[0], m[1], m[2]]
+    if kind == "multirotor":
+        MIX = np.linalg.pinv(E)
+        if np.linalg.matrix_rank(E) < 4:
+            raise DynamicsError(f"{where}.actuators: the rotor layout cannot control thrust, roll, pitch and yaw "
+                                "(control-effectiveness matrix E has rank < 4)")
+    else:
+        MIX = np.zeros((len(names), 4))
+
+    G = _controller(top, where, kind, P, ACT, roles, mass)
+    return Airframe(name=name, kind=kind, mass_kg=mass, inertia_kgm2=inertia, actuator_names=tuple(names),
+                    actuator_roles=tuple(roles), P=P, ACT=ACT, CP=CP, G=G, E=E, MIX=MIX, source=source,
+                    raw=data)
+
+
+def _inertia(v: Any, where: str) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise DynamicsError(f"{where}: must be [Ixx, Iyy, Izz], [Ixx, Iyy, Izz, Ixz] or a 3x3 matrix") from None
+    if arr.shape == (3,):
+        arr = np.diag(arr)
+    elif arr.shape == (4,):
+        ixx, iyy, izz, ixz = arr
+        arr = np.array([[ixx, 0.0, -ixz], [0.0, iyy, 0.0], [-ixz, 0.0, izz]])
+    elif arr.shape != (3, 3):
+        raise DynamicsError(f"{where}: must be [Ixx, Iyy, Izz], [Ixx, Iyy, Izz, Ixz] or a 3x3 matrix")
+    if not np.allclose(arr, arr.T) or np.any(np.linalg.eigvalsh(arr) <= 0):
+        raise DynamicsError(f"{where}: must be symmetric positive definite [kg m^2]")
+    return arr
+
+
+_ACT_KEYS = ("name", "type", "role", "pos_frd_m", "axis_frd", "spin", "k_thrust_n_per_radps2",
+             "k_torque_nm_per_radps2", "k_thrust_airspeed_n_per_radps_mps", "c_r_radps", "omega_b_radps",
+             "t_m_s", "max_deflection_deg", "tau_s", "wheel_speed_mps_per_radps")
+
+
+def _actuators(items: Any, where: str, kind: str) -> tuple[list[str], list[str], NDArray[np.float64]]:
+    if not isinstance(items, list) or not items:
+        raise DynamicsError(f"{where}: required, a non-empty list in ActuatorCommand channel order")
+    if len(items) > L.MAX_ACT:
+        raise DynamicsError(f"{where}: at most {L.MAX_ACT} actuators")
+    names: list[str] = []
+    roles: list[str] = []
+    ACT = np.zeros((len(items), L.A_N))
+    for i, it in enumerate(items):
+        r = _Reader(it, f"{where}[{i}]", _ACT_KEYS)
+        typ = r.text("type", choices=("motor", "servo"))
+        allowed = _ROLES[kind][typ]
+        if not allowed:
+            raise DynamicsError(f"{where}[{i}].type: a {kind} has no {typ} actuators")
+        role = r.text("role", default=allowed[0], choices=allowed)
+        a = ACT[i]
+        a[L.A_ROLE] = _ROLE_ID[role]
+        if typ == "motor":
+            a[L.A_TYPE] = L.ACT_MOTOR
+            a[L.A_TAU] = r.num("t_m_s", lo=0.0, hi=5.0, lo_open=True)
+            a[L.A_CR] = r.num("c_r_radps", lo=0.0, hi=1e5, lo_open=True)
+            a[L.A_WB] = r.num("omega_b_radps", 0.0, lo=-1e5, hi=1e5)
+            a[L.A_WMAX] = a[L.A_CR] + a[L.A_WB]
+            if a[L.A_WMAX] <= 0:
+                raise DynamicsError(f"{where}[{i}]: c_r_radps + omega_b_radps (full-throttle speed) must be > 0")
+            a[L.A_PX : L.A_PX + 3] = r.vec("pos_frd_m", 3, [0.0, 0.0, 0.0])
+            axis_default = [0.0, 0.0, -1.0] if role == "rotor" else [1.0, 0.0, 0.0]
+            axis = r.vec("axis_frd", 3, axis_default)
+            if np.linalg.norm(axis) == 0:
+                raise DynamicsError(f"{where}[{i}].axis_frd: must be a non-zero vector")
+            a[L.A_AX : L.A_AX + 3] = axis / np.linalg.norm(axis)
+            spin = r.text("spin", "ccw", ("ccw", "cw"))
+            # a rotor turning counter-clockwise seen from its thrust side pushes the body clockwise:
+            # reaction torque -yaw_sign * k_Q omega^2 * axis with yaw_sign = +1 for ccw
+            a[L.A_YAWSIGN] = 1.0 if spin == "ccw" else -1.0
+            if role == "drive":
+                a[L.A_WHEELV] = r.num("wheel_speed_mps_per_radps", lo=0.0, hi=10.0, lo_open=True)
+            else:
+                a[L.A_KT] = r.num("k_thrust_n_per_radps2", lo=0.0, hi=10.0, lo_open=True)
+                a[L.A_KQ] = r.num("k_torque_nm_per_radps2", 0.0, lo=0.0, hi=10.0)
+                a[L.A_KTV] = r.num("k_thrust_airspeed_n_per_radps_mps", 0.0, lo=0.0, hi=10.0)
+        else:
+            a[L.A_TYPE] = L.ACT_SERVO
+            a[L.A_TAU] = r.num("tau_s", lo=0.0, hi=5.0, lo_open=True)
+            a[L.A_DMAX] = math.radians(r.num("max_deflection_deg", lo=0.0, hi=90.0, lo_open=True))
+        names.append(str(it.get("name", f"{role}{i}")))
+        roles.append(role)
+    if len(set(names)) != len(names):
+        raise DynamicsError(f"{where}: actuator names must be unique, got {names}")
+    return names, roles, ACT
+
+
+_CONTACT_KEYS = ("pos_frd_m", "stiffness_npm", "damping_nspm", "friction", "wheel", "steer", "drive",
+                 "area_m2", "max_depth_m")
+
+
+def _contacts(items: Any, where: str, kind: str, mass: float) -> NDArray[np.float64]:
+    if items is None:
+        items = []
+    if not isinstance(items, list):
+        raise DynamicsError(f"{where}: must be a list of contact points")
+    if kind in ("multirotor", "rover") and not items:
+        raise DynamicsError(f"{where}: a {kind} needs ground contact points (landing gear or wheels)")
+    if kind == "boat" and not items:
+        raise DynamicsError(f"{where}: a boat needs buoyancy points (area_m2)")
+    if len(items) > L.MAX_CONTACTS:
+        raise DynamicsError(f"{where}: at most {L.MAX_CONTACTS} contact points")
+    CP = np.zeros((len(items), L.C_N))
+    n = max(len(items), 1)
+    for i, it in enumerate(items):
+        r = _Reader(it, f"{where}[{i}]", _CONTACT_KEYS)
+        c = CP[i]
+        c[L.C_PX : L.C_PX + 3] = r.vec("pos_frd_m", 3)
+        if kind == "boat":
+            c[L.C_AREA] = r.num("area_m2", lo=0.0, hi=1e3, lo_open=True)
+            c[L.C_MAXD] = r.num("max_depth_m", 1.0, lo=0.0, hi=100.0, lo_open=True)
+            c[L.C_C] = r.num("damping_nspm", lo=0.0, hi=1e7)
+            continue
+        # default: 5 mm static deflection, damping ratio 0.8 per contact point
+        k_default = mass * 9.81 / (n * 0.005)
+        c[L.C_K] = r.num("stiffness_npm", k_default, lo=0.0, hi=1e8, lo_open=True)
+        c[L.C_C] = r.num("damping_nspm", 1.6 * math.sqrt(c[L.C_K] * mass / n), lo=0.0, hi=1e7)
+        c[L.C_MU] = r.num("friction", 0.6, lo=0.0, hi=3.0)
+        c[L.C_WHEEL] = 1.0 if r.flag("wheel", False) else 0.0
+        c[L.C_STEER] = 1.0 if r.flag("steer", False) else 0.0
+        c[L.C_DRIVE] = 1.0 if r.flag("drive", False) else 0.0
+        if kind == "rover" and not c[L.C_WHEEL]:
+            raise DynamicsError(f"{where}[{i}].wheel: rover contact points must be wheels (wheel: true)")
+    return CP
+
+
+def _kind_params(top: _Reader, where: str, kind: str, P: NDArray[np.float64], ACT: NDArray[np.float64],
+                 roles: list[str]) -> None:
+    def idx(role: str) -> float:
+        return float(roles.index(role)) if role in roles else -1.0
+
+    for key, role in ((L.P_IDX_AIL, "aileron"), (L.P_IDX_ELE, "elevator"), (L.P_IDX_RUD, "rudder"),
+                      (L.P_IDX_STEER, "steering")):
+        P[key] = idx(role)
+    motors = [i for i, r in enumerate(roles) if r in ("rotor", "propeller", "drive")]
+    P[L.P_IDX_THR] = float(motors[0]) if motors else -1.0
+    if kind == "multirotor" and len(motors) < 4:
+        raise DynamicsError(f"{where}.actuators: a multirotor needs at least 4 rotors")
+    if kind == "fixed_wing":
+        for role in ("aileron", "elevator", "rudder", "propeller"):
+            if role not in roles:
+                raise DynamicsError(f"{where}.actuators: a fixed_wing needs a {role}")
+        a = top.sub("aero", tuple(_AERO_KEYS))
+        for k, slot in _AERO_KEYS.items():
+            default = _AERO_DEFAULTS.get(k)
+            P[slot] = a.num(k, default)
+        if P[L.P_S] <= 0 or P[L.P_B] <= 0 or P[L.P_C] <= 0:
+            raise DynamicsError(f"{where}.aero: wing_area_m2, span_m and chord_m must be > 0")
+    elif kind == "rover":
+        for role in ("drive", "steering"):
+            if role not in roles:
+                raise DynamicsError(f"{where}.actuators: a rover needs a {role} actuator")
+        g = top.sub("ground", ("cornering_stiffness_n_per_rad", "longitudinal_stiffness_n_per_mps",
+                               "rolling_resistance", "wheelbase_m"))
+        P[L.P_TYRE_CA] = g.num("cornering_stiffness_n_per_rad", lo=0.0, hi=1e7, lo_open=True)
+        P[L.P_TYRE_CX] = g.num("longitudinal_stiffness_n_per_mps", lo=0.0, hi=1e7, lo_open=True)
+        P[L.P_TYRE_RR] = g.num("rolling_resistance", 0.015, lo=0.0, hi=1.0)
+        P[L.P_WHEELBASE] = g.num("wheelbase_m", lo=0.0, hi=100.0, lo_open=True)
+    elif kind == "boat":
+        for role in ("propeller", "rudder"):
+            if role not in roles:
+                raise DynamicsError(f"{where}.actuators: a boat needs a {role}")
+        h = top.sub("hydro", ("water_density_kgpm3", "damping_linear", "damping_quadratic",
+                              "rudder_side_force_n_per_mps2_rad", "rudder_wash_per_rad", "rudder_x_m"))
+        P[L.P_RHO_W] = h.num("water_density_kgpm3", 1025.0, lo=900.0, hi=1100.0)
+        P[L.P_HYD_LIN : L.P_HYD_LIN + 6] = h.vec("damping_linear", 6)
+        P[L.P_HYD_QUAD : L.P_HYD_QUAD + 6] = h.vec("damping_quadratic", 6)
+        if np.any(P[L.P_HYD_LIN : L.P_HYD_QUAD + 6] < 0):
+            raise DynamicsError(f"{where}.hydro: damping coefficients must be >= 0")
+        P[L.P_RUD_K] = h.num("rudder_side_force_n_per_mps2_rad", lo=0.0, hi=1e6)
+        P[L.P_RUD_WASH] = h.num("rudder_wash_per_rad", 0.0, lo=0.0, hi=10.0)
+        P[L.P_RUD_X] = h.num("rudder_x_m", lo=-100.0, hi=0.0)
+
+
+_AERO_KEYS = {
+    "wing_area_m2": L.P_S, "span_m": L.P_B, "chord_m": L.P_C, "oswald": L.P_OSWALD,
+    "alpha_stall_rad": L.P_ALPHA0, "stall_blend": L.P_STALL_M,
+    "CL0": L.P_CL0, "CL_alpha": L.P_CLA, "CL_q": L.P_CLQ, "CL_de": L.P_CLDE,
+    "CD_p": L.P_CDP, "CD_q": L.P_CDQ, "CD_de": L.P_CDDE,
+    "Cm0": L.P_CM0, "Cm_alpha": L.P_CMA, "Cm_q": L.P_CMQ, "Cm_de": L.P_CMDE,
+    "CY0": L.P_CY0, "CY_beta": L.P_CYB, "CY_p": L.P_CYP, "CY_r": L.P_CYR, "CY_da": L.P_CYDA, "CY_dr": L.P_CYDR,
+    "Cl0": L.P_CR0, "Cl_beta": L.P_CRB, "Cl_p": L.P_CRP, "Cl_r": L.P_CRR, "Cl_da": L.P_CRDA, "Cl_dr": L.P_CRDR,
+    "Cn0": L.P_CN0, "Cn_beta": L.P_CNB, "Cn_p": L.P_CNP, "Cn_r": L.P_CNR, "Cn_da": L.P_CNDA, "Cn_dr": L.P_CNDR,
+}
+_AERO_DEFAULTS = {k: 0.0 for k in _AERO_KEYS if k not in ("wing_area_m2", "span_m", "chord_m", "CL_alpha",
+                                                           "Cm_alpha", "Cm_de", "CD_p")}
+_AERO_DEFAULTS.update({"oswald": 0.9, "alpha_stall_rad": 0.4712, "stall_blend": 50.0})
+
+
+# --------------------------------------------------------------------------- controller gains
+_GAINS: dict[str, dict[str, tuple[int, float]]] = {
+    "multirotor": {
+        "pos_p": (L.G_POS_P, 1.0), "vel_p": (L.G_VEL_P, 3.0), "vel_i": (L.G_VEL_I, 0.6),
+        "att_p": (L.G_ATT_P, 7.0), "yaw_p": (L.G_YAW_P, 3.0), "rate_p": (L.G_RATE_P, 20.0),
+        "rate_i": (L.G_RATE_I, 4.0), "max_tilt_deg": (L.G_MAX_TILT, 35.0),
+        "max_speed_xy_mps": (L.G_VMAX_XY, 8.0), "max_speed_z_mps": (L.G_VMAX_Z, 3.0),
+        "max_accel_mps2": (L.G_AMAX, 3.0), "max_rate_radps": (L.G_RMAX, 4.0),
+    },
+    "fixed_wing": {
+        "cruise_speed_mps": (L.G_FW_VCRUISE, 25.0), "path_k": (L.G_FW_KPATH, 0.025),
+        "path_chi_inf_deg": (L.G_FW_CHIINF, 60.0), "orbit_k": (L.G_FW_KORBIT, 2.0),
+        "course_p": (L.G_FW_CHI_P, 1.2), "course_i": (L.G_FW_CHI_I, 0.05), "max_roll_deg": (L.G_FW_PHIMAX, 35.0),
+        "roll_p": (L.G_FW_PHI_P, 1.2), "roll_d": (L.G_FW_PHI_D, 0.25), "yaw_damper": (L.G_FW_YD, 0.5),
+        "alt_p": (L.G_FW_H_P, 0.03), "alt_i": (L.G_FW_H_I, 0.004), "max_pitch_deg": (L.G_FW_THMAX, 15.0),
+        "pitch_p": (L.G_FW_TH_P, 2.0), "pitch_d": (L.G_FW_TH_D, 0.4), "speed_p": (L.G_FW_V_P, 0.1),
+        "speed_i": (L.G_FW_V_I, 0.03), "loiter_radius_m": (L.G_FW_RLOITER, 80.0),
+    },
+    "rover": {
+        "cruise_speed_mps": (L.G_GV_VCRUISE, 2.0), "path_k": (L.G_GV_KPATH, 0.8),
+        "path_chi_inf_deg": (L.G_GV_CHIINF, 60.0), "orbit_k": (L.G_GV_KORBIT, 2.0),
+        "heading_p": (L.G_GV_PSI_P, 2.0), "speed_p": (L.G_GV_V_P, 0.4), "speed_i": (L.G_GV_V_I, 0.3),
+        "yaw_rate_p": (L.G_GV_R_P, 0.0), "yaw_rate_i": (L.G_GV_R_I, 0.0), "max_yaw_rate_radps": (L.G_GV_RMAX, 1.5),
+    },
+    "boat": {
+        "cruise_speed_mps": (L.G_GV_VCRUISE, 1.5), "path_k": (L.G_GV_KPATH, 0.5),
+        "path_chi_inf_deg": (L.G_GV_CHIINF, 60.0), "orbit_k": (L.G_GV_KORBIT, 2.0),
+        "heading_p": (L.G_GV_PSI_P, 1.0), "speed_p": (L.G_GV_V_P, 0.5), "speed_i": (L.G_GV_V_I, 0.2),
+        "yaw_rate_p": (L.G_GV_R_P, 1.5), "yaw_rate_i": (L.G_GV_R_I, 0.5), "max_yaw_rate_radps": (L.G_GV_RMAX, 0.6),
+    },
+}
+_DEG_GAINS = {"max_tilt_deg", "path_chi_inf_deg", "max_roll_deg", "max_pitch_deg"}
+
+
+def controller_gain_names(kind: str) -> list[str]:
+    """The ``controller:`` keys an airframe of ``kind`` accepts."""
+    return sorted(_GAINS[kind])
+
+
+def _controller(top: _Reader, where: str, kind: str, P: NDArray[np.float64], ACT: NDArray[np.float64],
+                roles: list[str], mass: float) -> NDArray[np.float64]:
+    spec = _GAINS[kind]
+    c = top.sub("controller", tuple(spec))
+    G = np.zeros(L.G_N)
+    for key, (slot, default) in spec.items():
+        v = c.num(key, default, lo=0.0, hi=1e4)
+        G[slot] = math.radians(v) if key in _DEG_GAINS else v
+    return G
