@@ -125,7 +125,7 @@ class UbloxM8n:
             if self.out_proto & PROTO_NMEA:
                 for text in ('u-blox AG - www.u-blox.com', 'HW UBX-M8030 00080000',
                              'ROM CORE 3.01 (107888)', 'PROTVER=18.00'):
-                    self._queue(nmea.txt(text), int(t_ns))
+                    self._queue(nmea.txt(text), 0)          # power-on at sim time 0
         self._run_epochs(int(t_ns))
         ready = [c for c in self._tx if c.t_ns <= t_ns]
         self._tx = [c for c in self._tx if c.t_ns > t_ns]
@@ -171,7 +171,7 @@ class UbloxM8n:
     def _run_epochs(self, t_ns: int) -> None:
         period = self.epoch_period_ns
         k1 = t_ns // period
-        k0 = k1 if self._epoch_index is None else self._epoch_index + 1
+        k0 = 0 if self._epoch_index is None else self._epoch_index + 1
         k0 = max(k0, k1 - 10)
         for k in range(k0, k1 + 1):
             self._epoch(k, k * period)
