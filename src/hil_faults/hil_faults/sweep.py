@@ -649,7 +649,7 @@ def derive_seed(sweep_seed: int, key: str) -> int:
 
 
 def _fault_labels(doc: Any) -> tuple[str, int]:
-    """``target/quantity/layer/mode@onset+duration`` per fault of the campaign document, ``;``-joined."""
+    """``target/quantity[axes]/layer/mode@onset+duration`` per fault of the document, ``;``-joined."""
     faults = doc.get("faults") if isinstance(doc, Mapping) else None
     if not isinstance(faults, list):
         return "", 0
@@ -658,8 +658,10 @@ def _fault_labels(doc: Any) -> tuple[str, int]:
         if not isinstance(f, Mapping):
             continue
         target = f.get("target", f.get("sensor", "?"))
-        parts = [str(target), str(f.get("quantity") or "-"), str(f.get("layer") or "measurement"),
-                 str(f.get("mode", "?"))]
+        quantity = str(f.get("quantity") or "-")
+        if f.get("axes") not in (None, "", "xyz"):
+            quantity += f"[{f['axes']}]"
+        parts = [str(target), quantity, str(f.get("layer") or "measurement"), str(f.get("mode", "?"))]
         onset = f.get("onset_s", f.get("at", 0))
         duration = f.get("duration_s", f.get("for", 0))
         out.append(f"{'/'.join(parts)}@{onset}+{duration}")
