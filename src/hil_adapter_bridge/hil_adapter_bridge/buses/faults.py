@@ -143,7 +143,7 @@ def ber_from_noise(noise_rms_v: float | np.ndarray, family: str = 'lvcmos33', *,
     sigma = np.asarray(noise_rms_v, dtype=np.float64)
     if np.any(sigma < 0):
         raise BridgeError('noise_rms_v: must be >= 0 V')
-    s = np.where(sigma > 0, sigma, np.inf)
+    s = np.where(sigma > 0, sigma, 1e-300)           # no noise: every tail probability is 0
     # high level: below v_off -> error; between v_off and v_on -> error with probability 1/2
     p_hi_below_off = _q((vcc - v_off) / s)
     p_hi_band = _q((vcc - v_on) / s) - p_hi_below_off
