@@ -5,12 +5,13 @@ from io import BytesIO
 
 import numpy as np
 import pytest
+from pyubx2 import UBXReader
+
 from hil_adapter_bridge.buses import BusFaultInjector, I2cBus, SpiBus, UartLink, ber_from_noise
 from hil_adapter_bridge.buses.spi import shift_one_bit
 from hil_adapter_bridge.buses.uart import uart_resample
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611, UbloxM8n, UbxParser, crc4
 from hil_adapter_bridge.errors import BridgeError
-from pyubx2 import UBXReader
 
 fault_mod = pytest.importorskip('hil_faults.models.fault', reason='hil_faults not importable')
 FaultCase = fault_mod.FaultCase

@@ -5,6 +5,7 @@ import struct
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.buses import I2cBus, SpiBus, VirtualBusClient, VirtualBusServer
 from hil_adapter_bridge.buses.socket_server import MAGIC, OP, REP, REQ, STATUS
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.buses import SpiBus
 from hil_adapter_bridge.chips import Icm20689
 from hil_adapter_bridge.errors import BridgeError

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.buses import I2cBus
 from hil_adapter_bridge.chips import Ist8310
 from hil_adapter_bridge.chips.ist8310 import LSB_PER_GAUSS_16BIT

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.buses import I2cBus, SpiBus
 from hil_adapter_bridge.chips import Ms5611, compensate, crc4, inverse_compensation, make_prom
 from hil_adapter_bridge.errors import BridgeError

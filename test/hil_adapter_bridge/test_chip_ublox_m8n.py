@@ -8,11 +8,12 @@ from io import BytesIO
 import numpy as np
 import pynmea2
 import pytest
+from pyubx2 import UBXReader
+
 from hil_adapter_bridge.buses import UartLink
 from hil_adapter_bridge.chips import GnssSolution, UbloxM8n, UbxParser, ubx_frame
 from hil_adapter_bridge.chips.ubx import ubx_checksum
 from hil_adapter_bridge.errors import BridgeError
-from pyubx2 import UBXReader
 
 MS = 1_000_000
 UTC0 = datetime(2025, 6, 1, 12, 0, 0, tzinfo=UTC)
