@@ -8,14 +8,11 @@ seed: 4
 duration_s: 200.0
 physics_rate_hz: 1000.0
 start_epoch: "2018-02-15T12:00:00Z"   # the almanac in config/gnss is of February 2018
-vehicle: quadrotor
+vehicle: quad_x_f450
 home: {lat_deg: 40.851, lon_deg: 14.268, alt_m: 100.0}
 wind: {vel_ned_mps: [0.0, 0.0, 0.0]}
 ambient: {temp_offset_degc: 0.0}
-task:
-  legs:
-    - {type: takeoff, altitude_m: 30.0, speed_mps: 3.0}
-    - {type: orbit, center_ned_m: [0.0, 0.0, -30.0], radius_m: 60.0, speed_mps: 8.0}
+task: {type: circle, alt_m: 30.0, radius_m: 60.0, speed_mps: 8.0}
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}
   mag0: {chip: ist8310, rate_hz: 100.0}

@@ -8,18 +8,12 @@ seed: 10
 duration_s: 110.0
 physics_rate_hz: 1000.0
 start_epoch: "2025-06-01T12:00:00Z"
-vehicle: quadrotor
+vehicle: quad_x_f450
 home: {lat_deg: 47.397742, lon_deg: 8.545594, alt_m: 488.0}
 wind: {vel_ned_mps: [1.0, 0.5, 0.0], gust_std_mps: 0.3, gust_tau_s: 2.0}
 ambient: {temp_offset_degc: 0.0}
-task:
-  legs:
-    - {type: takeoff, altitude_m: 10.0, speed_mps: 2.0}
-    - {type: goto, target_ned_m: [20.0, 0.0, -10.0], speed_mps: 3.0}
-    - {type: goto, target_ned_m: [20.0, 20.0, -10.0], speed_mps: 3.0}
-    - {type: goto, target_ned_m: [0.0, 20.0, -10.0], speed_mps: 3.0}
-    - {type: goto, target_ned_m: [0.0, 0.0, -10.0], speed_mps: 3.0}
-    - {type: orbit, center_ned_m: [0.0, 0.0, -10.0], radius_m: 10.0, speed_mps: 3.0}
+task: {type: waypoints, alt_m: 10.0, speed_mps: 3.0,
+       waypoints: [[20.0, 0.0], [20.0, 20.0], [0.0, 20.0], [0.0, 0.0], [10.0, 10.0, 15.0]]}
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}
   mag0: {chip: ist8310, rate_hz: 100.0}

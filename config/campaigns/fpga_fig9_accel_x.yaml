@@ -8,14 +8,11 @@ seed: 9
 duration_s: 124.0
 physics_rate_hz: 1000.0
 start_epoch: "2025-06-01T12:00:00Z"
-vehicle: quadrotor
+vehicle: quad_x_f450
 home: {lat_deg: 47.397742, lon_deg: 8.545594, alt_m: 488.0}
 wind: {vel_ned_mps: [0.0, 0.0, 0.0]}
 ambient: {temp_offset_degc: 0.0}
-task:
-  legs:
-    - {type: takeoff, altitude_m: 5.0, speed_mps: 1.5}
-    - {type: hold, duration_s: -1.0}
+task: {type: hover, alt_m: 5.0}
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}
   mag0: {chip: ist8310, rate_hz: 100.0}

@@ -6,6 +6,7 @@ import textwrap
 from pathlib import Path
 
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
 from hil_faults.models.campaign import Campaign, campaigns_dir, load_campaign, parse_campaign, parse_faults
@@ -15,8 +16,8 @@ MINIMAL = textwrap.dedent("""\
     name: t
     seed: 3
     duration_s: 30.0
-    vehicle: quadrotor
-    task: {legs: [{type: hold, duration_s: -1.0}]}
+    vehicle: quad_x_f450
+    task: {type: hover, alt_m: 5.0}
     sensors:
       imu0: {chip: icm20689, rate_hz: 1000.0}
       gnss0: {chip: ublox_m8n, fidelity: constellation}
@@ -67,6 +68,10 @@ def test_fault_seeds_derive_from_the_campaign_seed_unless_given():
      r"<text>:8: field 'sensors.gnss0.fidelity': unknown value 'perfect'; allowed: simple, constellation"),
     (1, "nmae: t", r"<text>:1: field 'nmae': unknown campaign key 'nmae'; allowed: name, description"),
     (5, "task: [hover]", r"<text>:5: field 'task': must be a mapping"),
+    (5, "task: {type: hover, altitude: 5.0}", r"<text>:5: field 'task': task\(hover\): unknown keys \['altitude'\]"),
+    (4, "vehicle: blimp", r"<text>:4: field 'vehicle': unknown vehicle 'blimp'; allowed: .*quad_x_f450"),
+    (7, "  imu0: {chip: ist8310}", r"<text>:7: field 'sensors.imu0.chip': chip 'ist8310' is a mag sensor, not imu"),
+    (7, "  imu0: {chip: bmi088}", r"<text>:7: field 'sensors.imu0.chip': unknown chip 'bmi088'; allowed: icm20689"),
 ])
 def test_errors_name_file_line_and_field(line_no, new, match):
     with pytest.raises(FaultError, match=match):

@@ -45,6 +45,7 @@ __all__ = [
     "config_dir",
     "load_campaign",
     "parse_campaign",
+    "parse_fault_source",
     "parse_faults",
 ]
 
@@ -461,11 +462,11 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
         raise ctx.fail(("task",), "required: the flight task mapping (hil_dynamics schema)")
     if not isinstance(task, dict):
         raise ctx.fail(("task",), "must be a mapping (the flight task of hil_dynamics)")
-    if "type" in task and not isinstance(task["type"], str):
-        raise ctx.fail(("task", "type"), "must be a string")
-    if "legs" in task and not (isinstance(task["legs"], list) and all(isinstance(x, dict) for x in task["legs"])):
-        raise ctx.fail(("task", "legs"), "must be a list of leg mappings")
+    if not isinstance(task.get("type"), str):
+        raise ctx.fail(("task", "type"), "required: the task type (hover, climb, cruise, circle, waypoints, "
+                       "mission, ...; see src/hil_dynamics/README.md)")
 
+    _check_with_dynamics(ctx, vehicle, task)
     sensors = _sensors(ctx, data.get("sensors"), cfg)
     faults = _faults(ctx, data.get("faults"), ("faults",), seed,
                      {n: s.kind for n, s in sensors.items()}, duration_s)
@@ -474,6 +475,25 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
                     wind=wind, ambient=ambient, task=MappingProxyType(task),
                     sensors=MappingProxyType(sensors), faults=faults, source=source, text=text,
                     data=MappingProxyType({k: v for k, v in data.items() if k != "base"}))
+
+
+def _check_with_dynamics(ctx: _Ctx, vehicle: str | Mapping[str, Any], task: Mapping[str, Any]) -> None:
+    """Validate vehicle and task with hil_dynamics' own loaders when it is importable (its schema,
+    not a copy of it); errors get this file's line. Without hil_dynamics the light checks stand."""
+    try:
+        from hil_dynamics.errors import DynamicsError
+        from hil_dynamics.models.airframe import load_airframe
+        from hil_dynamics.models.tasks import compile_task
+    except ImportError:
+        return
+    try:
+        airframe = load_airframe(dict(vehicle) if isinstance(vehicle, Mapping) else vehicle)
+    except DynamicsError as exc:
+        raise ctx.fail(("vehicle",), str(exc)) from None
+    try:
+        compile_task(dict(task), airframe.kind, 10.0)
+    except DynamicsError as exc:
+        raise ctx.fail(("task",), f"{exc} (vehicle kind {airframe.kind})") from None
 
 
 def _sensors(ctx: _Ctx, items: Any, cfg: Path | None) -> dict[str, SensorSpec]:
@@ -507,8 +527,30 @@ def _sensors(ctx: _Ctx, items: Any, cfg: Path | None) -> dict[str, SensorSpec]:
             if kind != "gnss":
                 raise ctx.fail(p + ("fidelity",), "only GNSS sensors have a fidelity")
             fid = _str(ctx, spec, p, "fidelity", None, _GNSS_FIDELITIES)
+        _check_chip(ctx, p, chip, kind)
         out[name] = SensorSpec(name, kind, chip, rate, fid)
     return out
+
+
+def _check_chip(ctx: _Ctx, path: Path_, chip: str, kind: str) -> None:
+    """Load the chip file with hil_sensors' loader when importable: it must exist and be of ``kind``."""
+    try:
+        from hil_sensors.errors import SensorError
+        from hil_sensors.models.config import find_chip_file, load_sensor_config
+    except ImportError:
+        return
+    try:
+        file = find_chip_file(chip)
+        key = (str(file.resolve()), file.stat().st_mtime_ns)
+        if key not in _CHIP_KINDS:
+            _CHIP_KINDS[key] = str(getattr(load_sensor_config(file), "kind", kind))
+    except SensorError as exc:
+        raise ctx.fail(path + ("chip",), str(exc)) from None
+    if _CHIP_KINDS[key] != kind:
+        raise ctx.fail(path + ("chip",), f"chip {chip!r} is a {_CHIP_KINDS[key]} sensor, not {kind}")
+
+
+_CHIP_KINDS: dict[tuple[str, int], str] = {}  # (chip file, mtime) -> kind: a chip file is read once
 
 
 def load_campaign(path: str | Path, *, seed: int | None = None) -> Campaign:
@@ -534,17 +576,25 @@ def parse_faults(text: str, *, source: str = "<text>", targets: Mapping[str, str
     For the LoadCampaign service: a full campaign is validated as such (its own sensors are the
     targets); a bare fault list is checked against ``targets`` (None = names read as <kind><n>).
     """
+    return parse_fault_source(text, source=source, targets=targets, base_dir=base_dir, seed=seed)[0]
+
+
+def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[str, str] | None = None,
+                       base_dir: Path | str | None = None, seed: int = 0
+                       ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None]:
+    """Like parse_faults, plus the sensor targets (instance -> kind) when the text is a full campaign."""
     doc = _Doc(text, source)
     _fix_null_modes(doc)
     data = doc.data
     ctx = _Ctx(doc.marks, source)
     if isinstance(data, list):
-        return _faults(ctx, data, (), seed, targets, None)
+        return _faults(ctx, data, (), seed, targets, None), None
     if isinstance(data, dict) and set(data) <= {"faults", "seed"}:
         s = data.get("seed", seed)
         if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**64:
             raise ctx.fail(("seed",), f"must be an integer in 0..2^64-1, got {s!r}")
-        return _faults(ctx, data.get("faults"), ("faults",), s, targets, None)
+        return _faults(ctx, data.get("faults"), ("faults",), s, targets, None), None
     if isinstance(data, dict):
-        return parse_campaign(text, source=source, base_dir=base_dir).faults
+        c = parse_campaign(text, source=source, base_dir=base_dir)
+        return c.faults, c.targets
     raise ctx.fail((), "must be a campaign mapping, a mapping with 'faults', or a list of faults")

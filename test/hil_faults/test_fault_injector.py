@@ -1,0 +1,259 @@
+"""fault_injector node: services, latched FaultSet, events with sim stamps, refusals change nothing.
+
+Launch-free: an rclpy context of our own on a private ROS domain, the injector and a test node on one
+SingleThreadedExecutor, sim time driven by publishing /clock, bounded waits.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+
+import pytest
+
+try:
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+
+    from hil_faults.conversions import fault_to_msg
+    from hil_faults.nodes.fault_injector import QOS_EVENTS, QOS_FAULT_SET, FaultInjector
+    from hil_msgs.msg import FaultEvent, FaultSet
+    from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
+    HAVE_ROS = True
+except ImportError:  # pragma: no cover - depends on the environment
+    HAVE_ROS = False
+
+from hil_faults.models.campaign import campaigns_dir
+from hil_faults.models.fault import FaultCase
+
+pytestmark = [pytest.mark.ros,
+              pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
+
+DOMAIN = 100 + os.getpid() % 100  # private domain: no other developer's graph or /clock in our tests
+S = 1_000_000_000
+
+
+def bias(**kw: object) -> FaultCase:
+    base = dict(target="imu0", quantity="accel", mode="bias", magnitude=0.5, onset_s=10.0, duration_s=5.0,
+                axes_mask=1)
+    base.update(kw)
+    return FaultCase(**base)  # type: ignore[arg-type]
+
+
+class Harness:
+    def __init__(self, params: list[Parameter] | None = None) -> None:
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        overrides = [Parameter("use_sim_time", value=True), Parameter("targets", value=["imu0", "gnss0"])]
+        self.node = FaultInjector(context=self.ctx, parameter_overrides=overrides + (params or []))
+        self.test = rclpy.create_node("injector_test", context=self.ctx)
+        self.ex = SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.ex.add_node(self.test)
+        self.events: list[FaultEvent] = []
+        self.sets: list[FaultSet] = []
+        self.test.create_subscription(FaultEvent, "/hil/faults/events", self.events.append, QOS_EVENTS)
+        self.clock = self.test.create_publisher(Clock, "/clock", 10)
+        self.clients = {n: self.test.create_client(t, f"/hil/faults/{n}") for n, t in [
+            ("inject", InjectFault), ("clear", ClearFault), ("list", ListFaults), ("load_campaign", LoadCampaign)]}
+
+    def close(self) -> None:
+        self.ex.shutdown()
+        self.test.destroy_node()
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+    def spin_until(self, cond, timeout: float = 5.0) -> bool:  # type: ignore[no-untyped-def]
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if cond():
+                return True
+            self.ex.spin_once(timeout_sec=0.02)
+        return bool(cond())
+
+    def call(self, name: str, req):  # type: ignore[no-untyped-def]
+        client = self.clients[name]
+        assert client.wait_for_service(timeout_sec=5.0)
+        fut = client.call_async(req)
+        assert self.spin_until(fut.done)
+        return fut.result()
+
+    def set_time(self, t_s: float) -> None:
+        t_ns = int(round(t_s * S))
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, S)
+        ok = False
+        end = time.monotonic() + 5.0
+        while not ok and time.monotonic() < end:  # /clock is best effort: publish until it lands
+            self.clock.publish(msg)
+            ok = self.spin_until(lambda: self.node.now_ns() == t_ns, timeout=0.2)
+        assert ok, f"sim time did not reach {t_s} s"
+
+    def inject(self, f: FaultCase, relative: bool = False):  # type: ignore[no-untyped-def]
+        return self.call("inject", InjectFault.Request(fault=fault_to_msg(f), relative_onset=relative))
+
+    def listing(self) -> list[tuple[str, str]]:
+        r = self.call("list", ListFaults.Request())
+        return [(m.fault_id, s) for m, s in zip(r.faults, r.states, strict=True)]
+
+    def late_set(self) -> FaultSet:
+        """The FaultSet a subscriber created now receives (transient local)."""
+        got: list[FaultSet] = []
+        sub = self.test.create_subscription(FaultSet, "/hil/faults/set", got.append, QOS_FAULT_SET)
+        assert self.spin_until(lambda: bool(got))
+        self.test.destroy_subscription(sub)
+        return got[-1]
+
+
+@pytest.fixture
+def h():
+    harness = Harness()
+    harness.set_time(1.0)
+    yield harness
+    harness.close()
+
+
+def test_inject_list_and_the_latched_set_reaches_a_late_subscriber(h):
+    r = h.inject(bias())
+    assert r.accepted and r.fault_id == "i1-bias" and r.reason == ""
+    assert h.listing() == [("i1-bias", "armed")]
+    s = h.late_set()
+    assert [m.fault_id for m in s.faults] == ["i1-bias"] and s.faults[0].magnitude == 0.5
+    assert s.revision == 1 and s.header.stamp.sec == 1
+    assert h.spin_until(lambda: any(e.event == FaultEvent.ARMED for e in h.events))
+
+
+@pytest.mark.parametrize("bad, field, allowed", [
+    (dict(target="imu9"), "target", "allowed: gnss0, imu0"),
+    (dict(mode="melt"), "mode", "allowed: scale, bias"),
+    (dict(magnitude=math.nan), "magnitude", "must be finite"),
+    (dict(magnitude=math.inf), "magnitude", "must be finite"),
+    (dict(duration_s=-2.0), "duration_s", "must be >= 0"),
+    (dict(magnitude=1.0e5), "magnitude", "allowed: [-2000, 2000] m/s^2"),
+    (dict(onset_s=0.5), "onset_s", "in the past (now 1 s)"),
+    (dict(quantity="pressure"), "quantity", "allowed: '', accel, gyro, temperature"),
+])
+def test_bad_requests_are_refused_with_the_field_and_change_nothing(h, bad, field, allowed):
+    assert h.inject(bias(onset_s=5.0)).accepted
+    before = h.late_set()
+    r = h.inject(bias(**bad))
+    assert not r.accepted and r.fault_id == ""
+    assert f"field '{field}'" in r.reason and allowed in r.reason
+    assert h.listing() == [("i1-bias", "armed")]
+    after = h.late_set()
+    assert after.revision == before.revision and [m.fault_id for m in after.faults] == ["i1-bias"]
+    assert h.spin_until(lambda: any(e.event == FaultEvent.REJECTED and f"field '{field}'" in e.detail
+                                    for e in h.events))
+
+
+def test_duplicate_id_and_unknown_clear_are_refused(h):
+    assert h.inject(bias(fault_id="mine")).accepted
+    r = h.inject(bias(fault_id="mine", magnitude=1.0))
+    assert not r.accepted and "field 'fault_id'" in r.reason and "already scheduled" in r.reason
+    c = h.call("clear", ClearFault.Request(fault_id="nope"))
+    assert not c.accepted and c.cleared == 0 and "unknown fault id 'nope'; allowed: mine" in c.reason
+    assert h.listing() == [("mine", "armed")]
+
+
+def test_clear_one_and_all(h):
+    ids = [h.inject(bias(onset_s=t)).fault_id for t in (5.0, 6.0, 7.0)]
+    c = h.call("clear", ClearFault.Request(fault_id=ids[1]))
+    assert c.accepted and c.cleared == 1
+    assert [i for i, _ in h.listing()] == [ids[0], ids[2]]
+    c = h.call("clear", ClearFault.Request(all=True))
+    assert c.accepted and c.cleared == 2 and h.listing() == []
+    assert h.late_set().faults == []
+    assert h.spin_until(lambda: sum(e.event == FaultEvent.CLEARED for e in h.events) == 3)
+
+
+def test_relative_onset_counts_from_the_current_sim_time(h):
+    h.set_time(20.0)
+    r = h.inject(bias(onset_s=2.0), relative=True)
+    assert r.accepted
+    assert h.late_set().faults[0].onset_s == pytest.approx(22.0)
+
+
+def test_events_carry_the_exact_window_times(h):
+    assert h.inject(bias(fault_id="w", onset_s=10.0, duration_s=5.0)).accepted
+    h.set_time(9.0)
+    h.set_time(12.345)
+    assert h.spin_until(lambda: any(e.event == FaultEvent.ACTIVE for e in h.events))
+    assert h.listing() == [("w", "active")]
+    h.set_time(16.0)
+    assert h.spin_until(lambda: any(e.event == FaultEvent.INACTIVE for e in h.events))
+    act = [e for e in h.events if e.event == FaultEvent.ACTIVE][0]
+    ina = [e for e in h.events if e.event == FaultEvent.INACTIVE][0]
+    assert act.t_ns == 10 * S and act.header.stamp.sec == 10 and act.fault_id == "w"
+    assert ina.t_ns == 15 * S and ina.detail == "window closed"
+    assert h.listing() == [("w", "expired")]
+
+
+def test_load_campaign_from_path_and_text_all_or_nothing(h):
+    path = campaigns_dir() / "default.yaml"
+    r = h.call("load_campaign", LoadCampaign.Request(path=str(path)))
+    assert r.accepted and list(r.fault_ids) == ["accel-bias-x", "gyro-noise", "baro-stuck"]
+    assert h.node.schedule.targets is not None and "baro0" in h.node.schedule.targets
+    before = h.late_set()
+    text = ("faults:\n"
+            "  - {target: imu0, mode: bias, magnitude: 0.1, onset_s: 30.0}\n"
+            "  - {target: imu0, mode: bias, magnitude: 1.0e9, onset_s: 31.0}\n")
+    bad = h.call("load_campaign", LoadCampaign.Request(yaml_text=text))
+    assert not bad.accepted and "<yaml_text>:3: field 'faults[1].magnitude'" in bad.reason
+    assert h.late_set().revision == before.revision
+    assert [i for i, _ in h.listing()] == ["accel-bias-x", "gyro-noise", "baro-stuck"]
+    clash = h.call("load_campaign", LoadCampaign.Request(path=str(path)))
+    assert not clash.accepted and "already scheduled" in clash.reason
+    ok = h.call("load_campaign", LoadCampaign.Request(yaml_text=text.splitlines()[0] + "\n"
+                                                       + text.splitlines()[1] + "\n", replace=True))
+    assert ok.accepted and [i for i, _ in h.listing()] == ["f1-bias"]
+    neither = h.call("load_campaign", LoadCampaign.Request())
+    assert not neither.accepted and "give exactly one" in neither.reason
+
+
+def test_campaign_parameter_schedules_its_faults_at_start():
+    harness = Harness([Parameter("campaign", value=str(campaigns_dir() / "adahrs_table4.yaml"))])
+    try:
+        s = harness.late_set()
+        assert len(s.faults) == 5 and s.faults[0].fault_id == "t4-pll-down"
+    finally:
+        harness.close()
+
+
+def test_fault_cli_inject_list_clear_load(h, monkeypatch, capsys):
+    from hil_faults import fault_cli
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
+    stop = threading.Event()
+
+    def spin() -> None:
+        while not stop.is_set():
+            h.ex.spin_once(timeout_sec=0.02)
+
+    th = threading.Thread(target=spin, daemon=True)
+    th.start()
+    try:
+        assert fault_cli.main(["inject", "imu0", "bias", "--axis", "x", "--value", "0.5", "--at", "10",
+                               "--for", "5", "--quantity", "accel"]) == 0
+        assert capsys.readouterr().out.strip() == "i1-bias"
+        assert fault_cli.main(["inject", "imu0", "bias", "--value", "nan", "--at", "10"]) == 1
+        assert "field 'magnitude': must be finite" in capsys.readouterr().err
+        assert fault_cli.main(["inject", "imu0", "open", "--layer", "communication", "--param", "line=miso",
+                               "--param", "byte_count=2", "--at", "12", "--id", "busopen"]) == 0
+        capsys.readouterr()
+        assert fault_cli.main(["list"]) == 0
+        out = capsys.readouterr().out
+        assert "i1-bias" in out and "armed" in out and "busopen" in out and "line=1" in out
+        assert fault_cli.main(["clear", "busopen"]) == 0
+        assert fault_cli.main(["clear", "busopen"]) == 1
+        assert fault_cli.main(["load", str(campaigns_dir() / "default.yaml"), "--replace"]) == 0
+        assert "baro-stuck" in capsys.readouterr().out
+        assert fault_cli.main(["clear", "--all"]) == 0
+        assert "cleared 3" in capsys.readouterr().out
+    finally:
+        stop.set()
+        th.join(timeout=5.0)
+    assert h.node.schedule.faults == ()
