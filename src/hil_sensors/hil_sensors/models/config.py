@@ -42,6 +42,7 @@ __all__ = [
     "TemperatureConfig",
     "chip_search_path",
     "find_chip_file",
+    "ideal_config",
     "load_chip",
     "load_sensor_config",
     "parse_sensor_config",
@@ -634,6 +635,30 @@ def parse_sensor_config(data: Any, path: str = "<memory>") -> SensorConfig:
     if cfg_g.satellites_used > cfg_g.satellites_visible:
         raise r.fail("satellites_used", f"must not exceed satellites_visible ({cfg_g.satellites_visible})")
     return cfg_g
+
+
+def ideal_config(cfg: SensorConfig) -> SensorConfig:
+    """The same chip with every error removed: the noiseless, error-free twin (reproduces truth).
+
+    Chains become :meth:`ChainConfig.ideal` (static, no bias, noise, saturation or LSB); the
+    temperature reading loses its noise and LSB; a receiver loses its errors, latency and
+    acquisition time and its LSBs.
+    """
+    from dataclasses import replace
+
+    if isinstance(cfg, ImuConfig):
+        return replace(cfg, temperature=replace(cfg.temperature, noise_degc=0.0, lsb_degc=0.0),
+                       accel=replace(cfg.accel, chain=ChainConfig.ideal("accel")),
+                       gyro=replace(cfg.gyro, chain=ChainConfig.ideal("gyro")))
+    if isinstance(cfg, MagConfig):
+        return replace(cfg, mag=ChainConfig.ideal("mag"))
+    if isinstance(cfg, BaroConfig):
+        return replace(cfg, dynamic_pressure_coefficient=0.0, pressure=ChainConfig.ideal("pressure"),
+                       temperature=replace(cfg.temperature, noise_degc=0.0, lsb_degc=0.0))
+    z3 = (0.0, 0.0, 0.0)
+    return replace(cfg, latency_s=0.0, acquisition_time_s=0.0, position_gm_sigma_m=z3, position_white_sigma_m=z3,
+                   velocity_white_sigma_mps=z3, velocity_gm_sigma_mps=z3, lat_lon_lsb_deg=0.0, alt_lsb_m=0.0,
+                   vel_lsb_mps=0.0)
 
 
 def load_sensor_config(path: str | os.PathLike[str]) -> SensorConfig:

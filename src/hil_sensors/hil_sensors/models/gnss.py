@@ -252,10 +252,9 @@ class SimpleGnssReceiver:
         visible = np.full(n, cfg.satellites_visible, dtype=float)
         frozen = np.zeros(n, dtype=bool)
         if eff is not None:
-            loss = np.asarray(eff.sat_loss_count, dtype=float).reshape(n)
-            used = np.maximum(used - loss, 0.0)
-            visible = np.maximum(visible - loss, 0.0)
-            used = np.where(np.asarray(eff.pll_loss, dtype=bool).reshape(n), 0.0, used)
+            # satellites dropped by sat_loss (count or fraction) or all of them in a PLL loss
+            visible = np.asarray(eff.n_visible_after(np.full(n, cfg.satellites_visible)), dtype=float).reshape(n)
+            used = np.minimum(used, visible)
             frozen = np.asarray(eff.frozen, dtype=bool).reshape(n)
         min_sats = max(cfg.min_satellites, 4)
         fix = np.where(used >= min_sats, FIX_3D, np.where(used >= 3, FIX_2D, FIX_NONE)).astype(np.uint8)

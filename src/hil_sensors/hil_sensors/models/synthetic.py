@@ -11,10 +11,11 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from hil_dynamics.models import environment as env
 from hil_dynamics.models.frames import euler_to_quat, quat_conj, quat_rotate, quat_to_euler
 from hil_dynamics.models.state import TruthBatch
-from numpy.typing import ArrayLike, NDArray
 
 __all__ = ["DEFAULT_HOME_LLA", "circle_truth", "static_truth", "truth_from_kinematics"]
 
