@@ -12,7 +12,8 @@ over satellites and epochs except for the Kalman filters' time recursion:
    delays from the truth pressure/temperature and the configured humidity, Niell-mapped),
    ionosphere (truth: ``truth_scale`` x Klobuchar), multipath (elevation-dependent Gauss-Markov),
    code tracking noise (DLL jitter from C/N0), Doppler noise; the receiver subtracts its own
-   troposphere model (ISA pressure/temperature, model humidity) and the broadcast Klobuchar;
+   troposphere model (ISA pressure/temperature, model humidity) and the broadcast Klobuchar
+   (``corrections``; a switched-off effect is neither simulated nor corrected);
 4. visibility: elevation above the mask (constant or by azimuth; a ``mask_angle`` fault replaces
    it), minus the satellites a ``sat_loss`` fault drops, none during ``pll_loss``; a satellite is
    used once healthy (unless ``use_unhealthy``) and tracked continuously for ``reacquisition_s``,
@@ -273,14 +274,14 @@ class ConstellationReceiver:
             zhd = zenith_hydrostatic_delay_m(np.asarray(tr.ambient_pressure_pa), lat, alt)
             zwd = zenith_wet_delay_m(np.asarray(tr.ambient_temp_degc), tc.relative_humidity)
             tropo_true = zhd[:, None] * m_dry + zwd[:, None] * m_wet
-        if cfg.correct_troposphere:
+        if cfg.correct_troposphere and tc.enabled:  # a switched-off effect is neither simulated nor corrected
             zhd_m = zenith_hydrostatic_delay_m(p_isa, lat, alt)
             zwd_m = zenith_wet_delay_m(t_isa_k - 273.15, tc.model_relative_humidity)
             tropo_model = zhd_m[:, None] * m_dry + zwd_m[:, None] * m_wet
         ic = cfg.ionosphere
         klob = klobuchar_delay_m(lat_c, lon[:, None], az, el_c, t_gps[:, None], ic.alpha, ic.beta)
         iono_true = ic.truth_scale * klob if ic.enabled else np.zeros_like(el)
-        iono_model = klob if cfg.correct_ionosphere else np.zeros_like(el)
+        iono_model = klob if (cfg.correct_ionosphere and ic.enabled) else np.zeros_like(el)
         clock_m = C_MPS * bias_s
         pr_err = orbit_m - sat_clk_m + tropo_true - tropo_model + iono_true - iono_model + mp_m + code_m
         pr = rng_geo + clock_m[:, None] + pr_err

@@ -7,7 +7,7 @@ rates of the satellites the receiver uses, with their 1-sigma) and return the sa
 - ``WlsSolver``: snapshot Gauss-Newton on pseudoranges for position + clock bias, then linear
   WLS on range rates for velocity + drift; vectorised over all epochs of a batch (masked normal
   equations, batched solves). Three satellites give a 2D fix with the height of the last 3D fix
-  held as a pseudo-measurement. When frozen (``update=False``) it propagates its last fix at
+  (and a zero vertical speed) held as pseudo-measurements. When frozen (``update=False``) it propagates its last fix at
   constant velocity.
 - ``EkfSolver``: 8 states ``[r_ecef(3), v_ecef(3), b_m, d_mps]``, constant-velocity motion with
   white acceleration (PSD ``accel_psd_m2ps3``) and the two-state clock model; joint update with
@@ -60,6 +60,7 @@ class FilterParams:
     clock_q_drift_m2ps3: float = 2.0 * np.pi**2 * 2e-20 * 2.99792458e8**2  # S_g c^2
     init_drift_sigma_mps: float = 10.0
     altitude_hold_sigma_m: float = 5.0
+    vertical_hold_sigma_mps: float = 0.5
     max_dead_reckoning_s: float = 60.0
     wls_iterations: int = 10
 
@@ -136,7 +137,7 @@ def _wls_position(ep: Epochs, idx: NDArray[np.intp], x0: NDArray[np.float64], it
             wa = 1.0 / hold_sigma_m**2
             normal = normal + wa * np.einsum("ti,tj->tij", hrow, hrow)
             rhs = rhs + wa * hrow * (hold_alt_m - alt)[:, None]
-        good = np.abs(np.linalg.det(normal)) > 1e-30
+        good = _well_posed(normal)
         dx = np.zeros_like(x)
         if np.any(good):
             dx[good] = np.linalg.solve(normal[good], rhs[good][..., None])[..., 0]
@@ -148,8 +149,18 @@ def _wls_position(ep: Epochs, idx: NDArray[np.intp], x0: NDArray[np.float64], it
     return x, cov, converged
 
 
-def _wls_velocity(ep: Epochs, idx: NDArray[np.intp], pos: NDArray[np.float64]
-                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _well_posed(normal: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """(T,) normal matrices that are finite and numerically invertible."""
+    finite = np.all(np.isfinite(normal), axis=(1, 2))
+    cond = np.full(normal.shape[0], np.inf)
+    if np.any(finite):
+        cond[finite] = np.linalg.cond(normal[finite])
+    return np.asarray(finite & (cond < 1e12))
+
+
+def _wls_velocity(ep: Epochs, idx: NDArray[np.intp], pos: NDArray[np.float64], hold_vertical: NDArray[np.bool_],
+                  hold_sigma_mps: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Linear WLS on range rates for ``[vx, vy, vz, drift]``; 2D epochs hold the vertical speed at 0."""
     d = ep.sat_pos_m[idx] - pos[:, None, :]
     u = d / np.linalg.norm(d, axis=-1)[..., None]
     h = np.concatenate([-u, np.ones(u.shape[:-1] + (1,))], axis=-1)
@@ -157,9 +168,13 @@ def _wls_velocity(ep: Epochs, idx: NDArray[np.intp], pos: NDArray[np.float64]
     w = np.where(ep.used[idx], 1.0 / np.square(ep.sigma_rr_mps[idx]), 0.0)
     normal = np.einsum("tsi,ts,tsj->tij", h, w, h)
     rhs = np.einsum("tsi,ts,ts->ti", h, w, np.where(ep.used[idx], y, 0.0))
+    if np.any(hold_vertical):
+        up = np.concatenate([_up_ecef(pos), np.zeros((idx.size, 1))], axis=-1)
+        wv = np.where(hold_vertical, 1.0 / hold_sigma_mps**2, 0.0)
+        normal = normal + wv[:, None, None] * np.einsum("ti,tj->tij", up, up)
     sol = np.full((idx.size, 4), np.nan)
     cov = np.full((idx.size, 4, 4), np.nan)
-    good = np.abs(np.linalg.det(normal)) > 1e-30
+    good = _well_posed(normal)
     if np.any(good):
         sol[good] = np.linalg.solve(normal[good], rhs[good][..., None])[..., 0]
         cov[good] = np.linalg.inv(normal[good])
@@ -213,7 +228,8 @@ class WlsSolver:
         vcov = np.full((n, 4, 4), np.nan)
         sidx = np.flatnonzero(solved)
         if sidx.size:
-            vel[sidx], vcov[sidx] = _wls_velocity(ep, sidx, state[sidx, :3])
+            vel[sidx], vcov[sidx] = _wls_velocity(ep, sidx, state[sidx, :3], n_used[sidx] == 3,
+                                                  self.p.vertical_hold_sigma_mps)
         # walk the epochs in order for the propagated (frozen / lost) ones
         last = self.last
         last_t, last_alt = self.last_t_s, self.last_alt_m
