@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pymap3d
 import pytest
+
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.environment import (
     AmbientTemperature,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.frames import euler_to_quat, quat_to_euler
 from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch

@@ -106,7 +106,9 @@ P_G_FA3 = 111  # 3 / a^2
 P_ATM_R = 112  # gas constant of air
 P_ATM_G0 = 113  # ISA g0
 P_ATM_RGEO = 114  # radius for geopotential altitude
-P_N = 116
+P_LON0 = 115  # home longitude [rad]
+P_RN = 116  # prime-vertical radius of curvature at home [m]
+P_N = 120
 
 # ---- ACT rows
 A_TYPE = 0
@@ -246,7 +248,11 @@ O_ALTERR = 38  # altitude error [m] (positive: above the reference)
 O_SPDERR = 39  # speed error [m/s]
 O_RHO = 40
 O_ARMED = 41
-O_N = 42
+O_LLA = 42  # 3: lat_deg, lon_deg, alt_m (flat earth about home)
+O_PRES = 45  # ambient static pressure [Pa]
+O_TEMP = 46  # ambient temperature [degC]
+O_EULER = 47  # 3: roll, pitch, yaw [rad]
+O_N = 50
 
 
 # =====================================================================================================
@@ -283,8 +289,10 @@ def gravity_mps2(x, P) -> float:  # noqa: ANN001
 
 
 @njit(cache=True)
-def air_density(h_m: float, t_s: float, P, ATM, SCHT, SCHV) -> float:  # noqa: ANN001
-    """ISA density with the temperature/pressure offsets and the temperature schedule (same as numpy side)."""
+def atmosphere(h_m: float, t_s: float, P, ATM, SCHT, SCHV):  # noqa: ANN001, ANN201
+    """(pressure_pa, temp_k, density) at ellipsoidal height ``h_m``: the ISA layers of
+    ``environment.isa`` at geopotential altitude, plus the pressure / sea-level temperature offsets
+    and the scheduled temperature offset of ``environment.AmbientTemperature``."""
     r = P[P_ATM_RGEO]
     hg = r * h_m / (r + h_m)
     nl = ATM.shape[1]
@@ -304,11 +312,45 @@ def air_density(h_m: float, t_s: float, P, ATM, SCHT, SCHV) -> float:  # noqa: A
     temp += P[P_T_OFF]
     if SCHT.shape[0] > 0:
         temp += np.interp(t_s, SCHT, SCHV)
-    if temp < 100.0:
-        temp = 100.0
-    if p < 0.0:
-        p = 0.0
-    return p / (P[P_ATM_R] * temp)
+    rho = p / (P[P_ATM_R] * max(temp, 100.0)) if p > 0.0 else 0.0
+    return p, temp, rho
+
+
+@njit(cache=True)
+def air_density(h_m: float, t_s: float, P, ATM, SCHT, SCHV) -> float:  # noqa: ANN001
+    return atmosphere(h_m, t_s, P, ATM, SCHT, SCHV)[2]
+
+
+@njit(cache=True)
+def write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o) -> None:  # noqa: ANN001
+    """Fill one OUT row (state, accelerations, environment) from the state and its derivative."""
+    for k in range(13):
+        o[k] = x[k]
+    for k in range(3):
+        o[O_ALPHA + k] = k1[X_W + k]
+        o[O_ACC + k] = k1[X_VEL + k]
+        o[O_SF + k] = aux[k]
+        o[O_WIND + k] = wind[k]
+        o[O_VA + k] = aux[4 + k]
+        o[O_VFRD + k] = aux[9 + k]
+    o[O_G] = aux[7]
+    o[O_GROUND] = aux[3]
+    h0 = P[P_H0]
+    lat = P[P_LAT0] + x[0] / (P[P_RM] + h0)
+    lon = P[P_LON0] + x[1] / ((P[P_RN] + h0) * math.cos(P[P_LAT0]))
+    lon_deg = (math.degrees(lon) + 180.0) % 360.0 - 180.0
+    alt = h0 - x[2]
+    o[O_LLA] = math.degrees(lat)
+    o[O_LLA + 1] = lon_deg
+    o[O_LLA + 2] = alt
+    p, temp, rho = atmosphere(alt, t, P, ATM, SCHT, SCHV)
+    o[O_PRES] = p
+    o[O_TEMP] = temp - 273.15
+    o[O_RHO] = rho
+    roll, pitch, yaw = quat_euler(x)
+    o[O_EULER] = roll
+    o[O_EULER + 1] = pitch
+    o[O_EULER + 2] = yaw
 
 
 @njit(cache=True)
@@ -1196,23 +1238,13 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
             trace[:] = np.nan
         actuator_rates(x, u, armed, ACT, k1)
         o = out[i]
-        for k in range(13):
-            o[k] = x[k]
+        write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o)
         for k in range(3):
-            o[O_ALPHA + k] = k1[X_W + k]
-            o[O_ACC + k] = k1[X_VEL + k]
-            o[O_SF + k] = aux[k]
-            o[O_WIND + k] = wind[k]
-            o[O_VA + k] = aux[4 + k]
-            o[O_VFRD + k] = aux[9 + k]
             o[O_SP + k] = trace[k]
-        o[O_G] = aux[7]
-        o[O_GROUND] = aux[3]
         o[O_LEG] = trace[6]
         o[O_TRACK] = trace[3]
         o[O_ALTERR] = trace[4]
         o[O_SPDERR] = trace[5]
-        o[O_RHO] = aux[8]
         o[O_ARMED] = 1.0 if armed else 0.0
         for j in range(n_act):
             uout[i, j] = u[j]
@@ -1243,16 +1275,5 @@ def observe(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, out_row) -> None:
     k1 = np.zeros(nx)
     aux = np.zeros(16)
     deriv(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, k1, aux)
-    for k in range(13):
-        out_row[k] = x[k]
-    for k in range(3):
-        out_row[O_ALPHA + k] = k1[X_W + k]
-        out_row[O_ACC + k] = k1[X_VEL + k]
-        out_row[O_SF + k] = aux[k]
-        out_row[O_WIND + k] = wind[k]
-        out_row[O_VA + k] = aux[4 + k]
-        out_row[O_VFRD + k] = aux[9 + k]
-    out_row[O_G] = aux[7]
-    out_row[O_GROUND] = aux[3]
-    out_row[O_RHO] = aux[8]
+    write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, out_row)
     out_row[O_ARMED] = 1.0 if armed else 0.0

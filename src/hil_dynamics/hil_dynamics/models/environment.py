@@ -262,6 +262,8 @@ class MagneticField:
         self.grid_alt_m = float(grid_alt_m)
         self._allow = bool(allow_outside_lifespan)
         self._nodes: dict[tuple[int, int, int], FloatArray] = {}
+        self._last_cell: tuple[int, int, int] | None = None
+        self._last_corners: list[FloatArray] = []
 
     @property
     def model(self) -> str:
@@ -285,8 +287,32 @@ class MagneticField:
             self._nodes[key] = v
         return v
 
+    def _one_nt(self, lat: float, lon: float, alt: float) -> FloatArray:
+        """Scalar path (one point per call, e.g. the live node): the last cell's corners are cached."""
+        fi, fj, fk = lat / self.grid_deg, lon / self.grid_deg, alt / self.grid_alt_m
+        i, j, k = math.floor(fi), math.floor(fj), math.floor(fk)
+        if self._last_cell != (i, j, k):
+            self._last_corners = [tuple(float(c) for c in self._node(i + di, j + dj, k + dk))
+                                  for di in (0, 1) for dj in (0, 1) for dk in (0, 1)]
+            self._last_cell = (i, j, k)
+        a, b, c = fi - i, fj - j, fk - k
+        x = y = z = 0.0
+        n = 0
+        for wi in (1.0 - a, a):
+            for wj in (1.0 - b, b):
+                for wk in (1.0 - c, c):
+                    w = wi * wj * wk
+                    cx, cy, cz = self._last_corners[n]
+                    x += w * cx
+                    y += w * cy
+                    z += w * cz
+                    n += 1
+        return np.array([x, y, z])
+
     def _cells_nt(self, lat: FloatArray, lon: FloatArray, alt: FloatArray) -> FloatArray:
         """Trilinear interpolation on the grid, vectorised: the distinct cells are looked up once."""
+        if lat.size == 1:
+            return self._one_nt(float(lat[0]), float(lon[0]), float(alt[0])).reshape(1, 3)
         fi = lat / self.grid_deg
         fj = lon / self.grid_deg
         fk = alt / self.grid_alt_m
@@ -322,6 +348,15 @@ class MagneticField:
 
         ``alt_m`` is height above the WGS84 ellipsoid, valid -1 km to 850 km.
         """
+        if self.grid_deg > 0.0 and isinstance(lat_deg, np.ndarray) and lat_deg.shape == (1,) \
+                and isinstance(lon_deg, np.ndarray) and lon_deg.shape == (1,) \
+                and isinstance(alt_m, np.ndarray) and alt_m.shape == (1,):
+            # fast path for one sample (the live node builds one truth row per physics step)
+            la, lo, al = float(lat_deg[0]), float(lon_deg[0]), float(alt_m[0])
+            if not (abs(la) <= 90.0 and math.isfinite(lo) and -1000.0 <= al <= 850e3):
+                raise DynamicsError("MagneticField: lat_deg within [-90, 90], lon_deg finite, alt_m within "
+                                    "[-1000, 850000] m")
+            return (self._one_nt(la, (lo + 180.0) % 360.0 - 180.0, al) * 1e-9).reshape(1, 3)
         lat, lon, alt = np.broadcast_arrays(
             np.asarray(lat_deg, dtype=float), np.asarray(lon_deg, dtype=float), np.asarray(alt_m, dtype=float)
         )

@@ -7,9 +7,9 @@ physics steps and returns a ``TruthBatch`` with one row per step: row k is the s
 external actuator commands able to take over (``step(actuators)``). Both draw the gust noise from
 counter-based generators keyed by ``(seed, block index)``, so any stepping gives the same numbers.
 
-After the core, the environment fields are filled vectorised with the contract functions of
-``hil_dynamics.models.environment`` (flat earth -> LLA, ISA + offsets, ambient temperature, WMM2025).
-The drag density inside the core uses the same ISA layers, offsets and temperature schedule.
+The core also fills the environment fields of every row (flat earth -> LLA, ISA + offsets, ambient
+temperature with its schedule: the formulas and constants of ``hil_dynamics.models.environment``,
+checked equal by the tests); the WMM2025 field is added here from ``environment.MagneticField``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
 from hil_dynamics.models import environment as env
 from hil_dynamics.models.airframe import Airframe, load_airframe
-from hil_dynamics.models.frames import euler_to_quat, quat_to_euler
+from hil_dynamics.models.frames import euler_to_quat, quat_rotate
 from hil_dynamics.models.state import TruthBatch
 from hil_dynamics.models.tasks import CompiledTask, compile_task
 
@@ -174,10 +174,12 @@ class Simulator:
         self.task: CompiledTask = compile_task(task, af.kind, float(cruise))
         # ---- packed arrays
         P = af.P.copy()
-        rm, _ = env._radii(lat0)
+        rm, rn = env._radii(lat0)
         P[C.P_LAT0] = math.radians(lat0)
+        P[C.P_LON0] = math.radians(lon0)
         P[C.P_H0] = h0
         P[C.P_RM] = rm
+        P[C.P_RN] = rn
         P[C.P_T_OFF] = self.ambient_temperature.sea_level_temp_degc - 15.0
         P[C.P_P_OFF] = p_off
         P[C.P_G_E] = env.WGS84_GAMMA_E_MPS2
@@ -242,8 +244,6 @@ class Simulator:
             body_v = np.array([st.speed_mps, 0.0, 0.0])
         q = euler_to_quat(0.0, pitch, yaw)
         x[C.X_Q : C.X_Q + 4] = q
-        from hil_dynamics.models.frames import quat_rotate
-
         x[C.X_VEL : C.X_VEL + 3] = quat_rotate(q, body_v)
         if af.kind == "multirotor":
             if st.on_ground:
@@ -383,6 +383,34 @@ class Simulator:
                   self.airframe.ACT, self.airframe.CP, self._ATM, self._SCHT, self._SCHV, row[0])
         return self._truth(row, self._times(self._k, 1))
 
+    def set_state(
+        self,
+        *,
+        pos_ned_m: ArrayLike | None = None,
+        vel_ned_mps: ArrayLike | None = None,
+        quat_wxyz: ArrayLike | None = None,
+        omega_frd_radps: ArrayLike | None = None,
+        actuator_states: ArrayLike | None = None,
+    ) -> None:
+        """Overwrite parts of the current state (tests, resets); the time and the controller state stay."""
+        parts = (("pos_ned_m", pos_ned_m, C.X_POS, 3), ("vel_ned_mps", vel_ned_mps, C.X_VEL, 3),
+                 ("quat_wxyz", quat_wxyz, C.X_Q, 4), ("omega_frd_radps", omega_frd_radps, C.X_W, 3),
+                 ("actuator_states", actuator_states, C.X_ACT, self.airframe.n_act))
+        new = self._x.copy()
+        for name, value, i0, n in parts:
+            if value is None:
+                continue
+            v = np.asarray(value, dtype=float).reshape(-1)
+            if v.shape != (n,) or not np.all(np.isfinite(v)):
+                raise DynamicsError(f"set_state.{name}: expected {n} finite numbers")
+            if name == "quat_wxyz":
+                nv = float(np.linalg.norm(v))
+                if nv == 0.0:
+                    raise DynamicsError("set_state.quat_wxyz: zero quaternion")
+                v = v / nv
+            new[i0 : i0 + n] = v
+        self._x[:] = new
+
     @property
     def actuator_states(self) -> NDArray[np.float64]:
         """Current motor speeds [rad/s] / deflections [rad], channel order."""
@@ -399,28 +427,22 @@ class Simulator:
         return np.round(k * (1e9 / self.rate_hz)).astype(np.int64)
 
     def _truth(self, out: NDArray[np.float64], t_ns: NDArray[np.int64]) -> TruthBatch:
-        pos = out[:, C.O_POS : C.O_POS + 3]
-        q = out[:, C.O_Q : C.O_Q + 4]
-        lla = env.ned_to_lla(pos, self.home_lla)
-        alt = lla[:, 2]
-        hgeo = env.geopotential_altitude_m(alt)
-        p_pa, _, _ = env.isa(np.asarray(hgeo))
-        p_pa = np.asarray(p_pa) + self.pressure_offset_pa
-        temp_c = np.asarray(self.ambient_temperature.temp_degc(t_ns, hgeo), dtype=float)
-        rho = p_pa / (env.R_AIR_JPKGK * (temp_c + 273.15))
-        grav = np.zeros((len(t_ns), 3))
+        """TruthBatch from core output rows; only the magnetic field is added here (WMM on the grid)."""
+        out.flags.writeable = False  # every view below inherits it
+        lla = out[:, C.O_LLA : C.O_LLA + 3]
+        grav = np.zeros((out.shape[0], 3))
         grav[:, 2] = out[:, C.O_G]
-        mag = self.magnetic_field.field_ned_t(lla[:, 0], lla[:, 1], alt)
-        return TruthBatch(
+        mag = self.magnetic_field.field_ned_t(lla[:, 0], lla[:, 1], lla[:, 2]).reshape(-1, 3)
+        return TruthBatch._trusted(
             t_ns=t_ns,
-            pos_ned_m=pos,
-            lat_deg=lla[:, 0],
-            lon_deg=lla[:, 1],
-            alt_m=alt,
+            pos_ned_m=out[:, C.O_POS : C.O_POS + 3],
+            lat_deg=out[:, C.O_LLA],
+            lon_deg=out[:, C.O_LLA + 1],
+            alt_m=out[:, C.O_LLA + 2],
             vel_ned_mps=out[:, C.O_VEL : C.O_VEL + 3],
             vel_frd_mps=out[:, C.O_VFRD : C.O_VFRD + 3],
-            quat_wxyz=q,
-            euler_rpy_rad=quat_to_euler(q),
+            quat_wxyz=out[:, C.O_Q : C.O_Q + 4],
+            euler_rpy_rad=out[:, C.O_EULER : C.O_EULER + 3],
             omega_frd_radps=out[:, C.O_W : C.O_W + 3],
             alpha_frd_radps2=out[:, C.O_ALPHA : C.O_ALPHA + 3],
             accel_ned_mps2=out[:, C.O_ACC : C.O_ACC + 3],
@@ -428,10 +450,10 @@ class Simulator:
             gravity_ned_mps2=grav,
             wind_ned_mps=out[:, C.O_WIND : C.O_WIND + 3],
             airspeed_frd_mps=out[:, C.O_VA : C.O_VA + 3],
-            ambient_temp_degc=temp_c.reshape(-1) * np.ones(len(t_ns)),
-            ambient_pressure_pa=p_pa.reshape(-1),
-            air_density_kgpm3=rho.reshape(-1),
-            mag_field_ned_t=mag.reshape(-1, 3),
+            ambient_temp_degc=out[:, C.O_TEMP],
+            ambient_pressure_pa=out[:, C.O_PRES],
+            air_density_kgpm3=out[:, C.O_RHO],
+            mag_field_ned_t=mag,
             on_ground=out[:, C.O_GROUND] > 0.5,
         )
 

@@ -104,6 +104,21 @@ class TruthBatch:
         if n and n > 1 and np.any(np.diff(self.t_ns) <= 0):
             raise DynamicsError("TruthBatch.t_ns: must be strictly increasing")
 
+    @classmethod
+    def _trusted(cls, **arrays: NDArray[Any]) -> TruthBatch:
+        """Fast constructor for producers that already hold arrays of the right dtype and shape.
+
+        Skips the checks of ``__post_init__`` (hil_dynamics.models.sim uses it once per physics step);
+        the arrays are still made read-only.
+        """
+        obj = object.__new__(cls)
+        for name in TRUTH_FIELDS:
+            arr = arrays[name]
+            if arr.flags.writeable:
+                arr.flags.writeable = False
+            object.__setattr__(obj, name, arr)
+        return obj
+
     # ----------------------------------------------------------------- basic container
     def __len__(self) -> int:
         return int(self.t_ns.shape[0])
