@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from hil_faults.errors import FaultError
 from hil_faults.executors import LocalPoolExecutor, SerialExecutor, make_executor
 from hil_faults.sweep import (
@@ -38,11 +39,9 @@ BASE = """\
 name: tiny
 seed: 1
 duration_s: 2.0
-vehicle: quadrotor
+vehicle: quad_x_f450
 wind: {vel_ned_mps: [0.0, 0.0, 0.0], gust_std_mps: 0.0}
-task:
-  legs:
-    - {type: hold, duration_s: -1.0}
+task: {type: hover, alt_m: 5.0}
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}
   mag0: {chip: ist8310, rate_hz: 100.0}
@@ -350,17 +349,19 @@ def test_execute_run_records_a_run_function_that_cannot_be_found(tmp_path: Path)
 
 def test_a_process_pool_sweep_equals_the_serial_one_and_a_dying_worker_fails_only_its_run(
         tmp_path: Path, base_file: Path) -> None:
-    body = GRID.replace("[0.1, 0.9]", "[0.1, 0.9]\n  faults.0.mode: [bias, crash]")
+    body = ("base: base.yaml\nseed: 42\nparameters:\n"
+            "  'faults.0.magnitude,faults.0.mode': [[0.1, bias], [0.5, crash], [0.9, bias]]\n"
+            "  faults.0.onset_s: [0.2, 0.6]\n")
     spec = load_sweep(write_sweep(tmp_path, body))
-    serial = run_sweep(spec, tmp_path / "serial", SerialExecutor(),
-                       run_fn=STAND_IN, only=[p.run_id for p in expand(spec) if p.params["faults.0.mode"] == "bias"])
-    assert serial.ok == 6
+    healthy = [p.run_id for p in expand(spec) if p.params["faults.0.mode"] == "bias"]
+    serial = run_sweep(spec, tmp_path / "serial", SerialExecutor(), run_fn=STAND_IN, only=healthy)
+    assert serial.ok == 4
     pool = LocalPoolExecutor(workers=2)
     try:
         result = run_sweep(spec, tmp_path / "pool", pool, run_fn=STAND_IN)
     finally:
         pool.close()
-    assert (result.ok, result.failed) == (6, 6)
+    assert (result.ok, result.failed) == (4, 2)
     rows = read_index(tmp_path / "pool")
     for row in rows:
         if row["p.faults.0.mode"] == "crash":
@@ -389,6 +390,7 @@ def test_a_dask_local_cluster_sweep_equals_the_process_pool_one_run_for_run(tmp_
                                                                            monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("distributed")
     import psutil
+    from distributed import LocalCluster
 
     monkeypatch.setenv("DASK_DISTRIBUTED__DIAGNOSTICS__NVML", "False")
     body = GRID.replace("[0.1, 0.9]", "[0.1, 0.9, explode]")
@@ -398,18 +400,35 @@ def test_a_dask_local_cluster_sweep_equals_the_process_pool_one_run_for_run(tmp_
         run_sweep(spec, tmp_path / "pool", pool, run_fn=STAND_IN)
     finally:
         pool.close()
-    for transfer in ("shared", "gather"):
-        dask_ex = make_executor("dask", workers=2, transfer=transfer)
-        try:
-            result = run_sweep(spec, tmp_path / f"dask-{transfer}", dask_ex, run_fn=STAND_IN)
-            children = psutil.Process().children(recursive=True)
-            assert loopback_only([os.getpid()] + [c.pid for c in children]) == []
-            assert dask_ex.client().scheduler.address.startswith("tcp://127.0.0.1:")
-        finally:
-            dask_ex.close()
-        assert (result.ok, result.failed) == (6, 3)
-        assert run_fields(tmp_path / f"dask-{transfer}") == run_fields(tmp_path / "pool")
-        assert {r["worker"].split(":")[1] for r in read_index(tmp_path / f"dask-{transfer}")} != {str(os.getpid())}
+    with LocalCluster(host="127.0.0.1", dashboard_address=None, processes=True, n_workers=2,
+                      threads_per_worker=1, silence_logs=40) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        for transfer in ("shared", "gather"):  # gather: bags come back through Dask, as from a remote cluster
+            dask_ex = make_executor("dask", address=cluster.scheduler_address, transfer=transfer)
+            try:
+                result = run_sweep(spec, tmp_path / f"dask-{transfer}", dask_ex, run_fn=STAND_IN)
+                children = psutil.Process().children(recursive=True)
+                assert loopback_only([os.getpid()] + [c.pid for c in children]) == []
+            finally:
+                dask_ex.close()
+            assert (result.ok, result.failed) == (6, 3)
+            assert run_fields(tmp_path / f"dask-{transfer}") == run_fields(tmp_path / "pool")
+            pids = {r["worker"].split(":")[1] for r in read_index(tmp_path / f"dask-{transfer}")}
+            assert str(os.getpid()) not in pids
+
+
+def test_the_dask_executor_starts_its_own_loopback_cluster_without_an_address(tmp_path: Path,
+                                                                             base_file: Path) -> None:
+    pytest.importorskip("distributed")
+    spec = load_sweep(write_sweep(tmp_path, "base: base.yaml\nseed: 1\nreplicates: 2\n"))
+    dask_ex = make_executor("dask", workers=1)
+    try:
+        result = run_sweep(spec, tmp_path / "out", dask_ex, run_fn=STAND_IN)
+        assert dask_ex.client().scheduler.address.startswith("tcp://127.0.0.1:")
+        assert "local cluster on 127.0.0.1" in dask_ex.describe()
+    finally:
+        dask_ex.close()
+    assert result.ok == 2
 
 
 # ------------------------------------------------------------------------------------ CLI
@@ -418,7 +437,6 @@ def test_the_cli_runs_resumes_and_reports_bad_files(tmp_path: Path, base_file: P
                                                     capsys: pytest.CaptureFixture[str],
                                                     monkeypatch: pytest.MonkeyPatch) -> None:
     import hil_faults.sweep as sweep_mod
-
     from hil_faults import sweep_cli
 
     sweep = write_sweep(tmp_path, GRID)
@@ -480,3 +498,27 @@ def test_a_point_the_campaign_loader_refuses_is_reported_by_validate_plan(tmp_pa
                                             "  faults.0.target: [imu0, baro7]\n"))
     errors = [validate_plan(p) for p in expand(spec)]
     assert errors[0] == "" and "baro7" in errors[1] and "target" in errors[1]
+
+
+def domain_run(campaign: Path, out_dir: Path, mode: str = "offline", progress=None) -> StandInResult:
+    """Stand-in that records the worker's ROS domain and pid in a bag-shaped file."""
+    bag = Path(out_dir) / "bag"
+    bag.mkdir()
+    (bag / "domain.txt").write_text(f"{os.environ.get('ROS_DOMAIN_ID')} {os.getpid()}")
+    return StandInResult(bag_path=bag, messages=0, sim_s=0.0)
+
+
+def test_each_pool_worker_has_its_own_ros_domain(tmp_path: Path, base_file: Path) -> None:
+    spec = load_sweep(write_sweep(tmp_path, "base: base.yaml\nseed: 1\nreplicates: 8\n"))
+    pool = LocalPoolExecutor(workers=2)
+    try:
+        run_sweep(spec, tmp_path / "out", pool, run_fn=f"{Path(__file__).resolve()}:domain_run")
+    finally:
+        pool.close()
+    seen = {}
+    for row in read_index(tmp_path / "out"):
+        domain, pid = (tmp_path / "out" / row["bag_path"] / "domain.txt").read_text().split()
+        seen.setdefault(pid, set()).add(domain)
+    assert all(len(d) == 1 for d in seen.values())
+    domains = [next(iter(d)) for d in seen.values()]
+    assert len(set(domains)) == len(domains) and set(domains) <= {"40", "41"}

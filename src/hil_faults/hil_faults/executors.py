@@ -5,7 +5,9 @@ One interface: ``run(tasks, on_outcome)`` executes :class:`~hil_faults.sweep.Run
 each finishes; ``close()`` releases the workers; ``transfer`` says where workers write bags
 (``shared``: straight into the sweep directory; ``gather``: in a worker temp dir, files returned with
 the outcome and written by the caller, for clusters without a shared filesystem); ``describe()``
-names the executor for the sweep summary.
+names the executor for the sweep summary. Every worker process gets a ROS domain of its own
+(``ROS_DOMAIN_ID`` 40, 41, ...; base from ``HIL_SWEEP_DOMAIN_BASE``) so runs in mode ``ros``
+executing side by side never see each other.
 
 Failures of the infrastructure become failed outcomes, so the sweep goes on:
 
@@ -48,6 +50,7 @@ __all__ = [
     "SerialExecutor",
     "default_workers",
     "make_executor",
+    "ros_domains",
 ]
 
 EXECUTORS: tuple[str, ...] = ("process", "dask", "serial")
@@ -100,10 +103,28 @@ class SerialExecutor:
         return None
 
 
-def _pool_worker_init() -> None:
+def _pool_worker_init(domains: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     for var in _THREAD_VARS:  # one core per worker: no BLAS/numba thread oversubscription
         os.environ.setdefault(var, "1")
+    # a ROS domain of its own per worker, so runs in mode 'ros' executing side by side never meet
+    os.environ["ROS_DOMAIN_ID"] = str(domains.get(timeout=60))
+
+
+def _set_ros_domain(domain: int) -> int:
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    return domain
+
+
+def ros_domains(n: int, base: int | None = None) -> list[int]:
+    """``n`` distinct ROS domain ids for parallel workers: ``base`` (env HIL_SWEEP_DOMAIN_BASE,
+    default 40) upwards, within the Linux-safe range 0..101."""
+    if base is None:
+        base = int(os.environ.get("HIL_SWEEP_DOMAIN_BASE", "40"))
+    if base < 0 or base + n - 1 > 101:
+        raise FaultError(f"workers: {n} workers need ROS domains {base}..{base + n - 1}; allowed 0..101 "
+                         "(set HIL_SWEEP_DOMAIN_BASE or use fewer workers)", field="workers")
+    return list(range(base, base + n))
 
 
 class LocalPoolExecutor:
@@ -128,8 +149,12 @@ class LocalPoolExecutor:
         return f"process pool ({self.workers} workers, {self.start_method})"
 
     def _new_pool(self, n: int) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(max_workers=n, mp_context=multiprocessing.get_context(self.start_method),
-                                   initializer=_pool_worker_init)
+        ctx = multiprocessing.get_context(self.start_method)
+        domains = ctx.Queue()
+        for d in ros_domains(n):
+            domains.put(d)
+        return ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_pool_worker_init,
+                                   initargs=(domains,))
 
     def _isolated(self, task: RunTask) -> RunOutcome:
         pool = self._new_pool(1)
@@ -283,6 +308,10 @@ class DaskExecutor:
             return
         client = self.client()
         self._check_workers(client, pending[0].run_fn)
+        if any(t.mode == "ros" for t in pending):  # one ROS domain per worker process
+            addresses = sorted(client.scheduler_info()["workers"])
+            for addr, domain in zip(addresses, ros_domains(len(addresses)), strict=True):
+                client.run(_set_ros_domain, domain, workers=[addr])
         threads = sum(client.nthreads().values()) or 1
         window = max(2 * threads, 4)
         tag = uuid.uuid4().hex[:8]
