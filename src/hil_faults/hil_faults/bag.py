@@ -41,6 +41,9 @@ import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import (
     Connection,
+    ConnectionExtRosbag2,
+    MessageDefinition,
+    MessageDefinitionFormat,
     Nodetype,
     Qos,
     QosDurability,
@@ -51,7 +54,7 @@ from rosbags.interfaces import (
 )
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionMode, StoragePlugin
-from rosbags.rosbag2.storage_sqlite3 import Sqlite3Writer
+from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
 from hil_faults.bagtypes import typestore as default_typestore
@@ -619,8 +622,13 @@ class McapStorage:
         self.bio.close()
 
 
-class _Writer(Writer):
-    STORAGE_PLUGINS = {StoragePlugin.SQLITE3: Sqlite3Writer, StoragePlugin.MCAP: McapStorage}  # type: ignore[dict-item]
+class _MetaDumper(yaml.CSafeDumper if hasattr(yaml, "CSafeDumper") else yaml.SafeDumper):  # type: ignore[misc]
+    """PyYAML's C emitter: metadata.yaml of a run in milliseconds (the pure-Python one takes ~1 s)."""
+
+
+def _dump(data: Any) -> str:
+    return yaml.dump(data, Dumper=_MetaDumper, default_flow_style=False, sort_keys=False, allow_unicode=True,
+                     width=1 << 16)
 
 
 # ====================================================================== BagWriter
@@ -631,7 +639,12 @@ class BagWriter:
     object, ``write_raw`` serialised CDR, ``write_block`` N fixed-size CDR messages at once and
     ``write_fields`` encodes N messages from arrays with a :class:`CdrLayout` first. ``counts``
     holds the messages written per topic. An exception inside the ``with`` block aborts the bag.
+
+    MCAP goes through :class:`McapStorage` with this class writing ``metadata.yaml`` (rosbag2 bag
+    format 9) itself; sqlite3 goes through rosbags' ``Writer``.
     """
+
+    VERSION = 9
 
     def __init__(self, path: str | Path, *, storage: str = "mcap", store: Typestore | None = None,
                  custom_data: Mapping[str, str] | None = None, compression: str | None = None,
@@ -645,29 +658,41 @@ class BagWriter:
             raise FaultError(f"bag path: {self.path} exists already; choose a new directory")
         self.storage = storage
         self.store = store or default_typestore()
-        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
-        self._writer = _Writer(self.path, version=9, storage_plugin=plugin)
-        if compression:
-            from rosbags.rosbag2.enums import CompressionFormat
-            mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
-            self._writer.set_compression(mode, CompressionFormat.ZSTD)
+        self.compression = compression
+        self._custom: dict[str, str] = {}
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
         self._chunk_bytes = chunk_bytes
         self._conns: dict[str, Connection] = {}
+        self._mcap: McapStorage | None = None
+        self._sqlite: Writer | None = None
         self.counts: dict[str, int] = {}
+        self._t_min = 2**63 - 1
+        self._t_max = 0
         self._open = False
 
     def set_custom_data(self, key: str, value: str) -> None:
         """Store a string in the bag metadata (``custom_data``); possible until :meth:`close`."""
         if not isinstance(value, str):
             raise FaultError(f"custom_data[{key!r}]: must be a string, got {type(value).__name__}")
-        self._writer.set_custom_data(key, value)
+        self._custom[str(key)] = value
 
     def open(self) -> BagWriter:
-        self._writer.open()
-        if self._chunk_bytes and isinstance(self._writer.storage, McapStorage):
-            self._writer.storage.chunk_bytes = int(self._chunk_bytes)
+        if self.storage == "mcap":
+            try:
+                self.path.mkdir(mode=0o755, parents=True)
+            except FileExistsError:
+                raise FaultError(f"bag path: {self.path} exists already; choose a new directory") from None
+            mode = CompressionMode.STORAGE if self.compression else CompressionMode.NONE
+            self._mcap = McapStorage(self.path, mode)
+            if self._chunk_bytes:
+                self._mcap.chunk_bytes = int(self._chunk_bytes)
+        else:
+            self._sqlite = Writer(self.path, version=self.VERSION, storage_plugin=StoragePlugin.SQLITE3)
+            if self.compression:
+                from rosbags.rosbag2.enums import CompressionFormat
+                self._sqlite.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+            self._sqlite.open()
         self._open = True
         return self
 
@@ -694,15 +719,30 @@ class BagWriter:
             if self._conns[topic].msgtype != msgtype:
                 raise FaultError(f"topic {topic}: already added as {self._conns[topic].msgtype}, not {msgtype}")
             return
-        if msgdef is None and msgtype not in self.store.fielddefs:
+        if (msgdef is None or rihs01 is None) and msgtype not in self.store.fielddefs:
             raise FaultError(f"msgtype: {msgtype!r} is not in the typestore (Jazzy + hil_msgs)")
         profiles = [] if qos is None else ([qos] if isinstance(qos, Qos) else list(qos))
-        kwargs: dict[str, Any] = {"offered_qos_profiles": profiles}
-        if msgdef is not None and rihs01 is not None:
-            kwargs.update(msgdef=msgdef, rihs01=rihs01)
+        if self._sqlite is not None:
+            kwargs: dict[str, Any] = {"offered_qos_profiles": profiles}
+            if msgdef is not None and rihs01 is not None:
+                kwargs.update(msgdef=msgdef, rihs01=rihs01)
+            else:
+                kwargs["typestore"] = self.store
+            self._conns[topic] = self._sqlite.add_connection(topic, msgtype, **kwargs)
         else:
-            kwargs["typestore"] = self.store
-        self._conns[topic] = self._writer.add_connection(topic, msgtype, **kwargs)
+            assert self._mcap is not None
+            if msgdef is None or rihs01 is None:
+                msgdef, _ = self.store.generate_msgdef(msgtype, ros_version=2)
+                rihs01 = self.store.hash_rihs01(msgtype)
+            fmt = MessageDefinitionFormat.IDL if msgdef.startswith("=" * 80 + "\nIDL: ") else MessageDefinitionFormat.MSG
+            conn = Connection(id=len(self._conns) + 1, topic=topic, msgtype=msgtype,
+                              msgdef=MessageDefinition(fmt, msgdef), digest=rihs01, msgcount=0,
+                              ext=ConnectionExtRosbag2(serialization_format="cdr", offered_qos_profiles=profiles),
+                              owner=None)
+            if msgtype not in self._mcap.schema_ids:
+                self._mcap.add_msgtype(conn)
+            self._mcap.add_connection(conn, _dump(dump_qos_v9(profiles)).strip() if profiles else "")
+            self._conns[topic] = conn
         self.counts[topic] = 0
 
     def _conn(self, topic: str) -> Connection:
@@ -718,7 +758,16 @@ class BagWriter:
 
     def write_raw(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
         """Write one serialised (CDR) message with log time ``t_ns``."""
-        self._writer.write(self._conn(topic), int(t_ns), data)
+        conn = self._conn(topic)
+        t = int(t_ns)
+        if t < 0:
+            raise FaultError(f"write_raw({topic}): t_ns must be >= 0, got {t}")
+        if self._mcap is not None:
+            self._mcap.write(conn, t, data)
+        else:
+            assert self._sqlite is not None
+            self._sqlite.write(conn, t, data)
+        self._t_min, self._t_max = min(self._t_min, t), max(self._t_max, t)
         self.counts[topic] += 1
 
     def write_block(self, topic: str, t_ns: ArrayLike, payload: NDArray[np.uint8]) -> None:
@@ -732,16 +781,13 @@ class BagWriter:
             return
         if t.min() < 0:
             raise FaultError(f"write_block({topic}): t_ns must be >= 0")
-        storage = self._writer.storage
-        if isinstance(storage, McapStorage):
-            storage.write_block(conn.id, t, payload)
-            w = self._writer
-            w.counts[conn.id] += t.shape[0]
-            w.min_timestamp = min(w.min_timestamp, int(t.min()))
-            w.max_timestamp = max(w.max_timestamp, int(t.max()))
+        if self._mcap is not None:
+            self._mcap.write_block(conn.id, t, payload)
         else:
+            assert self._sqlite is not None
             for ti, row in zip(t.tolist(), payload, strict=True):
-                self._writer.write(conn, ti, row.tobytes())
+                self._sqlite.write(conn, ti, row.tobytes())
+        self._t_min, self._t_max = min(self._t_min, int(t.min())), max(self._t_max, int(t.max()))
         self.counts[topic] += t.shape[0]
 
     def write_fields(self, topic: str, t_ns: ArrayLike, layout: CdrLayout,
@@ -750,17 +796,66 @@ class BagWriter:
         if layout.msgtype != self._conn(topic).msgtype:
             raise FaultError(f"write_fields({topic}): layout is {layout.msgtype}, topic is {self._conn(topic).msgtype}")
         t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
-        self.write_block(topic, t, layout.encode(values, n=t.shape[0]))
+        if t.size:
+            self.write_block(topic, t, layout.encode(values, n=t.shape[0]))
+
+    def flush(self) -> None:
+        """Write what is buffered as chunks now (MCAP; sqlite3 writes at once anyway)."""
+        if self._open and self._mcap is not None:
+            self._mcap.flush()
+
+    def _info(self) -> dict[str, Any]:
+        total = sum(self.counts.values())
+        start = self._t_min if total else 0
+        duration = max(0, self._t_max - self._t_min) if total else 0
+        name = f"{self.path.name}.mcap"
+        return {
+            "version": self.VERSION,
+            "storage_identifier": "mcap",
+            "duration": {"nanoseconds": duration},
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "message_count": total,
+            "topics_with_message_count": [
+                {"topic_metadata": {"name": c.topic, "type": c.msgtype, "serialization_format": "cdr",
+                                    "offered_qos_profiles": dump_qos_v9(list(c.ext.offered_qos_profiles)),  # type: ignore[union-attr]
+                                    "type_description_hash": c.digest},
+                 "message_count": self.counts[c.topic]}
+                for c in self._conns.values()
+            ],
+            "compression_format": "",
+            "compression_mode": "",
+            "relative_file_paths": [name],
+            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
+                       "duration": {"nanoseconds": duration}, "message_count": total}],
+            "custom_data": dict(self._custom) or None,
+            "ros_distro": "jazzy",
+        }
 
     def close(self) -> None:
-        if self._open:
-            self._writer.close()
-            self._open = False
+        """Finish the bag: chunks, index, summary, ``metadata.yaml``."""
+        if not self._open:
+            return
+        self._open = False
+        if self._mcap is not None:
+            info = self._info()
+            self._mcap.close(self.VERSION, _dump(info).strip())
+            tmp = self.path / "metadata.yaml.tmp"
+            tmp.write_text(_dump({"rosbag2_bagfile_information": info}), encoding="utf-8")
+            tmp.replace(self.path / "metadata.yaml")
+        else:
+            assert self._sqlite is not None
+            for key, value in self._custom.items():
+                self._sqlite.set_custom_data(key, value)
+            self._sqlite.close()
 
     def abort(self) -> None:
+        """Close without metadata (the bag is incomplete)."""
         if self._open:
-            self._writer.abort()
             self._open = False
+            if self._mcap is not None:
+                self._mcap.abort()
+            elif self._sqlite is not None:
+                self._sqlite.abort()
 
 
 # ====================================================================== reading
