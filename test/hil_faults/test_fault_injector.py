@@ -235,22 +235,18 @@ def test_fault_cli_inject_list_clear_load(h, monkeypatch, capsys):
 
     th = threading.Thread(target=spin, daemon=True)
     th.start()
-    try:
-        assert fault_cli.main(["inject", "imu0", "bias", "--axis", "x", "--value", "0.5", "--at", "10",
-                               "--for", "5", "--quantity", "accel"]) == 0
-        assert capsys.readouterr().out.strip() == "i1-bias"
-        assert fault_cli.main(["inject", "imu0", "bias", "--value", "nan", "--at", "10"]) == 1
-        assert "field 'magnitude': must be finite" in capsys.readouterr().err
+    try:  # each call is a new DDS participant (about a second of discovery): keep them few
         assert fault_cli.main(["inject", "imu0", "open", "--layer", "communication", "--param", "line=miso",
-                               "--param", "byte_count=2", "--at", "12", "--id", "busopen"]) == 0
-        capsys.readouterr()
+                               "--param", "byte_count=2", "--at", "12", "--for", "5", "--id", "busopen"]) == 0
+        assert capsys.readouterr().out.strip() == "busopen"
+        assert fault_cli.main(["inject", "imu0", "bias", "--axis", "x", "--value", "nan", "--at", "10"]) == 1
+        assert "field 'magnitude': must be finite" in capsys.readouterr().err
         assert fault_cli.main(["list"]) == 0
         out = capsys.readouterr().out
-        assert "i1-bias" in out and "armed" in out and "busopen" in out and "line=1" in out
-        assert fault_cli.main(["clear", "busopen"]) == 0
-        assert fault_cli.main(["clear", "busopen"]) == 1
+        assert "busopen" in out and "armed" in out and "line=1" in out and "byte_count=2" in out
         assert fault_cli.main(["load", str(campaigns_dir() / "default.yaml"), "--replace"]) == 0
         assert "baro-stuck" in capsys.readouterr().out
+        assert [f.fault_id for f in h.node.schedule.faults] == ["accel-bias-x", "gyro-noise", "baro-stuck"]
         assert fault_cli.main(["clear", "--all"]) == 0
         assert "cleared 3" in capsys.readouterr().out
     finally:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models.fault import FaultCase
 from hil_faults.models.measurement import MeasurementFaults

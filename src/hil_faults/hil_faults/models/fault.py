@@ -140,7 +140,16 @@ class FaultCase:
                 object.__setattr__(self, f, int(v))
 
     def __hash__(self) -> int:
-        return hash(tuple(getattr(self, f.name) for f in dataclasses.fields(self)))
+        h = self.__dict__.get("_hash")
+        if h is None:  # computed once: faults are dict keys on hot paths
+            h = hash(tuple(getattr(self, f) for f in _FIELD_NAMES))
+            object.__setattr__(self, "_hash", h)
+        return h
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_hash", None)  # str hashes differ between processes: never ship a cached one
+        return state
 
     # -- time -------------------------------------------------------------------------------
     @property
@@ -393,5 +402,6 @@ class FaultCase:
         return cls(**kw)
 
 
+_FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(FaultCase))
 _DEFAULTS: dict[str, Any] = {f.name: (f.default if f.default is not dataclasses.MISSING else {})
                              for f in dataclasses.fields(FaultCase)}

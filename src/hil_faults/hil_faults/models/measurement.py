@@ -61,6 +61,55 @@ def _key(f: FaultCase, use: str) -> int:
     return profile.stream_key(f.seed, use, f.layer, f.mode, f.target, f.quantity, f.onset_ns)
 
 
+_NO_END = np.iinfo(np.int64).max
+_STAGE = {m: i for i, m in enumerate(POST_ORDER)}
+
+
+@dataclass(slots=True, eq=False)
+class _Prep:
+    """A fault with everything the hot path needs precomputed, and its carried state."""
+
+    f: FaultCase
+    mode: str
+    onset: int
+    end: int
+    simple: bool  # step profile, no intermittency: active is the window alone
+    ax: NDArray[np.bool_]  # (k,)
+    mag: float
+    p: dict[str, float]  # every parameter, defaults filled in
+    st: dict[str, object]
+    key: int  # counter-based random stream of this fault (noise, garbage, vibration phase)
+
+    @classmethod
+    def of(cls, f: FaultCase, n_axes: int, st: dict[str, object] | None) -> _Prep:
+        spec = catalog.MODES["measurement"][f.mode]
+        params = {k: (f.params[k] if k in f.params else v.default) for k, v in spec.params.items()}
+        end = f.end_ns
+        simple = (f.profile or "step") == "step" and (f.intermittency or "none") == "none"
+        return cls(f, f.mode, f.onset_ns, _NO_END if end is None else end, simple, f.axes(n_axes),
+                   float(f.magnitude), params, st if st is not None else {}, _key(f, f.mode))
+
+    def outside(self, t: NDArray[np.int64]) -> bool:
+        """True when the whole batch lies outside the window (nothing to compute)."""
+        return bool(t[-1] < self.onset or t[0] >= self.end)
+
+    def idle(self) -> None:
+        """Carried state after a batch with the fault inactive throughout."""
+        self.st["prev_active"] = False
+        self.st["remaining"] = 0
+        self.st["held"] = None
+        self.st["count"] = 0
+        self.st.pop("prev_period", None)
+
+    def active(self, t: NDArray[np.int64]) -> NDArray[np.bool_]:
+        if self.simple:
+            return (t >= self.onset) & (t < self.end)
+        return self.f.active(t)
+
+    def env(self, t: NDArray[np.int64], a: NDArray[np.bool_]) -> NDArray[np.float64]:
+        return a.astype(np.float64) if self.simple else self.f.envelope(t)
+
+
 class MeasurementFaults:
     """The measurement faults acting on one quantity of one sensor instance.
 
@@ -84,11 +133,15 @@ class MeasurementFaults:
         self.n_axes = n_axes
         self.full_scale = fs
         self._faults: tuple[FaultCase, ...] = ()
+        self._preps: list[_Prep] = []
+        self._pre: list[_Prep] = []
+        self._post: list[tuple[str, list[_Prep]]] = []
+        self._valid: list[_Prep] = []
+        self._delayed: list[_Prep] = []
         self._last_t: int | None = None
-        self._stage_last_in: dict[str, FloatArray] = {}
+        self._stuck_last_in: FloatArray | None = None
         self._hist_t = np.zeros(0, dtype=np.int64)
         self._hist_u = np.zeros((0, n_axes))
-        self._fstate: dict[FaultCase, dict[str, object]] = {}
         self.set_faults(faults)
 
     # -- fault list ----------------------------------------------------------------------
@@ -102,19 +155,23 @@ class MeasurementFaults:
         mine = [f for f in faults if f.applies_to(self.target, self.quantity)
                 and f.mode in catalog.MODES["measurement"]]
         mine.sort(key=lambda f: (f.onset_ns, f.label()))
+        old = {p.f: p.st for p in self._preps}
         self._faults = tuple(mine)
-        self._fstate = {f: self._fstate.get(f, {}) for f in mine}
+        self._preps = [_Prep.of(f, self.n_axes, old.get(f)) for f in mine]
+        self._pre = [p for p in self._preps if p.mode in PRE_MODES]
+        self._post = [(m, [p for p in self._preps if p.mode == m]) for m in POST_ORDER]
+        self._post = [(m, ps) for m, ps in self._post if ps and m != "delayed"]
+        self._delayed = [p for p in self._preps if p.mode == "delayed"]
+        self._valid = [p for p in self._preps if p.mode in VALID_MODES]
 
     def reset(self) -> None:
         """Forget the carried state (a new run)."""
         self._last_t = None
-        self._stage_last_in.clear()
+        self._stuck_last_in = None
         self._hist_t = np.zeros(0, dtype=np.int64)
         self._hist_u = np.zeros((0, self.n_axes))
-        self._fstate = {f: {} for f in self._faults}
-
-    def _of(self, *modes: str) -> list[FaultCase]:
-        return [f for f in self._faults if f.mode in modes]
+        for p in self._preps:
+            p.st.clear()
 
     # -- pre stage (stateless) -------------------------------------------------------------
     def pre(self, t_ns: ArrayLike) -> PreEffects:
@@ -126,31 +183,33 @@ class MeasurementFaults:
         gain = np.ones((n, k))
         extra = np.zeros((n, k))
         temp = np.zeros(n)
-        for f in self._of(*PRE_MODES):
-            env = f.envelope(t)
-            if not env.any():
+        for p in self._pre:
+            if p.outside(t):
                 continue
-            ax = f.axes(k)
-            if f.mode == "scale":
-                scale[:, ax] *= (1.0 + (f.magnitude - 1.0) * env)[:, None]
-            elif f.mode == "bias":
-                bias[:, ax] += (f.magnitude * env)[:, None]
-            elif f.mode == "noise":
-                gain[:, ax] *= (1.0 + (f.magnitude - 1.0) * env)[:, None]
-                std = f.param("std")
+            a = p.active(t)
+            if not a.any():
+                continue
+            env = p.env(t, a)
+            ax = p.ax
+            if p.mode == "scale":
+                scale[:, ax] *= (1.0 + (p.mag - 1.0) * env)[:, None]
+            elif p.mode == "bias":
+                bias[:, ax] += (p.mag * env)[:, None]
+            elif p.mode == "noise":
+                gain[:, ax] *= (1.0 + (p.mag - 1.0) * env)[:, None]
+                std = p.p["std"]
                 if std > 0.0:
-                    z = profile.standard_normal(_key(f, "noise"), t, k)
+                    z = profile.standard_normal(p.key, t, k)
                     extra[:, ax] += (std * env)[:, None] * z[:, ax]
-            elif f.mode == "vibration":
-                freq = f.param("freq_hz")
-                phase = 2.0 * np.pi * profile.uniform01(_key(f, "vib"), [0], k)[0]
+            elif p.mode == "vibration":
+                phase = 2.0 * np.pi * profile.uniform01(p.key, [0], k)[0]
                 t_s = t.astype(np.float64) * 1e-9
-                wave = np.sin(2.0 * np.pi * freq * t_s[:, None] + phase[None, :])
-                extra[:, ax] += (f.magnitude * env)[:, None] * wave[:, ax]
+                wave = np.sin(2.0 * np.pi * p.p["freq_hz"] * t_s[:, None] + phase[None, :])
+                extra[:, ax] += (p.mag * env)[:, None] * wave[:, ax]
             else:  # temperature ramp from onset
-                since_s = (t - f.onset_ns).astype(np.float64) * 1e-9
-                rise = f.magnitude * env * since_s
-                cap = f.param("max_delta_degc")
+                since_s = (t - p.onset).astype(np.float64) * 1e-9
+                rise = p.mag * env * since_s
+                cap = p.p["max_delta_degc"]
                 if cap > 0.0:
                     rise = np.clip(rise, -cap, cap)
                 temp += rise
@@ -165,144 +224,173 @@ class MeasurementFaults:
         valid = np.ones(n, dtype=bool)
         if n == 0:
             return u, valid
-        if np.any(np.diff(t) < 0):
+        if n > 1 and np.any(t[1:] < t[:-1]):
             raise FaultError("field 't_ns': sample times must be non-decreasing", field="t_ns")
         if self._last_t is not None and t[0] < self._last_t:
             raise FaultError(f"field 't_ns': batch starts at {int(t[0])} ns, before the previous batch "
                              f"ended ({self._last_t} ns); call reset() for a new run", field="t_ns")
-        self._delay_line(t, u)
-        acts = {f: f.active(t) for f in self._faults}
-        for mode in POST_ORDER:
-            faults = self._of(mode)
-            last_in = self._stage_last_in.get(mode, u[0])
-            self._stage_last_in[mode] = u[-1].copy()
-            if mode == "delayed" or not faults:
-                continue  # delayed is applied by _delay_line
-            x_in = u.copy()
-            for f in faults:
-                a = acts[f]
-                if not a.any() and mode not in ("spike", "stuck"):
+        self._last_t = int(t[-1])
+        if self._delayed:
+            self._delay_line(t, u)
+        fs = self.full_scale
+        recorded = False  # the stuck stage's input of the last sample, kept even without stuck faults
+        for mode, preps in self._post:
+            if not recorded and _STAGE[mode] >= _STAGE["stuck"]:
+                x_in = u.copy()
+                last_in = self._stuck_last_in if self._stuck_last_in is not None else x_in[0]
+                self._stuck_last_in = x_in[-1].copy()
+                recorded = True
+            for p in preps:
+                if p.outside(t):
+                    p.idle()
                     continue
-                ax = f.axes(k)
+                a = p.active(t)
+                if mode == "stuck":
+                    held = self._stuck_values(p, a, x_in, last_in)
+                    np.copyto(u, held, where=a[:, None] & p.ax[None, :])
+                    continue
+                if mode == "spike":
+                    pulse = self._spike_pulses(p, t, a)
+                    if pulse.any():
+                        val = (p.mag * p.env(t, a))[:, None]
+                        np.add(u, val, out=u, where=pulse[:, None] & p.ax[None, :])
+                    continue
+                if not a.any():
+                    continue
+                sel = a[:, None] & p.ax[None, :]
                 if mode == "drift":
-                    since_s = (t - f.onset_ns).astype(np.float64) * 1e-9
-                    u[:, ax] += (f.magnitude * f.envelope(t) * since_s)[:, None]
+                    since_s = (t - p.onset).astype(np.float64) * 1e-9
+                    np.add(u, (p.mag * p.env(t, a) * since_s)[:, None], out=u, where=sel)
                 elif mode == "wrong":
-                    since_s = (t - f.onset_ns).astype(np.float64) * 1e-9
-                    env = f.envelope(t)
-                    u[:, ax] += ((f.magnitude + f.param("rate_per_s") * since_s) * env)[:, None]
-                elif mode == "spike":
-                    pulse = self._spike_pulses(f, t, a)
-                    u[np.ix_(pulse, ax)] += (f.magnitude * f.envelope(t)[pulse])[:, None]
+                    since_s = (t - p.onset).astype(np.float64) * 1e-9
+                    val = (p.mag + p.p["rate_per_s"] * since_s) * p.env(t, a)
+                    np.add(u, val[:, None], out=u, where=sel)
                 elif mode == "garbage":
-                    r = 2.0 * profile.uniform01(_key(f, "garbage"), t, k) - 1.0
-                    g = r * (f.param("range_fs") * self.full_scale)[None, :]
-                    u[np.ix_(a, ax)] = g[np.ix_(a, ax)]
-                elif mode == "stuck":
-                    held = self._stuck_values(f, a, x_in, last_in)
-                    u[np.ix_(a, ax)] = held[np.ix_(a, ax)]
+                    r = 2.0 * profile.uniform01(p.key, t, k) - 1.0
+                    np.copyto(u, r * (p.p["range_fs"] * fs)[None, :], where=sel)
                 elif mode == "null":
-                    u[np.ix_(a, ax)] = 0.0
+                    np.copyto(u, 0.0, where=sel)
                 else:  # short, open: element at a rail / at the open level
-                    level = f.param("rail") if mode == "short" else f.param("level_fs")
-                    u[np.ix_(a, ax)] = (level * self.full_scale)[None, ax]
-        for f in self._of(*VALID_MODES):
-            a = acts[f]
-            if f.mode == "slow":
-                valid &= self._slow_keep(f, t, a)
+                    level = p.p["rail"] if mode == "short" else p.p["level_fs"]
+                    np.copyto(u, (level * fs)[None, :], where=sel)
+        if not recorded:
+            self._stuck_last_in = u[-1].copy()
+        for p in self._valid:
+            if p.outside(t):
+                p.idle()
+                continue
+            a = p.active(t)
+            if p.mode == "slow":
+                valid &= self._slow_keep(p, t, a)
             else:
                 valid &= ~a
-        self._last_t = int(t[-1])
         return u, valid
 
     def _delay_line(self, t: NDArray[np.int64], u: FloatArray) -> None:
         """Apply 'delayed' in place on u and keep the history the delays need."""
-        delayed = self._of("delayed")
-        if not delayed:
-            self._hist_t = np.zeros(0, dtype=np.int64)
-            self._hist_u = np.zeros((0, self.n_axes))
-            return
         ht = np.concatenate([self._hist_t, t])
         hu = np.concatenate([self._hist_u, u])
-        for f in delayed:
-            a = f.active(t)
+        for p in self._delayed:
+            if p.outside(t):
+                continue
+            a = p.active(t)
             if not a.any():
                 continue
-            d_ns = np.rint(f.value(t) * 1e9).astype(np.int64)
+            d_ns = np.rint(p.mag * p.env(t, a) * 1e9).astype(np.int64)
             idx = np.searchsorted(ht, t - d_ns, side="right") - 1
             idx = np.clip(idx, 0, None)  # before any history: the oldest sample known
-            ax = f.axes(self.n_axes)
-            u[np.ix_(a, ax)] = hu[idx][np.ix_(a, ax)]
-        max_d = max(abs(f.magnitude) for f in delayed)
+            np.copyto(u, hu[idx], where=a[:, None] & p.ax[None, :])
+        max_d = max(abs(p.mag) for p in self._delayed)
         keep_from = int(t[-1]) - int(np.ceil(max_d * 1e9))
         i0 = max(int(np.searchsorted(ht, keep_from, side="right")) - 1, 0)
         self._hist_t, self._hist_u = ht[i0:].copy(), hu[i0:].copy()
 
-    def _spike_pulses(self, f: FaultCase, t: NDArray[np.int64], a: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    @staticmethod
+    def _spike_pulses(p: _Prep, t: NDArray[np.int64], a: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """Samples carrying a spike: ``samples`` samples from each activation (and train period)."""
-        st = self._fstate[f]
+        st = p.st
         n = t.shape[0]
-        width = int(f.param("samples"))
-        period_ns = int(round(f.param("train_period_s") * 1e9))
-        prev_a = np.concatenate([[bool(st.get("prev_active", False))], a[:-1]])
+        width = int(p.p["samples"])
+        period_ns = int(round(p.p["train_period_s"] * 1e9))
+        prev_a = np.empty(n, dtype=bool)
+        prev_a[0] = bool(st.get("prev_active", False))
+        prev_a[1:] = a[:-1]
         start = a & ~prev_a
         if period_ns > 0:
-            pidx = np.maximum(t - f.onset_ns, 0) // period_ns
-            prev_p = np.concatenate([[int(st.get("prev_period", -1))], pidx[:-1]])
+            pidx = np.maximum(t - p.onset, 0) // period_ns
+            prev_p = np.empty(n, dtype=np.int64)
+            prev_p[0] = int(st.get("prev_period", -1))  # type: ignore[call-overload]
+            prev_p[1:] = pidx[:-1]
             start |= a & (pidx != prev_p)
             st["prev_period"] = int(pidx[-1])
-        pulse = np.zeros(n, dtype=bool)
-        remaining = int(st.get("remaining", 0))
-        if remaining > 0:
-            pulse[:remaining] = True
-        carry = max(remaining - n, 0)
-        for s in np.flatnonzero(start):
-            pulse[s:s + width] = True
-            carry = max(carry, s + width - n)
-        pulse &= a
-        st["remaining"] = carry
+        remaining = int(st.get("remaining", 0))  # type: ignore[call-overload]
         st["prev_active"] = bool(a[-1])
+        if remaining == 0 and not start.any():
+            st["remaining"] = 0
+            return np.zeros(n, dtype=bool)
+        # a spike lasts `samples` consecutive active samples and ends early when the fault switches off
+        run_end = np.empty(n, dtype=np.int64)  # index of the first inactive sample at or after i
+        inactive = np.flatnonzero(~a)
+        run_end[:] = n
+        if inactive.size:
+            run_end = inactive[np.minimum(np.searchsorted(inactive, np.arange(n)), inactive.size - 1)]
+            run_end = np.where(np.arange(n) > inactive[-1], n, run_end)
+        pulse = np.zeros(n, dtype=bool)
+        carry = 0
+        if remaining > 0:
+            stop = min(remaining, int(run_end[0]))
+            pulse[:stop] = True
+            if run_end[0] == n:
+                carry = max(remaining - n, 0)
+        for s0 in np.flatnonzero(start):
+            stop = min(s0 + width, int(run_end[s0]))
+            pulse[s0:stop] = True
+            carry = max(carry, s0 + width - n) if run_end[s0] == n else carry
+        st["remaining"] = carry
         return pulse
 
-    def _stuck_values(self, f: FaultCase, a: NDArray[np.bool_], x: FloatArray,
-                      last_in: FloatArray) -> FloatArray:
+    @staticmethod
+    def _stuck_values(p: _Prep, a: NDArray[np.bool_], x: FloatArray, last_in: FloatArray) -> FloatArray:
         """Held values (N, k): the stage input of the sample before each activation."""
-        st = self._fstate[f]
+        st = p.st
         n = x.shape[0]
+        was = bool(st.get("prev_active", False))
+        st["prev_active"] = bool(a[-1])
+        if not a.any():
+            st["held"] = None
+            return x
         prev_x = np.concatenate([last_in[None, :], x[:-1]])
-        prev_a = np.concatenate([[bool(st.get("prev_active", False))], a[:-1]])
+        prev_a = np.concatenate([[was], a[:-1]])
         start = a & ~prev_a
         idx = np.maximum.accumulate(np.where(start, np.arange(n), -1))
         held = prev_x[np.clip(idx, 0, None)]
         carried = st.get("held")
         if carried is not None:
             held[idx < 0] = carried
-        if a[-1]:
-            st["held"] = held[-1].copy()
-        else:
-            st["held"] = None
-        st["prev_active"] = bool(a[-1])
+        st["held"] = held[-1].copy() if a[-1] else None
         return held
 
-    def _slow_keep(self, f: FaultCase, t: NDArray[np.int64], a: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    @staticmethod
+    def _slow_keep(p: _Prep, t: NDArray[np.int64], a: NDArray[np.bool_]) -> NDArray[np.bool_]:
         """Keep one sample in `divisor` while active, counting from each activation."""
-        st = self._fstate[f]
+        st = p.st
         n = t.shape[0]
-        prev_a = np.concatenate([[bool(st.get("prev_active", False))], a[:-1]])
+        was = bool(st.get("prev_active", False))
+        st["prev_active"] = bool(a[-1])
+        if not a.any():
+            st["count"] = 0
+            return np.ones(n, dtype=bool)
+        prev_a = np.concatenate([[was], a[:-1]])
         start = a & ~prev_a
         # running count of active samples since the last activation start
         cum = np.cumsum(a)
         base_idx = np.maximum.accumulate(np.where(start, np.arange(n), -1))
         cum_before = np.where(base_idx >= 0, cum[np.clip(base_idx, 0, None)] - 1, 0)
-        offset = np.where(base_idx >= 0, 0, int(st.get("count", 0)))
+        offset = np.where(base_idx >= 0, 0, int(st.get("count", 0)))  # type: ignore[call-overload]
         c = cum - cum_before - 1 + offset  # 0-based index of the sample in its activation
-        d = np.maximum(f.value(t, neutral=1.0), 1.0)
+        d = np.maximum(1.0 + (p.mag - 1.0) * p.env(t, a), 1.0)
         keep = (c == 0) | (np.floor(c / d) > np.floor((c - 1) / d))
-        if a[-1]:
-            st["count"] = int(c[-1]) + 1
-        else:
-            st["count"] = 0
-        st["prev_active"] = bool(a[-1])
+        st["count"] = int(c[-1]) + 1 if a[-1] else 0
         return np.where(a, keep, True)
 
     # -- labels ---------------------------------------------------------------------------
