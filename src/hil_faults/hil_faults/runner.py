@@ -125,9 +125,9 @@ def load(campaign: Campaign | str | Path) -> Campaign:
 
 
 def sensor_seed(seed: int, instance: str) -> int:
-    """The seed of sensor ``instance``'s generator in a campaign with ``seed`` (64-bit int)."""
+    """The seed of sensor ``instance``'s generator in a campaign with ``seed`` (62-bit int)."""
     ss = np.random.SeedSequence(int(seed), spawn_key=(zlib.crc32(instance.encode()),))
-    return int(ss.generate_state(1, np.uint64)[0])
+    return int(ss.generate_state(1, np.uint64)[0]) >> 2  # a sensor node's seed parameter is < 2**62
 
 
 def sim_kwargs(c: Campaign) -> dict[str, Any]:
@@ -186,16 +186,6 @@ def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase]) -> Any:
         from hil_sensors.models.gnss import make_gnss_receiver
         return make_gnss_receiver(cfg, name, faults)
     raise FaultError(f"sensors.{name}.kind: {spec.kind!r}; allowed: {catalog.allowed(catalog.SENSOR_KINDS)}")
-
-
-def _grid(rate_hz: float, duration_ns: int) -> NDArray[np.int64]:
-    """Sample times ``k * period`` for ``k >= 1`` up to and including ``duration_ns``... minus the end.
-
-    A sensor samples at ``k * period_ns`` (k = 1, 2, ...) while ``t < duration_ns``.
-    """
-    period = int(round(1e9 / rate_hz))
-    n = (duration_ns - 1) // period
-    return np.arange(1, n + 1, dtype=np.int64) * period
 
 
 # ====================================================================== faults: set and events
@@ -309,144 +299,197 @@ def _truth_values(truth: Any, i0: int, i1: int) -> dict[str, Any]:
 
 def _diag9(var: Any) -> NDArray[np.float64]:
     v = np.zeros(9)
-    d = np.broadcast_to(np.asarray(var, dtype=float), (3,))
-    v[[0, 4, 8]] = d
+    v[[0, 4, 8]] = np.broadcast_to(np.asarray(var, dtype=float), (3,))
     return v
 
 
-class _SensorWriter:
-    """Per sensor instance: the model, its generator, its topics; writes one segment at a time."""
+_NOT_PROVIDED = np.array([-1.0] + [0.0] * 8)  # sensor_msgs covariance "not provided"
+# the label "quantity" each sensor node writes (hil_sensors.nodes.*)
+_LABEL_QUANTITY = {"imu": "imu", "mag": "mag", "baro": "pressure", "gnss": "position"}
 
-    def __init__(self, name: str, spec: Any, faults: Sequence[FaultCase], seed: int, bag: BagWriter) -> None:
+
+def _rows(mask: NDArray[np.bool_], a: NDArray[Any], b: NDArray[Any]) -> NDArray[Any]:
+    """Per row: ``a`` where ``mask`` else ``b`` (``b`` broadcast)."""
+    return np.where(mask.reshape(-1, *([1] * (a.ndim - 1))), a, b)
+
+
+class _SensorWriter:
+    """One sensor instance offline: its model, generator and topics, as its hil_sensors node publishes.
+
+    Mirrors ``hil_sensors.nodes`` + ``hil_sensors.conversions`` message for message (which samples
+    are published, NaN and covariance ``[-1, 0, ...]`` for undelivered quantities, frames, variances,
+    the IMU temperature decimation), in bulk.
+    """
+
+    def __init__(self, name: str, spec: Any, faults: Sequence[FaultCase], seed: int, bag: BagWriter,
+                 temperature_decimation: int = 10) -> None:
         self.name, self.kind = name, spec.kind
         self.model = _sensor_model(name, spec, faults)
         self.rng = np.random.default_rng(sensor_seed(seed, name))
         self.rate_hz = float(self.model.rate_hz)
+        self.period_ns = int(round(1e9 / self.rate_hz))
+        self.temp_every = int(temperature_decimation)
         self.bag = bag
+        self.base = f"/hil/{name}"
         s = bag.store
-        base = f"/hil/{name}"
-        self.quantity = catalog.MAIN_QUANTITY[self.kind]
         if self.kind == "imu":
-            cov_a, cov_g = _diag9(self.model.accel_variance), _diag9(self.model.gyro_variance)
-            orient = np.zeros(9)
-            orient[0] = -1.0  # REP 145: no orientation estimate
             self.imu = _layout("sensor_msgs/msg/Imu", name, s)
-            self.imu_const = {"orientation.w": 1.0, "orientation_covariance": orient,
-                              "linear_acceleration_covariance": cov_a, "angular_velocity_covariance": cov_g}
             self.temp = _layout("sensor_msgs/msg/Temperature", name, s)
-            self.topics = {f"{base}/imu": "sensor_msgs/msg/Imu", f"{base}/imu_clean": "sensor_msgs/msg/Imu",
-                           f"{base}/temperature": "sensor_msgs/msg/Temperature"}
+            t = self.model.cfg.temperature
+            self.temp_var = t.noise_degc ** 2 + t.lsb_degc ** 2 / 12.0
+            topics = {"imu": "sensor_msgs/msg/Imu", "imu_clean": "sensor_msgs/msg/Imu", "batch": "hil_msgs/msg/ImuBatch",
+                      "temperature": "sensor_msgs/msg/Temperature"}
         elif self.kind == "mag":
             self.mag = _layout("sensor_msgs/msg/MagneticField", name, s)
-            self.mag_cov = _diag9(self.model.variance_t2)
-            self.topics = {f"{base}/mag": "sensor_msgs/msg/MagneticField",
-                           f"{base}/mag_clean": "sensor_msgs/msg/MagneticField"}
+            topics = {"mag": "sensor_msgs/msg/MagneticField", "mag_clean": "sensor_msgs/msg/MagneticField"}
         elif self.kind == "baro":
             self.press = _layout("sensor_msgs/msg/FluidPressure", name, s)
             self.temp = _layout("sensor_msgs/msg/Temperature", name, s)
-            self.topics = {f"{base}/pressure": "sensor_msgs/msg/FluidPressure",
-                           f"{base}/pressure_clean": "sensor_msgs/msg/FluidPressure",
-                           f"{base}/temperature": "sensor_msgs/msg/Temperature"}
+            topics = {"pressure": "sensor_msgs/msg/FluidPressure", "pressure_clean": "sensor_msgs/msg/FluidPressure",
+                      "temperature": "sensor_msgs/msg/Temperature"}
         else:
             self.fix = _layout("sensor_msgs/msg/NavSatFix", name, s)
             self.vel = _layout("geometry_msgs/msg/TwistWithCovarianceStamped", name, s)
-            self.topics = {f"{base}/fix": "sensor_msgs/msg/NavSatFix", f"{base}/fix_clean": "sensor_msgs/msg/NavSatFix",
-                           f"{base}/vel": "geometry_msgs/msg/TwistWithCovarianceStamped",
-                           f"{base}/status": "hil_msgs/msg/GnssStatus"}
-        for topic, msgtype in self.topics.items():
-            bag.add_topic(topic, msgtype)
-        bag.add_topic(f"{base}/label", "hil_msgs/msg/FaultLabel")
+            topics = {"fix": "sensor_msgs/msg/NavSatFix", "fix_clean": "sensor_msgs/msg/NavSatFix",
+                      "vel": "geometry_msgs/msg/TwistWithCovarianceStamped", "status": "hil_msgs/msg/GnssStatus"}
+        topics["label"] = "hil_msgs/msg/FaultLabel"
+        for sfx, msgtype in topics.items():
+            bag.add_topic(f"{self.base}/{sfx}", msgtype)
 
-    def write(self, truth: Any, t: NDArray[np.int64]) -> int:
-        """Measure at ``t`` and write every topic; returns the messages written."""
+    def grid(self, last_truth_ns: int) -> NDArray[np.int64]:
+        """The node's sample times: ``k * period`` from t = 0 up to the last truth sample."""
+        return np.arange(0, last_truth_ns // self.period_ns + 1, dtype=np.int64) * self.period_ns
+
+    def write(self, truth: Any, t: NDArray[np.int64]) -> None:
+        """Measure at ``t`` and write every topic of the segment."""
         sample = self.model.measure(truth, t, self.rng)
-        base = f"/hil/{self.name}"
-        bag, n0 = self.bag, sum(self.bag.counts.values())
-        if self.kind == "imu":
-            ok = sample.valid
-            for topic, vals, sel in ((f"{base}/imu", sample.faulted, ok), (f"{base}/imu_clean", sample.clean, None)):
-                tt = t if sel is None else t[sel]
-                acc = vals.accel_frd_mps2 if sel is None else vals.accel_frd_mps2[sel]
-                gyr = vals.gyro_frd_radps if sel is None else vals.gyro_frd_radps[sel]
-                bag.write_fields(topic, tt, self.imu, {**stamp_fields(tt), **self.imu_const,
-                                                       "linear_acceleration": acc * _FRD_TO_FLU,
-                                                       "angular_velocity": gyr * _FRD_TO_FLU})
-            temp = sample.faulted.temp_degc
-            tok = np.isfinite(temp)
-            bag.write_fields(f"{base}/temperature", t[tok], self.temp,
-                             {**stamp_fields(t[tok]), "temperature": temp[tok],
-                              "variance": float(self.model.cfg.temperature.noise_degc ** 2)})
-        elif self.kind == "mag":
-            ok = sample.valid
-            for topic, vals, tt in ((f"{base}/mag", sample.faulted[ok], t[ok]), (f"{base}/mag_clean", sample.clean, t)):
-                bag.write_fields(topic, tt, self.mag, {**stamp_fields(tt), "magnetic_field": vals * _FRD_TO_FLU,
-                                                       "magnetic_field_covariance": self.mag_cov})
-        elif self.kind == "baro":
-            ok = sample.valid
-            var = self.model.variance_pa2
-            for topic, vals, tt in ((f"{base}/pressure", sample.pressure_pa_faulted[ok], t[ok]),
-                                    (f"{base}/pressure_clean", sample.pressure_pa_clean, t)):
-                bag.write_fields(topic, tt, self.press, {**stamp_fields(tt), "fluid_pressure": vals, "variance": var})
-            bag.write_fields(f"{base}/temperature", t[ok], self.temp,
-                             {**stamp_fields(t[ok]), "temperature": sample.temp_degc_faulted[ok],
-                              "variance": self.model.temp_variance_degc2})
-        else:
-            self._write_gnss(sample, t)
+        getattr(self, f"_write_{self.kind}")(sample, t)
         lab = sample.labels
-        write_labels(bag, f"{base}/label", t, lab.fault_ids, lab.modes, lab.active, target=self.name,
-                     quantity=self.quantity, frame_id=self.name)
-        return sum(bag.counts.values()) - n0
+        write_labels(self.bag, f"{self.base}/label", t, lab.fault_ids, lab.modes, lab.active, target=self.name,
+                     quantity=_LABEL_QUANTITY[self.kind], frame_id=self.name)
+
+    def _write_imu(self, sample: Any, t: NDArray[np.int64]) -> None:
+        from hil_dynamics.models.frames import frd_to_flu
+
+        bag, m, b = self.bag, self.model, self.base
+        cov_a, cov_g = _diag9(m.accel_variance), _diag9(m.gyro_variance)
+        const = {"orientation.w": 1.0, "orientation_covariance": _NOT_PROVIDED}
+        a_ok, g_ok = sample.accel_valid, sample.gyro_valid
+        pub = a_ok | g_ok
+        f = sample.faulted
+        bag.write_fields(f"{b}/imu", t[pub], self.imu, {
+            **stamp_fields(t[pub]), **const,
+            "linear_acceleration": _rows(a_ok, frd_to_flu(f.accel_frd_mps2), np.nan)[pub],
+            "angular_velocity": _rows(g_ok, frd_to_flu(f.gyro_frd_radps), np.nan)[pub],
+            "linear_acceleration_covariance": _rows(a_ok[pub], np.broadcast_to(cov_a, (int(pub.sum()), 9)),
+                                                    _NOT_PROVIDED),
+            "angular_velocity_covariance": _rows(g_ok[pub], np.broadcast_to(cov_g, (int(pub.sum()), 9)),
+                                                 _NOT_PROVIDED)})
+        self._write_batch(sample, np.flatnonzero(pub))
+        c = sample.clean
+        bag.write_fields(f"{b}/imu_clean", t, self.imu, {
+            **stamp_fields(t), **const, "linear_acceleration": frd_to_flu(c.accel_frd_mps2),
+            "angular_velocity": frd_to_flu(c.gyro_frd_radps), "linear_acceleration_covariance": cov_a,
+            "angular_velocity_covariance": cov_g})
+        temp = f.temp_degc
+        sel = ((t // m.period_ns) % self.temp_every == 0) & np.isfinite(temp)
+        bag.write_fields(f"{b}/temperature", t[sel], self.temp, {**stamp_fields(t[sel]), "temperature": temp[sel],
+                                                                 "variance": self.temp_var})
+
+    def _write_batch(self, sample: Any, ks: NDArray[np.intp]) -> None:
+        """hil_msgs/ImuBatch of the published samples: faulted FRD chip samples, NaN = not delivered."""
+        if ks.size == 0:
+            return
+        m, ch = self.model, sample.chip
+        go, ao = ch.gyro_offsets, ch.accel_offsets
+        ng, na = (go[1:] - go[:-1])[ks], (ao[1:] - ao[:-1])[ks]
+        g_all = np.where(ch.gyro_valid[:, None], ch.gyro_faulted, np.nan).astype(np.float32)
+        a_all = np.where(ch.accel_valid[:, None], ch.accel_faulted, np.nan).astype(np.float32)
+        t0 = np.where(ng > 0, ch.gyro_t_ns[np.minimum(go[ks], max(len(ch.gyro_t_ns) - 1, 0))] if len(ch.gyro_t_ns)
+                      else 0, sample.t_ns[ks])
+        temp = sample.faulted.temp_degc[ks]
+        topic, s = f"{self.base}/batch", self.bag.store
+        for n_g, n_a in sorted(set(zip(ng.tolist(), na.tolist(), strict=True))):
+            sel = (ng == n_g) & (na == n_a)
+            kk = ks[sel]
+            layout = layout_of("hil_msgs/msg/ImuBatch", blank(
+                "hil_msgs/msg/ImuBatch", s, header=blank("std_msgs/msg/Header", s, frame_id=self.name),
+                gyro_frd_radps=np.zeros(3 * n_g, np.float32), accel_frd_mps2=np.zeros(3 * n_a, np.float32)), s)
+            vals: dict[str, Any] = {**stamp_fields(sample.t_ns[kk]), "t0_ns": t0[sel].astype(np.uint64),
+                                    "gyro_dt_ns": m.gyro_dt_ns, "accel_dt_ns": m.accel_dt_ns,
+                                    "temp_degc": temp[sel].astype(np.float32)}
+            if n_g:
+                idx = go[kk][:, None] + np.arange(n_g)
+                vals["gyro_frd_radps"] = g_all[idx].reshape(kk.size, 3 * n_g)
+            if n_a:
+                idx = ao[kk][:, None] + np.arange(n_a)
+                vals["accel_frd_mps2"] = a_all[idx].reshape(kk.size, 3 * n_a)
+            self.bag.write_fields(topic, sample.t_ns[kk], layout, vals)
+
+    def _write_mag(self, sample: Any, t: NDArray[np.int64]) -> None:
+        from hil_dynamics.models.frames import frd_to_flu
+
+        cov = _diag9(self.model.variance_t2)
+        ok = sample.valid
+        for sfx, vals, sel in (("mag", sample.faulted, ok), ("mag_clean", sample.clean, np.ones_like(ok))):
+            self.bag.write_fields(f"{self.base}/{sfx}", t[sel], self.mag, {
+                **stamp_fields(t[sel]), "magnetic_field": frd_to_flu(vals[sel]), "magnetic_field_covariance": cov})
+
+    def _write_baro(self, sample: Any, t: NDArray[np.int64]) -> None:
+        m, ok = self.model, sample.valid
+        var = m.variance_pa2
+        for sfx, vals, sel in (("pressure", sample.pressure_pa_faulted, ok),
+                               ("pressure_clean", sample.pressure_pa_clean, np.ones_like(ok))):
+            self.bag.write_fields(f"{self.base}/{sfx}", t[sel], self.press,
+                                  {**stamp_fields(t[sel]), "fluid_pressure": vals[sel], "variance": var})
+        temp = sample.temp_degc_faulted
+        sel = np.isfinite(temp)
+        self.bag.write_fields(f"{self.base}/temperature", t[sel], self.temp,
+                              {**stamp_fields(t[sel]), "temperature": temp[sel], "variance": m.temp_variance_degc2})
 
     def _write_gnss(self, sample: Any, t: NDArray[np.int64]) -> None:
-        base = f"/hil/{self.name}"
-        bag, cfg = self.bag, self.model.cfg if hasattr(self.model, "cfg") else None
+        from hil_dynamics.models.frames import ned_to_enu
+
+        bag, b, s = self.bag, self.base, self.bag.store
         ok = sample.valid
-        for topic, sol, sel in ((f"{base}/fix", sample.faulted, ok), (f"{base}/fix_clean", sample.clean, None)):
-            idx = np.flatnonzero(sel) if sel is not None else np.arange(t.shape[0])
-            tt = t[idx]
-            fix = sol.fix_type[idx]
-            has = (fix >= 2) & np.isfinite(sol.lat_deg[idx])
-            cov = np.zeros((idx.size, 9))
-            cov[:, 0] = cov[:, 4] = sol.h_acc_m[idx] ** 2 / 2.0
-            cov[:, 8] = sol.v_acc_m[idx] ** 2
-            bag.write_fields(topic, tt, self.fix, {
-                **stamp_fields(tt), "status.status": np.where(has, 0, -1).astype(np.int8), "status.service": 1,
-                "latitude": sol.lat_deg[idx], "longitude": sol.lon_deg[idx], "altitude": sol.alt_m[idx],
-                "position_covariance": cov, "position_covariance_type": 2})
-        idx = np.flatnonzero(ok)
-        sol = sample.faulted
-        v = sol.vel_ned_mps[idx]
-        cov = np.zeros((idx.size, 36))
-        s2 = sol.s_acc_mps[idx] ** 2 / 3.0
-        cov[:, 0] = cov[:, 7] = cov[:, 14] = s2
-        cov[:, 21] = cov[:, 28] = cov[:, 35] = -1.0  # no angular velocity
-        bag.write_fields(f"{base}/vel", t[idx], self.vel, {
-            **stamp_fields(t[idx]), "twist.twist.linear": np.stack([v[:, 1], v[:, 0], -v[:, 2]], axis=1),
-            "twist.covariance": cov})
-        _ = cfg
-        s = bag.store
-        for i in idx:
-            active = [f for f, a in zip(sample.labels.fault_ids, sample.labels.active[:, i], strict=True) if a]
-            used = int(sol.sv_prn.shape[1]) if sol.sv_prn.ndim == 2 else 0
-            prn = sol.sv_prn[i] if used else np.zeros(0, np.uint8)
-            keep = prn != 0
-            msg = blank("hil_msgs/msg/GnssStatus", s, header=blank("std_msgs/msg/Header", s, stamp=_stamp(int(t[i])),
-                                                                     frame_id=self.name),
-                        t_ns=int(t[i]), fidelity=sample.fidelity, receiver_filter=sample.receiver_filter,
-                        fix_type=int(sol.fix_type[i]), satellites_used=int(sol.satellites_used[i]),
-                        satellites_visible=int(sol.satellites_visible[i]),
-                        gdop=float(sol.gdop[i]), pdop=float(sol.pdop[i]), hdop=float(sol.hdop[i]),
-                        vdop=float(sol.vdop[i]), tdop=float(sol.tdop[i]), h_acc_m=float(sol.h_acc_m[i]),
-                        v_acc_m=float(sol.v_acc_m[i]), s_acc_mps=float(sol.s_acc_mps[i]),
-                        clock_bias_s=float(sol.clock_bias_s[i]),
-                        sv_prn=prn[keep].astype(np.uint8) if used else prn,
-                        sv_elevation_deg=(sol.sv_elevation_deg[i][keep] if used else np.zeros(0)).astype(np.float32),
-                        sv_azimuth_deg=(sol.sv_azimuth_deg[i][keep] if used else np.zeros(0)).astype(np.float32),
-                        sv_cn0_dbhz=(sol.sv_cn0_dbhz[i][keep] if used else np.zeros(0)).astype(np.float32),
-                        sv_used=np.asarray(sol.sv_used[i][keep] if used else [], dtype=bool),
-                        sv_healthy=np.asarray(sol.sv_healthy[i][keep] if used else [], dtype=bool),
-                        active_faults=active)
-            bag.write(f"{base}/status", int(t[i]), msg)
+        for sfx, sol, sel in (("fix", sample.faulted, ok), ("fix_clean", sample.clean, np.ones_like(ok))):
+            tt = t[sel]
+            h, v = sol.h_acc_m[sel], sol.v_acc_m[sel]
+            known = np.isfinite(h) & np.isfinite(v)
+            cov = np.zeros((tt.size, 9))
+            cov[:, 0] = cov[:, 4] = np.where(known, h * h / 2, 0.0)
+            cov[:, 8] = np.where(known, v * v, 0.0)
+            bag.write_fields(f"{b}/{sfx}", tt, self.fix, {
+                **stamp_fields(tt), "status.service": 1 | 2,
+                "status.status": np.where(sol.fix_type[sel] == 0, -1, 0).astype(np.int8),
+                "latitude": sol.lat_deg[sel], "longitude": sol.lon_deg[sel], "altitude": sol.alt_m[sel],
+                "position_covariance": cov, "position_covariance_type": np.where(known, 2, 0).astype(np.uint8)})
+        f = sample.faulted
+        sacc = f.s_acc_mps[ok]
+        cov = np.zeros((int(ok.sum()), 36))
+        var = np.where(np.isfinite(sacc), sacc * sacc / 3.0, -1.0)
+        cov[:, 0] = cov[:, 7] = cov[:, 14] = var
+        bag.write_fields(f"{b}/vel", t[ok], self.vel, {**stamp_fields(t[ok]),
+                                                        "twist.twist.linear": ned_to_enu(f.vel_ned_mps[ok]),
+                                                        "twist.covariance": cov})
+        lab = sample.labels
+        for k in range(t.shape[0]):  # GnssStatus has per-satellite sequences: one message at a time
+            used = f.sv_prn[k] != 0
+            msg = blank(
+                "hil_msgs/msg/GnssStatus", s, header=blank("std_msgs/msg/Header", s, stamp=_stamp(int(t[k])),
+                                                         frame_id=self.name),
+                t_ns=int(t[k]), fidelity=sample.fidelity, receiver_filter=sample.receiver_filter,
+                fix_type=int(f.fix_type[k]) if ok[k] else 0, satellites_used=int(f.satellites_used[k]),
+                satellites_visible=int(f.satellites_visible[k]),
+                **{n: float(np.float32(getattr(f, n)[k])) for n in ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m",
+                                                                    "v_acc_m", "s_acc_mps")},
+                clock_bias_s=float(f.clock_bias_s[k]), sv_prn=f.sv_prn[k][used].astype(np.uint8),
+                sv_elevation_deg=f.sv_elevation_deg[k][used].astype(np.float32),
+                sv_azimuth_deg=f.sv_azimuth_deg[k][used].astype(np.float32),
+                sv_cn0_dbhz=f.sv_cn0_dbhz[k][used].astype(np.float32),
+                sv_used=np.asarray(f.sv_used[k][used], dtype=bool), sv_healthy=np.asarray(f.sv_healthy[k][used], dtype=bool),
+                active_faults=[fid for fid, a in zip(lab.fault_ids, lab.active[:, k], strict=True) if a])
+            bag.write(f"{b}/status", int(t[k]), msg)
 
 
 # ====================================================================== offline
@@ -473,7 +516,7 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
         truth_layout = _layout("hil_msgs/msg/VehicleState", "ned", bag.store)
         with clock("sensor setup"):
             sensors = [_SensorWriter(name, spec, c.faults, c.seed, bag) for name, spec in c.sensors.items()]
-            grids = [_grid(s.rate_hz, duration_ns) for s in sensors]
+            grids = [s.grid(int(truth.t_ns[-1])) for s in sensors]
         seg_ns = max(int(round(segment_s * 1e9)), 1)
         for s0 in range(0, duration_ns, seg_ns):
             s1 = min(s0 + seg_ns, duration_ns)
