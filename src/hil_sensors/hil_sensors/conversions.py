@@ -1,0 +1,261 @@
+"""The one place where hil_sensors samples meet ROS messages.
+
+Frames: the models work in the sensor's FRD body axes and NED; messages are REP-103 (FLU body,
+ENU world), converted here with ``hil_dynamics.models.frames`` and nowhere else in this package.
+Units are SI on every topic (m/s^2, rad/s, tesla, Pa, degC, WGS84 deg and m). Covariances are
+diagonal, from the chain's noise model (``ChainConfig.white_variance``); a quantity that the faults
+made undeliverable on a sample has NaN values and covariance ``[-1, 0, ...]`` ("not provided",
+sensor_msgs convention). ``ImuBatch`` carries the FRD chip-rate samples as the chip's FIFO would.
+
+Truth comes in as ``hil_msgs/VehicleState``; its conversion to ``TruthBatch`` is owned by
+hil_dynamics (``hil_dynamics.conversions``); :func:`truth_from_msg` uses it when present.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from typing import Any
+
+import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TwistWithCovarianceStamped
+from numpy.typing import NDArray
+from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, NavSatStatus, Temperature
+
+from hil_dynamics.models.frames import frd_to_flu, ned_to_enu
+from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
+from hil_msgs.msg import FaultLabel, GnssStatus, ImuBatch, VehicleState
+from hil_sensors.models.baro import BaroSample
+from hil_sensors.models.chain import Labels
+from hil_sensors.models.gnss import FIX_NONE, GnssSample
+from hil_sensors.models.imu import ImuSample
+from hil_sensors.models.mag import MagSample
+
+__all__ = [
+    "baro_msgs",
+    "gnss_msgs",
+    "imu_batch_msg",
+    "imu_msg",
+    "label_msg",
+    "mag_msg",
+    "stamp_from_ns",
+    "temperature_msg",
+    "truth_from_msg",
+    "truth_to_msg",
+]
+
+
+def stamp_from_ns(t_ns: int) -> Time:
+    t = max(int(t_ns), 0)
+    return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+
+
+def _dyn_conv() -> Any | None:
+    try:
+        return importlib.import_module("hil_dynamics.conversions")
+    except ImportError:
+        return None
+
+
+def truth_from_msg(msg: VehicleState) -> TruthBatch:
+    """One ``VehicleState`` as a one-row TruthBatch (hil_dynamics' conversion when it exists)."""
+    conv = _dyn_conv()
+    fn = getattr(conv, "truth_from_msg", None) or getattr(conv, "vehicle_state_to_truth", None) if conv else None
+    if fn is not None:
+        return fn(msg)
+    return TruthBatch(**{name: np.asarray(getattr(msg, name)) for name in TRUTH_FIELDS})
+
+
+def truth_to_msg(truth: TruthBatch, i: int = 0, frame_id: str = "ned") -> VehicleState:
+    """Row ``i`` of a TruthBatch as ``VehicleState`` (tests and tools that feed the sensor nodes)."""
+    conv = _dyn_conv()
+    fn = getattr(conv, "truth_to_msg", None) or getattr(conv, "truth_to_vehicle_state", None) if conv else None
+    if fn is not None:
+        try:
+            return fn(truth, i)
+        except TypeError:
+            pass
+    m = VehicleState()
+    m.header.stamp = stamp_from_ns(int(truth.t_ns[i]))
+    m.header.frame_id = frame_id
+    for name in TRUTH_FIELDS:
+        v = getattr(truth, name)[i]
+        if name == "t_ns":
+            m.t_ns = int(v)
+        elif name == "on_ground":
+            m.on_ground = bool(v)
+        elif np.ndim(v) == 0:
+            setattr(m, name, float(v))
+        else:
+            setattr(m, name, [float(x) for x in v])
+    return m
+
+
+def _diag9(var: NDArray[np.float64] | None) -> list[float]:
+    if var is None:
+        return [-1.0] + [0.0] * 8
+    return [float(var[0]), 0.0, 0.0, 0.0, float(var[1]), 0.0, 0.0, 0.0, float(var[2])]
+
+
+def _vec(target: Any, v: NDArray[np.float64]) -> None:
+    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
+
+
+def imu_msg(sample: ImuSample, k: int, frame_id: str, accel_var: NDArray[np.float64],
+            gyro_var: NDArray[np.float64], clean: bool = False) -> Imu | None:
+    """``sensor_msgs/Imu`` (FLU) of publish sample ``k``; None if the faults deliver nothing."""
+    vals = sample.clean if clean else sample.faulted
+    a_ok = True if clean else bool(sample.accel_valid[k])
+    g_ok = True if clean else bool(sample.gyro_valid[k])
+    if not (a_ok or g_ok):
+        return None
+    m = Imu()
+    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
+    m.header.frame_id = frame_id
+    m.orientation.w = 1.0
+    m.orientation_covariance = [-1.0] + [0.0] * 8
+    _vec(m.linear_acceleration, frd_to_flu(vals.accel_frd_mps2[k]) if a_ok else np.full(3, math.nan))
+    _vec(m.angular_velocity, frd_to_flu(vals.gyro_frd_radps[k]) if g_ok else np.full(3, math.nan))
+    m.linear_acceleration_covariance = _diag9(accel_var if a_ok else None)
+    m.angular_velocity_covariance = _diag9(gyro_var if g_ok else None)
+    return m
+
+
+def temperature_msg(t_ns: int, temp_degc: float, frame_id: str, variance: float) -> Temperature | None:
+    """``sensor_msgs/Temperature`` [degC]; None for a NaN (undelivered) reading."""
+    if not math.isfinite(temp_degc):
+        return None
+    m = Temperature()
+    m.header.stamp = stamp_from_ns(t_ns)
+    m.header.frame_id = frame_id
+    m.temperature = float(temp_degc)
+    m.variance = float(variance)
+    return m
+
+
+def imu_batch_msg(sample: ImuSample, k: int, frame_id: str, gyro_dt_ns: int, accel_dt_ns: int) -> ImuBatch:
+    """``hil_msgs/ImuBatch`` of publish sample ``k``: the faulted FRD chip samples (NaN = not delivered)."""
+    g, a, t0 = sample.chip_samples(k)
+    m = ImuBatch()
+    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
+    m.header.frame_id = frame_id
+    m.t0_ns = int(t0)
+    m.gyro_dt_ns = int(gyro_dt_ns)
+    m.accel_dt_ns = int(accel_dt_ns)
+    m.gyro_frd_radps = g.astype(np.float32).ravel().tolist()
+    m.accel_frd_mps2 = a.astype(np.float32).ravel().tolist()
+    temp = float(sample.faulted.temp_degc[k])
+    m.temp_degc = temp if math.isfinite(temp) else float("nan")
+    return m
+
+
+def label_msg(labels: Labels, k: int, t_ns: int, target: str, quantity: str, frame_id: str) -> FaultLabel:
+    """``hil_msgs/FaultLabel`` of sample ``k`` (the faults acting on it, empty = healthy)."""
+    ids, modes = labels.at(k)
+    m = FaultLabel()
+    m.header.stamp = stamp_from_ns(t_ns)
+    m.header.frame_id = frame_id
+    m.t_ns = int(t_ns)
+    m.target = target
+    m.quantity = quantity
+    m.fault_ids = ids
+    m.modes = modes
+    return m
+
+
+def mag_msg(sample: MagSample, k: int, frame_id: str, variance_t2: NDArray[np.float64],
+            clean: bool = False) -> MagneticField | None:
+    """``sensor_msgs/MagneticField`` [T], FLU; None if the faults deliver nothing."""
+    if not clean and not bool(sample.valid[k]):
+        return None
+    v = (sample.clean if clean else sample.faulted)[k]
+    m = MagneticField()
+    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
+    m.header.frame_id = frame_id
+    _vec(m.magnetic_field, frd_to_flu(v))
+    m.magnetic_field_covariance = _diag9(variance_t2)
+    return m
+
+
+def baro_msgs(sample: BaroSample, k: int, frame_id: str, variance_pa2: float, temp_variance: float
+              ) -> tuple[FluidPressure | None, FluidPressure, Temperature | None]:
+    """(faulted pressure or None, clean pressure, temperature reading or None) of sample ``k``."""
+    t_ns = int(sample.t_ns[k])
+
+    def fp(p: float) -> FluidPressure:
+        m = FluidPressure()
+        m.header.stamp = stamp_from_ns(t_ns)
+        m.header.frame_id = frame_id
+        m.fluid_pressure = float(p)
+        m.variance = float(variance_pa2)
+        return m
+
+    faulted = fp(sample.pressure_pa_faulted[k]) if bool(sample.valid[k]) else None
+    temp = temperature_msg(t_ns, float(sample.temp_degc_faulted[k]), frame_id, temp_variance)
+    return faulted, fp(sample.pressure_pa_clean[k]), temp
+
+
+def _navsat(sol: Any, k: int, t_ns: int, frame_id: str) -> NavSatFix:
+    m = NavSatFix()
+    m.header.stamp = stamp_from_ns(t_ns)
+    m.header.frame_id = frame_id
+    m.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
+    fix = int(sol.fix_type[k])
+    m.status.status = NavSatStatus.STATUS_NO_FIX if fix == FIX_NONE else NavSatStatus.STATUS_FIX
+    m.latitude = float(sol.lat_deg[k])
+    m.longitude = float(sol.lon_deg[k])
+    m.altitude = float(sol.alt_m[k])
+    h, v = float(sol.h_acc_m[k]), float(sol.v_acc_m[k])
+    if math.isfinite(h) and math.isfinite(v):
+        m.position_covariance = [h * h / 2, 0.0, 0.0, 0.0, h * h / 2, 0.0, 0.0, 0.0, v * v]
+        m.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
+    else:
+        m.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
+    return m
+
+
+def gnss_msgs(sample: GnssSample, k: int, frame_id: str
+              ) -> tuple[NavSatFix | None, NavSatFix, TwistWithCovarianceStamped | None, GnssStatus]:
+    """(faulted fix or None, clean fix, ENU velocity or None, status) of solution ``k``.
+
+    The velocity is published only with a fix (a receiver without one reports none).
+    ``h_acc_m`` is the horizontal 1-sigma radius: each of east and north gets ``h_acc^2 / 2``.
+    """
+    t_ns = int(sample.t_ns[k])
+    ok = bool(sample.valid[k])
+    f = sample.faulted
+    fix = _navsat(f, k, t_ns, frame_id) if ok else None
+    clean = _navsat(sample.clean, k, t_ns, frame_id)
+    vel = None
+    if ok and int(f.fix_type[k]) != FIX_NONE:
+        vel = TwistWithCovarianceStamped()
+        vel.header.stamp = stamp_from_ns(t_ns)
+        vel.header.frame_id = frame_id
+        _vec(vel.twist.twist.linear, ned_to_enu(f.vel_ned_mps[k]))
+        s = float(f.s_acc_mps[k])
+        cov = [0.0] * 36
+        var = s * s / 3.0 if math.isfinite(s) else -1.0
+        cov[0] = cov[7] = cov[14] = var
+        vel.twist.covariance = cov
+    st = GnssStatus()
+    st.header.stamp = stamp_from_ns(t_ns)
+    st.header.frame_id = frame_id
+    st.t_ns = t_ns
+    st.fidelity = sample.fidelity
+    st.receiver_filter = sample.receiver_filter
+    st.fix_type = int(f.fix_type[k]) if ok else FIX_NONE
+    st.satellites_used = int(f.satellites_used[k])
+    st.satellites_visible = int(f.satellites_visible[k])
+    for name in ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m", "v_acc_m", "s_acc_mps"):
+        setattr(st, name, float(getattr(f, name)[k]))
+    st.clock_bias_s = float(f.clock_bias_s[k])
+    used = f.sv_prn[k] != 0
+    st.sv_prn = f.sv_prn[k][used].astype(np.uint8).tolist()
+    st.sv_elevation_deg = f.sv_elevation_deg[k][used].astype(np.float32).tolist()
+    st.sv_azimuth_deg = f.sv_azimuth_deg[k][used].astype(np.float32).tolist()
+    st.sv_cn0_dbhz = f.sv_cn0_dbhz[k][used].astype(np.float32).tolist()
+    st.sv_used = [bool(x) for x in f.sv_used[k][used]]
+    st.sv_healthy = [bool(x) for x in f.sv_healthy[k][used]]
+    st.active_faults = sample.labels.at(k)[0]
+    return fix, clean, vel, st
