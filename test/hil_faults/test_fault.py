@@ -8,6 +8,7 @@ import pickle
 
 import numpy as np
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models.fault import FaultCase, Params, axes_mask_from, axes_names
 
@@ -127,3 +128,11 @@ def test_empty_quantity_means_the_main_quantity_except_for_temperature():
     temp = bias(mode="temperature", magnitude=1.0, quantity="")
     assert temp.applies_to("imu0", "gyro") and temp.applies_to("imu0", "temperature")
     assert bias(quantity="gyro").applies_to("imu0", "gyro")
+
+
+def test_the_cached_hash_is_not_pickled_because_string_hashes_differ_between_processes():
+    f = bias()
+    hash(f)
+    assert "_hash" in f.__dict__ and "_hash" not in f.__getstate__()
+    g = pickle.loads(pickle.dumps(f))
+    assert "_hash" not in g.__dict__ and g == f and {f: 1}[g] == 1

@@ -211,3 +211,12 @@ def test_bad_construction_arguments_are_refused():
         MeasurementFaults([], "imu0", "acc", 3, FS)
     with pytest.raises(FaultError, match="field 'full_scale'"):
         MeasurementFaults([], "imu0", "accel", 3, 0.0)
+
+
+def test_a_spike_ends_early_when_the_fault_switches_off():
+    # 10 ms on, 10 ms off: a 15-sample spike is cut after the 10 active samples, then restarts
+    f = fc("spike", 100.0, params={"samples": 15}, intermittency="periodic", period_s=0.02, duty=0.5,
+           duration_s=0.04, axes_mask=1)
+    u, _ = run([f])
+    hit = np.flatnonzero(np.abs(u[:, 0] - signal(T)[:, 0]) > 50)
+    assert hit.tolist() == list(range(1000, 1010)) + list(range(1020, 1030))

@@ -89,7 +89,9 @@ def apply_bus_faults(data: bytes | bytearray | ArrayLike, faults: Iterable[Fault
     acting: list[str] = []
     n = x.shape[0]
     for f in chosen:
-        env = float(f.envelope(t)[0])
+        env = f.envelope_at(int(t_ns))
+        if env == 0.0 and (f.profile or "step") == "step":
+            continue  # outside the window or intermittently off
         if env == 0.0 and not bool(f.active(t)[0]):
             continue
         sel = selection_mask(f, n)

@@ -29,7 +29,7 @@ _MAX_U64 = (1 << 64) - 1
 class Params(Mapping[str, float]):
     """Read-only, hashable, picklable mapping of mode parameters (keys sorted)."""
 
-    __slots__ = ("_items",)
+    __slots__ = ("_d", "_items")
 
     def __init__(self, items: Mapping[str, float] | Iterable[tuple[str, float]] = ()) -> None:
         pairs = items.items() if isinstance(items, Mapping) else items
@@ -42,12 +42,16 @@ class Params(Mapping[str, float]):
                                  field=f"params.{k}")
             d[k] = float(v)
         object.__setattr__(self, "_items", tuple(sorted(d.items())))
+        object.__setattr__(self, "_d", dict(self._items))
 
     def __getitem__(self, key: str) -> float:
-        for k, v in self._items:
-            if k == key:
-                return v
-        raise KeyError(key)
+        return self._d[key]
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._d
+
+    def get(self, key: str, default: Any = None) -> Any:
+        return self._d.get(key, default)
 
     def __iter__(self) -> Iterator[str]:
         return (k for k, _ in self._items)
@@ -60,11 +64,11 @@ class Params(Mapping[str, float]):
 
     def __eq__(self, other: object) -> bool:
         if isinstance(other, Mapping):
-            return dict(self._items) == dict(other)
+            return self._d == dict(other)
         return NotImplemented
 
     def __repr__(self) -> str:
-        return repr(dict(self._items))
+        return repr(self._d)
 
     def __reduce__(self) -> tuple[Any, ...]:
         return (Params, (self._items,))
@@ -176,6 +180,18 @@ class FaultCase:
         """Magnitude profile factor (step 1, ramp 0..1, sine -1..1) where active, else 0."""
         return profile.envelope(self, t_ns)
 
+    def envelope_at(self, t_ns: int) -> float:
+        """envelope at one time, without arrays when the profile is a plain step window."""
+        t = int(t_ns)
+        if t < self.onset_ns:
+            return 0.0
+        end = self.end_ns
+        if end is not None and t >= end:
+            return 0.0
+        if (self.profile or "step") == "step" and (self.intermittency or "none") == "none":
+            return 1.0
+        return float(profile.envelope(self, [t])[0])
+
     def value(self, t_ns: ArrayLike, neutral: float = 0.0) -> NDArray[np.float64]:
         """neutral + (magnitude - neutral) * envelope, per sample."""
         return profile.effective_value(self, t_ns, neutral)
@@ -210,7 +226,10 @@ class FaultCase:
         """A parameter with the catalogue default when absent."""
         if key in self.params:
             return self.params[key]
-        return catalog.mode_spec(self.layer, self.mode).params[key].default
+        try:
+            return catalog.MODES[self.layer][self.mode].params[key].default
+        except KeyError:
+            return catalog.mode_spec(self.layer, self.mode).params[key].default  # names what is wrong
 
     def label(self) -> str:
         """The id, or a readable stand-in for faults without one."""

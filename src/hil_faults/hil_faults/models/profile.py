@@ -66,6 +66,7 @@ def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
     return z ^ (z >> _U64(31))
 
 
+@lru_cache(maxsize=65536)
 def stream_key(seed: int, *names: str | int) -> int:
     """A 64-bit key from a seed and names (mode, target, ...): distinct streams per fault use."""
     k = np.array([seed & _MASK64], dtype=np.uint64)
