@@ -434,7 +434,7 @@ _GAINS: dict[str, dict[str, tuple[int, float]]] = {
         "roll_p": (L.G_FW_PHI_P, 1.2), "roll_d": (L.G_FW_PHI_D, 0.25), "yaw_damper": (L.G_FW_YD, 0.5),
         "alt_p": (L.G_FW_H_P, 0.03), "alt_i": (L.G_FW_H_I, 0.004), "max_pitch_deg": (L.G_FW_THMAX, 15.0),
         "pitch_p": (L.G_FW_TH_P, 2.0), "pitch_d": (L.G_FW_TH_D, 0.4), "speed_p": (L.G_FW_V_P, 0.1),
-        "speed_i": (L.G_FW_V_I, 0.03), "loiter_radius_m": (L.G_FW_RLOITER, 80.0),
+        "speed_i": (L.G_FW_V_I, 0.03), "loiter_radius_m": (L.G_FW_RLOITER, 120.0),
     },
     "rover": {
         "cruise_speed_mps": (L.G_GV_VCRUISE, 2.0), "path_k": (L.G_GV_KPATH, 0.8),

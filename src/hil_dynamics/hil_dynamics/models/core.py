@@ -816,6 +816,8 @@ def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace):  # noqa: A
         vz_mode = True
         rate = LEGS[leg, L_SPEED]
         vfd = min(rate, amax * el)
+        spn = _leg_target(LEGS, leg, cs, 0)
+        spe = _leg_target(LEGS, leg, cs, 1)
         spd = x[2]
     # ---- landing detection -> disarm
     if typ == LEG_LAND:

@@ -262,6 +262,7 @@ def compile_task(task: str | Mapping[str, Any], kind: str, cruise_speed_mps: flo
         if not isinstance(items, list) or not items:
             raise DynamicsError(f"task(mission).legs: required, a non-empty list of legs ({list(LEG_TYPES)})")
         cur_alt = alt_default if not surface else 0.0
+        cur_ne: tuple[float, float] = (math.nan, math.nan)
         for i, it in enumerate(items):
             if not isinstance(it, Mapping):
                 raise DynamicsError(f"task(mission).legs[{i}]: must be a mapping with 'leg'")
@@ -284,6 +285,8 @@ def compile_task(task: str | Mapping[str, Any], kind: str, cruise_speed_mps: flo
                     alt = la
                 if not math.isnan(ne[0]) and lt in ("hold",):
                     start_ne = (ne[0], ne[1])
+            if math.isnan(ne[0]) and lt in ("takeoff", "land"):
+                ne = list(cur_ne)  # vertical legs keep the last horizontal target
             if lt == "hold":
                 legs.append(_leg("hold", pos=(ne[0], ne[1], -la), duration=lr.num("duration_s", -1.0, lo=-1.0),
                                  yaw=yaw, accel=acc_l))
@@ -304,13 +307,15 @@ def compile_task(task: str | Mapping[str, Any], kind: str, cruise_speed_mps: flo
                                  radius=lr.num("radius_m", None, lo=0.0, hi=1e5, strict_lo=True),
                                  direction=lam, yaw=yaw, accel=acc_l))
             elif lt == "takeoff":
-                legs.append(_leg("takeoff", pos=(math.nan, math.nan, -la),
+                legs.append(_leg("takeoff", pos=(ne[0], ne[1], -la),
                                  speed=lr.num("rate_mps", 1.0, lo=0.0, hi=10.0, strict_lo=True), yaw=yaw,
                                  accel=acc_l))
             elif lt == "land":
-                legs.append(_leg("land", speed=lr.num("rate_mps", 0.7, lo=0.0, hi=5.0, strict_lo=True), yaw=yaw,
-                                 accel=1.0))
+                legs.append(_leg("land", pos=(ne[0], ne[1], math.nan),
+                                 speed=lr.num("rate_mps", 0.7, lo=0.0, hi=5.0, strict_lo=True), yaw=yaw, accel=1.0))
             cur_alt = la
+            if lt in ("hold", "goto") and not math.isnan(ne[0]):
+                cur_ne = (ne[0], ne[1])
         if kind == "fixed_wing" and items:
             first = items[0]
             ne0 = first.get("position_ne_m")
