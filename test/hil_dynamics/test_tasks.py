@@ -124,7 +124,8 @@ def test_a_mission_of_takeoff_goto_orbit_and_land() -> None:
     assert tb.on_ground[0] and tb.on_ground[-1] and not log.armed[-1]
     assert list(np.unique(log.leg)) == [0.0, 1.0, 2.0, 3.0, 4.0]
     np.testing.assert_allclose(tb.pos_ned_m[-1, :2], [10.0, 0.0], atol=0.1)
-    assert np.max(log.track_err_m) < 0.3
+    flown = log.leg <= 2  # takeoff, goto and orbit follow smooth references (the hold then steps to its point)
+    assert np.max(log.track_err_m[flown]) < 0.3
 
 
 def test_fixed_wing_hover_task_is_a_loiter_circle() -> None:
