@@ -393,3 +393,15 @@ def test_errors_none_switches_every_source_off():
     for name in ("receiver_clock", "satellite_clock", "orbit", "troposphere", "ionosphere", "multipath",
                  "code_noise", "doppler"):
         assert getattr(cfg, name).enabled is False
+
+
+def test_ecef_to_lla_matches_pymap3d_from_the_ground_to_gps_altitude():
+    from hil_sensors.models.gnss_constellation.geometry import ecef_to_lla
+
+    rng = np.random.default_rng(0)
+    lat, lon = rng.uniform(-89.9, 89.9, 2000), rng.uniform(-180.0, 180.0, 2000)
+    alt = rng.uniform(-500.0, 2.7e7, 2000)
+    x, y, z = pymap3d.geodetic2ecef(lat, lon, alt)
+    la, lo, al = ecef_to_lla(np.stack([x, y, z], axis=-1))
+    assert np.abs(la - lat).max() < 1e-10 and np.abs(al - alt).max() < 1e-6
+    assert np.abs((lo - lon + 180.0) % 360.0 - 180.0).max() < 1e-10

@@ -104,13 +104,12 @@ class ConstellationGnssReceiver:
         out = self._core.process(truth, t, rng, truth_t_ns=td)
         self._last_t = int(t[-1])
         self.last_output = out
-        tr = truth.interp(td)
         clean = self._solution(out, out.clean)
         faulted = self._solution(out, out.faulted)
         valid = np.ones(t.shape[0], dtype=bool)
         parts = [self._receiver_labels(out)]
         if self._pos_faults is not None or self._vel_faults is not None:
-            faulted, valid, meas_labels = self._measurement_faults(t, tr, faulted)
+            faulted, valid, meas_labels = self._measurement_faults(t, truth.interp(td), faulted)
             parts = meas_labels + parts
         labels = Labels.merge(parts)
         return GnssSample(t, clean, faulted, valid, labels, self.fidelity, self.receiver_filter)

@@ -1,6 +1,7 @@
 """Receiver-satellite geometry: WGS 84 conversions, azimuth/elevation, masks, DOP.
 
-Geodetic <-> ECEF use pymap3d (vectorised, WGS 84). The local frame here is ENU because DOPs are
+Geodetic -> ECEF uses pymap3d; ECEF -> geodetic is Bowring's method here (the hot path of every
+solution; checked against pymap3d). The local frame here is ENU because DOPs are
 defined on east/north/up; callers that need NED swap once. ``dops`` takes unit line-of-sight
 vectors in ENU with a boolean ``used`` mask ``(T, S)`` and returns the five DOPs ``(T,)``
 (NaN where fewer than 4 satellites are used), from ``Q = (G^T G)^-1`` with rows
@@ -38,11 +39,32 @@ def lla_to_ecef(lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> NDA
     return np.stack([np.asarray(x), np.asarray(y), np.asarray(z)], axis=-1)
 
 
+_A_M = 6378137.0
+_F = 1.0 / 298.257223563
+_B_M = _A_M * (1.0 - _F)
+_E2 = _F * (2.0 - _F)
+_EP2 = _E2 / (1.0 - _E2)
+
+
 def ecef_to_lla(ecef_m: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """ECEF ``(N, 3)`` -> WGS 84 ``(lat_deg, lon_deg, alt_m)``, each ``(N,)``."""
-    p = np.asarray(ecef_m, dtype=np.float64)
-    lat, lon, alt = pymap3d.ecef2geodetic(p[..., 0], p[..., 1], p[..., 2])
-    return np.asarray(lat, float), np.asarray(lon, float), np.asarray(alt, float)
+    """ECEF ``(N, 3)`` -> WGS 84 ``(lat_deg, lon_deg, alt_m)``, each ``(N,)``.
+
+    Bowring's method with two refinements of the parametric latitude (sub-millimetre from the
+    ground to GPS altitude; a test compares with pymap3d), a handful of numpy operations.
+    """
+    q = np.asarray(ecef_m, dtype=np.float64)
+    x, y, z = q[..., 0], q[..., 1], q[..., 2]
+    p = np.hypot(x, y)
+    beta = np.arctan2(z * _A_M, p * _B_M)
+    for _ in range(2):
+        lat = np.arctan2(z + _EP2 * _B_M * np.sin(beta) ** 3, p - _E2 * _A_M * np.cos(beta) ** 3)
+        beta = np.arctan2((1.0 - _F) * np.sin(lat), np.cos(lat))
+    lat = np.arctan2(z + _EP2 * _B_M * np.sin(beta) ** 3, p - _E2 * _A_M * np.cos(beta) ** 3)
+    sl, cl = np.sin(lat), np.cos(lat)
+    n = _A_M / np.sqrt(1.0 - _E2 * sl * sl)
+    # height without the 1/cos singularity at the poles
+    alt = p * cl + z * sl - _A_M * _A_M / n
+    return np.degrees(lat), np.degrees(np.arctan2(y, x)), alt
 
 
 def ecef_to_enu_matrix(lat_deg: ArrayLike, lon_deg: ArrayLike) -> NDArray[np.float64]:

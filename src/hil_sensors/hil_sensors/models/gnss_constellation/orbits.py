@@ -100,11 +100,11 @@ def _rotate_z(vec: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[n
 
 
 def transmit_states(alm: Almanac, t_rx_gps_s: ArrayLike, rx_ecef_m: ArrayLike,
-                    iterations: int = 3) -> SatStates:
+                    iterations: int = 2) -> SatStates:
     """Satellite states at signal transmission, in the ECEF frame at reception.
 
     ``t_rx_gps_s (T,)`` reception times, ``rx_ecef_m (T, 3)`` receiver positions. The transit time
-    ``tau`` is iterated from 0.075 s (three passes reach micrometres); positions and velocities are
+    ``tau`` is iterated from 0.075 s (two passes leave picoseconds, i.e. nanometres); positions and velocities are
     rotated by ``Omega_e * tau`` about z. Returns ``(T, S, 3)`` / ``(T, S)`` arrays with ``tau_s``.
     """
     t_rx = np.atleast_1d(np.asarray(t_rx_gps_s, dtype=np.float64))[:, None]

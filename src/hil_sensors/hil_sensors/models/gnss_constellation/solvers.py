@@ -299,9 +299,14 @@ class _KalmanBase(ABC):
         self.t_s = np.nan
         self.last_fix_t_s = np.nan
         self._wls = WlsSolver(params)
+        self._fq_cache: dict[float, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
-    def _predict(self, dt: float) -> None:
-        assert self.x is not None and self.cov is not None
+    def _transition(self, dt: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``F`` and ``Q`` over ``dt`` (cached: the solution grid has one step)."""
+        key = round(dt, 12)
+        hit = self._fq_cache.get(key)
+        if hit is not None:
+            return hit
         f = np.eye(8)
         f[0:3, 3:6] = np.eye(3) * dt
         f[6, 7] = dt
@@ -314,6 +319,13 @@ class _KalmanBase(ABC):
         q[6, 6] = sf * dt + sg * dt**3 / 3.0
         q[6, 7] = q[7, 6] = sg * dt**2 / 2.0
         q[7, 7] = sg * dt
+        if len(self._fq_cache) < 64:
+            self._fq_cache[key] = (f, q)
+        return f, q
+
+    def _predict(self, dt: float) -> None:
+        assert self.x is not None and self.cov is not None
+        f, q = self._transition(dt)
         self.x = f @ self.x
         self.cov = f @ self.cov @ f.T + q
 
@@ -393,24 +405,35 @@ class EkfSolver(_KalmanBase):
 
     def _update(self, ep: Epochs, k: int, sel: NDArray[np.intp]) -> None:
         assert self.x is not None and self.cov is not None
+        x, cov = self.x, self.cov
         sat, vs = ep.sat_pos_m[k, sel], ep.sat_vel_mps[k, sel]
-        z = np.concatenate([ep.pr_m[k, sel], ep.rr_mps[k, sel]])
-        r_diag = np.concatenate([ep.sigma_pr_m[k, sel], ep.sigma_rr_mps[k, sel]]) ** 2
         m = sel.size
-        d = sat - self.x[0:3]
-        u = d / np.linalg.norm(d, axis=-1)[:, None]
+        d = sat - x[0:3]
+        rng = np.sqrt(np.einsum("si,si->s", d, d))
+        u = d / rng[:, None]
+        z_hat = np.empty(2 * m)
+        z_hat[:m] = rng + x[6]
+        z_hat[m:] = np.einsum("si,si->s", u, vs - x[3:6]) + x[7]
+        innov = np.empty(2 * m)
+        innov[:m] = ep.pr_m[k, sel]
+        innov[m:] = ep.rr_mps[k, sel]
+        innov -= z_hat
+        r_diag = np.empty(2 * m)
+        r_diag[:m] = ep.sigma_pr_m[k, sel]
+        r_diag[m:] = ep.sigma_rr_mps[k, sel]
+        r_diag *= r_diag
         h = np.zeros((2 * m, 8))
         h[:m, 0:3] = -u
         h[:m, 6] = 1.0
         h[m:, 3:6] = -u
         h[m:, 7] = 1.0
-        innov = z - _meas_model(self.x, sat, vs)
-        ph = self.cov @ h.T
-        s = h @ ph + np.diag(r_diag)
-        gain = np.linalg.solve(s, ph.T).T
-        self.x = self.x + gain @ innov
+        ph = cov @ h.T
+        s_mat = h @ ph
+        s_mat[np.diag_indices(2 * m)] += r_diag
+        gain = np.linalg.solve(s_mat, ph.T).T
+        self.x = x + gain @ innov
         ikh = np.eye(8) - gain @ h
-        self.cov = ikh @ self.cov @ ikh.T + (gain * r_diag) @ gain.T
+        self.cov = ikh @ cov @ ikh.T + (gain * r_diag) @ gain.T  # Joseph form
 
 
 class UkfSolver(_KalmanBase):
