@@ -35,6 +35,8 @@ class _Slave:
     name: str
     instance: int
     target: str | None
+    max_clock_hz: float
+    modes: tuple[int, ...]
 
 
 class SpiBus:
@@ -65,7 +67,9 @@ class SpiBus:
         """Put ``chip`` (with ``spi_transfer(mosi, t_ns)``) on chip select ``cs``."""
         if not hasattr(chip, 'spi_transfer'):
             raise BridgeError(f'chip: {type(chip).__name__} has no spi_transfer(mosi, t_ns)')
-        self._slaves[int(cs)] = _Slave(chip, name or type(chip).__name__.lower(), instance, target)
+        self._slaves[int(cs)] = _Slave(chip, name or type(chip).__name__.lower(), instance, target,
+                                       float(getattr(chip, 'max_spi_clock_hz', float('inf'))),
+                                       tuple(getattr(chip, 'supported_spi_modes', (0, 1, 2, 3))))
 
     @property
     def chip_selects(self) -> list[int]:
@@ -77,14 +81,16 @@ class SpiBus:
     def transfer(self, cs: int, mosi: bytes, t_ns: int) -> bytes:
         """One CS frame at ``t_ns``; returns MISO as the master samples it (no chip: 0xFF)."""
         mosi = bytes(mosi)
-        t_ns = max(int(t_ns), self.free_ns)      # a frame starts when the previous one ended
-        self.free_ns = t_ns + self.transfer_time_ns(len(mosi))
-        s = self._slaves.get(int(cs))
+        t_ns = int(t_ns)
+        if t_ns < self.free_ns:                  # a frame starts when the previous one ended
+            t_ns = self.free_ns
+        self.free_ns = t_ns + int(8e9 * len(mosi) / self.clock_hz + 0.5)
+        s = self._slaves.get(cs)
         if s is None:
             return b'\xff' * len(mosi)
-        if self.clock_hz > getattr(s.chip, 'max_spi_clock_hz', float('inf')):
+        if self.clock_hz > s.max_clock_hz:
             self.overclocked_transfers += 1
-        mismatch = self.mode not in getattr(s.chip, 'supported_spi_modes', (0, 1, 2, 3))
+        mismatch = self.mode not in s.modes
         inj = self.injector
         seen = inj.apply(mosi, t_ns, 'mosi', chip=s.name, instance=s.instance, bus='spi',
                          direction=DIR_TO_CHIP, target=s.target) if inj.faults else mosi

@@ -8,12 +8,15 @@ convention (e.g. ICM-20689 +y left/+z up, IST8310 +z up) to get the raw register
 
 from __future__ import annotations
 
+import bisect
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import BridgeError
 
-__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'SampleBuffer']
+__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'SampleBuffer', 'ScalarSeries']
 
 # PX4 enum Rotation -> (roll, pitch, yaw) in degrees (subset 0..15, the ones boards use).
 PX4_ROTATIONS: dict[int, tuple[float, float, float]] = {
@@ -54,53 +57,143 @@ def quantize_int16(x: NDArray[np.float64]) -> NDArray[np.int16]:
 
 
 class SampleBuffer:
-    """Time-stamped samples (time axis first) with zero-order-hold look-up.
+    """Time-stamped samples (time axis first) with zero-order-hold look-up, in preallocated arrays.
 
-    Keeps samples sorted by time; ``value_at(t)`` returns the last sample at or before ``t``
-    (rows of NaN before the first sample). ``trim(t)`` drops samples no longer needed for look-ups
-    at times >= ``t`` (the last sample at or before ``t`` is kept).
+    The live samples are ``_t[lo:hi]`` / ``_v[lo:hi]``; ``push`` writes behind them (growing or
+    compacting the arrays when full), ``trim`` moves ``lo``. ``value_at(t)`` returns the last sample
+    at or before each ``t`` (zeros before the first sample). A batch starting before the newest
+    buffered sample replaces the overlapped part (a re-sent batch).
     """
 
-    def __init__(self, width: int) -> None:
+    def __init__(self, width: int, capacity: int = 1024) -> None:
         self.width = width
-        self.t_ns = np.zeros(0, dtype=np.int64)
-        self.values = np.zeros((0, width), dtype=np.float64)
+        self._t = np.zeros(capacity, dtype=np.int64)
+        self._v = np.zeros((capacity, width), dtype=np.float64)
+        self.lo = 0
+        self.hi = 0
 
-    def push(self, t_ns: ArrayLike, values: ArrayLike, field: str) -> None:
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+    @property
+    def t_ns(self) -> np.ndarray:
+        return self._t[self.lo:self.hi]
+
+    @property
+    def values(self) -> np.ndarray:
+        return self._v[self.lo:self.hi]
+
+    def push(self, t_ns: ArrayLike, values: ArrayLike, field: str, sorted_times: bool = False) -> None:
+        """Queue samples ``values`` (N, width) at ``t_ns`` (N,); ``sorted_times`` skips that check."""
+        t = t_ns if isinstance(t_ns, np.ndarray) and t_ns.dtype == np.int64 else \
+            np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         v = np.asarray(values, dtype=np.float64)
         if v.ndim == 1 and len(t) == 1 and v.size == self.width:
             v = v.reshape(1, self.width)
-        if v.shape != (len(t), self.width):
-            raise BridgeError(f'{field}: expected shape ({len(t)}, {self.width}), got {np.shape(values)}')
-        if len(t) == 0:
+        n = len(t)
+        if v.shape != (n, self.width):
+            raise BridgeError(f'{field}: expected shape ({n}, {self.width}), got {np.shape(values)}')
+        if n == 0:
             return
-        if not np.all(np.isfinite(v)):
+        if not math.isfinite(float(v.sum())):
             raise BridgeError(f'{field}: samples must be finite')
-        if np.any(np.diff(t) < 0):
+        if not sorted_times and n > 1 and np.any(t[1:] < t[:-1]):
             raise BridgeError(f'{field}: sample times must be non-decreasing')
-        if len(self.t_ns) and t[0] < self.t_ns[-1]:
-            # A batch that overlaps the buffer replaces the overlapped part (re-sent batch).
-            keep = self.t_ns < t[0]
-            self.t_ns, self.values = self.t_ns[keep], self.values[keep]
-        self.t_ns = np.concatenate([self.t_ns, t])
-        self.values = np.concatenate([self.values, v])
+        if self.hi > self.lo and int(t[0]) < int(self._t[self.hi - 1]):
+            self.hi = self.lo + int(np.searchsorted(self._t[self.lo:self.hi], t[0], side='left'))
+        if self.hi + n > len(self._t):
+            live = self.hi - self.lo
+            cap = max(len(self._t), 2 * (live + n))
+            t_new = np.zeros(cap, dtype=np.int64)
+            v_new = np.zeros((cap, self.width), dtype=np.float64)
+            t_new[:live] = self._t[self.lo:self.hi]
+            v_new[:live] = self._v[self.lo:self.hi]
+            self._t, self._v, self.lo, self.hi = t_new, v_new, 0, live
+        self._t[self.hi:self.hi + n] = t
+        self._v[self.hi:self.hi + n] = v
+        self.hi += n
 
-    def index_at(self, t_ns: ArrayLike) -> NDArray[np.int64]:
-        """Index of the last sample at or before each time (-1 when none)."""
-        return np.searchsorted(self.t_ns, np.asarray(t_ns, dtype=np.int64), side='right') - 1
+    def index_at(self, t_ns: ArrayLike) -> np.ndarray:
+        """Index (relative to ``lo``) of the last sample at or before each time (-1 when none)."""
+        return np.searchsorted(self.t_ns, t_ns, side='right') - 1
 
-    def value_at(self, t_ns: ArrayLike) -> NDArray[np.float64]:
+    def has_before(self, t_ns: int) -> bool:
+        return self.hi > self.lo and int(self._t[self.lo]) <= t_ns
+
+    def value_at(self, t_ns: ArrayLike) -> np.ndarray:
         idx = self.index_at(t_ns)
-        out = np.full((np.size(idx), self.width), np.nan)
-        ok = idx >= 0
-        out[ok] = self.values[idx[ok]]
+        if self.hi == self.lo:
+            return np.zeros((np.size(idx), self.width))
+        out = self.values[np.maximum(idx, 0)]
+        if np.size(idx) and idx.flat[0] < 0:
+            out[idx < 0] = 0.0
         return out
-
-    def latest(self) -> NDArray[np.float64] | None:
-        return self.values[-1] if len(self.t_ns) else None
 
     def trim(self, t_ns: int) -> None:
         i = int(np.searchsorted(self.t_ns, t_ns, side='right')) - 1
         if i > 0:
-            self.t_ns, self.values = self.t_ns[i:], self.values[i:]
+            self.lo += i
+
+
+class ScalarSeries:
+    """Few-per-second samples (tuples) with zero-order hold, in plain Python (bisect)."""
+
+    def __init__(self, default: tuple[float, ...]) -> None:
+        self.default = default
+        self.t_ns: list[int] = []
+        self.values: list[tuple[float, ...]] = []
+
+    def push(self, t_ns: ArrayLike, columns: list[tuple[ArrayLike, int]], field: str) -> None:
+        """Queue samples: ``columns`` = [(values, width)], values (N, width), (width,) for N = 1,
+        (N,) for width 1, or a scalar broadcast to all times."""
+        if np.ndim(t_ns) == 0 and all(np.ndim(c) == 0 and w == 1 for c, w in columns):
+            row = tuple(float(c) for c, _ in columns)            # fast path: one scalar sample
+            if not all(math.isfinite(x) for x in row):
+                raise BridgeError(f'{field}: samples must be finite')
+            t0 = int(t_ns)
+            if self.t_ns and t0 < self.t_ns[-1]:
+                k = bisect.bisect_left(self.t_ns, t0)
+                del self.t_ns[k:], self.values[k:]
+            self.t_ns.append(t0)
+            self.values.append(row)
+            return
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        n = len(t)
+        parts = []
+        for c, width in columns:
+            a = np.asarray(c, dtype=np.float64)
+            if a.ndim == 0:
+                a = np.full((n, width), float(a))
+            elif a.ndim == 1 and a.shape[0] == width and n == 1:
+                a = a.reshape(1, width)
+            elif a.ndim == 1 and width == 1 and a.shape[0] == n:
+                a = a.reshape(n, 1)
+            if a.shape != (n, width):
+                raise BridgeError(f'{field}: expected shape ({n}, {width}), got {np.shape(c)}')
+            parts.append(a)
+        flat = np.hstack(parts) if parts else np.zeros((n, 0))
+        if not np.isfinite(flat).all():
+            raise BridgeError(f'{field}: samples must be finite')
+        if n > 1 and np.any(t[1:] < t[:-1]):
+            raise BridgeError(f'{field}: sample times must be non-decreasing')
+        if self.t_ns and n and int(t[0]) < self.t_ns[-1]:
+            k = bisect.bisect_left(self.t_ns, int(t[0]))
+            del self.t_ns[k:], self.values[k:]
+        self.t_ns.extend(int(x) for x in t)
+        self.values.extend(tuple(float(x) for x in row) for row in flat)
+
+    def push_scalar(self, t_ns: int, value: float, field: str) -> None:
+        """Fast path: one sample of a width-1 series."""
+        if not math.isfinite(value):
+            raise BridgeError(f'{field}: samples must be finite')
+        if self.t_ns and t_ns < self.t_ns[-1]:
+            k = bisect.bisect_left(self.t_ns, t_ns)
+            del self.t_ns[k:], self.values[k:]
+        self.t_ns.append(t_ns)
+        self.values.append((value,))
+
+    def value_at(self, t_ns: int) -> tuple[float, ...]:
+        k = bisect.bisect_right(self.t_ns, int(t_ns)) - 1
+        if k < 0:
+            return self.default
+        if k > 8:                                   # keep the list short
+            del self.t_ns[:k], self.values[:k]
+            k = 0
+        return self.values[k]

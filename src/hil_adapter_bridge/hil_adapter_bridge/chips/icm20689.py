@@ -24,7 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import SampleBuffer, quantize_int16, rotation_matrix
+from ._common import SampleBuffer, ScalarSeries, rotation_matrix
+from ._kernels import icm_sample_ticks
 
 __all__ = ['Icm20689', 'REG', 'WHO_AM_I_VALUE', 'TEMP_LSB_PER_DEGC', 'TEMP_OFFSET_DEGC', 'G_MPS2']
 
@@ -52,6 +53,7 @@ _READ_ONLY = frozenset([_R['INT_STATUS'], *range(0x3B, 0x49), _R['FIFO_COUNTH'],
                         _R['WHO_AM_I']])
 _ACCEL_OFFSET_REGS = ((0x77, 0x78), (0x7A, 0x7B), (0x7D, 0x7E))
 _CHIP_FROM_FRD = np.diag([1.0, -1.0, -1.0])   # +x forward, +y left, +z up
+_NO_COLS = np.zeros(0, dtype=np.int64)
 
 # INT_STATUS bits
 DATA_RDY_INT = 0x01
@@ -84,8 +86,10 @@ class Icm20689:
         self._m_chip_from_body = _CHIP_FROM_FRD @ rotation_matrix(rotation).T
         self._gyro = SampleBuffer(3)
         self._accel = SampleBuffer(3)
-        self._temp = SampleBuffer(1)
+        self._temp = ScalarSeries(default=(TEMP_OFFSET_DEGC,))
         self._t_last_ns: int | None = None
+        self._cols_cache: dict[int, np.ndarray] = {}
+        self._last = np.zeros(7, dtype=np.int64)
         self.reset()
 
     # ------------------------------------------------------------------ public interface
@@ -108,14 +112,17 @@ class Icm20689:
         ``t_ns + j * accel_dt_ns`` (both series start at ``t_ns``, as in hil_msgs/ImuBatch);
         ``temp_degc`` the die temperature from ``t_ns`` on.
         """
-        g = np.asarray(gyro_frd_radps, dtype=np.float64).reshape(-1, 3)
-        a = np.asarray(accel_frd_mps2, dtype=np.float64).reshape(-1, 3)
+        g = np.asarray(gyro_frd_radps, dtype=np.float64)
+        a = np.asarray(accel_frd_mps2, dtype=np.float64)
+        if g.ndim != 2 or g.shape[1] != 3 or a.ndim != 2 or a.shape[1] != 3:
+            raise BridgeError(f'gyro_frd_radps/accel_frd_mps2: expected (N, 3) and (M, 3), got {g.shape}, {a.shape}')
         if gyro_dt_ns <= 0 or accel_dt_ns <= 0:
             raise BridgeError('gyro_dt_ns/accel_dt_ns: sample periods must be > 0 ns')
         t0 = int(t_ns)
-        self._gyro.push(t0 + np.arange(len(g), dtype=np.int64) * int(gyro_dt_ns), g, 'gyro_frd_radps')
-        self._accel.push(t0 + np.arange(len(a), dtype=np.int64) * int(accel_dt_ns), a, 'accel_frd_mps2')
-        self._temp.push([t0], [[float(temp_degc)]], 'temp_degc')
+        gdt, adt = int(gyro_dt_ns), int(accel_dt_ns)
+        self._gyro.push(np.arange(t0, t0 + len(g) * gdt, gdt, dtype=np.int64), g, 'gyro_frd_radps', True)
+        self._accel.push(np.arange(t0, t0 + len(a) * adt, adt, dtype=np.int64), a, 'accel_frd_mps2', True)
+        self._temp.push_scalar(t0, float(temp_degc), 'temp_degc')
 
     def spi_transfer(self, mosi: bytes, t_ns: int) -> bytes:
         """One chip-select frame: ``mosi[0]`` is the address byte, the rest data. Returns MISO.
@@ -192,32 +199,11 @@ class Icm20689:
             free = cap - len(self.fifo)
             need = -(-free // rec) if stop_when_full else -(-cap // rec) + 1
             n_eval = min(n_ticks, max(need, 1))
-        else:
-            n_eval = 1
-        if stop_when_full and fifo_on:
-            ks = np.arange(k0, k0 + n_eval, dtype=np.int64)
-            if ks[-1] != k1:
-                ks = np.append(ks, k1)           # the data registers still follow the newest tick
-        else:
-            ks = np.arange(k1 - n_eval + 1, k1 + 1, dtype=np.int64)
-        t = ks * period
-        raw = self._raw_at(t)                   # (n, 7) int16: ax ay az temp gx gy gz
-        last_raw = raw[-1]
-        self.regs[0x3B:0x49] = last_raw.astype('>i2').tobytes()
-        self.regs[_R['INT_STATUS']] |= DATA_RDY_INT
-        if fifo_on:
-            if stop_when_full and len(ks) > n_eval:
-                raw = raw[:n_eval]
-            cols = []
-            en = self.regs[_R['FIFO_EN']]
-            if en & 0x08:
-                cols += [0, 1, 2]
-            if en & 0x80:
-                cols.append(3)
-            cols += [c for bit, c in ((0x40, 4), (0x20, 5), (0x10, 6)) if en & bit]
-            data = raw[:, cols].astype('>i2').tobytes()
-            total_new = n_ticks * rec
-            if len(self.fifo) + total_new > cap:
+            k_start = k0 if stop_when_full else k1 - n_eval + 1
+            data = self._run_ticks(k_start, n_eval, period, self._fifo_cols())
+            if stop_when_full and k_start + n_eval - 1 != k1:
+                self._run_ticks(k1, 1, period, _NO_COLS)     # the data registers follow the newest tick
+            if len(self.fifo) + n_ticks * rec > cap:
                 self.regs[_R['INT_STATUS']] |= FIFO_OFLOW_INT
                 if stop_when_full:
                     self.fifo += data[:cap - len(self.fifo)]
@@ -225,26 +211,49 @@ class Icm20689:
                     self.fifo = (self.fifo + data)[-cap:]
             else:
                 self.fifo += data
-        self._gyro.trim(int(t[-1]))
-        self._accel.trim(int(t[-1]) - self.accel_period_ns)
-        self._temp.trim(int(t[-1]))
+        else:
+            self._run_ticks(k1, 1, period, _NO_COLS)
+        self.regs[0x3B:0x49] = self._last.astype('>i2').tobytes()
+        self.regs[_R['INT_STATUS']] |= DATA_RDY_INT
 
-    def _raw_at(self, t: np.ndarray) -> np.ndarray:
-        g = self._gyro.value_at(t)
-        a = self._accel.value_at((t // self.accel_period_ns) * self.accel_period_ns)
-        temp = self._temp.value_at(t)[:, 0]
-        m = self._m_chip_from_body
-        g_chip = np.nan_to_num(g) @ m.T
-        a_chip = np.nan_to_num(a) @ m.T
-        offs = np.empty(3)
-        for i, ((hi, lo), f) in enumerate(zip(_ACCEL_OFFSET_REGS, self._factory_offset, strict=True)):
-            word = np.int16(np.uint16((self.regs[hi] << 8) | self.regs[lo]).view(np.int16)) >> 1
-            offs[i] = (int(word) - f) * ACCEL_OFFSET_G_PER_LSB
-        out = np.empty((len(t), 7))
-        out[:, 0:3] = (a_chip / G_MPS2 + offs) * self.accel_lsb_per_g
-        out[:, 3] = (np.nan_to_num(temp, nan=TEMP_OFFSET_DEGC) - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
-        out[:, 4:7] = np.degrees(g_chip) * self.gyro_lsb_per_dps
-        return quantize_int16(out)
+    def _fifo_cols(self) -> np.ndarray:
+        en = self.regs[_R['FIFO_EN']]
+        cols = self._cols_cache.get(en)
+        if cols is None:
+            c = [0, 1, 2] if en & 0x08 else []
+            c += [3] if en & 0x80 else []
+            c += [k for bit, k in ((0x40, 4), (0x20, 5), (0x10, 6)) if en & bit]
+            cols = self._cols_cache[en] = np.array(c, dtype=np.int64)
+        return cols
+
+    def _run_ticks(self, k_start: int, n: int, period: int, cols: np.ndarray) -> bytes:
+        """Sample ``n`` ticks from ``k_start``: FIFO bytes of ``cols``; newest raw row in ``_last``."""
+        mg, ma, offs = self._scales()
+        temp_degc = self._temp.value_at((k_start + n - 1) * period)[0]
+        temp_raw = (temp_degc - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
+        out = np.empty(n * len(cols) * 2, dtype=np.uint8)
+        g, a = self._gyro, self._accel
+        jg, ja = icm_sample_ticks(k_start, n, period, self.accel_period_ns, g._t, g._v, g.lo, g.hi,
+                                  a._t, a._v, a.lo, a.hi, mg, ma, offs, temp_raw, cols, out, self._last)
+        g.lo, a.lo = max(g.lo, jg), max(a.lo, ja)
+        return out.tobytes()
+
+    def _scales(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(gyro LSB matrix, accel LSB matrix, accel offset [LSB] (3,)) for the current settings."""
+        key = (self.regs[_R['GYRO_CONFIG']] & 0x18, self.regs[_R['ACCEL_CONFIG']] & 0x18,
+               bytes(self.regs[0x77:0x7F]))
+        if key != getattr(self, '_scale_key', None):
+            self._scale_key = key
+            m = self._m_chip_from_body
+            self._m_gyro = (m * (np.degrees(1.0) * self.gyro_lsb_per_dps)).T.copy()
+            self._m_accel = (m * (self.accel_lsb_per_g / G_MPS2)).T.copy()
+            offs = []
+            for (hi, lo), f in zip(_ACCEL_OFFSET_REGS, self._factory_offset, strict=True):
+                word = (self.regs[hi] << 8) | self.regs[lo]
+                word = word - 0x10000 if word & 0x8000 else word
+                offs.append((word >> 1) - f)
+            self._offs_lsb = np.array(offs) * ACCEL_OFFSET_G_PER_LSB * self.accel_lsb_per_g
+        return self._m_gyro, self._m_accel, self._offs_lsb
 
     # ------------------------------------------------------------------ register access
     def _read_burst(self, addr: int, n: int) -> bytes:

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import SampleBuffer, rotation_matrix
+from ._common import ScalarSeries, rotation_matrix
 
 __all__ = ['Ist8310', 'I2C_ADDRESS', 'WAI_VALUE', 'LSB_PER_GAUSS_16BIT', 'UT_PER_LSB_14BIT']
 
@@ -50,8 +50,7 @@ class Ist8310:
 
     def __init__(self, rotation: int | ArrayLike = 0) -> None:
         self._m_chip_from_body = _CHIP_FROM_FRD @ rotation_matrix(rotation).T
-        self._mag = SampleBuffer(3)
-        self._temp = SampleBuffer(1)
+        self._samples = ScalarSeries(default=(0.0, 0.0, 0.0, 25.0))
         self._ptr = 0
         self._t_last_ns: int | None = None
         self.reset()
@@ -67,11 +66,7 @@ class Ist8310:
     # ------------------------------------------------------------------ samples
     def push_sample(self, t_ns: ArrayLike, mag_frd_t: ArrayLike, temp_degc: ArrayLike = 25.0) -> None:
         """Queue field samples in the sensor body frame FRD [tesla], (3,) or (N, 3) at ``t_ns``."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        m = np.asarray(mag_frd_t, dtype=np.float64).reshape(-1, 3)
-        temp = np.broadcast_to(np.asarray(temp_degc, dtype=np.float64), t.shape).reshape(-1, 1)
-        self._mag.push(t, m, 'mag_frd_t')
-        self._temp.push(t, temp, 'temp_degc')
+        self._samples.push(t_ns, [(mag_frd_t, 3), (temp_degc, 1)], 'mag_frd_t/temp_degc')
 
     @property
     def conversion_time_ns(self) -> int:
@@ -119,19 +114,17 @@ class Ist8310:
 
     def _finish_conversion(self) -> None:
         t = self._conv_start_ns
-        b = self._mag.value_at([t])[0]
-        temp = self._temp.value_at([t])[0, 0]
-        chip_ut = np.clip(self._m_chip_from_body @ np.nan_to_num(b) * 1e6, -FSR_UT, FSR_UT)
+        v = self._samples.value_at(t)
+        b, temp = np.array(v[:3]), v[3]
+        chip_ut = np.clip(self._m_chip_from_body @ b * 1e6, -FSR_UT, FSR_UT)
         raw = np.clip(np.rint(chip_ut * self.lsb_per_ut()), -32768, 32767).astype('<i2')
         self.regs[0x03:0x09] = raw.tobytes()
-        t_raw = int(np.clip(np.rint((np.nan_to_num(temp, nan=25.0) - 25.0) * TEMP_LSB_PER_DEGC), -32768, 32767))
+        t_raw = int(min(max(round((temp - 25.0) * TEMP_LSB_PER_DEGC), -32768), 32767))
         self.regs[0x1C:0x1E] = np.int16(t_raw).astype('<i2').tobytes()
         stat = self.regs[_R['STAT1']]
         self.regs[_R['STAT1']] = (stat | 0x01) | (0x02 if stat & 0x01 else 0)
         self.regs[_R['CNTL1']] = 0x00                    # single mode returns to stand-by
         self._conv_done_ns = None
-        self._mag.trim(t)
-        self._temp.trim(t)
 
     def _write(self, reg: int, value: int, t_ns: int) -> None:
         if reg in _READ_ONLY:

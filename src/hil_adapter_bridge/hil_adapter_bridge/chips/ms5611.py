@@ -20,7 +20,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import SampleBuffer
+from ._common import ScalarSeries
 
 __all__ = ['Ms5611', 'compensate', 'inverse_compensation', 'crc4', 'make_prom',
            'CONVERSION_TIME_NS', 'RESET_TIME_NS', 'DEFAULT_COEFFS']
@@ -184,7 +184,7 @@ class Ms5611:
         self.address = address
         self.prom = make_prom(coeffs, word0, serial)
         self.coeffs = tuple(int(v) for v in coeffs)
-        self._samples = SampleBuffer(2)
+        self._samples = ScalarSeries(default=(101325.0, 25.0))
         self._busy_until_ns = 0
         self._pending: tuple[int, int] | None = None      # (done_ns, value)
         self._result: int | None = None
@@ -194,10 +194,7 @@ class Ms5611:
 
     def push_sample(self, t_ns: ArrayLike, pressure_pa: ArrayLike, temp_degc: ArrayLike) -> None:
         """Queue true (faulted) pressure [Pa] and temperature [degC] samples at ``t_ns``."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        v = np.column_stack([np.broadcast_to(np.asarray(pressure_pa, dtype=np.float64), t.shape),
-                             np.broadcast_to(np.asarray(temp_degc, dtype=np.float64), t.shape)])
-        self._samples.push(t, v, 'pressure_pa/temp_degc')
+        self._samples.push(t_ns, [(pressure_pa, 1), (temp_degc, 1)], 'pressure_pa/temp_degc')
 
     # ------------------------------------------------------------------ command engine
     def command(self, cmd: int, t_ns: int) -> None:
@@ -241,11 +238,8 @@ class Ms5611:
             self._pending = None
 
     def _convert(self, d1: bool, t_ns: int) -> int:
-        v = self._samples.value_at([t_ns])[0]
-        if np.isnan(v[0]):
-            v = np.array([101325.0, 25.0])
-        raw1, raw2 = inverse_compensation(float(v[0]), float(v[1]), self.coeffs)
-        self._samples.trim(t_ns)
+        p_pa, t_degc = self._samples.value_at(t_ns)
+        raw1, raw2 = inverse_compensation(p_pa, t_degc, self.coeffs)
         return raw1 if d1 else raw2
 
     # ------------------------------------------------------------------ buses
