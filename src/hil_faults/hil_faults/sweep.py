@@ -885,7 +885,14 @@ def execute_run(task: RunTask) -> RunOutcome:
             shutil.rmtree(out_dir)
         out_dir.mkdir()
         fn = resolve_run_fn(task.run_fn)
-        result = fn(campaign, out_dir, mode=task.mode)
+        arg: Any = campaign
+        if task.run_fn == DEFAULT_RUN_FN:
+            # The runner records the campaign's source path in the bag metadata; name it relative to
+            # the run directory so a run's bag bytes do not depend on where the worker wrote it.
+            from hil_faults.models.campaign import parse_campaign
+
+            arg = parse_campaign(task.campaign_text, source=CAMPAIGN_FILE)
+        result = fn(arg, out_dir, mode=task.mode)
         bag = _result_bag(result, out_dir)
         if not bag.exists():
             raise FaultError(f"the run reported bag {bag}, which does not exist", field="bag_path")
