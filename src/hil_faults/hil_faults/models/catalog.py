@@ -180,7 +180,7 @@ _MEASUREMENT = [
     _m("wrong", "post", "span", 0.0,
        "plausible wrong value: jump of magnitude plus optional smooth drift rate_per_s",
        "PX4 wrong (GPS jump/drift); ArduPilot GPS glitch, baro glitch",
-       {"rate_per_s": ParamSpec("span", 0.0, "added drift rate [quantity unit/s]")}),
+       {"rate_per_s": ParamSpec("span_per_s", 0.0, "added drift rate [quantity unit/s]")}),
     _m("spike", "post", "span", 0.0,
        "additive pulse of magnitude on a few samples, eq. 22; a train with train_period_s",
        "FPGA eq. 22, Fig. 9e",
