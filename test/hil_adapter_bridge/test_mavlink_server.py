@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 import socket
 import time
 
@@ -97,8 +96,10 @@ def test_a_restarted_px4_is_picked_up_and_replaces_the_old_connection(server):
 def test_garbage_before_a_valid_message_is_counted_and_the_message_still_arrives(server):
     c = socket.create_connection(server.address)
     mav = mavlink2.MAVLink(None, 1, 1)
-    c.sendall(os.urandom(3000) + b"\xfd\x09" + os.urandom(40)
-              + mav.hil_actuator_controls_encode(5, [0.1] * 16, 129, 1).pack(mav))
+    rng = np.random.default_rng(7)
+    valid = mav.hil_actuator_controls_encode(5, [0.1] * 16, 129, 1).pack(mav)
+    # a garbage start byte may swallow the next frame (as on a real link): send it a few times
+    c.sendall(rng.integers(0, 256, 3000, dtype=np.uint8).tobytes() + b"\xfd\x09" + bytes(40) + valid * 4)
     got = []
     assert until(lambda: got.extend(m for m in server.poll() if m.get_type() == "HIL_ACTUATOR_CONTROLS") or got,
                  timeout_s=3.0)
