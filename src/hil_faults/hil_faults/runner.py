@@ -89,7 +89,7 @@ class RunResult:
     def summary(self) -> str:
         """The one-line summary ``hil run`` prints."""
         return (f"bag {self.bag_path}: {self.messages} messages on {len(self.topics)} topics, "
-                f"{self.sim_s:g} s sim in {self.wall_s:.2f} s wall ({self.real_time_factor:.0f}x real time), "
+                f"{self.sim_s:g} s sim in {self.wall_s:.2f} s wall ({self.real_time_factor:.3g}x real time), "
                 f"{self.faults} faults, mode {self.mode}, seed {self.seed}")
 
 
