@@ -82,7 +82,8 @@ __all__ = [
     "verify_run",
 ]
 
-DEFAULT_RUN_FN = "hil_faults.runner:run_campaign"
+_RUNNER = "hil_faults.runner:run_campaign"
+DEFAULT_RUN_FN = _RUNNER
 STRATEGIES: tuple[str, ...] = ("grid", "random")
 SEED_POLICIES: tuple[str, ...] = ("per_run", "common")
 VERIFY_MODES: tuple[str, ...] = ("checksum", "quick")
@@ -886,7 +887,7 @@ def execute_run(task: RunTask) -> RunOutcome:
         out_dir.mkdir()
         fn = resolve_run_fn(task.run_fn)
         arg: Any = campaign
-        if task.run_fn == DEFAULT_RUN_FN:
+        if task.run_fn == _RUNNER:
             # The runner records the campaign's source path in the bag metadata; name it relative to
             # the run directory so a run's bag bytes do not depend on where the worker wrote it.
             from hil_faults.models.campaign import parse_campaign
