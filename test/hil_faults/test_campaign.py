@@ -195,3 +195,14 @@ def test_adahrs_table_4_schedule():
     assert sched[("imu0", "null")][0] == 150.0
     assert sched[("imu0", "temperature")][0] == 50.0
     assert c.sensors["gnss0"].fidelity == "constellation"
+
+
+def test_the_text_of_a_campaign_with_a_base_file_replays_without_the_files():
+    c = load_campaign("modes/baro0_off")
+    assert "base:" not in c.text
+    again = parse_campaign(c.text)
+    assert again.faults == c.faults and again.sensors == c.sensors and again.duration_s == c.duration_s
+    assert again.task == c.task and again.seed == c.seed
+    for path in ALL_FILES:
+        one = load_campaign(path)
+        assert parse_campaign(one.text).faults == one.faults

@@ -115,7 +115,7 @@ class Campaign:
     sensors: Mapping[str, SensorSpec]
     faults: tuple[FaultCase, ...]
     source: str = "<text>"  # the file path, or "<text>"
-    text: str = ""  # the YAML text of the top file, for the bag metadata
+    text: str = ""  # the YAML text (the merged campaign when a base file was used), for bag metadata
     data: Mapping[str, Any] = field(default_factory=dict)  # the merged plain mapping
 
     @property
@@ -470,11 +470,22 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
     sensors = _sensors(ctx, data.get("sensors"), cfg)
     faults = _faults(ctx, data.get("faults"), ("faults",), seed,
                      {n: s.kind for n, s in sensors.items()}, duration_s)
+    if _uses_base(text):
+        # the bag keeps the campaign text and replays parse it without the file around it:
+        # with a base file, the text is the merged campaign, self-contained
+        text = (f"# {source} resolved with its base file(s); parse this text to replay the campaign\n"
+                + yaml.safe_dump({k: v for k, v in data.items() if k != "base"}, sort_keys=False))
     return Campaign(name=name, description=description, seed=seed, duration_s=duration_s,
                     physics_rate_hz=physics_rate_hz, start_epoch=epoch, vehicle=vehicle, home=home,
                     wind=wind, ambient=ambient, task=MappingProxyType(task),
                     sensors=MappingProxyType(sensors), faults=faults, source=source, text=text,
                     data=MappingProxyType({k: v for k, v in data.items() if k != "base"}))
+
+
+def _uses_base(text: str) -> bool:
+    doc = yaml.compose(text, Loader=_Loader)
+    return isinstance(doc, yaml.MappingNode) and any(
+        isinstance(k, yaml.ScalarNode) and k.value == "base" for k, _ in doc.value)
 
 
 def _check_with_dynamics(ctx: _Ctx, vehicle: str | Mapping[str, Any], task: Mapping[str, Any]) -> None:
