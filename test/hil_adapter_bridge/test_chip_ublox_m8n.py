@@ -221,3 +221,23 @@ def test_ack_of_cfg_prt_matches_the_reference_bytes():
 def test_naive_utc_start_is_refused():
     with pytest.raises(BridgeError, match='timezone-aware'):
         UbloxM8n(utc_start=datetime(2025, 1, 1))
+
+
+def test_a_gnss_sensor_sample_row_maps_onto_the_solution():
+    from types import SimpleNamespace
+
+    from hil_adapter_bridge.chips.ubx import solution_from_gnss_sample
+    row = SimpleNamespace(lat_deg=np.array([47.1]), lon_deg=np.array([8.2]), alt_m=np.array([530.0]),
+                          vel_ned_mps=np.array([[1.0, 2.0, 3.0]]), fix_type=np.array([3], np.uint8),
+                          satellites_used=np.array([7], np.uint8), gdop=np.ones(1), pdop=np.ones(1) * 1.5,
+                          tdop=np.ones(1), vdop=np.ones(1), hdop=np.ones(1) * 0.9, h_acc_m=np.ones(1) * 2,
+                          v_acc_m=np.ones(1) * 3, s_acc_mps=np.ones(1) * 0.3,
+                          sv_prn=np.array([[4, 0, 9]], np.uint8), sv_elevation_deg=np.array([[10.0, 0, 50]]),
+                          sv_azimuth_deg=np.array([[20.0, 0, 90]]), sv_cn0_dbhz=np.array([[30.0, 0, 45]]),
+                          sv_used=np.array([[True, False, True]]))
+    sample = SimpleNamespace(t_ns=np.array([5 * MS]), faulted=row, clean=row)
+    sol = solution_from_gnss_sample(sample, 0, geoid_sep_m=47.0)
+    assert sol.hmsl_m == 483.0 and sol.fix_ok and list(sol.sv_id) == [4, 9] and sol.num_sv == 7
+    payload = __import__('hil_adapter_bridge.chips.ubx', fromlist=['nav_pvt']).nav_pvt(sol, UTC0)
+    parsed = UBXReader.parse(ubx_frame(0x01, 0x07, payload))
+    assert abs(parsed.lat - 47.1) < 1e-7 and parsed.hMSL == 483000

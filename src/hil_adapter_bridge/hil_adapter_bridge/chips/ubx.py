@@ -10,12 +10,13 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
+from typing import Any
 
 import numpy as np
 
 from ..errors import BridgeError
 
-__all__ = ['GnssSolution', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
+__all__ = ['GnssSolution', 'solution_from_gnss_sample', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
            'nav_sat', 'nav_svinfo', 'mon_hw', 'mon_ver', 'ack', 'gps_time', 'CLS', 'MSG']
 
 SYNC = b'\xb5\x62'
@@ -82,6 +83,33 @@ class GnssSolution:
     @property
     def n_sats(self) -> int:
         return int(np.size(self.sv_id))
+
+
+def solution_from_gnss_sample(sample: Any, i: int, faulted: bool = True, geoid_sep_m: float = 0.0,
+                              gnss_id: int = 0) -> GnssSolution:
+    """Row ``i`` of a ``hil_sensors.models.gnss.GnssSample`` (duck-typed) as a :class:`GnssSolution`.
+
+    Uses ``sample.faulted`` (or ``.clean``): lat/lon/alt (ellipsoid), NED velocity, fix type (same
+    codes as UBX 0..3), satellites used, DOPs, accuracies, and the per-slot satellite arrays (PRN 0
+    = empty slot, skipped). ``hMSL = alt - geoid_sep_m``.
+    """
+    s = sample.faulted if faulted else sample.clean
+    used = np.asarray(s.sv_used[i], dtype=bool)
+    prn = np.asarray(s.sv_prn[i])
+    keep = prn > 0
+    fix = int(s.fix_type[i])
+    return GnssSolution(
+        t_ns=int(sample.t_ns[i]), lat_deg=float(s.lat_deg[i]), lon_deg=float(s.lon_deg[i]),
+        height_m=float(s.alt_m[i]), hmsl_m=float(s.alt_m[i]) - geoid_sep_m,
+        vel_ned_mps=tuple(float(v) for v in s.vel_ned_mps[i]), fix_type=fix, fix_ok=fix >= 2,
+        num_sv=int(s.satellites_used[i]), h_acc_m=float(s.h_acc_m[i]), v_acc_m=float(s.v_acc_m[i]),
+        s_acc_mps=float(s.s_acc_mps[i]), gdop=float(s.gdop[i]), pdop=float(s.pdop[i]), tdop=float(s.tdop[i]),
+        vdop=float(s.vdop[i]), hdop=float(s.hdop[i]), ndop=float(s.hdop[i]) / np.sqrt(2.0),
+        edop=float(s.hdop[i]) / np.sqrt(2.0),
+        sv_gnss_id=np.full(int(keep.sum()), gnss_id, dtype=np.uint8), sv_id=prn[keep].astype(np.uint8),
+        sv_cno_dbhz=np.asarray(s.sv_cn0_dbhz[i])[keep], sv_elev_deg=np.asarray(s.sv_elevation_deg[i])[keep],
+        sv_azim_deg=np.asarray(s.sv_azimuth_deg[i])[keep], sv_used=used[keep],
+        sv_pr_res_m=np.zeros(int(keep.sum())))
 
 
 def gps_time(t_ns: int, utc_start: datetime) -> tuple[datetime, int, int, int]:
