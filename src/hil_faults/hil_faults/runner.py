@@ -360,13 +360,15 @@ class _SensorWriter:
         """The node's sample times: ``k * period`` from t = 0 up to the last truth sample."""
         return np.arange(0, last_truth_ns // self.period_ns + 1, dtype=np.int64) * self.period_ns
 
-    def write(self, truth: Any, t: NDArray[np.int64]) -> None:
-        """Measure at ``t`` and write every topic of the segment."""
-        sample = self.model.measure(truth, t, self.rng)
-        getattr(self, f"_write_{self.kind}")(sample, t)
-        lab = sample.labels
-        write_labels(self.bag, f"{self.base}/label", t, lab.fault_ids, lab.modes, lab.active, target=self.name,
-                     quantity=_LABEL_QUANTITY[self.kind], frame_id=self.name)
+    def write(self, truth: Any, t: NDArray[np.int64], clock: _Clock) -> None:
+        """Measure at ``t`` and write every topic of the segment (stages ``<name> model`` / ``messages``)."""
+        with clock(f"{self.name} model"):
+            sample = self.model.measure(truth, t, self.rng)
+        with clock(f"{self.name} messages"):
+            getattr(self, f"_write_{self.kind}")(sample, t)
+            lab = sample.labels
+            write_labels(self.bag, f"{self.base}/label", t, lab.fault_ids, lab.modes, lab.active, target=self.name,
+                         quantity=_LABEL_QUANTITY[self.kind], frame_id=self.name)
 
     def _write_imu(self, sample: Any, t: NDArray[np.int64]) -> None:
         from hil_dynamics.models.frames import frd_to_flu
@@ -521,7 +523,7 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
         for s0 in range(0, duration_ns, seg_ns):
             s1 = min(s0 + seg_ns, duration_ns)
             i0, i1 = np.searchsorted(truth.t_ns, [s0, s1])
-            with clock("truth"):
+            with clock("truth messages"):
                 bag.write_fields("/hil/truth", truth.t_ns[i0:i1], truth_layout, _truth_values(truth, i0, i1))
             lo = int(np.searchsorted(truth.t_ns, s0 - 2_000_000_000))  # truth margin for the models' look-back
             hi = int(np.searchsorted(truth.t_ns, s1, side="right"))
@@ -529,13 +531,12 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
             for sensor, grid in zip(sensors, grids, strict=True):
                 t = grid[(grid >= s0) & (grid < s1)]
                 if t.size:
-                    with clock(sensor.name):
-                        sensor.write(part, t)
-            with clock("bag"):
+                    sensor.write(part, t, clock)
+            with clock("bag write"):
                 bag.flush()
             if progress:
                 progress("offline", s1 * 1e-9, c.duration_s)
-        with clock("bag"):
+        with clock("bag write"):
             bag.close()
     except BaseException:
         bag.abort()
