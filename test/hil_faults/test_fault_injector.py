@@ -45,10 +45,12 @@ def bias(**kw: object) -> FaultCase:
 
 
 class Harness:
-    def __init__(self, params: list[Parameter] | None = None) -> None:
+    def __init__(self, params: list[Parameter] | None = None, targets: list[str] | None = None) -> None:
         self.ctx = rclpy.Context()
         rclpy.init(context=self.ctx, domain_id=DOMAIN)
-        overrides = [Parameter("use_sim_time", value=True), Parameter("targets", value=["imu0", "gnss0"])]
+        overrides = [Parameter("use_sim_time", value=True)]
+        if targets is None:
+            overrides.append(Parameter("targets", value=["imu0", "gnss0"]))
         self.node = FaultInjector(context=self.ctx, parameter_overrides=overrides + (params or []))
         self.test = rclpy.create_node("injector_test", context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
@@ -253,3 +255,15 @@ def test_fault_cli_inject_list_clear_load(h, monkeypatch, capsys):
         stop.set()
         th.join(timeout=5.0)
     assert h.node.schedule.faults == ()
+
+
+def test_without_the_targets_parameter_any_kind_n_name_is_a_target():
+    harness = Harness(targets=[])
+    try:
+        harness.set_time(1.0)
+        assert harness.inject(bias(target="imu3")).accepted
+        r = harness.inject(bias(target="lidar0"))
+        assert not r.accepted and "unknown target 'lidar0'; allowed: names <kind><n>" in r.reason
+        assert [i for i, _ in harness.listing()] == ["i1-bias"]
+    finally:
+        harness.close()

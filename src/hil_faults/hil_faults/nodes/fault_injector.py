@@ -25,6 +25,7 @@ from typing import Any
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -191,7 +192,10 @@ class FaultInjector(Node):
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1.0)]))
         self.declare_parameter("frame_id", "", ParameterDescriptor(
             type=ParameterType.PARAMETER_STRING, description="header.frame_id of FaultSet and FaultEvent"))
-        targets_value = self.get_parameter("targets").value or []
+        try:
+            targets_value = self.get_parameter("targets").value or []
+        except ParameterUninitializedException:  # declared without a value: any <kind><n> name
+            targets_value = []
         self._time_base = self.get_parameter("time_base").value
         if self._time_base not in TIME_BASES:
             raise FaultError(f"parameter 'time_base': unknown {self._time_base!r}; allowed: "
