@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models.communication import apply_bus_faults, bits_to_bytes, bytes_to_bits
 from hil_faults.models.fault import FaultCase

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_faults.errors import FaultError
 from hil_faults.models.credibility import credibility, credibility_index, performance_parameter
 

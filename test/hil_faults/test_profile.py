@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_faults.models import profile
 from hil_faults.models.fault import FaultCase
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from hil_faults.models.fault import FaultCase
 from hil_faults.models.receiver import receiver_effects
 
