@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link import protocol as p
 from hil_adapter_bridge.link.endpoint import LinkEndpoint
@@ -115,7 +116,7 @@ def test_the_corrupt_hook_acts_on_the_wire_and_the_receiver_counts_it(pair):
     host, fpga = pair
     host.send_heartbeat()
 
-    def flip(d: bytes, t_ns: int) -> bytes:
+    def flip(d: bytes, chip: int, instance: int, t_ns: int) -> bytes:
         a = np.frombuffer(d, dtype=np.uint8).copy()
         a[-1] ^= 0x80
         return a.tobytes()

@@ -73,7 +73,8 @@ class LinkEndpoint:
         self.session_id = (int.from_bytes(os.urandom(4), "little") if session_id is None
                            else int(session_id) & 0xFFFFFFFF)
         self.stats = LinkStats()
-        self.corrupt: Callable[[bytes, int], bytes] | None = None
+        # corrupt(datagram, chip, instance, t_ns) -> datagram as it goes on the wire
+        self.corrupt: Callable[[bytes, int, int, int], bytes] | None = None
         self.peer_session: int | None = None
         self.last_rx_ns: int | None = None
         self._clock_ns = clock_ns
@@ -130,7 +131,7 @@ class LinkEndpoint:
         datagram = encode_datagram(frame_type, bytes(body), chip=chip, instance=instance, seq=seq, t_ns=t_ns)
         self._seq = (self._seq + 1) & 0xFFFFFFFF
         if self.corrupt is not None:
-            datagram = self.corrupt(datagram, t_ns)
+            datagram = self.corrupt(datagram, int(chip), int(instance), int(t_ns))
         try:
             self._sock.sendto(datagram, self.peer)
         except OSError as exc:

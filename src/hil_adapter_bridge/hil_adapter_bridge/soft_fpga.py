@@ -1,0 +1,497 @@
+"""The software FPGA: a separate process that speaks the FPGA link protocol and holds the chips.
+
+It stands in for the FPGA of the paper's platform (section 2.1, 4.3) on one machine: it receives the
+host's frames (docs/fpga_link.md) on UDP, loads the values into the chip emulators (ICM-20689,
+IST8310, MS5611), applies the communication faults of FAULT_MASKS on the chips' lines through the
+bus fault injector, and serves the buses to a driver in another process over the virtual-bus socket
+(docs/bus_socket.md) and the u-blox UART over a pty (the M8N protocol engine runs on the host; the
+FPGA is its UART: UART_TX bytes go to the pty, what the driver writes goes back as UART_RX).
+It reports HEARTBEAT and LINK_STATUS every second, every faulted transfer as RAW_TRANSFER, and the
+PWM widths a driver reports on the PWM-capture socket as ACTUATOR_CAPTURE.
+
+Bus layout seen by a driver: SPI bus 0 = ICM-20689 instance i on chip select i, SPI bus 1 = MS5611
+instance i on chip select i, I2C bus i = IST8310 instance i at 0x0E. PWM capture input: UDP datagrams
+of n little-endian u16 pulse widths [us] (channel 0 first) to the PWM address.
+
+Time: the FPGA keeps a sim clock from TIME_SYNC (``t + rate (local - local_rx)``) and the stamps of
+arriving frames, never going backwards; driver requests with ``t_ns = CLOCK_NOW`` use it.
+
+Console script ``soft_fpga`` (``main(argv)``); everything binds to 127.0.0.1 unless told otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import select
+import signal
+import socket
+import struct
+import sys
+import threading
+import time
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hil_adapter_bridge.buses import BusFaultInjector, GpsPty, I2cBus, SpiBus, UartLink, VirtualBusServer
+from hil_adapter_bridge.buses.faults import RawFrameRecord
+from hil_adapter_bridge.buses.i2c import I2cResult
+from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, STATUS, VirtualBusClient
+from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611, TxChunk
+from hil_adapter_bridge.errors import BridgeError
+from hil_adapter_bridge.link.commfaults import case_from_link_fault
+from hil_adapter_bridge.link.endpoint import LinkEndpoint, Received
+from hil_adapter_bridge.link.protocol import (
+    AFE_BARO_PRESSURE_MPA,
+    AFE_BARO_TEMP_MDEGC,
+    AFE_BASE,
+    AFE_MAG_TEMP_MDEGC,
+    AFE_MAG_X_NT,
+    AFE_MAG_Y_NT,
+    AFE_MAG_Z_NT,
+    MAG_LSB_T,
+    PRESSURE_LSB_PA,
+    TEMP_LSB_DEGC,
+    ActuatorCapture,
+    Bus,
+    Chip,
+    FaultMasks,
+    FifoAppend,
+    FrameType,
+    LinkStatus,
+    RawTransfer,
+    RegisterImage,
+    Role,
+    TimeSync,
+    UartBytes,
+)
+
+__all__ = ["DEFAULT_BUS_PORT", "DEFAULT_FPGA_PORT", "DEFAULT_PWM_PORT", "RemoteI2cBus", "RemoteSpiBus",
+           "RemoteUart", "SimClock", "SoftFpga", "main"]
+
+DEFAULT_FPGA_PORT = 15400
+DEFAULT_BUS_PORT = 15410
+DEFAULT_PWM_PORT = 15420
+SPI_BUS_IMU, SPI_BUS_BARO = 0, 1
+IST8310_ADDRESS = 0x0E
+_BUS_CODE = {"spi": Bus.SPI, "i2c": Bus.I2C, "uart": Bus.UART, "udp": Bus.UDP}
+_CHIP_CODE = {"icm20689": Chip.ICM20689, "ist8310": Chip.IST8310, "ms5611": Chip.MS5611, "ubx_m8n": Chip.UBX_M8N}
+
+
+class SimClock:
+    """The FPGA's estimate of sim time, never decreasing (see module docstring)."""
+
+    def __init__(self, mono_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        self._mono = mono_ns
+        self._sync: tuple[int, int, float] | None = None  # (t_sim, local mono at rx, rate)
+        self._floor = 0
+        self._last = 0
+        self._lock = threading.Lock()
+
+    def sync(self, t_ns: int, rate: float) -> None:
+        with self._lock:
+            self._sync = (int(t_ns), self._mono(), float(rate))
+            self._floor = max(self._floor, int(t_ns))
+
+    def see(self, t_ns: int) -> None:
+        with self._lock:
+            self._floor = max(self._floor, int(t_ns))
+
+    def now(self) -> int:
+        with self._lock:
+            est = self._floor
+            if self._sync is not None:
+                t0, m0, rate = self._sync
+                est = max(est, t0 + int(rate * (self._mono() - m0)))
+            self._last = max(self._last, est)
+            return self._last
+
+
+class RemoteUart:
+    """The u-blox UART as the FPGA sees it: bytes to send come from UART_TX, bytes received go to the
+    host as UART_RX. Duck-types the chip interface :class:`UartLink` needs (baud, receive, transmit)."""
+
+    def __init__(self, to_host: Callable[[bytes, int, int], None], baud: int = 9600) -> None:
+        self.baud = baud
+        self._to_host = to_host
+        self._tx: deque[TxChunk] = deque()
+        self.max_backlog = 4096
+
+    def push_tx(self, t_ns: int, baud: int, data: bytes) -> None:
+        if baud:
+            self.baud = int(baud)
+        self._tx.append(TxChunk(int(t_ns), bytes(data), self.baud))
+        while len(self._tx) > self.max_backlog:
+            self._tx.popleft()
+
+    def receive(self, data: bytes, t_ns: int) -> None:
+        if data:
+            self._to_host(bytes(data), self.baud, int(t_ns))
+
+    def transmit(self, t_ns: int) -> list[TxChunk]:
+        out = []
+        while self._tx and self._tx[0].t_ns <= t_ns:
+            out.append(self._tx.popleft())
+        return out
+
+
+@dataclass
+class SoftFpgaStats:
+    frames: int = 0
+    bad_frames: int = 0
+    fault_lists: int = 0
+    bad_faults: int = 0
+    raw_sent: int = 0
+    raw_dropped: int = 0
+    captures_sent: int = 0
+    bad_pwm: int = 0
+    late_samples: int = 0
+
+
+class SoftFpga:
+    """Link endpoint + chips + buses + virtual-bus server + GPS pty + PWM capture (module docstring)."""
+
+    def __init__(self, *, link: tuple[str, int] = ("127.0.0.1", DEFAULT_FPGA_PORT), host: tuple[str, int] | None = None,
+                 bus_address: tuple[str, int] | str = ("127.0.0.1", DEFAULT_BUS_PORT),
+                 pwm_address: tuple[str, int] | None = ("127.0.0.1", DEFAULT_PWM_PORT),
+                 imus: Sequence[int] = (0,), mags: Sequence[int] = (0,), baros: Sequence[int] = (0,),
+                 gnss: Sequence[int] = (0,), gps_pty: bool = True, apply_fn: Callable[..., Any] | None = None,
+                 status_period_s: float = 1.0, max_raw_per_s: float = 2000.0,
+                 mono_ns: Callable[[], int] = time.monotonic_ns) -> None:
+        self.stats = SoftFpgaStats()
+        self.clock = SimClock(mono_ns)
+        self._mono = mono_ns
+        self.endpoint = LinkEndpoint(link, host, role=Role.FPGA, learn_peer=host is None, clock_ns=mono_ns)
+        self._raw: deque[RawFrameRecord] = deque(maxlen=10_000)
+        self.injector = BusFaultInjector((), apply_fn=apply_fn, on_record=self._raw.append)
+        self.icm = {i: Icm20689() for i in imus}
+        self.ist = {i: Ist8310() for i in mags}
+        self.ms = {i: Ms5611() for i in baros}
+        imu_bus, baro_bus = SpiBus(3, 8e6, self.injector), SpiBus(3, 20e6, self.injector)
+        for i, c in self.icm.items():
+            imu_bus.attach(i, c, "icm20689", i, f"imu{i}")
+        for i, c in self.ms.items():
+            baro_bus.attach(i, c, "ms5611", i, f"baro{i}")
+        i2c = {}
+        for i, c in self.ist.items():
+            i2c[i] = I2cBus(400e3, self.injector)
+            i2c[i].attach(IST8310_ADDRESS, c, "ist8310", i, f"mag{i}")
+        self.bus_server = VirtualBusServer({SPI_BUS_IMU: imu_bus, SPI_BUS_BARO: baro_bus}, i2c, bus_address,
+                                           clock_ns=self.clock.now)
+        self.lock = self.bus_server.lock
+        self.uarts: dict[int, RemoteUart] = {}
+        self.ptys: dict[int, GpsPty] = {}
+        self._links: dict[int, UartLink] = {}
+        for i in gnss:
+            self.uarts[i] = RemoteUart(lambda data, baud, t, i=i: self._uart_rx(i, data, baud, t))
+            self._links[i] = UartLink(self.uarts[i], 9600, self.injector, "ubx_m8n", i, f"gnss{i}")
+            if gps_pty:
+                self.ptys[i] = GpsPty(self._links[i])
+        self._pwm: socket.socket | None = None
+        if pwm_address is not None:
+            self._pwm = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+            try:
+                self._pwm.bind(pwm_address)
+            except OSError as exc:
+                self.close()
+                raise BridgeError(f"pwm address: cannot bind UDP {pwm_address} ({exc.strerror})") from None
+            self._pwm.setblocking(False)
+        self._pending_masks: dict[tuple[int, int, int], dict[int, FaultMasks]] = {}
+        self._faults: dict[tuple[int, int], tuple[Any, ...]] = {}
+        self._status_period_ns = int(status_period_s * 1e9)
+        self._next_status_ns = 0
+        self._raw_budget = 0.0
+        self._raw_rate = max_raw_per_s
+        self._last_budget_ns = mono_ns()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    # ------------------------------------------------------------------ endpoints
+    def endpoints(self) -> dict[str, Any]:
+        """Where everything listens (printed by the console script as one JSON line)."""
+        return {"link": list(self.endpoint.address), "bus": (self.bus_server.address if isinstance(
+            self.bus_server.address, str) else list(self.bus_server.address)),
+                "pwm": list(self._pwm.getsockname()) if self._pwm else None,
+                "gps_pty": {str(i): p.path for i, p in self.ptys.items()},
+                "spi": {"imu_bus": SPI_BUS_IMU, "baro_bus": SPI_BUS_BARO}, "i2c_ist8310_address": IST8310_ADDRESS}
+
+    # ------------------------------------------------------------------ lifecycle
+    def start(self) -> SoftFpga:
+        self.bus_server.start()
+        self._thread = threading.Thread(target=self.run, args=(self._stop,), name="soft-fpga", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+
+    def close(self) -> None:
+        self.stop()
+        try:
+            self.bus_server.stop()
+        except Exception:  # noqa: BLE001 - closing best effort
+            pass
+        for p in self.ptys.values():
+            p.close()
+        self.ptys.clear()
+        if self._pwm is not None:
+            self._pwm.close()
+        self.endpoint.close()
+
+    def run(self, stop: threading.Event) -> None:
+        """Serve until ``stop`` is set."""
+        while not stop.is_set():
+            self.step(0.002)
+
+    # ------------------------------------------------------------------ one pass
+    def step(self, timeout_s: float = 0.0) -> None:
+        """Wait up to ``timeout_s`` for traffic, then handle everything that is pending."""
+        socks = [self.endpoint] + ([self._pwm] if self._pwm is not None else [])
+        try:
+            select.select(socks, [], [], timeout_s)
+        except (OSError, ValueError):
+            return
+        for r in self.endpoint.receive():
+            self._handle(r)
+        self._read_pwm()
+        now = self.clock.now()
+        for p in self.ptys.values():
+            try:
+                p.service(now)
+            except BridgeError:
+                pass
+        mono = self._mono()
+        if mono >= self._next_status_ns:
+            self._next_status_ns = mono + self._status_period_ns
+            self.endpoint.send_heartbeat(now)
+            self.endpoint.send(FrameType.LINK_STATUS, LinkStatus(self.endpoint.session_id,
+                                                                 self.endpoint.stats.counters()), t_ns=now)
+        self._send_raw(mono, now)
+
+    def _handle(self, r: Received) -> None:
+        f, p = r.frame, r.payload
+        self.stats.frames += 1
+        try:
+            if isinstance(p, TimeSync):
+                self.clock.sync(f.t_ns, p.rate)
+                return
+            if f.frame_type in (FrameType.FIFO_APPEND, FrameType.REGISTER_IMAGE, FrameType.UART_TX):
+                self.clock.see(f.t_ns)
+            if isinstance(p, FifoAppend):
+                chip = self.icm.get(f.instance)
+                if f.chip != Chip.ICM20689 or chip is None:
+                    raise BridgeError(f"FIFO_APPEND for chip {f.chip} instance {f.instance}: no such ICM-20689")
+                if len(p.gyro_frd_radps) == 0:
+                    return
+                accel = p.accel_frd_mps2 if len(p.accel_frd_mps2) else p.gyro_frd_radps[:0]
+                with self.lock:
+                    chip.push_samples(f.t_ns, p.gyro_frd_radps, accel, p.temp_degc, p.gyro_dt_ns, p.accel_dt_ns)
+            elif isinstance(p, RegisterImage):
+                self._register_image(f.chip, f.instance, f.t_ns, p)
+            elif isinstance(p, UartBytes) and f.frame_type == FrameType.UART_TX:
+                u = self.uarts.get(f.instance)
+                if f.chip != Chip.UBX_M8N or u is None:
+                    raise BridgeError(f"UART_TX for chip {f.chip} instance {f.instance}: no such UART")
+                u.push_tx(f.t_ns, p.baud, p.data)
+            elif isinstance(p, FaultMasks):
+                self._fault_masks(f.chip, f.instance, p)
+        except (BridgeError, ValueError):
+            self.stats.bad_frames += 1
+
+    def _register_image(self, chip_id: int, inst: int, t_ns: int, img: RegisterImage) -> None:
+        with self.lock:
+            if chip_id == Chip.IST8310 and inst in self.ist:
+                c = self.ist[inst]
+                vals = [img.int32_at(a) for a in (AFE_MAG_X_NT, AFE_MAG_Y_NT, AFE_MAG_Z_NT, AFE_MAG_TEMP_MDEGC)]
+                if all(v is not None for v in vals[:3]):
+                    temp = vals[3] * TEMP_LSB_DEGC if vals[3] is not None else 25.0
+                    c.push_sample(t_ns, np.array(vals[:3], dtype=np.float64) * MAG_LSB_T, temp)
+                for addr, data in img.entries:
+                    if addr < AFE_BASE:
+                        end = min(addr + len(data), len(c.regs))
+                        c.regs[addr:end] = data[:end - addr]
+            elif chip_id == Chip.MS5611 and inst in self.ms:
+                c = self.ms[inst]
+                p_raw, t_raw = img.int32_at(AFE_BARO_PRESSURE_MPA), img.int32_at(AFE_BARO_TEMP_MDEGC)
+                if p_raw is not None:
+                    c.push_sample(t_ns, p_raw * PRESSURE_LSB_PA, t_raw * TEMP_LSB_DEGC if t_raw is not None else 20.0)
+                for addr, data in img.entries:
+                    if addr < AFE_BASE:
+                        if not (0xA0 <= addr <= 0xAE and addr % 2 == 0 and len(data) == 2):
+                            raise BridgeError(f"MS5611 register image: address {addr:#x} not allowed "
+                                              "(allowed: PROM words 0xA0 + 2i, 2 bytes)")
+                        c.prom[(addr - 0xA0) >> 1] = int.from_bytes(data, "big")
+            elif chip_id == Chip.ICM20689 and inst in self.icm:
+                c = self.icm[inst]
+                for addr, data in img.entries:
+                    if addr < AFE_BASE:
+                        end = min(addr + len(data), len(c.regs))
+                        c.regs[addr:end] = data[:end - addr]
+            else:
+                raise BridgeError(f"REGISTER_IMAGE for chip {chip_id} instance {inst}: no such chip")
+
+    def _fault_masks(self, chip_id: int, inst: int, m: FaultMasks) -> None:
+        key = (chip_id, inst, m.revision)
+        parts = self._pending_masks.setdefault(key, {})
+        parts[m.part] = m
+        if len(parts) < m.parts:
+            return
+        del self._pending_masks[key]
+        for k in [k for k in self._pending_masks if k[:2] == (chip_id, inst) and k[2] != m.revision]:
+            del self._pending_masks[k]
+        try:
+            cases = tuple(case_from_link_fault(lf) for i in range(m.parts) for lf in parts[i].faults)
+        except (ValueError, KeyError):
+            self.stats.bad_faults += 1
+            return
+        self._faults[(chip_id, inst)] = cases
+        with self.lock:
+            self.injector.set_faults(tuple(c for v in self._faults.values() for c in v))
+        self.stats.fault_lists += 1
+
+    @property
+    def faults(self) -> tuple[Any, ...]:
+        return self.injector.faults
+
+    def _uart_rx(self, inst: int, data: bytes, baud: int, t_ns: int) -> None:
+        for k in range(0, len(data), 1024):
+            self.endpoint.send(FrameType.UART_RX, UartBytes(baud, data[k:k + 1024]), chip=Chip.UBX_M8N,
+                               instance=inst, t_ns=t_ns)
+
+    def _read_pwm(self) -> None:
+        if self._pwm is None:
+            return
+        while True:
+            try:
+                data = self._pwm.recv(2048)
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:
+                return
+            if not data or len(data) % 2 or len(data) > 2 * 255:
+                self.stats.bad_pwm += 1
+                continue
+            widths = struct.unpack(f"<{len(data) // 2}H", data)
+            if self.endpoint.send(FrameType.ACTUATOR_CAPTURE, ActuatorCapture(widths), t_ns=self.clock.now()) is not None:
+                self.stats.captures_sent += 1
+
+    def _send_raw(self, mono: int, now: int) -> None:
+        self._raw_budget = min(self._raw_budget + (mono - self._last_budget_ns) * 1e-9 * self._raw_rate,
+                               self._raw_rate)
+        self._last_budget_ns = mono
+        while self._raw:
+            rec = self._raw.popleft()
+            if self._raw_budget < 1.0 or self.endpoint.peer is None:
+                self.stats.raw_dropped += 1
+                continue
+            self._raw_budget -= 1.0
+            n = min(len(rec.data), 1024)
+            rt = RawTransfer(_BUS_CODE.get(rec.bus, Bus.SPI), rec.direction, rec.data[:n], rec.clean_data[:n],
+                             tuple(rec.fault_ids)[:8])
+            if self.endpoint.send(FrameType.RAW_TRANSFER, rt, chip=_CHIP_CODE.get(rec.chip, Chip.LINK),
+                                  instance=rec.instance, t_ns=rec.t_ns) is not None:
+                self.stats.raw_sent += 1
+
+
+# ---------------------------------------------------------------------- driver-side helpers
+
+
+class RemoteSpiBus:
+    """An SPI bus of a (soft) FPGA seen through the virtual-bus socket, with the ``transfer`` of
+    :class:`SpiBus`, so PX4's driver loops (``mavlink.px4_drivers``) can run in another process."""
+
+    def __init__(self, client: VirtualBusClient, bus: int) -> None:
+        self.client, self.bus = client, bus
+
+    def transfer(self, cs: int, mosi: bytes, t_ns: int = CLOCK_NOW) -> bytes:
+        return self.client.spi_transfer(self.bus, cs, mosi, t_ns)
+
+
+class RemoteI2cBus:
+    """An I2C bus of a (soft) FPGA through the virtual-bus socket (``write``, ``read``, ``write_read``)."""
+
+    def __init__(self, client: VirtualBusClient, bus: int) -> None:
+        self.client, self.bus = client, bus
+
+    @staticmethod
+    def _result(r: Any, n: int) -> I2cResult:
+        return I2cResult(r.status == STATUS["OK"], r.payload if n else b"", n)
+
+    def write(self, address: int, data: bytes, t_ns: int = CLOCK_NOW) -> I2cResult:
+        return self._result(self.client.i2c_write(self.bus, address, data, t_ns), 0)
+
+    def read(self, address: int, n: int, t_ns: int = CLOCK_NOW) -> I2cResult:
+        return self._result(self.client.i2c_read(self.bus, address, n, t_ns), n)
+
+    def write_read(self, address: int, data: bytes, n: int, t_ns: int = CLOCK_NOW) -> I2cResult:
+        return self._result(self.client.i2c_write_read(self.bus, address, data, n, t_ns), n)
+
+
+# ---------------------------------------------------------------------- console script
+
+
+def _ints(text: str) -> list[int]:
+    try:
+        out = [int(x) for x in text.split(",") if x.strip() != ""]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: expected comma-separated instance numbers, e.g. 0 or 0,1") from None
+    if any(not 0 <= x <= 255 for x in out):
+        raise argparse.ArgumentTypeError(f"{text!r}: instances must be 0..255")
+    return out
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="soft_fpga", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--host", default="127.0.0.1", help="address to bind all sockets to (default 127.0.0.1)")
+    ap.add_argument("--link-port", type=int, default=DEFAULT_FPGA_PORT, help="UDP port of the FPGA link")
+    ap.add_argument("--bus-port", type=int, default=DEFAULT_BUS_PORT, help="TCP port of the virtual bus (0 = any)")
+    ap.add_argument("--bus-socket", default=None, help="Unix socket path for the virtual bus instead of TCP")
+    ap.add_argument("--pwm-port", type=int, default=DEFAULT_PWM_PORT, help="UDP port of the PWM capture input")
+    ap.add_argument("--no-pwm", action="store_true", help="no PWM capture input")
+    ap.add_argument("--imus", type=_ints, default=[0], help="ICM-20689 instances (default 0)")
+    ap.add_argument("--mags", type=_ints, default=[0], help="IST8310 instances (default 0)")
+    ap.add_argument("--baros", type=_ints, default=[0], help="MS5611 instances (default 0)")
+    ap.add_argument("--gnss", type=_ints, default=[0], help="u-blox M8N UART instances (default 0)")
+    ap.add_argument("--no-gps-pty", action="store_true", help="do not open a pty for the GPS UART")
+    ap.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = until signal)")
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        fpga = SoftFpga(link=(args.host, args.link_port),
+                        bus_address=args.bus_socket or (args.host, args.bus_port),
+                        pwm_address=None if args.no_pwm else (args.host, args.pwm_port),
+                        imus=args.imus, mags=args.mags, baros=args.baros, gnss=args.gnss,
+                        gps_pty=not args.no_gps_pty)
+    except (BridgeError, OSError) as exc:
+        print(f"soft_fpga: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+
+    def on_signal(signum: int, frame: object) -> None:
+        stop.set()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    fpga.bus_server.start()
+    print(json.dumps(fpga.endpoints()), flush=True)
+    deadline = time.monotonic() + args.duration if args.duration > 0 else None
+    try:
+        while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            fpga.step(0.002)
+    finally:
+        fpga.close()
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
