@@ -2,7 +2,8 @@
 
 ``bin/hil bench`` (scripts/bench.sh) runs this file. Each benchmark is a script in bench/ run as a
 subprocess with a timeout (a crash or a hang of one does not stop the others); its output is kept
-verbatim and its figures are collected:
+verbatim and its figures are collected (the packages' source directories are put first on
+``PYTHONPATH``, so the figures are those of the working tree):
 
 - bench_sweep.py (this suite's own): offline campaign speed of one run and sweep throughput with 1
   and 2 workers (simulated s per wall s), machine-readable through its ``BENCH_JSON`` line;
@@ -34,6 +35,7 @@ from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 BENCH = ROOT / "bench"
+PACKAGES = ("hil_dynamics", "hil_sensors", "hil_faults", "hil_adapter_bridge")
 
 
 @dataclass(frozen=True)
@@ -66,9 +68,11 @@ BENCHES: tuple[Bench, ...] = (
           "MAVLink lockstep steps/s", target="p99 < 1 ms on loopback"),
 )
 
-_FIGURE_WORDS = re.compile(
+# Words of a headline figure (speed, latency, rate), and weaker unit words used when none is found.
+_STRONG = re.compile(
     r"\d(?:\.\d+)?\s*x\b|real[- ]?time|per wall s|\bp50\b|\bp9[059]\b|jitter|latency|steps ?/ ?s|steps per s"
-    r"|per second|/s\b|\bHz\b|us per|\d\s*us\b|µs|\d\s*ms\b", re.IGNORECASE)
+    r"|per second|msgs?/s|samples?/s|us per|µs per", re.IGNORECASE)
+_WEAK = re.compile(r"/s\b|\bHz\b|\d\s*us\b|µs|\d\s*ms\b", re.IGNORECASE)
 _JSON_LINE = re.compile(r"^BENCH_JSON (\{.*\})\s*$", re.MULTILINE)
 
 
@@ -123,6 +127,9 @@ def run_bench(bench: Bench, timeout_s: float, quick: bool) -> Outcome:
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env.setdefault("MPLBACKEND", "Agg")
+    # figures of the working tree: the packages' sources first on the path, as pytest has them
+    src = [str(ROOT / "src" / p) for p in PACKAGES]
+    env["PYTHONPATH"] = os.pathsep.join(src + ([env["PYTHONPATH"]] if env.get("PYTHONPATH") else []))
     cmd = [sys.executable, str(script), *(bench.quick_args if quick else bench.args)]
     t0 = time.perf_counter()
     try:
@@ -143,17 +150,29 @@ def run_bench(bench: Bench, timeout_s: float, quick: bool) -> Outcome:
 
 
 def figure_lines(output: str, limit: int = 8) -> list[str]:
-    """The lines of a script's output that state a figure (for scripts without BENCH_JSON)."""
-    lines = []
+    """The lines of a script's output that state a figure (for scripts without BENCH_JSON): lines
+    with a number and a speed/latency/rate word, else lines with a number and a unit, in order."""
+    strong: list[str] = []
+    weak: list[str] = []
     for line in output.splitlines():
         s = line.strip().strip("|").strip()
-        if not s or s.startswith(("BENCH_JSON", "[stderr]", "#", "Traceback")) or len(s) > 160:
+        if not s or s.startswith(("BENCH_JSON", "[stderr]", "#", "Traceback")) or len(s) > 200:
             continue
-        if re.search(r"\d", s) and _FIGURE_WORDS.search(s):
-            lines.append(re.sub(r"\s*\|\s*", " | ", s))
-        if len(lines) >= limit:
-            break
-    return lines
+        if not re.search(r"\d", s):
+            continue
+        s = re.sub(r"\s*\|\s*", " / ", s)
+        if _STRONG.search(s):
+            strong.append(s)
+        elif _WEAK.search(s):
+            weak.append(s)
+    return (strong or weak)[:limit]
+
+
+def failure_reason(output: str) -> str:
+    """The last line of a failed script's stderr (usually the exception)."""
+    _, _, err = output.partition("[stderr]\n")
+    lines = [ln.strip() for ln in err.splitlines() if ln.strip()]
+    return lines[-1][:160] if lines else ""
 
 
 def _ratio(value: float, ref: float, lower_is_better: bool = False) -> str:
@@ -190,7 +209,8 @@ def markdown(outcomes: list[Outcome], info: dict[str, Any], baseline: dict[str, 
     for o in outcomes:
         b = o.bench
         if o.status != "ok" and not o.figures:
-            lines.append(f"| {b.name} | {b.measures} | {o.status} | {b.target} | | |")
+            why = failure_reason(o.output).replace("|", "/")
+            lines.append(f"| {b.name} | {b.measures} | {o.status}{': ' + why if why else ''} | {b.target} | | |")
             continue
         if b.name == "sweep" and o.figures:
             for fig, value, target, vt, vb in sweep_rows(o.figures, baseline):
