@@ -7,7 +7,9 @@
 - M8N (UART 115200): NAV-PVT/STATUS/DOP/MON-HW at 5 Hz, the host reads every 10 ms.
 
 Prints the real-time factor (sim seconds per wall second; target >= 20) with the bus faults off
-and with a bit-noise fault active on every line (numpy path). Usage:
+and with a bit-noise fault active on every target (hil_faults' apply_bus_faults on every transfer):
+by wall clock and CPU time of the whole loop (the driver side included), and by the time spent
+inside the chip/bus calls only, with the per-chip split. The machine load is printed too. Usage:
     .venv/bin/python bench/bench_chips.py [sim_seconds]
 """
 
@@ -114,6 +116,7 @@ def run(sim_s: float, faults: list) -> dict[str, float]:
     cpu = time.process_time() - cpu0
     assert d2 != 0 and n_imu_reads > 0
     return {'wall_s': wall, 'cpu_s': cpu, 'rtf': sim_s / wall, 'rtf_cpu': sim_s / cpu,
+            'rtf_emulator': sim_s / sum(spent.values()),
             **{k: sim_s / v for k, v in spent.items()}}
 
 
@@ -123,8 +126,8 @@ def main() -> None:
     for label, faults in (('no bus faults', []), ('bit noise on every line', noise_faults())):
         r = run(sim_s, faults)
         print(f'{label:>24}: {sim_s:.0f} s sim in {r["wall_s"]:.2f} s wall / {r["cpu_s"]:.2f} s CPU -> '
-              f'{r["rtf"]:.1f}x real time by wall clock, {r["rtf_cpu"]:.1f}x by CPU time '
-              f'(wall, per chip: imu {r["imu"]:.0f}x, baro {r["baro"]:.0f}x, mag {r["mag"]:.0f}x, gps {r["gps"]:.0f}x)')
+              f'{r["rtf"]:.1f}x real time by wall clock, {r["rtf_cpu"]:.1f}x by CPU time; '
+              f'inside the emulator calls only {r["rtf_emulator"]:.1f}x (wall, per chip: imu {r["imu"]:.0f}x, baro {r["baro"]:.0f}x, mag {r["mag"]:.0f}x, gps {r["gps"]:.0f}x)')
     print(f'load average while measuring: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs')
 
 

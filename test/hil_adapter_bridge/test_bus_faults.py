@@ -178,7 +178,14 @@ def test_a_custom_fault_callable_replaces_hil_faults():
     bus.attach(0, chip, target='imu0')
     assert bus.transfer(0, b'\x6b\x41', 0) == b'\x00\x00'
     assert bus.transfer(0, b'\xeb\x00', 0) == b'\x00\x40'            # 0x41 & 0xFE
-    assert ('miso', 'imu0') in calls and ('mosi', 'imu0') in calls
+    assert set(calls) == {('miso', 'imu0')}          # an all-lines fault acts on the chip's output line
+
+
+def test_a_fault_that_names_mosi_corrupts_what_the_chip_receives():
+    chip, bus, inj = imu_bus([fault('short', 'mosi', 'imu0', byte_offset=1, bit_mask=0x01)])
+    bus.transfer(0, b'\x1a\x46', 0)                  # CONFIG = 0x46 arrives as 0x47
+    assert chip.regs[0x1A] == 0x47
+    assert inj.records[-1].direction == 0 and inj.records[-1].clean_data == b'\x1a\x46'
 
 
 def test_spi_mode_1_against_a_mode_3_chip_shifts_every_bit():

@@ -36,6 +36,9 @@ LOGIC_FAMILIES: dict[str, tuple[float, float, float]] = {
     'cmos5': (5.0, 1.5, 3.5),
 }
 ApplyFn = Callable[..., tuple[np.ndarray, np.ndarray, Sequence[str]]]
+# hil_faults' line codes (params 'line' = 1 + index in catalog.LINES; 0 = all)
+LINE_CODES = {'miso': 1, 'mosi': 2, 'sda': 3, 'tx': 4, 'rx': 5, 'udp': 6}
+OUTPUT_LINES = frozenset({'miso', 'sda', 'tx', 'udp'})
 
 
 @dataclass
@@ -85,16 +88,44 @@ class BusFaultInjector:
         self.max_records = max_records
         self.records: list[RawFrameRecord] = []
         self.sequence = 0
+        self._relevant: dict[tuple[str, str | None], bool] = {}
 
     def set_faults(self, faults: Iterable[Any]) -> None:
         self.faults = tuple(faults)
+        self._relevant.clear()
+
+    def relevant(self, line: str, target: str | None) -> bool:
+        """Whether any fault can act on ``line`` of ``target`` (a cheap pre-filter, cached).
+
+        A fault is skipped when it is not a communication fault, names another target, or selects
+        another line. "All lines" (line 0) means the lines leaving the chip (miso, sda, tx, udp);
+        the chip's inputs (mosi, rx) are faulted only by a fault that names them.
+        """
+        key = (line, target)
+        hit = self._relevant.get(key)
+        if hit is None:
+            code = LINE_CODES.get(line, 0)
+            hit = False
+            for f in self.faults:
+                if getattr(f, 'layer', 'communication') != 'communication':
+                    continue
+                ft = getattr(f, 'target', '')
+                if target is not None and ft and ft != target:
+                    continue
+                params = getattr(f, 'params', {}) or {}
+                fl = int(params.get('line', 0)) if hasattr(params, 'get') else 0
+                if fl == code or (fl == 0 and line in OUTPUT_LINES):
+                    hit = True
+                    break
+            self._relevant[key] = hit
+        return hit
 
     def apply(self, data: bytes, t_ns: int, line: str, *, chip: str, instance: int = 0, bus: str = '',
               direction: int = DIR_FROM_CHIP, target: str | None = None) -> bytes:
         """The bytes of one transfer after the faults acting on ``line`` at ``t_ns``."""
         seq = self.sequence
         self.sequence += 1
-        if not self.faults:
+        if not self.faults or not self.relevant(line, target):
             if self.record_all:
                 self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, bytes(data),
                                             bytes(data), b'', ()))

@@ -4,7 +4,8 @@ One :meth:`SpiBus.transfer` is one chip-select frame: the chip sees the MOSI byt
 the MISO bytes clocked out in the same frame. A bus mode whose sampling edge differs from the
 chip's (modes 1/2 against a mode 0/3 chip) delays every bit by one edge in both directions: the
 whole transfer is shifted by one bit with numpy (the first bit reads 0). Faults: the injector is
-applied to MOSI as it reaches the chip (line ``mosi``) and to MISO as it leaves it (line ``miso``).
+applied to MISO as it leaves the chip (line ``miso``), and to MOSI as it reaches the chip only for
+a fault that names line ``mosi``.
 """
 
 from __future__ import annotations
@@ -93,7 +94,8 @@ class SpiBus:
         mismatch = self.mode not in s.modes
         inj = self.injector
         seen = inj.apply(mosi, t_ns, 'mosi', chip=s.name, instance=s.instance, bus='spi',
-                         direction=DIR_TO_CHIP, target=s.target) if inj.faults else mosi
+                         direction=DIR_TO_CHIP, target=s.target) if inj.faults and inj.relevant('mosi', s.target) \
+            else mosi
         if mismatch:
             seen = shift_one_bit(seen)
         miso = s.chip.spi_transfer(seen, t_ns)

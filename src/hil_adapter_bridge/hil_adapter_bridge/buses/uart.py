@@ -10,7 +10,7 @@ array; the receiver loop runs once per received character, not per bit.
 
 :class:`UartLink` joins a :class:`~hil_adapter_bridge.chips.ublox_m8n.UbloxM8n`-like chip (``receive``,
 ``transmit`` -> chunks with their baud, ``baud``) to a host at ``host_baud``; faults act on TX as it
-leaves the chip (line ``tx``) and on the chip's RX input (line ``rx``).
+leaves the chip (line ``tx``) and, for a fault that names line ``rx``, on the chip's RX input.
 """
 
 from __future__ import annotations
@@ -83,7 +83,8 @@ class UartLink:
             return
         inj = self.injector
         wire = inj.apply(bytes(data), t_ns, 'rx', chip=self.name, instance=self.instance, bus='uart',
-                         direction=DIR_TO_CHIP, target=self.target) if inj.faults else bytes(data)
+                         direction=DIR_TO_CHIP, target=self.target) \
+            if inj.faults and inj.relevant('rx', self.target) else bytes(data)
         self.chip.receive(uart_resample(wire, self.host_baud, self.chip.baud), t_ns)
 
     def host_read(self, t_ns: int) -> bytes:

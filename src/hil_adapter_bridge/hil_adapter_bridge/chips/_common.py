@@ -56,6 +56,9 @@ def quantize_int16(x: NDArray[np.float64]) -> NDArray[np.int16]:
     return np.clip(np.rint(x), -32768, 32767).astype(np.int16)
 
 
+_OFFSETS: dict[tuple[int, int], np.ndarray] = {}     # pure memo: (n, dt) -> i * dt
+
+
 class SampleBuffer:
     """Time-stamped samples (time axis first) with zero-order-hold look-up, in preallocated arrays.
 
@@ -99,16 +102,39 @@ class SampleBuffer:
         if self.hi > self.lo and int(t[0]) < int(self._t[self.hi - 1]):
             self.hi = self.lo + int(np.searchsorted(self._t[self.lo:self.hi], t[0], side='left'))
         if self.hi + n > len(self._t):
-            live = self.hi - self.lo
-            cap = max(len(self._t), 2 * (live + n))
-            t_new = np.zeros(cap, dtype=np.int64)
-            v_new = np.zeros((cap, self.width), dtype=np.float64)
-            t_new[:live] = self._t[self.lo:self.hi]
-            v_new[:live] = self._v[self.lo:self.hi]
-            self._t, self._v, self.lo, self.hi = t_new, v_new, 0, live
+            self._grow(n)
         self._t[self.hi:self.hi + n] = t
         self._v[self.hi:self.hi + n] = v
         self.hi += n
+
+    def push_uniform(self, t0_ns: int, dt_ns: int, v: np.ndarray, field: str) -> None:
+        """Fast path: ``v`` (N, width) float64 at ``t0_ns + i * dt_ns``."""
+        n = v.shape[0]
+        if n == 0:
+            return
+        if not math.isfinite(float(v.sum())):
+            raise BridgeError(f'{field}: samples must be finite')
+        if self.hi > self.lo and t0_ns < int(self._t[self.hi - 1]):
+            self.hi = self.lo + int(np.searchsorted(self._t[self.lo:self.hi], t0_ns, side='left'))
+        if self.hi + n > len(self._t):
+            self._grow(n)
+        offsets = _OFFSETS.get((n, dt_ns))
+        if offsets is None:
+            if len(_OFFSETS) > 256:
+                _OFFSETS.clear()
+            offsets = _OFFSETS[(n, dt_ns)] = np.arange(n, dtype=np.int64) * dt_ns
+        np.add(offsets, t0_ns, out=self._t[self.hi:self.hi + n])
+        self._v[self.hi:self.hi + n] = v
+        self.hi += n
+
+    def _grow(self, n: int) -> None:
+        live = self.hi - self.lo
+        cap = max(len(self._t), 2 * (live + n))
+        t_new = np.zeros(cap, dtype=np.int64)
+        v_new = np.zeros((cap, self.width), dtype=np.float64)
+        t_new[:live] = self._t[self.lo:self.hi]
+        v_new[:live] = self._v[self.lo:self.hi]
+        self._t, self._v, self.lo, self.hi = t_new, v_new, 0, live
 
     def index_at(self, t_ns: ArrayLike) -> np.ndarray:
         """Index (relative to ``lo``) of the last sample at or before each time (-1 when none)."""
@@ -181,13 +207,17 @@ class ScalarSeries:
 
     def push_scalar(self, t_ns: int, value: float, field: str) -> None:
         """Fast path: one sample of a width-1 series."""
-        if not math.isfinite(value):
+        self.push_row(t_ns, (value,), field)
+
+    def push_row(self, t_ns: int, row: tuple[float, ...], field: str) -> None:
+        """Fast path: one sample given as a tuple of floats."""
+        if not all(math.isfinite(x) for x in row):
             raise BridgeError(f'{field}: samples must be finite')
         if self.t_ns and t_ns < self.t_ns[-1]:
             k = bisect.bisect_left(self.t_ns, t_ns)
             del self.t_ns[k:], self.values[k:]
         self.t_ns.append(t_ns)
-        self.values.append((value,))
+        self.values.append(row)
 
     def value_at(self, t_ns: int) -> tuple[float, ...]:
         k = bisect.bisect_right(self.t_ns, int(t_ns)) - 1

@@ -20,6 +20,8 @@ each accel value appears in exactly two consecutive records (the pattern PX4 che
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -58,6 +60,21 @@ _NO_COLS = np.zeros(0, dtype=np.int64)
 # INT_STATUS bits
 DATA_RDY_INT = 0x01
 FIFO_OFLOW_INT = 0x10
+
+
+@dataclass(frozen=True)
+class _Config:
+    sleeping: bool
+    period: int
+    accel_period: int
+    record_size: int
+    fifo_on: bool
+    stop_when_full: bool
+    fifo_size: int
+    cols: np.ndarray
+    m_gyro: np.ndarray
+    m_accel: np.ndarray
+    offs_lsb: np.ndarray
 
 
 class Icm20689:
@@ -102,6 +119,7 @@ class Icm20689:
             word = (v << 1) & 0xFFFF
             self.regs[hi], self.regs[lo] = word >> 8, word & 0xFF
         self.fifo = bytearray()
+        self._cfg: _Config | None = None
         self.reset_count = getattr(self, 'reset_count', -1) + 1
 
     def push_samples(self, t_ns: int, gyro_frd_radps: ArrayLike, accel_frd_mps2: ArrayLike,
@@ -119,9 +137,8 @@ class Icm20689:
         if gyro_dt_ns <= 0 or accel_dt_ns <= 0:
             raise BridgeError('gyro_dt_ns/accel_dt_ns: sample periods must be > 0 ns')
         t0 = int(t_ns)
-        gdt, adt = int(gyro_dt_ns), int(accel_dt_ns)
-        self._gyro.push(np.arange(t0, t0 + len(g) * gdt, gdt, dtype=np.int64), g, 'gyro_frd_radps', True)
-        self._accel.push(np.arange(t0, t0 + len(a) * adt, adt, dtype=np.int64), a, 'accel_frd_mps2', True)
+        self._gyro.push_uniform(t0, int(gyro_dt_ns), g, 'gyro_frd_radps')
+        self._accel.push_uniform(t0, int(accel_dt_ns), a, 'accel_frd_mps2')
         self._temp.push_scalar(t0, float(temp_degc), 'temp_degc')
 
     def spi_transfer(self, mosi: bytes, t_ns: int) -> bytes:
@@ -140,6 +157,7 @@ class Icm20689:
         for i in range(1, n):
             reg = addr if addr == _R['FIFO_R_W'] else (addr + i - 1) & 0x7F
             self._write(reg, mosi[i])
+        self._cfg = None
         return bytes(n)
 
     # ------------------------------------------------------------------ derived settings
@@ -184,25 +202,25 @@ class Icm20689:
         if last is not None and t_ns < last:
             raise BridgeError(f't_ns: time went backwards ({t_ns} < {last})')
         self._t_last_ns = t_ns
-        if last is None or self.sleeping:
+        cfg = self._cfg or self._derive()
+        if last is None or cfg.sleeping:
             return
-        period = self.sample_period_ns
+        period = cfg.period
         k0, k1 = last // period + 1, t_ns // period
         if k1 < k0:
             return
         n_ticks = k1 - k0 + 1
-        rec = self.fifo_record_size
-        fifo_on = bool(self.regs[_R['USER_CTRL']] & 0x40) and rec > 0
-        stop_when_full = bool(self.regs[_R['CONFIG']] & 0x40)
-        cap = self.fifo_size
-        if fifo_on:
+        rec = cfg.record_size
+        cap = cfg.fifo_size
+        if cfg.fifo_on:
+            stop_when_full = cfg.stop_when_full
             free = cap - len(self.fifo)
             need = -(-free // rec) if stop_when_full else -(-cap // rec) + 1
             n_eval = min(n_ticks, max(need, 1))
             k_start = k0 if stop_when_full else k1 - n_eval + 1
-            data = self._run_ticks(k_start, n_eval, period, self._fifo_cols())
+            data = self._run_ticks(k_start, n_eval, cfg, cfg.cols)
             if stop_when_full and k_start + n_eval - 1 != k1:
-                self._run_ticks(k1, 1, period, _NO_COLS)     # the data registers follow the newest tick
+                self._run_ticks(k1, 1, cfg, _NO_COLS)     # the data registers follow the newest tick
             if len(self.fifo) + n_ticks * rec > cap:
                 self.regs[_R['INT_STATUS']] |= FIFO_OFLOW_INT
                 if stop_when_full:
@@ -212,9 +230,18 @@ class Icm20689:
             else:
                 self.fifo += data
         else:
-            self._run_ticks(k1, 1, period, _NO_COLS)
+            self._run_ticks(k1, 1, cfg, _NO_COLS)
         self.regs[0x3B:0x49] = self._last.astype('>i2').tobytes()
         self.regs[_R['INT_STATUS']] |= DATA_RDY_INT
+
+    def _derive(self) -> _Config:
+        """Settings derived from the registers, cached until the next register write."""
+        mg, ma, offs = self._scales()
+        rec = self.fifo_record_size
+        self._cfg = _Config(self.sleeping, self.sample_period_ns, self.accel_period_ns, rec,
+                            bool(self.regs[_R['USER_CTRL']] & 0x40) and rec > 0,
+                            bool(self.regs[_R['CONFIG']] & 0x40), self.fifo_size, self._fifo_cols(), mg, ma, offs)
+        return self._cfg
 
     def _fifo_cols(self) -> np.ndarray:
         en = self.regs[_R['FIFO_EN']]
@@ -226,15 +253,16 @@ class Icm20689:
             cols = self._cols_cache[en] = np.array(c, dtype=np.int64)
         return cols
 
-    def _run_ticks(self, k_start: int, n: int, period: int, cols: np.ndarray) -> bytes:
+    def _run_ticks(self, k_start: int, n: int, cfg: _Config, cols: np.ndarray) -> bytes:
         """Sample ``n`` ticks from ``k_start``: FIFO bytes of ``cols``; newest raw row in ``_last``."""
-        mg, ma, offs = self._scales()
+        period = cfg.period
         temp_degc = self._temp.value_at((k_start + n - 1) * period)[0]
         temp_raw = (temp_degc - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
         out = np.empty(n * len(cols) * 2, dtype=np.uint8)
         g, a = self._gyro, self._accel
-        jg, ja = icm_sample_ticks(k_start, n, period, self.accel_period_ns, g._t, g._v, g.lo, g.hi,
-                                  a._t, a._v, a.lo, a.hi, mg, ma, offs, temp_raw, cols, out, self._last)
+        jg, ja = icm_sample_ticks(k_start, n, period, cfg.accel_period, g._t, g._v, g.lo, g.hi,
+                                  a._t, a._v, a.lo, a.hi, cfg.m_gyro, cfg.m_accel, cfg.offs_lsb, temp_raw, cols,
+                                  out, self._last)
         g.lo, a.lo = max(g.lo, jg), max(a.lo, ja)
         return out.tobytes()
 

@@ -66,7 +66,12 @@ class Ist8310:
     # ------------------------------------------------------------------ samples
     def push_sample(self, t_ns: ArrayLike, mag_frd_t: ArrayLike, temp_degc: ArrayLike = 25.0) -> None:
         """Queue field samples in the sensor body frame FRD [tesla], (3,) or (N, 3) at ``t_ns``."""
-        self._samples.push(t_ns, [(mag_frd_t, 3), (temp_degc, 1)], 'mag_frd_t/temp_degc')
+        m = np.asarray(mag_frd_t, dtype=np.float64)
+        if np.ndim(t_ns) == 0 and m.shape == (3,) and np.ndim(temp_degc) == 0:
+            self._samples.push_row(int(t_ns), (float(m[0]), float(m[1]), float(m[2]), float(temp_degc)),
+                                   'mag_frd_t/temp_degc')
+        else:
+            self._samples.push(t_ns, [(m, 3), (temp_degc, 1)], 'mag_frd_t/temp_degc')
 
     @property
     def conversion_time_ns(self) -> int:

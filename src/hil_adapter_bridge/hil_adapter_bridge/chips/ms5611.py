@@ -161,7 +161,11 @@ def inverse_compensation(pressure_pa: float, temp_degc: float,
     # P >= target  <=>  (D1 SENS >> 21) >= (target << 15) + OFF  <=>  D1 >= ceil(A 2^21 / SENS)
     a = (p_target << 15) + off
     d1 = min(max(-((-a << 21) // sens), 0), D_MAX)
-    d1 = _nearest(lambda x: compensate(x, d2, c)[0], p_target, d1)
+    if d1 > 0:                                      # the nearer of d1 - 1 and d1
+        p_hi = (((d1 * sens) >> 21) - off) >> 15
+        p_lo = ((((d1 - 1) * sens) >> 21) - off) >> 15
+        if abs(p_lo - p_target) < abs(p_hi - p_target):
+            d1 -= 1
     return d1, d2
 
 
@@ -194,7 +198,10 @@ class Ms5611:
 
     def push_sample(self, t_ns: ArrayLike, pressure_pa: ArrayLike, temp_degc: ArrayLike) -> None:
         """Queue true (faulted) pressure [Pa] and temperature [degC] samples at ``t_ns``."""
-        self._samples.push(t_ns, [(pressure_pa, 1), (temp_degc, 1)], 'pressure_pa/temp_degc')
+        if np.ndim(t_ns) == 0 and np.ndim(pressure_pa) == 0 and np.ndim(temp_degc) == 0:
+            self._samples.push_row(int(t_ns), (float(pressure_pa), float(temp_degc)), 'pressure_pa/temp_degc')
+        else:
+            self._samples.push(t_ns, [(pressure_pa, 1), (temp_degc, 1)], 'pressure_pa/temp_degc')
 
     # ------------------------------------------------------------------ command engine
     def command(self, cmd: int, t_ns: int) -> None:
