@@ -43,9 +43,9 @@ def sweep_file(tmp_path: Path) -> Path:
 
 def test_the_cli_sweeps_with_the_real_runner_and_one_run_replays_alone_to_the_same_payloads(
         tmp_path: Path, sweep_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from hil_faults import sweep_cli
-    from hil_faults.runner import run_campaign
+    from hil_faults import runner_cli, sweep_cli
 
+    sweep_file.write_text(sweep_file.read_text() + "report: true\n")
     out = tmp_path / "out"
     assert sweep_cli.main([str(sweep_file), "--out", str(out), "--executor", "serial", "--quiet"]) == 0
     assert "ok 2, failed 0" in capsys.readouterr().out
@@ -55,10 +55,15 @@ def test_the_cli_sweeps_with_the_real_runner_and_one_run_replays_alone_to_the_sa
         assert row["status"] == "ok" and row["sim_s"] == 3.0 and row["seed"] == plan.seed
         assert row["message_count"] == row["m.messages"] > 0
         assert row["labels"].startswith("imu0/accel[x]/measurement/bias@1.0+1.0;baro0/pressure/")
+        magnitude = plan.params["faults[fault_id=accel-bias-x].magnitude"]
+        assert row["m.fault.accel-bias-x.peak_deviation"] == pytest.approx(magnitude, rel=0.05)
+        assert row["m.fault.accel-bias-x.detected"] == 1.0 and row["m.fault.accel-bias-x.labelled_samples"] > 0
     # `hil run` on the recorded expanded campaign, alone: the same messages, byte for byte
-    replay = run_campaign(out / rows[1]["campaign_path"], tmp_path / "replay")
-    assert replay.seed == rows[1]["seed"]
-    assert payloads(replay.bag_path) == payloads(out / rows[1]["bag_path"])
+    capsys.readouterr()
+    assert runner_cli.main([str(out / rows[1]["campaign_path"]), "--out", str(tmp_path / "replay"), "--quiet"]) == 0
+    assert f"seed {rows[1]['seed']}" in capsys.readouterr().out
+    (replay,) = [m.parent for m in (tmp_path / "replay").rglob("metadata.yaml")]
+    assert payloads(replay) == payloads(out / rows[1]["bag_path"])
     assert payloads(out / rows[0]["bag_path"]) != payloads(out / rows[1]["bag_path"])
     # and a second sweep resumes: nothing to run
     assert sweep_cli.main([str(sweep_file), "--out", str(out), "--executor", "serial", "--quiet"]) == 0

@@ -102,7 +102,8 @@ INDEX_COLUMNS: tuple[str, ...] = (
 )
 
 _TOP_KEYS = ("name", "description", "base", "seed", "strategy", "samples", "replicates",
-             "seed_path", "seed_policy", "mode", "parameters")
+             "seed_path", "seed_policy", "mode", "report", "parameters")
+REPORT_FIELDS = ("labelled_samples", "peak_deviation", "detected", "detection_delay_s", "false_alarms")
 
 
 # --------------------------------------------------------------------------------------------
@@ -375,6 +376,7 @@ class SweepSpec:
     mode: str = "offline"
     description: str = ""
     text: str = ""
+    report: bool = False
 
     def base_doc(self) -> Any:
         """A fresh copy of the base campaign document."""
@@ -561,6 +563,9 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     mode = data.get("mode", "offline")
     if mode not in ("offline", "ros"):
         raise _err(source, line("mode"), "mode", f"unknown {mode!r}; allowed: offline, ros")
+    report = data.get("report", False)
+    if not isinstance(report, bool):
+        raise _err(source, line("report"), "report", f"must be true or false, got {report!r}")
     base = data["base"]
     if not isinstance(base, str) or not base:
         raise _err(source, line("base"), "base", "must be a path to a campaign file")
@@ -602,7 +607,7 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     return SweepSpec(name=name, source=source, base_path=base_path, base_text=base_text, seed=seed,
                      strategy=strategy, parameters=params, samples=samples if strategy == "random" else 0,
                      replicates=replicates, seed_path=seed_path, seed_policy=seed_policy, mode=mode,
-                     description=description, text=text)
+                     description=description, text=text, report=report)
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
@@ -746,6 +751,7 @@ class RunTask:
     mode: str = "offline"
     run_fn: str | Callable[..., Any] = DEFAULT_RUN_FN
     transfer: str = "shared"  # shared: write in run_dir; gather: write in a worker temp dir, return files
+    report: bool = False      # add the report's per-fault figures (hil_faults.report.fault_rows) as metrics
 
 
 @dataclass
@@ -869,6 +875,18 @@ def _message_count(bag: Path) -> int:
         return -1
 
 
+def _report_metrics(bag: Path) -> dict[str, float]:
+    """``fault.<fault_id>.<field>`` per fault from the report's summary table (peak deviation of
+    faulted vs clean, detection by the residual check and its delay, false alarms, labelled samples)."""
+    from hil_faults.report import fault_rows, load_run
+
+    out: dict[str, float] = {}
+    for row in fault_rows(load_run(bag)):
+        for name in REPORT_FIELDS:
+            out[f"fault.{row.fault_id}.{name}"] = float(getattr(row, name))
+    return out
+
+
 def execute_run(task: RunTask) -> RunOutcome:
     """Run one expanded campaign; never raises for a failure of the run itself."""
     t0 = time.perf_counter()
@@ -909,6 +927,11 @@ def execute_run(task: RunTask) -> RunOutcome:
                 break
         if outcome.message_count < 0 and "messages" in outcome.metrics:
             outcome.message_count = int(outcome.metrics["messages"])
+        if task.report:
+            try:
+                outcome.metrics.update(_report_metrics(bag))
+            except Exception as exc:  # the bag is good; say why its figures are missing
+                outcome.error = f"report metrics: {type(exc).__name__}: {exc}"[:2000]
         if gather:
             outcome.files = {p.relative_to(work).as_posix(): p.read_bytes()
                              for p in sorted(out_dir.rglob("*")) if p.is_file()}
@@ -1157,7 +1180,8 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
         run_dir.mkdir(parents=True)
         (run_dir / CAMPAIGN_FILE).write_text(plan.campaign_text, encoding="utf-8")
         tasks.append(RunTask(run_id=plan.run_id, index=plan.index, campaign_text=plan.campaign_text,
-                             run_dir=str(run_dir), mode=spec.mode, run_fn=run_fn, transfer=transfer))
+                             run_dir=str(run_dir), mode=spec.mode, run_fn=run_fn, transfer=transfer,
+                             report=spec.report))
     counts = {"ok": 0, "failed": 0}
     sim_total = 0.0
     t0 = time.perf_counter()
