@@ -207,11 +207,17 @@ class ScalarSeries:
 
     def push_scalar(self, t_ns: int, value: float, field: str) -> None:
         """Fast path: one sample of a width-1 series."""
-        self.push_row(t_ns, (value,), field)
+        if not math.isfinite(value):
+            raise BridgeError(f'{field}: samples must be finite')
+        if self.t_ns and t_ns < self.t_ns[-1]:
+            k = bisect.bisect_left(self.t_ns, t_ns)
+            del self.t_ns[k:], self.values[k:]
+        self.t_ns.append(t_ns)
+        self.values.append((value,))
 
     def push_row(self, t_ns: int, row: tuple[float, ...], field: str) -> None:
         """Fast path: one sample given as a tuple of floats."""
-        if not all(math.isfinite(x) for x in row):
+        if not all(map(math.isfinite, row)):
             raise BridgeError(f'{field}: samples must be finite')
         if self.t_ns and t_ns < self.t_ns[-1]:
             k = bisect.bisect_left(self.t_ns, t_ns)
