@@ -126,7 +126,7 @@ class BaroModel:
         if self._binder.bind(rng):
             p_rng, d_rng, t_rng = rng.spawn(3)
             self._chain = MeasurementChain(self.cfg.pressure, self.rate_hz, p_rng)
-            self._die = DieTemperature(self.cfg.temperature, self.rate_hz, d_rng)
+            self._die = DieTemperature(self.cfg.temperature, d_rng)
             self._temp_chain = MeasurementChain(self._temp_cfg, self.rate_hz, t_rng, input_is_temperature=True)
             self.set_faults(self._faults)
         assert self._chain is not None and self._die is not None and self._temp_chain is not None
@@ -134,7 +134,7 @@ class BaroModel:
         if t[0] < truth.t_ns[0] or t[-1] > truth.t_ns[-1]:
             raise SensorError(f"truth: must cover the sample times [{int(t[0])}, {int(t[-1])}] ns")
         tr = truth.interp(t)
-        die = self._die.true(tr.ambient_temp_degc)
+        die = self._die.true(tr.ambient_temp_degc, t)
         p = self._chain.run(self.static_pressure_pa(tr)[:, None], t, die)
         temp = self._temp_chain.run(die[:, None], t)
         valid = p.valid

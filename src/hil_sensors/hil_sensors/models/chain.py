@@ -26,7 +26,6 @@ from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import ChainConfig, TemperatureConfig
@@ -39,7 +38,10 @@ from hil_sensors.models.stages import (
     Saturation,
     ScaleMisalignment,
     SecondOrderDynamics,
+    chain_sum_loop,
+    lag_loop,
     misalignment_matrix,
+    output_stages,
 )
 
 __all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "MeasurementChain", "attach_faults",
@@ -246,8 +248,18 @@ class MeasurementChain:
     def set_faults(self, faults: FaultsLike | None) -> None:
         self.faults = faults
 
+    def _clean_sum(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, nz: FloatArray) -> FloatArray:
+        """``C(T) y + b(T) + n`` in one compiled pass (the numbers of ``yc + bc + nz`` below)."""
+        sc, bi = self._scale, self._bias
+        zero = np.zeros(0)
+        dts = zero if temp is None or not sc.temperature_dependent else temp - sc.reference_temp_degc
+        dtb = zero if temp is None or not bi.temperature_dependent else temp - bi.reference_temp_degc
+        return chain_sum_loop(np.ascontiguousarray(y), sc.matrix, sc.temp_coeff, dts, sc.temperature_dependent,
+                              np.ascontiguousarray(b), bi.temp_coeff, dtb, bi.temperature_dependent,
+                              np.ascontiguousarray(nz))
+
     def _output(self, u: FloatArray) -> FloatArray:
-        return self._quant.apply(self._sat.apply(self._dead.apply(u)))
+        return output_stages(u, self._dead, self._sat, self._quant)
 
     def run(self, x: ArrayLike, t_ns: ArrayLike, temp_degc: ArrayLike | None = None) -> ChainOutput:
         """Push ``x (N, k)`` sampled at ``t_ns (N,)`` (on the chain's grid) through the chain.
@@ -269,14 +281,14 @@ class MeasurementChain:
         y = self._dynamics.apply(x)
         if self._delay is not None:
             y = self._delay.apply(y)
-        yc = self._scale.apply(y, temp)
         b = self._bias.random_part(n)
-        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
         nz = self._noise.draw(n)
-        clean = yc + bc + nz
         if self.faults is None:
-            out = self._output(clean)
+            out = self._output(self._clean_sum(y, temp, b, nz))
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+        yc = self._scale.apply(y, temp)
+        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
+        clean = yc + bc + nz
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
         yf, bf = yc, bc
@@ -294,30 +306,29 @@ class MeasurementChain:
 
 
 class DieTemperature:
-    """Die temperature on a fixed grid: first-order lag (``time_constant_s``) to ambient + self-heating.
+    """Die temperature: first-order lag (``time_constant_s``) to ambient + self-heating.
 
-    Starts in equilibrium at the first ambient sample. The reading adds white noise (own stream)
-    and the LSB; ``true`` (for the temperature coefficients) has neither.
+    Exact step for any sample spacing (``y += (1 - exp(-dt / tau)) (u - y)``); starts in
+    equilibrium at the first ambient sample. The reading adds white noise (own stream) and the LSB;
+    ``true`` (for the temperature coefficients) has neither.
     """
 
-    def __init__(self, cfg: TemperatureConfig, fs_hz: float, rng: np.random.Generator) -> None:
+    def __init__(self, cfg: TemperatureConfig, rng: np.random.Generator) -> None:
         self.cfg = cfg
-        self.fs_hz = float(fs_hz)
-        tau = cfg.time_constant_s
-        self._phi = math.exp(-1.0 / (fs_hz * tau)) if tau > 0 else 0.0
-        self._zi: FloatArray | None = None
+        self._state: tuple[int, float] | None = None
         self._rng = rng
 
-    def true(self, ambient_degc: ArrayLike) -> FloatArray:
-        """Die temperature ``(N,)`` for ambient ``(N,)`` on the grid (stateful)."""
-        u = np.asarray(ambient_degc, dtype=float) + self.cfg.self_heating_k
+    def true(self, ambient_degc: ArrayLike, t_ns: ArrayLike) -> FloatArray:
+        """Die temperature ``(N,)`` for ambient ``(N,)`` at increasing times ``t_ns (N,)`` (stateful)."""
+        u = np.asarray(ambient_degc, dtype=float).reshape(-1) + self.cfg.self_heating_k
+        t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
         if u.size == 0:
             return u.copy()
-        if self._phi == 0.0:
+        if self.cfg.time_constant_s <= 0:
             return u.copy()
-        if self._zi is None:
-            self._zi = np.array([self._phi * u[0]])
-        y, self._zi = signal.lfilter([1.0 - self._phi], [1.0, -self._phi], u, zi=self._zi)
+        t0, y0 = self._state if self._state is not None else (int(t[0]), float(u[0]))
+        y = lag_loop(np.ascontiguousarray(u), np.ascontiguousarray(t), float(self.cfg.time_constant_s), y0, t0)
+        self._state = (int(t[-1]), float(y[-1]))
         return y
 
     def reading(self, true_degc: FloatArray) -> FloatArray:

@@ -10,8 +10,9 @@ hold it), then each quantity runs through its :class:`MeasurementChain` at its c
 - gyro: ``u_g = C_g w + b_g + e_g`` (eq. 7);
 - accel: ``u_a = C_a a + b_a + e_a`` (eq. 6) with the specific force at the IMU,
   ``a = f_cg + w x (w x d) + w' x d`` (eq. 11, ``f_cg`` the truth's specific force at the CG);
-- die temperature: first-order lag to the ambient temperature + self-heating, on the gyro grid,
-  feeding the temperature coefficients; its reading is a 1-axis chain at the publish rate.
+- die temperature: first-order lag to the ambient temperature + self-heating at the publish
+  times, linearly interpolated to the chip times for the temperature coefficients; its reading is
+  a 1-axis chain at the publish rate.
 
 The published 1 kHz value is the mean of the chip samples in the period that the faults deliver
 (valid); the chip-rate samples themselves (for ``hil_msgs/ImuBatch`` and the chip emulator) are in
@@ -31,6 +32,7 @@ from numpy.typing import ArrayLike, NDArray
 from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import ChainConfig, ImuConfig
+from hil_sensors.models.stages import _jit, interp_sorted
 from hil_sensors.models.stream import StreamBinder
 
 __all__ = ["ImuChipData", "ImuModel", "ImuSample", "ImuValues", "interp_columns"]
@@ -39,15 +41,11 @@ FloatArray = NDArray[np.float64]
 
 
 def interp_columns(t_query: NDArray[np.int64], t_src: NDArray[np.int64], values: FloatArray) -> FloatArray:
-    """Linear interpolation of each column of ``values (M, k)`` from ``t_src (M,)`` to ``t_query (N,)``.
+    """Linear interpolation of ``values (M,)``/``(M, k)`` from sorted ``t_src`` to sorted ``t_query``.
 
-    Outside ``t_src`` the end values are held.
+    Outside ``t_src`` the end values are held; a query on a source time returns it exactly.
     """
-    tq = t_query.astype(np.float64)
-    ts = t_src.astype(np.float64)
-    if values.ndim == 1:
-        return np.interp(tq, ts, values)
-    return np.stack([np.interp(tq, ts, values[:, c]) for c in range(values.shape[1])], axis=1)
+    return interp_sorted(t_query, t_src, values)
 
 
 @dataclass(frozen=True, eq=False)
@@ -133,27 +131,40 @@ class ImuSample:
                    chip)
 
 
+def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]
+                         ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    n = offsets.shape[0] - 1
+    k = x.shape[1]
+    mean = np.full((n, k), np.nan)
+    has = np.zeros(n, dtype=np.bool_)
+    acc = np.zeros(k)
+    for s in range(n):
+        cnt = 0
+        for j in range(k):
+            acc[j] = 0.0
+        for i in range(offsets[s], offsets[s + 1]):
+            if ok[i]:
+                cnt += 1
+                for j in range(k):
+                    acc[j] += x[i, j]
+        if cnt > 0:
+            has[s] = True
+            for j in range(k):
+                mean[s, j] = acc[j] / cnt
+    return mean, has
+
+
+_segment_mean_loop = _jit(_segment_mean_kernel)
+
+
 def _segment_mean(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Mean of the rows with ``ok`` in each segment ``offsets[k]:offsets[k+1]`` (NaN if none).
 
-    Each segment is summed on its own (``add.reduceat``), so the result does not depend on how
-    the samples were batched.
+    Each segment is summed on its own, left to right, so the result does not depend on how the
+    samples were batched.
     """
-    n = offsets.shape[0] - 1
-    mean = np.full((n, x.shape[1]), np.nan)
-    has = np.zeros(n, dtype=bool)
-    nonempty = np.diff(offsets) > 0
-    if not nonempty.any():
-        return mean, has
-    starts = offsets[:-1][nonempty]
-    xs = np.where(ok[:, None], x, 0.0)
-    sums = np.add.reduceat(xs, starts, axis=0)
-    cnt = np.add.reduceat(ok.astype(np.float64), starts)
-    idx = np.flatnonzero(nonempty)
-    good = cnt > 0
-    mean[idx[good]] = sums[good] / cnt[good, None]
-    has[idx[good]] = True
-    return mean, has
+    return _segment_mean_loop(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
+                              np.ascontiguousarray(offsets, dtype=np.int64))
 
 
 def _segment_any(active: NDArray[np.bool_], offsets: NDArray[np.int64]) -> NDArray[np.bool_]:
@@ -185,7 +196,7 @@ class ImuModel:
         self._temp_chain: MeasurementChain | None = None
         self._die: DieTemperature | None = None
         self._last_t: int | None = None
-        self._last_gyro: tuple[int, float] | None = None
+        self._last_die: tuple[int, float] | None = None
 
     # ------------------------------------------------------------------ setup
     def _bind(self, rng: np.random.Generator) -> None:
@@ -194,7 +205,7 @@ class ImuModel:
         g_rng, a_rng, die_rng, t_rng = rng.spawn(4)
         self._gyro = MeasurementChain(self.cfg.gyro.chain, self.cfg.gyro.odr_hz, g_rng)
         self._accel = MeasurementChain(self.cfg.accel.chain, self.cfg.accel.odr_hz, a_rng)
-        self._die = DieTemperature(self.cfg.temperature, self.cfg.gyro.odr_hz, die_rng)
+        self._die = DieTemperature(self.cfg.temperature, die_rng)
         self._temp_chain = MeasurementChain(self._temp_cfg, self.rate_hz, t_rng, input_is_temperature=True)
         self.set_faults(self._faults)
 
@@ -220,6 +231,14 @@ class ImuModel:
         i1 = upper // dt
         return np.arange(i0, i1 + 1, dtype=np.int64) * dt
 
+    @staticmethod
+    def _offsets(tc: NDArray[np.int64], t: NDArray[np.int64], dt: int) -> NDArray[np.int64]:
+        """CSR offsets (N+1,): chip samples (grid ``i dt``) at or before each publish time."""
+        out = np.zeros(t.shape[0] + 1, dtype=np.int64)
+        if tc.shape[0]:
+            out[1:] = np.clip(t // dt - tc[0] // dt + 1, 0, tc.shape[0])
+        return out
+
     def measure(self, truth: Any, t_ns: ArrayLike, rng: np.random.Generator) -> ImuSample:
         """IMU samples at publish times ``t_ns (N,)`` from a TruthBatch covering them."""
         self._bind(rng)
@@ -236,10 +255,8 @@ class ImuModel:
         self._last_t = int(t[-1])
         tg = self._chip_times(lower, int(t[-1]), self.gyro_dt_ns)
         ta = self._chip_times(lower, int(t[-1]), self.accel_dt_ns)
-        g_off = np.searchsorted(tg, t, side="right").astype(np.int64)
-        a_off = np.searchsorted(ta, t, side="right").astype(np.int64)
-        g_off = np.concatenate([[0], g_off])
-        a_off = np.concatenate([[0], a_off])
+        g_off = self._offsets(tg, t, self.gyro_dt_ns)
+        a_off = self._offsets(ta, t, self.accel_dt_ns)
 
         # truth at the chip times (eq. 11 at the truth rate, then interpolated)
         w = truth.omega_frd_radps
@@ -250,18 +267,17 @@ class ImuModel:
         gyro_true = interp_columns(tg, truth.t_ns, w)
         accel_true = interp_columns(ta, truth.t_ns, accel_imu)
 
-        # die temperature on the gyro grid, interpolated to the accel grid and the publish times
-        ambient = interp_columns(tg, truth.t_ns, truth.ambient_temp_degc)
-        die_g = self._die.true(ambient)
-        if self._last_gyro is not None:
-            t_ext = np.concatenate([[self._last_gyro[0]], tg])
-            d_ext = np.concatenate([[self._last_gyro[1]], die_g])
+        # die temperature at the publish times (exact lag for any spacing), interpolated to the chip times
+        ambient = interp_columns(t, truth.t_ns, truth.ambient_temp_degc)
+        die_pub = self._die.true(ambient, t)
+        if self._last_die is not None:
+            t_ext = np.concatenate([[self._last_die[0]], t])
+            d_ext = np.concatenate([[self._last_die[1]], die_pub])
         else:
-            t_ext, d_ext = tg, die_g
-        if tg.shape[0]:
-            self._last_gyro = (int(tg[-1]), float(die_g[-1]))
-        die_a = interp_columns(ta, t_ext, d_ext) if t_ext.shape[0] else np.full(ta.shape[0], np.nan)
-        die_pub = interp_columns(t, t_ext, d_ext)
+            t_ext, d_ext = t, die_pub
+        self._last_die = (int(t[-1]), float(die_pub[-1]))
+        die_g = interp_columns(tg, t_ext, d_ext)
+        die_a = interp_columns(ta, t_ext, d_ext)
 
         g = self._gyro.run(gyro_true, tg, die_g)
         a = self._accel.run(accel_true, ta, die_a)

@@ -78,7 +78,7 @@ class MagModel:
         if self._binder.bind(rng):
             c_rng, d_rng = rng.spawn(2)
             self._chain = MeasurementChain(self.cfg.mag, self.rate_hz, c_rng)
-            self._die = DieTemperature(self.cfg.temperature, self.rate_hz, d_rng)
+            self._die = DieTemperature(self.cfg.temperature, d_rng)
             self.set_faults(self._faults)
         assert self._chain is not None and self._die is not None
         t = self._grid.check(t_ns)
@@ -86,6 +86,6 @@ class MagModel:
             raise SensorError(f"truth: must cover the sample times [{int(t[0])}, {int(t[-1])}] ns")
         tr = truth.interp(t)
         field_frd = quat_rotate(quat_conj(tr.quat_wxyz), tr.mag_field_ned_t)
-        die = self._die.true(tr.ambient_temp_degc)
+        die = self._die.true(tr.ambient_temp_degc, t)
         out = self._chain.run(field_frd, t, die)
         return MagSample(t, out.clean, out.faulted, out.valid, out.labels, die)

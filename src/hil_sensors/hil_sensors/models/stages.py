@@ -41,7 +41,11 @@ __all__ = [
     "SecondOrderDynamics",
     "SlowGrid",
     "flicker_gm_bank",
+    "interp_sorted",
+    "chain_sum_loop",
+    "lag_loop",
     "misalignment_matrix",
+    "output_stages",
     "slow_decimation",
 ]
 
@@ -105,27 +109,17 @@ class SlowGrid:
         if n <= 0:
             return np.zeros((0, self._buf.shape[1]))
         d = self.decimation
-        i = np.arange(self._n, self._n + n)
-        j = i // d
+        j_last = (self._n + n - 1) // d
         lookahead = 1 if d > 1 else 0
-        need = int(j[-1]) + lookahead + 1 - (self._j0 + self._buf.shape[0])
+        need = j_last + lookahead + 1 - (self._j0 + self._buf.shape[0])
         if need > 0:
             self._buf = np.vstack([self._buf, self._advance(need)])
-        rel = j - self._j0
-        if d == 1:
-            out = self._buf[rel]
-        else:
-            # Linear interpolation on the slow grid, one np.interp per column. Positions are absolute
-            # (fast index / D against absolute slow indices), so each sample's arithmetic does not
-            # depend on where a batch starts.
-            pos = i / d
-            grid = np.arange(self._j0, self._j0 + self._buf.shape[0], dtype=np.float64)
-            out = np.empty((n, self._buf.shape[1]))
-            for c in range(self._buf.shape[1]):
-                out[:, c] = np.interp(pos, grid, self._buf[:, c])
-        keep_from = int(j[-1]) - self._j0
+        # slow[j] + ((i - j D) / D) (slow[j+1] - slow[j]) with j = i // D: integer positions, so each
+        # sample's arithmetic is the same whatever the batching
+        out = _slow_read_loop(self._n, n, d, self._j0, np.ascontiguousarray(self._buf))
+        keep_from = j_last - self._j0
         self._buf = self._buf[keep_from:]
-        self._j0 = int(j[-1])
+        self._j0 = j_last
         self._n += n
         return out
 
@@ -266,12 +260,165 @@ def _hysteresis_kernel(
     return out
 
 
-try:  # numba turns the per-sample ODE loop into machine code; the same function runs without it
+def _scale_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dtemp: FloatArray, use_t: bool) -> FloatArray:
+    """``y_i = (sum_j C_ij x_j) (1 + kt_i dT)`` per sample, one pass (summation order fixed)."""
+    n, k = x.shape
+    y = np.empty((n, k))
+    for i in range(n):
+        for r in range(k):
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_t:
+                acc *= 1.0 + kt[r] * dtemp[i]
+            y[i, r] = acc
+    return y
+
+
+def _tail_kernel(u: FloatArray, thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray,
+                 dead: bool, quant: bool) -> FloatArray:
+    """Dead zone, saturation and quantisation in one pass (NaN stays NaN)."""
+    n, k = u.shape
+    out = np.empty((n, k))
+    for i in range(n):
+        for j in range(k):
+            v = u[i, j]
+            if dead and abs(v) < thr[j]:
+                v = 0.0
+            if v > hi[j]:
+                v = hi[j]
+            elif v < lo[j]:
+                v = lo[j]
+            if quant:
+                v = np.rint(v / lsb[j]) * lsb[j]
+            out[i, j] = v
+    return out
+
+
+try:  # numba turns the per-sample loops into machine code; the same functions run without it
     import numba
 
-    _hysteresis_loop = numba.njit(cache=True)(_hysteresis_kernel)
+    def _jit(fn):  # type: ignore[no-untyped-def]
+        return numba.njit(cache=True)(fn)
 except ImportError:  # pragma: no cover
-    _hysteresis_loop = _hysteresis_kernel
+    def _jit(fn):  # type: ignore[no-untyped-def]
+        return fn
+
+_hysteresis_loop = _jit(_hysteresis_kernel)
+_scale_loop = _jit(_scale_kernel)
+_tail_loop = _jit(_tail_kernel)
+
+
+def interp_sorted(t_query: ArrayLike, t_src: ArrayLike, values: ArrayLike) -> FloatArray:
+    """:func:`_interp_kernel` for ``values (M,)`` or ``(M, k)`` (returns the same rank)."""
+    v = np.asarray(values, dtype=np.float64)
+    flat = v.ndim == 1
+    v2 = np.ascontiguousarray(v.reshape(-1, 1) if flat else v)
+    tq = np.ascontiguousarray(np.asarray(t_query, dtype=np.int64))
+    ts = np.ascontiguousarray(np.asarray(t_src, dtype=np.int64))
+    if ts.shape[0] == 0:
+        raise SensorError("interpolation: no source samples")
+    out = _interp_loop(tq, ts, v2)
+    return out[:, 0] if flat else out
+
+
+def _interp_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], v: FloatArray) -> FloatArray:
+    """Linear interpolation of the columns of ``v (M, k)`` at sorted ``tq`` from sorted ``ts``.
+
+    Ends are held; a query on a source time returns that sample exactly. Each result depends only
+    on its two neighbours, so it does not depend on how the queries were batched.
+    """
+    n = tq.shape[0]
+    m, k = v.shape
+    out = np.empty((n, k))
+    j = 0
+    for i in range(n):
+        t = tq[i]
+        if t <= ts[0]:
+            for c in range(k):
+                out[i, c] = v[0, c]
+            continue
+        if t >= ts[m - 1]:
+            for c in range(k):
+                out[i, c] = v[m - 1, c]
+            continue
+        while ts[j + 1] <= t:
+            j += 1
+        if t == ts[j]:
+            for c in range(k):
+                out[i, c] = v[j, c]
+        else:
+            w = (t - ts[j]) / (ts[j + 1] - ts[j])
+            for c in range(k):
+                out[i, c] = v[j, c] + w * (v[j + 1, c] - v[j, c])
+    return out
+
+
+def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray) -> FloatArray:
+    k = buf.shape[1]
+    out = np.empty((n, k))
+    for r in range(n):
+        i = n0 + r
+        j = i // d
+        rel = j - j0
+        if d == 1:
+            for c in range(k):
+                out[r, c] = buf[rel, c]
+        else:
+            frac = (i - j * d) / d
+            for c in range(k):
+                lo = buf[rel, c]
+                out[r, c] = lo + frac * (buf[rel + 1, c] - lo)
+    return out
+
+
+def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
+                      b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray) -> FloatArray:
+    """Clean chain sum ``(C(T) x + (b + kb dT)) + n`` in one pass; the same operations, in the same
+    order, as the fault path does with numpy (so both give the same numbers)."""
+    n, k = x.shape
+    out = np.empty((n, k))
+    for i in range(n):
+        for r in range(k):
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_ts:
+                acc *= 1.0 + kt[r] * dts[i]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
+            out[i, r] = (acc + bb) + nz[i, r]
+    return out
+
+
+def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float, t0: int) -> FloatArray:
+    """First-order lag with the exact step ``y += (1 - exp(-dt / tau)) (u - y)`` for any spacing."""
+    n = u.shape[0]
+    out = np.empty(n)
+    y = y0
+    tp = t0
+    for i in range(n):
+        dt = (t_ns[i] - tp) * 1e-9
+        y = y + (1.0 - np.exp(-dt / tau_s)) * (u[i] - y)
+        tp = t_ns[i]
+        out[i] = y
+    return out
+
+
+_interp_loop = _jit(_interp_kernel)
+lag_loop = _jit(_lag_kernel)
+_slow_read_loop = _jit(_slow_read_kernel)
+chain_sum_loop = _jit(_chain_sum_kernel)
+
+
+def output_stages(u: FloatArray, dead: DeadZone, sat: Saturation, quant: Quantiser) -> FloatArray:
+    """Dead zone -> saturation -> quantisation of ``u (N, k)`` in one compiled pass."""
+    if not dead.enabled and sat.unbounded and not quant.enabled:
+        return u
+    lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+    return _tail_loop(np.ascontiguousarray(u, dtype=np.float64), dead.threshold, sat.low, sat.high, lsb,
+                      dead.enabled, quant.enabled)
 
 
 class Hysteresis:
@@ -379,13 +526,13 @@ class ScaleMisalignment:
 
     def apply(self, x: ArrayLike, temp_degc: ArrayLike | None = None) -> FloatArray:
         x = _check_batch(x, self.n_axes)
-        y = x.copy() if self.identity else x @ self.matrix.T
-        if self.temperature_dependent:
-            if temp_degc is None:
-                raise SensorError("temp_degc: needed, the scale factor has a temperature coefficient")
-            dt = np.asarray(temp_degc, dtype=float).reshape(-1, 1) - self.reference_temp_degc
-            y *= 1.0 + dt * self.temp_coeff[None, :]
-        return y
+        if self.temperature_dependent and temp_degc is None:
+            raise SensorError("temp_degc: needed, the scale factor has a temperature coefficient")
+        if self.identity and not self.temperature_dependent:
+            return x.copy()
+        dt = (np.zeros(0) if temp_degc is None
+              else np.asarray(temp_degc, dtype=float).reshape(-1) - self.reference_temp_degc)
+        return _scale_loop(np.ascontiguousarray(x), self.matrix, self.temp_coeff, dt, self.temperature_dependent)
 
 
 class Bias:
@@ -433,9 +580,12 @@ class Bias:
 
     def random_part(self, n: int) -> FloatArray:
         """Constant + Gauss-Markov bias for the next ``n`` samples ``(n, k)`` (stateful)."""
-        out = np.broadcast_to(self.constant, (n, self.n_axes)).copy()
         if self._gm is not None:
-            out += self._gm.take(n)
+            out = self._gm.take(n)
+            out += self.constant
+            return out
+        out = np.empty((n, self.n_axes))
+        out[:] = self.constant
         return out
 
     def temperature_part(self, temp_degc: ArrayLike) -> FloatArray:
