@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_sensors.errors import SensorError
 from hil_sensors.models.gnss_constellation.ins import GnssFixes, InsParams, LooselyCoupledIns
 from hil_sensors.models.gnss_constellation.scenario import level_flight_truth, truth_imu
