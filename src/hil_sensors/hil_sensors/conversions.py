@@ -8,12 +8,11 @@ made undeliverable on a sample has NaN values and covariance ``[-1, 0, ...]`` ("
 sensor_msgs convention). ``ImuBatch`` carries the FRD chip-rate samples as the chip's FIFO would.
 
 Truth comes in as ``hil_msgs/VehicleState``; its conversion to ``TruthBatch`` is owned by
-hil_dynamics (``hil_dynamics.conversions``); :func:`truth_from_msg` uses it when present.
+hil_dynamics and re-exported here (``truth_from_msg``, ``truth_to_msg`` of ``hil_dynamics.conversions``).
 """
 
 from __future__ import annotations
 
-import importlib
 import math
 from typing import Any
 
@@ -23,9 +22,9 @@ from geometry_msgs.msg import TwistWithCovarianceStamped
 from numpy.typing import NDArray
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, NavSatStatus, Temperature
 
+from hil_dynamics.conversions import truth_from_msg, truth_to_msg
 from hil_dynamics.models.frames import frd_to_flu, ned_to_enu
-from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
-from hil_msgs.msg import FaultLabel, GnssStatus, ImuBatch, VehicleState
+from hil_msgs.msg import FaultLabel, GnssStatus, ImuBatch
 from hil_sensors.models.baro import BaroSample
 from hil_sensors.models.chain import Labels
 from hil_sensors.models.gnss import FIX_NONE, GnssSample
@@ -49,47 +48,6 @@ __all__ = [
 def stamp_from_ns(t_ns: int) -> Time:
     t = max(int(t_ns), 0)
     return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
-
-
-def _dyn_conv() -> Any | None:
-    try:
-        return importlib.import_module("hil_dynamics.conversions")
-    except ImportError:
-        return None
-
-
-def truth_from_msg(msg: VehicleState) -> TruthBatch:
-    """One ``VehicleState`` as a one-row TruthBatch (hil_dynamics' conversion when it exists)."""
-    conv = _dyn_conv()
-    fn = getattr(conv, "truth_from_msg", None) or getattr(conv, "vehicle_state_to_truth", None) if conv else None
-    if fn is not None:
-        return fn(msg)
-    return TruthBatch(**{name: np.asarray(getattr(msg, name)) for name in TRUTH_FIELDS})
-
-
-def truth_to_msg(truth: TruthBatch, i: int = 0, frame_id: str = "ned") -> VehicleState:
-    """Row ``i`` of a TruthBatch as ``VehicleState`` (tests and tools that feed the sensor nodes)."""
-    conv = _dyn_conv()
-    fn = getattr(conv, "truth_to_msg", None) or getattr(conv, "truth_to_vehicle_state", None) if conv else None
-    if fn is not None:
-        try:
-            return fn(truth, i)
-        except TypeError:
-            pass
-    m = VehicleState()
-    m.header.stamp = stamp_from_ns(int(truth.t_ns[i]))
-    m.header.frame_id = frame_id
-    for name in TRUTH_FIELDS:
-        v = getattr(truth, name)[i]
-        if name == "t_ns":
-            m.t_ns = int(v)
-        elif name == "on_ground":
-            m.on_ground = bool(v)
-        elif np.ndim(v) == 0:
-            setattr(m, name, float(v))
-        else:
-            setattr(m, name, [float(x) for x in v])
-    return m
 
 
 def _diag9(var: NDArray[np.float64] | None) -> list[float]:

@@ -29,10 +29,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
-from hil_dynamics.models.state import TruthBatch
+from hil_dynamics.conversions import truth_from_msgs
 from hil_faults.conversions import faults_from_set
 from hil_msgs.msg import FaultSet, VehicleState
-from hil_sensors.conversions import truth_from_msg
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import SensorConfig, load_chip
 
@@ -92,7 +91,7 @@ class SensorNode(Node):
         self.batch_size = int(p[6].value)
         self.period_ns = int(round(1e9 / self.cfg.rate_hz))
         self.model = self.build_model()
-        self._rows: deque[TruthBatch] = deque()
+        self._rows: deque[VehicleState] = deque()
         self._next_k: int | None = None
         self.samples_published = 0
         self.create_subscription(VehicleState, "/hil/truth", self._on_truth, truth_qos)
@@ -155,16 +154,11 @@ class SensorNode(Node):
         self.model.set_faults(faults)
 
     def _on_truth(self, msg: VehicleState) -> None:
-        try:
-            row = truth_from_msg(msg)
-        except Exception as exc:  # noqa: BLE001 - a malformed truth message is dropped, not fatal
-            self.get_logger().error(f"truth message at t_ns={msg.t_ns} dropped: {exc}")
-            return
-        t_new = int(row.t_ns[0])
-        if self._rows and t_new <= int(self._rows[-1].t_ns[0]):
+        t_new = int(msg.t_ns)
+        if self._rows and t_new <= int(self._rows[-1].t_ns):
             self.get_logger().warn(f"truth t_ns={t_new} not after the previous one: dropped")
             return
-        self._rows.append(row)
+        self._rows.append(msg)
         if self._next_k is None:
             self._next_k = -(-t_new // self.period_ns)  # first grid point at or after the first truth
         last_k = t_new // self.period_ns
@@ -177,15 +171,15 @@ class SensorNode(Node):
     def _trim(self) -> None:
         assert self._next_k is not None
         keep_from = self._next_k * self.period_ns - self.lookback_ns() - self.period_ns
-        while len(self._rows) > 2 and int(self._rows[1].t_ns[0]) <= keep_from:
+        while len(self._rows) > 2 and int(self._rows[1].t_ns) <= keep_from:
             self._rows.popleft()
 
     def _process(self, k0: int, k1: int) -> None:
         times = np.arange(k0, k1 + 1, dtype=np.int64) * self.period_ns
-        truth = TruthBatch.concat(list(self._rows))
         try:
+            truth = truth_from_msgs(list(self._rows))
             sample = self.model.measure(truth, times, self.rng)
-        except SensorError as exc:
+        except (SensorError, ValueError) as exc:  # a malformed truth message or a model refusal
             self.get_logger().error(f"samples {times[0]}..{times[-1]} ns not produced: {exc}")
             return
         self.publish_samples(sample)
