@@ -9,6 +9,8 @@ faults, an MCAP bag per run). Figures are simulated seconds per wall second:
 - sweep: ``--runs`` runs on a process pool of ``w`` workers for each ``w`` in ``--workers``; the pool
   is warmed (one short run per worker slot) before the clock starts, so the figure is the steady
   throughput. The sum of the runs' ``sim_s`` over the wall time of the batch is the aggregate.
+  Each run's CPU time is reported too: on a shared machine it is the steadier figure (``sim s /
+  CPU s`` of a run times the workers is what the pool reaches when it has the cores to itself).
 
 The last line is ``BENCH_JSON {...}`` for bench/suite.py.
 """
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import tempfile
 import time
@@ -53,9 +56,11 @@ def batch(executor, directory: Path, name: str, runs: int, duration_s: float, se
         errors = {m["error"] for m in result.manifests.values() if m.get("status") == "failed"}
         raise SystemExit(f"bench_sweep: {result.failed} of {runs} runs failed: {'; '.join(sorted(errors))[:2000]}")
     walls = [m["wall_s"] for m in result.manifests.values()]
+    cpus = [m["cpu_s"] for m in result.manifests.values()]
     msgs = [m["message_count"] for m in result.manifests.values()]
     return {"runs": runs, "sim_s": result.sim_s_total, "wall_s": wall, "speed": result.sim_s_total / wall,
-            "run_wall_s_mean": sum(walls) / len(walls), "messages_per_run": sum(msgs) / len(msgs)}
+            "run_wall_s_mean": sum(walls) / len(walls), "run_cpu_s_mean": sum(cpus) / len(cpus),
+            "cpu_speed": result.sim_s_total / sum(cpus), "messages_per_run": sum(msgs) / len(msgs)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -72,10 +77,11 @@ def main(argv: list[str] | None = None) -> int:
         cold = batch(serial, d, "cold", 1, args.duration, 1)
         warm = batch(serial, d, "one", 1, args.duration, 2)
         figures["one_run"] = {"speed": warm["speed"], "cold_speed": cold["speed"], "wall_s": warm["wall_s"],
-                              "messages": warm["messages_per_run"]}
+                              "cpu_speed": warm["cpu_speed"], "messages": warm["messages_per_run"]}
         print(f"offline campaign, one run ({args.duration:g} s, 4 sensors, 3 faults, MCAP): "
-              f"{warm['speed']:.1f}x real time ({warm['wall_s']:.2f} s wall, {warm['messages_per_run']:.0f} "
-              f"messages; cold incl. imports/JIT {cold['speed']:.1f}x)")
+              f"{warm['speed']:.1f}x real time by wall clock, {warm['cpu_speed']:.1f}x by CPU time "
+              f"({warm['wall_s']:.2f} s wall, {warm['messages_per_run']:.0f} messages; cold incl. imports/JIT "
+              f"{cold['speed']:.1f}x)")
         figures["sweep"] = {}
         for w in args.workers:
             pool = LocalPoolExecutor(workers=w)
@@ -86,8 +92,8 @@ def main(argv: list[str] | None = None) -> int:
                 pool.close()
             figures["sweep"][str(w)] = res
             print(f"sweep, {w} worker{'s' if w > 1 else ''}: {res['speed']:.1f}x real time aggregate "
-                  f"({res['runs']} runs x {args.duration:g} s in {res['wall_s']:.2f} s; {res['run_wall_s_mean']:.2f} s "
-                  f"per run)")
+                  f"({res['runs']} runs x {args.duration:g} s in {res['wall_s']:.2f} s; per run {res['run_wall_s_mean']:.2f} s "
+                  f"wall, {res['run_cpu_s_mean']:.2f} s CPU = {res['cpu_speed']:.1f}x by CPU time)")
         ws = [str(w) for w in args.workers]
         if len(ws) >= 2:
             scale = figures["sweep"][ws[-1]]["speed"] / figures["sweep"][ws[0]]["speed"]
@@ -96,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
         best = max(v["speed"] for v in figures["sweep"].values())
         figures["target"] = args.target
         print(f"best aggregate {best:.1f}x = {best / args.target:.2f} of the {args.target:g}x target")
+        try:
+            load = os.getloadavg()[0]
+            figures["load_avg"] = load
+            print(f"load average while measuring: {load:.1f} on {os.cpu_count()} CPUs (a shared machine: "
+                  "the CPU-time figures are the less noisy ones)")
+        except OSError:
+            pass
     print("BENCH_JSON " + json.dumps(figures, sort_keys=True))
     return 0
 

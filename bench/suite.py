@@ -189,13 +189,15 @@ def sweep_rows(fig: dict[str, Any], baseline: dict[str, Any]) -> list[tuple[str,
     base_sweep = baseline.get("sweep", {})
     if one:
         rows.append((f"offline campaign speed, one run ({dur:g} s quadrotor, 4 sensors, 3 faults, MCAP bag)",
-                     f"{one['speed']:.1f}x real time (cold {one['cold_speed']:.1f}x)", ">= 100x",
+                     f"{one['speed']:.1f}x real time ({one.get('cpu_speed', float('nan')):.1f}x by CPU time; "
+                     f"cold {one['cold_speed']:.1f}x)", ">= 100x",
                      _ratio(one["speed"], 100.0), _ratio(one["speed"], base_sweep.get("one_run", {}).get("speed", 0))))
     target = fig.get("target", 1000.0)
     for w, res in sorted(fig.get("sweep", {}).items(), key=lambda kv: int(kv[0])):
         prev = base_sweep.get("sweep", {}).get(w, {}).get("speed", 0)
         rows.append((f"sweep throughput, {w} worker{'s' if int(w) > 1 else ''} ({res['runs']} x {dur:g} s runs, bags)",
-                     f"{res['speed']:.1f}x real time aggregate", f">= {target:g}x" if int(w) >= 2 else "",
+                     f"{res['speed']:.1f}x real time aggregate ({res.get('cpu_speed', float('nan')):.1f}x per run "
+                     "by CPU time)", f">= {target:g}x" if int(w) >= 2 else "",
                      _ratio(res["speed"], target) if int(w) >= 2 else "", _ratio(res["speed"], prev)))
     if "scaling" in fig:
         rows.append(("sweep scaling, most vs fewest workers", f"{fig['scaling']:.2f}x", "", "",

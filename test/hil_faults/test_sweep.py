@@ -264,7 +264,7 @@ def test_a_random_sample_is_seeded_bounded_and_keeps_its_prefix_when_grown(tmp_p
 def run_fields(out: Path) -> list[tuple]:
     """The run-for-run content of an index: everything but timing, worker and resume flags."""
     rows = read_index(out)
-    keep = [k for k in rows[0] if k not in ("wall_s", "worker", "resumed") and not k.startswith("m.")]
+    keep = [k for k in rows[0] if k not in ("wall_s", "cpu_s", "worker", "resumed") and not k.startswith("m.")]
     return [tuple(row[k] for k in keep) for row in rows]
 
 
@@ -285,7 +285,7 @@ def test_a_serial_sweep_writes_one_bag_per_run_and_the_index_tables(tmp_path: Pa
         assert row["message_count"] == 100 and row["m.messages"] == 100.0 and row["sim_s"] == 2.0
         assert (out / row["bag_path"] / "metadata.yaml").is_file()
         assert (out / row["campaign_path"]).read_text() == plan.campaign_text
-        assert row["labels"] == plan.labels and row["error"] == "" and row["wall_s"] > 0
+        assert row["labels"] == plan.labels and row["error"] == "" and row["wall_s"] > 0 and row["cpu_s"] > 0
     csv = pacsv.read_csv(out / "index.csv").to_pylist()
     assert [r["run_id"] for r in csv] == [r["run_id"] for r in rows]
     assert seen[-1].done == 6 and seen[-1].failed == 0 and seen[-1].eta_s == 0.0

@@ -97,7 +97,7 @@ MAX_RUNS = 1_000_000
 
 # Fixed leading columns of the index table; then p.<path> parameters, labels, m.<metric> metrics.
 INDEX_COLUMNS: tuple[str, ...] = (
-    "index", "run_id", "replicate", "seed", "status", "error", "wall_s", "sim_s", "bag_path",
+    "index", "run_id", "replicate", "seed", "status", "error", "wall_s", "cpu_s", "sim_s", "bag_path",
     "message_count", "bag_sha256", "campaign_path", "labels", "n_faults", "worker", "resumed",
 )
 
@@ -763,6 +763,7 @@ class RunOutcome:
     error: str = ""
     traceback: str = ""
     wall_s: float = 0.0
+    cpu_s: float = 0.0
     sim_s: float = float("nan")
     bag_relpath: str = ""
     message_count: int = -1
@@ -889,7 +890,7 @@ def _report_metrics(bag: Path) -> dict[str, float]:
 
 def execute_run(task: RunTask) -> RunOutcome:
     """Run one expanded campaign; never raises for a failure of the run itself."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     worker = f"{socket.gethostname()}:{os.getpid()}"
     gather = task.transfer == "gather"
     work = Path(tempfile.mkdtemp(prefix=f"hil-sweep-{task.run_id}-")) if gather else Path(task.run_dir)
@@ -942,6 +943,7 @@ def execute_run(task: RunTask) -> RunOutcome:
         outcome.traceback = traceback.format_exc()[-8000:]
     finally:
         outcome.wall_s = time.perf_counter() - t0
+        outcome.cpu_s = time.process_time() - c0
         if gather:
             shutil.rmtree(work, ignore_errors=True)
     return outcome
@@ -1029,7 +1031,8 @@ def _index_rows(plans: Sequence[RunPlan], manifests: Mapping[str, Mapping[str, A
         row = {
             "index": plan.index, "run_id": plan.run_id, "replicate": plan.replicate, "seed": plan.seed,
             "status": m.get("status", "pending"), "error": m.get("error", ""),
-            "wall_s": m.get("wall_s"), "sim_s": m.get("sim_s"), "bag_path": m.get("bag_path", ""),
+            "wall_s": m.get("wall_s"), "cpu_s": m.get("cpu_s"), "sim_s": m.get("sim_s"),
+            "bag_path": m.get("bag_path", ""),
             "message_count": m.get("message_count"), "bag_sha256": m.get("bag_sha256", ""),
             "campaign_path": f"runs/{plan.run_id}/{CAMPAIGN_FILE}", "labels": plan.labels,
             "n_faults": plan.n_faults, "worker": m.get("worker", ""), "resumed": plan.run_id in resumed,
@@ -1042,7 +1045,7 @@ def _index_rows(plans: Sequence[RunPlan], manifests: Mapping[str, Mapping[str, A
             cols[f"m.{k}"].append(m.get("metrics", {}).get(k))
     for key in list(cols):
         cols[key] = _column(cols[key])
-        if key in ("wall_s", "sim_s") or key.startswith("m."):
+        if key in ("wall_s", "cpu_s", "sim_s") or key.startswith("m."):
             cols[key] = [None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
                          for v in cols[key]]
     return cols
