@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter
 
 from hil_sensors.models.gnss_constellation.timebase import C_MPS, L1_HZ
 
@@ -119,6 +118,8 @@ class GaussMarkov:
         out[0] = a[0] * self.state + gain[0] * self.sigma * z[0]
         rest_dt = dt[1:]
         if rest_dt.size and np.allclose(rest_dt, rest_dt[0], rtol=1e-9, atol=0.0):
+            from scipy.signal import lfilter  # imported on first use: scipy.signal takes seconds to load
+
             a1 = float(a[1])
             zi = (a1 * out[0])[None, ...]
             tail, _ = lfilter([float(gain[1])], [1.0, -a1], z[1:] * self.sigma, axis=0, zi=zi)
