@@ -354,8 +354,10 @@ def write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o) -> None:  # noqa: ANN0
 
 
 @njit(cache=True)
-def deriv(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, dx, aux):  # noqa: ANN001, C901
+def deriv(x, u, armed, wind, rho, P, ACT, CP, dx, aux):  # noqa: ANN001, C901
     """State derivative (FPGA paper eq. 1-5 with a quaternion) and auxiliary outputs.
+
+    ``wind`` and the air density ``rho`` are held over a step (evaluated at its start).
 
     ``aux``: [0:3] specific force FRD, [3] on_ground, [4:7] airspeed FRD, [7] g, [8] rho,
     [9:12] ground velocity FRD, [12] total propulsive thrust.
@@ -392,8 +394,6 @@ def deriv(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, dx, aux):  # noqa: 
     wab = r02 * an + r12 * ae + r22 * ad
     va = math.sqrt(uab * uab + vab * vab + wab * wab)
     g = gravity_mps2(x, P)
-    h = P[P_H0] - x[2]
-    rho = air_density(h, t, P, ATM, SCHT, SCHV)
 
     fx = 0.0
     fy = 0.0
@@ -739,7 +739,7 @@ def mission_update(x, t, cs, LEGS, kind) -> int:  # noqa: ANN001
 
 # ----------------------------------------------------------------------------------------- multirotor
 @njit(cache=True)
-def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace):  # noqa: ANN001, C901
+def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk):  # noqa: ANN001, C901
     leg = mission_update(x, t, cs, LEGS, KIND_MULTIROTOR)
     typ = int(LEGS[leg, L_TYPE])
     el = t - cs[CS_T_LEG]
@@ -961,7 +961,7 @@ def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace):  # noqa: A
         for j in range(u.shape[0]):
             u[j] = 0.0
     else:
-        mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u)
+        mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk)
     trace[0] = spn
     trace[1] = spe
     trace[2] = spd
@@ -972,7 +972,7 @@ def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace):  # noqa: A
 
 
 @njit(cache=True)
-def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u) -> None:  # noqa: ANN001
+def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk) -> None:  # noqa: ANN001
     """omega^2 = pinv(E) [T, Mx, My, Mz] with roll/pitch > thrust > yaw priority, then invert eq. 1."""
     n = MIX.shape[0]
     lo = 1e300
@@ -981,16 +981,19 @@ def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u) -> None:  # noqa: ANN001
         wb = max(ACT[j, A_WB], 0.0)
         lo = wb * wb if j == 0 else min(lo, wb * wb)
         hi = ACT[j, A_WMAX] ** 2 if j == 0 else min(hi, ACT[j, A_WMAX] ** 2)
-    base = np.empty(n)
-    rp = np.empty(n)
-    yw = np.empty(n)
+    base = wk[0]
+    rp = wk[1]
+    yw = wk[2]
     for j in range(n):
         base[j] = MIX[j, 0] * thrust
         rp[j] = MIX[j, 1] * tqx + MIX[j, 2] * tqy
         yw[j] = MIX[j, 3] * tqz
     # roll/pitch must fit in the range: scale it down if needed
-    rmin = rp.min()
-    rmax = rp.max()
+    rmin = rp[0]
+    rmax = rp[0]
+    for j in range(1, n):
+        rmin = min(rmin, rp[j])
+        rmax = max(rmax, rp[j])
     span = rmax - rmin
     avail = hi - lo
     if span > avail and span > 0.0:
@@ -1178,10 +1181,10 @@ def control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind):  # noqa
 
 
 @njit(cache=True)
-def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace) -> None:  # noqa: ANN001
+def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk) -> None:  # noqa: ANN001
     kind = int(P[P_KIND])
     if kind == KIND_MULTIROTOR:
-        control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace)
+        control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk)
     elif kind == KIND_FIXED_WING:
         control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace)
     else:
@@ -1223,6 +1226,7 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
     auxt = np.zeros(16)
     wind = np.zeros(3)
     trace = np.zeros(8)
+    wk = np.zeros((3, n_act))  # mixer workspace
     for i in range(n):
         t = (k0 + i) * dt
         for k in range(3):
@@ -1230,10 +1234,11 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
         # forces depend on the state only (every actuator is lagged), so one evaluation serves the
         # outputs, the controller's view of the truth and the first RK4 stage; only the actuator
         # rates are redone once the command is known
-        deriv(x, u, cs[CS_ARMED] > 0.5, wind, t, P, ACT, CP, ATM, SCHT, SCHV, k1, aux)
+        rho = air_density(P[P_H0] - x[2], t, P, ATM, SCHT, SCHV)
+        deriv(x, u, cs[CS_ARMED] > 0.5, wind, rho, P, ACT, CP, k1, aux)
         cs[CS_ONGROUND] = aux[3]
         if not external:
-            controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace)
+            controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk)
             armed = cs[CS_ARMED] > 0.5
         else:
             armed = armed_ext
@@ -1254,13 +1259,13 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
         # RK4 with u and wind held over the step
         for k in range(nx):
             xt[k] = x[k] + 0.5 * dt * k1[k]
-        deriv(xt, u, armed, wind, t + 0.5 * dt, P, ACT, CP, ATM, SCHT, SCHV, k2, auxt)
+        deriv(xt, u, armed, wind, rho, P, ACT, CP, k2, auxt)
         for k in range(nx):
             xt[k] = x[k] + 0.5 * dt * k2[k]
-        deriv(xt, u, armed, wind, t + 0.5 * dt, P, ACT, CP, ATM, SCHT, SCHV, k3, auxt)
+        deriv(xt, u, armed, wind, rho, P, ACT, CP, k3, auxt)
         for k in range(nx):
             xt[k] = x[k] + dt * k3[k]
-        deriv(xt, u, armed, wind, t + dt, P, ACT, CP, ATM, SCHT, SCHV, k4, auxt)
+        deriv(xt, u, armed, wind, rho, P, ACT, CP, k4, auxt)
         for k in range(nx):
             x[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
         qn = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
@@ -1276,6 +1281,7 @@ def observe(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, out_row) -> None:
     nx = x.shape[0]
     k1 = np.zeros(nx)
     aux = np.zeros(16)
-    deriv(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, k1, aux)
+    rho = air_density(P[P_H0] - x[2], t, P, ATM, SCHT, SCHV)
+    deriv(x, u, armed, wind, rho, P, ACT, CP, k1, aux)
     write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, out_row)
     out_row[O_ARMED] = 1.0 if armed else 0.0

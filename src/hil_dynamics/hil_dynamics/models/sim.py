@@ -342,6 +342,12 @@ class Simulator:
         self._k += n
         return out, uout, aout
 
+    def advance(self, n_steps: int) -> None:
+        """Step ``n_steps`` under the built-in controller without building truth rows (fast-forward)."""
+        if not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+            raise DynamicsError(f"n_steps: {n_steps!r} must be a positive integer")
+        self._advance(int(n_steps), external=False)
+
     def run(self, n_steps: int) -> TruthBatch:
         """Rows of the next ``n_steps`` states under the built-in controller (current state first)."""
         return self.run_detailed(n_steps)[0]

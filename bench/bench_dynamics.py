@@ -1,0 +1,100 @@
+"""Benchmark of hil_dynamics: simulated seconds per wall second, quadrotor at 1 kHz with the controller.
+
+Figures (one run each, one core, JIT warm-up excluded and reported separately):
+- core: the numba loop alone (RK4 rigid body + eq. 1 motors + contacts + cascaded controller + task),
+  ``Simulator.advance``;
+- simulate(): the offline entry point with the full TruthBatch (environment fields, WMM);
+- node lockstep: ``dynamics_node`` stepping as fast as it can (max_speed_factor 0, nobody listening),
+  truth + clock published per step (skipped without rclpy / hil_msgs, or with --no-ros).
+The last line is ``BENCH_JSON {...}`` for bench/suite.py. Target (issue 3): >= 200x real time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src" / "hil_dynamics"))
+
+from hil_dynamics.models.sim import Simulator, simulate  # noqa: E402
+
+TASK = {"type": "circle", "alt_m": 10.0, "radius_m": 10.0, "speed_mps": 4.0}
+WIND = {"steady_ned_mps": [2.0, 1.0, 0.0], "gust_sigma_mps": [0.5, 0.5, 0.2]}
+
+
+def bench_core(duration_s: float) -> float:
+    sim = Simulator("quad_x_f450", TASK, seed=1, wind=WIND)
+    n = int(duration_s * 1000)
+    t0 = time.perf_counter()
+    sim.advance(n)
+    return duration_s / (time.perf_counter() - t0)
+
+
+def bench_simulate(duration_s: float) -> float:
+    t0 = time.perf_counter()
+    tb = simulate("quad_x_f450", TASK, duration_s, seed=1, wind=WIND)
+    wall = time.perf_counter() - t0
+    assert len(tb) == int(duration_s * 1000)
+    return duration_s / wall
+
+
+def bench_node(duration_s: float) -> float | None:
+    try:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        from hil_dynamics.nodes.dynamics_node import DynamicsNode
+    except ImportError:
+        return None
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=231)
+    try:
+        params = [Parameter("mode", value="lockstep"), Parameter("max_speed_factor", value=0.0),
+                  Parameter("duration_s", value=duration_s), Parameter("odom_rate_hz", value=50.0),
+                  Parameter("task", value=json.dumps(TASK))]
+        node = DynamicsNode(context=ctx, parameter_overrides=params)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        t0 = time.perf_counter()
+        while node.sim.t_ns < duration_s * 1e9 - 1e6 and time.perf_counter() - t0 < 600:
+            ex.spin_once(timeout_sec=0.01)
+        wall = time.perf_counter() - t0
+        sim_s = node.sim.t_ns / 1e9
+        ex.shutdown()
+        node.destroy_node()
+        return sim_s / wall
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per figure (default 60)")
+    ap.add_argument("--node-duration", type=float, default=10.0, help="simulated seconds of the node figure")
+    ap.add_argument("--no-ros", action="store_true", help="skip the node figure")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    simulate("quad_x_f450", TASK, 0.01, seed=1, wind=WIND)  # JIT (or cache load) + WMM grid
+    warm = time.perf_counter() - t0
+    print(f"warm-up (numba JIT or cache load, imports): {warm:.2f} s")
+    core = bench_core(args.duration)
+    print(f"core (physics + controller, 1 kHz): {core:.0f}x real time ({args.duration:g} s simulated)")
+    full = bench_simulate(args.duration)
+    print(f"simulate() with TruthBatch, 1 kHz: {full:.0f}x real time ({args.duration:g} s simulated)")
+    node = None if args.no_ros else bench_node(args.node_duration)
+    if node is not None:
+        print(f"dynamics_node lockstep (publishing truth + clock per step): {node:.1f}x real time")
+    else:
+        print("dynamics_node lockstep: skipped (no rclpy/hil_msgs, or --no-ros)")
+    print("BENCH_JSON " + json.dumps({"core_x": round(core, 1), "simulate_x": round(full, 1),
+                                      "node_lockstep_x": None if node is None else round(node, 2),
+                                      "warmup_s": round(warm, 2), "target_x": 200}))
+
+
+if __name__ == "__main__":
+    main()
