@@ -102,3 +102,10 @@ def test_bad_ins_input_is_refused(flight):
     ins = LooselyCoupledIns(InsParams(), 9.8, np.zeros(3), np.zeros(3), [1.0, 0.0, 0.0, 0.0])
     with pytest.raises(SensorError, match="imu: t_ns"):
         ins.run(truth.t_ns[:10], f[:9], w[:10], _fixes(truth, np.random.default_rng(0)))
+
+
+def test_the_tool_reports_an_unreadable_bag_and_exits_2(tmp_path, capsys):
+    from hil_sensors.tools.gnss_ins import main
+
+    assert main([str(tmp_path / "no_such_bag")]) == 2
+    assert "hil gnss-ins: bag" in capsys.readouterr().err
