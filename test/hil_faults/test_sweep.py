@@ -347,6 +347,7 @@ def test_execute_run_records_a_run_function_that_cannot_be_found(tmp_path: Path)
     assert outcome.status == "failed" and "ModuleNotFoundError" in outcome.error
 
 
+@pytest.mark.slow
 def test_a_process_pool_sweep_equals_the_serial_one_and_a_dying_worker_fails_only_its_run(
         tmp_path: Path, base_file: Path) -> None:
     body = ("base: base.yaml\nseed: 42\nparameters:\n"
@@ -386,8 +387,10 @@ def loopback_only(pids: list[int]) -> list[str]:
     return bad
 
 
-def test_a_dask_local_cluster_sweep_equals_the_process_pool_one_run_for_run(tmp_path: Path, base_file: Path,
-                                                                           monkeypatch: pytest.MonkeyPatch) -> None:
+@pytest.mark.slow
+def test_a_dask_local_cluster_sweep_equals_the_serial_one_run_for_run_on_loopback_only(
+        tmp_path: Path, base_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    # serial == process pool is the test above; the real-runner file compares pool and Dask directly
     pytest.importorskip("distributed")
     import psutil
     from distributed import LocalCluster
@@ -395,11 +398,7 @@ def test_a_dask_local_cluster_sweep_equals_the_process_pool_one_run_for_run(tmp_
     monkeypatch.setenv("DASK_DISTRIBUTED__DIAGNOSTICS__NVML", "False")
     body = GRID.replace("[0.1, 0.9]", "[0.1, 0.9, explode]")
     spec = load_sweep(write_sweep(tmp_path, body))
-    pool = make_executor("process", workers=2)
-    try:
-        run_sweep(spec, tmp_path / "pool", pool, run_fn=STAND_IN)
-    finally:
-        pool.close()
+    run_sweep(spec, tmp_path / "serial", SerialExecutor(), run_fn=STAND_IN)
     with LocalCluster(host="127.0.0.1", dashboard_address=None, processes=True, n_workers=2,
                       threads_per_worker=1, silence_logs=40) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
@@ -412,11 +411,12 @@ def test_a_dask_local_cluster_sweep_equals_the_process_pool_one_run_for_run(tmp_
             finally:
                 dask_ex.close()
             assert (result.ok, result.failed) == (6, 3)
-            assert run_fields(tmp_path / f"dask-{transfer}") == run_fields(tmp_path / "pool")
+            assert run_fields(tmp_path / f"dask-{transfer}") == run_fields(tmp_path / "serial")
             pids = {r["worker"].split(":")[1] for r in read_index(tmp_path / f"dask-{transfer}")}
             assert str(os.getpid()) not in pids
 
 
+@pytest.mark.slow
 def test_the_dask_executor_starts_its_own_loopback_cluster_without_an_address(tmp_path: Path,
                                                                              base_file: Path) -> None:
     pytest.importorskip("distributed")

@@ -41,6 +41,7 @@ def sweep_file(tmp_path: Path) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_the_cli_sweeps_with_the_real_runner_and_one_run_replays_alone_to_the_same_payloads(
         tmp_path: Path, sweep_file: Path, capsys: pytest.CaptureFixture[str]) -> None:
     from hil_faults import runner_cli, sweep_cli
@@ -70,6 +71,7 @@ def test_the_cli_sweeps_with_the_real_runner_and_one_run_replays_alone_to_the_sa
     assert "ok 0, failed 0, skipped 2" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_sweep_equals_the_process_pool_sweep_run_for_run_with_the_real_runner(
         tmp_path: Path, sweep_file: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     pytest.importorskip("distributed")
