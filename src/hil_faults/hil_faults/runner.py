@@ -467,13 +467,14 @@ class _SensorWriter:
                 "latitude": sol.lat_deg[sel], "longitude": sol.lon_deg[sel], "altitude": sol.alt_m[sel],
                 "position_covariance": cov, "position_covariance_type": np.where(known, 2, 0).astype(np.uint8)})
         f = sample.faulted
-        sacc = f.s_acc_mps[ok]
-        cov = np.zeros((int(ok.sum()), 36))
+        has_vel = ok & (f.fix_type != 0)  # the node publishes a velocity only with a fix
+        sacc = f.s_acc_mps[has_vel]
+        cov = np.zeros((int(has_vel.sum()), 36))
         var = np.where(np.isfinite(sacc), sacc * sacc / 3.0, -1.0)
         cov[:, 0] = cov[:, 7] = cov[:, 14] = var
-        bag.write_fields(f"{b}/vel", t[ok], self.vel, {**stamp_fields(t[ok]),
-                                                        "twist.twist.linear": ned_to_enu(f.vel_ned_mps[ok]),
-                                                        "twist.covariance": cov})
+        bag.write_fields(f"{b}/vel", t[has_vel], self.vel, {
+            **stamp_fields(t[has_vel]), "twist.twist.linear": ned_to_enu(f.vel_ned_mps[has_vel]),
+            "twist.covariance": cov})
         lab = sample.labels
         for k in range(t.shape[0]):  # GnssStatus has per-satellite sequences: one message at a time
             used = f.sv_prn[k] != 0
@@ -653,13 +654,15 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
     recorder = None
     try:
         with clock("ros setup"):
-            recorder = Recorder(context=context, custom_data=_custom_data(c, "ros"), parameter_overrides=[
+            # no parameter services: 6 services per node would be in every wait set of the executor
+            lean = {"context": context, "start_parameter_services": False}
+            recorder = Recorder(**lean, custom_data=_custom_data(c, "ros"), parameter_overrides=[
                 Parameter("output", value=str(bag_path)), Parameter("storage", value=storage),
                 Parameter("types", value=[f"{t}={m}" for t, m in topics.items()]), Parameter("topics", value=[""]),
                 Parameter("stamp_source", value="header"), Parameter("status_period_s", value=0.0), *sim])
             nodes.append(recorder)
             counter = _PublishCounter()
-            injector = FaultInjector(context=context, parameter_overrides=[
+            injector = FaultInjector(**lean, parameter_overrides=[
                 Parameter("campaign", value=str(campaign_file)), *sim])
             nodes.append(injector)
             counter.wrap(injector, {"/hil/faults/set": 1, "/hil/faults/events": len(c.faults)})
@@ -667,7 +670,7 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
             sensors = []
             have_faults: set[str] = set()
             for name, spec in c.sensors.items():
-                node = classes[spec.kind](context=context, cli_args=["--ros-args", "-r", f"__node:={name}"],
+                node = classes[spec.kind](**lean, cli_args=["--ros-args", "-r", f"__node:={name}"],
                                           parameter_overrides=[
                     Parameter("instance", value=name), Parameter("chip", value=spec.chip),
                     Parameter("rate_hz", value=float(spec.rate_hz or 0.0)),
@@ -682,7 +685,7 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
                 counter.wrap(node)
                 sensors.append(node)
                 nodes.append(node)
-            dyn = DynamicsNode(context=context, parameter_overrides=[
+            dyn = DynamicsNode(**lean, parameter_overrides=[
                 Parameter("vehicle", value=kw["vehicle"]), Parameter("rate_hz", value=kw["rate_hz"]),
                 Parameter("home_lat_deg", value=float(c.home.lat_deg)),
                 Parameter("home_lon_deg", value=float(c.home.lon_deg)),
@@ -701,9 +704,11 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
         grids = {node.instance: _grid_len(node.period_ns, last_truth_ns) for node in sensors}
         imu_nodes = [n for n in sensors if n.KIND == "imu"]
 
+        watched = [t for t in counter.counts if t in topics]
+
         def lag() -> int:
-            rec = recorder.counts
-            worst = max((n - rec.get(t, 0) for t, n in counter.counts.items() if t in topics), default=0)
+            rec, pub = recorder.counts, counter.counts
+            worst = max((pub[t] - rec.get(t, 0) for t in watched), default=0)
             for node in imu_nodes:  # the IMU samples every truth step: its backlog in truth messages
                 worst = max(worst, dyn.steps - node.samples_published)
             return worst
@@ -716,7 +721,7 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
             held = False
             last_report = -1.0
             while True:
-                executor.spin_once(timeout_sec=0.001)
+                executor.spin_once(timeout_sec=0.001)  # one callback, then the backlog check
                 backlog = lag()
                 if not held and backlog > _MAX_LAG:
                     dyn.timer.cancel()
