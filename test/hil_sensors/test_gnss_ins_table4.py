@@ -42,7 +42,7 @@ def bags(tmp_path_factory):
         chip["constellation"] = {"filter": filt, "start_epoch": gnss_epoch}
         chip_path = tmp / f"m8n_{filt}.yaml"
         chip_path.write_text(yaml.safe_dump(chip), encoding="utf-8")
-        camp["sensors"] = {"imu0": {"chip": "icm20689", "rate_hz": 100.0},
+        camp["sensors"] = {"imu0": {"chip": "icm20689", "rate_hz": 50.0},
                            "gnss0": {"chip": str(chip_path), "rate_hz": 1.0, "fidelity": "constellation"}}
         camp_path = tmp / f"table4_{filt}.yaml"
         camp_path.write_text(yaml.safe_dump(camp), encoding="utf-8")
