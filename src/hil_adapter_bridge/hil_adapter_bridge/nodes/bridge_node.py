@@ -55,6 +55,8 @@ from hil_adapter_bridge.link.protocol import Role
 from hil_adapter_bridge.link.samples import ImuChunk
 from hil_adapter_bridge.mavlink.hil_bridge import MavlinkHil
 from hil_adapter_bridge.mavlink.server import HilServer
+from hil_dynamics.errors import DynamicsError
+from hil_dynamics.models.airframe import load_airframe
 from hil_faults.conversions import faults_from_set
 from hil_msgs.msg import ActuatorCommand, FaultSet, GnssStatus, ImuBatch, RawFrame, VehicleState
 
@@ -118,6 +120,10 @@ class BridgeNode(Node):
         self.declare_parameter("geoid_separation_m", 0.0, _d(
             "geoid undulation [m]: MSL height = ellipsoid height - this [-200..200]", ro,
             floating_point_range=_frange(-200.0, 200.0)))
+        self.declare_parameter("vehicle", "quad_x_f450", _d(
+            "airframe (config/vehicles name or YAML path): its actuator count and channel roles", ro))
+        self.declare_parameter("actuator_channels", 0, _d(
+            "channels per ActuatorCommand; 0 = the vehicle's actuator count [0..16]", ro, integer_range=_irange(0, 16)))
         self.declare_parameter("pwm_min_us", 1000.0, _d("PWM width of 0 throttle / -1 [us] [500..2500]",
                                                          floating_point_range=_frange(500.0, 2500.0)))
         self.declare_parameter("pwm_max_us", 2000.0, _d("PWM width of full throttle / +1 [us] [500..2500]",
@@ -126,7 +132,7 @@ class BridgeNode(Node):
             "widths at or below this are 'no output'; armed = any channel above it [us] [0..2500]",
             floating_point_range=_frange(0.0, 2500.0)))
         self.declare_parameter("pwm_centered_channels", [], _d(
-            "channels mapped to -1..1 around the centre (surfaces, steering); others 0..1 (motors)",
+            "channels mapped to -1..1 around the centre; empty = the vehicle's surfaces/steering; others 0..1",
             type=ParameterType.PARAMETER_INTEGER_ARRAY))
         self.declare_parameter("publish_raw", True, _d("publish /hil/bridge/raw for every faulted transfer"))
         self.declare_parameter("tick_period_s", 0.01, _d("period of the link/UART/raw-frame timer [s] [0.001..1]", ro,
@@ -160,7 +166,14 @@ class BridgeNode(Node):
             raise BridgeError("parameter 'utc_start' needs a UTC offset, e.g. 2025-06-01T12:00:00+00:00")
         self.geoid_sep_m = float(g("geoid_separation_m").value)
         self._pwm = {k: float(g(k).value) for k in ("pwm_min_us", "pwm_max_us", "pwm_disarmed_max_us")}
-        self._centered = [int(x) for x in g("pwm_centered_channels").value]
+        try:
+            airframe = load_airframe(str(g("vehicle").value))
+        except DynamicsError as exc:
+            raise BridgeError(f"parameter 'vehicle': {exc}") from None
+        self.n_channels = int(g("actuator_channels").value) or airframe.n_act
+        self._throttle_channels = set(airframe.motor_indices())
+        self._centered = [int(x) for x in g("pwm_centered_channels").value] or [
+            i for i in range(airframe.n_act) if i not in self._throttle_channels]
         self.publish_raw = bool(g("publish_raw").value)
         self.status_period_s = float(g("status_period_s").value)
         self._lock = threading.Lock()
@@ -384,8 +397,8 @@ class BridgeNode(Node):
         cmds = []
         if self.mavlink is not None:
             for c in self.mavlink.poll():
-                cmds.append(actuator_command_msg(c.time_usec * 1000, c.controls, ActuatorCommand.SOURCE_MAVLINK,
-                                                 c.armed, c.lockstep))
+                cmds.append(actuator_command_msg(c.time_usec * 1000, self._channels(c.controls),
+                                                 ActuatorCommand.SOURCE_MAVLINK, c.armed, c.lockstep))
         if self.feeder is not None:
             with self._lock:
                 caps = self.feeder.poll()
@@ -394,9 +407,15 @@ class BridgeNode(Node):
                                                   pwm_max_us=self._pwm["pwm_max_us"],
                                                   disarmed_max_us=self._pwm["pwm_disarmed_max_us"],
                                                   centered_channels=self._centered)
-                cmds.append(actuator_command_msg(cap.t_ns, controls, ActuatorCommand.SOURCE_FPGA, armed, False))
+                cmds.append(actuator_command_msg(cap.t_ns, self._channels(controls), ActuatorCommand.SOURCE_FPGA,
+                                                 armed, False))
         for m in cmds:
             self.pub_cmd.publish(m)
+
+    def _channels(self, controls: Any) -> list[float]:
+        """The first ``n_channels`` outputs (zero-padded): the airframe's channel order."""
+        c = [float(x) for x in controls][:self.n_channels]
+        return c + [0.0] * (self.n_channels - len(c))
 
     def destroy_node(self) -> None:
         if hasattr(self, "_stop"):
