@@ -127,6 +127,22 @@ def test_sqlite3_storage_gives_the_same_payloads(bag, campaign, tmp_path):
         assert lite[topic].raw == data[topic].raw
 
 
+def test_a_bus_frame_hook_records_its_frames_on_the_raw_topic(campaign, tmp_path):
+    from types import SimpleNamespace
+
+    def frames(name, kind, sample, t):  # a stand-in bridge: one SPI read per IMU sample, byte 1 forced low
+        if kind != "imu":
+            return []
+        return [SimpleNamespace(t_ns=int(ti), chip="icm20689", instance=0, bus="spi", direction=1, sequence=i,
+                                data=bytes([0x3B, 0x00]), clean_data=bytes([0x3B, 0x12]), fault_mask=bytes([0, 0x12]),
+                                fault_ids=("bus-open",)) for i, ti in enumerate(t[:3])]
+
+    data = read_bag(run_campaign(campaign, tmp_path, frames=frames, segment_s=10.0).bag_path)
+    raw = data["/hil/bridge/raw"].messages()
+    assert [int(m.t_ns) for m in raw] == [0, 1_000_000, 2_000_000]
+    assert bytes(raw[0].clean_data) == b"\x3b\x12" and list(raw[0].fault_ids) == ["bus-open"]
+
+
 def test_bad_requests_are_refused_by_name(campaign, tmp_path):
     with pytest.raises(FaultError, match="mode: 'live' is not one of offline, ros"):
         run_campaign(campaign, tmp_path, mode="live")

@@ -51,6 +51,7 @@ from hil_faults.models.fault import FaultCase
 
 __all__ = [
     "MODES",
+    "FrameHook",
     "RunResult",
     "fault_events",
     "load",
@@ -63,7 +64,14 @@ MODES = ("offline", "ros")
 Progress = Callable[[str, float, float], None]
 """``progress(stage, done_s, total_s)``: sim seconds done of the run's total, after each step."""
 
-_FRD_TO_FLU = np.array([1.0, -1.0, -1.0])
+FrameHook = Callable[[str, str, Any, NDArray[np.int64]], Any]
+"""``frames(instance, kind, sample, t_ns) -> iterable of raw frames`` for the offline run's bus frames.
+
+Called once per sensor and segment with the model's sample batch; each frame has the fields of
+``hil_msgs/RawFrame`` without the header as attributes (``t_ns, chip, instance, bus, direction,
+sequence, data, clean_data, fault_mask, fault_ids``: hil_adapter_bridge's ``RawFrameRecord``). The
+frames go to ``/hil/bridge/raw`` stamped with their ``t_ns``.
+"""
 
 
 # ====================================================================== result
@@ -360,10 +368,13 @@ class _SensorWriter:
         """The node's sample times: ``k * period`` from t = 0 up to the last truth sample."""
         return np.arange(0, last_truth_ns // self.period_ns + 1, dtype=np.int64) * self.period_ns
 
-    def write(self, truth: Any, t: NDArray[np.int64], clock: _Clock) -> None:
+    def write(self, truth: Any, t: NDArray[np.int64], clock: _Clock, frames: FrameHook | None = None) -> None:
         """Measure at ``t`` and write every topic of the segment (stages ``<name> model`` / ``messages``)."""
         with clock(f"{self.name} model"):
             sample = self.model.measure(truth, t, self.rng)
+        if frames is not None:
+            with clock("bus frames"):
+                _write_frames(self.bag, frames(self.name, self.kind, sample, t))
         with clock(f"{self.name} messages"):
             getattr(self, f"_write_{self.kind}")(sample, t)
             lab = sample.labels
@@ -495,6 +506,19 @@ class _SensorWriter:
             bag.write(f"{b}/status", int(t[k]), msg)
 
 
+def _write_frames(bag: BagWriter, frames: Any) -> None:
+    bag.add_topic("/hil/bridge/raw", "hil_msgs/msg/RawFrame")
+    s = bag.store
+    for f in frames:
+        t = int(f.t_ns)
+        bag.write("/hil/bridge/raw", t, blank(
+            "hil_msgs/msg/RawFrame", s, header=blank("std_msgs/msg/Header", s, stamp=_stamp(t)), t_ns=t,
+            chip=str(f.chip), instance=int(f.instance), bus=str(f.bus), direction=int(f.direction),
+            sequence=int(f.sequence), data=np.frombuffer(bytes(f.data), np.uint8),
+            clean_data=np.frombuffer(bytes(f.clean_data), np.uint8),
+            fault_mask=np.frombuffer(bytes(f.fault_mask), np.uint8), fault_ids=[str(x) for x in f.fault_ids]))
+
+
 # ====================================================================== offline
 def _custom_data(c: Campaign, mode: str) -> dict[str, str]:
     return {"hil.campaign_name": c.name, "hil.campaign_source": str(c.source), "hil.campaign_yaml": c.text,
@@ -503,7 +527,7 @@ def _custom_data(c: Campaign, mode: str) -> dict[str, str]:
 
 
 def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | None, segment_s: float,
-                 clock: _Clock) -> BagWriter:
+                 clock: _Clock, frames: FrameHook | None = None) -> BagWriter:
     from hil_dynamics.models.sim import simulate
 
     duration_ns = int(round(c.duration_s * 1e9))
@@ -532,7 +556,7 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
             for sensor, grid in zip(sensors, grids, strict=True):
                 t = grid[(grid >= s0) & (grid < s1)]
                 if t.size:
-                    sensor.write(part, t, clock)
+                    sensor.write(part, t, clock, frames)
             with clock("bag write"):
                 bag.flush()
             if progress:
@@ -771,11 +795,14 @@ def _spin_until(executor: Any, condition: Callable[[], bool], deadline: float, w
 # ====================================================================== entry point
 def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, mode: str = "offline",
                  progress: Progress | None = None, *, storage: str = "mcap", segment_s: float = 10.0,
-                 bag_name: str | None = None, domain_id: int | None = None) -> RunResult:
+                 bag_name: str | None = None, domain_id: int | None = None,
+                 frames: FrameHook | None = None) -> RunResult:
     """Run ``campaign`` and record ``out_dir/<bag_name or campaign name>`` (a new rosbag2 directory).
 
     ``segment_s``: offline batch length; ``domain_id``: ROS domain of a ROS-mode run (default:
     ``ROS_DOMAIN_ID``). ``progress(stage, done_s, total_s)`` is called as sim time advances.
+    ``frames``: an offline bus-frame hook (:data:`FrameHook`, e.g. a chip emulator of
+    hil_adapter_bridge); its frames are recorded on ``/hil/bridge/raw``.
     """
     t_start = time.perf_counter()
     if mode not in MODES:
@@ -792,8 +819,11 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, mode: str
     bag_path = out / (bag_name or _safe(c.name))
     if bag_path.exists():
         raise FaultError(f"bag path: {bag_path} exists already; choose another --out or remove it")
+    if frames is not None and mode != "offline":
+        raise FaultError("frames: the bus-frame hook is for offline runs; over the graph the bridge node "
+                         "publishes /hil/bridge/raw")
     if mode == "offline":
-        bag = _run_offline(c, bag_path, storage, progress, segment_s, clock)
+        bag = _run_offline(c, bag_path, storage, progress, segment_s, clock, frames)
     else:
         bag = _run_ros(c, bag_path, storage, progress, clock, domain_id=domain_id)
     return RunResult(bag_path=bag_path, mode=mode, campaign=c.name, seed=int(c.seed), sim_s=float(c.duration_s),
