@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -26,23 +27,23 @@ TASK = {"type": "circle", "alt_m": 10.0, "radius_m": 10.0, "speed_mps": 4.0}
 WIND = {"steady_ned_mps": [2.0, 1.0, 0.0], "gust_sigma_mps": [0.5, 0.5, 0.2]}
 
 
-def bench_core(duration_s: float) -> float:
+def bench_core(duration_s: float) -> tuple[float, float]:
     sim = Simulator("quad_x_f450", TASK, seed=1, wind=WIND)
     n = int(duration_s * 1000)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.advance(n)
-    return duration_s / (time.perf_counter() - t0)
+    return duration_s / (time.perf_counter() - t0), duration_s / (time.process_time() - c0)
 
 
-def bench_simulate(duration_s: float) -> float:
-    t0 = time.perf_counter()
+def bench_simulate(duration_s: float) -> tuple[float, float]:
+    t0, c0 = time.perf_counter(), time.process_time()
     tb = simulate("quad_x_f450", TASK, duration_s, seed=1, wind=WIND)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     assert len(tb) == int(duration_s * 1000)
-    return duration_s / wall
+    return duration_s / wall, duration_s / cpu
 
 
-def bench_node(duration_s: float) -> float | None:
+def bench_node(duration_s: float) -> tuple[float, float] | None:
     try:
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
@@ -60,14 +61,14 @@ def bench_node(duration_s: float) -> float | None:
         node = DynamicsNode(context=ctx, parameter_overrides=params)
         ex = SingleThreadedExecutor(context=ctx)
         ex.add_node(node)
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         while node.sim.t_ns < duration_s * 1e9 - 1e6 and time.perf_counter() - t0 < 600:
             ex.spin_once(timeout_sec=0.01)
-        wall = time.perf_counter() - t0
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         sim_s = node.sim.t_ns / 1e9
         ex.shutdown()
         node.destroy_node()
-        return sim_s / wall
+        return sim_s / wall, sim_s / cpu
     finally:
         rclpy.try_shutdown(context=ctx)
 
@@ -82,19 +83,27 @@ def main() -> None:
     simulate("quad_x_f450", TASK, 0.01, seed=1, wind=WIND)  # JIT (or cache load) + WMM grid
     warm = time.perf_counter() - t0
     print(f"warm-up (numba JIT or cache load, imports): {warm:.2f} s")
-    core = bench_core(args.duration)
-    print(f"core (physics + controller, 1 kHz): {core:.0f}x real time ({args.duration:g} s simulated)")
-    full = bench_simulate(args.duration)
-    print(f"simulate() with TruthBatch, 1 kHz: {full:.0f}x real time ({args.duration:g} s simulated)")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(f"machine: {os.cpu_count()} cores, load average (1 min) {load:.1f} at start "
+          "(wall figures fall with the load; per-CPU-second figures much less)")
+    core, core_cpu = bench_core(args.duration)
+    print(f"core (physics + controller, 1 kHz): {core:.0f}x real time per wall s, {core_cpu:.0f}x per CPU s "
+          f"({args.duration:g} s simulated)")
+    full, full_cpu = bench_simulate(args.duration)
+    print(f"simulate() with TruthBatch, 1 kHz: {full:.0f}x real time per wall s, {full_cpu:.0f}x per CPU s "
+          f"({args.duration:g} s simulated)")
     node = None if args.no_ros else bench_node(args.node_duration)
     if node is not None:
-        print(f"dynamics_node lockstep (publishing truth + clock per step): {node:.1f}x real time")
+        print(f"dynamics_node lockstep (truth + clock published per step): {node[0]:.1f}x real time per wall s, "
+              f"{node[1]:.1f}x per CPU s")
     else:
         print("dynamics_node lockstep: skipped (no rclpy/hil_msgs, or --no-ros)")
-    print("BENCH_JSON " + json.dumps({"core_x": round(core, 1), "simulate_x": round(full, 1),
-                                      "node_lockstep_x": None if node is None else round(node, 2),
-                                      "warmup_s": round(warm, 2), "target_x": 200}))
-
+    print("BENCH_JSON " + json.dumps({
+        "core_x": round(core, 1), "core_x_per_cpu_s": round(core_cpu, 1),
+        "simulate_x": round(full, 1), "simulate_x_per_cpu_s": round(full_cpu, 1),
+        "node_lockstep_x": None if node is None else round(node[0], 2),
+        "node_lockstep_x_per_cpu_s": None if node is None else round(node[1], 2),
+        "warmup_s": round(warm, 2), "load_avg": round(load, 2), "target_x": 200}))
 
 if __name__ == "__main__":
     main()

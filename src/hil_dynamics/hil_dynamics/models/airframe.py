@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
@@ -176,12 +177,12 @@ _TOP_KEYS = ("name", "kind", "description", "sources", "mass_kg", "inertia_kgm2"
 
 
 def load_airframe(vehicle: str | Path | Mapping[str, Any]) -> Airframe:
-    """Load an airframe from a name in config/vehicles, a YAML path, or an already parsed mapping."""
-    if isinstance(vehicle, Mapping):
-        data = dict(vehicle)
-        where = f"vehicle {data.get('name', '<dict>')}"
-        source = "<dict>"
-    else:
+    """Load an airframe from a name in config/vehicles, a YAML path, or an already parsed mapping.
+
+    Files are parsed once per (path, modification time); the returned Airframe is shared, so its
+    arrays must not be modified (Simulator copies what it changes).
+    """
+    if not isinstance(vehicle, Mapping):
         path = Path(vehicle)
         if not path.suffix:
             path = vehicles_dir() / f"{vehicle}.yaml"
@@ -189,6 +190,22 @@ def load_airframe(vehicle: str | Path | Mapping[str, Any]) -> Airframe:
                 raise DynamicsError(f"vehicle: {vehicle!r} unknown; available {list_vehicles()}")
         if not path.is_file():
             raise DynamicsError(f"vehicle: file {str(path)!r} not found")
+        return _load_file(str(path.resolve()), path.stat().st_mtime_ns)
+    return _load(vehicle)
+
+
+@lru_cache(maxsize=32)
+def _load_file(path: str, _mtime_ns: int) -> Airframe:
+    return _load(Path(path))
+
+
+def _load(vehicle: Path | Mapping[str, Any]) -> Airframe:
+    if isinstance(vehicle, Mapping):
+        data = dict(vehicle)
+        where = f"vehicle {data.get('name', '<dict>')}"
+        source = "<dict>"
+    else:
+        path = vehicle
         try:
             data = yaml.safe_load(path.read_text()) or {}
         except yaml.YAMLError as exc:

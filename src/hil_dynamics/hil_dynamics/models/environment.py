@@ -321,26 +321,21 @@ class MagneticField:
         k0 = np.floor(fk).astype(np.int64)
         wa, wb, wc = fi - i0, fj - j0, fk - k0
         key = ((i0 + 4000) * 10000 + (j0 + 5000)) * 100000 + (k0 + 50000)
-        cells, inv = np.unique(key, return_inverse=True)
-        corners = np.empty((cells.size, 8, 3))
-        for c, kk in enumerate(cells):
-            i = int(kk // (10000 * 100000)) - 4000
-            j = int((kk // 100000) % 10000) - 5000
-            k = int(kk % 100000) - 50000
-            n = 0
-            for di in (0, 1):
-                for dj in (0, 1):
-                    for dk in (0, 1):
-                        corners[c, n] = self._node(i + di, j + dj, k + dk)
-                        n += 1
-        v = corners[inv.reshape(-1)]  # (N, 8, 3)
-        out = np.zeros((lat.size, 3))
-        n = 0
-        for wi in (1.0 - wa, wa):
-            for wj in (1.0 - wb, wb):
-                for wk in (1.0 - wc, wc):
-                    out += (wi * wj * wk)[:, None] * v[:, n]
-                    n += 1
+        # weights of the 8 corners, (N, 8), corner order (di, dj, dk) = 000, 001, 010, ..., 111
+        wi = np.stack([1.0 - wa, wa], axis=1)
+        wj = np.stack([1.0 - wb, wb], axis=1)
+        wk = np.stack([1.0 - wc, wc], axis=1)
+        w = (wi[:, :, None, None] * wj[:, None, :, None] * wk[:, None, None, :]).reshape(-1, 8)
+        out = np.empty((lat.size, 3))
+        # rows grouped by cell (a vehicle crosses few cells): one (n, 8) @ (8, 3) product per cell
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        cuts = np.flatnonzero(np.diff(ks)) + 1
+        for seg in np.split(order, cuts):
+            i, j, k = int(i0[seg[0]]), int(j0[seg[0]]), int(k0[seg[0]])
+            corners = np.array([self._node(i + di, j + dj, k + dk)
+                                for di in (0, 1) for dj in (0, 1) for dk in (0, 1)])
+            out[seg] = w[seg] @ corners
         return out
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:

@@ -300,7 +300,7 @@ class DynamicsNode(Node):
             else:
                 deadline = now + self.timer.timer_period_ns * 1e-9
                 while time.monotonic() < deadline and not self._done():
-                    self._run(10)
+                    self._run(50)
 
     def _run(self, n: int) -> None:
         if n <= 0:
