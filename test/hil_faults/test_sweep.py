@@ -522,3 +522,17 @@ def test_each_pool_worker_has_its_own_ros_domain(tmp_path: Path, base_file: Path
     assert all(len(d) == 1 for d in seen.values())
     domains = [next(iter(d)) for d in seen.values()]
     assert len(set(domains)) == len(domains) and set(domains) <= {"40", "41"}
+
+
+def test_a_quick_sweep_records_sizes_without_a_checksum_and_resumes_on_them(tmp_path: Path, base_file: Path) -> None:
+    spec = load_sweep(write_sweep(tmp_path, GRID))
+    out = tmp_path / "out"
+    run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN, verify="quick")
+    rows = read_index(out)
+    assert all(r["bag_sha256"] == "" and r["status"] == "ok" for r in rows)
+    assert run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN, verify="quick").skipped == 6
+    mcap = next((out / rows[0]["bag_path"]).glob("*.mcap"))
+    mcap.write_bytes(mcap.read_bytes() + b"\x00")  # a size change is caught by the quick check
+    again = run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN, verify="quick")
+    assert (again.skipped, again.ok) == (5, 1)
+    assert run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN).skipped == 0  # checksum: nothing to compare

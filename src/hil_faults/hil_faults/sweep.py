@@ -752,6 +752,7 @@ class RunTask:
     run_fn: str | Callable[..., Any] = DEFAULT_RUN_FN
     transfer: str = "shared"  # shared: write in run_dir; gather: write in a worker temp dir, return files
     report: bool = False      # add the report's per-fault figures (hil_faults.report.fault_rows) as metrics
+    checksum: bool = True     # SHA-256 of the bag (False with verify='quick': sizes and count only)
 
 
 @dataclass
@@ -844,10 +845,11 @@ def _result_metrics(result: Any) -> dict[str, float]:
     return out
 
 
-def bag_digest(bag: str | os.PathLike[str]) -> tuple[str, dict[str, int], int]:
+def bag_digest(bag: str | os.PathLike[str], *, checksum: bool = True) -> tuple[str, dict[str, int], int]:
     """(SHA-256 over the bag's files, sizes per file, message count from metadata.yaml or -1).
 
-    ``bag`` is a rosbag2 directory (or a single file). The digest covers relative names and bytes.
+    ``bag`` is a rosbag2 directory (or a single file). The digest covers relative names and bytes;
+    with ``checksum=False`` it is '' and the files are only stat'ed (``verify='quick'`` sweeps).
     """
     bag = Path(bag)
     files = sorted(p for p in bag.rglob("*") if p.is_file()) if bag.is_dir() else [bag]
@@ -857,6 +859,9 @@ def bag_digest(bag: str | os.PathLike[str]) -> tuple[str, dict[str, int], int]:
     sizes: dict[str, int] = {}
     for p in files:
         rel = p.relative_to(bag).as_posix() if bag.is_dir() else p.name
+        if not checksum:
+            sizes[rel] = p.stat().st_size
+            continue
         h.update(rel.encode() + b"\0")
         n = 0
         with p.open("rb") as fh:
@@ -864,7 +869,7 @@ def bag_digest(bag: str | os.PathLike[str]) -> tuple[str, dict[str, int], int]:
                 h.update(chunk)
                 n += len(chunk)
         sizes[rel] = n
-    return h.hexdigest(), sizes, _message_count(bag)
+    return (h.hexdigest() if checksum else ""), sizes, _message_count(bag)
 
 
 def _message_count(bag: Path) -> int:
@@ -916,7 +921,8 @@ def execute_run(task: RunTask) -> RunOutcome:
         bag = _result_bag(result, out_dir)
         if not bag.exists():
             raise FaultError(f"the run reported bag {bag}, which does not exist", field="bag_path")
-        outcome.bag_sha256, outcome.bag_sizes, outcome.message_count = bag_digest(bag)
+        outcome.bag_sha256, outcome.bag_sizes, outcome.message_count = bag_digest(
+            bag, checksum=task.checksum or gather)  # gather: the caller re-checks the transferred bytes
         outcome.metrics = _result_metrics(result)
         try:
             outcome.bag_relpath = bag.resolve().relative_to(work.resolve()).as_posix()
@@ -984,6 +990,8 @@ def verify_run(out: str | os.PathLike[str], plan: RunPlan, verify: str = "checks
         files = sorted(p for p in bag.rglob("*") if p.is_file()) if bag.is_dir() else [bag]
         sizes = {(p.relative_to(bag).as_posix() if bag.is_dir() else p.name): p.stat().st_size for p in files}
         return manifest if sizes == manifest.get("bag_sizes") else None
+    if not manifest.get("bag_sha256"):
+        return None  # recorded by a quick sweep: no checksum to verify against
     digest, _, _ = bag_digest(bag)
     return manifest if digest == manifest.get("bag_sha256") else None
 
@@ -1184,7 +1192,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
         (run_dir / CAMPAIGN_FILE).write_text(plan.campaign_text, encoding="utf-8")
         tasks.append(RunTask(run_id=plan.run_id, index=plan.index, campaign_text=plan.campaign_text,
                              run_dir=str(run_dir), mode=spec.mode, run_fn=run_fn, transfer=transfer,
-                             report=spec.report))
+                             report=spec.report, checksum=verify == "checksum"))
     counts = {"ok": 0, "failed": 0}
     sim_total = 0.0
     t0 = time.perf_counter()
