@@ -32,6 +32,7 @@ from hil_sensors.models.imu import ImuSample
 from hil_sensors.models.mag import MagSample
 
 __all__ = [
+    "ImuMessages",
     "baro_msgs",
     "gnss_msgs",
     "imu_batch_msg",
@@ -78,6 +79,87 @@ def imu_msg(sample: ImuSample, k: int, frame_id: str, accel_var: NDArray[np.floa
     m.linear_acceleration_covariance = _diag9(accel_var if a_ok else None)
     m.angular_velocity_covariance = _diag9(gyro_var if g_ok else None)
     return m
+
+
+class ImuMessages:
+    """Reusable message objects for the IMU node's 1 kHz stream (the same content as :func:`imu_msg`,
+    :func:`imu_batch_msg`, :func:`label_msg`, built without per-message allocation).
+
+    ``messages(sample)`` yields per publish sample ``(imu or None, imu_clean, batch or None, label)``;
+    the objects are reused, so publish each before taking the next.
+    """
+
+    def __init__(self, frame_id: str, accel_var: NDArray[np.float64], gyro_var: NDArray[np.float64],
+                 gyro_dt_ns: int, accel_dt_ns: int, target: str) -> None:
+        self.frame_id = frame_id
+        self._cov_a = _diag9(accel_var)
+        self._cov_g = _diag9(gyro_var)
+        self._cov_none = _diag9(None)
+        self.imu, self.clean, self.batch, self.label = Imu(), Imu(), ImuBatch(), FaultLabel()
+        for m in (self.imu, self.clean, self.batch, self.label):
+            m.header.frame_id = frame_id
+        for m in (self.imu, self.clean):
+            m.orientation.w = 1.0
+            m.orientation_covariance = self._cov_none
+        self.clean.linear_acceleration_covariance = self._cov_a
+        self.clean.angular_velocity_covariance = self._cov_g
+        self.batch.gyro_dt_ns = int(gyro_dt_ns)
+        self.batch.accel_dt_ns = int(accel_dt_ns)
+        self.label.target = target
+        self.label.quantity = "imu"
+
+    @staticmethod
+    def _stamp(m: Any, t_ns: int) -> None:
+        t = max(int(t_ns), 0)
+        m.header.stamp.sec = t // 1_000_000_000
+        m.header.stamp.nanosec = t % 1_000_000_000
+
+    def messages(self, sample: ImuSample) -> Any:
+        n = len(sample)
+        acc_c = frd_to_flu(sample.clean.accel_frd_mps2).tolist()
+        gyr_c = frd_to_flu(sample.clean.gyro_frd_radps).tolist()
+        acc_f = frd_to_flu(sample.faulted.accel_frd_mps2).tolist()
+        gyr_f = frd_to_flu(sample.faulted.gyro_frd_radps).tolist()
+        a_ok = sample.accel_valid.tolist()
+        g_ok = sample.gyro_valid.tolist()
+        t_list = sample.t_ns.tolist()
+        temps = sample.faulted.temp_degc.tolist()
+        c = sample.chip
+        g_off, a_off = c.gyro_offsets.tolist(), c.accel_offsets.tolist()
+        g_chip = np.where(c.gyro_valid[:, None], c.gyro_faulted, np.nan).astype(np.float32)
+        a_chip = np.where(c.accel_valid[:, None], c.accel_faulted, np.nan).astype(np.float32)
+        g_t = c.gyro_t_ns.tolist()
+        for k in range(n):
+            t_ns = t_list[k]
+            cl = self.clean
+            self._stamp(cl, t_ns)
+            la, av = cl.linear_acceleration, cl.angular_velocity
+            la.x, la.y, la.z = acc_c[k]
+            av.x, av.y, av.z = gyr_c[k]
+            imu = None
+            batch = None
+            if a_ok[k] or g_ok[k]:
+                imu = self.imu
+                self._stamp(imu, t_ns)
+                la, av = imu.linear_acceleration, imu.angular_velocity
+                la.x, la.y, la.z = acc_f[k] if a_ok[k] else (math.nan, math.nan, math.nan)
+                av.x, av.y, av.z = gyr_f[k] if g_ok[k] else (math.nan, math.nan, math.nan)
+                imu.linear_acceleration_covariance = self._cov_a if a_ok[k] else self._cov_none
+                imu.angular_velocity_covariance = self._cov_g if g_ok[k] else self._cov_none
+                batch = self.batch
+                self._stamp(batch, t_ns)
+                g0, g1, a0, a1 = g_off[k], g_off[k + 1], a_off[k], a_off[k + 1]
+                batch.t0_ns = int(g_t[g0]) if g1 > g0 else int(t_ns)
+                batch.gyro_frd_radps = g_chip[g0:g1].ravel()
+                batch.accel_frd_mps2 = a_chip[a0:a1].ravel()
+                batch.temp_degc = temps[k] if math.isfinite(temps[k]) else math.nan
+            lab = self.label
+            self._stamp(lab, t_ns)
+            lab.t_ns = int(t_ns)
+            ids, modes = sample.labels.at(k) if sample.labels.fault_ids else ([], [])
+            lab.fault_ids = ids
+            lab.modes = modes
+            yield imu, cl, batch, lab
 
 
 def temperature_msg(t_ns: int, temp_degc: float, frame_id: str, variance: float) -> Temperature | None:

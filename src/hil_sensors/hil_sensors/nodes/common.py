@@ -198,6 +198,9 @@ def run_node(factory: Callable[[], Node]) -> None:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:  # rclpy's RCLError: a publish racing the shutdown is not a failure
+        if rclpy.ok():
+            raise
     except SensorError as exc:
         import sys
 
@@ -205,5 +208,8 @@ def run_node(factory: Callable[[], Node]) -> None:
         raise SystemExit(2) from None
     finally:
         if node is not None:
+            import sys
+
+            print(f"{node.get_name()}: {getattr(node, 'samples_published', 0)} samples published", file=sys.stderr)
             node.destroy_node()
         rclpy.try_shutdown()

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import Imu, Temperature
 
 from hil_msgs.msg import FaultLabel, ImuBatch
-from hil_sensors.conversions import imu_batch_msg, imu_msg, label_msg, temperature_msg
+from hil_sensors.conversions import ImuMessages, temperature_msg
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -44,26 +44,25 @@ class ImuNode(SensorNode):
         self.gyro_var = self.model.gyro_variance
         t = self.cfg.temperature
         self.temp_var = t.noise_degc**2 + t.lsb_degc**2 / 12.0
+        self._msgs = ImuMessages(self.instance, self.accel_var, self.gyro_var, self.model.gyro_dt_ns,
+                                 self.model.accel_dt_ns, self.instance)
 
     def build_model(self) -> ImuModel:
         return ImuModel(self.cfg, self.instance)
 
     def publish_samples(self, sample: Any) -> None:
         m = self.model
-        for k in range(len(sample)):
-            t_ns = int(sample.t_ns[k])
-            msg = imu_msg(sample, k, self.instance, self.accel_var, self.gyro_var)
-            if msg is not None:
-                self.pub_imu.publish(msg)
-                self.pub_batch.publish(imu_batch_msg(sample, k, self.instance, m.gyro_dt_ns, m.accel_dt_ns))
-            clean = imu_msg(sample, k, self.instance, self.accel_var, self.gyro_var, clean=True)
-            assert clean is not None
+        for k, (imu, clean, batch, label) in enumerate(self._msgs.messages(sample)):
+            if imu is not None:
+                self.pub_imu.publish(imu)
+                self.pub_batch.publish(batch)
             self.pub_clean.publish(clean)
+            t_ns = int(sample.t_ns[k])
             if (t_ns // m.period_ns) % self.temp_every == 0:
                 temp = temperature_msg(t_ns, float(sample.faulted.temp_degc[k]), self.instance, self.temp_var)
                 if temp is not None:
                     self.pub_temp.publish(temp)
-            self.pub_label.publish(label_msg(sample.labels, k, t_ns, self.instance, "imu", self.instance))
+            self.pub_label.publish(label)
 
 
 def main() -> None:
