@@ -78,8 +78,17 @@ DEFAULT_BUS_PORT = 15410
 DEFAULT_PWM_PORT = 15420
 SPI_BUS_IMU, SPI_BUS_BARO = 0, 1
 IST8310_ADDRESS = 0x0E
+MAX_TIME_RATE = 1000.0
+AFE_MAX_FIELD_T = 0.01  # 100 gauss: far beyond either chip's range, which saturates at its own limit
+AFE_PRESSURE_RANGE_PA = (100.0, 200_000.0)
+AFE_TEMP_RANGE_DEGC = (-100.0, 200.0)
 _BUS_CODE = {"spi": Bus.SPI, "i2c": Bus.I2C, "uart": Bus.UART, "udp": Bus.UDP}
 _CHIP_CODE = {"icm20689": Chip.ICM20689, "ist8310": Chip.IST8310, "ms5611": Chip.MS5611, "ubx_m8n": Chip.UBX_M8N}
+
+
+def _check_range(name: str, value: float, lo: float, hi: float, unit: str) -> None:
+    if not lo <= value <= hi:
+        raise BridgeError(f"{name} {value:g} {unit} not allowed (allowed: {lo:g}..{hi:g} {unit})")
 
 
 class SimClock:
@@ -180,8 +189,9 @@ class SoftFpga:
         for i, c in self.ist.items():
             i2c[i] = I2cBus(400e3, self.injector)
             i2c[i].attach(IST8310_ADDRESS, c, "ist8310", i, f"mag{i}")
+        self.max_ahead_ns = int(10e9)
         self.bus_server = VirtualBusServer({SPI_BUS_IMU: imu_bus, SPI_BUS_BARO: baro_bus}, i2c, bus_address,
-                                           clock_ns=self.clock.now)
+                                           clock_ns=self.clock.now, before=self._check_bus_time)
         self.lock = self.bus_server.lock
         self.uarts: dict[int, RemoteUart] = {}
         self.ptys: dict[int, GpsPty] = {}
@@ -280,6 +290,8 @@ class SoftFpga:
         self.stats.frames += 1
         try:
             if isinstance(p, TimeSync):
+                if p.rate > MAX_TIME_RATE:
+                    raise BridgeError(f"TIME_SYNC rate {p.rate} not allowed (allowed: 0..{MAX_TIME_RATE})")
                 self.clock.sync(f.t_ns, p.rate)
                 return
             if f.frame_type in (FrameType.FIFO_APPEND, FrameType.REGISTER_IMAGE, FrameType.UART_TX):
@@ -312,7 +324,10 @@ class SoftFpga:
                 vals = [img.int32_at(a) for a in (AFE_MAG_X_NT, AFE_MAG_Y_NT, AFE_MAG_Z_NT, AFE_MAG_TEMP_MDEGC)]
                 if all(v is not None for v in vals[:3]):
                     temp = vals[3] * TEMP_LSB_DEGC if vals[3] is not None else 25.0
-                    c.push_sample(t_ns, np.array(vals[:3], dtype=np.float64) * MAG_LSB_T, temp)
+                    field_t = np.array(vals[:3], dtype=np.float64) * MAG_LSB_T
+                    _check_range("IST8310 AFE field", float(np.max(np.abs(field_t))), 0.0, AFE_MAX_FIELD_T, "T")
+                    _check_range("IST8310 AFE temperature", temp, *AFE_TEMP_RANGE_DEGC, "degC")
+                    c.push_sample(t_ns, field_t, temp)
                 for addr, data in img.entries:
                     if addr < AFE_BASE:
                         end = min(addr + len(data), len(c.regs))
@@ -321,7 +336,11 @@ class SoftFpga:
                 c = self.ms[inst]
                 p_raw, t_raw = img.int32_at(AFE_BARO_PRESSURE_MPA), img.int32_at(AFE_BARO_TEMP_MDEGC)
                 if p_raw is not None:
-                    c.push_sample(t_ns, p_raw * PRESSURE_LSB_PA, t_raw * TEMP_LSB_DEGC if t_raw is not None else 20.0)
+                    p_pa = p_raw * PRESSURE_LSB_PA
+                    temp = t_raw * TEMP_LSB_DEGC if t_raw is not None else 20.0
+                    _check_range("MS5611 AFE pressure", p_pa, *AFE_PRESSURE_RANGE_PA, "Pa")
+                    _check_range("MS5611 AFE temperature", temp, *AFE_TEMP_RANGE_DEGC, "degC")
+                    c.push_sample(t_ns, p_pa, temp)
                 for addr, data in img.entries:
                     if addr < AFE_BASE:
                         if not (0xA0 <= addr <= 0xAE and addr % 2 == 0 and len(data) == 2):
@@ -348,7 +367,11 @@ class SoftFpga:
             del self._pending_masks[k]
         try:
             cases = tuple(case_from_link_fault(lf) for i in range(m.parts) for lf in parts[i].faults)
-        except (ValueError, KeyError):
+            for c in cases:
+                if c.layer != "communication":
+                    raise BridgeError(f"FAULT_MASKS: fault {c.fault_id!r} layer {c.layer!r} (allowed: communication)")
+                c.validate()
+        except (ValueError, KeyError, TypeError):
             self.stats.bad_faults += 1
             return
         self._faults[(chip_id, inst)] = cases
@@ -359,6 +382,12 @@ class SoftFpga:
     @property
     def faults(self) -> tuple[Any, ...]:
         return self.injector.faults
+
+    def _check_bus_time(self, t_ns: int) -> None:
+        """Refuse driver requests stamped far beyond the FPGA's clock (they would drag every chip's
+        clock along; a real FPGA has no way to be asked about the future)."""
+        if t_ns > self.clock.now() + self.max_ahead_ns:
+            raise BridgeError(f"t_ns {t_ns} more than {self.max_ahead_ns / 1e9:g} s ahead of the FPGA clock")
 
     def _uart_rx(self, inst: int, data: bytes, baud: int, t_ns: int) -> None:
         for k in range(0, len(data), 1024):

@@ -4,7 +4,7 @@
 IMU chunks -> FIFO_APPEND (split to fit a datagram), magnetometer and barometer samples -> AFE
 REGISTER_IMAGE updates, GNSS solutions -> the host-side u-blox M8N emulator, whose UART output goes
 out as UART_TX and which gets the driver's bytes from UART_RX. It keeps the FPGA's fault lists in
-step with the FaultSet (FAULT_MASKS per chip on every change and with every heartbeat), sends
+step with the FaultSet (FAULT_MASKS for every chip on every change and with every heartbeat), sends
 TIME_SYNC and HEARTBEAT on its own schedule (``tick``), applies communication faults on the ``udp``
 line to its own datagrams, and reads what the FPGA sends: ACTUATOR_CAPTURE (normalised with
 :func:`pwm_to_controls`), LINK_STATUS, RAW_TRANSFER records and heartbeats.
@@ -13,6 +13,7 @@ No clock inside: ``tick(t_ns, mono_ns)`` gets both times from the caller.
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
@@ -116,7 +117,7 @@ class FpgaFeeder:
     time_rate: float = 1.0
     stats: FeederStats = field(default_factory=FeederStats)
     remote_status: dict[str, int] = field(default_factory=dict)
-    records: list[RawFrameRecord] = field(default_factory=list)
+    records: deque[RawFrameRecord] = field(default_factory=lambda: deque(maxlen=10_000))
     _m8n: dict[str, UbloxM8n] = field(default_factory=dict)
     _last_sync_mono: int | None = None
     _last_hb_mono: int | None = None
@@ -185,13 +186,16 @@ class FpgaFeeder:
 
     # ------------------------------------------------------------------ faults
     def set_faults(self, faults: Iterable[Any], revision: int) -> None:
-        """New FaultSet: FAULT_MASKS for every chip whose list is or was non-empty."""
+        """New FaultSet: FAULT_MASKS for every chip at once."""
         self.faults.set_faults(faults, revision)
         self.send_fault_masks(0)
 
     def send_fault_masks(self, t_ns: int) -> None:
+        """The fault list of every chip the feeder serves (empty lists too, so the FPGA converges to
+        the host's set whatever it received before) and of any other chip target with faults."""
         targets = set(self.faults.targets)
-        for target in sorted(targets | self._sent_targets):
+        for target in sorted(targets | self._sent_targets | set(self.imus) | set(self.mags) | set(self.baros)
+                             | set(self.gnss)):
             kind, _ = split_target(target)
             if kind not in LINK_CHIP_OF_KIND:
                 continue
@@ -259,5 +263,6 @@ class FpgaFeeder:
         return caps
 
     def take_records(self) -> list[RawFrameRecord]:
-        out, self.records = self.records, []
+        out = list(self.records)
+        self.records.clear()
         return out

@@ -36,6 +36,7 @@ __all__ = [
     "MAG_LSB_T",
     "MAX_DATAGRAM",
     "MAX_PAYLOAD",
+    "MAX_T_NS",
     "PRESSURE_LSB_PA",
     "TEMP_LSB_DEGC",
     "VERSION",
@@ -72,6 +73,7 @@ HEADER_SIZE = HEADER.size  # 28
 _CRC_OFFSET = 24
 MAX_DATAGRAM = 1472  # one Ethernet frame without IP fragmentation (1500 - 20 IP - 8 UDP)
 MAX_PAYLOAD = MAX_DATAGRAM - HEADER_SIZE  # 1444
+MAX_T_NS = 2**62  # sim time bound (~146 years): keeps every receiver's int64 time arithmetic exact
 
 # Fixed-point LSBs of the physical values on the link (int32, saturating).
 GYRO_LSB_RADPS = 1e-6  # 1 urad/s: +-2147 rad/s
@@ -163,8 +165,8 @@ def encode_datagram(frame_type: int, payload: bytes, *, chip: int = 0, instance:
         raise _err("instance", instance, "0..255")
     if not 0 <= seq < 2**32:
         raise _err("seq", seq, "0..2^32-1")
-    if not 0 <= t_ns < 2**64:
-        raise _err("t_ns", t_ns, "0..2^64-1 ns of sim time")
+    if not 0 <= t_ns < MAX_T_NS:
+        raise _err("t_ns", t_ns, "0..2^62-1 ns of sim time")
     if len(payload) > MAX_PAYLOAD:
         raise _err("payload length", len(payload), f"0..{MAX_PAYLOAD} bytes")
     head = HEADER.pack(MAGIC, VERSION, int(frame_type), int(chip), int(instance), int(seq), int(t_ns),
@@ -178,7 +180,7 @@ def check_datagram(data: bytes | bytearray | memoryview) -> tuple[Frame | None, 
 
     Reasons (the counters of the link statistics): ``short`` (shorter than a header), ``magic``,
     ``version``, ``length`` (header length disagrees with the datagram size), ``crc``, ``type``
-    (unknown frame type or chip), ``reserved`` (reserved word not zero).
+    (unknown frame type or chip), ``reserved`` (reserved word not zero), ``time`` (t_ns >= 2^62).
     """
     n = len(data)
     if n < HEADER_SIZE:
@@ -197,6 +199,8 @@ def check_datagram(data: bytes | bytearray | memoryview) -> tuple[Frame | None, 
         return None, "type"
     if reserved != 0:
         return None, "reserved"
+    if t_ns >= MAX_T_NS:
+        return None, "time"
     return Frame(ftype, chip, instance, seq, t_ns, bytes(mv[HEADER_SIZE:])), "ok"
 
 
@@ -212,6 +216,7 @@ def decode_datagram(data: bytes | bytearray | memoryview) -> Frame:
             "crc": "CRC-32 mismatch",
             "type": f"frame type must be one of {sorted(_FRAME_TYPES)} and chip one of {sorted(_CHIPS)}",
             "reserved": "reserved word must be 0",
+            "time": "t_ns must be below 2^62",
         }[reason])
     return frame
 

@@ -14,6 +14,7 @@ The server object does the sockets; this class holds no clock (time comes with t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from datetime import datetime
 
@@ -65,6 +66,7 @@ class MavlinkStats:
     controls: int = 0
     late_samples: int = 0
     skipped_steps: int = 0
+    bad_messages: int = 0
 
 
 class MavlinkHil:
@@ -254,13 +256,17 @@ class MavlinkHil:
         out = []
         for m in msgs:
             kind = m.get_type()  # type: ignore[attr-defined]
-            if kind == "HIL_ACTUATOR_CONTROLS":
-                out.append(HilActuatorControls.from_fields(m.time_usec, m.controls, m.mode, m.flags,  # type: ignore[attr-defined]
-                                                           self.n_channels))
-            elif kind == "COMMAND_LONG" and int(m.command) == MAV_CMD_SET_MESSAGE_INTERVAL:  # type: ignore[attr-defined]
-                if int(m.param1) == MSG_ID_HIL_STATE_QUATERNION:  # type: ignore[attr-defined]
-                    interval_us = float(m.param2)  # type: ignore[attr-defined]
-                    self.gt_interval_ns = int(interval_us * 1000) if interval_us > 0 else None
+            try:
+                if kind == "HIL_ACTUATOR_CONTROLS":
+                    out.append(HilActuatorControls.from_fields(m.time_usec, m.controls, m.mode,  # type: ignore[attr-defined]
+                                                               m.flags, self.n_channels))  # type: ignore[attr-defined]
+                elif kind == "COMMAND_LONG" and int(m.command) == MAV_CMD_SET_MESSAGE_INTERVAL:  # type: ignore[attr-defined]
+                    p1, p2 = float(m.param1), float(m.param2)  # type: ignore[attr-defined]
+                    if math.isfinite(p1) and int(p1) == MSG_ID_HIL_STATE_QUATERNION and math.isfinite(p2):
+                        # interval [us]: > 0 sets it (at most 10 s), -1 / 0 stop or default
+                        self.gt_interval_ns = int(min(p2, 1e7) * 1000) if p2 > 0 else None
+            except (TypeError, ValueError, OverflowError):
+                self.stats.bad_messages += 1
         self.stats.controls += len(out)
         return out
 
