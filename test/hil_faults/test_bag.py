@@ -256,6 +256,11 @@ def test_mcap_chunks_by_time_and_an_independent_reader_validates_the_file(tmp_pa
     merged = np.concatenate([data["/a"].t_ns, data["/b"].t_ns])
     assert merged.size == 22_005
     assert np.all(np.diff(data["/b"].t_ns) >= 0)
+    slow = read_bag(tmp_path / "bag", engine="rosbags")  # the fast MCAP reader agrees with rosbags'
+    for topic in ("/a", "/b"):
+        assert data[topic].raw == slow[topic].raw
+        np.testing.assert_array_equal(data[topic].t_ns, slow[topic].t_ns)
+    assert list(read_bag(tmp_path / "bag", topics=["/b"]).topics) == ["/b"]
 
 
 def test_no_message_is_lost_at_chunk_edges_with_wall_clock_stamps(tmp_path):

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+
 from hil_faults.bag import BagWriter, blank, layout_of, stamp_fields
 from hil_faults.labels import write_labels
 from hil_faults.report import detect, fault_rows, load_run, main
@@ -74,6 +75,9 @@ def test_detect_counts_out_of_band_runs_outside_the_window_as_false_alarms():
     healthy = np.random.default_rng(0).normal(scale=0.01, size=(500, 1))
     detected, delay, false_alarms = detect(t, res, healthy, (50 * RATE_NS, 80 * RATE_NS), n_consec=3)
     assert detected and delay == pytest.approx(0.010) and false_alarms == 1
+    # inside another fault's window the excursion is that fault's, not a false alarm
+    assert detect(t, res, healthy, (50 * RATE_NS, 80 * RATE_NS), n_consec=3, others=[(5 * RATE_NS, 20 * RATE_NS)])[2] == 0
+    assert detect(t, res, healthy, (50 * RATE_NS, 80 * RATE_NS), n_consec=1)[1] == pytest.approx(0.0)
 
 
 def test_the_report_command_writes_tables_and_figures(tmp_path, capsys):

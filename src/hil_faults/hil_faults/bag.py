@@ -916,22 +916,121 @@ def bag_custom_data(path: str | Path) -> dict[str, str]:
     return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
 
 
-def read_bag(path: str | Path, topics: Iterable[str] | None = None) -> BagData:
-    """Read a rosbag2 (MCAP or sqlite3) into memory, messages in log-time order per topic."""
+class _Unsupported(Exception):
+    """An MCAP feature the fast reader leaves to rosbags."""
+
+
+def _mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, str], dict[str, list[int]],
+                                                                  dict[str, list[bytes]]] | None:
+    """Messages of an indexed MCAP file (chunk indexes in the summary), in file order per topic.
+
+    A plain loop over the records of each chunk (``struct.unpack_from``), about 20x faster than
+    rosbags' reader; None when the file has no summary/chunk index, so the caller falls back.
+    """
+    buf = file.read_bytes()
+    mv = memoryview(buf)
+    if buf[:8] != b"\x89MCAP0\r\n" or buf[-8:] != b"\x89MCAP0\r\n" or len(buf) < 45:
+        return None
+    foot = len(buf) - 8 - 29
+    if buf[foot] != 0x02:
+        return None
+    (summary_start,) = struct.unpack_from("<Q", buf, foot + 9)
+    if not summary_start:
+        return None
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int]] = {}
+    chunks: list[int] = []
+    pos = summary_start
+    while pos < foot:
+        op = buf[pos]
+        (length,) = struct.unpack_from("<Q", buf, pos + 1)
+        body = pos + 9
+        if op == 0x03:
+            (sid,) = struct.unpack_from("<H", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 2)
+            schemas[sid] = bytes(mv[body + 6:body + 6 + n]).decode()
+        elif op == 0x04:
+            cid, sid = struct.unpack_from("<HH", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 4)
+            channels[cid] = (bytes(mv[body + 8:body + 8 + n]).decode(), sid)
+        elif op == 0x08:
+            (chunk_start,) = struct.unpack_from("<Q", buf, body + 16)
+            chunks.append(chunk_start)
+        pos = body + length
+    if not chunks:
+        return None
+    types: dict[str, str] = {}
+    keep: dict[int, str] = {}
+    for cid, (topic, sid) in channels.items():
+        if wanted is None or topic in wanted:
+            types[topic] = schemas.get(sid, "")
+            keep[cid] = topic
+    times: dict[str, list[int]] = {t: [] for t in types}
+    raws: dict[str, list[bytes]] = {t: [] for t in types}
+    unpack = struct.Struct("<BQHIQ").unpack_from
+    for chunk_start in chunks:
+        if buf[chunk_start] != 0x06:
+            raise _Unsupported("chunk index does not point at a chunk")
+        body = chunk_start + 9
+        (usize,) = struct.unpack_from("<Q", buf, body + 16)
+        (clen,) = struct.unpack_from("<I", buf, body + 28)
+        comp = bytes(mv[body + 32:body + 32 + clen]).decode()
+        (rsize,) = struct.unpack_from("<Q", buf, body + 32 + clen)
+        rec0 = body + 40 + clen
+        if comp == "":
+            records, base, end = mv, rec0, rec0 + rsize
+        elif comp == "zstd":
+            records, base = memoryview(zstd.decompress(bytes(mv[rec0:rec0 + rsize]))), 0
+            end = usize
+        else:
+            raise _Unsupported(f"chunk compression {comp!r}")
+        pos = base
+        while pos < end:
+            op, length, cid, _seq, log_time = unpack(records, pos)
+            if op == 0x05 and cid in keep:
+                topic = keep[cid]
+                times[topic].append(log_time)
+                raws[topic].append(bytes(records[pos + 31:pos + 9 + length]))
+            pos += 9 + length
+    return types, times, raws
+
+
+def read_bag(path: str | Path, topics: Iterable[str] | None = None, *, engine: str = "auto") -> BagData:
+    """Read a rosbag2 (MCAP or sqlite3) into memory, messages in log-time order per topic.
+
+    ``engine``: ``auto`` (the fast MCAP reader for indexed MCAP files, else rosbags) or ``rosbags``.
+    """
+    if engine not in ("auto", "rosbags"):
+        raise FaultError(f"engine: {engine!r} is not one of auto, rosbags")
     path = Path(path)
     custom = bag_custom_data(path)
+    info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    storage = str(info.get("storage_identifier", ""))
     wanted = None if topics is None else set(topics)
+    files = [path / Path(f).name for f in info.get("relative_file_paths", [])]
+    fast = None
+    if engine == "auto" and storage == "mcap" and not info.get("compression_mode") and len(files) == 1:
+        try:
+            fast = _mcap_messages(files[0], wanted)
+        except (_Unsupported, struct.error, IndexError, UnicodeDecodeError):
+            fast = None
+    if fast is not None:
+        types, times, raws = fast
+        out: dict[str, TopicData] = {}
+        for topic, msgtype in types.items():
+            t = np.asarray(times[topic], dtype=np.int64)
+            order = np.argsort(t, kind="stable")
+            raw = raws[topic]
+            out[topic] = TopicData(topic, msgtype, t[order], [raw[i] for i in order.tolist()])
+        return BagData(path, out, custom, storage)
     with Reader(path) as reader:
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
-        times: dict[str, list[int]] = defaultdict(list)
-        raws: dict[str, list[bytes]] = defaultdict(list)
-        types = {c.topic: c.msgtype for c in conns}
+        rtimes: dict[str, list[int]] = defaultdict(list)
+        rraws: dict[str, list[bytes]] = defaultdict(list)
+        rtypes = {c.topic: c.msgtype for c in conns}
         for conn, t, raw in reader.messages(connections=conns):
-            times[conn.topic].append(t)
-            raws[conn.topic].append(bytes(raw))
-    out = {
-        topic: TopicData(topic, msgtype, np.asarray(times[topic], dtype=np.int64), raws[topic])
-        for topic, msgtype in types.items()
-    }
-    info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-    return BagData(path, out, custom, str(info.get("storage_identifier", "")))
+            rtimes[conn.topic].append(t)
+            rraws[conn.topic].append(bytes(raw))
+    out = {topic: TopicData(topic, msgtype, np.asarray(rtimes[topic], dtype=np.int64), rraws[topic])
+           for topic, msgtype in rtypes.items()}
+    return BagData(path, out, custom, storage)

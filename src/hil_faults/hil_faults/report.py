@@ -17,8 +17,8 @@ Residual check. The residual of a sample is the measurement minus what truth pre
 (specific force and body rate in the sensor's FLU axes, the Earth field rotated into the body, the
 static pressure, the truth position and velocity); a healthy reference is the clean twin's
 residual. A fault is detected at the first sample of its window from which ``n_consec`` samples in
-a row leave ``mean_clean +- (k * std_clean + floor)`` on an affected axis; the delay is that time
-minus the onset. It is an expert-model style check for the report, not a diagnosis algorithm.
+a row (default 1) leave ``mean_clean +- (k * std_clean + floor)`` (default k = 6) on an affected
+axis; the delay is that time minus the onset. It is an expert-model style check for the report, not a diagnosis algorithm.
 Quantities with no truth prediction (die temperature) use the clean twin itself as reference with
 the threshold set from the clean signal's sample-to-sample noise.
 """
@@ -278,13 +278,14 @@ def _window_ns(f: Any, end_ns: int) -> tuple[int, int]:
 
 
 def detect(t_ns: NDArray[np.int64], residual: NDArray[np.float64], healthy: NDArray[np.float64],
-           window: tuple[int, int], *, k: float = 5.0, floor: float = 0.0,
-           n_consec: int = 3) -> tuple[bool, float, int]:
+           window: tuple[int, int], *, k: float = 6.0, floor: float = 0.0, n_consec: int = 1,
+           others: Sequence[tuple[int, int]] = ()) -> tuple[bool, float, int]:
     """Residual check: ``(detected, delay_s, false_alarms)`` for one fault window.
 
     ``residual (N, a)`` of the faulted samples, ``healthy (M, a)`` the clean twin's residual that sets
     the band ``mean +- (k std + floor)`` per axis. A detection is ``n_consec`` out-of-band samples in a
-    row; the first one inside ``window`` gives the delay, runs starting outside count as false alarms.
+    row; the first one inside ``window`` gives the delay. Runs starting outside ``window`` and outside
+    the ``others`` windows (the other faults on the same signal) count as false alarms.
     """
     if residual.size == 0 or healthy.size == 0:
         return False, math.nan, 0
@@ -305,7 +306,10 @@ def detect(t_ns: NDArray[np.int64], residual: NDArray[np.float64], healthy: NDAr
     hit = np.flatnonzero(inside & (run_len >= n_consec))
     detected = hit.size > 0
     delay = float(t_ns[hit[0]] - window[0]) * 1e-9 if detected else math.nan
-    false_alarms = int(np.count_nonzero(~inside[starts]))
+    faulty = inside.copy()
+    for a, b in others:
+        faulty |= (t_ns >= a) & (t_ns < b)
+    false_alarms = int(np.count_nonzero(~faulty[starts]))
     return detected, delay, false_alarms
 
 
@@ -314,10 +318,16 @@ def _pair(a: Trace, b: Trace) -> tuple[NDArray[np.int64], NDArray[np.float64], N
     return t, a.values[ia], b.values[ib]
 
 
-def fault_rows(run: RunData, *, k: float = 5.0, n_consec: int = 3) -> list[FaultRow]:
+def fault_rows(run: RunData, *, k: float = 6.0, n_consec: int = 1) -> list[FaultRow]:
     """The summary table: one :class:`FaultRow` per fault of the run."""
     rows: list[FaultRow] = []
     end_ns = run.duration_ns
+    # the windows of every measurement fault per signal, padded by 50 ms (sensor dynamics, averaging)
+    pad = 50_000_000
+    windows: dict[tuple[str, str], list[tuple[str, int, int]]] = {}
+    for g in run.faults:
+        a, b = _window_ns(g, end_ns)
+        windows.setdefault((g.target, _quantity_of(g)), []).append((g.fault_id, a - pad, b + pad))
     for f in run.faults:
         quantity = _quantity_of(f)
         window = _window_ns(f, end_ns)
@@ -359,8 +369,9 @@ def fault_rows(run: RunData, *, k: float = 5.0, n_consec: int = 3) -> list[Fault
             continue
         if f.layer != "measurement":
             row.note = f"{f.layer} fault: acts on {'bus frames' if f.layer == 'communication' else 'the receiver'}"
+        others = [(a, b) for fid, a, b in windows.get((f.target, quantity), []) if fid != f.fault_id]
         row.detected, row.detection_delay_s, row.false_alarms = detect(
-            faulted.t_ns, res_f, res_c, window, k=k, floor=floor, n_consec=n_consec)
+            faulted.t_ns, res_f, res_c, window, k=k, floor=floor, n_consec=n_consec, others=others)
     return rows
 
 
@@ -397,7 +408,8 @@ def write_tables(rows: Sequence[FaultRow], out: Path, title: str) -> tuple[Path,
         lines.append("(no faults in this run)")
     lines += ["", "peak_deviation: max |faulted - clean| on the fault's axes inside its window. detected / "
               "detection_delay_s: residual check (measurement - truth prediction outside the clean twin's "
-              "mean +- 5 std for 3 samples in a row; see hil_faults.report)."]
+              "mean +- k std, k = 6 by default; see hil_faults.report). false_alarms: out-of-band runs "
+              "outside every fault window of the signal (windows padded by 50 ms)."]
     md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return md_path, csv_path
 
@@ -574,14 +586,17 @@ def main(argv: Sequence[str] | None = None) -> int:
                     "(default: the topic's main one)")
     ap.add_argument("--t0", type=float, default=None, help="compare from this sim time [s]")
     ap.add_argument("--t1", type=float, default=None, help="compare up to this sim time [s]")
-    ap.add_argument("--k", type=float, default=5.0, help="residual check band in clean-twin std (default 5)")
+    ap.add_argument("--k", type=float, default=6.0, help="residual check band in clean-twin std (default 6)")
+    ap.add_argument("--n-consec", type=int, default=1, help="out-of-band samples in a row for a detection (default 1)")
     ap.add_argument("--no-plots", action="store_true", help="tables only")
     args = ap.parse_args(list(argv) if argv is not None else None)
     try:
         run = load_run(args.bag)
         out = args.out or args.bag.with_name(args.bag.name + "_report")
         out.mkdir(parents=True, exist_ok=True)
-        rows = fault_rows(run, k=args.k)
+        if args.n_consec < 1 or not args.k > 0:
+            raise FaultError(f"--k must be > 0 and --n-consec >= 1, got {args.k}, {args.n_consec}")
+        rows = fault_rows(run, k=args.k, n_consec=args.n_consec)
         written = list(write_tables(rows, out, str(args.bag)))
         if not args.no_plots:
             for f in run.faults:
