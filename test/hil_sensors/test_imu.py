@@ -217,3 +217,33 @@ def test_covariances_come_from_the_noise_model(chip):
     nd = chip.gyro.chain.noise_density[0]
     assert m.gyro_variance[0] >= nd * nd * 1000.0
     assert m.gyro_variance[0] < 2 * nd * nd * 1000.0 + chip.gyro.chain.bias_gm_sigma[0] ** 2 + 1e-9
+
+
+def test_off_fault_delivers_no_accel_sample_but_keeps_the_gyro(chip):
+    truth = circle_truth(0.3)
+    off = [FaultCase(fault_id="aoff", target="imu0", quantity="accel", mode="off", onset_s=0.1, duration_s=0.1)]
+    s = _run(chip, truth, 2, off)
+    ts = s.t_ns * 1e-9
+    gone = (ts > 0.1005) & (ts < 0.1995)
+    assert not s.accel_valid[gone].any() and s.accel_valid[ts < 0.0995].all()
+    assert s.gyro_valid.all() and s.valid.all()
+    assert np.all(np.isnan(s.faulted.accel_frd_mps2[gone]))
+    k = int(np.flatnonzero(gone)[0])
+    g, a, _ = s.chip_samples(k)
+    assert np.all(np.isnan(a)) and np.all(np.isfinite(g))
+
+
+def test_temperature_fault_acts_through_the_temperature_coefficients(chip):
+    ideal = ideal_config(chip)
+    a = chip.accel.chain
+    accel = ChainConfig.ideal("accel", bias_temp_coeff_per_k=a.bias_temp_coeff_per_k)
+    cfg = replace(ideal, accel=replace(chip.accel, odr_hz=200.0, chain=accel), gyro=replace(ideal.gyro, odr_hz=200.0),
+                  rate_hz=100.0)
+    ramp = [FaultCase(fault_id="heat", target="imu0", mode="temperature", magnitude=2.0, onset_s=1.0)]
+    s = _run(cfg, static_truth(3.0, rate_hz=100.0), 1, ramp)
+    ts = s.t_ns * 1e-9
+    dtemp = s.faulted.temp_degc - s.clean.temp_degc
+    assert np.all(dtemp[ts < 1.0] == 0.0)
+    assert dtemp[-1] == pytest.approx(2.0 * (ts[-1] - 1.0), abs=0.01)  # 2 degC/s from the onset
+    dacc = s.faulted.accel_frd_mps2 - s.clean.accel_frd_mps2
+    assert np.allclose(dacc[-1], np.asarray(a.bias_temp_coeff_per_k) * dtemp[-1], rtol=0.02)
