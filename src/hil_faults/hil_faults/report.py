@@ -506,12 +506,18 @@ def plot_overview(run: RunData, path: Path) -> bool:
     for n, (f, q, tr, clean) in enumerate(items):
         ax = axs[n // cols, n % cols]
         i = _axes_idx(int(f.axes_mask), tr.values.shape[1])[0]
-        stride = max(1, tr.t_ns.size // 20_000)
-        if clean is not None:
-            ax.plot(clean.t_s[::stride], clean.values[::stride, i] * clean.scale, color="tab:blue", lw=0.6)
-        ax.plot(tr.t_s[::stride], tr.values[::stride, i] * tr.scale, color="tab:red", lw=0.6)
+        a, b = _window_ns(f, end_ns)
+        pad = max(2.0, 0.5 * (min(b, end_ns) - a) * 1e-9)
+        lo, hi = a * 1e-9 - pad, min(b, end_ns) * 1e-9 + pad
+        for trace_, color in ((clean, "tab:blue"), (tr, "tab:red")):
+            if trace_ is None:
+                continue
+            sel = np.flatnonzero((trace_.t_s >= lo) & (trace_.t_s <= hi))
+            sel = sel[::max(1, sel.size // 20_000)]
+            ax.plot(trace_.t_s[sel], trace_.values[sel, i] * trace_.scale, color=color, lw=0.6)
         _shade(ax, f, end_ns)
-        ax.set_title(f"({chr(97 + n)}) {f.mode} - {f.target} {q} {tr.axes[i]}", fontsize=9)
+        ax.set_xlim(lo, hi)
+        ax.set_title(f"({chr(97 + n) if n < 26 else n}) {f.mode} - {f.target} {q} {tr.axes[i]}", fontsize=9)
         ax.set_ylabel(tr.unit, fontsize=8)
         ax.grid(alpha=0.3)
     for n in range(len(items), nrows * cols):
