@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hil_faults.bag import (
     QOS_LATCHED,
     BagWriter,

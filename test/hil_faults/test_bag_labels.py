@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from hil_faults.bag import BagWriter, blank, read_bag
 from hil_faults.bagtypes import typestore
 from hil_faults.errors import FaultError

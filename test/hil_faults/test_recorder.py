@@ -16,14 +16,14 @@ import pytest
 rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
 
-from hil_faults.bag import canonical_cdr, read_bag  # noqa: E402
-from hil_faults.nodes.recorder import Recorder  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import Imu, Temperature  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
 
+from hil_faults.bag import canonical_cdr, read_bag  # noqa: E402
+from hil_faults.nodes.recorder import Recorder  # noqa: E402
 from hil_msgs.msg import FaultCase, FaultSet  # noqa: E402
 
 pytestmark = pytest.mark.ros
