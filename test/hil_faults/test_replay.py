@@ -29,16 +29,9 @@ def _digest(bag):
 
 
 def test_the_campaign_text_and_seed_in_the_bag_reproduce_the_bag(tmp_path):
-    first = run_campaign(parse_campaign(CAMPAIGN), tmp_path / "first")
+    first = run_campaign(parse_campaign(CAMPAIGN, seed=5), tmp_path / "first")  # a seed override, too
     meta = bag_custom_data(first.bag_path)
+    assert meta["hil.seed"] == "5" and "seed: 21" in meta["hil.campaign_yaml"]
     replay = parse_campaign(meta["hil.campaign_yaml"], seed=int(meta["hil.seed"]))
     second = run_campaign(replay, tmp_path / "second")
     assert _digest(second.bag_path) == _digest(first.bag_path)
-
-
-def test_a_seed_override_is_what_the_bag_records(tmp_path):
-    run = run_campaign(parse_campaign(CAMPAIGN, seed=5), tmp_path / "a")
-    meta = bag_custom_data(run.bag_path)
-    assert meta["hil.seed"] == "5"
-    again = run_campaign(parse_campaign(meta["hil.campaign_yaml"], seed=int(meta["hil.seed"])), tmp_path / "b")
-    assert _digest(again.bag_path) == _digest(run.bag_path)
