@@ -171,3 +171,16 @@ def test_ambient_temperature_follows_isa_plus_schedule() -> None:
 def test_ambient_temperature_names_an_unknown_key() -> None:
     with pytest.raises(DynamicsError, match="unknown keys"):
         AmbientTemperature({"sealevel": 3})
+
+
+def test_wmm_grid_gives_bit_identical_values_whatever_the_batching() -> None:
+    field = MagneticField(2026.0)
+    lat = 47.397742 + np.linspace(0.0, 0.2, 400)
+    lon = 8.545594 + np.linspace(0.0, -0.3, 400)
+    alt = np.linspace(480.0, 2600.0, 400)
+    batch = field.field_ned_t(lat, lon, alt)
+    single = np.array([field.field_ned_t(lat[i : i + 1], lon[i : i + 1], alt[i : i + 1])[0] for i in range(400)])
+    halves = np.concatenate([field.field_ned_t(lat[:123], lon[:123], alt[:123]),
+                             field.field_ned_t(lat[123:], lon[123:], alt[123:])])
+    np.testing.assert_array_equal(single, batch)
+    np.testing.assert_array_equal(halves, batch)

@@ -321,21 +321,25 @@ class MagneticField:
         k0 = np.floor(fk).astype(np.int64)
         wa, wb, wc = fi - i0, fj - j0, fk - k0
         key = ((i0 + 4000) * 10000 + (j0 + 5000)) * 100000 + (k0 + 50000)
-        # weights of the 8 corners, (N, 8), corner order (di, dj, dk) = 000, 001, 010, ..., 111
+        # weights of the 8 corners, (N, 8), corner order (di, dj, dk) = 000, 001, 010, ..., 111; the
+        # products and the sum run in the same order as in _one_nt, element by element, so the result
+        # is bit-identical whatever the batching (no BLAS reduction, whose order depends on N)
         wi = np.stack([1.0 - wa, wa], axis=1)
         wj = np.stack([1.0 - wb, wb], axis=1)
         wk = np.stack([1.0 - wc, wc], axis=1)
         w = (wi[:, :, None, None] * wj[:, None, :, None] * wk[:, None, None, :]).reshape(-1, 8)
         out = np.empty((lat.size, 3))
-        # rows grouped by cell (a vehicle crosses few cells): one (n, 8) @ (8, 3) product per cell
+        # rows grouped by cell (a vehicle crosses few cells)
         order = np.argsort(key, kind="stable")
-        ks = key[order]
-        cuts = np.flatnonzero(np.diff(ks)) + 1
+        cuts = np.flatnonzero(np.diff(key[order])) + 1
         for seg in np.split(order, cuts):
             i, j, k = int(i0[seg[0]]), int(j0[seg[0]]), int(k0[seg[0]])
-            corners = np.array([self._node(i + di, j + dj, k + dk)
-                                for di in (0, 1) for dj in (0, 1) for dk in (0, 1)])
-            out[seg] = w[seg] @ corners
+            corners = [self._node(i + di, j + dj, k + dk) for di in (0, 1) for dj in (0, 1) for dk in (0, 1)]
+            acc = np.zeros((seg.size, 3))
+            ws = w[seg]
+            for n in range(8):
+                acc += ws[:, n : n + 1] * corners[n]
+            out[seg] = acc
         return out
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
