@@ -495,8 +495,11 @@ class McapStorage:
                 groups.append((cid, t, payload))
             if pend.singles:
                 t = np.asarray(pend.singles_t, dtype=np.int64)
-                order = np.argsort(t, kind="stable")
-                groups.append((cid, t[order], [pend.singles[i] for i in order]))
+                if t.size > 1 and bool(np.any(t[1:] < t[:-1])):
+                    order = np.argsort(t, kind="stable")
+                    groups.append((cid, t[order], [pend.singles[i] for i in order]))
+                else:
+                    groups.append((cid, t, pend.singles))
         t_lo = min(int(g[1][0]) for g in groups if g[1].size)
         t_hi = max(int(g[1][-1]) for g in groups if g[1].size)
         n_chunks = max(1, math.ceil(self.pending_bytes / self.chunk_bytes))
@@ -564,10 +567,12 @@ class McapStorage:
         for cid in sorted(index):
             ts = np.concatenate([x[0] for x in index[cid]])
             offs = np.concatenate([x[1] for x in index[cid]])
-            order = np.argsort(ts, kind="stable")
             entries = np.empty(ts.shape[0], dtype=_INDEX_DTYPE)
-            entries["t"] = ts[order]
-            entries["off"] = offs[order]
+            if ts.size > 1 and bool(np.any(ts[1:] < ts[:-1])):  # several blocks of one channel: sort
+                order = np.argsort(ts, kind="stable")
+                ts, offs = ts[order], offs[order]
+            entries["t"] = ts
+            entries["off"] = offs
             index_offsets.append((cid, self.bio.tell()))
             raw = entries.tobytes()
             self.bio.write(_record(0x07, _u16(cid) + _u32(len(raw)) + raw))
