@@ -8,8 +8,9 @@ verbatim and its figures are collected (the packages' source directories are put
 - bench_sweep.py (this suite's own): offline campaign speed of one run and sweep throughput with 1
   and 2 workers (simulated s per wall s), machine-readable through its ``BENCH_JSON`` line;
 - the other packages' scripts when present (bench_campaign, bench_dynamics, bench_sensors,
-  bench_gnss, bench_chips, bench_bridge, and any other bench/bench_*.py): ROS-graph loop rate and
-  jitter, lockstep steps per second, bridge latency, chip emulator speed, ... Their own output format
+  bench_gnss, bench_chips, bench_bridge, and any other bench/bench_*.py; bench_sensors a second time
+  with ``--ros`` for the real-time ROS graph): ROS-graph loop rate and jitter, lockstep steps per
+  second, bridge latency, chip emulator speed, ... Their own output format
   is not prescribed, so the lines that carry a figure (a number with a rate, latency or speed word)
   are quoted into the table; a ``BENCH_JSON {...}`` line, when a script prints one, is read exactly.
 
@@ -48,6 +49,7 @@ class Bench:
     args: tuple[str, ...] = ()
     quick_args: tuple[str, ...] = ()
     target: str = ""
+    focus: str = ""  # regex: quote only the output lines that match (when a script prints several parts)
 
 
 # The order of the README table. Targets are the issues' (text only where no single figure applies).
@@ -61,6 +63,9 @@ BENCHES: tuple[Bench, ...] = (
           target=">= 200x real time, one core"),
     Bench("sensors", "bench_sensors.py", "60 s of the four sensors at default rates, offline",
           target=">= 1000x real time"),
+    Bench("sensors-ros", "bench_sensors.py", "the four sensor nodes over the ROS graph in real time: rate, lost "
+          "samples, period jitter (needs rclpy: bin/hil bench)", ("--ros", "10", "--repeat", "1"),
+          ("--ros", "3", "--repeat", "1"), focus=r"over ROS|\blost\b|\bp99\b"),
     Bench("gnss", "bench_gnss.py", "constellation GNSS fidelity"),
     Bench("chips", "bench_chips.py", "chip emulators, PX4 ICM-20689 read pattern + 3 chips",
           target=">= 20x real time"),
@@ -149,12 +154,15 @@ def run_bench(bench: Bench, timeout_s: float, quick: bool) -> Outcome:
     return outcome
 
 
-def figure_lines(output: str, limit: int = 8) -> list[str]:
+def figure_lines(output: str, limit: int = 8, focus: str = "") -> list[str]:
     """The lines of a script's output that state a figure (for scripts without BENCH_JSON): lines
-    with a number and a speed/latency/rate word, else lines with a number and a unit, in order."""
+    with a number and a speed/latency/rate word, else lines with a number and a unit, in order;
+    with ``focus`` only the lines matching that regex."""
     strong: list[str] = []
     weak: list[str] = []
     for line in output.splitlines():
+        if focus and not re.search(focus, line):
+            continue
         s = line.strip().strip("|").strip()
         if not s or s.startswith(("BENCH_JSON", "[stderr]", "#", "Traceback")) or len(s) > 200:
             continue
@@ -218,7 +226,7 @@ def markdown(outcomes: list[Outcome], info: dict[str, Any], baseline: dict[str, 
             for fig, value, target, vt, vb in sweep_rows(o.figures, baseline):
                 lines.append(f"| {b.name} | {fig} | {value} | {target} | {vt} | {vb} |")
             continue
-        found = figure_lines(o.output)
+        found = figure_lines(o.output, focus=b.focus)
         if o.figures and not found:
             found = [f"{k} = {v}" for k, v in o.figures.items() if isinstance(v, int | float)][:8]
         if not found:
