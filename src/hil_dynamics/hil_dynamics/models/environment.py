@@ -1,8 +1,9 @@
 """Environment models of Algorithm 1 lines 5-8 (FPGA paper): geodesy, gravity, atmosphere, magnetism.
 
-- ``ned_to_lla`` / ``lla_to_ned``: flat-earth about a home point (the MATLAB flat2lla model: the
-  meridian and prime-vertical radii of curvature of WGS84 at the home latitude). Valid for a few
-  km; the error grows with distance squared (see the README table against pymap3d).
+- ``ned_to_lla`` / ``lla_to_ned``: flat earth about a home point, the model of MATLAB's flat2lla
+  (meridian and prime-vertical radii of curvature of WGS84 at the home latitude), with the home
+  height added to both radii. Valid for a few km; the error grows with distance squared (see the
+  README table against pymap3d).
 - ``gravity_wgs84_mps2``: WGS84 normal gravity, Somigliana's closed form on the ellipsoid plus the
   second-order free-air correction in height (NIMA TR8350.2 eq. 4-1 and 4-3).
 - ``isa``: the International Standard Atmosphere (ICAO / US Standard Atmosphere 1976 layers) from
