@@ -37,7 +37,7 @@ __all__ = [
 KINDS = ("multirotor", "fixed_wing", "rover", "boat")
 _KIND_ID = {"multirotor": L.KIND_MULTIROTOR, "fixed_wing": L.KIND_FIXED_WING, "rover": L.KIND_ROVER,
             "boat": L.KIND_BOAT}
-_ROLES = {
+_ROLES: dict[str, dict[str, tuple[str, ...]]] = {
     "multirotor": {"motor": ("rotor",), "servo": ()},
     "fixed_wing": {"motor": ("propeller",), "servo": ("aileron", "elevator", "rudder")},
     "rover": {"motor": ("drive",), "servo": ("steering",)},

@@ -264,7 +264,7 @@ class MagneticField:
         self._allow = bool(allow_outside_lifespan)
         self._nodes: dict[tuple[int, int, int], FloatArray] = {}
         self._last_cell: tuple[int, int, int] | None = None
-        self._last_corners: list[FloatArray] = []
+        self._last_corners: list[tuple[float, ...]] = []
 
     @property
     def model(self) -> str:

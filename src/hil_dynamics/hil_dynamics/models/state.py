@@ -235,7 +235,7 @@ class TruthBatch:
                 f"TruthBatch.from_dict: missing keys {missing}, unknown keys {unknown}; "
                 f"allowed keys are {list(TRUTH_FIELDS)}"
             )
-        return cls(**{k: data[k] for k in TRUTH_FIELDS})
+        return cls(**{k: np.asarray(data[k]) for k in TRUTH_FIELDS})
 
 
 # keep the dataclass field order and the contract's order in lock step
