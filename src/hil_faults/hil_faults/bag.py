@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import struct
-import zlib
 from collections import defaultdict
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -59,6 +58,11 @@ from rosbags.typesys.store import Typestore
 
 from hil_faults.bagtypes import typestore as default_typestore
 from hil_faults.errors import FaultError
+
+try:  # zlib-ng's SIMD CRC-32 is ~6x zlib's on this machine; same values
+    from zlib_ng.zlib_ng import crc32 as _crc32
+except ImportError:  # pragma: no cover - zlib-ng is in src/hil_faults/requirements.txt
+    from zlib import crc32 as _crc32
 
 try:  # Python 3.14 has it in the standard library; rosbags depends on the backport before
     from compression import zstd  # type: ignore[import-not-found]
@@ -161,6 +165,7 @@ class CdrLayout:
             mask[leaf.offset:leaf.offset + n] = False
         self._const_mask = mask
         self._template_arr = np.frombuffer(data, dtype=np.uint8)
+        self._prefixed_cache: dict[np.dtype, np.dtype] = {}
         pad = np.zeros(self.size, dtype=bool)
         for a, b in self._pads:
             pad[a:b] = True
@@ -237,14 +242,40 @@ class CdrLayout:
         (``linear_acceleration`` with ``(n, 3)``: its leaves in definition order). A value without
         the leading ``n`` axis is broadcast to all rows. ``n`` defaults to the first value's length.
         """
+        return self.encode_records(values, n)[0]
+
+    def _prefixed(self, prefix: np.dtype | None) -> np.dtype:
+        if prefix is None:
+            return self.dtype
+        if prefix not in self._prefixed_cache:
+            names = list(prefix.names or ())
+            self._prefixed_cache[prefix] = np.dtype({
+                "names": names + [leaf.path for leaf in self.leaves],
+                "formats": [prefix.fields[k][0] for k in names]
+                + [(leaf.dtype, leaf.shape) if leaf.shape else leaf.dtype for leaf in self.leaves],
+                "offsets": [prefix.fields[k][1] for k in names] + [prefix.itemsize + leaf.offset for leaf in self.leaves],
+                "itemsize": prefix.itemsize + self.size,
+            })
+        return self._prefixed_cache[prefix]
+
+    def encode_records(self, values: Mapping[str, ArrayLike], n: int | None = None,
+                       prefix: np.dtype | None = None) -> tuple[NDArray[np.uint8], NDArray[np.void]]:
+        """Like :meth:`encode`, each message behind a ``prefix`` structured header (left for the caller).
+
+        Returns ``(buf (n, prefix.itemsize + size) uint8, rec (n,) structured)``: ``rec`` has the
+        prefix's fields and the message's; the storage fills its record header through it, so the
+        messages are built where they are written, with no copy.
+        """
         arrays = {k: np.asarray(v) for k, v in values.items()}
         if n is None:
             n = next((a.shape[0] for a in arrays.values() if a.ndim > 0), None)
             if n is None:
                 raise FaultError(f"CdrLayout({self.msgtype}).encode: give n or one array with a time axis")
-        buf = np.empty((n, self.size), dtype=np.uint8)
-        buf[:] = self._template_arr
-        rec = buf.view(self.dtype).reshape(n)
+        dt = self._prefixed(prefix)
+        p = prefix.itemsize if prefix is not None else 0
+        buf = np.empty((n, p + self.size), dtype=np.uint8)
+        buf[:, p:] = self._template_arr
+        rec = buf.view(dt).reshape(n)
         for key, arr in arrays.items():
             leaves = self._resolve(key)
             if len(leaves) == 1 and leaves[0].path == key:
@@ -262,7 +293,7 @@ class CdrLayout:
                 part = flat[:, col:col + w]
                 rec[leaf.path] = part.reshape((part.shape[0], *leaf.shape)) if leaf.shape else part[:, 0]
                 col += w
-        return buf
+        return buf, rec
 
     def decode(self, payloads: NDArray[np.uint8] | bytes | Sequence[bytes]) -> NDArray[np.void]:
         """Structured array ``(n,)`` of ``dtype`` from ``(n, size)`` bytes (array, bytes or list)."""
@@ -403,7 +434,7 @@ def _record(op: int, body: bytes) -> bytes:
 
 _MSG_HEADER = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
 _MSG_HDR_DTYPE = np.dtype({
-    "names": ["op", "len", "chan", "seq", "log", "pub"],
+    "names": ["\0op", "\0len", "\0chan", "\0seq", "\0log", "\0pub"],  # names no message field has
     "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
     "offsets": [0, 1, 9, 11, 15, 23],
     "itemsize": _MSG_HEADER,
@@ -415,7 +446,7 @@ _INDEX_DTYPE = np.dtype([("t", "<u8"), ("off", "<u8")])
 class _Pending:
     """Messages of one channel waiting for a chunk: fixed blocks and single messages."""
 
-    blocks: list[tuple[NDArray[np.int64], NDArray[np.uint8]]] = field(default_factory=list)
+    blocks: list[tuple[NDArray[np.int64], NDArray[np.uint8]]] = field(default_factory=list)  # t, record rows
     singles_t: list[int] = field(default_factory=list)
     singles: list[bytes] = field(default_factory=list)
 
@@ -476,8 +507,26 @@ class McapStorage:
 
     def write_block(self, cid: int, t_ns: NDArray[np.int64], payload: NDArray[np.uint8]) -> None:
         """Queue ``payload (N, S)`` (N messages of S bytes) with log times ``t_ns (N,)``."""
-        self.pending[cid].blocks.append((t_ns, payload))
-        self.pending_bytes += payload.shape[0] * (_MSG_HEADER + payload.shape[1])
+        n, size = payload.shape
+        rows = np.empty((n, _MSG_HEADER + size), dtype=np.uint8)
+        rows[:, _MSG_HEADER:] = payload
+        rec = rows.view(np.dtype({"names": list(_MSG_HDR_DTYPE.names or ()),
+                                  "formats": [_MSG_HDR_DTYPE.fields[k][0] for k in _MSG_HDR_DTYPE.names or ()],
+                                  "offsets": [_MSG_HDR_DTYPE.fields[k][1] for k in _MSG_HDR_DTYPE.names or ()],
+                                  "itemsize": _MSG_HEADER + size})).reshape(n)
+        self.write_rows(cid, t_ns, rows, rec)
+
+    def write_rows(self, cid: int, t_ns: NDArray[np.int64], rows: NDArray[np.uint8], rec: NDArray[np.void]) -> None:
+        """Queue message records ``rows (N, 31 + S)`` whose payload is in place; ``rec`` views them with
+        the record header fields (of :data:`_MSG_HDR_DTYPE`), which are filled here."""
+        rec["\0op"] = 0x05
+        rec["\0len"] = rows.shape[1] - 9
+        rec["\0chan"] = cid
+        rec["\0seq"] = 0
+        rec["\0log"] = t_ns
+        rec["\0pub"] = t_ns
+        self.pending[cid].blocks.append((t_ns, rows))
+        self.pending_bytes += rows.nbytes
         if self.pending_bytes >= self.flush_bytes:
             self.flush()
 
@@ -520,21 +569,11 @@ class McapStorage:
         pos = 0
         for cid, t, payload in parts:
             n = t.shape[0]
-            if isinstance(payload, np.ndarray):
-                size = payload.shape[1]
-                rows = np.empty((n, _MSG_HEADER + size), dtype=np.uint8)
-                hdr = np.empty(n, dtype=_MSG_HDR_DTYPE)
-                hdr["op"] = 0x05
-                hdr["len"] = 22 + size
-                hdr["chan"] = cid
-                hdr["seq"] = 0
-                hdr["log"] = t
-                hdr["pub"] = t
-                rows[:, :_MSG_HEADER] = hdr.view(np.uint8).reshape(n, _MSG_HEADER)
-                rows[:, _MSG_HEADER:] = payload
-                blobs.append(rows)
-                offsets = pos + np.arange(n, dtype=np.uint64) * np.uint64(_MSG_HEADER + size)
-                pos += n * (_MSG_HEADER + size)
+            if isinstance(payload, np.ndarray):  # record rows, headers filled
+                rec_size = payload.shape[1]
+                blobs.append(payload)
+                offsets = pos + np.arange(n, dtype=np.uint64) * np.uint64(rec_size)
+                pos += n * rec_size
             else:
                 offs = np.empty(n, dtype=np.uint64)
                 for i, (ti, data) in enumerate(zip(t.tolist(), payload, strict=True)):
@@ -548,7 +587,7 @@ class McapStorage:
         size_records = pos
         crc = 0
         for blob in blobs:
-            crc = zlib.crc32(blob, crc)
+            crc = _crc32(blob, crc)
         if self.compression == "zstd":
             blobs = [zstd.compress(b"".join(bytes(b) for b in blobs))]
         size_stored = sum(len(b) if isinstance(b, bytes) else b.nbytes for b in blobs)
@@ -800,9 +839,18 @@ class BagWriter:
         """Encode ``len(t_ns)`` messages with ``layout`` from ``values`` and write them as a block."""
         if layout.msgtype != self._conn(topic).msgtype:
             raise FaultError(f"write_fields({topic}): layout is {layout.msgtype}, topic is {self._conn(topic).msgtype}")
-        t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
-        if t.size:
+        t = np.ascontiguousarray(t_ns, dtype=np.int64).reshape(-1)
+        if not t.size:
+            return
+        if self._mcap is None:
             self.write_block(topic, t, layout.encode(values, n=t.shape[0]))
+            return
+        if t.min() < 0:
+            raise FaultError(f"write_fields({topic}): t_ns must be >= 0")
+        rows, rec = layout.encode_records(values, t.shape[0], _MSG_HDR_DTYPE)  # encoded in place
+        self._mcap.write_rows(self._conn(topic).id, t, rows, rec)
+        self._t_min, self._t_max = min(self._t_min, int(t.min())), max(self._t_max, int(t.max()))
+        self.counts[topic] += t.shape[0]
 
     def flush(self) -> None:
         """Write what is buffered as chunks now (MCAP; sqlite3 writes at once anyway)."""
