@@ -12,12 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from rosbags.typesys.store import Typestore
 
-from hil_faults.bag import BagWriter, TopicData, blank, layout_of, stamp_fields
+from hil_faults.bag import BagWriter, CdrLayout, TopicData, blank, layout_of, stamp_fields
 from hil_faults.bagtypes import typestore as default_typestore
 from hil_faults.errors import FaultError
 
@@ -44,6 +45,37 @@ class LabelTable:
         return np.zeros(self.t_ns.shape[0], dtype=bool)
 
 
+def _label_groups(t: NDArray[np.int64], fault_ids: Sequence[str], modes: Sequence[str], act: NDArray[np.bool_],
+                  target: str, quantity: str, frame_id: str, store: Typestore
+                  ) -> list[tuple[NDArray[np.intp], CdrLayout, dict[str, NDArray[Any]]]]:
+    """Samples grouped by active set: ``(indices, layout, field values)`` per group."""
+    if len(modes) != len(fault_ids):
+        raise FaultError(f"encode_labels: {len(modes)} modes for {len(fault_ids)} fault_ids")
+    if t.size == 0:
+        return []
+    if act.shape[0]:
+        keys, inverse = np.unique(np.packbits(act, axis=0).T, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+    else:
+        keys, inverse = np.zeros((1, 0), dtype=np.uint8), np.zeros(t.shape[0], dtype=np.intp)
+    order = np.argsort(inverse, kind="stable")
+    bounds = np.searchsorted(inverse[order], np.arange(keys.shape[0] + 1))
+    out = []
+    for k in range(keys.shape[0]):
+        idx = order[bounds[k]:bounds[k + 1]]
+        on = act[:, idx[0]]
+        template = blank(
+            LABEL_TYPE, store,
+            header=blank("std_msgs/msg/Header", store, frame_id=frame_id),
+            target=target, quantity=quantity,
+            fault_ids=[f for f, a in zip(fault_ids, on, strict=True) if a],
+            modes=[m for m, a in zip(modes, on, strict=True) if a],
+        )
+        out.append((idx, layout_of(LABEL_TYPE, template, store),
+                    {**stamp_fields(t[idx]), "t_ns": t[idx].astype(np.uint64)}))
+    return out
+
+
 def encode_labels(t_ns: ArrayLike, fault_ids: Sequence[str], modes: Sequence[str], active: ArrayLike, *,
                   target: str, quantity: str, frame_id: str,
                   store: Typestore | None = None) -> list[tuple[NDArray[np.intp], NDArray[np.uint8]]]:
@@ -54,39 +86,18 @@ def encode_labels(t_ns: ArrayLike, fault_ids: Sequence[str], modes: Sequence[str
     store = store or default_typestore()
     t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
     act = np.asarray(active, dtype=bool).reshape(len(fault_ids), t.shape[0])
-    if len(modes) != len(fault_ids):
-        raise FaultError(f"encode_labels: {len(modes)} modes for {len(fault_ids)} fault_ids")
-    if t.size == 0:
-        return []
-    if act.shape[0]:
-        keys, inverse = np.unique(np.packbits(act, axis=0).T, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
-    else:
-        keys, inverse = np.zeros((1, 0), dtype=np.uint8), np.zeros(t.shape[0], dtype=np.intp)
-    out: list[tuple[NDArray[np.intp], NDArray[np.uint8]]] = []
-    for k in range(keys.shape[0]):
-        idx = np.flatnonzero(inverse == k)
-        on = act[:, idx[0]]
-        template = blank(
-            LABEL_TYPE, store,
-            header=blank("std_msgs/msg/Header", store, frame_id=frame_id),
-            target=target, quantity=quantity,
-            fault_ids=[f for f, a in zip(fault_ids, on, strict=True) if a],
-            modes=[m for m, a in zip(modes, on, strict=True) if a],
-        )
-        layout = layout_of(LABEL_TYPE, template, store)
-        out.append((idx, layout.encode({**stamp_fields(t[idx]), "t_ns": t[idx].astype(np.uint64)}, n=idx.size)))
-    return out
+    return [(idx, layout.encode(vals, n=idx.size))
+            for idx, layout, vals in _label_groups(t, fault_ids, modes, act, target, quantity, frame_id, store)]
 
 
 def write_labels(bag: BagWriter, topic: str, t_ns: ArrayLike, fault_ids: Sequence[str], modes: Sequence[str],
                  active: ArrayLike, *, target: str, quantity: str, frame_id: str) -> int:
     """Encode and write the labels of N samples to ``topic`` (added if needed); returns N."""
     t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+    act = np.asarray(active, dtype=bool).reshape(len(fault_ids), t.shape[0])
     bag.add_topic(topic, LABEL_TYPE)
-    for idx, payload in encode_labels(t, fault_ids, modes, active, target=target, quantity=quantity,
-                                      frame_id=frame_id, store=bag.store):
-        bag.write_block(topic, t[idx], payload)
+    for idx, layout, vals in _label_groups(t, fault_ids, modes, act, target, quantity, frame_id, bag.store):
+        bag.write_fields(topic, t[idx], layout, vals)
     return int(t.shape[0])
 
 
