@@ -31,6 +31,7 @@ instance name), the seed a sensor node is started with in ROS mode.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import time
 import zlib
@@ -170,10 +171,23 @@ def _plain(x: Any) -> Any:
     return x
 
 
-def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase]) -> Any:
+@functools.lru_cache(maxsize=64)
+def _chip(path: str, mtime_ns: int) -> Any:
     from hil_sensors.models.config import load_chip
 
-    cfg = load_chip(spec.chip)
+    return load_chip(path)
+
+
+def _load_chip(chip: str) -> Any:
+    """A chip file's config, parsed once per process and file version (runs of a sweep share it)."""
+    from hil_sensors.models.config import find_chip_file
+
+    path = find_chip_file(chip)
+    return _chip(str(path), path.stat().st_mtime_ns)
+
+
+def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase]) -> Any:
+    cfg = _load_chip(spec.chip)
     changes: dict[str, Any] = {}
     if spec.rate_hz:
         changes["rate_hz"] = float(spec.rate_hz)
