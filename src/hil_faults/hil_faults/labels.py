@@ -53,13 +53,14 @@ def _label_groups(t: NDArray[np.int64], fault_ids: Sequence[str], modes: Sequenc
         raise FaultError(f"encode_labels: {len(modes)} modes for {len(fault_ids)} fault_ids")
     if t.size == 0:
         return []
-    if act.shape[0]:
+    if act.shape[0] and act.any():
         keys, inverse = np.unique(np.packbits(act, axis=0).T, axis=0, return_inverse=True)
         inverse = inverse.reshape(-1)
-    else:
-        keys, inverse = np.zeros((1, 0), dtype=np.uint8), np.zeros(t.shape[0], dtype=np.intp)
-    order = np.argsort(inverse, kind="stable")
-    bounds = np.searchsorted(inverse[order], np.arange(keys.shape[0] + 1))
+        order = np.argsort(inverse, kind="stable")
+        bounds = np.searchsorted(inverse[order], np.arange(keys.shape[0] + 1))
+    else:  # no fault acts on these samples (most segments): one healthy group
+        keys, order = np.zeros((1, 0), dtype=np.uint8), np.arange(t.shape[0])
+        bounds = np.array([0, t.shape[0]])
     out = []
     for k in range(keys.shape[0]):
         idx = order[bounds[k]:bounds[k + 1]]
