@@ -7,7 +7,7 @@ description: >-
 seed: 4
 duration_s: 200.0
 physics_rate_hz: 1000.0
-start_epoch: "2018-02-15T12:00:00Z"   # the almanac in config/gnss is of February 2018
+start_epoch: "2018-02-11T12:00:00Z"   # within the Feb 2018 almanac's valid days (config/gnss/README.md); the field model is WMM-2015v2
 vehicle: quad_x_f450
 home: {lat_deg: 40.851, lon_deg: 14.268, alt_m: 100.0}
 wind: {vel_ned_mps: [0.0, 0.0, 0.0]}

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from hil_faults.rosenv import ensure_loopback_discovery, loopback_env
 
 ROOT = Path(__file__).resolve().parents[2]

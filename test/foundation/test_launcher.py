@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
+
 from hil_faults.launcher import LaunchError, find_executable, load_launch_file
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -111,13 +111,17 @@ def test_wmm2025_matches_noaa_test_values(
     np.testing.assert_allclose(gridded * 1e9, [x, y, z], atol=WMM_GRID_TOL_NT)
 
 
-def test_wmm_is_vectorised_and_refuses_years_outside_its_life_span() -> None:
+def test_wmm_is_vectorised_and_refuses_years_outside_every_shipped_life_span() -> None:
     field = MagneticField(2026.0)
     out = field.field_ned_t(np.array([47.0, 47.001]), np.array([8.0, 8.0]), np.array([400.0, 410.0]))
     assert out.shape == (2, 3)
     assert 4.0e-5 < np.linalg.norm(out[0]) < 5.5e-5  # ~48 uT in central Europe
-    with pytest.raises(DynamicsError, match="decimal_year"):
-        MagneticField(2019.0)
+    with pytest.raises(DynamicsError, match="decimal_year: 2005.0 outside the WMM-2025 life span"):
+        MagneticField(2005.0)
+    with pytest.raises(DynamicsError, match="decimal_year: 2031.0 outside the WMM-2025 life span"):
+        MagneticField(2031.0)
+    with pytest.raises(DynamicsError, match="decimal_year: 2019.0 outside the WMM-2025 life span"):
+        MagneticField(2019.0, release="WMM-2025")
 
 
 def test_decimal_year_counts_seconds_of_the_year() -> None:
@@ -184,3 +188,20 @@ def test_wmm_grid_gives_bit_identical_values_whatever_the_batching() -> None:
                              field.field_ned_t(lat[123:], lon[123:], alt[123:])])
     np.testing.assert_array_equal(single, batch)
     np.testing.assert_array_equal(halves, batch)
+
+
+def test_a_past_epoch_uses_the_wmm_release_of_its_time():
+    # February 2018 (the shipped GPS almanac's week) is covered by WMM-2015v2, not by WMM-2025
+    from hil_dynamics.models.environment import MagneticField, decimal_year_from_utc, wmm_release_for
+
+    year = decimal_year_from_utc("2018-02-11T12:00:00Z")
+    assert wmm_release_for(year) == "WMM-2015v2"
+    assert wmm_release_for(2026.5) == "WMM-2025"
+    assert wmm_release_for(2022.0) == "WMM-2020"
+    field = MagneticField(year, grid_deg=0.0)
+    assert field.model.startswith("WMM-2015")
+    b = field.field_ned_t(47.4, 8.5, 500.0)
+    # Zurich region, 2018: |B| ~ 48 uT, inclination ~ 63 deg
+    total = float(np.linalg.norm(b))
+    assert 46e-6 < total < 50e-6
+    assert 61.0 < np.degrees(np.arctan2(b[2], np.hypot(b[0], b[1]))) < 65.0

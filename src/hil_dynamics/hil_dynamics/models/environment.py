@@ -221,20 +221,46 @@ def decimal_year_from_utc(epoch_utc: str | _dt.datetime) -> float:
 
 
 # ---------------------------------------------------------------------------------- WMM
-@lru_cache(maxsize=1)
-def _geomag() -> Any:
+# The WMM releases pygeomag ships, newest first: a run uses the release whose life span covers its
+# epoch (the current WMM-2025 by default; the older ones let a campaign replay a past date, e.g. the
+# February 2018 GPS almanac, with the field model of that time).
+WMM_RELEASES: tuple[tuple[str, str], ...] = (
+    ("WMM-2025", "wmm/WMM_2025.COF"),
+    ("WMM-2020", "wmm/WMM_2020.COF"),
+    ("WMM-2015v2", "wmm/WMM_2015v2.COF"),
+    ("WMM-2010", "wmm/WMM_2010.COF"),
+)
+
+
+@lru_cache(maxsize=len(WMM_RELEASES))
+def _geomag(release: str = "WMM-2025") -> Any:
     try:
         from pygeomag import GeoMag
     except ImportError:  # pragma: no cover - pinned dependency
         raise DynamicsError("MagneticField: pygeomag (>= 1.1, ships WMM2025) is not installed") from None
-    gm = GeoMag()  # the package default WMM.COF: WMM-2025
-    if not str(gm.model).startswith("WMM-2025"):
-        raise DynamicsError(f"MagneticField: pygeomag loaded {gm.model}, expected WMM-2025 (pygeomag >= 1.1)")
+    files = dict(WMM_RELEASES)
+    if release not in files:
+        raise DynamicsError(f"MagneticField: unknown WMM release {release!r}; allowed: {', '.join(files)}")
+    gm = GeoMag(coefficients_file=files[release])
+    if not str(gm.model).startswith(release):
+        raise DynamicsError(f"MagneticField: pygeomag loaded {gm.model}, expected {release} (pygeomag >= 1.1)")
     return gm
 
 
+def wmm_release_for(decimal_year: float) -> str:
+    """The newest shipped WMM release whose life span covers ``decimal_year`` (WMM-2025 if none does)."""
+    for release, _ in WMM_RELEASES:
+        y0, y1 = _geomag(release).life_span
+        if y0 <= decimal_year < y1 or (release == WMM_RELEASES[0][0] and decimal_year == y1):
+            return release
+    return WMM_RELEASES[0][0]
+
+
 class MagneticField:
-    """World Magnetic Model 2025 at a fixed decimal year; field in NED tesla.
+    """World Magnetic Model at a fixed decimal year; field in NED tesla.
+
+    The release is the one whose life span covers the year (``wmm_release_for``: WMM-2025 for
+    2025-2030, WMM-2020, WMM-2015v2, WMM-2010 before); ``release`` forces one.
 
     ``grid_deg`` / ``grid_alt_m`` set the interpolation grid (default 0.05 deg ~ 5.5 km and 500 m:
     the interpolation error is below 1 nT for mid-latitude gradients); ``grid_deg=0`` evaluates
@@ -248,13 +274,18 @@ class MagneticField:
         grid_deg: float = 0.05,
         grid_alt_m: float = 500.0,
         allow_outside_lifespan: bool = False,
+        release: str | None = None,
     ) -> None:
-        gm = _geomag()
+        if not np.isfinite(decimal_year):
+            raise DynamicsError(f"decimal_year: {decimal_year} is not a finite number")
+        self.release = wmm_release_for(decimal_year) if release is None else release
+        gm = _geomag(self.release)
         y0, y1 = gm.life_span
-        if not np.isfinite(decimal_year) or (not allow_outside_lifespan and not y0 <= decimal_year <= y1):
+        if not allow_outside_lifespan and not y0 <= decimal_year <= y1:
             raise DynamicsError(
-                f"decimal_year: {decimal_year} outside the WMM-2025 life span [{y0}, {y1}] "
-                "(pass allow_outside_lifespan=True to extrapolate)"
+                f"decimal_year: {decimal_year} outside the {self.release} life span [{y0}, {y1}] and of every "
+                f"shipped release ({', '.join(r for r, _ in WMM_RELEASES)}); pass allow_outside_lifespan=True "
+                "to extrapolate"
             )
         if grid_deg < 0 or grid_alt_m <= 0:
             raise DynamicsError("MagneticField: grid_deg must be >= 0 and grid_alt_m > 0")
@@ -268,11 +299,11 @@ class MagneticField:
 
     @property
     def model(self) -> str:
-        """The coefficient set in use (``'WMM-2025'``)."""
-        return str(_geomag().model)
+        """The coefficient set in use (e.g. ``'WMM-2025'``)."""
+        return str(_geomag(self.release).model)
 
     def _exact_nt(self, lat_deg: float, lon_deg: float, alt_m: float) -> FloatArray:
-        r = _geomag().calculate(
+        r = _geomag(self.release).calculate(
             glat=float(lat_deg), glon=float(lon_deg), alt=float(alt_m) / 1000.0, time=self.decimal_year,
             allow_date_outside_lifespan=self._allow,
         )
