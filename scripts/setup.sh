@@ -81,7 +81,10 @@ fi
 source "$ROOT/scripts/env.sh"
 log "colcon build"
 mkdir -p "$ROOT/log"
-colcon --log-base "$ROOT/log/colcon" build --base-paths src --symlink-install \
+# src/compat/tf2_msgs stands in for tf2_msgs only where none is installed (the wheels have none)
+skip=()
+if python -c 'import tf2_msgs.msg' 2>/dev/null && [ ! -d "$ROOT/install/tf2_msgs" ]; then skip=(--packages-skip tf2_msgs); fi
+colcon --log-base "$ROOT/log/colcon" build --base-paths src --symlink-install ${skip[@]+"${skip[@]}"} \
   --event-handlers console_cohesion- status- summary- \
   --cmake-args -DBUILD_TESTING=OFF -DPython3_EXECUTABLE="$VENV/bin/python" >"$ROOT/log/colcon-build.log" 2>&1 \
   || { tail -40 "$ROOT/log/colcon-build.log" >&2; echo "[setup] colcon build failed (log/colcon-build.log)" >&2; exit 1; }

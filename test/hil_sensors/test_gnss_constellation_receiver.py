@@ -350,3 +350,18 @@ def test_start_epoch_is_a_campaign_parameter_set_before_the_first_call(chip, tru
         rx.set_start_epoch("2018-02-12T07:00:00")  # type: ignore[attr-defined]
     with pytest.raises(SensorError, match="200000000 ns apart"):
         rx.measure(truth, np.array([700_000_000]), np.random.default_rng(0))
+
+
+def test_the_campaign_start_epoch_reaches_the_receiver_and_moves_the_sky(chip, truth):
+    from hil_sensors.models.gnss_constellation.timebase import gps_seconds
+
+    default = make_gnss_receiver(chip, "gnss0", [])
+    later = make_gnss_receiver(chip, "gnss0", [], start_epoch_utc="2018-02-12T03:00:00Z")
+    assert later.constellation.start_epoch_gps_s == pytest.approx(gps_seconds("2018-02-12T03:00:00Z"))
+    assert later.constellation.start_epoch_gps_s != default.constellation.start_epoch_gps_s
+    t = (np.arange(1, 11) * 200_000_000).astype(np.int64) + 2 * S
+    a = default.measure(truth, t, np.random.default_rng(1)).faulted
+    b = later.measure(truth, t, np.random.default_rng(1)).faulted
+    assert not np.array_equal(a.sv_prn, b.sv_prn) or not np.allclose(a.sv_elevation_deg, b.sv_elevation_deg)
+    with pytest.raises(SensorError, match="almanac"):
+        make_gnss_receiver(chip, "gnss0", [], start_epoch_utc="2026-01-01T00:00:00Z")

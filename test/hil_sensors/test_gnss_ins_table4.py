@@ -4,10 +4,9 @@ report.
 
 The campaign file is config/campaigns/adahrs_table4.yaml with its fault schedule unchanged; to keep
 the test short the run is cut to 160 s (the last Table 4 onset is 150 s), the physics and IMU rates
-are lowered and only imu0 and gnss0 are kept. Its start epoch (2018, the almanac's week) is given to
-the receiver through the chip file's ``constellation.start_epoch``, while the dynamics get a 2025
-epoch: the runner does not pass the campaign epoch to the receiver, and the dynamics' WMM-2025
-refuses 2018 (both reported to the lead).
+are lowered and only imu0 and gnss0 are kept. The campaign's start epoch (2018-02-11, within the
+almanac's valid days) reaches both the dynamics (whose field model is then WMM-2015v2) and the
+receiver (the runner passes it on, and it overrides the chip file's ``constellation.start_epoch``).
 """
 
 from __future__ import annotations
@@ -33,13 +32,13 @@ def bags(tmp_path_factory):
         pytest.skip(f"{CAMPAIGN} not present")
     tmp = tmp_path_factory.mktemp("table4")
     camp = yaml.safe_load(CAMPAIGN.read_text(encoding="utf-8"))
-    gnss_epoch = camp["start_epoch"]
-    camp.update(duration_s=160.0, physics_rate_hz=250.0, start_epoch="2025-06-01T12:00:00Z")
+    assert camp["start_epoch"].startswith("2018-02-")
+    camp.update(duration_s=160.0, physics_rate_hz=250.0)
     chip = yaml.safe_load(CHIP.read_text(encoding="utf-8"))
     chip["fidelity"] = "constellation"
     out = []
     for filt in FILTERS:
-        chip["constellation"] = {"filter": filt, "start_epoch": gnss_epoch}
+        chip["constellation"] = {"filter": filt}
         chip_path = tmp / f"m8n_{filt}.yaml"
         chip_path.write_text(yaml.safe_dump(chip), encoding="utf-8")
         camp["sensors"] = {"imu0": {"chip": "icm20689", "rate_hz": 50.0},

@@ -186,7 +186,7 @@ def _load_chip(chip: str) -> Any:
     return _chip(str(path), path.stat().st_mtime_ns)
 
 
-def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase]) -> Any:
+def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase], start_epoch_utc: str | None = None) -> Any:
     cfg = _load_chip(spec.chip)
     changes: dict[str, Any] = {}
     if spec.rate_hz:
@@ -206,7 +206,7 @@ def _sensor_model(name: str, spec: Any, faults: Sequence[FaultCase]) -> Any:
         return BaroModel(cfg, name, faults)
     if spec.kind == "gnss":
         from hil_sensors.models.gnss import make_gnss_receiver
-        return make_gnss_receiver(cfg, name, faults)
+        return make_gnss_receiver(cfg, name, faults, start_epoch_utc=start_epoch_utc)
     raise FaultError(f"sensors.{name}.kind: {spec.kind!r}; allowed: {catalog.allowed(catalog.SENSOR_KINDS)}")
 
 
@@ -344,9 +344,9 @@ class _SensorWriter:
     """
 
     def __init__(self, name: str, spec: Any, faults: Sequence[FaultCase], seed: int, bag: BagWriter,
-                 temperature_decimation: int = 10) -> None:
+                 temperature_decimation: int = 10, start_epoch_utc: str | None = None) -> None:
         self.name, self.kind = name, spec.kind
-        self.model = _sensor_model(name, spec, faults)
+        self.model = _sensor_model(name, spec, faults, start_epoch_utc)
         self.rng = np.random.default_rng(sensor_seed(seed, name))
         self.rate_hz = float(self.model.rate_hz)
         self.period_ns = int(round(1e9 / self.rate_hz))
@@ -556,7 +556,7 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
         bag.add_topic("/hil/truth", "hil_msgs/msg/VehicleState")
         truth_layout = _layout("hil_msgs/msg/VehicleState", "ned", bag.store)
         with clock("sensor setup"):
-            sensors = [_SensorWriter(name, spec, c.faults, c.seed, bag) for name, spec in c.sensors.items()]
+            sensors = [_SensorWriter(name, spec, c.faults, c.seed, bag, start_epoch_utc=c.start_epoch or None) for name, spec in c.sensors.items()]
             grids = [s.grid(int(truth.t_ns[-1])) for s in sensors]
         seg_ns = max(int(round(segment_s * 1e9)), 1)
         for s0 in range(0, duration_ns, seg_ns):
@@ -712,7 +712,8 @@ def _run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | Non
                                           parameter_overrides=[
                     Parameter("instance", value=name), Parameter("chip", value=spec.chip),
                     Parameter("rate_hz", value=float(spec.rate_hz or 0.0)),
-                    Parameter("seed", value=sensor_seed(c.seed, name)), *sim])
+                    Parameter("seed", value=sensor_seed(c.seed, name)), *sim,
+                    *([Parameter("start_epoch_utc", value=str(c.start_epoch or ""))] if spec.kind == "gnss" else [])])
                 orig = node.model.set_faults
 
                 def set_faults(faults: Any, _orig: Any = orig, _name: str = name) -> None:

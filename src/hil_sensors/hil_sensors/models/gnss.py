@@ -306,8 +306,14 @@ class SimpleGnssReceiver:
         return GnssSolution(**out)
 
 
-def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = ()) -> GnssReceiver:
-    """The receiver of the chip file's ``fidelity`` (``simple`` | ``constellation``)."""
+def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = (),
+                       start_epoch_utc: str | None = None) -> GnssReceiver:
+    """The receiver of the chip file's ``fidelity`` (``simple`` | ``constellation``).
+
+    ``start_epoch_utc`` (ISO-8601 UTC of sim time 0, the campaign's ``start_epoch``) places the
+    constellation in the sky; the simple fidelity has no sky and ignores it. Empty/None keeps the
+    chip file's ``constellation.start_epoch``.
+    """
     if cfg.fidelity == "simple":
         return SimpleGnssReceiver(cfg, instance, faults)
     if cfg.fidelity == "constellation":
@@ -315,5 +321,8 @@ def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequenc
             mod = importlib.import_module("hil_sensors.models.gnss_constellation")
         except ImportError as exc:
             raise SensorError(f"{cfg.path}: fidelity 'constellation' needs hil_sensors.models.gnss_constellation: {exc}") from None
-        return mod.make_receiver(cfg, instance, faults)
+        rx = mod.make_receiver(cfg, instance, faults)
+        if start_epoch_utc:
+            rx.set_start_epoch(start_epoch_utc)
+        return rx
     raise SensorError(f"{cfg.path}: key 'fidelity': unknown value {cfg.fidelity!r}; allowed values: ['simple', 'constellation']")

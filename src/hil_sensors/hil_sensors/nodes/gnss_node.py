@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Any
 
 from geometry_msgs.msg import TwistWithCovarianceStamped
+from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import NavSatFix
 
 from hil_msgs.msg import FaultLabel, GnssStatus
@@ -37,7 +38,13 @@ class GnssNode(SensorNode):
         self.pub_label = self.create_publisher(FaultLabel, f"{self.topic}/label", q)
 
     def build_model(self) -> Any:
-        return make_gnss_receiver(self.cfg, self.instance)
+        if not self.has_parameter("start_epoch_utc"):
+            self.declare_parameter("start_epoch_utc", "", ParameterDescriptor(
+                description="UTC of sim time 0 (ISO-8601, e.g. 2018-02-11T12:00:00Z) placing the constellation "
+                            "in the sky; '' = the chip file's constellation.start_epoch (constellation only)",
+                read_only=True))
+        epoch = str(self.get_parameter("start_epoch_utc").value or "")
+        return make_gnss_receiver(self.cfg, self.instance, start_epoch_utc=epoch or None)
 
     def lookback_ns(self) -> int:
         return int(round(self.cfg.latency_s * 1e9)) + self.period_ns
