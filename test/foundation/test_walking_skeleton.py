@@ -40,7 +40,21 @@ def _params(**kw):
     return [Parameter(k, value=v) for k, v in kw.items()]
 
 
-def test_a_bias_injected_over_the_service_shows_in_the_bag_only_inside_its_window(tmp_path):
+@pytest.fixture(scope="module")
+def compiled_models(tmp_path_factory):
+    """Compile the numba kernels (dynamics, chip-rate IMU) before any bounded wait starts: on a fresh
+    clone the JIT cache is empty and the first step may take minutes on a loaded 2-core machine.
+    A 0.1 s offline run of the default campaign calls every model once."""
+    import dataclasses
+
+    from hil_faults.models.campaign import load_campaign
+    from hil_faults.runner import run_campaign
+
+    campaign = dataclasses.replace(load_campaign("default"), duration_s=0.1)
+    run_campaign(campaign, tmp_path_factory.mktemp("warmup"))
+
+
+def test_a_bias_injected_over_the_service_shows_in_the_bag_only_inside_its_window(tmp_path, compiled_models):
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=77)
     bag_dir = tmp_path / "skeleton_bag"

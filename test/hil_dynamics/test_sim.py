@@ -273,7 +273,7 @@ def test_ambient_schedule_and_offsets_reach_the_truth() -> None:
         ({"wind": {"gust": 3}}, "unknown keys"),
         ({"ambient": {"pressure_offset_pa": 1e6}}, "pressure_offset_pa"),
         ({"home_lla": (0.0, 0.0)}, "home_lla"),
-        ({"start_epoch_utc": "2019-01-01T00:00:00Z"}, "decimal_year"),
+        ({"start_epoch_utc": "2005-01-01T00:00:00Z"}, "decimal_year"),  # before every shipped WMM
     ],
 )
 def test_bad_simulation_arguments_are_named(kwargs: dict[str, Any], match: str) -> None:

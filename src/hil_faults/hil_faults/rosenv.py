@@ -40,3 +40,22 @@ def loopback_env(base: MutableMapping[str, str] | None = None) -> dict[str, str]
     env = dict(os.environ if base is None else base)
     ensure_loopback_discovery(env)
     return env
+
+
+def spin(node: object) -> None:
+    """``rclpy.spin(node)`` for the nodes' ``main``, with rclpy 7.1's shutdown race closed.
+
+    When SIGINT/SIGTERM arrives, rclpy's signal handler shuts the context down; if that happens while
+    the executor is building its wait set, rclpy raises ``RCLError`` ("the given context is not
+    valid") instead of ``ExternalShutdownException``. Both mean the same thing here: the process was
+    asked to stop. The error is re-raised when the context is still valid (a real failure).
+    """
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    try:
+        rclpy.spin(node)  # type: ignore[arg-type]
+    except Exception as exc:
+        if type(exc).__name__ == "RCLError" and not node.context.ok():  # type: ignore[attr-defined]
+            raise ExternalShutdownException() from None
+        raise

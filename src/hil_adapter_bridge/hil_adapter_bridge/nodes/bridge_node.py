@@ -58,6 +58,7 @@ from hil_adapter_bridge.mavlink.server import HilServer
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
 from hil_faults.conversions import faults_from_set
+from hil_faults.rosenv import spin
 from hil_msgs.msg import ActuatorCommand, FaultSet, GnssStatus, ImuBatch, RawFrame, VehicleState
 
 __all__ = ["BridgeNode", "main"]
@@ -433,7 +434,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = BridgeNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

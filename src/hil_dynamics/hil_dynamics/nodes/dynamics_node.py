@@ -46,6 +46,7 @@ from hil_dynamics.conversions import (
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.sim import DEFAULT_HOME_LLA, RATE_RANGE_HZ, Simulator
 from hil_dynamics.models.state import TruthBatch
+from hil_faults.rosenv import spin
 from hil_msgs.msg import ActuatorCommand, VehicleState
 
 try:  # tf2_msgs is not in every install (the PyPI wheel set has none)
@@ -346,7 +347,7 @@ def main(args: list[str] | None = None) -> None:
     node = None
     try:
         node = DynamicsNode()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except DynamicsError as exc:

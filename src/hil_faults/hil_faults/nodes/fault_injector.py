@@ -36,6 +36,7 @@ from hil_faults.errors import FaultError
 from hil_faults.models import catalog
 from hil_faults.models.campaign import load_campaign, parse_fault_source
 from hil_faults.models.fault import FaultCase
+from hil_faults.rosenv import spin
 from hil_msgs.msg import FaultEvent, FaultSet
 from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
 
@@ -372,7 +373,7 @@ def main(args: list[str] | None = None) -> int:
     node: FaultInjector | None = None
     try:
         node = FaultInjector()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except FaultError as exc:

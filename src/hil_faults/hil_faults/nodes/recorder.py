@@ -39,6 +39,7 @@ from std_msgs.msg import String
 from hil_faults.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, canonical_cdr
 from hil_faults.bagtypes import ensure_type, typestore
 from hil_faults.errors import FaultError
+from hil_faults.rosenv import spin
 
 __all__ = ["Recorder", "main"]
 
@@ -240,7 +241,7 @@ def main(args: list[str] | None = None) -> None:
     node: Recorder | None = None
     try:
         node = Recorder()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -31,6 +31,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from hil_dynamics.conversions import truth_from_msgs
 from hil_faults.conversions import faults_from_set
+from hil_faults.rosenv import spin
 from hil_msgs.msg import FaultSet, VehicleState
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import SensorConfig, load_chip
@@ -195,7 +196,7 @@ def run_node(factory: Callable[[], Node]) -> None:
     node = None
     try:
         node = factory()
-        rclpy.spin(node)
+        spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:  # rclpy's RCLError: a publish racing the shutdown is not a failure

@@ -1,0 +1,40 @@
+# The default node graph for `hil launch`: each node its own process, as `ros2 run` would start it.
+# The dynamics is the clock master in lockstep paced at real time (max_speed_factor 1.0); every
+# other node runs on sim time (/clock), so fault onsets are sim-time exact. The recorder writes
+# every /hil/* topic to runs/rec_<time> (MCAP) and closes the bag on Ctrl-C.
+# Inject faults while it runs: bin/hil fault inject imu0 bias --axis x --value 0.5 --at 10 --for 5
+nodes:
+  - package: hil_dynamics
+    executable: dynamics_node
+    name: dynamics
+    parameters:
+      vehicle: quad_x_f450
+      mode: lockstep
+      max_speed_factor: 1.0
+      rate_hz: 1000.0
+      task: "type: hover\nalt_m: 10\n"
+      seed: 1
+  - package: hil_sensors
+    executable: imu_node
+    name: imu0
+    parameters: {instance: imu0, chip: icm20689, seed: 11, batch_size: 10, use_sim_time: true}
+  - package: hil_sensors
+    executable: mag_node
+    name: mag0
+    parameters: {instance: mag0, chip: ist8310, seed: 12, use_sim_time: true}
+  - package: hil_sensors
+    executable: baro_node
+    name: baro0
+    parameters: {instance: baro0, chip: ms5611, seed: 13, use_sim_time: true}
+  - package: hil_sensors
+    executable: gnss_node
+    name: gnss0
+    parameters: {instance: gnss0, chip: ublox_m8n, seed: 14, use_sim_time: true}
+  - package: hil_faults
+    executable: fault_injector
+    name: fault_injector
+    parameters: {targets: [imu0, mag0, baro0, gnss0], use_sim_time: true}
+  - package: hil_faults
+    executable: recorder
+    name: recorder
+    parameters: {topics: ["/hil/*"], stamp_source: header, use_sim_time: true}
