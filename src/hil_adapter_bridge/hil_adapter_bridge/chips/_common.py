@@ -170,10 +170,10 @@ class ScalarSeries:
         """Queue samples: ``columns`` = [(values, width)], values (N, width), (width,) for N = 1,
         (N,) for width 1, or a scalar broadcast to all times."""
         if np.ndim(t_ns) == 0 and all(np.ndim(c) == 0 and w == 1 for c, w in columns):
-            row = tuple(float(c) for c, _ in columns)            # fast path: one scalar sample
+            row = tuple(float(c) for c, _ in columns)  # type: ignore[arg-type]  # fast path: one scalar sample
             if not all(math.isfinite(x) for x in row):
                 raise BridgeError(f'{field}: samples must be finite')
-            t0 = int(t_ns)
+            t0 = int(t_ns)  # type: ignore[arg-type]
             if self.t_ns and t0 < self.t_ns[-1]:
                 k = bisect.bisect_left(self.t_ns, t0)
                 del self.t_ns[k:], self.values[k:]

@@ -68,7 +68,7 @@ class Ist8310:
         """Queue field samples in the sensor body frame FRD [tesla], (3,) or (N, 3) at ``t_ns``."""
         m = np.asarray(mag_frd_t, dtype=np.float64)
         if np.ndim(t_ns) == 0 and m.shape == (3,) and np.ndim(temp_degc) == 0:
-            self._samples.push_row(int(t_ns), (float(m[0]), float(m[1]), float(m[2]), float(temp_degc)),
+            self._samples.push_row(int(t_ns), (float(m[0]), float(m[1]), float(m[2]), float(temp_degc)),  # type: ignore[arg-type]
                                    'mag_frd_t/temp_degc')
         else:
             self._samples.push(t_ns, [(m, 3), (temp_degc, 1)], 'mag_frd_t/temp_degc')

@@ -199,7 +199,8 @@ class Ms5611:
     def push_sample(self, t_ns: ArrayLike, pressure_pa: ArrayLike, temp_degc: ArrayLike) -> None:
         """Queue true (faulted) pressure [Pa] and temperature [degC] samples at ``t_ns``."""
         if np.ndim(t_ns) == 0 and np.ndim(pressure_pa) == 0 and np.ndim(temp_degc) == 0:
-            self._samples.push_row(int(t_ns), (float(pressure_pa), float(temp_degc)), 'pressure_pa/temp_degc')
+            self._samples.push_row(int(t_ns), (float(pressure_pa), float(temp_degc)),  # type: ignore[arg-type]
+                                   'pressure_pa/temp_degc')
         else:
             self._samples.push(t_ns, [(pressure_pa, 1), (temp_degc, 1)], 'pressure_pa/temp_degc')
 

@@ -101,7 +101,7 @@ def solution_from_gnss_sample(sample: Any, i: int, faulted: bool = True, geoid_s
     return GnssSolution(
         t_ns=int(sample.t_ns[i]), lat_deg=float(s.lat_deg[i]), lon_deg=float(s.lon_deg[i]),
         height_m=float(s.alt_m[i]), hmsl_m=float(s.alt_m[i]) - geoid_sep_m,
-        vel_ned_mps=tuple(float(v) for v in s.vel_ned_mps[i]), fix_type=fix, fix_ok=fix >= 2,
+        vel_ned_mps=(float(s.vel_ned_mps[i][0]), float(s.vel_ned_mps[i][1]), float(s.vel_ned_mps[i][2])), fix_type=fix, fix_ok=fix >= 2,
         num_sv=int(s.satellites_used[i]), h_acc_m=float(s.h_acc_m[i]), v_acc_m=float(s.v_acc_m[i]),
         s_acc_mps=float(s.s_acc_mps[i]), gdop=float(s.gdop[i]), pdop=float(s.pdop[i]), tdop=float(s.tdop[i]),
         vdop=float(s.vdop[i]), hdop=float(s.hdop[i]), ndop=float(s.hdop[i]) / np.sqrt(2.0),

@@ -64,12 +64,12 @@ def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
 
 def quat_normalize(q: ArrayLike) -> FloatArray:
     """Unit quaternion(s) ``(4,)``/``(N, 4)`` with a non-negative scalar part."""
-    q = np.asarray(q, dtype=float)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    qa = np.asarray(q, dtype=float)
+    n = np.linalg.norm(qa, axis=-1, keepdims=True)
     if np.any(n == 0.0):
         raise ValueError("quaternion of zero norm cannot be normalised")
-    q = q / n
-    return np.where(q[..., :1] < 0.0, -q, q)
+    qa = qa / n
+    return np.where(qa[..., :1] < 0.0, -qa, qa)
 
 
 def quat_conj(q: ArrayLike) -> FloatArray:

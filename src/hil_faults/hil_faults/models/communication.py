@@ -43,7 +43,7 @@ def _as_u8(data: bytes | bytearray | memoryview | ArrayLike) -> U8:
 
 def bytes_to_bits(data: bytes | ArrayLike, bitorder: str = "big") -> U8:
     """(8n,) array of 0/1; 'big' = MSB first (SPI, I2C), 'little' = LSB first (UART)."""
-    return np.unpackbits(_as_u8(data), bitorder=bitorder)  # type: ignore[arg-type]
+    return np.unpackbits(_as_u8(data), bitorder=bitorder)  # type: ignore[arg-type, call-overload]
 
 
 def bits_to_bytes(bits: ArrayLike, bitorder: str = "big") -> U8:
@@ -52,7 +52,7 @@ def bits_to_bytes(bits: ArrayLike, bitorder: str = "big") -> U8:
     if b.ndim != 1 or b.size % 8 or np.any(b > 1):
         raise FaultError("field 'bits': must be a 1-D 0/1 array whose length is a multiple of 8",
                          field="bits")
-    return np.packbits(b, bitorder=bitorder)  # type: ignore[arg-type]
+    return np.packbits(b, bitorder=bitorder)  # type: ignore[arg-type, call-overload]
 
 
 def selection_mask(fault: FaultCase, n_bytes: int) -> U8:

@@ -30,6 +30,8 @@ class Params(Mapping[str, float]):
     """Read-only, hashable, picklable mapping of mode parameters (keys sorted)."""
 
     __slots__ = ("_d", "_items")
+    _d: dict[str, float]
+    _items: tuple[tuple[str, float], ...]
 
     def __init__(self, items: Mapping[str, float] | Iterable[tuple[str, float]] = ()) -> None:
         pairs = items.items() if isinstance(items, Mapping) else items

@@ -79,7 +79,8 @@ def stream_key(seed: int, *names: str | int) -> int:
 def hash_u64(key: int, t_ns: ArrayLike, lanes: int | ArrayLike) -> NDArray[np.uint64]:
     """Hash of (key, t, lane): shape (N, L) for t_ns (N,) and ``lanes`` an int L or lane ids (L,)."""
     t = _as_t_ns(t_ns).astype(np.uint64)
-    lane_ids = np.arange(lanes, dtype=np.uint64) if np.isscalar(lanes) else np.asarray(lanes, np.uint64)
+    lane_ids = (np.arange(int(lanes), dtype=np.uint64) if np.isscalar(lanes)  # type: ignore[arg-type]
+                else np.asarray(lanes, np.uint64))
     kt = _mix(t ^ _U64(key & _MASK64))
     return _mix(kt[:, None] + (lane_ids[None, :] + _U64(1)) * _GOLDEN)
 

@@ -576,6 +576,7 @@ def parse_sensor_config(data: Any, path: str = "<memory>") -> SensorConfig:
             gyro=_quantity(r, top.get("gyro"), "gyro", "gyro"),
             sources=r.sources,
         )
+        assert isinstance(cfg, ImuConfig)
         for q in (cfg.accel, cfg.gyro):
             if q.odr_hz < rate:
                 raise r.fail("rate", f"the publish rate {rate} Hz must not exceed the chip ODR {q.odr_hz} Hz")

@@ -79,7 +79,7 @@ def static_truth(
     t = t0_ns + np.round(np.arange(n) * (1e9 / rate_hz)).astype(np.int64)
     q = np.broadcast_to(euler_to_quat(*np.asarray(rpy_rad, dtype=float)), (n, 4))
     z = np.zeros((n, 3))
-    amb = ambient_temp_degc(t * 1e-9) if callable(ambient_temp_degc) else ambient_temp_degc
+    amb = ambient_temp_degc(t * 1e-9) if callable(ambient_temp_degc) else ambient_temp_degc  # type: ignore[arg-type]
     return truth_from_kinematics(t, z, z, z, q, z, z, home_lla, amb)
 
 
