@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link import protocol as p
 
@@ -157,5 +158,5 @@ def test_encoding_refuses_out_of_range_fields_with_the_allowed_values():
         p.encode_datagram(T.UART_TX, b"", chip=9)
     with pytest.raises(BridgeError, match="pwm width"):
         p.ActuatorCapture((70000,)).encode()
-    with pytest.raises(BridgeError, match="non-finite"):
+    with pytest.raises(BridgeError, match="sample value = nan"):
         p.afe_baro(float("nan"), 20.0)

@@ -124,6 +124,7 @@ class FpgaFeeder:
     _sent_targets: set[str] = field(default_factory=set)
     _fpga_session: int | None = None
     _t_last_ns: int = 0
+    _addr: dict[str, tuple[Chip, int]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         start = self.utc_start or datetime.fromisoformat("2025-06-01T12:00:00+00:00")
@@ -135,8 +136,14 @@ class FpgaFeeder:
     def _send(self, ftype: FrameType, payload: Any, target: str | None, t_ns: int) -> None:
         chip, inst = (Chip.LINK, 0)
         if target is not None:
-            kind, inst = split_target(target)
-            chip = LINK_CHIP_OF_KIND[kind]
+            addr = self._addr.get(target)
+            if addr is None:
+                kind, i = split_target(target)
+                if kind not in LINK_CHIP_OF_KIND:
+                    raise BridgeError(f"target {target!r}: no chip for kind {kind!r} "
+                                      f"(allowed: {', '.join(LINK_CHIP_OF_KIND)} + instance number)")
+                addr = self._addr[target] = (LINK_CHIP_OF_KIND[kind], i)
+            chip, inst = addr
         if self.endpoint.send(ftype, payload, chip=chip, instance=inst, t_ns=max(int(t_ns), 0)) is not None:
             self.stats.frames_sent += 1
 

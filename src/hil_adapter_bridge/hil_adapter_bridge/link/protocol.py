@@ -15,6 +15,7 @@ data type conversion, byte splitting and FIFO storage in the FPGA's adapter mode
 
 from __future__ import annotations
 
+import math
 import struct
 import zlib
 from collections.abc import Mapping, Sequence
@@ -82,6 +83,7 @@ MAG_LSB_T = 1e-9  # 1 nT: +-2.1 T
 PRESSURE_LSB_PA = 1e-3  # 1 mPa: up to 2.1 MPa
 TEMP_LSB_DEGC = 1e-3  # 1 mdegC
 _I32_MIN, _I32_MAX = -(2**31), 2**31 - 1
+assert GYRO_LSB_RADPS == ACCEL_LSB_MPS2  # FifoAppend.encode converts both series in one go
 
 # Register-image addresses 0x1000.. are the chip's analog front end (AFE): the physical input the
 # chip's next conversion latches into its output registers. Below 0x1000: the chip's own registers.
@@ -226,10 +228,20 @@ def decode_datagram(data: bytes | bytearray | memoryview) -> Frame:
 
 
 def _to_i32(values: ArrayLike, lsb: float) -> NDArray[np.int32]:
-    v = np.asarray(values, dtype=np.float64)
-    if not np.all(np.isfinite(v)):
+    x = np.asarray(values, dtype=np.float64) * (1.0 / lsb)
+    if not np.isfinite(x).all():
         raise _err("sample value", "non-finite", "finite numbers")
-    return np.clip(np.rint(v / lsb), _I32_MIN, _I32_MAX).astype("<i4")
+    np.rint(x, out=x)
+    np.maximum(x, _I32_MIN, out=x)
+    np.minimum(x, _I32_MAX, out=x)
+    return x.astype("<i4")
+
+
+def _i32(value: float, lsb: float) -> int:
+    """One scalar in fixed point (rounded half to even like numpy, saturated)."""
+    if not math.isfinite(value):
+        raise _err("sample value", value, "finite numbers")
+    return int(min(max(round(value / lsb), _I32_MIN), _I32_MAX))
 
 
 def _from_i32(raw: NDArray[np.integer], lsb: float) -> NDArray[np.float64]:
@@ -329,15 +341,13 @@ AFE_BARO_PRESSURE_MPA, AFE_BARO_TEMP_MDEGC = 0x1000, 0x1004
 def afe_mag(mag_frd_t: ArrayLike, temp_degc: float) -> RegisterImage:
     """IST8310 analog inputs: field (3,) [T] in the sensor's FRD axes and die temperature [degC]."""
     m = _to_i32(np.reshape(mag_frd_t, 3), MAG_LSB_T)
-    t = _to_i32([temp_degc], TEMP_LSB_DEGC)
-    return RegisterImage(((AFE_MAG_X_NT, np.concatenate([m, t]).tobytes()),))
+    return RegisterImage(((AFE_MAG_X_NT, m.tobytes() + struct.pack("<i", _i32(temp_degc, TEMP_LSB_DEGC))),))
 
 
 def afe_baro(pressure_pa: float, temp_degc: float) -> RegisterImage:
     """MS5611 analog inputs: static pressure [Pa] and temperature [degC]."""
-    return RegisterImage(((AFE_BARO_PRESSURE_MPA,
-                           np.concatenate([_to_i32([pressure_pa], PRESSURE_LSB_PA),
-                                           _to_i32([temp_degc], TEMP_LSB_DEGC)]).tobytes()),))
+    return RegisterImage(((AFE_BARO_PRESSURE_MPA, struct.pack("<ii", _i32(pressure_pa, PRESSURE_LSB_PA),
+                                                              _i32(temp_degc, TEMP_LSB_DEGC))),))
 
 
 _FIFO_HEAD = struct.Struct("<IIHHi")
@@ -363,8 +373,9 @@ class FifoAppend:
         if len(g) > 0xFFFF or len(a) > 0xFFFF:
             raise _err("sample count", (len(g), len(a)), "0..65535 per frame")
         head = _FIFO_HEAD.pack(self.gyro_dt_ns, self.accel_dt_ns, len(g), len(a),
-                               int(_to_i32([self.temp_degc], TEMP_LSB_DEGC)[0]))
-        return head + _to_i32(g, GYRO_LSB_RADPS).tobytes() + _to_i32(a, ACCEL_LSB_MPS2).tobytes()
+                               _i32(self.temp_degc, TEMP_LSB_DEGC))
+        # gyro and accel share the 1e-6 LSB: one conversion for both series
+        return head + _to_i32(np.concatenate((g.ravel(), a.ravel())), GYRO_LSB_RADPS).tobytes()
 
     @classmethod
     def decode(cls, payload: bytes) -> FifoAppend:
