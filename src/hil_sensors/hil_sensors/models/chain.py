@@ -39,6 +39,7 @@ from hil_sensors.models.stages import (
     ScaleMisalignment,
     SecondOrderDynamics,
     chain_sum_loop,
+    chain_sum_tail_loop,
     lag_loop,
     misalignment_matrix,
     output_stages,
@@ -258,6 +259,19 @@ class MeasurementChain:
                               np.ascontiguousarray(b), bi.temp_coeff, dtb, bi.temperature_dependent,
                               np.ascontiguousarray(nz))
 
+    def _clean_output(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, nz: FloatArray) -> FloatArray:
+        """``_output(_clean_sum(y, temp, b, nz))`` in one compiled pass (the same numbers)."""
+        sc, bi = self._scale, self._bias
+        zero = np.zeros(0)
+        dts = zero if temp is None or not sc.temperature_dependent else temp - sc.reference_temp_degc
+        dtb = zero if temp is None or not bi.temperature_dependent else temp - bi.reference_temp_degc
+        dead, sat, quant = self._dead, self._sat, self._quant
+        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+        return chain_sum_tail_loop(np.ascontiguousarray(y), sc.matrix, sc.temp_coeff, dts, sc.temperature_dependent,
+                                   np.ascontiguousarray(b), bi.temp_coeff, dtb, bi.temperature_dependent,
+                                   np.ascontiguousarray(nz), dead.threshold, sat.low, sat.high, lsb, dead.enabled,
+                                   quant.enabled)
+
     def _output(self, u: FloatArray) -> FloatArray:
         return output_stages(u, self._dead, self._sat, self._quant)
 
@@ -284,7 +298,7 @@ class MeasurementChain:
         b = self._bias.random_part(n)
         nz = self._noise.draw(n)
         if self.faults is None:
-            out = self._output(self._clean_sum(y, temp, b, nz))
+            out = self._clean_output(y, temp, b, nz)
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
         yc = self._scale.apply(y, temp)
         bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b

@@ -167,6 +167,17 @@ def _segment_mean(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int6
                               np.ascontiguousarray(offsets, dtype=np.int64))
 
 
+def _clean_and_faulted_means(clean: FloatArray, faulted: FloatArray, valid: NDArray[np.bool_],
+                             offsets: NDArray[np.int64]) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
+    """Segment means of the clean and faulted chip samples; once when a fault-free chain gave one array."""
+    every = np.ones(clean.shape[0], dtype=bool)
+    mean_c, has_c = _segment_mean(clean, every, offsets)
+    if faulted is clean and bool(np.all(valid)):
+        return mean_c, mean_c.copy(), has_c
+    mean_f, has_f = _segment_mean(faulted, valid, offsets)
+    return mean_c, mean_f, has_f
+
+
 def _segment_any(active: NDArray[np.bool_], offsets: NDArray[np.int64]) -> NDArray[np.bool_]:
     """``active (F, M)`` -> ``(F, N)``: true where any chip sample of the segment is active."""
     if active.shape[0] == 0:
@@ -283,10 +294,8 @@ class ImuModel:
         a = self._accel.run(accel_true, ta, die_a)
         temp = self._temp_chain.run(die_pub[:, None], t)
 
-        gyro_c, _ = _segment_mean(g.clean, np.ones(tg.shape[0], dtype=bool), g_off)
-        accel_c, _ = _segment_mean(a.clean, np.ones(ta.shape[0], dtype=bool), a_off)
-        gyro_f, g_ok = _segment_mean(g.faulted, g.valid, g_off)
-        accel_f, a_ok = _segment_mean(a.faulted, a.valid, a_off)
+        gyro_c, gyro_f, g_ok = _clean_and_faulted_means(g.clean, g.faulted, g.valid, g_off)
+        accel_c, accel_f, a_ok = _clean_and_faulted_means(a.clean, a.faulted, a.valid, a_off)
         labels = Labels.merge([
             Labels(g.labels.fault_ids, g.labels.modes, _segment_any(g.labels.active, g_off)),
             Labels(a.labels.fault_ids, a.labels.modes, _segment_any(a.labels.active, a_off)),

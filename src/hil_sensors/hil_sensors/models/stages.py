@@ -20,6 +20,7 @@ its high-pass filter, Table 2), :class:`DeadZone`, :class:`Saturation`, :class:`
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Sequence
 
@@ -43,6 +44,7 @@ __all__ = [
     "flicker_gm_bank",
     "interp_sorted",
     "chain_sum_loop",
+    "chain_sum_tail_loop",
     "lag_loop",
     "misalignment_matrix",
     "output_stages",
@@ -108,6 +110,24 @@ class SlowGrid:
         """The next ``n`` fast-grid samples ``(n, k)``."""
         if n <= 0:
             return np.zeros((0, self._buf.shape[1]))
+        out = np.empty((n, self._buf.shape[1]))
+        self._read(n, out, _EMPTY, 0)
+        return out
+
+    def add_to(self, out: FloatArray) -> None:
+        """``out += take(len(out))`` in one pass, without the temporary (the same numbers)."""
+        if out.shape[0] > 0:
+            self._read(out.shape[0], out, _EMPTY, 1)
+
+    def take_plus(self, n: int, constant: FloatArray) -> FloatArray:
+        """``take(n) + constant`` (``(k,)``) in one pass (the same numbers as ``out = take(n); out += c``)."""
+        if n <= 0:
+            return np.zeros((0, self._buf.shape[1]))
+        out = np.empty((n, self._buf.shape[1]))
+        self._read(n, out, np.ascontiguousarray(constant, dtype=np.float64), 2)
+        return out
+
+    def _read(self, n: int, out: FloatArray, constant: FloatArray, mode: int) -> None:
         d = self.decimation
         j_last = (self._n + n - 1) // d
         lookahead = 1 if d > 1 else 0
@@ -116,12 +136,11 @@ class SlowGrid:
             self._buf = np.vstack([self._buf, self._advance(need)])
         # slow[j] + ((i - j D) / D) (slow[j+1] - slow[j]) with j = i // D: integer positions, so each
         # sample's arithmetic is the same whatever the batching
-        out = _slow_read_loop(self._n, n, d, self._j0, np.ascontiguousarray(self._buf))
+        _slow_read_loop(self._n, n, d, self._j0, np.ascontiguousarray(self._buf), out, constant, mode)
         keep_from = j_last - self._j0
         self._buf = self._buf[keep_from:]
         self._j0 = j_last
         self._n += n
-        return out
 
 
 class _GaussMarkovBank:
@@ -174,6 +193,25 @@ def flicker_gm_bank(b: float, tau_min_s: float, tau_max_s: float) -> tuple[Float
     return np.full(m, math.sqrt(q)), tau
 
 
+@functools.lru_cache(maxsize=256)
+def _zoh_cached(wn: float, xi: float, fs_hz: float) -> tuple[FloatArray, FloatArray]:
+    num, den, _ = signal.cont2discrete(([wn * wn], [1.0, 2.0 * xi * wn, wn * wn]), 1.0 / fs_hz, "zoh")
+    num, den = np.array(num, dtype=float), np.array(den, dtype=float)
+    num.setflags(write=False)
+    den.setflags(write=False)
+    return num, den
+
+
+def _zoh_second_order(wn: float, xi: float, fs_hz: float) -> tuple[FloatArray, FloatArray]:
+    """ZOH discretisation of ``wn^2 / (s^2 + 2 xi wn s + wn^2)`` (``num, den``), cached per (wn, xi, fs).
+
+    ``cont2discrete`` goes through a matrix exponential whose LAPACK/BLAS call wakes OpenBLAS's
+    worker threads, which then spin for ~0.1 s of CPU: every chain with 2nd-order dynamics paid it.
+    """
+    num, den = _zoh_cached(float(wn), float(xi), float(fs_hz))
+    return num.copy(), den.copy()
+
+
 class SecondOrderDynamics:
     """Probe/transducer dynamics of eq. 12: ``wn^2 / (s^2 + 2 xi wn s + wn^2) e^(-tau s)``.
 
@@ -207,9 +245,9 @@ class SecondOrderDynamics:
         else:
             wn = 2.0 * math.pi * _positive(natural_frequency_hz, "natural_frequency_hz")
             xi = _positive(damping_ratio, "damping_ratio")
-            num, den, _ = signal.cont2discrete(([wn * wn], [1.0, 2.0 * xi * wn, wn * wn]), 1.0 / self.fs_hz, "zoh")
+            num, den = _zoh_second_order(wn, xi, self.fs_hz)
             b = np.convolve(np.atleast_1d(np.squeeze(num)), b_delay)
-            a = np.asarray(den, dtype=float)
+            a = np.array(den, dtype=float)
             b = b / a[0]
             a = a / a[0]
         self.passthrough = len(a) == 1 and len(b) == 1 and b[0] == 1.0
@@ -354,22 +392,41 @@ def _interp_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], v: FloatArray) 
     return out
 
 
-def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray) -> FloatArray:
+def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray, out: FloatArray, constant: FloatArray,
+                      mode: int) -> None:
+    """Slow-grid value ``v`` of fast samples ``n0 .. n0+n-1`` into ``out``: mode 0 ``out = v``,
+    1 ``out = out + v``, 2 ``out = v + constant`` (each the single rounding numpy would do)."""
     k = buf.shape[1]
-    out = np.empty((n, k))
     for r in range(n):
         i = n0 + r
         j = i // d
         rel = j - j0
         if d == 1:
             for c in range(k):
-                out[r, c] = buf[rel, c]
+                v = buf[rel, c]
+                if mode == 1:
+                    v = out[r, c] + v
+                elif mode == 2:
+                    v = v + constant[c]
+                out[r, c] = v
         else:
             frac = (i - j * d) / d
             for c in range(k):
                 lo = buf[rel, c]
-                out[r, c] = lo + frac * (buf[rel + 1, c] - lo)
-    return out
+                v = lo + frac * (buf[rel + 1, c] - lo)
+                if mode == 1:
+                    v = out[r, c] + v
+                elif mode == 2:
+                    v = v + constant[c]
+                out[r, c] = v
+
+
+def _scale_in_place_kernel(w: FloatArray, sigma: FloatArray) -> None:
+    """``w = 0.0 + w * sigma`` per column, in place (the numbers of ``zeros + w * sigma``)."""
+    n, k = w.shape
+    for i in range(n):
+        for c in range(k):
+            w[i, c] = 0.0 + w[i, c] * sigma[c]
 
 
 def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
@@ -392,6 +449,36 @@ def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatAr
     return out
 
 
+def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
+                           b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray,
+                           thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool,
+                           quant: bool) -> FloatArray:
+    """:func:`_chain_sum_kernel` then :func:`_tail_kernel`, per sample in one pass (the same operations)."""
+    n, k = x.shape
+    out = np.empty((n, k))
+    for i in range(n):
+        for r in range(k):
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_ts:
+                acc *= 1.0 + kt[r] * dts[i]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
+            v = (acc + bb) + nz[i, r]
+            if dead and abs(v) < thr[r]:
+                v = 0.0
+            if v > hi[r]:
+                v = hi[r]
+            elif v < lo[r]:
+                v = lo[r]
+            if quant:
+                v = np.rint(v / lsb[r]) * lsb[r]
+            out[i, r] = v
+    return out
+
+
 def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float, t0: int) -> FloatArray:
     """First-order lag with the exact step ``y += (1 - exp(-dt / tau)) (u - y)`` for any spacing."""
     n = u.shape[0]
@@ -409,7 +496,10 @@ def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float,
 _interp_loop = _jit(_interp_kernel)
 lag_loop = _jit(_lag_kernel)
 _slow_read_loop = _jit(_slow_read_kernel)
+_scale_in_place_loop = _jit(_scale_in_place_kernel)
+_EMPTY = np.zeros(0)
 chain_sum_loop = _jit(_chain_sum_kernel)
+chain_sum_tail_loop = _jit(_chain_sum_tail_kernel)
 
 
 def output_stages(u: FloatArray, dead: DeadZone, sat: Saturation, quant: Quantiser) -> FloatArray:
@@ -581,9 +671,7 @@ class Bias:
     def random_part(self, n: int) -> FloatArray:
         """Constant + Gauss-Markov bias for the next ``n`` samples ``(n, k)`` (stateful)."""
         if self._gm is not None:
-            out = self._gm.take(n)
-            out += self.constant
-            return out
+            return self._gm.take_plus(n, self.constant)
         out = np.empty((n, self.n_axes))
         out[:] = self.constant
         return out
@@ -771,12 +859,15 @@ class Noise:
 
     def draw(self, n: int) -> FloatArray:
         """The next ``n`` noise samples ``(n, k)`` (stateful)."""
-        out = np.zeros((n, self.n_axes))
         if self._white_rng is not None:
-            out += self._white_rng.standard_normal((n, self.n_axes)) * self.white_sigma
+            # one draw of the same shape, scaled in place: 0 + w sigma, as zeros + w * sigma gave
+            out = self._white_rng.standard_normal((n, self.n_axes))
+            _scale_in_place_loop(out, self.white_sigma)
+        else:
+            out = np.zeros((n, self.n_axes))
         for proc in (self._rw, self._bi, self._ar):
             if proc is not None:
-                out += proc.take(n)
+                proc.add_to(out)
         return out
 
 
