@@ -118,6 +118,7 @@ def test_the_soft_fpga_survives_100k_bad_datagrams_and_still_serves_the_driver()
         rejected = sum(st.rejected.values())
         assert st.rx_datagrams == rejected + st.bad_payload + st.rx_ok + st.tracker.duplicated + st.tracker.stale
         assert rejected > N_DATAGRAMS * 0.4 and st.bad_payload > 1000 and fpga.stats.bad_frames > 100
+        assert fpga.stats.internal_errors == 0  # every refusal was a checked one, none an accident
         assert elapsed < 30.0
         # the fuzz came from another socket: the FPGA follows the last valid sender; the real host
         # takes it back with its next datagram, and the chips still do their job for a driver
@@ -179,6 +180,7 @@ def test_the_bridge_link_socket_survives_100k_bad_datagrams_from_its_fpga():
         # the real capture frames came through (a resent one is a duplicate of the same sequence number)
         assert sum(1 for c in captures if c.pwm_us == (1200, 1800)) >= 1
         assert len(feeder.records) <= 10_000  # raw-transfer log stays bounded
+        assert feeder.stats.internal_errors == 0
     finally:
         fuzz.close()
         ep.close()

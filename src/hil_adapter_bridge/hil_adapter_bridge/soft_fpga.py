@@ -159,6 +159,7 @@ class SoftFpgaStats:
     captures_sent: int = 0
     bad_pwm: int = 0
     late_samples: int = 0
+    internal_errors: int = 0
 
 
 class SoftFpga:
@@ -316,6 +317,8 @@ class SoftFpga:
                 self._fault_masks(f.chip, f.instance, p)
         except (BridgeError, ValueError):
             self.stats.bad_frames += 1
+        except Exception:  # noqa: BLE001 - a frame must never stop the FPGA; counted for the tests
+            self.stats.internal_errors += 1
 
     def _register_image(self, chip_id: int, inst: int, t_ns: int, img: RegisterImage) -> None:
         with self.lock:

@@ -99,6 +99,7 @@ class FeederStats:
     captures: int = 0
     fpga_restarts: int = 0
     late_gnss: int = 0
+    internal_errors: int = 0
 
 
 @dataclass
@@ -240,34 +241,41 @@ class FpgaFeeder:
         """Read what the FPGA sent; returns the actuator captures."""
         caps: list[FpgaCapture] = []
         for r in self.endpoint.receive():
-            p, f = r.payload, r.frame
-            if isinstance(p, ActuatorCapture) and f.frame_type == FrameType.ACTUATOR_CAPTURE:
-                caps.append(FpgaCapture(f.t_ns, p.pwm_us, p.period_us))
-            elif isinstance(p, LinkStatus):
-                self.remote_status = dict(p.counters)
-            elif isinstance(p, UartBytes) and f.frame_type == FrameType.UART_RX:
-                kind = _KIND_OF_CHIP.get(f.chip)
-                m = self._m8n.get(f"{kind}{f.instance}")
-                if m is not None:
-                    try:
-                        m.receive(p.data, max(f.t_ns, self._t_last_ns))
-                    except BridgeError:
-                        self.stats.late_gnss += 1
-                    self.stats.uart_rx_bytes += len(p.data)
-            elif isinstance(p, RawTransfer):
-                kind = _KIND_OF_CHIP.get(f.chip, "link")
-                self.records.append(RawFrameRecord(f.t_ns, CHIP_OF_KIND.get(kind, "link"), f.instance,
-                                                   _BUS_NAME.get(p.bus, "udp"), p.direction, f.seq, p.data,
-                                                   p.clean_data, bytes(a ^ b for a, b in zip(p.data, p.clean_data,
-                                                                                             strict=True)),
-                                                   p.fault_ids))
-            elif isinstance(p, Heartbeat):
-                if self._fpga_session is not None and p.session_id != self._fpga_session:
-                    self.stats.fpga_restarts += 1
-                    self.send_fault_masks(f.t_ns)  # a restarted FPGA has lost its fault lists
-                self._fpga_session = p.session_id
+            try:
+                self._handle(r, caps)
+            except Exception:  # noqa: BLE001 - one frame must never stop the others; counted
+                self.stats.internal_errors += 1
         self.stats.captures += len(caps)
         return caps
+
+    def _handle(self, r: Any, caps: list[FpgaCapture]) -> None:
+        """One received frame: a capture is appended to ``caps``; the rest updates the feeder."""
+        p, f = r.payload, r.frame
+        if isinstance(p, ActuatorCapture) and f.frame_type == FrameType.ACTUATOR_CAPTURE:
+            caps.append(FpgaCapture(f.t_ns, p.pwm_us, p.period_us))
+        elif isinstance(p, LinkStatus):
+            self.remote_status = dict(p.counters)
+        elif isinstance(p, UartBytes) and f.frame_type == FrameType.UART_RX:
+            kind = _KIND_OF_CHIP.get(f.chip)
+            m = self._m8n.get(f"{kind}{f.instance}")
+            if m is not None:
+                try:
+                    m.receive(p.data, max(f.t_ns, self._t_last_ns))
+                except BridgeError:
+                    self.stats.late_gnss += 1
+                self.stats.uart_rx_bytes += len(p.data)
+        elif isinstance(p, RawTransfer):
+            kind = _KIND_OF_CHIP.get(f.chip, "link")
+            self.records.append(RawFrameRecord(f.t_ns, CHIP_OF_KIND.get(kind, "link"), f.instance,
+                                               _BUS_NAME.get(p.bus, "udp"), p.direction, f.seq, p.data,
+                                               p.clean_data, bytes(a ^ b for a, b in zip(p.data, p.clean_data,
+                                                                                         strict=True)),
+                                               p.fault_ids))
+        elif isinstance(p, Heartbeat):
+            if self._fpga_session is not None and p.session_id != self._fpga_session:
+                self.stats.fpga_restarts += 1
+                self.send_fault_masks(f.t_ns)  # a restarted FPGA has lost its fault lists
+            self._fpga_session = p.session_id
 
     def take_records(self) -> list[RawFrameRecord]:
         out = list(self.records)
