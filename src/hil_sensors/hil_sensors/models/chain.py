@@ -40,6 +40,7 @@ from hil_sensors.models.stages import (
     SecondOrderDynamics,
     chain_sum_loop,
     chain_sum_tail_loop,
+    fault_sums_loop,
     lag_loop,
     misalignment_matrix,
     output_stages,
@@ -272,6 +273,21 @@ class MeasurementChain:
                                    np.ascontiguousarray(nz), dead.threshold, sat.low, sat.high, lsb, dead.enabled,
                                    quant.enabled)
 
+    def _fault_sums(self, yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: FloatArray, pre: Any,
+                    nz: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """``(_output(yc + bc + nz), pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise)``
+        in one compiled pass, element by element the same operations as those numpy expressions."""
+        shape = nz.shape
+
+        def full(a: Any) -> FloatArray:
+            return np.broadcast_to(np.asarray(a, dtype=np.float64), shape)
+
+        dead, sat, quant = self._dead, self._sat, self._quant
+        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+        return fault_sums_loop(full(yc), full(bc), full(yf), full(bf), full(pre.scale), full(pre.bias),
+                               full(pre.noise_gain), full(nz), full(pre.extra_noise), dead.threshold, sat.low,
+                               sat.high, lsb, dead.enabled, quant.enabled)
+
     def _output(self, u: FloatArray) -> FloatArray:
         return output_stages(u, self._dead, self._sat, self._quant)
 
@@ -302,7 +318,6 @@ class MeasurementChain:
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
         yc = self._scale.apply(y, temp)
         bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
-        clean = yc + bc + nz
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
         yf, bf = yc, bc
@@ -313,9 +328,10 @@ class MeasurementChain:
                 yf = self._scale.apply(y_in, tf)
             if tf is not None and self._bias.temperature_dependent:
                 bf = b + self._bias.temperature_part(tf)
-        u_star = pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise
+        # clean = yc + bc + nz and u* = pre.scale yf + bf + pre.bias + pre.noise_gain nz + pre.extra_noise
+        clean_out, u_star = self._fault_sums(yc, bc, yf, bf, pre, nz)
         u, valid = self.faults.post(t, u_star)
-        return ChainOutput(self._output(clean), self._output(np.asarray(u, dtype=float)),
+        return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
                            np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
 
 

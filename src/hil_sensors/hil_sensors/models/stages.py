@@ -45,6 +45,7 @@ __all__ = [
     "interp_sorted",
     "chain_sum_loop",
     "chain_sum_tail_loop",
+    "fault_sums_loop",
     "lag_loop",
     "misalignment_matrix",
     "output_stages",
@@ -479,6 +480,31 @@ def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: Fl
     return out
 
 
+def _fault_sums_kernel(yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: FloatArray, scale: FloatArray,
+                       bias: FloatArray, gain: FloatArray, nz: FloatArray, extra: FloatArray, thr: FloatArray,
+                       lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool
+                       ) -> tuple[FloatArray, FloatArray]:
+    """The fault path's two sums per sample in one pass, the operations numpy does, in its order:
+    ``clean = tail((yc + bc) + nz)`` and ``u* = (((scale yf + bf) + bias) + gain nz) + extra``."""
+    n, k = yc.shape
+    clean = np.empty((n, k))
+    u_star = np.empty((n, k))
+    for i in range(n):
+        for r in range(k):
+            v = (yc[i, r] + bc[i, r]) + nz[i, r]
+            if dead and abs(v) < thr[r]:
+                v = 0.0
+            if v > hi[r]:
+                v = hi[r]
+            elif v < lo[r]:
+                v = lo[r]
+            if quant:
+                v = np.rint(v / lsb[r]) * lsb[r]
+            clean[i, r] = v
+            u_star[i, r] = (((scale[i, r] * yf[i, r] + bf[i, r]) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
+    return clean, u_star
+
+
 def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float, t0: int) -> FloatArray:
     """First-order lag with the exact step ``y += (1 - exp(-dt / tau)) (u - y)`` for any spacing."""
     n = u.shape[0]
@@ -500,6 +526,7 @@ _scale_in_place_loop = _jit(_scale_in_place_kernel)
 _EMPTY = np.zeros(0)
 chain_sum_loop = _jit(_chain_sum_kernel)
 chain_sum_tail_loop = _jit(_chain_sum_tail_kernel)
+fault_sums_loop = _jit(_fault_sums_kernel)
 
 
 def output_stages(u: FloatArray, dead: DeadZone, sat: Saturation, quant: Quantiser) -> FloatArray:
