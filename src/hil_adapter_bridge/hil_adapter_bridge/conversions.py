@@ -113,10 +113,11 @@ def gnss_solution(status: GnssStatus, fix: NavSatFix | None, vel: TwistWithCovar
     lat = float(fix.latitude) if fix is not None else 0.0
     lon = float(fix.longitude) if fix is not None else 0.0
     alt = float(fix.altitude) if fix is not None else 0.0
-    v_ned = (0.0, 0.0, 0.0)
+    v_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     if vel is not None:
         v = vel.twist.twist.linear
-        v_ned = tuple(float(x) for x in enu_to_ned([v.x, v.y, v.z]))
+        n, e, d = (float(x) for x in enu_to_ned([v.x, v.y, v.z]))
+        v_ned = (n, e, d)
 
     def fin(x: float, default: float) -> float:
         return float(x) if math.isfinite(x) and x > 0 else default

@@ -182,14 +182,14 @@ class SoftFpga:
         self.ist = {i: Ist8310() for i in mags}
         self.ms = {i: Ms5611() for i in baros}
         imu_bus, baro_bus = SpiBus(3, 8e6, self.injector), SpiBus(3, 20e6, self.injector)
-        for i, c in self.icm.items():
-            imu_bus.attach(i, c, "icm20689", i, f"imu{i}")
-        for i, c in self.ms.items():
-            baro_bus.attach(i, c, "ms5611", i, f"baro{i}")
+        for i, icm in self.icm.items():
+            imu_bus.attach(i, icm, "icm20689", i, f"imu{i}")
+        for i, ms in self.ms.items():
+            baro_bus.attach(i, ms, "ms5611", i, f"baro{i}")
         i2c = {}
-        for i, c in self.ist.items():
+        for i, ist in self.ist.items():
             i2c[i] = I2cBus(400e3, self.injector)
-            i2c[i].attach(IST8310_ADDRESS, c, "ist8310", i, f"mag{i}")
+            i2c[i].attach(IST8310_ADDRESS, ist, "ist8310", i, f"mag{i}")
         self.max_ahead_ns = int(10e9)
         self.bus_server = VirtualBusServer({SPI_BUS_IMU: imu_bus, SPI_BUS_BARO: baro_bus}, i2c, bus_address,
                                            clock_ns=self.clock.now, before=self._check_bus_time)
@@ -198,7 +198,7 @@ class SoftFpga:
         self.ptys: dict[int, GpsPty] = {}
         self._links: dict[int, UartLink] = {}
         for i in gnss:
-            self.uarts[i] = RemoteUart(lambda data, baud, t, i=i: self._uart_rx(i, data, baud, t))
+            self.uarts[i] = RemoteUart(self._uart_rx_of(i))
             self._links[i] = UartLink(self.uarts[i], 9600, self.injector, "ubx_m8n", i, f"gnss{i}")
             if gps_pty:
                 self.ptys[i] = GpsPty(self._links[i])
@@ -323,39 +323,39 @@ class SoftFpga:
     def _register_image(self, chip_id: int, inst: int, t_ns: int, img: RegisterImage) -> None:
         with self.lock:
             if chip_id == Chip.IST8310 and inst in self.ist:
-                c = self.ist[inst]
+                ist = self.ist[inst]
                 vals = [img.int32_at(a) for a in (AFE_MAG_X_NT, AFE_MAG_Y_NT, AFE_MAG_Z_NT, AFE_MAG_TEMP_MDEGC)]
                 if all(v is not None for v in vals[:3]):
                     temp = vals[3] * TEMP_LSB_DEGC if vals[3] is not None else 25.0
                     field_t = np.array(vals[:3], dtype=np.float64) * MAG_LSB_T
                     _check_range("IST8310 AFE field", float(np.max(np.abs(field_t))), 0.0, AFE_MAX_FIELD_T, "T")
                     _check_range("IST8310 AFE temperature", temp, *AFE_TEMP_RANGE_DEGC, "degC")
-                    c.push_sample(t_ns, field_t, temp)
+                    ist.push_sample(t_ns, field_t, temp)
                 for addr, data in img.entries:
                     if addr < AFE_BASE:
-                        end = min(addr + len(data), len(c.regs))
-                        c.regs[addr:end] = data[:end - addr]
+                        end = min(addr + len(data), len(ist.regs))
+                        ist.regs[addr:end] = data[:end - addr]
             elif chip_id == Chip.MS5611 and inst in self.ms:
-                c = self.ms[inst]
+                ms = self.ms[inst]
                 p_raw, t_raw = img.int32_at(AFE_BARO_PRESSURE_MPA), img.int32_at(AFE_BARO_TEMP_MDEGC)
                 if p_raw is not None:
                     p_pa = p_raw * PRESSURE_LSB_PA
                     temp = t_raw * TEMP_LSB_DEGC if t_raw is not None else 20.0
                     _check_range("MS5611 AFE pressure", p_pa, *AFE_PRESSURE_RANGE_PA, "Pa")
                     _check_range("MS5611 AFE temperature", temp, *AFE_TEMP_RANGE_DEGC, "degC")
-                    c.push_sample(t_ns, p_pa, temp)
+                    ms.push_sample(t_ns, p_pa, temp)
                 for addr, data in img.entries:
                     if addr < AFE_BASE:
                         if not (0xA0 <= addr <= 0xAE and addr % 2 == 0 and len(data) == 2):
                             raise BridgeError(f"MS5611 register image: address {addr:#x} not allowed "
                                               "(allowed: PROM words 0xA0 + 2i, 2 bytes)")
-                        c.prom[(addr - 0xA0) >> 1] = int.from_bytes(data, "big")
+                        ms.prom[(addr - 0xA0) >> 1] = int.from_bytes(data, "big")
             elif chip_id == Chip.ICM20689 and inst in self.icm:
-                c = self.icm[inst]
+                icm = self.icm[inst]
                 for addr, data in img.entries:
                     if addr < AFE_BASE:
-                        end = min(addr + len(data), len(c.regs))
-                        c.regs[addr:end] = data[:end - addr]
+                        end = min(addr + len(data), len(icm.regs))
+                        icm.regs[addr:end] = data[:end - addr]
             else:
                 raise BridgeError(f"REGISTER_IMAGE for chip {chip_id} instance {inst}: no such chip")
 
@@ -391,6 +391,11 @@ class SoftFpga:
         clock along; a real FPGA has no way to be asked about the future)."""
         if t_ns > self.clock.now() + self.max_ahead_ns:
             raise BridgeError(f"t_ns {t_ns} more than {self.max_ahead_ns / 1e9:g} s ahead of the FPGA clock")
+
+    def _uart_rx_of(self, inst: int) -> Callable[[bytes, int, int], None]:
+        def to_host(data: bytes, baud: int, t_ns: int) -> None:
+            self._uart_rx(inst, data, baud, t_ns)
+        return to_host
 
     def _uart_rx(self, inst: int, data: bytes, baud: int, t_ns: int) -> None:
         for k in range(0, len(data), 1024):

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from datetime import datetime
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -87,7 +88,7 @@ class MavlinkHil:
         self._gt_next_ns = 0
         self._last_step_ns: int | None = None
         self._last_usec = -1
-        self.chips: dict[str, object] = {}
+        self.chips: dict[str, Any] = {}
         self._icm: Px4Icm20689Driver | None = None
         self._ist: Px4Ist8310Driver | None = None
         self._ms: Px4Ms5611Driver | None = None
@@ -99,7 +100,11 @@ class MavlinkHil:
         self._mag_g: NDArray[np.float64] | None = None
         self._baro: tuple[float, float] | None = None
         self._new_mag = self._new_baro = False
-        self._last = {"accel": np.zeros(3), "gyro": np.zeros(3), "mag": np.zeros(3), "p": 101325.0, "t": 20.0}
+        self._accel_last = np.zeros(3)
+        self._gyro_last = np.zeros(3)
+        self._mag_last = np.zeros(3)
+        self._p_last_pa = 101325.0
+        self._t_last_degc = 20.0
 
     # ------------------------------------------------------------------ drivers
     def _start(self, t_ns: int) -> None:
@@ -148,10 +153,10 @@ class MavlinkHil:
         if self.use_chips:
             if self._icm is None:
                 self._start(chunk.t0_ns)
-                for s in self._pending_mag:
-                    self.on_mag(s)
-                for s in self._pending_baro:
-                    self.on_baro(s)
+                for ms in self._pending_mag:
+                    self.on_mag(ms)
+                for bs in self._pending_baro:
+                    self.on_baro(bs)
                 self._pending_mag, self._pending_baro = [], []
             assert self._icm is not None
             try:
@@ -189,10 +194,10 @@ class MavlinkHil:
             mags = self._ist.run_until(t_ns)
             baros = self._ms.run_until(t_ns)
             if mags:
-                self._last["mag"] = mags[-1][1]
+                self._mag_last = mags[-1][1]
                 fields |= FIELDS_MAG
             if baros:
-                self._last["p"], self._last["t"] = baros[-1][1], baros[-1][2]
+                self._p_last_pa, self._t_last_degc = baros[-1][1], baros[-1][2]
                 fields |= FIELDS_BARO
         else:
             if self._gyro_acc:
@@ -200,23 +205,22 @@ class MavlinkHil:
                 accel = np.vstack(self._accel_acc).mean(axis=0)
                 self._gyro_acc, self._accel_acc = [], []
             if self._pending_mag:
-                self._last["mag"] = np.asarray(self._pending_mag[-1].mag_frd_t, dtype=float) * GAUSS_PER_T
+                self._mag_last = np.asarray(self._pending_mag[-1].mag_frd_t, dtype=float) * GAUSS_PER_T
                 self._pending_mag = []
                 fields |= FIELDS_MAG
             if self._pending_baro:
                 b = self._pending_baro[-1]
-                self._last["p"], self._last["t"] = float(b.pressure_pa), float(b.temp_degc)
+                self._p_last_pa, self._t_last_degc = float(b.pressure_pa), float(b.temp_degc)
                 self._pending_baro = []
                 fields |= FIELDS_BARO
         if gyro is not None:
-            self._last["gyro"] = gyro
+            self._gyro_last = gyro
             fields |= FIELDS_GYRO
         if accel is not None:
-            self._last["accel"] = accel
+            self._accel_last = accel
             fields |= FIELDS_ACCEL
-        msg = HilSensor(usec, np.asarray(self._last["accel"]), np.asarray(self._last["gyro"]),
-                        np.asarray(self._last["mag"]), self._last["p"] * HPA_PER_PA,
-                        pressure_altitude_m(self._last["p"]), self._last["t"], fields, self.sensor_id)
+        msg = HilSensor(usec, self._accel_last, self._gyro_last, self._mag_last, self._p_last_pa * HPA_PER_PA,
+                        pressure_altitude_m(self._p_last_pa), self._t_last_degc, fields, self.sensor_id)
         if self.server is not None:
             self.server.send_hil_sensor(msg)
         self.stats.steps += 1

@@ -319,7 +319,7 @@ class Px4Ms5611Driver(_Loop):
                     self.counters.no_data += 1
                 elif self._phase == 0:
                     self._d2 = raw
-                elif self._d2 is not None:
+                elif self._d2 is not None and self.coeffs is not None:
                     p_pa, temp_cdegc = compensate(raw, self._d2, self.coeffs)
                     out.append((t, float(p_pa), temp_cdegc / 100.0))
             self._phase = (self._phase + 1) % 4

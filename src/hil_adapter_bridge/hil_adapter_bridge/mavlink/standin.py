@@ -14,6 +14,7 @@ import select
 import socket
 import time
 from collections.abc import Callable
+from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
 
@@ -31,7 +32,7 @@ class Px4StandIn:
         self.controls = controls or (lambda msg: [0.0] * 16)
         self.armed, self.lockstep = armed, lockstep
         self.clock_usec = 0
-        self.received: list[object] = []
+        self.received: list[Any] = []
         self.answered = 0
         self._mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
         self._rx = mavlink2.MAVLink(None)
@@ -65,10 +66,10 @@ class Px4StandIn:
     def close(self) -> None:
         self._sock.close()
 
-    def poll(self, timeout_s: float = 0.0) -> list[object]:
+    def poll(self, timeout_s: float = 0.0) -> list[Any]:
         """Read what arrived (waiting up to ``timeout_s`` for the first bytes), answer HIL_SENSOR id 0."""
         r, _, _ = select.select([self._sock], [], [], max(timeout_s, 0.0))
-        new: list[object] = []
+        new: list[Any] = []
         while r:
             try:
                 data = self._sock.recv(65536)
@@ -96,7 +97,7 @@ class Px4StandIn:
         self._send(self._mav.hil_actuator_controls_encode(self.clock_usec, controls, mode, 1 if self.lockstep else 0))
         self.answered += 1
 
-    def wait_for(self, kind: str, n: int = 1, timeout_s: float = 5.0) -> list[object]:
+    def wait_for(self, kind: str, n: int = 1, timeout_s: float = 5.0) -> list[Any]:
         """Poll until ``n`` messages of type ``kind`` arrived in total (or the deadline passes)."""
         deadline = time.monotonic() + timeout_s
         while True:

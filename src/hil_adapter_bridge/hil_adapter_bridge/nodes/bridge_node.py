@@ -21,6 +21,7 @@ from __future__ import annotations
 import threading
 import time
 from datetime import datetime
+from functools import partial
 from typing import Any
 
 import rclpy
@@ -202,21 +203,21 @@ class BridgeNode(Node):
         q = QOS_NAMES[qname]
         for name in self.imus:
             if src == "batch":
-                self.create_subscription(ImuBatch, f"/hil/{name}/batch", lambda m, n=name: self._on_batch(n, m), q)
+                self.create_subscription(ImuBatch, f"/hil/{name}/batch", partial(self._on_batch, name), q)
             else:
-                self.create_subscription(Imu, f"/hil/{name}/imu", lambda m, n=name: self._on_imu(n, m), q)
+                self.create_subscription(Imu, f"/hil/{name}/imu", partial(self._on_imu, name), q)
                 self.create_subscription(Temperature, f"/hil/{name}/temperature",
-                                         lambda m, n=name: self._on_temp(n, m), q)
+                                         partial(self._on_temp, name), q)
         for name in self.mags:
-            self.create_subscription(MagneticField, f"/hil/{name}/mag", lambda m, n=name: self._on_mag(n, m), q)
+            self.create_subscription(MagneticField, f"/hil/{name}/mag", partial(self._on_mag, name), q)
         for name in self.baros:
-            self.create_subscription(FluidPressure, f"/hil/{name}/pressure", lambda m, n=name: self._on_baro(n, m), q)
-            self.create_subscription(Temperature, f"/hil/{name}/temperature", lambda m, n=name: self._on_temp(n, m), q)
+            self.create_subscription(FluidPressure, f"/hil/{name}/pressure", partial(self._on_baro, name), q)
+            self.create_subscription(Temperature, f"/hil/{name}/temperature", partial(self._on_temp, name), q)
         for name in self.gnss:
-            self.create_subscription(NavSatFix, f"/hil/{name}/fix", lambda m, n=name: self._gnss_part(n, "fix", m), q)
+            self.create_subscription(NavSatFix, f"/hil/{name}/fix", partial(self._gnss_part, name, "fix"), q)
             self.create_subscription(TwistWithCovarianceStamped, f"/hil/{name}/vel",
-                                     lambda m, n=name: self._gnss_part(n, "vel", m), q)
-            self.create_subscription(GnssStatus, f"/hil/{name}/status", lambda m, n=name: self._on_gnss_status(n, m), q)
+                                     partial(self._gnss_part, name, "vel"), q)
+            self.create_subscription(GnssStatus, f"/hil/{name}/status", partial(self._on_gnss_status, name), q)
         self.create_subscription(FaultSet, "/hil/faults/set", self._on_fault_set, QOS_FAULT_SET)
         if self.mavlink is not None:
             self.create_subscription(VehicleState, "/hil/truth", self._on_truth, QOS_RELIABLE)
@@ -422,10 +423,11 @@ class BridgeNode(Node):
         if hasattr(self, "_stop"):
             self._stop.set()
             self._io.join(timeout=2.0)
-        if getattr(self, "server", None) is not None:
-            self.server.close()
-        if getattr(self, "feeder", None) is not None:
-            self.feeder.endpoint.close()
+        server, feeder = getattr(self, "server", None), getattr(self, "feeder", None)
+        if server is not None:
+            server.close()
+        if feeder is not None:
+            feeder.endpoint.close()
         super().destroy_node()
 
 
