@@ -362,8 +362,9 @@ class BridgeNode(Node):
         parts = []
         if self.feeder is not None:
             c = self.feeder.endpoint.stats.counters()
+            alive = "alive" if self.feeder.endpoint.peer_alive(3.0) else "silent for 3 s"
             parts.append(f"link tx {c['tx_datagrams']} rx {c['rx_ok']} lost {c['lost']} corrupted {c['corrupted']} "
-                         f"malformed {c['malformed']}; fpga {self.feeder.remote_status or 'silent'}")
+                         f"malformed {c['malformed']}; fpga {alive}, its counters {self.feeder.remote_status}")
         if self.server is not None and self.mavlink is not None:
             s = self.server.stats
             parts.append(f"mavlink {'connected' if self.server.connected else 'waiting'} steps {self.mavlink.stats.steps} "
