@@ -40,6 +40,7 @@ from hil_sensors.models.stages import (
     SecondOrderDynamics,
     chain_sum_loop,
     chain_sum_tail_loop,
+    fault_chain_loop,
     fault_sums_loop,
     lag_loop,
     misalignment_matrix,
@@ -273,6 +274,31 @@ class MeasurementChain:
                                    np.ascontiguousarray(nz), dead.threshold, sat.low, sat.high, lsb, dead.enabled,
                                    quant.enabled)
 
+    def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: Any,
+                     nz: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`_fault_sums` of ``yc = yf = scale.apply(y, temp)``, ``bc = bf = b + bias.temperature_part(temp)``
+        (no temperature offset), the scale and bias stages included in the same compiled pass."""
+        sc, bi = self._scale, self._bias
+        if sc.temperature_dependent and temp is None:
+            raise SensorError("temp_degc: needed, the scale factor has a temperature coefficient")
+        zero = np.zeros(0)
+        use_ts = sc.temperature_dependent
+        use_tb = bi.temperature_dependent
+        use_c = not (sc.identity and not use_ts)
+        dts = temp - sc.reference_temp_degc if use_ts and temp is not None else zero
+        dtb = temp - bi.reference_temp_degc if use_tb and temp is not None else zero
+        shape = nz.shape
+
+        def full(a: Any) -> FloatArray:
+            return np.broadcast_to(np.asarray(a, dtype=np.float64), shape)
+
+        dead, sat, quant = self._dead, self._sat, self._quant
+        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+        return fault_chain_loop(np.ascontiguousarray(y), use_c, sc.matrix, sc.temp_coeff, dts, use_ts, full(b),
+                                bi.temp_coeff, dtb, use_tb, full(pre.scale), full(pre.bias), full(pre.noise_gain),
+                                full(nz), full(pre.extra_noise), dead.threshold, sat.low, sat.high, lsb,
+                                dead.enabled, quant.enabled)
+
     def _fault_sums(self, yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: FloatArray, pre: Any,
                     nz: FloatArray) -> tuple[FloatArray, FloatArray]:
         """``(_output(yc + bc + nz), pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise)``
@@ -316,10 +342,15 @@ class MeasurementChain:
         if self.faults is None:
             out = self._clean_output(y, temp, b, nz)
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
-        yc = self._scale.apply(y, temp)
-        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
+        if not np.any(offset != 0.0):
+            clean_out, u_star = self._fault_chain(y, temp, b, pre, nz)
+            u, valid = self.faults.post(t, u_star)
+            return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
+                               np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
+        yc = self._scale.apply(y, temp)
+        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
         yf, bf = yc, bc
         if np.any(offset != 0.0):
             tf = None if temp is None else temp + offset

@@ -45,6 +45,7 @@ __all__ = [
     "interp_sorted",
     "chain_sum_loop",
     "chain_sum_tail_loop",
+    "fault_chain_loop",
     "fault_sums_loop",
     "lag_loop",
     "misalignment_matrix",
@@ -505,6 +506,44 @@ def _fault_sums_kernel(yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: Float
     return clean, u_star
 
 
+def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
+                        b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, scale: FloatArray,
+                        bias: FloatArray, gain: FloatArray, nz: FloatArray, extra: FloatArray, thr: FloatArray,
+                        lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool
+                        ) -> tuple[FloatArray, FloatArray]:
+    """The fault path without a temperature offset in one pass: ``yc = C(T) x`` (:func:`_scale_kernel`,
+    or ``x`` itself when ``use_c`` is false: the identity stage copies), ``bc = b + dT kb``, then
+    :func:`_fault_sums_kernel` with ``yf = yc``, ``bf = bc``. The same operations in the same order."""
+    n, k = x.shape
+    clean = np.empty((n, k))
+    u_star = np.empty((n, k))
+    for i in range(n):
+        for r in range(k):
+            if use_c:
+                acc = 0.0
+                for j in range(k):
+                    acc += c[r, j] * x[i, j]
+                if use_ts:
+                    acc *= 1.0 + kt[r] * dts[i]
+            else:
+                acc = x[i, r]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
+            v = (acc + bb) + nz[i, r]
+            if dead and abs(v) < thr[r]:
+                v = 0.0
+            if v > hi[r]:
+                v = hi[r]
+            elif v < lo[r]:
+                v = lo[r]
+            if quant:
+                v = np.rint(v / lsb[r]) * lsb[r]
+            clean[i, r] = v
+            u_star[i, r] = (((scale[i, r] * acc + bb) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
+    return clean, u_star
+
+
 def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float, t0: int) -> FloatArray:
     """First-order lag with the exact step ``y += (1 - exp(-dt / tau)) (u - y)`` for any spacing."""
     n = u.shape[0]
@@ -527,6 +566,7 @@ _EMPTY = np.zeros(0)
 chain_sum_loop = _jit(_chain_sum_kernel)
 chain_sum_tail_loop = _jit(_chain_sum_tail_kernel)
 fault_sums_loop = _jit(_fault_sums_kernel)
+fault_chain_loop = _jit(_fault_chain_kernel)
 
 
 def output_stages(u: FloatArray, dead: DeadZone, sat: Saturation, quant: Quantiser) -> FloatArray:
