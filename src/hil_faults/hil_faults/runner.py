@@ -335,6 +335,25 @@ def _rows(mask: NDArray[np.bool_], a: NDArray[Any], b: NDArray[Any]) -> NDArray[
     return np.where(mask.reshape(-1, *([1] * (a.ndim - 1))), a, b)
 
 
+def _nan_where_invalid_f32(x: NDArray[np.float64], valid: NDArray[np.bool_]) -> NDArray[np.float32]:
+    """``np.where(valid[:, None], x, nan).astype(float32)`` without the float64 temporary."""
+    out = x.astype(np.float32)
+    if not valid.all():
+        out[~valid] = np.nan
+    return out
+
+
+def _chip_rows(chip: NDArray[Any], starts: NDArray[np.int64], width: int) -> NDArray[Any]:
+    """``chip[starts[:, None] + arange(width)].reshape(len(starts), -1)``; a reshaped slice when the
+    segments are back to back (the usual case), so no index array and no gather."""
+    m = starts.shape[0]
+    if m and int(starts[-1]) - int(starts[0]) == (m - 1) * width and np.all(np.diff(starts) == width):
+        s0 = int(starts[0])
+        return chip[s0:s0 + m * width].reshape(m, width * chip.shape[1])
+    idx = starts[:, None] + np.arange(width)
+    return chip[idx].reshape(m, width * chip.shape[1])
+
+
 class _SensorWriter:
     """One sensor instance offline: its model, generator and topics, as its hil_sensors node publishes.
 
@@ -430,8 +449,8 @@ class _SensorWriter:
         m, ch = self.model, sample.chip
         go, ao = ch.gyro_offsets, ch.accel_offsets
         ng, na = (go[1:] - go[:-1])[ks], (ao[1:] - ao[:-1])[ks]
-        g_all = np.where(ch.gyro_valid[:, None], ch.gyro_faulted, np.nan).astype(np.float32)
-        a_all = np.where(ch.accel_valid[:, None], ch.accel_faulted, np.nan).astype(np.float32)
+        g_all = _nan_where_invalid_f32(ch.gyro_faulted, ch.gyro_valid)
+        a_all = _nan_where_invalid_f32(ch.accel_faulted, ch.accel_valid)
         t0 = np.where(ng > 0, ch.gyro_t_ns[np.minimum(go[ks], max(len(ch.gyro_t_ns) - 1, 0))] if len(ch.gyro_t_ns)
                       else 0, sample.t_ns[ks])
         temp = sample.faulted.temp_degc[ks]
@@ -446,11 +465,9 @@ class _SensorWriter:
                                     "gyro_dt_ns": m.gyro_dt_ns, "accel_dt_ns": m.accel_dt_ns,
                                     "temp_degc": temp[sel].astype(np.float32)}
             if n_g:
-                idx = go[kk][:, None] + np.arange(n_g)
-                vals["gyro_frd_radps"] = g_all[idx].reshape(kk.size, 3 * n_g)
+                vals["gyro_frd_radps"] = _chip_rows(g_all, go[kk], n_g)
             if n_a:
-                idx = ao[kk][:, None] + np.arange(n_a)
-                vals["accel_frd_mps2"] = a_all[idx].reshape(kk.size, 3 * n_a)
+                vals["accel_frd_mps2"] = _chip_rows(a_all, ao[kk], n_a)
             self.bag.write_fields(topic, sample.t_ns[kk], layout, vals)
 
     def _write_mag(self, sample: Any, t: NDArray[np.int64]) -> None:
@@ -477,7 +494,7 @@ class _SensorWriter:
     def _write_gnss(self, sample: Any, t: NDArray[np.int64]) -> None:
         from hil_dynamics.models.frames import ned_to_enu
 
-        bag, b, s = self.bag, self.base, self.bag.store
+        bag, b = self.bag, self.base
         ok = sample.valid
         for sfx, sol, sel in (("fix", sample.faulted, ok), ("fix_clean", sample.clean, np.ones_like(ok))):
             tt = t[sel]
@@ -500,24 +517,47 @@ class _SensorWriter:
         bag.write_fields(f"{b}/vel", t[has_vel], self.vel, {
             **stamp_fields(t[has_vel]), "twist.twist.linear": ned_to_enu(f.vel_ned_mps[has_vel]),
             "twist.covariance": cov})
-        lab = sample.labels
-        for k in range(t.shape[0]):  # GnssStatus has per-satellite sequences: one message at a time
-            used = f.sv_prn[k] != 0
-            msg = blank(
-                "hil_msgs/msg/GnssStatus", s, header=blank("std_msgs/msg/Header", s, stamp=_stamp(int(t[k])),
-                                                         frame_id=self.name),
-                t_ns=int(t[k]), fidelity=sample.fidelity, receiver_filter=sample.receiver_filter,
-                fix_type=int(f.fix_type[k]) if ok[k] else 0, satellites_used=int(f.satellites_used[k]),
-                satellites_visible=int(f.satellites_visible[k]),
-                **{n: float(np.float32(getattr(f, n)[k])) for n in ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m",
-                                                                    "v_acc_m", "s_acc_mps")},
-                clock_bias_s=float(f.clock_bias_s[k]), sv_prn=f.sv_prn[k][used].astype(np.uint8),
-                sv_elevation_deg=f.sv_elevation_deg[k][used].astype(np.float32),
-                sv_azimuth_deg=f.sv_azimuth_deg[k][used].astype(np.float32),
-                sv_cn0_dbhz=f.sv_cn0_dbhz[k][used].astype(np.float32),
-                sv_used=np.asarray(f.sv_used[k][used], dtype=bool), sv_healthy=np.asarray(f.sv_healthy[k][used], dtype=bool),
-                active_faults=[fid for fid, a in zip(lab.fault_ids, lab.active[:, k], strict=True) if a])
-            bag.write(f"{b}/status", int(t[k]), msg)
+        self._write_gnss_status(sample, t)
+
+    def _write_gnss_status(self, sample: Any, t: NDArray[np.int64]) -> None:
+        """hil_msgs/GnssStatus: per-satellite sequences and the active fault ids vary, so the messages
+        go in groups of equal (satellites used, active faults), each group one fixed layout."""
+        bag, s, f, lab, ok = self.bag, self.bag.store, sample.faulted, sample.labels, sample.valid
+        n = t.shape[0]
+        if n == 0:
+            return
+        prn = np.asarray(f.sv_prn)
+        used = prn != 0
+        n_used = used.sum(axis=1) if prn.ndim == 2 else np.array([int(np.count_nonzero(p != 0)) for p in prn])
+        active = np.asarray(lab.active, dtype=bool).reshape(len(lab.fault_ids), n)
+        groups: dict[tuple[int, tuple[str, ...]], list[int]] = {}
+        for k in range(n):
+            key = (int(n_used[k]), tuple(fid for fid, a in zip(lab.fault_ids, active[:, k], strict=True) if a))
+            groups.setdefault(key, []).append(k)
+        f32 = ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m", "v_acc_m", "s_acc_mps")
+        for (m, faults), ks in groups.items():
+            kk = np.asarray(ks, dtype=np.intp)
+            layout = layout_of("hil_msgs/msg/GnssStatus", blank(
+                "hil_msgs/msg/GnssStatus", s, header=blank("std_msgs/msg/Header", s, frame_id=self.name),
+                fidelity=sample.fidelity, receiver_filter=sample.receiver_filter,
+                sv_prn=np.zeros(m, np.uint8), sv_elevation_deg=np.zeros(m, np.float32),
+                sv_azimuth_deg=np.zeros(m, np.float32), sv_cn0_dbhz=np.zeros(m, np.float32),
+                sv_used=np.zeros(m, bool), sv_healthy=np.zeros(m, bool), active_faults=list(faults)), s)
+            tk = t[kk]
+            vals: dict[str, Any] = {
+                **stamp_fields(tk), "t_ns": tk.astype(np.uint64),
+                "fix_type": np.where(ok[kk], np.asarray(f.fix_type)[kk], 0).astype(np.uint8),
+                "satellites_used": np.asarray(f.satellites_used)[kk].astype(np.uint8),
+                "satellites_visible": np.asarray(f.satellites_visible)[kk].astype(np.uint8),
+                **{name: np.asarray(getattr(f, name))[kk].astype(np.float32) for name in f32},
+                "clock_bias_s": np.asarray(f.clock_bias_s, dtype=np.float64)[kk]}
+            if m:
+                sel = used[kk]  # (len(kk), n_sv): exactly m per row, in satellite order
+                for name, dt in (("sv_prn", np.uint8), ("sv_elevation_deg", np.float32),
+                                 ("sv_azimuth_deg", np.float32), ("sv_cn0_dbhz", np.float32), ("sv_used", bool),
+                                 ("sv_healthy", bool)):
+                    vals[name] = np.asarray(getattr(f, name))[kk][sel].reshape(kk.size, m).astype(dt)
+            bag.write_fields(f"{self.base}/status", tk, layout, vals)
 
 
 def _write_frames(bag: BagWriter, frames: Any) -> None:
