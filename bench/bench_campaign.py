@@ -78,14 +78,19 @@ def main() -> int:
     try:
         warm = dataclasses.replace(c, duration_s=min(2.0, args.duration))
         run_campaign(warm, tmp / "warm")
-        results = []
+        results, cpu = [], []
         for i in range(args.repeat):
+            c0 = time.process_time()
             results.append(run_campaign(c, tmp / f"run{i}"))
+            cpu.append(time.process_time() - c0)
         best = min(results, key=lambda r: r.wall_s)
         size = sum(p.stat().st_size for p in best.bag_path.iterdir())
-        print("runs: " + ", ".join(f"{r.wall_s:.3f} s" for r in results))
+        print("runs: " + ", ".join(f"{r.wall_s:.3f} s" for r in results)
+              + "  (process CPU: " + ", ".join(f"{x:.3f} s" for x in cpu) + ")")
         print(f"best: {best.sim_s:g} s sim in {best.wall_s:.3f} s wall = {best.real_time_factor:.1f}x real time "
               f"(target >= 100x); {best.messages} messages, {size / 1e6:.1f} MB MCAP")
+        print(f"best by process CPU time: {min(cpu):.3f} s = {best.sim_s / min(cpu):.1f}x real time "
+              f"(the machine is shared: CPU time is the stabler figure)")
         total = sum(best.stages.values())
         print(f"{'stage':<22}{'wall s':>9}{'share':>8}")
         for name, sec in sorted(best.stages.items(), key=lambda kv: -kv[1]):
