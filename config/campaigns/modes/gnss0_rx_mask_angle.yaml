@@ -1,6 +1,7 @@
 # Generated: one fault mode on one sensor over the default hover (base: default.yaml).
 base: ../default.yaml
 name: gnss0_rx_mask_angle
+start_epoch: "2018-02-11T12:00:00Z"   # the constellation fidelity needs a date the shipped almanac (Feb 2018) covers
 description: elevation mask set to magnitude [deg], optionally only in an azimuth sector (ADAHRS Table 3 mask angle change)
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}

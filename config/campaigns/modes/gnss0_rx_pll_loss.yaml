@@ -1,6 +1,7 @@
 # Generated: one fault mode on one sensor over the default hover (base: default.yaml).
 base: ../default.yaml
 name: gnss0_rx_pll_loss
+start_epoch: "2018-02-11T12:00:00Z"   # the constellation fidelity needs a date the shipped almanac (Feb 2018) covers
 description: tracking loops lose lock - zero satellites in view (ADAHRS Table 3 PLL fault; PX4 GPS off)
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}
