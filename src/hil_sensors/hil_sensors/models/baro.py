@@ -75,7 +75,7 @@ class BaroSample:
     @classmethod
     def concat(cls, parts: Sequence[BaroSample]) -> BaroSample:
         names = ("t_ns", "pressure_pa_clean", "pressure_pa_faulted", "temp_degc_clean", "temp_degc_faulted", "valid")
-        return cls(*(np.concatenate([getattr(p, n) for p in parts]) for n in names),
+        return cls(*(np.concatenate([getattr(p, n) for p in parts]) for n in names),  # type: ignore[call-arg, arg-type]
                    Labels.concat([p.labels for p in parts]))
 
 

@@ -56,7 +56,8 @@ FloatArray = NDArray[np.float64]
 class FaultsLike(Protocol):
     """What the chain needs of ``hil_faults.models.measurement.MeasurementFaults``."""
 
-    faults: Any
+    @property
+    def faults(self) -> Any: ...
 
     def pre(self, t_ns: ArrayLike) -> Any: ...
 
@@ -235,7 +236,7 @@ class MeasurementChain:
         self._quant = Quantiser(cfg.lsb, k)
         self.faults = faults
         self.input_is_temperature = bool(input_is_temperature)
-        if self.input_is_temperature and not (self._dynamics.passthrough and self._delay is None):
+        if self.input_is_temperature and not (getattr(self._dynamics, "passthrough", False) and self._delay is None):
             raise SensorError("a temperature-reading chain must have static dynamics without delay")
         self._last_t: int | None = None
 
@@ -350,7 +351,7 @@ class MeasurementChain:
             return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
                                np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
         yc = self._scale.apply(y, temp)
-        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b
+        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b  # type: ignore[operator, arg-type]
         yf, bf = yc, bc
         if np.any(offset != 0.0):
             tf = None if temp is None else temp + offset

@@ -46,7 +46,7 @@ class MagSample:
 
     @classmethod
     def concat(cls, parts: Sequence[MagSample]) -> MagSample:
-        return cls(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("t_ns", "clean", "faulted", "valid")),
+        return cls(*(np.concatenate([getattr(p, n) for p in parts]) for n in ("t_ns", "clean", "faulted", "valid")),  # type: ignore[call-arg, arg-type]
                    Labels.concat([p.labels for p in parts]), np.concatenate([p.die_temp_degc for p in parts]))
 
 

@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hil_dynamics.models import environment as env
+import hil_dynamics.models.environment as env
 from hil_dynamics.models.frames import euler_to_quat, quat_conj, quat_rotate, quat_to_euler
 from hil_dynamics.models.state import TruthBatch
 
