@@ -315,26 +315,6 @@ def _scale_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dtemp: FloatArra
     return y
 
 
-def _tail_kernel(u: FloatArray, thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray,
-                 dead: bool, quant: bool) -> FloatArray:
-    """Dead zone, saturation and quantisation in one pass (NaN stays NaN)."""
-    n, k = u.shape
-    out = np.empty((n, k))
-    for i in range(n):
-        for j in range(k):
-            v = u[i, j]
-            if dead and abs(v) < thr[j]:
-                v = 0.0
-            if v > hi[j]:
-                v = hi[j]
-            elif v < lo[j]:
-                v = lo[j]
-            if quant:
-                v = np.rint(v / lsb[j]) * lsb[j]
-            out[i, j] = v
-    return out
-
-
 try:  # numba turns the per-sample loops into machine code; the same functions run without it
     import numba
 
@@ -343,6 +323,35 @@ try:  # numba turns the per-sample loops into machine code; the same functions r
 except ImportError:  # pragma: no cover
     def _jit(fn):  # type: ignore[no-untyped-def]
         return fn
+
+
+def _tail_value(v: float, thr: float, lo: float, hi: float, lsb: float, dead: bool, quant: bool) -> float:
+    """Dead zone, saturation and quantisation of one value (NaN stays NaN): the chain's tail, shared
+    by every kernel below so the three stages exist once."""
+    if dead and abs(v) < thr:
+        v = 0.0
+    if v > hi:
+        v = hi
+    elif v < lo:
+        v = lo
+    if quant:
+        v = np.rint(v / lsb) * lsb
+    return v
+
+
+_tail = _jit(_tail_value)
+
+
+def _tail_kernel(u: FloatArray, thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray,
+                 dead: bool, quant: bool) -> FloatArray:
+    """Dead zone, saturation and quantisation in one pass (NaN stays NaN)."""
+    n, k = u.shape
+    out = np.empty((n, k))
+    for i in range(n):
+        for j in range(k):
+            out[i, j] = _tail(u[i, j], thr[j], lo[j], hi[j], lsb[j], dead, quant)
+    return out
+
 
 _hysteresis_loop = _jit(_hysteresis_kernel)
 _scale_loop = _jit(_scale_kernel)
@@ -469,14 +478,7 @@ def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: Fl
             if use_tb:
                 bb = bb + dtb[i] * kb[r]
             v = (acc + bb) + nz[i, r]
-            if dead and abs(v) < thr[r]:
-                v = 0.0
-            if v > hi[r]:
-                v = hi[r]
-            elif v < lo[r]:
-                v = lo[r]
-            if quant:
-                v = np.rint(v / lsb[r]) * lsb[r]
+            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             out[i, r] = v
     return out
 
@@ -493,14 +495,7 @@ def _fault_sums_kernel(yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: Float
     for i in range(n):
         for r in range(k):
             v = (yc[i, r] + bc[i, r]) + nz[i, r]
-            if dead and abs(v) < thr[r]:
-                v = 0.0
-            if v > hi[r]:
-                v = hi[r]
-            elif v < lo[r]:
-                v = lo[r]
-            if quant:
-                v = np.rint(v / lsb[r]) * lsb[r]
+            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             clean[i, r] = v
             u_star[i, r] = (((scale[i, r] * yf[i, r] + bf[i, r]) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
     return clean, u_star
@@ -531,14 +526,7 @@ def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArra
             if use_tb:
                 bb = bb + dtb[i] * kb[r]
             v = (acc + bb) + nz[i, r]
-            if dead and abs(v) < thr[r]:
-                v = 0.0
-            if v > hi[r]:
-                v = hi[r]
-            elif v < lo[r]:
-                v = lo[r]
-            if quant:
-                v = np.rint(v / lsb[r]) * lsb[r]
+            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             clean[i, r] = v
             u_star[i, r] = (((scale[i, r] * acc + bb) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
     return clean, u_star
