@@ -26,6 +26,15 @@ def test_the_default_graph_runs_records_and_stops_cleanly(tmp_path):
     env = dict(os.environ)
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the launcher must apply the loopback default
     env["ROS_DOMAIN_ID"] = "63"
+    # Compile the numba kernels first, where the node processes load them from: they import the
+    # packages through install/ (build/, symlinked), whose JIT cache is not the one pytest's
+    # in-process imports of src/ fill; on a fresh clone the first dynamics step would otherwise
+    # spend the whole run compiling. A 0.2 s offline run calls every model once.
+    warm = subprocess.run(
+        [sys.executable, "-m", "hil_faults.cli", "run", str(ROOT / "config" / "campaigns" / "default.yaml"),
+         "--duration", "0.2", "--out", str(tmp_path / "warmup"), "--quiet"],
+        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
+    assert warm.returncode == 0, (warm.stdout + warm.stderr)[-3000:]
     out = subprocess.run(
         [sys.executable, "-m", "hil_faults.cli", "launch", str(ROOT / "config" / "launch" / "default.yaml"),
          "--duration", "30"],
