@@ -306,12 +306,7 @@ def _scale_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dtemp: FloatArra
     y = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = 0.0
-            for j in range(k):
-                acc += c[r, j] * x[i, j]
-            if use_t:
-                acc *= 1.0 + kt[r] * dtemp[i]
-            y[i, r] = acc
+            y[i, r] = _scaled(x, c, kt, dtemp, use_t, i, r)
     return y
 
 
@@ -440,6 +435,30 @@ def _scale_in_place_kernel(w: FloatArray, sigma: FloatArray) -> None:
             w[i, c] = 0.0 + w[i, c] * sigma[c]
 
 
+def _scaled_value(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
+                  i: int, r: int) -> float:
+    """Row ``r`` of ``C(T) x`` at sample ``i``: ``sum_j c[r, j] x[i, j]``, times ``1 + kt[r] dT`` when the
+    scale has a temperature coefficient (the operations and order the scale stage uses everywhere)."""
+    acc = 0.0
+    for j in range(x.shape[1]):
+        acc += c[r, j] * x[i, j]
+    if use_ts:
+        acc *= 1.0 + kt[r] * dts[i]
+    return acc
+
+
+def _biased_value(b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, i: int, r: int) -> float:
+    """Bias ``b[i, r]`` plus its temperature part ``dT kb[r]`` when it has one."""
+    bb = b[i, r]
+    if use_tb:
+        bb = bb + dtb[i] * kb[r]
+    return bb
+
+
+_scaled = _jit(_scaled_value)
+_biased = _jit(_biased_value)
+
+
 def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
                       b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray) -> FloatArray:
     """Clean chain sum ``(C(T) x + (b + kb dT)) + n`` in one pass; the same operations, in the same
@@ -448,14 +467,8 @@ def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatAr
     out = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = 0.0
-            for j in range(k):
-                acc += c[r, j] * x[i, j]
-            if use_ts:
-                acc *= 1.0 + kt[r] * dts[i]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb[i] * kb[r]
+            acc = _scaled(x, c, kt, dts, use_ts, i, r)
+            bb = _biased(b, kb, dtb, use_tb, i, r)
             out[i, r] = (acc + bb) + nz[i, r]
     return out
 
@@ -469,14 +482,8 @@ def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: Fl
     out = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = 0.0
-            for j in range(k):
-                acc += c[r, j] * x[i, j]
-            if use_ts:
-                acc *= 1.0 + kt[r] * dts[i]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb[i] * kb[r]
+            acc = _scaled(x, c, kt, dts, use_ts, i, r)
+            bb = _biased(b, kb, dtb, use_tb, i, r)
             v = (acc + bb) + nz[i, r]
             v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             out[i, r] = v
@@ -514,17 +521,8 @@ def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArra
     u_star = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            if use_c:
-                acc = 0.0
-                for j in range(k):
-                    acc += c[r, j] * x[i, j]
-                if use_ts:
-                    acc *= 1.0 + kt[r] * dts[i]
-            else:
-                acc = x[i, r]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb[i] * kb[r]
+            acc = _scaled(x, c, kt, dts, use_ts, i, r) if use_c else x[i, r]
+            bb = _biased(b, kb, dtb, use_tb, i, r)
             v = (acc + bb) + nz[i, r]
             v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             clean[i, r] = v
