@@ -306,7 +306,12 @@ def _scale_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dtemp: FloatArra
     y = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            y[i, r] = _scaled(x, c, kt, dtemp, use_t, i, r)
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_t:
+                acc *= 1.0 + kt[r] * dtemp[i]
+            y[i, r] = acc
     return y
 
 
@@ -315,9 +320,18 @@ try:  # numba turns the per-sample loops into machine code; the same functions r
 
     def _jit(fn):  # type: ignore[no-untyped-def]
         return numba.njit(cache=True)(fn)
+
+    def _jit_inline(fn):  # type: ignore[no-untyped-def]
+        """For a scalar helper the kernels share: inlined into each caller at numba IR level (a call
+        between compiled functions is not inlined by LLVM here and costs the kernels 2-6x). Helpers
+        take scalars only: an inlined helper indexing arrays still runs 3x slower than the loop
+        written out, so C(T)x stays written out in each kernel."""
+        return numba.njit(inline="always")(fn)
 except ImportError:  # pragma: no cover
     def _jit(fn):  # type: ignore[no-untyped-def]
         return fn
+
+    _jit_inline = _jit
 
 
 def _tail_value(v: float, thr: float, lo: float, hi: float, lsb: float, dead: bool, quant: bool) -> float:
@@ -334,7 +348,7 @@ def _tail_value(v: float, thr: float, lo: float, hi: float, lsb: float, dead: bo
     return v
 
 
-_tail = _jit(_tail_value)
+_tail = _jit_inline(_tail_value)
 
 
 def _tail_kernel(u: FloatArray, thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray,
@@ -435,30 +449,6 @@ def _scale_in_place_kernel(w: FloatArray, sigma: FloatArray) -> None:
             w[i, c] = 0.0 + w[i, c] * sigma[c]
 
 
-def _scaled_value(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
-                  i: int, r: int) -> float:
-    """Row ``r`` of ``C(T) x`` at sample ``i``: ``sum_j c[r, j] x[i, j]``, times ``1 + kt[r] dT`` when the
-    scale has a temperature coefficient (the operations and order the scale stage uses everywhere)."""
-    acc = 0.0
-    for j in range(x.shape[1]):
-        acc += c[r, j] * x[i, j]
-    if use_ts:
-        acc *= 1.0 + kt[r] * dts[i]
-    return acc
-
-
-def _biased_value(b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, i: int, r: int) -> float:
-    """Bias ``b[i, r]`` plus its temperature part ``dT kb[r]`` when it has one."""
-    bb = b[i, r]
-    if use_tb:
-        bb = bb + dtb[i] * kb[r]
-    return bb
-
-
-_scaled = _jit(_scaled_value)
-_biased = _jit(_biased_value)
-
-
 def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
                       b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray) -> FloatArray:
     """Clean chain sum ``(C(T) x + (b + kb dT)) + n`` in one pass; the same operations, in the same
@@ -467,8 +457,14 @@ def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatAr
     out = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = _scaled(x, c, kt, dts, use_ts, i, r)
-            bb = _biased(b, kb, dtb, use_tb, i, r)
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_ts:
+                acc *= 1.0 + kt[r] * dts[i]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
             out[i, r] = (acc + bb) + nz[i, r]
     return out
 
@@ -482,8 +478,14 @@ def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: Fl
     out = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = _scaled(x, c, kt, dts, use_ts, i, r)
-            bb = _biased(b, kb, dtb, use_tb, i, r)
+            acc = 0.0
+            for j in range(k):
+                acc += c[r, j] * x[i, j]
+            if use_ts:
+                acc *= 1.0 + kt[r] * dts[i]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
             v = (acc + bb) + nz[i, r]
             v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             out[i, r] = v
@@ -521,8 +523,17 @@ def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArra
     u_star = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            acc = _scaled(x, c, kt, dts, use_ts, i, r) if use_c else x[i, r]
-            bb = _biased(b, kb, dtb, use_tb, i, r)
+            if use_c:
+                acc = 0.0
+                for j in range(k):
+                    acc += c[r, j] * x[i, j]
+                if use_ts:
+                    acc *= 1.0 + kt[r] * dts[i]
+            else:
+                acc = x[i, r]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb[i] * kb[r]
             v = (acc + bb) + nz[i, r]
             v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
             clean[i, r] = v
