@@ -143,14 +143,14 @@ def ros_main(seconds: float, batch_size: int) -> None:
     rate and the p50/p99 deviation of the receive period from the nominal period.
     """
     import os
+    import struct
     import subprocess
     import sys
 
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix
-
-    from hil_sensors.nodes.common import QOS_RELIABLE
 
     domain = 150 + os.getpid() % 50
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
@@ -166,9 +166,18 @@ def ros_main(seconds: float, batch_size: int) -> None:
               "baro": ("/hil/baro0/pressure_clean", FluidPressure, 100.0),
               "gnss": ("/hil/gnss0/fix_clean", NavSatFix, 5.0)}
     rx: dict[str, list[tuple[float, int]]] = {k: [] for k in topics}
+    # The monitor must not be the bottleneck it measures: raw CDR (no deserialisation; the stamp is
+    # header.stamp, the first 8 bytes after the 4-byte encapsulation header) and a 5 s deep reader
+    # queue, as a recorder would use, so a scheduling stall of this process loses nothing.
+    monitor_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
+    def on_raw(data: bytes, key: str) -> None:
+        sec, nsec = struct.unpack_from("<iI", data, 4)
+        rx[key].append((time.perf_counter(), sec * 10**9 + nsec))
+
     for key, (topic, typ, _) in topics.items():
-        node.create_subscription(typ, topic, lambda m, k=key: rx[k].append(
-            (time.perf_counter(), m.header.stamp.sec * 10**9 + m.header.stamp.nanosec)), QOS_RELIABLE)
+        node.create_subscription(typ, topic, lambda m, k=key: on_raw(m, k), monitor_qos, raw=True)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     try:

@@ -104,7 +104,7 @@ class Recorder(Node):
         self.declare_parameter("types", [""], desc("topics recorded from the start, 'topic=pkg/msg/Type' each"))
         self.declare_parameter("latched", ["/hil/faults/set"], desc(
             "topics subscribed transient local (latched state), fnmatch patterns"))
-        self.declare_parameter("qos_depth", 100, desc("subscription history depth [messages], 1..100000"))
+        self.declare_parameter("qos_depth", 2000, desc("subscription history depth [messages], 1..100000 (2000: a 2 s stall of this process at 1 kHz loses nothing)"))
         self.declare_parameter("discovery_period_s", 0.2, desc("graph discovery period [s], 0.01..60"))
         self.declare_parameter("status_period_s", 1.0, desc("~/counts publish period [s], 0 = off, 0..3600"))
         self.declare_parameter("stamp_source", "receive", desc(
