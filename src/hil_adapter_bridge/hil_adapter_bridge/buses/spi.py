@@ -93,6 +93,9 @@ class SpiBus:
             self.overclocked_transfers += 1
         mismatch = self.mode not in s.modes
         inj = self.injector
+        if not (inj.faults or inj.record_all) and not mismatch:   # clean bus: nothing to do on the wire
+            inj.sequence += 1                    # as apply() would count it
+            return s.chip.spi_transfer(mosi, t_ns)
         seen = inj.apply(mosi, t_ns, 'mosi', chip=s.name, instance=s.instance, bus='spi',
                          direction=DIR_TO_CHIP, target=s.target) if inj.faults and inj.relevant('mosi', s.target) \
             else mosi

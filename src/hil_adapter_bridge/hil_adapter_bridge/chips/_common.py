@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import BridgeError
+from ._kernels import fill_uniform
 
 __all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'SampleBuffer', 'ScalarSeries']
 
@@ -54,9 +55,6 @@ def rotation_matrix(rotation: int | ArrayLike) -> NDArray[np.float64]:
 def quantize_int16(x: NDArray[np.float64]) -> NDArray[np.int16]:
     """Round to nearest and saturate to the int16 range (what a 16-bit ADC register holds)."""
     return np.clip(np.rint(x), -32768, 32767).astype(np.int16)
-
-
-_OFFSETS: dict[tuple[int, int], np.ndarray] = {}     # pure memo: (n, dt) -> i * dt
 
 
 class SampleBuffer:
@@ -108,24 +106,18 @@ class SampleBuffer:
         self.hi += n
 
     def push_uniform(self, t0_ns: int, dt_ns: int, v: np.ndarray, field: str) -> None:
-        """Fast path: ``v`` (N, width) float64 at ``t0_ns + i * dt_ns``."""
+        """Fast path: ``v`` (N, width) float64 at ``t0_ns + i * dt_ns`` (one compiled call)."""
         n = v.shape[0]
         if n == 0:
             return
-        if not math.isfinite(float(v.sum())):
-            raise BridgeError(f'{field}: samples must be finite')
-        if self.hi > self.lo and t0_ns < int(self._t[self.hi - 1]):
-            self.hi = self.lo + int(np.searchsorted(self._t[self.lo:self.hi], t0_ns, side='left'))
-        if self.hi + n > len(self._t):
+        keep = self.hi - self.lo                     # live samples before t0_ns (a re-sent batch replaces)
+        if keep and t0_ns < int(self._t[self.hi - 1]):
+            keep = int(np.searchsorted(self._t[self.lo:self.hi], t0_ns, side='left'))
+        if self.lo + keep + n > len(self._t):
             self._grow(n)
-        offsets = _OFFSETS.get((n, dt_ns))
-        if offsets is None:
-            if len(_OFFSETS) > 256:
-                _OFFSETS.clear()
-            offsets = _OFFSETS[(n, dt_ns)] = np.arange(n, dtype=np.int64) * dt_ns
-        np.add(offsets, t0_ns, out=self._t[self.hi:self.hi + n])
-        self._v[self.hi:self.hi + n] = v
-        self.hi += n
+        if not fill_uniform(self._t, self._v, self.lo + keep, t0_ns, dt_ns, v):
+            raise BridgeError(f'{field}: samples must be finite')
+        self.hi = self.lo + keep + n
 
     def _grow(self, n: int) -> None:
         live = self.hi - self.lo

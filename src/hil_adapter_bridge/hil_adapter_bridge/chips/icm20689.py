@@ -57,6 +57,10 @@ _ACCEL_OFFSET_REGS = ((0x77, 0x78), (0x7A, 0x7B), (0x7D, 0x7E))
 _CHIP_FROM_FRD = np.diag([1.0, -1.0, -1.0])   # +x forward, +y left, +z up
 _NO_COLS = np.zeros(0, dtype=np.int64)
 
+_FIFO_R_W, _FIFO_COUNTH, _FIFO_COUNTL = _R['FIFO_R_W'], _R['FIFO_COUNTH'], _R['FIFO_COUNTL']
+_INT_STATUS, _INT_PIN_CFG = _R['INT_STATUS'], _R['INT_PIN_CFG']
+_EMPTY_READ = bytes([FIFO_EMPTY_READ_VALUE])
+
 # INT_STATUS bits
 DATA_RDY_INT = 0x01
 FIFO_OFLOW_INT = 0x10
@@ -72,9 +76,7 @@ class _Config:
     stop_when_full: bool
     fifo_size: int
     cols: np.ndarray
-    m_gyro: np.ndarray
-    m_accel: np.ndarray
-    offs_lsb: np.ndarray
+    scale: np.ndarray          # (7, 3): gyro LSB matrix, accel LSB matrix, accel offset [LSB]
 
 
 class Icm20689:
@@ -106,7 +108,9 @@ class Icm20689:
         self._temp = ScalarSeries(default=(TEMP_OFFSET_DEGC,))
         self._t_last_ns: int | None = None
         self._cols_cache: dict[int, np.ndarray] = {}
-        self._last = np.zeros(7, dtype=np.int64)
+        self._data_regs = np.zeros(14, dtype=np.uint8)      # kernel output: ACCEL_XOUT_H..GYRO_ZOUT_L
+        self._data_view = memoryview(self._data_regs)
+        self._scratch = np.empty(4096 + 64, dtype=np.uint8)  # kernel output: new FIFO bytes (<= size + 2 records)
         self.reset()
 
     # ------------------------------------------------------------------ public interface
@@ -151,9 +155,10 @@ class Icm20689:
         n = len(mosi)
         if n == 0:
             return b''
-        addr = mosi[0] & 0x7F
-        if mosi[0] & 0x80:
-            return b'\x00' + self._read_burst(addr, n - 1)
+        a0 = mosi[0]
+        if a0 & 0x80:
+            return self._read_burst(a0 & 0x7F, n - 1)
+        addr = a0
         for i in range(1, n):
             reg = addr if addr == _R['FIFO_R_W'] else (addr + i - 1) & 0x7F
             self._write(reg, mosi[i])
@@ -231,8 +236,9 @@ class Icm20689:
                 self.fifo += data
         else:
             self._run_ticks(k1, 1, cfg, _NO_COLS)
-        self.regs[0x3B:0x49] = self._last.astype('>i2').tobytes()
-        self.regs[_R['INT_STATUS']] |= DATA_RDY_INT
+        regs = self.regs
+        regs[0x3B:0x49] = self._data_view
+        regs[0x3A] |= DATA_RDY_INT
 
     def _derive(self) -> _Config:
         """Settings derived from the registers, cached until the next register write."""
@@ -240,7 +246,8 @@ class Icm20689:
         rec = self.fifo_record_size
         self._cfg = _Config(self.sleeping, self.sample_period_ns, self.accel_period_ns, rec,
                             bool(self.regs[_R['USER_CTRL']] & 0x40) and rec > 0,
-                            bool(self.regs[_R['CONFIG']] & 0x40), self.fifo_size, self._fifo_cols(), mg, ma, offs)
+                            bool(self.regs[_R['CONFIG']] & 0x40), self.fifo_size, self._fifo_cols(),
+                            np.vstack([mg, ma, offs[None, :]]))
         return self._cfg
 
     def _fifo_cols(self) -> np.ndarray:
@@ -253,18 +260,21 @@ class Icm20689:
             cols = self._cols_cache[en] = np.array(c, dtype=np.int64)
         return cols
 
-    def _run_ticks(self, k_start: int, n: int, cfg: _Config, cols: np.ndarray) -> bytes:
-        """Sample ``n`` ticks from ``k_start``: FIFO bytes of ``cols``; newest raw row in ``_last``."""
+    def _run_ticks(self, k_start: int, n: int, cfg: _Config, cols: np.ndarray) -> memoryview:
+        """Sample ``n`` ticks from ``k_start``: FIFO bytes of ``cols`` (a view of the scratch buffer,
+        valid until the next call); the newest tick's data registers in ``_data_regs``."""
         period = cfg.period
         temp_degc = self._temp.value_at((k_start + n - 1) * period)[0]
         temp_raw = (temp_degc - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
-        out = np.empty(n * len(cols) * 2, dtype=np.uint8)
+        out = self._scratch
         g, a = self._gyro, self._accel
         jg, ja = icm_sample_ticks(k_start, n, period, cfg.accel_period, g._t, g._v, g.lo, g.hi,
-                                  a._t, a._v, a.lo, a.hi, cfg.m_gyro, cfg.m_accel, cfg.offs_lsb, temp_raw, cols,
-                                  out, self._last)
-        g.lo, a.lo = max(g.lo, jg), max(a.lo, ja)
-        return out.tobytes()
+                                  a._t, a._v, a.lo, a.hi, cfg.scale, temp_raw, cols, out, self._data_regs)
+        if jg > g.lo:
+            g.lo = jg
+        if ja > a.lo:
+            a.lo = ja
+        return memoryview(out)[:n * len(cols) * 2]
 
     def _scales(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(gyro LSB matrix, accel LSB matrix, accel offset [LSB] (3,)) for the current settings."""
@@ -285,29 +295,34 @@ class Icm20689:
 
     # ------------------------------------------------------------------ register access
     def _read_burst(self, addr: int, n: int) -> bytes:
-        out = bytearray(n)
-        count = len(self.fifo)
-        read_status = False
-        for i in range(n):
-            if addr == _R['FIFO_R_W']:
-                k = n - i
-                popped = self.fifo[:k]
-                del self.fifo[:k]
-                out[i:i + len(popped)] = popped
-                out[i + len(popped):] = bytes([FIFO_EMPTY_READ_VALUE]) * (k - len(popped))
-                break
-            if addr == _R['FIFO_COUNTH']:
-                out[i] = (count >> 8) & 0xFF
-            elif addr == _R['FIFO_COUNTL']:
-                out[i] = count & 0xFF
+        """MISO of a read frame: the dummy byte, then ``n`` bytes from ``addr`` (auto-increment
+        wrapping 0x7F -> 0x00) until the burst reaches FIFO_R_W, which pops the FIFO for the rest."""
+        fifo = self.fifo
+        regs = self.regs
+        if addr == _FIFO_R_W:
+            n_regs = 0
+            head = b'\x00'
+        else:
+            n_regs = min(n, (_FIFO_R_W - addr) & 0x7F)          # register bytes before FIFO_R_W
+            if addr <= _FIFO_COUNTH < addr + n_regs or addr <= _FIFO_COUNTL < addr + n_regs or addr + n_regs > 0x80:
+                count = len(fifo)
+                image = bytearray(regs)
+                image[_FIFO_COUNTH], image[_FIFO_COUNTL] = (count >> 8) & 0xFF, count & 0xFF
+                head = b'\x00' + (image + image)[addr:addr + n_regs]
             else:
-                out[i] = self.regs[addr]
-                read_status |= addr == _R['INT_STATUS']
-            addr = (addr + 1) & 0x7F
-        if read_status or (n and self.regs[_R['INT_PIN_CFG']] & 0x10):
-            # INT_STATUS clears when read (or on any read with INT_RD_CLEAR set)
-            self.regs[_R['INT_STATUS']] = 0
-        return bytes(out)
+                head = b'\x00' + regs[addr:addr + n_regs]
+            if (_INT_STATUS - addr) & 0x7F < n_regs:
+                regs[_INT_STATUS] = 0                           # INT_STATUS clears when read
+        if n and regs[_INT_PIN_CFG] & 0x10:
+            regs[_INT_STATUS] = 0                               # INT_RD_CLEAR: any read clears it
+        k = n - n_regs
+        if k <= 0:
+            return head
+        popped = fifo[:k]
+        del fifo[:k]
+        if len(popped) < k:
+            popped += _EMPTY_READ * (k - len(popped))
+        return head + popped
 
     def _write(self, reg: int, value: int) -> None:
         if reg in _READ_ONLY:
