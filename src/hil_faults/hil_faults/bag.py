@@ -27,6 +27,7 @@ Design
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from collections import defaultdict
@@ -675,6 +676,27 @@ def _dump(data: Any) -> str:
                      width=1 << 16)
 
 
+_TYPE_META: dict[tuple[int, str], tuple[Typestore, str, str]] = {}
+
+
+def _type_meta(store: Typestore, msgtype: str) -> tuple[str, str]:
+    """(message definition, RIHS01 hash) of ``msgtype``, computed once per process and typestore
+    (the typestore is held by the entry, so its id is not reused); every run of a sweep writes the
+    same twenty topics."""
+    key = (id(store), msgtype)
+    hit = _TYPE_META.get(key)
+    if hit is None:
+        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+        hit = _TYPE_META[key] = (store, msgdef, store.hash_rihs01(msgtype))
+    return hit[1], hit[2]
+
+
+@functools.lru_cache(maxsize=256)
+def _qos_text(profiles: tuple[Qos, ...]) -> str:
+    """The ``offered_qos_profiles`` YAML of an MCAP channel (the same text for the same profiles)."""
+    return _dump(dump_qos_v9(list(profiles))).strip() if profiles else ""
+
+
 # ====================================================================== BagWriter
 class BagWriter:
     """A rosbag2 writer (MCAP default, sqlite3 optional) with a bulk path for fixed-size messages.
@@ -776,8 +798,7 @@ class BagWriter:
         else:
             assert self._mcap is not None
             if msgdef is None or rihs01 is None:
-                msgdef, _ = self.store.generate_msgdef(msgtype, ros_version=2)
-                rihs01 = self.store.hash_rihs01(msgtype)
+                msgdef, rihs01 = _type_meta(self.store, msgtype)
             fmt = MessageDefinitionFormat.IDL if msgdef.startswith("=" * 80 + "\nIDL: ") else MessageDefinitionFormat.MSG
             conn = Connection(id=len(self._conns) + 1, topic=topic, msgtype=msgtype,
                               msgdef=MessageDefinition(fmt, msgdef), digest=rihs01, msgcount=0,
@@ -785,7 +806,7 @@ class BagWriter:
                               owner=None)
             if msgtype not in self._mcap.schema_ids:
                 self._mcap.add_msgtype(conn)
-            self._mcap.add_connection(conn, _dump(dump_qos_v9(profiles)).strip() if profiles else "")
+            self._mcap.add_connection(conn, _qos_text(tuple(profiles)))
             self._conns[topic] = conn
         self.counts[topic] = 0
 

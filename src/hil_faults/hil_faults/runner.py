@@ -163,6 +163,57 @@ def sim_kwargs(c: Campaign) -> dict[str, Any]:
     }
 
 
+class _TruthCache:
+    """The last flights flown in this process, so runs that fly the same flight share it.
+
+    A sweep over fault parameters (magnitude, onset, sensor, mode) flies one flight many times: the
+    sensor faults do not act on the dynamics offline (the controller flies on true state). The key
+    is the canonical JSON of :func:`sim_kwargs` with the seed left out when the wind has no gusts
+    (the gust noise is the only thing the dynamics draw), plus the very Airframe object the vehicle
+    loads to (``load_airframe`` caches per file path and modification time, so an edited file is a
+    new object and a miss). A hit returns the same read-only TruthBatch a fresh ``simulate`` gives
+    bit for bit (tests compare the bags).
+    """
+
+    def __init__(self, size: int = 2) -> None:
+        self.size = size
+        self._entries: list[tuple[str, Any, Any]] = []
+        self.hits = self.misses = 0
+
+    @staticmethod
+    def key(kw: Mapping[str, Any]) -> str:
+        import json
+
+        kk = dict(kw)
+        if "gust_sigma_mps" not in kk["wind"]:
+            kk["seed"] = None
+        return json.dumps(kk, sort_keys=True, default=repr)
+
+    def simulate(self, kw: Mapping[str, Any]) -> Any:
+        from hil_dynamics.models.airframe import load_airframe
+        from hil_dynamics.models.sim import simulate
+
+        key, airframe = self.key(kw), load_airframe(kw["vehicle"])
+        for k, a, truth in self._entries:
+            if k == key and a is airframe:
+                self.hits += 1
+                return truth
+        self.misses += 1
+        truth = simulate(**{**kw, "vehicle": airframe})
+        for arr in vars(truth).values():
+            if isinstance(arr, np.ndarray):
+                arr.flags.writeable = False  # shared by every run that hits
+        self._entries = [(key, airframe, truth), *self._entries][: self.size]
+        return truth
+
+    def clear(self) -> None:
+        self._entries = []
+        self.hits = self.misses = 0
+
+
+truth_cache = _TruthCache()
+
+
 def _plain(x: Any) -> Any:
     if isinstance(x, Mapping):
         return {k: _plain(v) for k, v in x.items()}
@@ -582,11 +633,9 @@ def _custom_data(c: Campaign, mode: str) -> dict[str, str]:
 
 def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | None, segment_s: float,
                  clock: _Clock, frames: FrameHook | None = None) -> BagWriter:
-    from hil_dynamics.models.sim import simulate
-
     duration_ns = int(round(c.duration_s * 1e9))
     with clock("dynamics"):
-        truth = simulate(**sim_kwargs(c))
+        truth = truth_cache.simulate(sim_kwargs(c))
     if progress:
         progress("dynamics", c.duration_s, c.duration_s)
     bag = BagWriter(bag_path, storage=storage, custom_data=_custom_data(c, "offline")).open()

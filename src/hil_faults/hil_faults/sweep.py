@@ -53,6 +53,7 @@ import numpy as np
 import yaml
 
 from hil_faults.errors import FaultError
+from hil_faults.models.campaign import YamlLoader
 
 __all__ = [
     "DEFAULT_RUN_FN",
@@ -125,22 +126,7 @@ def _construct(node: yaml.Node, where: tuple[Any, ...], lines: dict[tuple[Any, .
     return _scalar(node)
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML 1.2 scalars as the campaign loader reads them: only true/false are booleans (``off`` is
-    a fault mode, not False) and ``1e-5`` is a float."""
-
-
-_Loader.yaml_implicit_resolvers = {
-    ch: [(tag, rx) for tag, rx in resolvers if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float")]
-    for ch, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
-}
-_Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"),
-                              list("tTfF"))
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^(?:[-+]?(?:[0-9][0-9_]*)?\.[0-9_]*(?:[eE][-+]?[0-9]+)?|[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+"
-               r"|[-+]?\.(?:inf|Inf|INF)|\.(?:nan|NaN|NAN))$"),
-    list("-+0123456789."))
+_Loader = YamlLoader
 
 
 def _scalar(node: yaml.Node) -> Any:
@@ -875,7 +861,7 @@ def bag_digest(bag: str | os.PathLike[str], *, checksum: bool = True) -> tuple[s
 def _message_count(bag: Path) -> int:
     meta = bag / "metadata.yaml" if bag.is_dir() else bag.with_name("metadata.yaml")
     try:
-        info = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        info = yaml.load(meta.read_text(encoding="utf-8"), Loader=YamlLoader)  # noqa: S506 (a SafeLoader)
         return int(info["rosbag2_bagfile_information"]["message_count"])
     except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
         return -1

@@ -155,8 +155,13 @@ def campaigns_dir() -> Path:
 
 
 # ------------------------------------------------------------------ YAML with marks
-class _Loader(yaml.SafeLoader):
-    """SafeLoader with YAML 1.2 booleans: only true/false, so ``mode: off`` stays the string 'off'."""
+class YamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """SafeLoader (libyaml's parser when PyYAML has it: ~10x faster, the same nodes and marks) with
+    YAML 1.2 scalars: only true/false are booleans (``mode: off`` stays the string 'off') and
+    ``1e-5`` is a float. Campaign files, sweep files and bag metadata are all read with it."""
+
+
+_Loader = YamlLoader
 
 
 _Loader.yaml_implicit_resolvers = {
