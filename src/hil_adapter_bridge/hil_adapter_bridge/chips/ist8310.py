@@ -17,6 +17,8 @@ Temperature (TEMPL/H, not used by PX4 or ArduPilot): modelled as int16 little-en
 
 from __future__ import annotations
 
+import struct
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -31,6 +33,8 @@ LSB_PER_GAUSS_16BIT = 1320.0
 UT_PER_LSB_14BIT = 0.3
 TEMP_LSB_PER_DEGC = 8.0
 FSR_UT = np.array([1600.0, 1600.0, 2500.0])
+_FSR_UT = tuple(FSR_UT.tolist())
+_XYZ_LE = struct.Struct('<3h')
 REG = {'WAI': 0x00, 'STAT1': 0x02, 'DATAXL': 0x03, 'DATAZH': 0x08, 'STAT2': 0x09, 'CNTL1': 0x0A,
        'CNTL2': 0x0B, 'STR': 0x0C, 'CNTL3': 0x0D, 'TEMPL': 0x1C, 'TEMPH': 0x1D, 'TCCNTL': 0x40,
        'AVGCNTL': 0x41, 'PDCNTL': 0x42}
@@ -81,9 +85,12 @@ class Ist8310:
 
     def lsb_per_ut(self) -> np.ndarray:
         """(3,) output scale per axis [LSB/uT] from CNTL3 bits 4 (x), 5 (y), 6 (z)."""
+        return np.array(self._lsb_per_ut())
+
+    def _lsb_per_ut(self) -> tuple[float, float, float]:
         c3 = self.regs[_R['CNTL3']]
-        bits = np.array([c3 & 0x10, c3 & 0x20, c3 & 0x40]) != 0
-        return np.where(bits, LSB_PER_GAUSS_16BIT / 100.0, 1.0 / UT_PER_LSB_14BIT)
+        bit16, bit14 = LSB_PER_GAUSS_16BIT / 100.0, 1.0 / UT_PER_LSB_14BIT
+        return (bit16 if c3 & 0x10 else bit14, bit16 if c3 & 0x20 else bit14, bit16 if c3 & 0x40 else bit14)
 
     # ------------------------------------------------------------------ bus interface
     def i2c_write(self, data: bytes, t_ns: int) -> int:
@@ -101,11 +108,14 @@ class Ist8310:
         """``n`` bytes from the register pointer (auto-increment); data reads clear DRDY."""
         self._advance(t_ns)
         start = self._ptr
-        out = bytes(self.regs[(start + i) & 0xFF] for i in range(n))
+        regs = self.regs
+        if start + n <= 256:
+            out = bytes(regs[start:start + n])
+        else:                                            # the pointer wraps 0xFF -> 0x00
+            out = bytes(regs[(start + i) & 0xFF] for i in range(n))
         self._ptr = (start + n) & 0xFF
-        touched = {(start + i) & 0xFF for i in range(n)}
-        if touched & set(range(0x03, 0x09)):
-            self.regs[_R['STAT1']] &= ~0x03 & 0xFF
+        if any((reg - start) & 0xFF < n for reg in range(0x03, 0x09)):
+            regs[_R['STAT1']] &= ~0x03 & 0xFF
         return out
 
     # ------------------------------------------------------------------ internals
@@ -120,12 +130,15 @@ class Ist8310:
     def _finish_conversion(self) -> None:
         t = self._conv_start_ns
         v = self._samples.value_at(t)
-        b, temp = np.array(v[:3]), v[3]
-        chip_ut = np.clip(self._m_chip_from_body @ b * 1e6, -FSR_UT, FSR_UT)
-        raw = np.clip(np.rint(chip_ut * self.lsb_per_ut()), -32768, 32767).astype('<i2')
-        self.regs[0x03:0x09] = raw.tobytes()
+        temp = v[3]
+        chip_ut = (self._m_chip_from_body @ np.array(v[:3]) * 1e6).tolist()
+        raw = []
+        for x, fsr, lsb in zip(chip_ut, _FSR_UT, self._lsb_per_ut(), strict=True):
+            x = min(max(x, -fsr), fsr)                   # the axis full-scale range, then int16
+            raw.append(min(max(round(x * lsb), -32768), 32767))
+        self.regs[0x03:0x09] = _XYZ_LE.pack(*raw)
         t_raw = int(min(max(round((temp - 25.0) * TEMP_LSB_PER_DEGC), -32768), 32767))
-        self.regs[0x1C:0x1E] = np.int16(t_raw).astype('<i2').tobytes()
+        self.regs[0x1C:0x1E] = t_raw.to_bytes(2, 'little', signed=True)
         stat = self.regs[_R['STAT1']]
         self.regs[_R['STAT1']] = (stat | 0x01) | (0x02 if stat & 0x01 else 0)
         self.regs[_R['CNTL1']] = 0x00                    # single mode returns to stand-by

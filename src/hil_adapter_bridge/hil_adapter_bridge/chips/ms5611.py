@@ -14,6 +14,7 @@ evaluates the same formulas in float; its result is within 1 Pa / 0.01 degC of t
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -136,7 +137,7 @@ def inverse_compensation(pressure_pa: float, temp_degc: float,
     smallest raw value that reaches the target (then the nearer neighbour when the exact value is
     not reachable). Values are clipped to 24 bits.
     """
-    if not (np.isfinite(pressure_pa) and np.isfinite(temp_degc)):
+    if not (math.isfinite(pressure_pa) and math.isfinite(temp_degc)):
         raise BridgeError('pressure_pa/temp_degc: must be finite')
     c1, c2, c3, c4, c5, c6 = (int(v) for v in c)
     t_target = int(round(temp_degc * 100.0))
@@ -195,6 +196,7 @@ class Ms5611:
         self._reply = b''
         self._t_last_ns: int | None = None
         self.conversions = 0
+        self._raw_memo: tuple[tuple[float, ...], tuple[int, ...], tuple[int, int]] | None = None
 
     def push_sample(self, t_ns: ArrayLike, pressure_pa: ArrayLike, temp_degc: ArrayLike) -> None:
         """Queue true (faulted) pressure [Pa] and temperature [degC] samples at ``t_ns``."""
@@ -246,8 +248,11 @@ class Ms5611:
             self._pending = None
 
     def _convert(self, d1: bool, t_ns: int) -> int:
-        p_pa, t_degc = self._samples.value_at(t_ns)
-        raw1, raw2 = inverse_compensation(p_pa, t_degc, self.coeffs)
+        sample = self._samples.value_at(t_ns)
+        memo = self._raw_memo                   # D1 and D2 of one sample (conversions outnumber samples)
+        if memo is None or memo[0] != sample or memo[1] != self.coeffs:
+            memo = self._raw_memo = (sample, self.coeffs, inverse_compensation(sample[0], sample[1], self.coeffs))
+        raw1, raw2 = memo[2]
         return raw1 if d1 else raw2
 
     # ------------------------------------------------------------------ buses
