@@ -74,6 +74,10 @@ def stand_in_run(campaign: Path, out_dir: Path, mode: str = "offline", progress=
         raise RuntimeError("stand-in: mode explode always fails")
     if fault.get("mode") == "crash":
         os._exit(3)
+    if fault.get("mode") == "hang":  # a stuck run; bounded so a missing timeout fails the test, not CI
+        give_up = time.monotonic() + 30.0
+        while time.monotonic() < give_up:
+            time.sleep(0.01)
     store = get_typestore(Stores.ROS2_JAZZY)
     float64 = store.types["std_msgs/msg/Float64"]
     rng = np.random.default_rng(doc["seed"])
@@ -536,3 +540,46 @@ def test_a_quick_sweep_records_sizes_without_a_checksum_and_resumes_on_them(tmp_
     again = run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN, verify="quick")
     assert (again.skipped, again.ok) == (5, 1)
     assert run_sweep(spec, out, SerialExecutor(), run_fn=STAND_IN).skipped == 0  # checksum: nothing to compare
+
+
+def test_a_run_past_the_timeout_fails_with_the_reason_and_the_sweep_goes_on(tmp_path: Path, base_file: Path) -> None:
+    body = ("base: base.yaml\nseed: 42\ntimeout_s: 0.5\nparameters:\n"
+            "  'faults.0.magnitude,faults.0.mode': [[0.1, bias], [0.5, hang], [0.9, bias]]\n")
+    spec = load_sweep(write_sweep(tmp_path, body))
+    assert spec.timeout_s == 0.5
+    result = run_sweep(spec, tmp_path / "out", SerialExecutor(), run_fn=STAND_IN)
+    assert (result.ok, result.failed) == (2, 1)
+    rows = {r["p.faults.0.mode"]: r for r in read_index(tmp_path / "out")}
+    assert rows["hang"]["status"] == "failed"
+    assert "RunTimeout" in rows["hang"]["error"] and "timeout_s = 0.5 s" in rows["hang"]["error"]
+    assert float(rows["hang"]["wall_s"]) < 5.0
+    assert rows["bias"]["status"] == "ok"
+
+
+def test_the_timeout_also_stops_a_run_in_a_worker_thread(tmp_path: Path) -> None:
+    # Dask runs tasks in worker threads, where no signal can be used
+    import threading
+
+    text = BASE.replace("mode: bias", "mode: hang")
+    outcomes = []
+    task = RunTask(run_id="rh", index=0, campaign_text=text, run_dir=str(tmp_path / "rh"), run_fn=STAND_IN,
+                   timeout_s=0.3)
+    worker = threading.Thread(target=lambda: outcomes.append(execute_run(task)))
+    worker.start()
+    worker.join(timeout=20.0)
+    assert not worker.is_alive() and outcomes[0].status == "failed"
+    assert "RunTimeout" in outcomes[0].error and outcomes[0].wall_s < 5.0
+    time.sleep(0.5)  # wait past the first run's deadline: its cancelled timer must not hit the next run
+    quick = RunTask(run_id="rq", index=0, campaign_text=BASE, run_dir=str(tmp_path / "rq"), run_fn=STAND_IN,
+                    timeout_s=30.0)
+    again = []
+    worker = threading.Thread(target=lambda: again.append(execute_run(quick)))
+    worker.start()
+    worker.join(timeout=20.0)
+    assert again[0].status == "ok", again[0].error
+
+
+@pytest.mark.parametrize("value", [-1, "soon", True, 1e9])
+def test_a_bad_timeout_is_rejected_naming_the_field(tmp_path: Path, base_file: Path, value) -> None:
+    with pytest.raises(FaultError, match="timeout_s"):
+        load_sweep(write_sweep(tmp_path, f"base: base.yaml\nseed: 1\ntimeout_s: {value}\nparameters: {{}}\n"))

@@ -30,6 +30,7 @@ Design:
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import importlib
@@ -39,12 +40,14 @@ import math
 import os
 import re
 import shutil
+import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 import traceback
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -65,6 +68,7 @@ __all__ = [
     "RunOutcome",
     "RunPlan",
     "RunTask",
+    "RunTimeout",
     "SweepProgress",
     "SweepResult",
     "SweepSpec",
@@ -102,7 +106,7 @@ INDEX_COLUMNS: tuple[str, ...] = (
     "message_count", "bag_sha256", "campaign_path", "labels", "n_faults", "worker", "resumed",
 )
 
-_TOP_KEYS = ("name", "description", "base", "seed", "strategy", "samples", "replicates",
+_TOP_KEYS = ("name", "description", "base", "seed", "strategy", "samples", "replicates", "timeout_s",
              "seed_path", "seed_policy", "mode", "report", "parameters")
 REPORT_FIELDS = ("labelled_samples", "peak_deviation", "detected", "detection_delay_s", "false_alarms")
 
@@ -363,6 +367,7 @@ class SweepSpec:
     description: str = ""
     text: str = ""
     report: bool = False
+    timeout_s: float = 0.0  # per run, wall seconds; 0 = no limit
 
     def base_doc(self) -> Any:
         """A fresh copy of the base campaign document."""
@@ -552,6 +557,10 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     report = data.get("report", False)
     if not isinstance(report, bool):
         raise _err(source, line("report"), "report", f"must be true or false, got {report!r}")
+    timeout_s = data.get("timeout_s", 0)
+    if isinstance(timeout_s, bool) or not isinstance(timeout_s, int | float) or not 0 <= timeout_s <= 7 * 86400:
+        raise _err(source, line("timeout_s"), "timeout_s",
+                   f"must be a number of wall seconds 0..604800 per run (0: no limit), got {timeout_s!r}")
     base = data["base"]
     if not isinstance(base, str) or not base:
         raise _err(source, line("base"), "base", "must be a path to a campaign file")
@@ -593,7 +602,7 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     return SweepSpec(name=name, source=source, base_path=base_path, base_text=base_text, seed=seed,
                      strategy=strategy, parameters=params, samples=samples if strategy == "random" else 0,
                      replicates=replicates, seed_path=seed_path, seed_policy=seed_policy, mode=mode,
-                     description=description, text=text, report=report)
+                     description=description, text=text, report=report, timeout_s=float(timeout_s))
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
@@ -739,6 +748,7 @@ class RunTask:
     transfer: str = "shared"  # shared: write in run_dir; gather: write in a worker temp dir, return files
     report: bool = False      # add the report's per-fault figures (hil_faults.report.fault_rows) as metrics
     checksum: bool = True     # SHA-256 of the bag (False with verify='quick': sizes and count only)
+    timeout_s: float = 0.0    # the run fails with RunTimeout after this many wall seconds (0: no limit)
 
 
 @dataclass
@@ -879,6 +889,61 @@ def _report_metrics(bag: Path) -> dict[str, float]:
     return out
 
 
+class RunTimeout(Exception):  # noqa: N818 - the name a user reads in the index's error column
+    """A run went past its sweep's ``timeout_s``."""
+
+
+@contextlib.contextmanager
+def _deadline(timeout_s: float) -> Iterator[None]:
+    """Raise :class:`RunTimeout` in this thread once ``timeout_s`` wall seconds have passed.
+
+    In a process's main thread (the pool's workers, the serial executor) a ``SIGALRM`` timer; in any
+    other thread (a Dask worker's task thread) a watchdog thread sets the exception asynchronously
+    (``PyThreadState_SetAsyncExc``). Either way it arrives at the next Python bytecode: a compiled
+    kernel finishes its call first, a sleep or blocking read is interrupted by the signal. A pending
+    exception is cleared on the way out, so nothing fires after the block.
+    """
+    if not timeout_s:
+        yield
+        return
+    message = f"the run took longer than the sweep's timeout_s = {timeout_s:g} s (wall clock)"
+    if threading.current_thread() is threading.main_thread() and hasattr(signal, "setitimer"):
+        def on_alarm(signum: int, frame: Any) -> None:
+            raise RunTimeout(message)
+
+        previous = signal.signal(signal.SIGALRM, on_alarm)
+        signal.setitimer(signal.ITIMER_REAL, timeout_s)
+        try:
+            yield
+        finally:
+            signal.setitimer(signal.ITIMER_REAL, 0.0)
+            signal.signal(signal.SIGALRM, previous)
+        return
+    import ctypes
+
+    tid = ctypes.c_ulong(threading.get_ident())
+    lock, state = threading.Lock(), {"done": False}
+
+    def fire() -> None:
+        with lock:
+            if not state["done"]:
+                ctypes.pythonapi.PyThreadState_SetAsyncExc(tid, ctypes.py_object(RunTimeout))
+
+    timer = threading.Timer(timeout_s, fire)
+    timer.daemon = True
+    timer.start()
+    try:
+        try:
+            yield
+        except RunTimeout:
+            raise RunTimeout(message) from None
+    finally:
+        with lock:
+            state["done"] = True
+        timer.cancel()
+        ctypes.pythonapi.PyThreadState_SetAsyncExc(tid, None)  # drop one that has not arrived yet
+
+
 def execute_run(task: RunTask) -> RunOutcome:
     """Run one expanded campaign; never raises for a failure of the run itself."""
     t0, c0 = time.perf_counter(), time.process_time()
@@ -903,7 +968,8 @@ def execute_run(task: RunTask) -> RunOutcome:
             from hil_faults.models.campaign import parse_campaign
 
             arg = parse_campaign(task.campaign_text, source=CAMPAIGN_FILE)
-        result = fn(arg, out_dir, mode=task.mode)
+        with _deadline(task.timeout_s):
+            result = fn(arg, out_dir, mode=task.mode)
         bag = _result_bag(result, out_dir)
         if not bag.exists():
             raise FaultError(f"the run reported bag {bag}, which does not exist", field="bag_path")
@@ -1178,7 +1244,7 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
         (run_dir / CAMPAIGN_FILE).write_text(plan.campaign_text, encoding="utf-8")
         tasks.append(RunTask(run_id=plan.run_id, index=plan.index, campaign_text=plan.campaign_text,
                              run_dir=str(run_dir), mode=spec.mode, run_fn=run_fn, transfer=transfer,
-                             report=spec.report, checksum=verify == "checksum"))
+                             report=spec.report, checksum=verify == "checksum", timeout_s=spec.timeout_s))
     counts = {"ok": 0, "failed": 0}
     sim_total = 0.0
     t0 = time.perf_counter()
