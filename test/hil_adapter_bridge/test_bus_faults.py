@@ -218,3 +218,55 @@ def test_uart_wrong_baud_garbles_and_small_mismatch_still_decodes():
     assert uart_resample(data, 115200, 115200 * 1.02) == data
     assert uart_resample(data, 9600, 115200) != data
     assert uart_resample(data, 115200, 9600) != data
+
+
+def _random_fault(rng: np.random.Generator, i: int) -> FaultCase:
+    """A valid communication fault with a random mode, selection, line, window and profile."""
+    mode = ('noise', 'open', 'short')[rng.integers(3)]
+    params = {'line': int(rng.integers(0, 6)), 'byte_offset': int(rng.integers(0, 6)),
+              'byte_count': int(rng.integers(0, 8)), 'bit_mask': int(rng.choice([0xFF, 0x01, 0x80, 0x5A, 0x00]))}
+    if mode == 'noise' and rng.random() < 0.7:
+        params['ber'] = float(rng.choice([1e-3, 0.05, 0.5, 1.0]))
+    kw = {}
+    shape = rng.integers(4)
+    if shape == 1:
+        kw = {'intermittency': 'periodic', 'period_s': 0.01, 'duty': 0.4}
+    elif shape == 2:
+        kw = {'intermittency': 'random', 'rate_hz': 50.0}
+    elif shape == 3:
+        kw = {'profile': str(rng.choice(['ramp', 'sine'])), 'profile_time_s': 0.03}
+    return FaultCase(fault_id=f'f{i}', target=str(rng.choice(['imu0', 'mag0'])), layer='communication',
+                     mode=mode, magnitude=float(rng.choice([0.0, 0.02, 0.3])), params=params,
+                     onset_s=float(rng.choice([0.0, 0.01, 0.04])), duration_s=float(rng.choice([0.0, 0.05])),
+                     seed=int(rng.integers(1 << 31)), **kw).validate()
+
+
+def test_the_compiled_fault_plan_gives_the_bits_and_records_of_apply_bus_faults():
+    """The default injector (faults compiled once, bits by the numba kernel) against the same
+    injector calling hil_faults' apply_bus_faults on every transfer: identical bytes and records."""
+    from hil_faults.models.communication import apply_bus_faults
+    rng = np.random.default_rng(2026)
+    for case in range(40):
+        faults = [_random_fault(rng, i) for i in range(int(rng.integers(1, 4)))]
+        fast, ref = BusFaultInjector(faults, record_all=case % 2 == 0), \
+            BusFaultInjector(faults, apply_fn=apply_bus_faults, record_all=case % 2 == 0)
+        for _ in range(40):
+            data = rng.integers(0, 256, int(rng.integers(0, 40)), dtype=np.uint8).tobytes()
+            t_ns = int(rng.integers(0, 120 * MS))
+            line = str(rng.choice(['miso', 'mosi', 'sda', 'tx', 'rx']))
+            target = str(rng.choice(['imu0', 'mag0']))
+            kw = {'chip': 'c', 'bus': 'b', 'target': target}
+            assert fast.apply(data, t_ns, line, **kw) == ref.apply(data, t_ns, line, **kw), (case, faults)
+        assert fast.records == ref.records, case
+    assert any(r.fault_ids and r.data != r.clean_data for r in ref.records)    # the cases do flip bits
+
+
+def test_the_raw_frame_log_keeps_the_newest_max_records():
+    inj = BusFaultInjector([fault('short', 'miso', 'imu0')], max_records=5)
+    for i in range(23):
+        inj.apply(b'\x00', i, 'miso', chip='c', target='imu0')
+        assert len(inj.records) == min(i + 1, 5)
+    assert [r.t_ns for r in inj.records] == [18, 19, 20, 21, 22]
+    inj.records = []                                   # drained by the node
+    inj.apply(b'\x00', 30, 'miso', chip='c', target='imu0')
+    assert [r.t_ns for r in inj.records] == [30]

@@ -1,11 +1,17 @@
 """Communication faults on the wire (FPGA paper eq. 23-25, 27) and the raw-frame record.
 
 Design: buses call :meth:`BusFaultInjector.apply` on the bytes of one transfer on the line that
-leaves the chip (MISO, SDA, TX). The injector delegates the bit arithmetic to
-``hil_faults.models.communication.apply_bus_faults`` (vectorised with numpy over the transfer) or
-to any callable with the same signature, and records a :class:`RawFrameRecord` (the plain-data
-twin of ``hil_msgs/RawFrame``) for every transfer a fault acted on (or every transfer with
-``record_all``). With no faults the bytes pass through untouched, without numpy work.
+leaves the chip (MISO, SDA, TX). The injector applies the semantics of
+``hil_faults.models.communication.apply_bus_faults`` (or of any callable with its signature given
+as ``apply_fn``) and records a :class:`RawFrameRecord` (the plain-data twin of ``hil_msgs/RawFrame``)
+for every transfer a fault acted on (or every transfer with ``record_all``). With no faults the
+bytes pass through untouched, without numpy work.
+
+By default (no ``apply_fn``, hil_faults ``FaultCase`` faults) the faults of a (line, target) are
+compiled once into a plan: the faults ``apply_bus_faults`` would choose, in its order, with their
+byte selection, bit-error rate and hil_faults stream key; a transfer then costs one compiled call per
+acting fault on the whole transfer (``_kernels.apply_fault_bits``), with the same bits as
+``apply_bus_faults`` (the tests compare the two on every mode, window, profile and selection).
 
 :func:`ber_from_noise` is the optional electrical model of Fig. 5: Gaussian noise on a logic level
 against the input thresholds V_off(max) / V_on(min); a level in the non-usable band between them
@@ -22,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import BridgeError
+from ._kernels import MODE_CODES, apply_fault_bits
 
 __all__ = ['RawFrameRecord', 'BusFaultInjector', 'ApplyFn', 'ber_from_noise', 'LOGIC_FAMILIES',
            'DIR_TO_CHIP', 'DIR_FROM_CHIP']
@@ -39,6 +46,7 @@ ApplyFn = Callable[..., tuple[np.ndarray, np.ndarray, Sequence[str]]]
 # hil_faults' line codes (params 'line' = 1 + index in catalog.LINES; 0 = all)
 LINE_CODES = {'miso': 1, 'mosi': 2, 'sda': 3, 'tx': 4, 'rx': 5, 'udp': 6}
 OUTPUT_LINES = frozenset({'miso', 'sda', 'tx', 'udp'})
+_TWO53 = float(1 << 53)
 
 
 @dataclass
@@ -86,13 +94,48 @@ class BusFaultInjector:
         self.record_all = record_all
         self.on_record = on_record
         self.max_records = max_records
-        self.records: list[RawFrameRecord] = []
+        self._records: list[RawFrameRecord] = []
         self.sequence = 0
         self._relevant: dict[tuple[str, str | None], bool] = {}
+        self._plans: dict[tuple[str, str | None], list[_Step] | None] = {}
+        self._plan_for: tuple[Any, ...] = self.faults
+
+    @property
+    def records(self) -> list[RawFrameRecord]:
+        """The newest ``max_records`` records, oldest first (the log is trimmed in batches, so
+        recording stays O(1); every read sees at most ``max_records``)."""
+        r = self._records
+        if len(r) > self.max_records:
+            del r[:len(r) - self.max_records]
+        return r
+
+    @records.setter
+    def records(self, value: list[RawFrameRecord]) -> None:
+        self._records = value
 
     def set_faults(self, faults: Iterable[Any]) -> None:
         self.faults = tuple(faults)
         self._relevant.clear()
+        self._plans.clear()
+
+    def _plan(self, line: str, target: str | None) -> list[_Step] | None:
+        """The compiled faults acting on ``line`` of ``target`` ([] when none is :meth:`relevant`;
+        None: use ``apply_fn``), cached until the fault set changes."""
+        if self._plan_for is not self.faults:
+            self._plan_for = self.faults
+            self._relevant.clear()
+            self._plans.clear()
+        key = (line, target)
+        try:
+            return self._plans[key]
+        except KeyError:
+            pass
+        if not self.relevant(line, target):
+            plan: list[_Step] | None = []
+        else:
+            plan = _compile(self.faults, line, target) if self._apply_fn is None else None
+        self._plans[key] = plan
+        return plan
 
     def relevant(self, line: str, target: str | None) -> bool:
         """Whether any fault can act on ``line`` of ``target`` (a cheap pre-filter, cached).
@@ -124,28 +167,112 @@ class BusFaultInjector:
               direction: int = DIR_FROM_CHIP, target: str | None = None) -> bytes:
         """The bytes of one transfer after the faults acting on ``line`` at ``t_ns``."""
         seq = self.sequence
-        self.sequence += 1
-        if not self.faults or not self.relevant(line, target):
+        self.sequence = seq + 1
+        plan = self._plan(line, target) if self.faults else []
+        if not plan and plan is not None:             # no fault can act here: the bytes pass through
             if self.record_all:
                 self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, bytes(data),
                                             bytes(data), b'', ()))
             return data
-        fn = self._apply_fn or _default_apply_fn()
-        arr = np.frombuffer(bytes(data), dtype=np.uint8)
-        faulted, mask, ids = fn(arr, self.faults, int(t_ns), line, target=target)
-        out = np.asarray(faulted, dtype=np.uint8).tobytes()
-        if ids or self.record_all:
+        ids: Sequence[str]
+        if plan is not None:
+            out, m, ids = _run_plan(plan, bytes(data), int(t_ns))
+        else:
+            fn = self._apply_fn or _default_apply_fn()
+            arr = np.frombuffer(bytes(data), dtype=np.uint8)
+            faulted, mask, ids = fn(arr, self.faults, int(t_ns), line, target=target)
+            out = np.asarray(faulted, dtype=np.uint8).tobytes()
             m = np.asarray(mask, dtype=np.uint8).tobytes() if ids else b''
-            self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, out, bytes(data), m,
-                                        tuple(ids)))
+        if ids or self.record_all:
+            self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, out, bytes(data),
+                                        m if ids else b'', tuple(ids)))
         return out
 
     def _record(self, rec: RawFrameRecord) -> None:
-        self.records.append(rec)
-        if len(self.records) > self.max_records:
-            del self.records[:len(self.records) - self.max_records]
+        r = self._records
+        r.append(rec)
+        if len(r) > 2 * self.max_records:
+            del r[:len(r) - self.max_records]
         if self.on_record is not None:
             self.on_record(rec)
+
+
+@dataclass(frozen=True)
+class _Step:
+    """One fault of a plan, with what apply_bus_faults derives from it per transfer precomputed."""
+
+    fault: Any
+    label: str
+    mode: int                      # _kernels.MODE_CODES
+    step_profile: bool             # profile 'step': envelope 0 means off (no intermittency look-up)
+    window: tuple[int, float] | None   # (onset, end) [ns] of a plain step fault (envelope 1 inside)
+    start: int
+    count: int                     # 0 = to the end of the transfer
+    bit_mask: int
+    ber: float
+    key: int                       # hil_faults stream key of the bit errors (uint64 bits as int64)
+
+
+def _compile(faults: tuple[Any, ...], line: str, target: str | None) -> list[_Step] | None:
+    """apply_bus_faults' choice and order of the faults for ``line``/``target``; None when a fault
+    is not a hil_faults FaultCase (or the line is unknown: apply_bus_faults says so)."""
+    try:
+        from hil_faults.models import catalog, profile
+        from hil_faults.models.communication import BUS_ORDER
+        from hil_faults.models.fault import FaultCase
+    except ImportError:
+        return None
+    if line not in catalog.LINES or not all(isinstance(f, FaultCase) for f in faults):
+        return None
+    code = catalog.LINES.index(line) + 1
+    chosen = [f for f in faults
+              if f.layer == 'communication' and f.mode in BUS_ORDER
+              and (target is None or f.target == target)
+              and int(f.param('line')) in (0, code)]
+    chosen.sort(key=lambda f: (BUS_ORDER.index(f.mode), f.onset_ns, f.label()))
+    return [_Step(f, f.label(), MODE_CODES[f.mode], (f.profile or 'step') == 'step', _plain_window(f),
+                  int(f.param('byte_offset')),
+                  int(f.param('byte_count')), int(f.param('bit_mask')) & 0xFF,
+                  float(f.params['ber'] if 'ber' in f.params else f.magnitude),
+                  _as_int64(profile.stream_key(f.seed, 'bus', f.mode, f.target, line, f.onset_ns)))
+            for f in chosen]
+
+
+def _as_int64(u: int) -> int:
+    return u - (1 << 64) if u >= 1 << 63 else u
+
+
+def _plain_window(f: Any) -> tuple[int, float] | None:
+    """FaultCase.envelope_at of a step fault without intermittency is 1 in [onset, end), else 0."""
+    if (f.profile or 'step') != 'step' or (f.intermittency or 'none') != 'none':
+        return None
+    return f.onset_ns, math.inf if f.end_ns is None else f.end_ns
+
+
+def _run_plan(plan: list[_Step], data: bytes, t_ns: int) -> tuple[bytes, bytes, list[str]]:
+    """(faulted bytes, flip mask, acting fault ids) of one transfer, as apply_bus_faults."""
+    n = len(data)
+    out: bytearray | None = None
+    mask = bytearray()
+    acting: list[str] = []
+    for st in plan:
+        w = st.window
+        env = (1.0 if w[0] <= t_ns < w[1] else 0.0) if w is not None else st.fault.envelope_at(t_ns)
+        if env == 0.0 and (st.step_profile or not bool(st.fault.active(np.array([t_ns]))[0])):
+            continue                                  # outside the window or intermittently off
+        if st.start >= n or not st.bit_mask:
+            continue                                  # selects no bit of this transfer
+        acting.append(st.label)
+        p = min(max(st.ber * env, 0.0), 1.0)
+        if st.mode == 0 and not p > 0.0:
+            continue
+        if out is None:
+            out, mask = bytearray(data), bytearray(n)
+        apply_fault_bits(out, mask, data, st.start, n if st.count == 0 else min(st.start + st.count, n),
+                         st.bit_mask, st.mode, st.key, t_ns, math.ceil(p * _TWO53))
+    if out is None:
+        return data, bytes(n), acting
+    return bytes(out), bytes(mask), acting
 
 
 def _q(x: np.ndarray) -> np.ndarray:
