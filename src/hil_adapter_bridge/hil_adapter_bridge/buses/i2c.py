@@ -88,12 +88,17 @@ class I2cBus:
         d = self._devices.get(int(address))
         if d is None:
             return I2cResult(False)
-        slots = self._faulted(bytes([ACK_SLOT]) * (1 + len(data)), t_ns, d)
-        seen = [bool(b & 0x80) for b in slots]
-        if not seen[0]:
-            return I2cResult(False)
-        n_ok = next((i for i, a in enumerate(seen[1:]) if not a), len(data))
-        delivered = data[:n_ok + 1] if n_ok < len(data) else data
+        inj = self.injector
+        if inj.faults or inj.record_all:
+            slots = self._faulted(bytes([ACK_SLOT]) * (1 + len(data)), t_ns, d)
+            seen = [bool(b & 0x80) for b in slots]
+            if not seen[0]:
+                return I2cResult(False)
+            n_ok = next((i for i, a in enumerate(seen[1:]) if not a), len(data))
+            delivered = data[:n_ok + 1] if n_ok < len(data) else data
+        else:                                          # clean bus: every slot ACKed
+            inj.sequence += 1                          # as apply() would count it
+            n_ok, delivered = len(data), data
         accepted = int(d.chip.i2c_write(delivered, t_ns))
         if delivered and accepted == 0:               # chip busy (e.g. MS5611 reset): address NACK
             return I2cResult(False)
@@ -107,6 +112,10 @@ class I2cBus:
         if d is None:
             return I2cResult(False, b'\xff' * n)
         data = d.chip.i2c_read(int(n), t_ns)
+        inj = self.injector
+        if not (inj.faults or inj.record_all):         # clean bus: the bytes as the chip sent them
+            inj.sequence += 1
+            return I2cResult(True, bytes(data), n)
         frame = self._faulted(bytes(data) + bytes([ACK_SLOT]), t_ns, d)
         if not frame[-1] & 0x80:
             return I2cResult(False, b'\xff' * n)

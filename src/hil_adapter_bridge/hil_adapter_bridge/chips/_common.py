@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..errors import BridgeError
 from ._kernels import fill_uniform
 
-__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'SampleBuffer', 'ScalarSeries']
+__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'is_scalar', 'SampleBuffer', 'ScalarSeries']
 
 # PX4 enum Rotation -> (roll, pitch, yaw) in degrees (subset 0..15, the ones boards use).
 PX4_ROTATIONS: dict[int, tuple[float, float, float]] = {
@@ -50,6 +50,13 @@ def rotation_matrix(rotation: int | ArrayLike) -> NDArray[np.float64]:
     snapped = np.round(m)
     m = np.where(np.abs(m - snapped) < 1e-12, snapped, m)
     return m
+
+
+def is_scalar(x: ArrayLike) -> bool:
+    """``np.ndim(x) == 0`` for numbers and arrays, without its per-call dispatch cost."""
+    if isinstance(x, (int, float, np.generic)):
+        return True
+    return bool(np.ndim(x) == 0)
 
 
 def quantize_int16(x: NDArray[np.float64]) -> NDArray[np.int16]:
@@ -161,7 +168,7 @@ class ScalarSeries:
     def push(self, t_ns: ArrayLike, columns: list[tuple[ArrayLike, int]], field: str) -> None:
         """Queue samples: ``columns`` = [(values, width)], values (N, width), (width,) for N = 1,
         (N,) for width 1, or a scalar broadcast to all times."""
-        if np.ndim(t_ns) == 0 and all(np.ndim(c) == 0 and w == 1 for c, w in columns):
+        if is_scalar(t_ns) and all(is_scalar(c) and w == 1 for c, w in columns):
             row = tuple(float(c) for c, _ in columns)  # type: ignore[arg-type]  # fast path: one scalar sample
             if not all(math.isfinite(x) for x in row):
                 raise BridgeError(f'{field}: samples must be finite')

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import ScalarSeries, rotation_matrix
+from ._common import ScalarSeries, is_scalar, rotation_matrix
 
 __all__ = ['Ist8310', 'I2C_ADDRESS', 'WAI_VALUE', 'LSB_PER_GAUSS_16BIT', 'UT_PER_LSB_14BIT']
 
@@ -71,8 +71,9 @@ class Ist8310:
     def push_sample(self, t_ns: ArrayLike, mag_frd_t: ArrayLike, temp_degc: ArrayLike = 25.0) -> None:
         """Queue field samples in the sensor body frame FRD [tesla], (3,) or (N, 3) at ``t_ns``."""
         m = np.asarray(mag_frd_t, dtype=np.float64)
-        if np.ndim(t_ns) == 0 and m.shape == (3,) and np.ndim(temp_degc) == 0:
-            self._samples.push_row(int(t_ns), (float(m[0]), float(m[1]), float(m[2]), float(temp_degc)),  # type: ignore[arg-type]
+        if m.shape == (3,) and is_scalar(t_ns) and is_scalar(temp_degc):
+            x, y, z = m.tolist()
+            self._samples.push_row(int(t_ns), (x, y, z, float(temp_degc)),  # type: ignore[arg-type]
                                    'mag_frd_t/temp_degc')
         else:
             self._samples.push(t_ns, [(m, 3), (temp_degc, 1)], 'mag_frd_t/temp_degc')

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import ScalarSeries
+from ._common import ScalarSeries, is_scalar
 
 __all__ = ['Ms5611', 'compensate', 'inverse_compensation', 'crc4', 'make_prom',
            'CONVERSION_TIME_NS', 'RESET_TIME_NS', 'DEFAULT_COEFFS']
@@ -200,7 +200,7 @@ class Ms5611:
 
     def push_sample(self, t_ns: ArrayLike, pressure_pa: ArrayLike, temp_degc: ArrayLike) -> None:
         """Queue true (faulted) pressure [Pa] and temperature [degC] samples at ``t_ns``."""
-        if np.ndim(t_ns) == 0 and np.ndim(pressure_pa) == 0 and np.ndim(temp_degc) == 0:
+        if is_scalar(t_ns) and is_scalar(pressure_pa) and is_scalar(temp_degc):
             self._samples.push_row(int(t_ns), (float(pressure_pa), float(temp_degc)),  # type: ignore[arg-type]
                                    'pressure_pa/temp_degc')
         else:

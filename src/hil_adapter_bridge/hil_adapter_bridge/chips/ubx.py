@@ -185,16 +185,26 @@ class UbxParser:
 
 
 # ---------------------------------------------------------------------- payload builders
+def _rint_clip(x: float, lo: int, hi: int) -> int:
+    """``int(np.clip(np.rint(x), lo, hi))`` for a scalar without numpy's per-call cost: the same
+    half-to-even rounding (bounds are integers, so clipping before rounding is the same); NaN raises."""
+    if x >= hi:
+        return hi
+    if x <= lo:
+        return lo
+    return int(round(x))
+
+
 def _i4(x: float) -> int:
-    return int(np.clip(np.rint(x), -2**31, 2**31 - 1))
+    return _rint_clip(x, -2**31, 2**31 - 1)
 
 
 def _u4(x: float) -> int:
-    return int(np.clip(np.rint(x), 0, 2**32 - 1))
+    return _rint_clip(x, 0, 2**32 - 1)
 
 
 def _u2(x: float) -> int:
-    return int(np.clip(np.rint(x), 0, 65535))
+    return _rint_clip(x, 0, 65535)
 
 
 def nav_pvt(sol: GnssSolution, utc_start: datetime) -> bytes:
@@ -218,7 +228,7 @@ def nav_pvt(sol: GnssSolution, utc_start: datetime) -> bytes:
         _i4(vn * MM), _i4(ve * MM), _i4(vd * MM), _i4(g_speed * MM), _i4(head * HEAD_1E5),
         _u4(sol.s_acc_mps * MM), _u4(sol.head_acc_deg * HEAD_1E5), _u2(sol.pdop * DOP_SCALE),
         flags3, 0, 0, 0, 0, 0, _i4(head * HEAD_1E5),
-        int(np.clip(np.rint(sol.mag_dec_deg * 100), -32768, 32767)), 100)
+        _rint_clip(sol.mag_dec_deg * 100, -32768, 32767), 100)
 
 
 def nav_status(sol: GnssSolution, utc_start: datetime, ttff_ms: int = 25_000) -> bytes:
@@ -243,13 +253,13 @@ def nav_sat(sol: GnssSolution, utc_start: datetime) -> bytes:
     out = bytearray(struct.pack('<IBBH', itow, 1, sol.n_sats, 0))
     for k in range(sol.n_sats):
         used = bool(sol.sv_used[k])
-        cno = int(np.clip(np.rint(sol.sv_cno_dbhz[k]), 0, 255))
+        cno = _rint_clip(sol.sv_cno_dbhz[k], 0, 255)
         quality = 7 if used else (4 if cno > 0 else 1)
         flags = quality | (0x08 if used else 0) | (1 << 4) | (0x0900 if used else 0)   # healthy, eph orbit
         out += struct.pack('<BBBbhhI', int(sol.sv_gnss_id[k]), int(sol.sv_id[k]), cno,
-                           int(np.clip(np.rint(sol.sv_elev_deg[k]), -90, 90)),
+                           _rint_clip(sol.sv_elev_deg[k], -90, 90),
                            int(np.rint(sol.sv_azim_deg[k])) % 360,
-                           int(np.clip(np.rint(sol.sv_pr_res_m[k] * 10), -32768, 32767)), flags)
+                           _rint_clip(sol.sv_pr_res_m[k] * 10, -32768, 32767), flags)
     return bytes(out)
 
 
@@ -259,11 +269,11 @@ def nav_svinfo(sol: GnssSolution, utc_start: datetime) -> bytes:
     out = bytearray(struct.pack('<IBBH', itow, sol.n_sats, 4, 0))
     for k in range(sol.n_sats):
         used = bool(sol.sv_used[k])
-        cno = int(np.clip(np.rint(sol.sv_cno_dbhz[k]), 0, 255))
+        cno = _rint_clip(sol.sv_cno_dbhz[k], 0, 255)
         flags = (0x01 if used else 0) | 0x04 | 0x08                       # svUsed, orbitAvail, orbitEph
         quality = 7 if used else (4 if cno > 0 else 1)
         out += struct.pack('<BBBBBbhi', k, int(sol.sv_id[k]), flags, quality, cno,
-                           int(np.clip(np.rint(sol.sv_elev_deg[k]), -90, 90)),
+                           _rint_clip(sol.sv_elev_deg[k], -90, 90),
                            int(np.rint(sol.sv_azim_deg[k])) % 360, _i4(sol.sv_pr_res_m[k] * 100))
     return bytes(out)
 
