@@ -38,10 +38,10 @@ from hil_sensors.models.stages import (
     Saturation,
     ScaleMisalignment,
     SecondOrderDynamics,
-    chain_sum_loop,
-    chain_sum_tail_loop,
+    chain_loop,
     fault_chain_loop,
     fault_sums_loop,
+    interp_sorted,
     lag_loop,
     misalignment_matrix,
     output_stages,
@@ -51,6 +51,12 @@ __all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "Measurement
            "measurement_faults"]
 
 FloatArray = NDArray[np.float64]
+
+# Placeholders for the compiled pass's unused inputs (fixed dtypes and ranks: one compiled version).
+_NO_STATE = np.zeros((0, 0))
+_ONE = np.ones(1)
+_ZERO = np.zeros(0)
+_NO_TIMES = np.zeros(1, dtype=np.int64)
 
 
 class FaultsLike(Protocol):
@@ -252,36 +258,44 @@ class MeasurementChain:
     def set_faults(self, faults: FaultsLike | None) -> None:
         self.faults = faults
 
-    def _clean_sum(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, nz: FloatArray) -> FloatArray:
-        """``C(T) y + b(T) + n`` in one compiled pass (the numbers of ``yc + bc + nz`` below)."""
+    def _front(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
+               tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool, b: FloatArray,
+               nz: FloatArray, keep: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Dynamics, ``C(T)``, bias, noise and the tail in one compiled pass (:func:`stages.chain_loop`):
+        ``(clean (n, k), y (n, k), temp (n,))``; ``y`` and ``temp`` only with ``keep`` (else empty)."""
+        n, k = t.shape[0], self.n_axes
         sc, bi = self._scale, self._bias
-        zero = np.zeros(0)
-        dts = zero if temp is None or not sc.temperature_dependent else temp - sc.reference_temp_degc
-        dtb = zero if temp is None or not bi.temperature_dependent else temp - bi.reference_temp_degc
-        return chain_sum_loop(np.ascontiguousarray(y), sc.matrix, sc.temp_coeff, dts, sc.temperature_dependent,
-                              np.ascontiguousarray(b), bi.temp_coeff, dtb, bi.temperature_dependent,
-                              np.ascontiguousarray(nz))
-
-    def _clean_output(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, nz: FloatArray) -> FloatArray:
-        """``_output(_clean_sum(y, temp, b, nz))`` in one compiled pass (the same numbers)."""
-        sc, bi = self._scale, self._bias
-        zero = np.zeros(0)
-        dts = zero if temp is None or not sc.temperature_dependent else temp - sc.reference_temp_degc
-        dtb = zero if temp is None or not bi.temperature_dependent else temp - bi.reference_temp_degc
+        filt: SecondOrderDynamics | None = None
+        if isinstance(self._dynamics, SecondOrderDynamics) and self._delay is None:
+            filt = None if self._dynamics.passthrough else self._dynamics
+        else:  # the hysteretic transducer (and its delay stage) runs on its own, the rest in the pass
+            y = self._dynamics.apply(interp_sorted(t, ts, xs) if resample else xs)
+            if self._delay is not None:
+                y = self._delay.apply(y)
+            ts, xs, resample = t, np.ascontiguousarray(y), False
+        zi, fb, fa = _NO_STATE, _ONE, _ONE
+        if filt is not None and n:
+            zi = filt.filter_state(interp_sorted(t[:1], ts, xs)[0] if resample else xs[0])
+            fb, fa = filt.taps_b, filt.taps_a
+        use_temp = temps is not None and self.uses_temperature
+        if temps is None or tt is None:
+            tt, temps, resample_t = _NO_TIMES, _ZERO, False
+        y_out = np.empty((n, k)) if keep else _NO_STATE
+        temp_out = np.empty(n) if keep and use_temp else _ZERO
         dead, sat, quant = self._dead, self._sat, self._quant
         lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
-        return chain_sum_tail_loop(np.ascontiguousarray(y), sc.matrix, sc.temp_coeff, dts, sc.temperature_dependent,
-                                   np.ascontiguousarray(b), bi.temp_coeff, dtb, bi.temperature_dependent,
-                                   np.ascontiguousarray(nz), dead.threshold, sat.low, sat.high, lsb, dead.enabled,
-                                   quant.enabled)
+        clean = chain_loop(t, ts, xs, resample, tt, temps, resample_t, use_temp, fb, fa, zi, filt is not None,
+                           not (sc.identity and not sc.temperature_dependent), sc.matrix, sc.temp_coeff,
+                           sc.reference_temp_degc, sc.temperature_dependent, b, bi.temp_coeff,
+                           bi.reference_temp_degc, bi.temperature_dependent, nz, dead.threshold, sat.low, sat.high,
+                           lsb, dead.enabled, quant.enabled, y_out, temp_out, keep)
+        return clean, y_out, temp_out
 
     def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: Any,
-                     nz: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """:meth:`_fault_sums` of ``yc = yf = scale.apply(y, temp)``, ``bc = bf = b + bias.temperature_part(temp)``
+                     nz: FloatArray) -> FloatArray:
+        """``u*`` of :meth:`_fault_sums` with ``yf = scale.apply(y, temp)``, ``bf = b + bias.temperature_part(temp)``
         (no temperature offset), the scale and bias stages included in the same compiled pass."""
         sc, bi = self._scale, self._bias
-        if sc.temperature_dependent and temp is None:
-            raise SensorError("temp_degc: needed, the scale factor has a temperature coefficient")
         zero = np.zeros(0)
         use_ts = sc.temperature_dependent
         use_tb = bi.temperature_dependent
@@ -293,30 +307,31 @@ class MeasurementChain:
         def full(a: Any) -> FloatArray:
             return np.broadcast_to(np.asarray(a, dtype=np.float64), shape)
 
-        dead, sat, quant = self._dead, self._sat, self._quant
-        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
         return fault_chain_loop(np.ascontiguousarray(y), use_c, sc.matrix, sc.temp_coeff, dts, use_ts, full(b),
                                 bi.temp_coeff, dtb, use_tb, full(pre.scale), full(pre.bias), full(pre.noise_gain),
-                                full(nz), full(pre.extra_noise), dead.threshold, sat.low, sat.high, lsb,
-                                dead.enabled, quant.enabled)
+                                full(nz), full(pre.extra_noise))
 
-    def _fault_sums(self, yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: FloatArray, pre: Any,
-                    nz: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """``(_output(yc + bc + nz), pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise)``
-        in one compiled pass, element by element the same operations as those numpy expressions."""
+    def _fault_sums(self, yf: FloatArray, bf: FloatArray, pre: Any, nz: FloatArray) -> FloatArray:
+        """``pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise`` in one compiled pass,
+        element by element the same operations as that numpy expression."""
         shape = nz.shape
 
         def full(a: Any) -> FloatArray:
             return np.broadcast_to(np.asarray(a, dtype=np.float64), shape)
 
-        dead, sat, quant = self._dead, self._sat, self._quant
-        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
-        return fault_sums_loop(full(yc), full(bc), full(yf), full(bf), full(pre.scale), full(pre.bias),
-                               full(pre.noise_gain), full(nz), full(pre.extra_noise), dead.threshold, sat.low,
-                               sat.high, lsb, dead.enabled, quant.enabled)
+        return fault_sums_loop(full(yf), full(bf), full(pre.scale), full(pre.bias), full(pre.noise_gain), full(nz),
+                               full(pre.extra_noise))
 
     def _output(self, u: FloatArray) -> FloatArray:
         return output_stages(u, self._dead, self._sat, self._quant)
+
+    def _check_times(self, t_ns: ArrayLike) -> NDArray[np.int64]:
+        t = np.ascontiguousarray(np.atleast_1d(np.asarray(t_ns, dtype=np.int64)))
+        if t.shape[0] and self._last_t is not None and t[0] <= self._last_t:
+            raise SensorError(f"t_ns: must keep increasing across calls, got {int(t[0])} after {self._last_t}")
+        if t.shape[0]:
+            self._last_t = int(t[-1])
+        return t
 
     def run(self, x: ArrayLike, t_ns: ArrayLike, temp_degc: ArrayLike | None = None) -> ChainOutput:
         """Push ``x (N, k)`` sampled at ``t_ns (N,)`` (on the chain's grid) through the chain.
@@ -324,44 +339,63 @@ class MeasurementChain:
         ``temp_degc (N,)`` is the die temperature (needed when a temperature coefficient is set).
         """
         x = np.asarray(x, dtype=float)
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        if x.ndim != 2 or x.shape != (t.shape[0], self.n_axes):
-            raise SensorError(f"x: expected shape ({t.shape[0]}, {self.n_axes}) for {t.shape[0]} times, got {x.shape}")
+        n = np.atleast_1d(np.asarray(t_ns)).shape[0]
+        if x.ndim != 2 or x.shape != (n, self.n_axes):
+            raise SensorError(f"x: expected shape ({n}, {self.n_axes}) for {n} times, got {x.shape}")
+        temp = None if temp_degc is None else np.ascontiguousarray(np.asarray(temp_degc, dtype=float).reshape(n))
+        t = self._check_times(t_ns)
+        return self._run(t, t, np.ascontiguousarray(x), False, None if temp is None else t, temp, False)
+
+    def run_resampled(self, t_src: ArrayLike, x_src: ArrayLike, t_ns: ArrayLike, temp_t_ns: ArrayLike | None = None,
+                      temp_src: ArrayLike | None = None) -> ChainOutput:
+        """:meth:`run` of ``x_src (M, k)`` at sorted ``t_src (M,)`` linearly interpolated to ``t_ns (N,)``, with the
+        die temperature ``temp_src`` at sorted ``temp_t_ns`` likewise (:func:`stages.interp_sorted`: ends held, a
+        source time returned exactly), the interpolation inside the chain's compiled pass: the numbers of
+        ``run(interp_sorted(t_ns, t_src, x_src), t_ns, interp_sorted(t_ns, temp_t_ns, temp_src))``."""
+        ts = np.ascontiguousarray(np.asarray(t_src, dtype=np.int64)).reshape(-1)
+        xs = np.ascontiguousarray(np.asarray(x_src, dtype=np.float64))
+        if xs.ndim != 2 or xs.shape != (ts.shape[0], self.n_axes) or ts.shape[0] == 0:
+            raise SensorError(f"x_src: expected shape (M, {self.n_axes}) with M = len(t_src) > 0, got {xs.shape} "
+                              f"for {ts.shape[0]} source times")
+        tt = temps = None
+        if temp_src is not None:
+            if temp_t_ns is None:
+                raise SensorError("temp_t_ns: give the times of temp_src")
+            tt = np.ascontiguousarray(np.asarray(temp_t_ns, dtype=np.int64)).reshape(-1)
+            temps = np.ascontiguousarray(np.asarray(temp_src, dtype=np.float64)).reshape(-1)
+            if tt.shape != temps.shape or tt.shape[0] == 0:
+                raise SensorError(f"temp_src: expected one value per temp_t_ns time (> 0), got {temps.shape} "
+                                  f"for {tt.shape}")
+        t = self._check_times(t_ns)
+        return self._run(t, ts, xs, True, tt, temps, True)
+
+    def _run(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
+             tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool) -> ChainOutput:
         n = t.shape[0]
-        if n and self._last_t is not None and t[0] <= self._last_t:
-            raise SensorError(f"t_ns: must keep increasing across calls, got {int(t[0])} after {self._last_t}")
-        if n:
-            self._last_t = int(t[-1])
-        temp = None if temp_degc is None else np.asarray(temp_degc, dtype=float).reshape(n)
-        if temp is None and self.uses_temperature:
+        if temps is None and self.uses_temperature:
             raise SensorError(f"temp_degc: the {self.cfg.quantity} chain has temperature coefficients, give the die temperature")
-        y = self._dynamics.apply(x)
-        if self._delay is not None:
-            y = self._delay.apply(y)
         b = self._bias.random_part(n)
         nz = self._noise.draw(n)
         if self.faults is None:
-            out = self._clean_output(y, temp, b, nz)
+            out, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, b, nz, keep=False)
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+        clean_out, y, temp_kept = self._front(t, ts, xs, resample, tt, temps, resample_t, b, nz, keep=True)
+        temp = temp_kept if self.uses_temperature else None  # only the temperature coefficients read it
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
         if not np.any(offset != 0.0):
-            clean_out, u_star = self._fault_chain(y, temp, b, pre, nz)
-            u, valid = self.faults.post(t, u_star)
-            return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
-                               np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
-        yc = self._scale.apply(y, temp)
-        bc = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b  # type: ignore[operator, arg-type]
-        yf, bf = yc, bc
-        if np.any(offset != 0.0):
+            u_star = self._fault_chain(y, temp, b, pre, nz)
+        else:
+            yf = self._scale.apply(y, temp)
+            bf = b + self._bias.temperature_part(temp) if self._bias.temperature_dependent else b  # type: ignore[operator, arg-type]
             tf = None if temp is None else temp + offset
             y_in = y + offset[:, None] if self.input_is_temperature else y
             if self.input_is_temperature or (tf is not None and self._scale.temperature_dependent):
                 yf = self._scale.apply(y_in, tf)
             if tf is not None and self._bias.temperature_dependent:
                 bf = b + self._bias.temperature_part(tf)
-        # clean = yc + bc + nz and u* = pre.scale yf + bf + pre.bias + pre.noise_gain nz + pre.extra_noise
-        clean_out, u_star = self._fault_sums(yc, bc, yf, bf, pre, nz)
+            # u* = pre.scale yf + bf + pre.bias + pre.noise_gain nz + pre.extra_noise
+            u_star = self._fault_sums(yf, bf, pre, nz)
         u, valid = self.faults.post(t, u_star)
         return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
                            np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))

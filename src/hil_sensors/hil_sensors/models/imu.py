@@ -275,9 +275,6 @@ class ImuModel:
         accel_imu = truth.specific_force_frd_mps2
         if np.any(d != 0.0):
             accel_imu = accel_imu + np.cross(w, np.cross(w, d)) + np.cross(truth.alpha_frd_radps2, d)
-        gyro_true = interp_columns(tg, truth.t_ns, w)
-        accel_true = interp_columns(ta, truth.t_ns, accel_imu)
-
         # die temperature at the publish times (exact lag for any spacing), interpolated to the chip times
         ambient = interp_columns(t, truth.t_ns, truth.ambient_temp_degc)
         die_pub = self._die.true(ambient, t)
@@ -287,11 +284,10 @@ class ImuModel:
         else:
             t_ext, d_ext = t, die_pub
         self._last_die = (int(t[-1]), float(die_pub[-1]))
-        die_g = interp_columns(tg, t_ext, d_ext)
-        die_a = interp_columns(ta, t_ext, d_ext)
 
-        g = self._gyro.run(gyro_true, tg, die_g)
-        a = self._accel.run(accel_true, ta, die_a)
+        # truth and die temperature interpolated to the chip times inside each chain's compiled pass
+        g = self._gyro.run_resampled(truth.t_ns, w, tg, t_ext, d_ext)
+        a = self._accel.run_resampled(truth.t_ns, accel_imu, ta, t_ext, d_ext)
         temp = self._temp_chain.run(die_pub[:, None], t)
 
         gyro_c, gyro_f, g_ok = _clean_and_faulted_means(g.clean, g.faulted, g.valid, g_off)

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 
 from hil_sensors.errors import SensorError
+from hil_sensors.models.normal import NormalStream
 
 __all__ = [
     "ArNoise",
@@ -43,8 +44,7 @@ __all__ = [
     "SlowGrid",
     "flicker_gm_bank",
     "interp_sorted",
-    "chain_sum_loop",
-    "chain_sum_tail_loop",
+    "chain_loop",
     "fault_chain_loop",
     "fault_sums_loop",
     "lag_loop",
@@ -255,16 +255,29 @@ class SecondOrderDynamics:
         self.passthrough = len(a) == 1 and len(b) == 1 and b[0] == 1.0
         self._b = b
         self._a = a
+        n_taps = max(len(a), len(b))
+        self.taps_b = np.zeros(n_taps)
+        self.taps_b[:len(b)] = b
+        self.taps_a = np.zeros(n_taps)
+        self.taps_a[:len(a)] = a
         self._zi: FloatArray | None = None
+
+    def filter_state(self, x0: ArrayLike) -> FloatArray:
+        """The filter memory ``(L - 1, k)`` (``L`` = len(taps_b) = len(taps_a)), C-contiguous, which
+        the chain's compiled pass (the same direct form II transposed recursion as ``lfilter``,
+        bit for bit) updates in place; set up in steady state at ``x0 (k,)`` on first use."""
+        if self._zi is None:
+            zi_unit = signal.lfilter_zi(self._b, self._a)
+            self._zi = zi_unit[:, None] * np.asarray(x0, dtype=float)[None, :]
+        self._zi = np.ascontiguousarray(self._zi, dtype=np.float64)
+        return self._zi
 
     def apply(self, x: ArrayLike) -> FloatArray:
         x = _check_batch(x, self.n_axes)
         if self.passthrough or x.shape[0] == 0:
             return x.copy()
-        if self._zi is None:
-            zi_unit = signal.lfilter_zi(self._b, self._a)
-            self._zi = zi_unit[:, None] * x[0][None, :]
-        y, self._zi = signal.lfilter(self._b, self._a, x, axis=0, zi=self._zi)
+        zi = self.filter_state(x[0])
+        y, self._zi = signal.lfilter(self._b, self._a, x, axis=0, zi=zi)
         return y
 
 
@@ -415,11 +428,14 @@ def _interp_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], v: FloatArray) 
 def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray, out: FloatArray, constant: FloatArray,
                       mode: int) -> None:
     """Slow-grid value ``v`` of fast samples ``n0 .. n0+n-1`` into ``out``: mode 0 ``out = v``,
-    1 ``out = out + v``, 2 ``out = v + constant`` (each the single rounding numpy would do)."""
+    1 ``out = out + v``, 2 ``out = v + constant`` (each the single rounding numpy would do).
+
+    Fast sample ``i`` reads slow samples ``j = i // D`` and ``j + 1`` at ``frac = (i - j D) / D``;
+    ``j`` and the remainder are stepped, not divided out, per sample (the same integers)."""
     k = buf.shape[1]
+    j = n0 // d
+    rem = n0 - j * d
     for r in range(n):
-        i = n0 + r
-        j = i // d
         rel = j - j0
         if d == 1:
             for c in range(k):
@@ -430,7 +446,7 @@ def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray, out: Fl
                     v = v + constant[c]
                 out[r, c] = v
         else:
-            frac = (i - j * d) / d
+            frac = rem / d
             for c in range(k):
                 lo = buf[rel, c]
                 v = lo + frac * (buf[rel + 1, c] - lo)
@@ -439,87 +455,133 @@ def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray, out: Fl
                 elif mode == 2:
                     v = v + constant[c]
                 out[r, c] = v
+        rem += 1
+        if rem == d:
+            rem = 0
+            j += 1
 
 
-def _scale_in_place_kernel(w: FloatArray, sigma: FloatArray) -> None:
-    """``w = 0.0 + w * sigma`` per column, in place (the numbers of ``zeros + w * sigma``)."""
-    n, k = w.shape
-    for i in range(n):
-        for c in range(k):
-            w[i, c] = 0.0 + w[i, c] * sigma[c]
+def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
+                  tt: NDArray[np.int64], temps: FloatArray, resample_t: bool, use_temp: bool,
+                  fb: FloatArray, fa: FloatArray, zi: FloatArray, use_filt: bool,
+                  use_c: bool, c: FloatArray, kt: FloatArray, ref_s: float, use_ts: bool,
+                  b: FloatArray, kb: FloatArray, ref_b: float, use_tb: bool, nz: FloatArray,
+                  thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool,
+                  y_out: FloatArray, temp_out: FloatArray, keep: bool) -> FloatArray:
+    """The clean chain in one pass per sample ``i`` at time ``tq[i]``:
 
+    - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
+      interpolated to ``tq[i]`` (the arithmetic of :func:`_interp_kernel`: ends held, a source time
+      returned exactly); the die temperature ``T`` likewise from ``temps`` / ``tt`` (``resample_t``);
+    - dynamics ``y``: the direct form II transposed recursion of ``scipy.signal.lfilter`` with taps
+      ``fb``/``fa`` (``fa[0] = 1``, same length ``L``) and memory ``zi (L-1, k)`` updated in place,
+      the same operations in the same order (so the same numbers), or ``y = x`` (``use_filt`` off);
+    - ``C(T) y`` (:func:`_scale_kernel`, skipped when ``use_c`` is off: the identity stage copies),
+      ``+ (b + (T - ref_b) kb) + nz``, then dead zone, saturation and quantisation (:func:`_tail_value`).
 
-def _chain_sum_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
-                      b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray) -> FloatArray:
-    """Clean chain sum ``(C(T) x + (b + kb dT)) + n`` in one pass; the same operations, in the same
-    order, as the fault path does with numpy (so both give the same numbers)."""
-    n, k = x.shape
-    out = np.empty((n, k))
-    for i in range(n):
-        for r in range(k):
-            acc = 0.0
-            for j in range(k):
-                acc += c[r, j] * x[i, j]
-            if use_ts:
-                acc *= 1.0 + kt[r] * dts[i]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb[i] * kb[r]
-            out[i, r] = (acc + bb) + nz[i, r]
-    return out
-
-
-def _chain_sum_tail_kernel(x: FloatArray, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
-                           b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, nz: FloatArray,
-                           thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool,
-                           quant: bool) -> FloatArray:
-    """:func:`_chain_sum_kernel` then :func:`_tail_kernel`, per sample in one pass (the same operations)."""
-    n, k = x.shape
-    out = np.empty((n, k))
-    for i in range(n):
-        for r in range(k):
-            acc = 0.0
-            for j in range(k):
-                acc += c[r, j] * x[i, j]
-            if use_ts:
-                acc *= 1.0 + kt[r] * dts[i]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb[i] * kb[r]
-            v = (acc + bb) + nz[i, r]
-            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
-            out[i, r] = v
-    return out
-
-
-def _fault_sums_kernel(yc: FloatArray, bc: FloatArray, yf: FloatArray, bf: FloatArray, scale: FloatArray,
-                       bias: FloatArray, gain: FloatArray, nz: FloatArray, extra: FloatArray, thr: FloatArray,
-                       lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool
-                       ) -> tuple[FloatArray, FloatArray]:
-    """The fault path's two sums per sample in one pass, the operations numpy does, in its order:
-    ``clean = tail((yc + bc) + nz)`` and ``u* = (((scale yf + bf) + bias) + gain nz) + extra``."""
-    n, k = yc.shape
+    With ``keep`` the dynamics output and the temperature go to ``y_out (n, k)``/``temp_out (n,)`` for
+    the fault path, which then needs only its own sum.
+    """
+    n = tq.shape[0]
+    k = xs.shape[1]
+    m = ts.shape[0]
+    mt = tt.shape[0]
+    n_taps = fb.shape[0]
     clean = np.empty((n, k))
+    xr = np.empty(k)
+    yr = np.empty(k)
+    j = 0
+    jt = 0
+    for i in range(n):
+        t = tq[i]
+        if not resample:
+            for r in range(k):
+                xr[r] = xs[i, r]
+        elif t <= ts[0]:
+            for r in range(k):
+                xr[r] = xs[0, r]
+        elif t >= ts[m - 1]:
+            for r in range(k):
+                xr[r] = xs[m - 1, r]
+        else:
+            while ts[j + 1] <= t:
+                j += 1
+            if t == ts[j]:
+                for r in range(k):
+                    xr[r] = xs[j, r]
+            else:
+                w = (t - ts[j]) / (ts[j + 1] - ts[j])
+                for r in range(k):
+                    xr[r] = xs[j, r] + w * (xs[j + 1, r] - xs[j, r])
+        temp = 0.0
+        if use_temp:
+            if not resample_t:
+                temp = temps[i]
+            elif t <= tt[0]:
+                temp = temps[0]
+            elif t >= tt[mt - 1]:
+                temp = temps[mt - 1]
+            else:
+                while tt[jt + 1] <= t:
+                    jt += 1
+                if t == tt[jt]:
+                    temp = temps[jt]
+                else:
+                    w = (t - tt[jt]) / (tt[jt + 1] - tt[jt])
+                    temp = temps[jt] + w * (temps[jt + 1] - temps[jt])
+            if keep:
+                temp_out[i] = temp
+        for r in range(k):
+            xi = xr[r]
+            if use_filt and n_taps > 1:
+                yi = zi[0, r] + fb[0] * xi
+                for q in range(n_taps - 2):
+                    zi[q, r] = zi[q + 1, r] + xi * fb[q + 1] - yi * fa[q + 1]
+                zi[n_taps - 2, r] = xi * fb[n_taps - 1] - yi * fa[n_taps - 1]
+            elif use_filt:
+                yi = xi * fb[0]
+            else:
+                yi = xi
+            yr[r] = yi
+            if keep:
+                y_out[i, r] = yi
+        dts = temp - ref_s
+        dtb = temp - ref_b
+        for r in range(k):
+            if use_c:
+                acc = 0.0
+                for q in range(k):
+                    acc += c[r, q] * yr[q]
+                if use_ts:
+                    acc *= 1.0 + kt[r] * dts
+            else:
+                acc = yr[r]
+            bb = b[i, r]
+            if use_tb:
+                bb = bb + dtb * kb[r]
+            clean[i, r] = _tail((acc + bb) + nz[i, r], thr[r], lo[r], hi[r], lsb[r], dead, quant)
+    return clean
+
+
+def _fault_sums_kernel(yf: FloatArray, bf: FloatArray, scale: FloatArray, bias: FloatArray, gain: FloatArray,
+                       nz: FloatArray, extra: FloatArray) -> FloatArray:
+    """The fault path's sum per sample, the operations numpy does, in its order:
+    ``u* = (((scale yf + bf) + bias) + gain nz) + extra``."""
+    n, k = yf.shape
     u_star = np.empty((n, k))
     for i in range(n):
         for r in range(k):
-            v = (yc[i, r] + bc[i, r]) + nz[i, r]
-            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
-            clean[i, r] = v
             u_star[i, r] = (((scale[i, r] * yf[i, r] + bf[i, r]) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
-    return clean, u_star
+    return u_star
 
 
 def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArray, dts: FloatArray, use_ts: bool,
                         b: FloatArray, kb: FloatArray, dtb: FloatArray, use_tb: bool, scale: FloatArray,
-                        bias: FloatArray, gain: FloatArray, nz: FloatArray, extra: FloatArray, thr: FloatArray,
-                        lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool
-                        ) -> tuple[FloatArray, FloatArray]:
-    """The fault path without a temperature offset in one pass: ``yc = C(T) x`` (:func:`_scale_kernel`,
-    or ``x`` itself when ``use_c`` is false: the identity stage copies), ``bc = b + dT kb``, then
-    :func:`_fault_sums_kernel` with ``yf = yc``, ``bf = bc``. The same operations in the same order."""
+                        bias: FloatArray, gain: FloatArray, nz: FloatArray, extra: FloatArray) -> FloatArray:
+    """The fault path without a temperature offset in one pass: ``yf = C(T) x`` (:func:`_scale_kernel`,
+    or ``x`` itself when ``use_c`` is false: the identity stage copies), ``bf = b + dT kb``, then
+    :func:`_fault_sums_kernel`. The same operations in the same order."""
     n, k = x.shape
-    clean = np.empty((n, k))
     u_star = np.empty((n, k))
     for i in range(n):
         for r in range(k):
@@ -534,11 +596,8 @@ def _fault_chain_kernel(x: FloatArray, use_c: bool, c: FloatArray, kt: FloatArra
             bb = b[i, r]
             if use_tb:
                 bb = bb + dtb[i] * kb[r]
-            v = (acc + bb) + nz[i, r]
-            v = _tail(v, thr[r], lo[r], hi[r], lsb[r], dead, quant)
-            clean[i, r] = v
             u_star[i, r] = (((scale[i, r] * acc + bb) + bias[i, r]) + gain[i, r] * nz[i, r]) + extra[i, r]
-    return clean, u_star
+    return u_star
 
 
 def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float, t0: int) -> FloatArray:
@@ -558,10 +617,8 @@ def _lag_kernel(u: FloatArray, t_ns: NDArray[np.int64], tau_s: float, y0: float,
 _interp_loop = _jit(_interp_kernel)
 lag_loop = _jit(_lag_kernel)
 _slow_read_loop = _jit(_slow_read_kernel)
-_scale_in_place_loop = _jit(_scale_in_place_kernel)
 _EMPTY = np.zeros(0)
-chain_sum_loop = _jit(_chain_sum_kernel)
-chain_sum_tail_loop = _jit(_chain_sum_tail_kernel)
+chain_loop = _jit(_chain_kernel)
 fault_sums_loop = _jit(_fault_sums_kernel)
 fault_chain_loop = _jit(_fault_chain_kernel)
 
@@ -860,7 +917,8 @@ class Noise:
     - ``ar``: an :class:`ArNoise`; fitted at a rate that divides ``fs`` (interpolated up to it).
 
     Each component has its own stream (spawned from ``rng``); the white part is drawn at the stage
-    rate, the others on slow grids.
+    rate from a :class:`~hil_sensors.models.normal.NormalStream` (SFC64 + ziggurat, seeded from its
+    spawned stream's seed sequence), the others on slow grids from their ``Generator``.
     """
 
     def __init__(
@@ -881,7 +939,7 @@ class Noise:
         white_rng, rw_rng, bi_rng, ar_rng = rng.spawn(4)
         self.white_density = _axes(white_density, n_axes, "white_density")
         self.white_sigma = self.white_density * math.sqrt(self.fs_hz)
-        self._white_rng = white_rng if np.any(self.white_sigma > 0) else None
+        self._white = NormalStream.from_generator(white_rng) if np.any(self.white_sigma > 0) else None
         self.random_walk = _axes(random_walk, n_axes, "random_walk")
         self._rw: SlowGrid | None = None
         if np.any(self.random_walk > 0):
@@ -919,14 +977,12 @@ class Noise:
 
     @property
     def enabled(self) -> bool:
-        return any(p is not None for p in (self._white_rng, self._rw, self._bi, self._ar))
+        return any(p is not None for p in (self._white, self._rw, self._bi, self._ar))
 
     def draw(self, n: int) -> FloatArray:
         """The next ``n`` noise samples ``(n, k)`` (stateful)."""
-        if self._white_rng is not None:
-            # one draw of the same shape, scaled in place: 0 + w sigma, as zeros + w * sigma gave
-            out = self._white_rng.standard_normal((n, self.n_axes))
-            _scale_in_place_loop(out, self.white_sigma)
+        if self._white is not None:
+            out = self._white.fill(np.empty((n, self.n_axes)), self.white_sigma)
         else:
             out = np.zeros((n, self.n_axes))
         for proc in (self._rw, self._bi, self._ar):
