@@ -175,3 +175,60 @@ def test_a_chip_of_the_wrong_kind_is_refused():
             MagNode(context=ctx, parameter_overrides=[Parameter("qos", value="fast")])
     finally:
         rclpy.try_shutdown(context=ctx)
+
+
+def _imu_run(batch_size: int, n_truth: int) -> list:
+    """One ImuNode (seed 3) fed n_truth truth samples, then a quiet stream; the imu_clean it published."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    try:
+        node = ImuNode(context=ctx, parameter_overrides=[Parameter("seed", value=3),
+                                                         Parameter("batch_size", value=batch_size)])
+        test = rclpy.create_node("batch_test", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(node)
+        ex.add_node(test)
+        got: list = []
+        test.create_subscription(Imu, "/hil/imu0/imu_clean", got.append, QOS_RELIABLE)
+        pub = test.create_publisher(VehicleState, "/hil/truth", QOS_RELIABLE)
+
+        def spin_until(cond, timeout: float) -> bool:  # type: ignore[no-untyped-def]
+            end = time.monotonic() + timeout
+            while time.monotonic() < end and not cond():
+                ex.spin_once(timeout_sec=0.01)
+            return bool(cond())
+
+        assert spin_until(lambda: pub.get_subscription_count() >= 1 and test.count_publishers("/hil/imu0/imu_clean") >= 1,
+                          10.0)
+        truth = static_truth(0.1)
+        for i in range(n_truth):
+            pub.publish(truth_to_msg(truth, i))
+            ex.spin_once(timeout_sec=0.0)
+        assert spin_until(lambda: len(got) >= n_truth, 10.0), f"{len(got)} of {n_truth} samples"
+        ex.shutdown()
+        node.destroy_node()
+        test.destroy_node()
+        return got
+    finally:
+        rclpy.try_shutdown(context=ctx)
+
+
+def test_a_partial_batch_is_published_when_the_truth_stream_goes_quiet_with_the_same_numbers():
+    one = _imu_run(batch_size=1, n_truth=15)
+    batched = _imu_run(batch_size=10, n_truth=15)  # one full batch of 10, then 5 flushed after batch_flush_s
+    stamps = [m.header.stamp.nanosec for m in batched]
+    assert stamps == [k * 1_000_000 for k in range(15)]
+    def accel(msgs: list) -> list:
+        return [(m.linear_acceleration.x, m.linear_acceleration.y, m.linear_acceleration.z) for m in msgs]
+
+    assert accel(batched) == accel(one)  # batching changes when samples go out, never their numbers
+
+
+def test_a_bad_batch_flush_is_refused_naming_the_parameter():
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    try:
+        with pytest.raises(SensorError, match="batch_flush_s"):
+            ImuNode(context=ctx, parameter_overrides=[Parameter("batch_flush_s", value=0.0)])
+    finally:
+        rclpy.try_shutdown(context=ctx)

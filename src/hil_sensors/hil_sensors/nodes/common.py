@@ -13,18 +13,21 @@ built from them): ``instance`` (sensor name, topic prefix and frame id), ``chip`
 config/sensors or a YAML path), ``rate_hz`` (0 = the chip file's rate), ``seed``, ``qos``
 (``reliable`` = reliable depth 100, the project default for /hil/*, or ``sensor_data`` = best effort
 depth 5) for the published topics, ``truth_qos`` for the truth subscription, ``batch_size``
-(samples per model call; >1 trades latency for CPU).
+(samples per model call; >1 trades latency for CPU; a partial batch is published once no truth
+has arrived for ``batch_flush_s`` wall seconds, so a paused or finished stream leaves nothing behind).
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
@@ -80,6 +83,9 @@ class SensorNode(Node):
         self.declare_parameter("batch_size", 1, ParameterDescriptor(
             description="samples per model call [1..1000]; > 1 saves CPU and delays publishing by that many samples",
             integer_range=[IntegerRange(from_value=1, to_value=1000, step=1)], **ro))
+        self.declare_parameter("batch_flush_s", 0.1, ParameterDescriptor(
+            description="with batch_size > 1: publish a partial batch after this many wall seconds [s] "
+                        "without new truth (a paused or ended stream), 0.01..10", **ro))
         self.add_on_set_parameters_callback(self._on_set)
         self._validate_all()
         p = self.get_parameters(["instance", "chip", "rate_hz", "seed", "qos", "truth_qos", "batch_size"])
@@ -95,6 +101,10 @@ class SensorNode(Node):
         self._rows: deque[VehicleState] = deque()
         self._next_k: int | None = None
         self.samples_published = 0
+        self.batch_flush_s = float(self.get_parameter("batch_flush_s").value)
+        self._last_truth_wall = 0.0
+        if self.batch_size > 1:  # a steady-clock timer: sim time stops with the truth stream
+            self.create_timer(self.batch_flush_s / 2, self._flush_stale, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(VehicleState, "/hil/truth", self._on_truth, truth_qos)
         self.create_subscription(FaultSet, "/hil/faults/set", self._on_faults, QOS_FAULT_SET)
         self.topic = f"/hil/{self.instance}"
@@ -109,6 +119,9 @@ class SensorNode(Node):
             return f"parameter '{name}': unknown profile {value!r}; allowed values: {list(QOS_NAMES)}"
         if name == "batch_size" and (not isinstance(value, int) or not 1 <= value <= 1000):
             return f"parameter 'batch_size': must be an integer in [1, 1000], got {value!r}"
+        if name == "batch_flush_s" and (isinstance(value, bool) or not isinstance(value, (int, float))
+                                        or not 0.01 <= value <= 10.0):
+            return f"parameter 'batch_flush_s': must be a number of seconds in [0.01, 10], got {value!r}"
         return None
 
     def _on_set(self, params: Sequence[Parameter]) -> SetParametersResult:
@@ -119,7 +132,7 @@ class SensorNode(Node):
         return SetParametersResult(successful=True)
 
     def _validate_all(self) -> None:
-        for name in ("instance", "rate_hz", "qos", "truth_qos", "batch_size"):
+        for name in ("instance", "rate_hz", "qos", "truth_qos", "batch_size", "batch_flush_s"):
             reason = self._check(name, self.get_parameter(name).value)
             if reason:
                 raise SensorError(reason)
@@ -160,6 +173,7 @@ class SensorNode(Node):
             self.get_logger().warn(f"truth t_ns={t_new} not after the previous one: dropped")
             return
         self._rows.append(msg)
+        self._last_truth_wall = time.monotonic()
         if self._next_k is None:
             self._next_k = -(-t_new // self.period_ns)  # first grid point at or after the first truth
         last_k = t_new // self.period_ns
@@ -168,6 +182,16 @@ class SensorNode(Node):
             self._process(self._next_k, last_k)
             self._next_k = last_k + 1
         self._trim()
+
+    def _flush_stale(self) -> None:
+        """Publish the due samples of a partial batch when the truth stream has gone quiet."""
+        if self._next_k is None or not self._rows or time.monotonic() - self._last_truth_wall < self.batch_flush_s:
+            return
+        last_k = int(self._rows[-1].t_ns) // self.period_ns
+        if last_k >= self._next_k:
+            self._process(self._next_k, last_k)
+            self._next_k = last_k + 1
+            self._trim()
 
     def _trim(self) -> None:
         assert self._next_k is not None
