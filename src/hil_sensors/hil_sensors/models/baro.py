@@ -15,15 +15,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import BaroConfig, ChainConfig
-from hil_sensors.models.grid import UniformGrid
+from hil_sensors.models.grid import UniformGrid, truth_fields
 from hil_sensors.models.stream import StreamBinder
 
 __all__ = ["EQ15_BETA_K_PER_M", "EQ15_P0_PA", "EQ15_R", "EQ15_T0_K", "BaroModel", "BaroSample",
@@ -131,9 +131,10 @@ class BaroModel:
             self.set_faults(self._faults)
         assert self._chain is not None and self._die is not None and self._temp_chain is not None
         t = self._grid.check(t_ns)
-        if t[0] < truth.t_ns[0] or t[-1] > truth.t_ns[-1]:
-            raise SensorError(f"truth: must cover the sample times [{int(t[0])}, {int(t[-1])}] ns")
-        tr = truth.interp(t)
+        names = ["ambient_pressure_pa", "ambient_temp_degc"]
+        if self.cfg.dynamic_pressure_coefficient != 0.0:
+            names += ["airspeed_frd_mps", "air_density_kgpm3"]
+        tr = SimpleNamespace(**truth_fields(truth, t, names))
         die = self._die.true(tr.ambient_temp_degc, t)
         p = self._chain.run(self.static_pressure_pa(tr)[:, None], t, die)
         temp = self._temp_chain.run(die[:, None], t)

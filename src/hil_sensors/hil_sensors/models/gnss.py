@@ -226,8 +226,11 @@ class SimpleGnssReceiver:
         vel = self._vel.run(tr.vel_ned_mps, t)
         eff = _receiver_effects(self._faults, self.instance, t)
         acquired = t >= self._t_on + int(round(cfg.acquisition_time_s * 1e9))
-        clean = self._solution(tr, pos.clean - tr.pos_ned_m, vel.clean, acquired, None, track=False)
-        faulted = self._solution(tr, pos.faulted - tr.pos_ned_m, vel.faulted, acquired, eff, track=True)
+        lla_clean = self._lla(tr, pos.clean - tr.pos_ned_m)
+        # without position faults the faulted chain output is the clean array: its LLA too
+        lla_faulted = lla_clean.copy() if pos.faulted is pos.clean else self._lla(tr, pos.faulted - tr.pos_ned_m)
+        clean = self._solution(lla_clean, vel.clean, acquired, None, track=False)
+        faulted = self._solution(lla_faulted, vel.faulted, acquired, eff, track=True)
         valid = pos.valid & vel.valid
         labels = Labels.merge([pos.labels, vel.labels, self._receiver_labels(t)])
         return GnssSample(t, clean, faulted, valid, labels, self.fidelity, self.receiver_filter)
@@ -239,15 +242,21 @@ class SimpleGnssReceiver:
         return Labels(tuple(f.label() for f in mine), tuple(f.mode for f in mine),
                       np.array([f.active(t) for f in mine], dtype=bool))
 
-    def _solution(self, tr: Any, err_ned: FloatArray, vel: FloatArray, acquired: NDArray[np.bool_],
-                  eff: Any | None, track: bool) -> GnssSolution:
-        cfg = self.cfg
-        n = err_ned.shape[0]
+    @staticmethod
+    def _lla(tr: Any, err_ned: FloatArray) -> FloatArray:
+        """The true position offset by ``err_ned (N, 3)`` (flat earth about each true position) ``(N, 3)``."""
         from hil_dynamics.models.environment import ned_to_lla
 
-        lla = np.empty((n, 3))
-        for i in range(n):
+        lla = np.empty((err_ned.shape[0], 3))
+        for i in range(err_ned.shape[0]):
             lla[i] = ned_to_lla(err_ned[i], (tr.lat_deg[i], tr.lon_deg[i], tr.alt_m[i]))
+        return lla
+
+    def _solution(self, lla: FloatArray, vel: FloatArray, acquired: NDArray[np.bool_],
+                  eff: Any | None, track: bool) -> GnssSolution:
+        """The solution from its LLA ``(N, 3)`` (changed in place: LSBs, NaN without a fix) and velocity."""
+        cfg = self.cfg
+        n = lla.shape[0]
         used = np.full(n, cfg.satellites_used, dtype=float)
         visible = np.full(n, cfg.satellites_visible, dtype=float)
         frozen = np.zeros(n, dtype=bool)

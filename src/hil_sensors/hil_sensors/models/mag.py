@@ -19,10 +19,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.models.frames import quat_conj, quat_rotate
-from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import MagConfig
-from hil_sensors.models.grid import UniformGrid
+from hil_sensors.models.grid import UniformGrid, truth_fields
 from hil_sensors.models.stream import StreamBinder
 
 __all__ = ["MagModel", "MagSample"]
@@ -82,10 +81,8 @@ class MagModel:
             self.set_faults(self._faults)
         assert self._chain is not None and self._die is not None
         t = self._grid.check(t_ns)
-        if t[0] < truth.t_ns[0] or t[-1] > truth.t_ns[-1]:
-            raise SensorError(f"truth: must cover the sample times [{int(t[0])}, {int(t[-1])}] ns")
-        tr = truth.interp(t)
-        field_frd = quat_rotate(quat_conj(tr.quat_wxyz), tr.mag_field_ned_t)
-        die = self._die.true(tr.ambient_temp_degc, t)
+        tr = truth_fields(truth, t, ("quat_wxyz", "mag_field_ned_t", "ambient_temp_degc"))
+        field_frd = quat_rotate(quat_conj(tr["quat_wxyz"]), tr["mag_field_ned_t"])
+        die = self._die.true(tr["ambient_temp_degc"], t)
         out = self._chain.run(field_frd, t, die)
         return MagSample(t, out.clean, out.faulted, out.valid, out.labels, die)

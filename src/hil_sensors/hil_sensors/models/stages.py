@@ -461,6 +461,52 @@ def _slow_read_kernel(n0: int, n: int, d: int, j0: int, buf: FloatArray, out: Fl
             j += 1
 
 
+def _lerp_value(lo: float, hi: float, w: float, exact: bool) -> float:
+    """``lo`` on a source time, else ``lo + w (hi - lo)`` (the arithmetic of :func:`_interp_kernel`)."""
+    return lo if exact else lo + w * (hi - lo)
+
+
+def _df2t_value(x: float, z0: float, z1: float, z2: float, b0: float, b1: float, b2: float, a1: float, a2: float,
+                n_taps: int) -> tuple[float, float, float]:
+    """One step of ``lfilter``'s direct form II transposed recursion for the first two memories:
+    ``(y, z0', z1')`` from ``z0, z1, z2`` (``z2`` the third memory, read only when ``n_taps > 3``)."""
+    y = z0 + b0 * x
+    if n_taps == 2:
+        return y, x * b1 - y * a1, 0.0
+    if n_taps == 3:
+        return y, z1 + x * b1 - y * a1, x * b2 - y * a2
+    return y, z1 + x * b1 - y * a1, z2 + x * b2 - y * a2
+
+
+def _c_row_value(c0: float, c1: float, c2: float, y0: float, y1: float, y2: float, k: int) -> float:
+    """Row of ``C y`` summed left to right from 0 (the order of :func:`_scale_kernel`), ``k`` = 1 or 3."""
+    if k == 1:
+        return 0.0 + c0 * y0
+    return ((0.0 + c0 * y0) + c1 * y1) + c2 * y2
+
+
+def _out_value(y0: float, y1: float, y2: float, c0: float, c1: float, c2: float, kt: float, dts: float, b: float,
+               kb: float, dtb: float, nz: float, thr: float, lo: float, hi: float, lsb: float, use_c: bool,
+               use_ts: bool, use_tb: bool, dead: bool, quant: bool, k: int, y_own: float) -> float:
+    """One axis of the clean output: ``tail((C(T) y)_r + (b + dtb kb) + nz)`` (see :func:`_chain_kernel`)."""
+    if use_c:
+        acc = _c_row(c0, c1, c2, y0, y1, y2, k)
+        if use_ts:
+            acc *= 1.0 + kt * dts
+    else:
+        acc = y_own
+    bb = b
+    if use_tb:
+        bb = bb + dtb * kb
+    return _tail((acc + bb) + nz, thr, lo, hi, lsb, dead, quant)
+
+
+_lerp = _jit_inline(_lerp_value)
+_df2t = _jit_inline(_df2t_value)
+_c_row = _jit_inline(_c_row_value)
+_out = _jit_inline(_out_value)
+
+
 def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
                   tt: NDArray[np.int64], temps: FloatArray, resample_t: bool, use_temp: bool,
                   fb: FloatArray, fa: FloatArray, zi: FloatArray, use_filt: bool,
@@ -468,51 +514,70 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                   b: FloatArray, kb: FloatArray, ref_b: float, use_tb: bool, nz: FloatArray,
                   thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool,
                   y_out: FloatArray, temp_out: FloatArray, keep: bool) -> FloatArray:
-    """The clean chain in one pass per sample ``i`` at time ``tq[i]``:
+    """The clean chain of a 1- or 3-axis quantity in one pass, per sample ``i`` at time ``tq[i]``:
 
     - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
       interpolated to ``tq[i]`` (the arithmetic of :func:`_interp_kernel`: ends held, a source time
       returned exactly); the die temperature ``T`` likewise from ``temps`` / ``tt`` (``resample_t``);
     - dynamics ``y``: the direct form II transposed recursion of ``scipy.signal.lfilter`` with taps
-      ``fb``/``fa`` (``fa[0] = 1``, same length ``L``) and memory ``zi (L-1, k)`` updated in place,
-      the same operations in the same order (so the same numbers), or ``y = x`` (``use_filt`` off);
+      ``fb``/``fa`` (``fa[0] = 1``, same length ``L``, ``fa`` zero beyond index 2 as for eq. 12 with a
+      delay) and memory ``zi (L-1, k)`` updated in place, the same operations in the same order (so the
+      same numbers), or ``y = x`` (``use_filt`` off);
     - ``C(T) y`` (:func:`_scale_kernel`, skipped when ``use_c`` is off: the identity stage copies),
       ``+ (b + (T - ref_b) kb) + nz``, then dead zone, saturation and quantisation (:func:`_tail_value`).
 
-    With ``keep`` the dynamics output and the temperature go to ``y_out (n, k)``/``temp_out (n,)`` for
-    the fault path, which then needs only its own sum.
+    The axes are written out (``x0..x2``) and the first two filter memories of each axis live in
+    registers: the recursion through memory ran 2-3x slower. With ``keep`` the dynamics output and the
+    temperature go to ``y_out (n, k)``/``temp_out (n,)`` for the fault path.
     """
     n = tq.shape[0]
     k = xs.shape[1]
     m = ts.shape[0]
     mt = tt.shape[0]
-    n_taps = fb.shape[0]
+    n_taps = fb.shape[0] if use_filt else 1
     clean = np.empty((n, k))
-    xr = np.empty(k)
-    yr = np.empty(k)
+    has1 = k > 1
+    b0 = fb[0]
+    b1 = fb[1] if n_taps > 1 else 0.0
+    b2 = fb[2] if n_taps > 2 else 0.0
+    a1 = fa[1] if n_taps > 1 else 0.0
+    a2 = fa[2] if n_taps > 2 else 0.0
+    z00 = zi[0, 0] if n_taps > 1 else 0.0
+    z10 = zi[1, 0] if n_taps > 2 else 0.0
+    z01 = zi[0, 1] if n_taps > 1 and has1 else 0.0
+    z11 = zi[1, 1] if n_taps > 2 and has1 else 0.0
+    z02 = zi[0, 2] if n_taps > 1 and has1 else 0.0
+    z12 = zi[1, 2] if n_taps > 2 and has1 else 0.0
+    x1 = x2 = y1 = y2 = 0.0
+    c00, kt0, kb0, thr0, lo0, hi0, lsb0 = c[0, 0], kt[0], kb[0], thr[0], lo[0], hi[0], lsb[0]
+    c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
+    kt1 = kb1 = thr1 = lo1 = hi1 = lsb1 = kt2 = kb2 = thr2 = lo2 = hi2 = lsb2 = 0.0
+    if has1:
+        c01, c02, c10, c11, c12, c20, c21, c22 = c[0, 1], c[0, 2], c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2]
+        kt1, kb1, thr1, lo1, hi1, lsb1 = kt[1], kb[1], thr[1], lo[1], hi[1], lsb[1]
+        kt2, kb2, thr2, lo2, hi2, lsb2 = kt[2], kb[2], thr[2], lo[2], hi[2], lsb[2]
     j = 0
     jt = 0
     for i in range(n):
         t = tq[i]
-        if not resample:
-            for r in range(k):
-                xr[r] = xs[i, r]
-        elif t <= ts[0]:
-            for r in range(k):
-                xr[r] = xs[0, r]
-        elif t >= ts[m - 1]:
-            for r in range(k):
-                xr[r] = xs[m - 1, r]
-        else:
-            while ts[j + 1] <= t:
-                j += 1
-            if t == ts[j]:
-                for r in range(k):
-                    xr[r] = xs[j, r]
+        row, w, exact = i, 0.0, True
+        if resample:
+            if t <= ts[0]:
+                row = 0
+            elif t >= ts[m - 1]:
+                row = m - 1
             else:
-                w = (t - ts[j]) / (ts[j + 1] - ts[j])
-                for r in range(k):
-                    xr[r] = xs[j, r] + w * (xs[j + 1, r] - xs[j, r])
+                while ts[j + 1] <= t:
+                    j += 1
+                row = j
+                if t != ts[j]:
+                    w = (t - ts[j]) / (ts[j + 1] - ts[j])
+                    exact = False
+        nxt = row + 1 if not exact else row
+        x0 = _lerp(xs[row, 0], xs[nxt, 0], w, exact)
+        if has1:
+            x1 = _lerp(xs[row, 1], xs[nxt, 1], w, exact)
+            x2 = _lerp(xs[row, 2], xs[nxt, 2], w, exact)
         temp = 0.0
         if use_temp:
             if not resample_t:
@@ -524,42 +589,51 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
             else:
                 while tt[jt + 1] <= t:
                     jt += 1
-                if t == tt[jt]:
-                    temp = temps[jt]
-                else:
-                    w = (t - tt[jt]) / (tt[jt + 1] - tt[jt])
-                    temp = temps[jt] + w * (temps[jt + 1] - temps[jt])
+                temp = _lerp(temps[jt], temps[jt + 1], (t - tt[jt]) / (tt[jt + 1] - tt[jt]), t == tt[jt])
             if keep:
                 temp_out[i] = temp
-        for r in range(k):
-            xi = xr[r]
-            if use_filt and n_taps > 1:
-                yi = zi[0, r] + fb[0] * xi
-                for q in range(n_taps - 2):
-                    zi[q, r] = zi[q + 1, r] + xi * fb[q + 1] - yi * fa[q + 1]
-                zi[n_taps - 2, r] = xi * fb[n_taps - 1] - yi * fa[n_taps - 1]
-            elif use_filt:
-                yi = xi * fb[0]
-            else:
-                yi = xi
-            yr[r] = yi
-            if keep:
-                y_out[i, r] = yi
+        if n_taps == 1:
+            y0, y1, y2 = x0 * b0, x1 * b0, x2 * b0
+            if not use_filt:
+                y0, y1, y2 = x0, x1, x2
+        else:
+            z20 = zi[2, 0] if n_taps > 3 else 0.0
+            y0, z00, z10 = _df2t(x0, z00, z10, z20, b0, b1, b2, a1, a2, n_taps)
+            if has1:
+                z21 = zi[2, 1] if n_taps > 3 else 0.0
+                z22 = zi[2, 2] if n_taps > 3 else 0.0
+                y1, z01, z11 = _df2t(x1, z01, z11, z21, b0, b1, b2, a1, a2, n_taps)
+                y2, z02, z12 = _df2t(x2, z02, z12, z22, b0, b1, b2, a1, a2, n_taps)
+            for r in range(k if n_taps > 3 else 0):  # the memories past the second (the delay's FIR part)
+                xr = x0 if r == 0 else (x1 if r == 1 else x2)
+                yr = y0 if r == 0 else (y1 if r == 1 else y2)
+                for q in range(2, n_taps - 2):
+                    zi[q, r] = zi[q + 1, r] + xr * fb[q + 1] - yr * fa[q + 1]
+                zi[n_taps - 2, r] = xr * fb[n_taps - 1] - yr * fa[n_taps - 1]
+        if keep:
+            y_out[i, 0] = y0
+            if has1:
+                y_out[i, 1] = y1
+                y_out[i, 2] = y2
         dts = temp - ref_s
         dtb = temp - ref_b
-        for r in range(k):
-            if use_c:
-                acc = 0.0
-                for q in range(k):
-                    acc += c[r, q] * yr[q]
-                if use_ts:
-                    acc *= 1.0 + kt[r] * dts
-            else:
-                acc = yr[r]
-            bb = b[i, r]
-            if use_tb:
-                bb = bb + dtb * kb[r]
-            clean[i, r] = _tail((acc + bb) + nz[i, r], thr[r], lo[r], hi[r], lsb[r], dead, quant)
+        clean[i, 0] = _out(y0, y1, y2, c00, c01, c02, kt0, dts, b[i, 0], kb0, dtb, nz[i, 0], thr0, lo0, hi0, lsb0,
+                           use_c, use_ts, use_tb, dead, quant, k, y0)
+        if has1:
+            clean[i, 1] = _out(y0, y1, y2, c10, c11, c12, kt1, dts, b[i, 1], kb1, dtb, nz[i, 1], thr1, lo1, hi1, lsb1,
+                               use_c, use_ts, use_tb, dead, quant, k, y1)
+            clean[i, 2] = _out(y0, y1, y2, c20, c21, c22, kt2, dts, b[i, 2], kb2, dtb, nz[i, 2], thr2, lo2, hi2, lsb2,
+                               use_c, use_ts, use_tb, dead, quant, k, y2)
+    if n_taps > 1:
+        zi[0, 0] = z00
+        if has1:
+            zi[0, 1] = z01
+            zi[0, 2] = z02
+    if n_taps > 2:
+        zi[1, 0] = z10
+        if has1:
+            zi[1, 1] = z11
+            zi[1, 2] = z12
     return clean
 
 
