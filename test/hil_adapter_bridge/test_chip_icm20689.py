@@ -225,3 +225,44 @@ def test_time_going_backwards_is_refused():
 def test_bad_factory_offset_is_refused_with_the_range():
     with pytest.raises(BridgeError, match='signed 15-bit'):
         Icm20689(factory_accel_offset=(0, 0, 20000))
+
+
+def _gyro_x_raw(chip: Icm20689, t_ns: int) -> int:
+    return int(np.frombuffer(chip.spi_transfer(b'\xc3\x00\x00', t_ns)[1:], dtype='>i2')[0])
+
+
+def test_a_re_sent_batch_replaces_the_samples_from_its_start_on():
+    chip = Icm20689()
+    chip.spi_transfer(b'\x6b\x01\x00\x00', 0)
+    lsb = np.degrees(1.0) * 131.072                       # +-250 dps at reset, LSB per rad/s
+    chip.push_samples(0, np.tile([0.1, 0, 0], (8, 1)), np.zeros((4, 3)), 25.0)
+    chip.push_samples(500_000, np.tile([0.2, 0, 0], (8, 1)), np.zeros((4, 3)), 25.0)   # overlaps 0.5..1 ms
+    assert _gyro_x_raw(chip, 375_000) == round(0.1 * lsb)
+    assert _gyro_x_raw(chip, 625_000) == round(0.2 * lsb)
+    assert _gyro_x_raw(chip, 1_250_000) == round(0.2 * lsb)   # zero-order hold after the last sample
+
+
+def test_non_finite_samples_are_refused_and_leave_the_queue_unchanged():
+    chip = Icm20689()
+    chip.spi_transfer(b'\x6b\x01\x00\x00', 0)
+    chip.push_samples(0, np.tile([0.1, 0, 0], (8, 1)), np.zeros((4, 3)), 25.0)
+    bad_accel = np.zeros((4, 3))
+    bad_accel[2, 1] = np.nan
+    with pytest.raises(BridgeError, match='accel_frd_mps2: samples must be finite'):
+        chip.push_samples(500_000, np.tile([0.9, 0, 0], (8, 1)), bad_accel, 25.0)
+    with pytest.raises(BridgeError, match='gyro_frd_radps: samples must be finite'):
+        chip.push_samples(500_000, np.full((8, 3), np.inf), np.zeros((4, 3)), 25.0)
+    with pytest.raises(BridgeError, match='temp_degc: samples must be finite'):
+        chip.push_samples(500_000, np.zeros((8, 3)), np.zeros((4, 3)), np.nan)
+    assert _gyro_x_raw(chip, 750_000) == round(0.1 * np.degrees(1.0) * 131.072)
+
+
+def test_a_batch_longer_than_the_sample_queue_is_kept_whole():
+    chip = Icm20689()
+    chip.spi_transfer(b'\x6b\x01\x00\x00', 0)
+    gyro = np.zeros((5000, 3))
+    gyro[:, 0] = np.arange(5000) * 1e-4
+    chip.push_samples(0, gyro, np.zeros((2500, 3)), 25.0)
+    lsb = np.degrees(1.0) * 131.072
+    for k in (10, 1234, 4999):
+        assert _gyro_x_raw(chip, k * 125_000) == round(gyro[k, 0] * lsb)

@@ -15,9 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import BridgeError
-from ._kernels import fill_uniform
 
-__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'is_scalar', 'SampleBuffer', 'ScalarSeries']
+__all__ = ['PX4_ROTATIONS', 'rotation_matrix', 'quantize_int16', 'is_scalar', 'SampleStreams', 'ScalarSeries']
 
 # PX4 enum Rotation -> (roll, pitch, yaw) in degrees (subset 0..15, the ones boards use).
 PX4_ROTATIONS: dict[int, tuple[float, float, float]] = {
@@ -64,97 +63,33 @@ def quantize_int16(x: NDArray[np.float64]) -> NDArray[np.int16]:
     return np.clip(np.rint(x), -32768, 32767).astype(np.int16)
 
 
-class SampleBuffer:
-    """Time-stamped samples (time axis first) with zero-order-hold look-up, in preallocated arrays.
+class SampleStreams:
+    """``S`` time-stamped sample streams of one width in preallocated arrays, shaped for the kernels.
 
-    The live samples are ``_t[lo:hi]`` / ``_v[lo:hi]``; ``push`` writes behind them (growing or
-    compacting the arrays when full), ``trim`` moves ``lo``. ``value_at(t)`` returns the last sample
-    at or before each ``t`` (zeros before the first sample). A batch starting before the newest
-    buffered sample replaces the overlapped part (a re-sent batch).
+    Stream ``s`` holds its live samples in rows ``bounds[s, 0] <= i < bounds[s, 1]`` of ``t[s]``
+    (int64 [ns], non-decreasing) and ``v[s]`` (float64, (width,) per row). The compiled kernels
+    write behind the live rows (``_kernels.push_pair``) and move the start when the sampling clock
+    has passed a sample (``_kernels.icm_sample_ticks``); :meth:`grow` compacts the streams to row 0
+    and enlarges the arrays when a batch does not fit.
     """
 
-    def __init__(self, width: int, capacity: int = 1024) -> None:
-        self.width = width
-        self._t = np.zeros(capacity, dtype=np.int64)
-        self._v = np.zeros((capacity, width), dtype=np.float64)
-        self.lo = 0
-        self.hi = 0
+    def __init__(self, n_streams: int, width: int, capacity: int = 1024) -> None:
+        self.t = np.zeros((n_streams, capacity), dtype=np.int64)
+        self.v = np.zeros((n_streams, capacity, width), dtype=np.float64)
+        self.bounds = np.zeros((n_streams, 2), dtype=np.int64)
 
-    @property
-    def t_ns(self) -> np.ndarray:
-        return self._t[self.lo:self.hi]
-
-    @property
-    def values(self) -> np.ndarray:
-        return self._v[self.lo:self.hi]
-
-    def push(self, t_ns: ArrayLike, values: ArrayLike, field: str, sorted_times: bool = False) -> None:
-        """Queue samples ``values`` (N, width) at ``t_ns`` (N,); ``sorted_times`` skips that check."""
-        t = t_ns if isinstance(t_ns, np.ndarray) and t_ns.dtype == np.int64 else \
-            np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
-        v = np.asarray(values, dtype=np.float64)
-        if v.ndim == 1 and len(t) == 1 and v.size == self.width:
-            v = v.reshape(1, self.width)
-        n = len(t)
-        if v.shape != (n, self.width):
-            raise BridgeError(f'{field}: expected shape ({n}, {self.width}), got {np.shape(values)}')
-        if n == 0:
-            return
-        if not math.isfinite(float(v.sum())):
-            raise BridgeError(f'{field}: samples must be finite')
-        if not sorted_times and n > 1 and np.any(t[1:] < t[:-1]):
-            raise BridgeError(f'{field}: sample times must be non-decreasing')
-        if self.hi > self.lo and int(t[0]) < int(self._t[self.hi - 1]):
-            self.hi = self.lo + int(np.searchsorted(self._t[self.lo:self.hi], t[0], side='left'))
-        if self.hi + n > len(self._t):
-            self._grow(n)
-        self._t[self.hi:self.hi + n] = t
-        self._v[self.hi:self.hi + n] = v
-        self.hi += n
-
-    def push_uniform(self, t0_ns: int, dt_ns: int, v: np.ndarray, field: str) -> None:
-        """Fast path: ``v`` (N, width) float64 at ``t0_ns + i * dt_ns`` (one compiled call)."""
-        n = v.shape[0]
-        if n == 0:
-            return
-        keep = self.hi - self.lo                     # live samples before t0_ns (a re-sent batch replaces)
-        if keep and t0_ns < int(self._t[self.hi - 1]):
-            keep = int(np.searchsorted(self._t[self.lo:self.hi], t0_ns, side='left'))
-        if self.lo + keep + n > len(self._t):
-            self._grow(n)
-        if not fill_uniform(self._t, self._v, self.lo + keep, t0_ns, dt_ns, v):
-            raise BridgeError(f'{field}: samples must be finite')
-        self.hi = self.lo + keep + n
-
-    def _grow(self, n: int) -> None:
-        live = self.hi - self.lo
-        cap = max(len(self._t), 2 * (live + n))
-        t_new = np.zeros(cap, dtype=np.int64)
-        v_new = np.zeros((cap, self.width), dtype=np.float64)
-        t_new[:live] = self._t[self.lo:self.hi]
-        v_new[:live] = self._v[self.lo:self.hi]
-        self._t, self._v, self.lo, self.hi = t_new, v_new, 0, live
-
-    def index_at(self, t_ns: ArrayLike) -> np.ndarray:
-        """Index (relative to ``lo``) of the last sample at or before each time (-1 when none)."""
-        return np.searchsorted(self.t_ns, t_ns, side='right') - 1
-
-    def has_before(self, t_ns: int) -> bool:
-        return self.hi > self.lo and int(self._t[self.lo]) <= t_ns
-
-    def value_at(self, t_ns: ArrayLike) -> np.ndarray:
-        idx = self.index_at(t_ns)
-        if self.hi == self.lo:
-            return np.zeros((np.size(idx), self.width))
-        out = self.values[np.maximum(idx, 0)]
-        if np.size(idx) and idx.flat[0] < 0:
-            out[idx < 0] = 0.0
-        return out
-
-    def trim(self, t_ns: int) -> None:
-        i = int(np.searchsorted(self.t_ns, t_ns, side='right')) - 1
-        if i > 0:
-            self.lo += i
+    def grow(self, n: int) -> None:
+        """Room for ``n`` more samples behind the live rows of every stream."""
+        live = self.bounds[:, 1] - self.bounds[:, 0]
+        cap = max(self.t.shape[1], 2 * (int(live.max()) + n))
+        t_new = np.zeros((self.t.shape[0], cap), dtype=np.int64)
+        v_new = np.zeros((self.v.shape[0], cap, self.v.shape[2]), dtype=np.float64)
+        for k, (lo, hi) in enumerate(self.bounds.tolist()):
+            t_new[k, :hi - lo] = self.t[k, lo:hi]
+            v_new[k, :hi - lo] = self.v[k, lo:hi]
+        self.t, self.v = t_new, v_new
+        self.bounds[:, 1] = live
+        self.bounds[:, 0] = 0
 
 
 class ScalarSeries:

@@ -20,14 +20,15 @@ each accel value appears in exactly two consecutive records (the pattern PX4 che
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import BridgeError
-from ._common import SampleBuffer, ScalarSeries, rotation_matrix
-from ._kernels import icm_sample_ticks
+from ._common import SampleStreams, ScalarSeries, rotation_matrix
+from ._kernels import icm_sample_ticks, push_pair
 
 __all__ = ['Icm20689', 'REG', 'WHO_AM_I_VALUE', 'TEMP_LSB_PER_DEGC', 'TEMP_OFFSET_DEGC', 'G_MPS2']
 
@@ -103,14 +104,14 @@ class Icm20689:
                                   '(-16384..16383)')
         self._factory_offset = tuple(int(v) for v in factory_accel_offset)
         self._m_chip_from_body = _CHIP_FROM_FRD @ rotation_matrix(rotation).T
-        self._gyro = SampleBuffer(3)
-        self._accel = SampleBuffer(3)
+        self._samples = SampleStreams(2, 3)                 # gyro (stream 0), accel (stream 1) FRD
         self._temp = ScalarSeries(default=(TEMP_OFFSET_DEGC,))
         self._t_last_ns: int | None = None
         self._cols_cache: dict[int, np.ndarray] = {}
         self._data_regs = np.zeros(14, dtype=np.uint8)      # kernel output: ACCEL_XOUT_H..GYRO_ZOUT_L
         self._data_view = memoryview(self._data_regs)
         self._scratch = np.empty(4096 + 64, dtype=np.uint8)  # kernel output: new FIFO bytes (<= size + 2 records)
+        self._scratch_view = memoryview(self._scratch)
         self.reset()
 
     # ------------------------------------------------------------------ public interface
@@ -141,9 +142,17 @@ class Icm20689:
         if gyro_dt_ns <= 0 or accel_dt_ns <= 0:
             raise BridgeError('gyro_dt_ns/accel_dt_ns: sample periods must be > 0 ns')
         t0 = int(t_ns)
-        self._gyro.push_uniform(t0, int(gyro_dt_ns), g, 'gyro_frd_radps')
-        self._accel.push_uniform(t0, int(accel_dt_ns), a, 'accel_frd_mps2')
-        self._temp.push_scalar(t0, float(temp_degc), 'temp_degc')
+        temp = float(temp_degc)
+        if not math.isfinite(temp):
+            raise BridgeError('temp_degc: samples must be finite')
+        s = self._samples
+        code = push_pair(s.t, s.v, s.bounds, t0, int(gyro_dt_ns), g, int(accel_dt_ns), a)
+        if code == 3:                             # no room: grow, then queue
+            s.grow(max(g.shape[0], a.shape[0]))
+            code = push_pair(s.t, s.v, s.bounds, t0, int(gyro_dt_ns), g, int(accel_dt_ns), a)
+        if code:                                  # nothing queued: the samples are unchanged
+            raise BridgeError(f'{"gyro_frd_radps" if code == 1 else "accel_frd_mps2"}: samples must be finite')
+        self._temp.push_scalar(t0, temp, 'temp_degc')
 
     def spi_transfer(self, mosi: bytes, t_ns: int) -> bytes:
         """One chip-select frame: ``mosi[0]`` is the address byte, the rest data. Returns MISO.
@@ -266,15 +275,10 @@ class Icm20689:
         period = cfg.period
         temp_degc = self._temp.value_at((k_start + n - 1) * period)[0]
         temp_raw = (temp_degc - TEMP_OFFSET_DEGC) * TEMP_LSB_PER_DEGC
-        out = self._scratch
-        g, a = self._gyro, self._accel
-        jg, ja = icm_sample_ticks(k_start, n, period, cfg.accel_period, g._t, g._v, g.lo, g.hi,
-                                  a._t, a._v, a.lo, a.hi, cfg.scale, temp_raw, cols, out, self._data_regs)
-        if jg > g.lo:
-            g.lo = jg
-        if ja > a.lo:
-            a.lo = ja
-        return memoryview(out)[:n * len(cols) * 2]
+        s = self._samples
+        icm_sample_ticks(k_start, n, period, cfg.accel_period, s.t, s.v, s.bounds, cfg.scale, temp_raw, cols,
+                         self._scratch, self._data_regs)
+        return self._scratch_view[:n * len(cols) * 2]
 
     def _scales(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(gyro LSB matrix, accel LSB matrix, accel offset [LSB] (3,)) for the current settings."""
