@@ -78,6 +78,7 @@ class _Config:
     fifo_size: int
     cols: np.ndarray
     scale: np.ndarray          # (7, 3): gyro LSB matrix, accel LSB matrix, accel offset [LSB]
+    ticks_to_fill_fifo: int    # records that can reach a full FIFO in stream mode: ceil(size / record) + 1
 
 
 class Icm20689:
@@ -213,41 +214,42 @@ class Icm20689:
         """Run the sampling clock up to ``t_ns`` (called by every transaction)."""
         t_ns = int(t_ns)
         last = self._t_last_ns
-        if last is not None and t_ns < last:
-            raise BridgeError(f't_ns: time went backwards ({t_ns} < {last})')
         self._t_last_ns = t_ns
-        cfg = self._cfg or self._derive()
-        if last is None or cfg.sleeping:
+        if last is None:
             return
+        if t_ns < last:
+            self._t_last_ns = last
+            raise BridgeError(f't_ns: time went backwards ({t_ns} < {last})')
+        cfg = self._cfg or self._derive()
         period = cfg.period
         k0, k1 = last // period + 1, t_ns // period
-        if k1 < k0:
+        if k1 < k0 or cfg.sleeping:
             return
-        n_ticks = k1 - k0 + 1
-        rec = cfg.record_size
-        cap = cfg.fifo_size
         if cfg.fifo_on:
+            fifo = self.fifo
+            n_ticks = k1 - k0 + 1
+            rec = cfg.record_size
+            cap = cfg.fifo_size
             stop_when_full = cfg.stop_when_full
-            free = cap - len(self.fifo)
-            need = -(-free // rec) if stop_when_full else -(-cap // rec) + 1
+            need = -(-(cap - len(fifo)) // rec) if stop_when_full else cfg.ticks_to_fill_fifo
             n_eval = min(n_ticks, max(need, 1))
             k_start = k0 if stop_when_full else k1 - n_eval + 1
             data = self._run_ticks(k_start, n_eval, cfg, cfg.cols)
             if stop_when_full and k_start + n_eval - 1 != k1:
                 self._run_ticks(k1, 1, cfg, _NO_COLS)     # the data registers follow the newest tick
-            if len(self.fifo) + n_ticks * rec > cap:
-                self.regs[_R['INT_STATUS']] |= FIFO_OFLOW_INT
+            if len(fifo) + n_ticks * rec > cap:
+                self.regs[_INT_STATUS] |= FIFO_OFLOW_INT
                 if stop_when_full:
-                    self.fifo += data[:cap - len(self.fifo)]
+                    fifo += data[:cap - len(fifo)]
                 else:
-                    self.fifo = (self.fifo + data)[-cap:]
+                    self.fifo = (fifo + data)[-cap:]
             else:
-                self.fifo += data
+                fifo += data
         else:
             self._run_ticks(k1, 1, cfg, _NO_COLS)
         regs = self.regs
         regs[0x3B:0x49] = self._data_view
-        regs[0x3A] |= DATA_RDY_INT
+        regs[_INT_STATUS] |= DATA_RDY_INT
 
     def _derive(self) -> _Config:
         """Settings derived from the registers, cached until the next register write."""
@@ -256,7 +258,7 @@ class Icm20689:
         self._cfg = _Config(self.sleeping, self.sample_period_ns, self.accel_period_ns, rec,
                             bool(self.regs[_R['USER_CTRL']] & 0x40) and rec > 0,
                             bool(self.regs[_R['CONFIG']] & 0x40), self.fifo_size, self._fifo_cols(),
-                            np.vstack([mg, ma, offs[None, :]]))
+                            np.vstack([mg, ma, offs[None, :]]), -(-self.fifo_size // max(rec, 1)) + 1)
         return self._cfg
 
     def _fifo_cols(self) -> np.ndarray:
@@ -308,13 +310,21 @@ class Icm20689:
             head = b'\x00'
         else:
             n_regs = min(n, (_FIFO_R_W - addr) & 0x7F)          # register bytes before FIFO_R_W
-            if addr <= _FIFO_COUNTH < addr + n_regs or addr <= _FIFO_COUNTL < addr + n_regs or addr + n_regs > 0x80:
+            end = addr + n_regs
+            if end <= 0x80:
+                seg = regs[addr:end]
+                if end > _FIFO_COUNTH and addr <= _FIFO_COUNTL:   # FIFO_COUNTH/L in the window
+                    count = len(fifo)
+                    if addr <= _FIFO_COUNTH:
+                        seg[_FIFO_COUNTH - addr] = (count >> 8) & 0xFF
+                    if end > _FIFO_COUNTL:
+                        seg[_FIFO_COUNTL - addr] = count & 0xFF
+            else:                                               # the window wraps 0x7F -> 0x00
                 count = len(fifo)
                 image = bytearray(regs)
                 image[_FIFO_COUNTH], image[_FIFO_COUNTL] = (count >> 8) & 0xFF, count & 0xFF
-                head = b'\x00' + (image + image)[addr:addr + n_regs]
-            else:
-                head = b'\x00' + regs[addr:addr + n_regs]
+                seg = (image + image)[addr:end]
+            head = b'\x00' + seg
             if (_INT_STATUS - addr) & 0x7F < n_regs:
                 regs[_INT_STATUS] = 0                           # INT_STATUS clears when read
         if n and regs[_INT_PIN_CFG] & 0x10:
