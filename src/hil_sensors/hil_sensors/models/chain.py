@@ -259,11 +259,14 @@ class MeasurementChain:
         self.faults = faults
 
     def _front(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
-               tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool, b: FloatArray,
-               nz: FloatArray, keep: bool) -> tuple[FloatArray, FloatArray, FloatArray]:
+               tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool,
+               nz: FloatArray, keep: bool) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dynamics, ``C(T)``, bias, noise and the tail in one compiled pass (:func:`stages.chain_loop`):
-        ``(clean (n, k), y (n, k), temp (n,))``; ``y`` and ``temp`` only with ``keep`` (else empty)."""
+        ``(clean (n, k), y (n, k), temp (n,), b (n, k))``; ``y``, ``temp``, ``b`` (``Bias.random_part``)
+        only with ``keep`` (else empty). The bias stage moves on by ``n`` samples."""
         n, k = t.shape[0], self.n_axes
+        if k not in (1, 3):
+            raise SensorError(f"n_axes: the compiled chain takes 1 or 3 axes, got {k}")
         sc, bi = self._scale, self._bias
         filt: SecondOrderDynamics | None = None
         if isinstance(self._dynamics, SecondOrderDynamics) and self._delay is None:
@@ -281,15 +284,20 @@ class MeasurementChain:
         if temps is None or tt is None:
             tt, temps, resample_t = _NO_TIMES, _ZERO, False
         y_out = np.empty((n, k)) if keep else _NO_STATE
+        b_out = np.empty((n, k)) if keep else _NO_STATE
         temp_out = np.empty(n) if keep and use_temp else _ZERO
+        win = bi.gm_window(n) if n else None
+        bbuf, bd, bn0, bj0 = win if win is not None else (_NO_STATE, 1, 0, 0)
         dead, sat, quant = self._dead, self._sat, self._quant
         lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
         clean = chain_loop(t, ts, xs, resample, tt, temps, resample_t, use_temp, fb, fa, zi, filt is not None,
                            not (sc.identity and not sc.temperature_dependent), sc.matrix, sc.temp_coeff,
-                           sc.reference_temp_degc, sc.temperature_dependent, b, bi.temp_coeff,
-                           bi.reference_temp_degc, bi.temperature_dependent, nz, dead.threshold, sat.low, sat.high,
-                           lsb, dead.enabled, quant.enabled, y_out, temp_out, keep)
-        return clean, y_out, temp_out
+                           sc.reference_temp_degc, sc.temperature_dependent, bi.constant, win is not None, bbuf,
+                           bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
+                           dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
+                           b_out, keep)
+        bi.skip(n)
+        return clean, y_out, temp_out, b_out
 
     def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: Any,
                      nz: FloatArray) -> FloatArray:
@@ -374,12 +382,11 @@ class MeasurementChain:
         n = t.shape[0]
         if temps is None and self.uses_temperature:
             raise SensorError(f"temp_degc: the {self.cfg.quantity} chain has temperature coefficients, give the die temperature")
-        b = self._bias.random_part(n)
         nz = self._noise.draw(n)
         if self.faults is None:
-            out, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, b, nz, keep=False)
+            out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False)
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
-        clean_out, y, temp_kept = self._front(t, ts, xs, resample, tt, temps, resample_t, b, nz, keep=True)
+        clean_out, y, temp_kept, b = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=True)
         temp = temp_kept if self.uses_temperature else None  # only the temperature coefficients read it
         pre = self.faults.pre(t)
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)

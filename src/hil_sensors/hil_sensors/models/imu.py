@@ -133,24 +133,25 @@ class ImuSample:
 
 def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]
                          ) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Per segment, the sums of the ``ok`` rows of ``x (M, 3)`` left to right, divided by their count;
+    the three columns in registers (an accumulator array ran ~2x slower)."""
     n = offsets.shape[0] - 1
-    k = x.shape[1]
-    mean = np.full((n, k), np.nan)
+    mean = np.full((n, 3), np.nan)
     has = np.zeros(n, dtype=np.bool_)
-    acc = np.zeros(k)
     for s in range(n):
         cnt = 0
-        for j in range(k):
-            acc[j] = 0.0
+        a0 = a1 = a2 = 0.0
         for i in range(offsets[s], offsets[s + 1]):
             if ok[i]:
                 cnt += 1
-                for j in range(k):
-                    acc[j] += x[i, j]
+                a0 += x[i, 0]
+                a1 += x[i, 1]
+                a2 += x[i, 2]
         if cnt > 0:
             has[s] = True
-            for j in range(k):
-                mean[s, j] = acc[j] / cnt
+            mean[s, 0] = a0 / cnt
+            mean[s, 1] = a1 / cnt
+            mean[s, 2] = a2 / cnt
     return mean, has
 
 
@@ -158,7 +159,7 @@ _segment_mean_loop = _jit(_segment_mean_kernel)
 
 
 def _segment_mean(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Mean of the rows with ``ok`` in each segment ``offsets[k]:offsets[k+1]`` (NaN if none).
+    """Mean of the rows with ``ok`` in each segment ``offsets[k]:offsets[k+1]`` of ``x (M, 3)`` (NaN if none).
 
     Each segment is summed on its own, left to right, so the result does not depend on how the
     samples were batched.

@@ -129,20 +129,32 @@ class SlowGrid:
         self._read(n, out, np.ascontiguousarray(constant, dtype=np.float64), 2)
         return out
 
-    def _read(self, n: int, out: FloatArray, constant: FloatArray, mode: int) -> None:
+    def window(self, n: int) -> tuple[FloatArray, int, int]:
+        """``(buf, n0, j0)`` for the next ``n > 0`` fast samples: the slow samples ``buf (J, k)``
+        (C-contiguous, slow index ``j0`` first) they read, and the fast index ``n0`` of the first.
+        A compiled pass reads them as :func:`_slow_read_kernel` does; :meth:`skip` then moves on."""
         d = self.decimation
         j_last = (self._n + n - 1) // d
         lookahead = 1 if d > 1 else 0
         need = j_last + lookahead + 1 - (self._j0 + self._buf.shape[0])
         if need > 0:
             self._buf = np.vstack([self._buf, self._advance(need)])
-        # slow[j] + ((i - j D) / D) (slow[j+1] - slow[j]) with j = i // D: integer positions, so each
-        # sample's arithmetic is the same whatever the batching
-        _slow_read_loop(self._n, n, d, self._j0, np.ascontiguousarray(self._buf), out, constant, mode)
-        keep_from = j_last - self._j0
-        self._buf = self._buf[keep_from:]
+        self._buf = np.ascontiguousarray(self._buf)
+        return self._buf, self._n, self._j0
+
+    def skip(self, n: int) -> None:
+        """Move past ``n > 0`` fast samples read through :meth:`window`."""
+        j_last = (self._n + n - 1) // self.decimation
+        self._buf = self._buf[j_last - self._j0:]
         self._j0 = j_last
         self._n += n
+
+    def _read(self, n: int, out: FloatArray, constant: FloatArray, mode: int) -> None:
+        # slow[j] + ((i - j D) / D) (slow[j+1] - slow[j]) with j = i // D: integer positions, so each
+        # sample's arithmetic is the same whatever the batching
+        buf, n0, j0 = self.window(n)
+        _slow_read_loop(n0, n, self.decimation, j0, buf, out, constant, mode)
+        self.skip(n)
 
 
 class _GaussMarkovBank:
@@ -511,9 +523,10 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                   tt: NDArray[np.int64], temps: FloatArray, resample_t: bool, use_temp: bool,
                   fb: FloatArray, fa: FloatArray, zi: FloatArray, use_filt: bool,
                   use_c: bool, c: FloatArray, kt: FloatArray, ref_s: float, use_ts: bool,
-                  b: FloatArray, kb: FloatArray, ref_b: float, use_tb: bool, nz: FloatArray,
+                  bconst: FloatArray, use_gm: bool, bbuf: FloatArray, bd: int, bn0: int, bj0: int,
+                  kb: FloatArray, ref_b: float, use_tb: bool, nz: FloatArray,
                   thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool,
-                  y_out: FloatArray, temp_out: FloatArray, keep: bool) -> FloatArray:
+                  y_out: FloatArray, temp_out: FloatArray, b_out: FloatArray, keep: bool) -> FloatArray:
     """The clean chain of a 1- or 3-axis quantity in one pass, per sample ``i`` at time ``tq[i]``:
 
     - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
@@ -524,11 +537,14 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
       delay) and memory ``zi (L-1, k)`` updated in place, the same operations in the same order (so the
       same numbers), or ``y = x`` (``use_filt`` off);
     - ``C(T) y`` (:func:`_scale_kernel`, skipped when ``use_c`` is off: the identity stage copies),
-      ``+ (b + (T - ref_b) kb) + nz``, then dead zone, saturation and quantisation (:func:`_tail_value`).
+      ``+ (b + (T - ref_b) kb) + nz``, then dead zone, saturation and quantisation (:func:`_tail_value`);
+      the bias ``b = bconst``, plus with ``use_gm`` the Gauss-Markov slow grid read from its window
+      ``bbuf`` (:meth:`SlowGrid.window`: decimation ``bd``, first fast index ``bn0``, slow index ``bj0``
+      of ``bbuf[0]``) as :func:`_slow_read_kernel` does in mode 2.
 
     The axes are written out (``x0..x2``) and the first two filter memories of each axis live in
     registers: the recursion through memory ran 2-3x slower. With ``keep`` the dynamics output and the
-    temperature go to ``y_out (n, k)``/``temp_out (n,)`` for the fault path.
+    temperature go to ``y_out (n, k)``/``temp_out (n,)`` and the bias to ``b_out (n, k)`` for the fault path.
     """
     n = tq.shape[0]
     k = xs.shape[1]
@@ -556,10 +572,29 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
         c01, c02, c10, c11, c12, c20, c21, c22 = c[0, 1], c[0, 2], c[1, 0], c[1, 1], c[1, 2], c[2, 0], c[2, 1], c[2, 2]
         kt1, kb1, thr1, lo1, hi1, lsb1 = kt[1], kb[1], thr[1], lo[1], hi[1], lsb[1]
         kt2, kb2, thr2, lo2, hi2, lsb2 = kt[2], kb[2], thr[2], lo[2], hi[2], lsb[2]
+    bc0 = bconst[0]
+    bc1 = bconst[1] if has1 else 0.0
+    bc2 = bconst[2] if has1 else 0.0
+    bj = bn0 // bd if use_gm else 0
+    brem = bn0 - bj * bd if use_gm else 0
+    flat = bd == 1
     j = 0
     jt = 0
     for i in range(n):
         t = tq[i]
+        bb0, bb1, bb2 = bc0, bc1, bc2
+        if use_gm:
+            rel = bj - bj0
+            nb = rel if flat else rel + 1
+            frac = brem / bd
+            bb0 = _lerp(bbuf[rel, 0], bbuf[nb, 0], frac, flat) + bc0
+            if has1:
+                bb1 = _lerp(bbuf[rel, 1], bbuf[nb, 1], frac, flat) + bc1
+                bb2 = _lerp(bbuf[rel, 2], bbuf[nb, 2], frac, flat) + bc2
+            brem += 1
+            if brem == bd:
+                brem = 0
+                bj += 1
         row, w, exact = i, 0.0, True
         if resample:
             if t <= ts[0]:
@@ -612,17 +647,20 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                 zi[n_taps - 2, r] = xr * fb[n_taps - 1] - yr * fa[n_taps - 1]
         if keep:
             y_out[i, 0] = y0
+            b_out[i, 0] = bb0
             if has1:
                 y_out[i, 1] = y1
                 y_out[i, 2] = y2
+                b_out[i, 1] = bb1
+                b_out[i, 2] = bb2
         dts = temp - ref_s
         dtb = temp - ref_b
-        clean[i, 0] = _out(y0, y1, y2, c00, c01, c02, kt0, dts, b[i, 0], kb0, dtb, nz[i, 0], thr0, lo0, hi0, lsb0,
+        clean[i, 0] = _out(y0, y1, y2, c00, c01, c02, kt0, dts, bb0, kb0, dtb, nz[i, 0], thr0, lo0, hi0, lsb0,
                            use_c, use_ts, use_tb, dead, quant, k, y0)
         if has1:
-            clean[i, 1] = _out(y0, y1, y2, c10, c11, c12, kt1, dts, b[i, 1], kb1, dtb, nz[i, 1], thr1, lo1, hi1, lsb1,
+            clean[i, 1] = _out(y0, y1, y2, c10, c11, c12, kt1, dts, bb1, kb1, dtb, nz[i, 1], thr1, lo1, hi1, lsb1,
                                use_c, use_ts, use_tb, dead, quant, k, y1)
-            clean[i, 2] = _out(y0, y1, y2, c20, c21, c22, kt2, dts, b[i, 2], kb2, dtb, nz[i, 2], thr2, lo2, hi2, lsb2,
+            clean[i, 2] = _out(y0, y1, y2, c20, c21, c22, kt2, dts, bb2, kb2, dtb, nz[i, 2], thr2, lo2, hi2, lsb2,
                                use_c, use_ts, use_tb, dead, quant, k, y2)
     if n_taps > 1:
         zi[0, 0] = z00
@@ -862,6 +900,20 @@ class Bias:
         self.temp_coeff = _axes(temp_coeff_per_k, n_axes, "temp_coeff_per_k")
         self.reference_temp_degc = float(reference_temp_degc)
         self.temperature_dependent = bool(np.any(self.temp_coeff != 0.0))
+
+    def gm_window(self, n: int) -> tuple[FloatArray, int, int, int] | None:
+        """``(buf, decimation, n0, j0)`` of the Gauss-Markov slow grid for the next ``n > 0`` samples
+        (:meth:`SlowGrid.window`), None without one; the chain's compiled pass reads the bias
+        ``constant + slow(i)`` from it as :meth:`random_part` computes it, then calls :meth:`skip`."""
+        if self._gm is None:
+            return None
+        buf, n0, j0 = self._gm.window(n)
+        return buf, self._gm.decimation, n0, j0
+
+    def skip(self, n: int) -> None:
+        """Move past ``n`` samples read through :meth:`gm_window`."""
+        if self._gm is not None and n > 0:
+            self._gm.skip(n)
 
     def random_part(self, n: int) -> FloatArray:
         """Constant + Gauss-Markov bias for the next ``n`` samples ``(n, k)`` (stateful)."""
