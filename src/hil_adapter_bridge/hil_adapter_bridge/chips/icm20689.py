@@ -161,7 +161,8 @@ class Icm20689:
         Reads (bit 7 set) auto-increment, except that a burst reaching FIFO_R_W keeps popping the
         FIFO. Writes store with the register's side effects (reset, self-clearing bits).
         """
-        self.advance(t_ns)
+        if t_ns != self._t_last_ns:             # (at the same time the clock has nothing to do)
+            self.advance(t_ns)
         n = len(mosi)
         if n == 0:
             return b''

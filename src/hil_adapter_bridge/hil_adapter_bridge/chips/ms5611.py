@@ -222,7 +222,7 @@ class Ms5611:
             self._reply = bytes([w >> 8, w & 0xFF])
         elif (cmd & 0xE0) == 0x40 and (cmd & 0x0F) in (0, 2, 4, 6, 8):
             osr = (cmd & 0x0F) >> 1
-            value = self._convert(d1=not cmd & 0x10, t_ns=t_ns)
+            value = self._convert(not cmd & 0x10, t_ns)
             self._pending = (t_ns + CONVERSION_TIME_NS[osr], value)
             self._result = None
             self.conversions += 1
@@ -260,11 +260,12 @@ class Ms5611:
         """One CS frame: command byte, then clocks that shift out the reply (PROM 2, ADC 3 bytes)."""
         if not mosi:
             return b''
-        self.command(mosi[0], t_ns)
-        reply = self._reply if mosi[0] in (0x00,) or 0xA0 <= mosi[0] <= 0xAE else b''
+        cmd = mosi[0]
+        self.command(cmd, t_ns)
+        reply = self._reply if cmd == 0x00 or 0xA0 <= cmd <= 0xAE else b''
         self._reply = b''
-        body = (reply + bytes(len(mosi)))[:len(mosi) - 1]
-        return b'\x00' + body
+        n = len(mosi) - 1
+        return b'\x00' + (reply if len(reply) == n else (reply + bytes(n))[:n])
 
     def i2c_write(self, data: bytes, t_ns: int) -> int:
         """Command byte(s) after the address; every byte is ACKed (not while resetting)."""
