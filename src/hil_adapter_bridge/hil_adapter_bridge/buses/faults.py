@@ -210,6 +210,7 @@ class _Step:
     count: int                     # 0 = to the end of the transfer
     bit_mask: int
     ber: float
+    threshold: int                 # _threshold(ber): the bit-error threshold at envelope 1
     key: int                       # hil_faults stream key of the bit errors (uint64 bits as int64)
 
 
@@ -230,12 +231,21 @@ def _compile(faults: tuple[Any, ...], line: str, target: str | None) -> list[_St
               and (target is None or f.target == target)
               and int(f.param('line')) in (0, code)]
     chosen.sort(key=lambda f: (BUS_ORDER.index(f.mode), f.onset_ns, f.label()))
-    return [_Step(f, f.label(), MODE_CODES[f.mode], (f.profile or 'step') == 'step', _plain_window(f),
-                  int(f.param('byte_offset')),
-                  int(f.param('byte_count')), int(f.param('bit_mask')) & 0xFF,
-                  float(f.params['ber'] if 'ber' in f.params else f.magnitude),
-                  _as_int64(profile.stream_key(f.seed, 'bus', f.mode, f.target, line, f.onset_ns)))
-            for f in chosen]
+    steps = []
+    for f in chosen:
+        ber = float(f.params['ber'] if 'ber' in f.params else f.magnitude)
+        steps.append(_Step(f, f.label(), MODE_CODES[f.mode], (f.profile or 'step') == 'step', _plain_window(f),
+                           int(f.param('byte_offset')), int(f.param('byte_count')), int(f.param('bit_mask')) & 0xFF,
+                           ber, _threshold(ber),
+                           _as_int64(profile.stream_key(f.seed, 'bus', f.mode, f.target, line, f.onset_ns))))
+    return steps
+
+
+def _threshold(p: float) -> int:
+    """Bit-error probability clipped to [0, 1] as the kernel's integer threshold ceil(p 2**53)
+    (0: no bit can flip, as apply_bus_faults skips p <= 0)."""
+    p = min(max(p, 0.0), 1.0)
+    return math.ceil(p * _TWO53) if p > 0.0 else 0
 
 
 def _as_int64(u: int) -> int:
@@ -263,13 +273,13 @@ def _run_plan(plan: list[_Step], data: bytes, t_ns: int) -> tuple[bytes, bytes, 
         if st.start >= n or not st.bit_mask:
             continue                                  # selects no bit of this transfer
         acting.append(st.label)
-        p = min(max(st.ber * env, 0.0), 1.0)
-        if st.mode == 0 and not p > 0.0:
+        threshold = st.threshold if env == 1.0 else _threshold(st.ber * env)
+        if st.mode == 0 and not threshold:
             continue
         if out is None:
             out, mask = bytearray(data), bytearray(n)
         apply_fault_bits(out, mask, data, st.start, n if st.count == 0 else min(st.start + st.count, n),
-                         st.bit_mask, st.mode, st.key, t_ns, math.ceil(p * _TWO53))
+                         st.bit_mask, st.mode, st.key, t_ns, threshold)
     if out is None:
         return data, bytes(n), acting
     return bytes(out), bytes(mask), acting
