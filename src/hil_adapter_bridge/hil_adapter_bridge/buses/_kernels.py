@@ -53,13 +53,14 @@ def apply_fault_bits(out, mask, data, start, stop, bit_mask, mode, key, t_ns, th
             out[j] |= bit_mask
     else:
         thr = np.uint64(threshold)
-        kt = _mix(np.uint64(t_ns) ^ np.uint64(key))
+        # lane i (bit i % 8 of byte i // 8) hashes kt + (i + 1) * golden: step the sum lane by lane
+        z = _mix(np.uint64(t_ns) ^ np.uint64(key)) + np.uint64(8 * start + 1) * _GOLDEN
         for j in range(start, stop):
             flips = 0
             for b in range(8):
-                if bit_mask & (1 << b):
-                    if (_mix(kt + np.uint64(8 * j + b + 1) * _GOLDEN) >> _S11) < thr:
-                        flips |= 1 << b
+                if bit_mask & (1 << b) and (_mix(z) >> _S11) < thr:
+                    flips |= 1 << b
+                z += _GOLDEN
             out[j] ^= flips
     for j in range(start, stop):
         mask[j] = out[j] ^ data[j]

@@ -168,24 +168,30 @@ class BusFaultInjector:
         """The bytes of one transfer after the faults acting on ``line`` at ``t_ns``."""
         seq = self.sequence
         self.sequence = seq + 1
-        plan = self._plan(line, target) if self.faults else []
-        if not plan and plan is not None:             # no fault can act here: the bytes pass through
+        plan = (self._plans.get((line, target)) if self._plan_for is self.faults else None) if self.faults else ()
+        if plan is None:
+            plan = self._plan(line, target)
+        if plan:                                      # the compiled faults (the usual path)
+            clean, t = bytes(data), int(t_ns)
+            out, m, acting = _run_plan(plan, clean, t)
+            if acting:
+                self._record(RawFrameRecord(t, chip, instance, bus, direction, seq, out, clean, m, tuple(acting)))
+            elif self.record_all:
+                self._record(RawFrameRecord(t, chip, instance, bus, direction, seq, out, clean, b'', ()))
+            return out
+        if plan is not None:                          # no fault can act here: the bytes pass through
             if self.record_all:
                 self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, bytes(data),
                                             bytes(data), b'', ()))
             return data
-        ids: Sequence[str]
-        if plan is not None:
-            out, m, ids = _run_plan(plan, bytes(data), int(t_ns))
-        else:
-            fn = self._apply_fn or _default_apply_fn()
-            arr = np.frombuffer(bytes(data), dtype=np.uint8)
-            faulted, mask, ids = fn(arr, self.faults, int(t_ns), line, target=target)
-            out = np.asarray(faulted, dtype=np.uint8).tobytes()
-            m = np.asarray(mask, dtype=np.uint8).tobytes() if ids else b''
+        fn = self._apply_fn or _default_apply_fn()      # a custom fault function (or non-FaultCase faults)
+        arr = np.frombuffer(bytes(data), dtype=np.uint8)
+        faulted, mask, ids = fn(arr, self.faults, int(t_ns), line, target=target)
+        out = np.asarray(faulted, dtype=np.uint8).tobytes()
         if ids or self.record_all:
-            self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, out, bytes(data),
-                                        m if ids else b'', tuple(ids)))
+            m = np.asarray(mask, dtype=np.uint8).tobytes() if ids else b''
+            self._record(RawFrameRecord(int(t_ns), chip, instance, bus, direction, seq, out, bytes(data), m,
+                                        tuple(ids)))
         return out
 
     def _record(self, rec: RawFrameRecord) -> None:
