@@ -49,7 +49,7 @@ OUTPUT_LINES = frozenset({'miso', 'sda', 'tx', 'udp'})
 _TWO53 = float(1 << 53)
 
 
-@dataclass
+@dataclass(slots=True)
 class RawFrameRecord:
     """One transfer as it crossed the wire (fields as hil_msgs/RawFrame, without the header)."""
 
