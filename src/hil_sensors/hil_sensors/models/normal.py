@@ -73,34 +73,58 @@ def _raw_kernel(state: NDArray[np.uint64], n: int) -> NDArray[np.uint64]:
     return out
 
 
-def _fill_kernel(state: NDArray[np.uint64], out: FloatArray, sigma: FloatArray,
-                 zx: FloatArray, zf: FloatArray) -> None:
-    """``out[i, c] = sigma[c] N(0, 1)`` in row-major order; the ziggurat written out (an inlined helper
-    with loops runs ~60 % slower here)."""
+def _normal_slow(bits: np.uint64, x: float, j: np.int64, a: np.uint64, b: np.uint64, c: np.uint64, w: np.uint64
+                 ) -> tuple[float, np.uint64, np.uint64, np.uint64, np.uint64]:
+    """The rest of a ziggurat draw whose box test failed (~1.2 %): the tail (layer 0, Marsaglia's
+    exponential rejection beyond r) or the wedge test, drawing new words until one is accepted; the
+    signed draw and the state. A function of its own (not inlined): the callers inline only the box test."""
+    while True:
+        if j == 0:
+            while True:
+                r1, a, b, c, w = _sfc64_step(a, b, c, w)
+                r2, a, b, c, w = _sfc64_step(a, b, c, w)
+                e = -math.log1p(-np.float64(r1 >> np.uint64(11)) * _U53) / ZIGGURAT_R
+                if -2.0 * math.log1p(-np.float64(r2 >> np.uint64(11)) * _U53) > e * e:
+                    break
+            x = ZIGGURAT_R + e
+            break
+        r1, a, b, c, w = _sfc64_step(a, b, c, w)  # the wedge: accept under the curve
+        if _ZF[j] + np.float64(r1 >> np.uint64(11)) * _U53 * (_ZF[j + 1] - _ZF[j]) < math.exp(-0.5 * x * x):
+            break
+        bits, a, b, c, w = _sfc64_step(a, b, c, w)  # rejected: a new draw
+        j = np.int64(bits & np.uint64(0xFF))
+        x = np.float64(bits >> np.uint64(11)) * _U53 * _ZX[j]
+        if x < _ZX[j + 1]:
+            break
+    if (bits >> np.uint64(8)) & np.uint64(1):
+        x = -x
+    return x, a, b, c, w
+
+
+def _normal_value(a: np.uint64, b: np.uint64, c: np.uint64, w: np.uint64
+                  ) -> tuple[float, np.uint64, np.uint64, np.uint64, np.uint64]:
+    """One standard normal and the next SFC64 state: one word gives the layer (bits 0-7), the sign
+    (bit 8) and a 53-bit uniform (bits 11-63); inside the layer's box under the curve (~98.8 %) the
+    draw is done here, else :func:`_normal_slow` finishes it. Scalars only and loop-free, so it inlines
+    well (the whole ziggurat as an inlined helper, loops included, ran ~60 % slower than written out;
+    this split runs ~25 % faster than written out)."""
+    bits, a, b, c, w = _sfc64_step(a, b, c, w)
+    j = np.int64(bits & np.uint64(0xFF))
+    x = np.float64(bits >> np.uint64(11)) * _U53 * _ZX[j]
+    if x < _ZX[j + 1]:
+        if (bits >> np.uint64(8)) & np.uint64(1):
+            x = -x
+        return x, a, b, c, w
+    return _normal_slow(bits, x, j, a, b, c, w)
+
+
+def _fill_kernel(state: NDArray[np.uint64], out: FloatArray, sigma: FloatArray) -> None:
+    """``out[i, c] = sigma[c] N(0, 1)`` in row-major order."""
     n, k = out.shape
     a, b, c, w = state[0], state[1], state[2], state[3]
     for i in range(n):
         for col in range(k):
-            while True:
-                bits, a, b, c, w = _sfc64_step(a, b, c, w)
-                j = np.int64(bits & np.uint64(0xFF))
-                x = np.float64(bits >> np.uint64(11)) * _U53 * zx[j]
-                if x < zx[j + 1]:  # inside the layer's box under the curve: ~98.8 %
-                    break
-                if j == 0:  # the tail beyond r (Marsaglia 1964)
-                    while True:
-                        r1, a, b, c, w = _sfc64_step(a, b, c, w)
-                        r2, a, b, c, w = _sfc64_step(a, b, c, w)
-                        e = -math.log1p(-np.float64(r1 >> np.uint64(11)) * _U53) / ZIGGURAT_R
-                        if -2.0 * math.log1p(-np.float64(r2 >> np.uint64(11)) * _U53) > e * e:
-                            break
-                    x = ZIGGURAT_R + e
-                    break
-                r1, a, b, c, w = _sfc64_step(a, b, c, w)  # the wedge: accept under the curve
-                if zf[j] + np.float64(r1 >> np.uint64(11)) * _U53 * (zf[j + 1] - zf[j]) < math.exp(-0.5 * x * x):
-                    break
-            if (bits >> np.uint64(8)) & np.uint64(1):
-                x = -x
+            x, a, b, c, w = _normal(a, b, c, w)
             out[i, col] = x * sigma[col]
     state[0], state[1], state[2], state[3] = a, b, c, w
 
@@ -111,11 +135,17 @@ try:  # compiled when numba is there; the same functions run as Python without i
     def _jit(fn):  # type: ignore[no-untyped-def]
         return numba.njit(cache=True)(fn)
 
-    _sfc64_step = numba.njit(inline="always")(_sfc64_step)  # type: ignore[assignment]
+    def _jit_inline(fn):  # type: ignore[no-untyped-def]
+        return numba.njit(inline="always")(fn)
 except ImportError:  # pragma: no cover
     def _jit(fn):  # type: ignore[no-untyped-def]
         return fn
 
+    _jit_inline = _jit
+
+_sfc64_step = _jit_inline(_sfc64_step)
+_normal_slow = _jit(_normal_slow)
+_normal = _jit_inline(_normal_value)
 _raw_loop = _jit(_raw_kernel)
 _fill_loop = _jit(_fill_kernel)
 
@@ -151,7 +181,7 @@ class NormalStream:
         if s.shape != (out.shape[1],):
             raise SensorError(f"sigma: expected {out.shape[1]} values, got shape {s.shape}")
         if out.shape[0]:
-            _fill_loop(self.state, out, s, _ZX, _ZF)
+            _fill_loop(self.state, out, s)
         return out
 
     def standard_normal(self, n: int, k: int = 1) -> FloatArray:
