@@ -7,7 +7,8 @@
 - M8N (UART 115200): NAV-PVT/STATUS/DOP/MON-HW at 5 Hz, the host reads every 10 ms.
 
 Prints the real-time factor (sim seconds per wall second; target >= 20) with the bus faults off
-and with a bit-noise fault active on every target (hil_faults' apply_bus_faults on every transfer):
+and with a bit-noise fault active on every target (on every transfer the injector's compiled fault
+plan, bit for bit hil_faults' apply_bus_faults, and a raw-frame record):
 by wall clock and CPU time of the whole loop (the driver side included), and by the time spent
 inside the chip/bus calls only, with the per-chip split. The machine load is printed too. Usage:
     .venv/bin/python bench/bench_chips.py [sim_seconds]
