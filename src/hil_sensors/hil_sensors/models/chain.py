@@ -45,6 +45,7 @@ from hil_sensors.models.stages import (
     lag_loop,
     misalignment_matrix,
     output_stages,
+    readonly_input,
 )
 
 __all__ = ["ChainOutput", "DieTemperature", "FaultsLike", "Labels", "MeasurementChain", "attach_faults",
@@ -290,7 +291,9 @@ class MeasurementChain:
         bbuf, bd, bn0, bj0 = win if win is not None else (_NO_STATE, 1, 0, 0)
         dead, sat, quant = self._dead, self._sat, self._quant
         lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
-        clean = chain_loop(t, ts, xs, resample, tt, temps, resample_t, use_temp, fb, fa, zi, filt is not None,
+        clean = chain_loop(readonly_input(t, np.int64), readonly_input(ts, np.int64), readonly_input(xs), resample,
+                           readonly_input(tt, np.int64), readonly_input(temps), resample_t, use_temp, fb, fa, zi,
+                           filt is not None,
                            not (sc.identity and not sc.temperature_dependent), sc.matrix, sc.temp_coeff,
                            sc.reference_temp_degc, sc.temperature_dependent, bi.constant, win is not None, bbuf,
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,

@@ -23,6 +23,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -44,6 +45,7 @@ __all__ = [
     "SlowGrid",
     "flicker_gm_bank",
     "interp_sorted",
+    "readonly_input",
     "chain_loop",
     "fault_chain_loop",
     "fault_sums_loop",
@@ -392,16 +394,27 @@ _scale_loop = _jit(_scale_kernel)
 _tail_loop = _jit(_tail_kernel)
 
 
+def readonly_input(a: ArrayLike, dtype: type = np.float64) -> NDArray[Any]:
+    """``a`` as a C-contiguous array of ``dtype`` seen through a read-only view (no copy when it is one).
+
+    A compiled kernel is compiled once per argument type, and numba types a read-only array (truth
+    arrays are read-only) apart from a writeable one; handing every input over read-only keeps one
+    compiled version of each kernel (a fresh cache compiles the chain's pass once, not three times)."""
+    v: NDArray[Any] = np.ascontiguousarray(a, dtype=dtype).view()
+    v.flags.writeable = False
+    return v
+
+
 def interp_sorted(t_query: ArrayLike, t_src: ArrayLike, values: ArrayLike) -> FloatArray:
     """:func:`_interp_kernel` for ``values (M,)`` or ``(M, k)`` (returns the same rank)."""
     v = np.asarray(values, dtype=np.float64)
     flat = v.ndim == 1
-    v2 = np.ascontiguousarray(v.reshape(-1, 1) if flat else v)
-    tq = np.ascontiguousarray(np.asarray(t_query, dtype=np.int64))
-    ts = np.ascontiguousarray(np.asarray(t_src, dtype=np.int64))
+    v2 = readonly_input(v.reshape(-1, 1) if flat else v)
+    tq = readonly_input(t_query, np.int64)
+    ts = readonly_input(t_src, np.int64)
     if ts.shape[0] == 0:
         raise SensorError("interpolation: no source samples")
-    out = _interp_loop(tq, ts, v2)
+    out = _interp_loop(tq.reshape(-1), ts.reshape(-1), v2)
     return out[:, 0] if flat else out
 
 
