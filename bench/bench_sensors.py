@@ -13,6 +13,7 @@ factor (target >= 1000x), then the per-call cost of the node path (one sample pe
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -76,7 +77,7 @@ def main() -> None:
               f"{flight_s / dt:8.0f}x real time (cpu)")
     print(f"all four sensors: cpu {total * 1e3:.1f} ms (wall {total_wall * 1e3:.1f} ms) for {flight_s:.0f} s -> "
           f"{flight_s / total:.0f}x real time by CPU time, {flight_s / total_wall:.0f}x by wall time "
-          f"(best of {args.repeat})")
+          f"(best of {args.repeat}; load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
 
     # node path: one sample per call, the truth window the nodes keep
     print("node path (one sample per call):")
