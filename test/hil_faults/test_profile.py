@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -61,3 +63,23 @@ def test_hashed_uniforms_depend_only_on_key_time_and_lane():
 def test_hashed_normals_have_unit_variance():
     z = profile.standard_normal(5, np.arange(200_000, dtype=np.int64), 1)[:, 0]
     assert abs(z.mean()) < 0.01 and z.std() == pytest.approx(1.0, abs=0.01)
+
+
+def _splitmix_reference(z: int) -> int:
+    """SplitMix64's finaliser in Python integers, from its definition (Steele et al. 2014)."""
+    m = (1 << 64) - 1
+    z = (z + 0x9E3779B97F4A7C15) & m
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & m
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & m
+    return z ^ (z >> 31)
+
+
+def test_the_compiled_hash_is_splitmix64_of_time_key_and_lane():
+    key, t = 0xDEADBEEF12345678, np.array([0, 1, 125_000, 2**62 + 7], dtype=np.int64)
+    h = profile.hash_u64(key, t, 3)
+    m = (1 << 64) - 1
+    for i, ti in enumerate(t.tolist()):
+        kt = _splitmix_reference((ti & m) ^ key)
+        assert [int(x) for x in h[i]] == [_splitmix_reference((kt + (lane + 1) * 0x9E3779B97F4A7C15) & m)
+                                          for lane in range(3)]
+    assert profile.stream_key(7, "noise") == _splitmix_reference(7 ^ zlib.crc32(b"noise"))

@@ -2,9 +2,9 @@
 
 The bit errors are hil_faults' counter-based randomness (``profile.uniform01``): bit ``i`` of the
 transfer (bit ``i % 8`` of byte ``i // 8``) flips when ``U(key, t_ns, lane i) < p``, with U the
-SplitMix64 hash of (key, t, lane) scaled to [0, 1). Computed here in one compiled loop over the
-selected bits, it gives the same bits as the numpy version (pinned by the tests) without its dozen
-array passes per transfer.
+SplitMix64 hash of (key, t, lane) scaled to [0, 1); the hash is hil_faults' own compiled
+``profile.mix64`` (inlined here), stepped lane by lane in one loop over the selected bits, so the bits
+are those of ``profile.uniform01`` (pinned by the tests) without array passes per transfer.
 """
 
 from __future__ import annotations
@@ -12,26 +12,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from hil_faults.models.profile import mix64
+
 __all__ = ['MODE_CODES', 'apply_fault_bits']
 
 MODE_CODES = {'noise': 0, 'open': 1, 'short': 2}
 
-_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
-_M1 = np.uint64(0xBF58476D1CE4E5B9)
-_M2 = np.uint64(0x94D049BB133111EB)
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)  # the lane step of hil_faults' hash_u64
 _S11 = np.uint64(11)
-_S27 = np.uint64(27)
-_S30 = np.uint64(30)
-_S31 = np.uint64(31)
-
-
-@njit(cache=True)
-def _mix(z):
-    """SplitMix64 finaliser (uint64 wraps)."""
-    z = z + _GOLDEN
-    z = (z ^ (z >> _S30)) * _M1
-    z = (z ^ (z >> _S27)) * _M2
-    return z ^ (z >> _S31)
 
 
 @njit(cache=True)
@@ -54,11 +42,11 @@ def apply_fault_bits(out, mask, data, start, stop, bit_mask, mode, key, t_ns, th
     else:
         thr = np.uint64(threshold)
         # lane i (bit i % 8 of byte i // 8) hashes kt + (i + 1) * golden: step the sum lane by lane
-        z = _mix(np.uint64(t_ns) ^ np.uint64(key)) + np.uint64(8 * start + 1) * _GOLDEN
+        z = mix64(np.uint64(t_ns) ^ np.uint64(key)) + np.uint64(8 * start + 1) * _GOLDEN
         for j in range(start, stop):
             flips = 0
             for b in range(8):
-                if bit_mask & (1 << b) and (_mix(z) >> _S11) < thr:
+                if bit_mask & (1 << b) and (mix64(z) >> _S11) < thr:
                     flips |= 1 << b
                 z += _GOLDEN
             out[j] ^= flips

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import zlib
 from functools import lru_cache
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -38,6 +38,7 @@ __all__ = [
     "envelope",
     "hash_u64",
     "intermittency_mask",
+    "mix64",
     "stream_key",
     "uniform01",
     "standard_normal",
@@ -58,31 +59,57 @@ def _as_t_ns(t_ns: ArrayLike) -> NDArray[np.int64]:
     return np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
 
 
-def _mix(z: NDArray[np.uint64]) -> NDArray[np.uint64]:
-    """SplitMix64 finaliser, elementwise (uint64 wraps)."""
+_S27, _S30, _S31 = _U64(27), _U64(30), _U64(31)
+
+
+def _mix_value(z: np.uint64) -> np.uint64:
+    """SplitMix64 finaliser of one uint64 (wrapping arithmetic)."""
     z = z + _GOLDEN
-    z = (z ^ (z >> _U64(30))) * _M1
-    z = (z ^ (z >> _U64(27))) * _M2
-    return z ^ (z >> _U64(31))
+    z = (z ^ (z >> _S30)) * _M1
+    z = (z ^ (z >> _S27)) * _M2
+    return z ^ (z >> _S31)
+
+
+def _hash_kernel(key: np.uint64, t: NDArray[np.int64], lane_ids: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    out = np.empty((t.shape[0], lane_ids.shape[0]), dtype=np.uint64)
+    for i in range(t.shape[0]):
+        kt = mix64(np.uint64(t[i]) ^ key)
+        for j in range(lane_ids.shape[0]):
+            out[i, j] = mix64(kt + (lane_ids[j] + _U64(1)) * _GOLDEN)
+    return out
+
+
+try:  # the one implementation of the hash: numba-compiled, also called by hil_adapter_bridge's bus kernel
+    import numba
+
+    mix64: Any = numba.njit(cache=True, inline="always")(_mix_value)
+    """SplitMix64 of a uint64, compiled; inlined into the numba kernels that call it."""
+    _hash_loop: Any = numba.njit(cache=True)(_hash_kernel)
+except ImportError:  # pragma: no cover - numba is a project dependency
+    def _mix_py(z: np.uint64) -> np.uint64:
+        with np.errstate(over="ignore"):
+            return _mix_value(np.uint64(z))
+
+    mix64 = _mix_py
+    _hash_loop = _hash_kernel
 
 
 @lru_cache(maxsize=65536)
 def stream_key(seed: int, *names: str | int) -> int:
     """A 64-bit key from a seed and names (mode, target, ...): distinct streams per fault use."""
-    k = np.array([seed & _MASK64], dtype=np.uint64)
+    k = _U64(seed & _MASK64)
     for name in names:
         v = zlib.crc32(name.encode()) if isinstance(name, str) else int(name) & _MASK64
-        k = _mix(k ^ np.array([v], dtype=np.uint64))
-    return int(k[0])
+        k = mix64(k ^ _U64(v))
+    return int(k)
 
 
 def hash_u64(key: int, t_ns: ArrayLike, lanes: int | ArrayLike) -> NDArray[np.uint64]:
-    """Hash of (key, t, lane): shape (N, L) for t_ns (N,) and ``lanes`` an int L or lane ids (L,)."""
-    t = _as_t_ns(t_ns).astype(np.uint64)
+    """Hash of (key, t, lane): shape (N, L) for t_ns (N,) and ``lanes`` an int L or lane ids (L,):
+    ``mix64(mix64(t ^ key) + (lane + 1) * golden)``."""
     lane_ids = (np.arange(int(lanes), dtype=np.uint64) if np.isscalar(lanes)  # type: ignore[arg-type]
-                else np.asarray(lanes, np.uint64))
-    kt = _mix(t ^ _U64(key & _MASK64))
-    return _mix(kt[:, None] + (lane_ids[None, :] + _U64(1)) * _GOLDEN)
+                else np.asarray(lanes, np.uint64).reshape(-1))
+    return _hash_loop(_U64(key & _MASK64), _as_t_ns(t_ns), lane_ids)
 
 
 def uniform01(key: int, t_ns: ArrayLike, lanes: int | ArrayLike) -> NDArray[np.float64]:
