@@ -178,6 +178,7 @@ class _TruthCache:
     def __init__(self, size: int = 2) -> None:
         self.size = size
         self._entries: list[tuple[str, Any, Any]] = []
+        self._encoded: dict[tuple[int, int, int, str, bytes], NDArray[np.uint8]] = {}
         self.hits = self.misses = 0
 
     @staticmethod
@@ -204,10 +205,25 @@ class _TruthCache:
             if isinstance(arr, np.ndarray):
                 arr.flags.writeable = False  # shared by every run that hits
         self._entries = [(key, airframe, truth), *self._entries][: self.size]
+        live = {id(e[2]) for e in self._entries}
+        self._encoded = {k: v for k, v in self._encoded.items() if k[0] in live}
         return truth
+
+    def encoded(self, truth: Any, i0: int, i1: int, layout: CdrLayout) -> NDArray[np.uint8]:
+        """The ``/hil/truth`` CDR payloads of rows ``i0:i1``: encoded once per cached flight and layout
+        (runs sharing a flight write the same truth messages)."""
+        key = (id(truth), i0, i1, layout.msgtype, layout.template)
+        hit = self._encoded.get(key)
+        if hit is None:
+            hit = layout.encode(_truth_values(truth, i0, i1))
+            if any(e[2] is truth for e in self._entries):
+                hit.flags.writeable = False
+                self._encoded[key] = hit
+        return hit
 
     def clear(self) -> None:
         self._entries = []
+        self._encoded = {}
         self.hits = self.misses = 0
 
 
@@ -652,7 +668,7 @@ def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress |
             s1 = min(s0 + seg_ns, duration_ns)
             i0, i1 = np.searchsorted(truth.t_ns, [s0, s1])
             with clock("truth messages"):
-                bag.write_fields("/hil/truth", truth.t_ns[i0:i1], truth_layout, _truth_values(truth, i0, i1))
+                bag.write_block("/hil/truth", truth.t_ns[i0:i1], truth_cache.encoded(truth, i0, i1, truth_layout))
             lo = int(np.searchsorted(truth.t_ns, s0 - 2_000_000_000))  # truth margin for the models' look-back
             hi = int(np.searchsorted(truth.t_ns, s1, side="right"))
             part = truth.slice(lo, hi)
