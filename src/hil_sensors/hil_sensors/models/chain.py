@@ -58,6 +58,9 @@ _NO_STATE = np.zeros((0, 0))
 _ONE = np.ones(1)
 _ZERO = np.zeros(0)
 _NO_TIMES = np.zeros(1, dtype=np.int64)
+_NO_TIMES.flags.writeable = False  # inputs of the pass are read-only (one compiled version)
+_NO_TEMPS = np.zeros(0)
+_NO_TEMPS.flags.writeable = False
 
 
 class FaultsLike(Protocol):
@@ -279,11 +282,12 @@ class MeasurementChain:
             ts, xs, resample = t, np.ascontiguousarray(y), False
         zi, fb, fa = _NO_STATE, _ONE, _ONE
         if filt is not None and n:
-            zi = filt.filter_state(interp_sorted(t[:1], ts, xs)[0] if resample else xs[0])
+            x0 = None if filt.has_state else (interp_sorted(t[:1], ts, xs)[0] if resample else xs[0])
+            zi = filt.filter_state(x0)
             fb, fa = filt.taps_b, filt.taps_a
         use_temp = temps is not None and self.uses_temperature
         if temps is None or tt is None:
-            tt, temps, resample_t = _NO_TIMES, _ZERO, False
+            tt, temps, resample_t = _NO_TIMES, _NO_TEMPS, False
         y_out = np.empty((n, k)) if keep else _NO_STATE
         b_out = np.empty((n, k)) if keep else _NO_STATE
         temp_out = np.empty(n) if keep and use_temp else _ZERO

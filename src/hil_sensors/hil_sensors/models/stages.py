@@ -276,11 +276,18 @@ class SecondOrderDynamics:
         self.taps_a[:len(a)] = a
         self._zi: FloatArray | None = None
 
-    def filter_state(self, x0: ArrayLike) -> FloatArray:
+    @property
+    def has_state(self) -> bool:
+        """True once the filter memory is set up (by the first input)."""
+        return self._zi is not None
+
+    def filter_state(self, x0: ArrayLike | None) -> FloatArray:
         """The filter memory ``(L - 1, k)`` (``L`` = len(taps_b) = len(taps_a)), C-contiguous, which
         the chain's compiled pass (the same direct form II transposed recursion as ``lfilter``,
         bit for bit) updates in place; set up in steady state at ``x0 (k,)`` on first use."""
         if self._zi is None:
+            if x0 is None:
+                raise SensorError("x0: the first input is needed to set up the filter memory")
             zi_unit = signal.lfilter_zi(self._b, self._a)
             self._zi = zi_unit[:, None] * np.asarray(x0, dtype=float)[None, :]
         self._zi = np.ascontiguousarray(self._zi, dtype=np.float64)
@@ -400,6 +407,8 @@ def readonly_input(a: ArrayLike, dtype: type = np.float64) -> NDArray[Any]:
     A compiled kernel is compiled once per argument type, and numba types a read-only array (truth
     arrays are read-only) apart from a writeable one; handing every input over read-only keeps one
     compiled version of each kernel (a fresh cache compiles the chain's pass once, not three times)."""
+    if isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous and not a.flags.writeable:
+        return a
     v: NDArray[Any] = np.ascontiguousarray(a, dtype=dtype).view()
     v.flags.writeable = False
     return v
