@@ -259,26 +259,32 @@ O_N = 50
 # kernels
 # =====================================================================================================
 import math  # noqa: E402
+from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
+# Every helper the step loop calls is compiled without numba's reference counting (they allocate
+# nothing): each array argument otherwise costs an atomic incref + decref per call, and perf put ~55 %
+# of a quadrotor step in those atomics. Only ``run``, ``observe`` and ``schedule_offset`` (np.interp)
+# keep the NRT. (``_nrt`` is numba's internal flag; passed by keyword so the stubs type-check.)
+_NO_NRT: dict[str, Any] = {"_nrt": False}
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + _PI) % _TWO_PI - _PI
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def clip(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def gravity_mps2(x, P) -> float:  # noqa: ANN001
     """WGS84 normal gravity at the vehicle (latitude from the flat-earth north offset)."""
     lat = P[P_LAT0] + x[X_POS] / (P[P_RM] + P[P_H0])
@@ -288,11 +294,12 @@ def gravity_mps2(x, P) -> float:  # noqa: ANN001
     return g0 * (1.0 - (P[P_G_FA1] - P[P_G_FA2] * s2) * h + P[P_G_FA3] * h * h)
 
 
-@njit(cache=True)
-def atmosphere(h_m: float, t_s: float, P, ATM, SCHT, SCHV):  # noqa: ANN001, ANN201
+@njit(cache=True, **_NO_NRT)
+def atmosphere(h_m: float, temp_off_k: float, P, ATM):  # noqa: ANN001, ANN201
     """(pressure_pa, temp_k, density) at ellipsoidal height ``h_m``: the ISA layers of
     ``environment.isa`` at geopotential altitude, plus the pressure / sea-level temperature offsets
-    and the scheduled temperature offset of ``environment.AmbientTemperature``."""
+    and ``temp_off_k``, the scheduled temperature offset of ``environment.AmbientTemperature``
+    (``schedule_offset``; 0 without a schedule)."""
     r = P[P_ATM_RGEO]
     hg = r * h_m / (r + h_m)
     nl = ATM.shape[1]
@@ -310,20 +317,27 @@ def atmosphere(h_m: float, t_s: float, P, ATM, SCHT, SCHV):  # noqa: ANN001, ANN
         p = pb * (temp / tb) ** (-P[P_ATM_G0] / (lapse * P[P_ATM_R]))
     p += P[P_P_OFF]
     temp += P[P_T_OFF]
-    if SCHT.shape[0] > 0:
-        temp += np.interp(t_s, SCHT, SCHV)
+    temp += temp_off_k  # exact no-op when 0 (temp > 0 K)
     rho = p / (P[P_ATM_R] * max(temp, 100.0)) if p > 0.0 else 0.0
     return p, temp, rho
 
 
 @njit(cache=True)
-def air_density(h_m: float, t_s: float, P, ATM, SCHT, SCHV) -> float:  # noqa: ANN001
-    return atmosphere(h_m, t_s, P, ATM, SCHT, SCHV)[2]
+def schedule_offset(t_s: float, SCHT, SCHV) -> float:  # noqa: ANN001
+    """The scheduled temperature offset [K] at sim time ``t_s`` (0 without a schedule)."""
+    if SCHT.shape[0] > 0:
+        return np.interp(t_s, SCHT, SCHV)
+    return 0.0
 
 
-@njit(cache=True)
-def write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o) -> None:  # noqa: ANN001
-    """Fill one OUT row (state, accelerations, environment) from the state and its derivative."""
+@njit(cache=True, **_NO_NRT)
+def write_row(x, k1, aux, wind, p, temp, rho, lon_den, P, out, i) -> None:  # noqa: ANN001, PLR0913
+    """Fill OUT row ``i`` (state, accelerations, environment) from the state and its derivative.
+
+    ``p, temp, rho``: ``atmosphere`` at the vehicle (the step computed it already); ``lon_den``:
+    ``(R_N + h0) cos(lat0)``, the east-to-longitude divisor of the flat earth.
+    """
+    o = out[i]
     for k in range(13):
         o[k] = x[k]
     for k in range(3):
@@ -337,13 +351,12 @@ def write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o) -> None:  # noqa: ANN0
     o[O_GROUND] = aux[3]
     h0 = P[P_H0]
     lat = P[P_LAT0] + x[0] / (P[P_RM] + h0)
-    lon = P[P_LON0] + x[1] / ((P[P_RN] + h0) * math.cos(P[P_LAT0]))
+    lon = P[P_LON0] + x[1] / lon_den
     lon_deg = (math.degrees(lon) + 180.0) % 360.0 - 180.0
     alt = h0 - x[2]
     o[O_LLA] = math.degrees(lat)
     o[O_LLA + 1] = lon_deg
     o[O_LLA + 2] = alt
-    p, temp, rho = atmosphere(alt, t, P, ATM, SCHT, SCHV)
     o[O_PRES] = p
     o[O_TEMP] = temp - 273.15
     o[O_RHO] = rho
@@ -353,7 +366,7 @@ def write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o) -> None:  # noqa: ANN0
     o[O_EULER + 2] = yaw
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def deriv(x, u, armed, wind, rho, P, ACT, CP, dx, aux):  # noqa: ANN001, C901
     """State derivative (FPGA paper eq. 1-5 with a quaternion) and auxiliary outputs.
 
@@ -617,7 +630,7 @@ def deriv(x, u, armed, wind, rho, P, ACT, CP, dx, aux):  # noqa: ANN001, C901
 
 
 # ----------------------------------------------------------------------------------------- helpers
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def quat_yaw(x) -> float:  # noqa: ANN001
     qw = x[6]
     qx = x[7]
@@ -626,7 +639,7 @@ def quat_yaw(x) -> float:  # noqa: ANN001
     return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def quat_euler(x):  # noqa: ANN001, ANN201
     qw = x[6]
     qx = x[7]
@@ -638,7 +651,7 @@ def quat_euler(x):  # noqa: ANN001, ANN201
     return roll, pitch, yaw
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def trapezoid(length: float, vmax: float, amax: float, tau: float):  # noqa: ANN201
     """Distance, speed and acceleration of a rest-to-rest trapezoidal profile at time ``tau``."""
     if length <= 0.0 or vmax <= 0.0 or amax <= 0.0:
@@ -662,13 +675,13 @@ def trapezoid(length: float, vmax: float, amax: float, tau: float):  # noqa: ANN
     return length, 0.0, 0.0, total
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def _leg_target(LEGS, leg, cs, k: int) -> float:  # noqa: ANN001
     v = LEGS[leg, L_X + k]
     return cs[CS_START + k] if math.isnan(v) else v
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def leg_begin(x, t, cs, LEGS, leg, kind) -> None:  # noqa: ANN001
     cs[CS_LEG] = leg
     cs[CS_T_LEG] = t
@@ -685,7 +698,7 @@ def leg_begin(x, t, cs, LEGS, leg, kind) -> None:  # noqa: ANN001
         cs[CS_THETA_DOT] = 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def leg_done(x, t, cs, LEGS, leg, kind) -> bool:  # noqa: ANN001
     typ = int(LEGS[leg, L_TYPE])
     el = t - cs[CS_T_LEG]
@@ -725,7 +738,7 @@ def leg_done(x, t, cs, LEGS, leg, kind) -> bool:  # noqa: ANN001
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def mission_update(x, t, cs, LEGS, kind) -> int:  # noqa: ANN001
     n = LEGS.shape[0]
     if cs[CS_INIT] < 0.5:
@@ -738,7 +751,7 @@ def mission_update(x, t, cs, LEGS, kind) -> int:  # noqa: ANN001
 
 
 # ----------------------------------------------------------------------------------------- multirotor
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk):  # noqa: ANN001, C901
     leg = mission_update(x, t, cs, LEGS, KIND_MULTIROTOR)
     typ = int(LEGS[leg, L_TYPE])
@@ -971,7 +984,7 @@ def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk):  # noq
     trace[6] = leg
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk) -> None:  # noqa: ANN001
     """omega^2 = pinv(E) [T, Mx, My, Mz] with roll/pitch > thrust > yaw priority, then invert eq. 1."""
     n = MIX.shape[0]
@@ -1028,7 +1041,7 @@ def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk) -> None:  # noqa: ANN
 
 
 # ----------------------------------------------------------------------------------------- guidance
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def path_course(x, t, cs, LEGS, leg, kind, k_path, chi_inf, k_orbit, r_loiter, speed):  # noqa: ANN001, ANN201
     """Vector-field guidance (Beard & McLain ch. 10): course command, track error, feed-forward turn rate."""
     typ = int(LEGS[leg, L_TYPE])
@@ -1064,7 +1077,7 @@ def path_course(x, t, cs, LEGS, leg, kind, k_path, chi_inf, k_orbit, r_loiter, s
     return chi_c, abs(d - rad), rate_ff, cn + rad * math.cos(phi), ce + rad * math.sin(phi)
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace):  # noqa: ANN001
     leg = mission_update(x, t, cs, LEGS, KIND_FIXED_WING)
     typ = int(LEGS[leg, L_TYPE])
@@ -1123,7 +1136,7 @@ def control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace):  # noqa: A
     trace[6] = leg
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind):  # noqa: ANN001
     """Rover and boat: vector-field guidance, heading -> yaw rate -> steering/rudder, speed PI -> throttle."""
     leg = mission_update(x, t, cs, LEGS, kind)
@@ -1180,7 +1193,7 @@ def control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind):  # noqa
     trace[6] = leg
 
 
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk) -> None:  # noqa: ANN001
     kind = int(P[P_KIND])
     if kind == KIND_MULTIROTOR:
@@ -1192,7 +1205,7 @@ def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk) -> None:  
 
 
 # ----------------------------------------------------------------------------------------- main loop
-@njit(cache=True)
+@njit(cache=True, **_NO_NRT)
 def actuator_rates(x, u, armed, ACT, dx) -> None:  # noqa: ANN001
     """The actuator part of the derivative (eq. 1 lag for motors, first-order servos)."""
     for j in range(ACT.shape[0]):
@@ -1227,6 +1240,7 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
     wind = np.zeros(3)
     trace = np.zeros(8)
     wk = np.zeros((3, n_act))  # mixer workspace
+    lon_den = (P[P_RN] + P[P_H0]) * math.cos(P[P_LAT0])
     for i in range(n):
         t = (k0 + i) * dt
         for k in range(3):
@@ -1234,7 +1248,7 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
         # forces depend on the state only (every actuator is lagged), so one evaluation serves the
         # outputs, the controller's view of the truth and the first RK4 stage; only the actuator
         # rates are redone once the command is known
-        rho = air_density(P[P_H0] - x[2], t, P, ATM, SCHT, SCHV)
+        pres, temp, rho = atmosphere(P[P_H0] - x[2], schedule_offset(t, SCHT, SCHV), P, ATM)
         deriv(x, u, cs[CS_ARMED] > 0.5, wind, rho, P, ACT, CP, k1, aux)
         cs[CS_ONGROUND] = aux[3]
         if not external:
@@ -1244,15 +1258,14 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
             armed = armed_ext
             trace[:] = np.nan
         actuator_rates(x, u, armed, ACT, k1)
-        o = out[i]
-        write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, o)
+        write_row(x, k1, aux, wind, pres, temp, rho, lon_den, P, out, i)
         for k in range(3):
-            o[O_SP + k] = trace[k]
-        o[O_LEG] = trace[6]
-        o[O_TRACK] = trace[3]
-        o[O_ALTERR] = trace[4]
-        o[O_SPDERR] = trace[5]
-        o[O_ARMED] = 1.0 if armed else 0.0
+            out[i, O_SP + k] = trace[k]
+        out[i, O_LEG] = trace[6]
+        out[i, O_TRACK] = trace[3]
+        out[i, O_ALTERR] = trace[4]
+        out[i, O_SPDERR] = trace[5]
+        out[i, O_ARMED] = 1.0 if armed else 0.0
         for j in range(n_act):
             uout[i, j] = u[j]
             aout[i, j] = x[X_ACT + j]
@@ -1276,12 +1289,12 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
 
 
 @njit(cache=True)
-def observe(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, out_row) -> None:  # noqa: ANN001
+def observe(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, out) -> None:  # noqa: ANN001
     """One output row of the current state (no stepping), as ``run`` writes it."""
     nx = x.shape[0]
     k1 = np.zeros(nx)
     aux = np.zeros(16)
-    rho = air_density(P[P_H0] - x[2], t, P, ATM, SCHT, SCHV)
+    pres, temp, rho = atmosphere(P[P_H0] - x[2], schedule_offset(t, SCHT, SCHV), P, ATM)
     deriv(x, u, armed, wind, rho, P, ACT, CP, k1, aux)
-    write_row(x, k1, aux, wind, t, P, ATM, SCHT, SCHV, out_row)
-    out_row[O_ARMED] = 1.0 if armed else 0.0
+    write_row(x, k1, aux, wind, pres, temp, rho, (P[P_RN] + P[P_H0]) * math.cos(P[P_LAT0]), P, out, 0)
+    out[0, O_ARMED] = 1.0 if armed else 0.0

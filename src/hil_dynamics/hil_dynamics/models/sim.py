@@ -333,9 +333,9 @@ class Simulator:
     def _advance(self, n: int, external: bool) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                           NDArray[np.float64]]:
         af = self.airframe
-        out = np.zeros((n, C.O_N))
-        uout = np.zeros((n, af.n_act))
-        aout = np.zeros((n, af.n_act))
+        out = np.empty((n, C.O_N))  # the core writes every column of every row
+        uout = np.empty((n, af.n_act))
+        aout = np.empty((n, af.n_act))
         C.run(self._x, self._cs, self._u, self._gust, n, self._k, self.dt_s, self._P, af.ACT, af.CP, self._ATM,
               self._SCHT, self._SCHV, self.task.legs, af.G, af.MIX, self._wind_steady, self._gust_a,
               self._gust_b, self._noise(self._k, n), external, self._armed_ext, out, uout, aout)
@@ -386,7 +386,7 @@ class Simulator:
         row = np.zeros((1, C.O_N))
         wind = self._wind_steady + self._gust
         C.observe(self._x, self._u, self._cs[C.CS_ARMED] > 0.5, wind, self._k * self.dt_s, self._P,
-                  self.airframe.ACT, self.airframe.CP, self._ATM, self._SCHT, self._SCHV, row[0])
+                  self.airframe.ACT, self.airframe.CP, self._ATM, self._SCHT, self._SCHV, row)
         return self._truth(row, self._times(self._k, 1))
 
     def set_state(
