@@ -25,6 +25,7 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.errors import DynamicsError
@@ -342,37 +343,21 @@ class MagneticField:
         return np.array([x, y, z])
 
     def _cells_nt(self, lat: FloatArray, lon: FloatArray, alt: FloatArray) -> FloatArray:
-        """Trilinear interpolation on the grid, vectorised: the distinct cells are looked up once."""
+        """Trilinear interpolation on the grid, compiled: the distinct cells are looked up once.
+
+        ``_grid_cells`` finds each row's cell and the distinct cells (a vehicle crosses few), the
+        corner nodes of those come from ``_node``, ``_grid_interp`` weights them; the products and the
+        sum run in the order of ``_one_nt``, element by element, so the result is bit-identical
+        whatever the batching.
+        """
         if lat.size == 1:
             return self._one_nt(float(lat[0]), float(lon[0]), float(alt[0])).reshape(1, 3)
-        fi = lat / self.grid_deg
-        fj = lon / self.grid_deg
-        fk = alt / self.grid_alt_m
-        i0 = np.floor(fi).astype(np.int64)
-        j0 = np.floor(fj).astype(np.int64)
-        k0 = np.floor(fk).astype(np.int64)
-        wa, wb, wc = fi - i0, fj - j0, fk - k0
-        key = ((i0 + 4000) * 10000 + (j0 + 5000)) * 100000 + (k0 + 50000)
-        # weights of the 8 corners, (N, 8), corner order (di, dj, dk) = 000, 001, 010, ..., 111; the
-        # products and the sum run in the same order as in _one_nt, element by element, so the result
-        # is bit-identical whatever the batching (no BLAS reduction, whose order depends on N)
-        wi = np.stack([1.0 - wa, wa], axis=1)
-        wj = np.stack([1.0 - wb, wb], axis=1)
-        wk = np.stack([1.0 - wc, wc], axis=1)
-        w = (wi[:, :, None, None] * wj[:, None, :, None] * wk[:, None, None, :]).reshape(-1, 8)
-        out = np.empty((lat.size, 3))
-        # rows grouped by cell (a vehicle crosses few cells)
-        order = np.argsort(key, kind="stable")
-        cuts = np.flatnonzero(np.diff(key[order])) + 1
-        for seg in np.split(order, cuts):
-            i, j, k = int(i0[seg[0]]), int(j0[seg[0]]), int(k0[seg[0]])
-            corners = [self._node(i + di, j + dj, k + dk) for di in (0, 1) for dj in (0, 1) for dk in (0, 1)]
-            acc = np.zeros((seg.size, 3))
-            ws = w[seg]
-            for n in range(8):
-                acc += ws[:, n : n + 1] * corners[n]
-            out[seg] = acc
-        return out
+        cell, cells = _grid_cells(lat, lon, alt, self.grid_deg, self.grid_alt_m)
+        corners = np.empty((cells.shape[0], 8, 3))
+        for c, (i, j, k) in enumerate(cells.tolist()):
+            for n, (di, dj, dk) in enumerate(_CORNERS):
+                corners[c, n] = self._node(i + di, j + dj, k + dk)
+        return _grid_interp(lat, lon, alt, self.grid_deg, self.grid_alt_m, cell, corners)
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
         """Field ``[north, east, down]`` [T], shape ``(3,)`` for scalars or ``(N, 3)`` (inputs broadcast).
@@ -402,6 +387,86 @@ class MagneticField:
         else:
             flat = self._cells_nt(lat, lon, alt)
         return flat.reshape(shape + (3,)) * 1e-9
+
+
+# corner order of the trilinear weights: (di, dj, dk) = 000, 001, 010, ..., 111
+_CORNERS = tuple((di, dj, dk) for di in (0, 1) for dj in (0, 1) for dk in (0, 1))
+
+
+@njit(cache=True)
+def _grid_cells(lat, lon, alt, grid_deg, grid_alt_m):  # noqa: ANN001, ANN202
+    """Per row the index of its grid cell in ``cells`` (the distinct cells' (i, j, k), in order of
+    first visit)."""
+    n = lat.shape[0]
+    cell = np.empty(n, np.int64)
+    cells = np.empty((16, 3), np.int64)
+    nc = 0
+    last = -1
+    for r in range(n):
+        i = math.floor(lat[r] / grid_deg)
+        j = math.floor(lon[r] / grid_deg)
+        k = math.floor(alt[r] / grid_alt_m)
+        if last >= 0 and cells[last, 0] == i and cells[last, 1] == j and cells[last, 2] == k:
+            cell[r] = last
+            continue
+        found = -1
+        for c in range(nc):
+            if cells[c, 0] == i and cells[c, 1] == j and cells[c, 2] == k:
+                found = c
+                break
+        if found < 0:
+            if nc == cells.shape[0]:
+                grown = np.empty((2 * nc, 3), np.int64)
+                grown[:nc] = cells
+                cells = grown
+            cells[nc, 0] = i
+            cells[nc, 1] = j
+            cells[nc, 2] = k
+            found = nc
+            nc += 1
+        cell[r] = found
+        last = found
+    return cell, cells[:nc].copy()
+
+
+@njit(cache=True)
+def _grid_interp(lat, lon, alt, grid_deg, grid_alt_m, cell, corners):  # noqa: ANN001, ANN202
+    """Trilinear field [nT] of every row from its cell's 8 corner nodes (``_CORNERS`` order)."""
+    n = lat.shape[0]
+    out = np.empty((n, 3))
+    wi = np.empty(2)
+    wj = np.empty(2)
+    wk = np.empty(2)
+    for r in range(n):
+        fi = lat[r] / grid_deg
+        fj = lon[r] / grid_deg
+        fk = alt[r] / grid_alt_m
+        a = fi - math.floor(fi)
+        b = fj - math.floor(fj)
+        c = fk - math.floor(fk)
+        wi[0] = 1.0 - a
+        wi[1] = a
+        wj[0] = 1.0 - b
+        wj[1] = b
+        wk[0] = 1.0 - c
+        wk[1] = c
+        cr = corners[cell[r]]
+        x = 0.0
+        y = 0.0
+        z = 0.0
+        m = 0
+        for di in range(2):
+            for dj in range(2):
+                for dk in range(2):
+                    w = wi[di] * wj[dj] * wk[dk]
+                    x += w * cr[m, 0]
+                    y += w * cr[m, 1]
+                    z += w * cr[m, 2]
+                    m += 1
+        out[r, 0] = x
+        out[r, 1] = y
+        out[r, 2] = z
+    return out
 
 
 # ---------------------------------------------------------------------------------- temperature
