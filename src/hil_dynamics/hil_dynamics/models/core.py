@@ -752,11 +752,12 @@ def mission_update(x, t, cs, LEGS, kind) -> int:  # noqa: ANN001
 
 # ----------------------------------------------------------------------------------------- multirotor
 @njit(cache=True, **_NO_NRT)
-def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk):  # noqa: ANN001, C901
+def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk, g, tan_tilt):  # noqa: ANN001, C901, PLR0913
+    """Cascaded position / velocity / attitude / rate control; ``g``: gravity at ``x`` [m/s^2],
+    ``tan_tilt``: tan of the tilt limit ``G[G_MAX_TILT]``."""
     leg = mission_update(x, t, cs, LEGS, KIND_MULTIROTOR)
     typ = int(LEGS[leg, L_TYPE])
     el = t - cs[CS_T_LEG]
-    g = gravity_mps2(x, P)
     m = P[P_MASS]
     yaw_sp = LEGS[leg, L_YAW]
     if math.isnan(yaw_sp):
@@ -870,7 +871,7 @@ def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk):  # noq
     fd_ = m * (asd - g)
     fd_ = min(fd_, -0.1 * m * g)
     fh = math.sqrt(fn_ * fn_ + fe_ * fe_)
-    fh_max = -fd_ * math.tan(G[G_MAX_TILT])
+    fh_max = -fd_ * tan_tilt
     if fh > fh_max:
         fn_ *= fh_max / fh
         fe_ *= fh_max / fh
@@ -1082,7 +1083,7 @@ def control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace):  # noqa: A
     leg = mission_update(x, t, cs, LEGS, KIND_FIXED_WING)
     typ = int(LEGS[leg, L_TYPE])
     el = t - cs[CS_T_LEG]
-    g = gravity_mps2(x, P)
+    g = aux[7]  # gravity at x, from the derivative
     speed_c = LEGS[leg, L_SPEED]
     if not speed_c > 0.0:
         speed_c = G[G_FW_VCRUISE]
@@ -1194,10 +1195,11 @@ def control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind):  # noqa
 
 
 @njit(cache=True, **_NO_NRT)
-def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk) -> None:  # noqa: ANN001
+def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk, tan_tilt) -> None:  # noqa: ANN001, PLR0913
+    """The built-in controller of the vehicle kind; ``aux``: ``deriv``'s auxiliary outputs at ``x``."""
     kind = int(P[P_KIND])
     if kind == KIND_MULTIROTOR:
-        control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk)
+        control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk, aux[7], tan_tilt)
     elif kind == KIND_FIXED_WING:
         control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace)
     else:
@@ -1241,6 +1243,7 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
     trace = np.zeros(8)
     wk = np.zeros((3, n_act))  # mixer workspace
     lon_den = (P[P_RN] + P[P_H0]) * math.cos(P[P_LAT0])
+    tan_tilt = math.tan(G[G_MAX_TILT])
     for i in range(n):
         t = (k0 + i) * dt
         for k in range(3):
@@ -1252,7 +1255,7 @@ def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  #
         deriv(x, u, cs[CS_ARMED] > 0.5, wind, rho, P, ACT, CP, k1, aux)
         cs[CS_ONGROUND] = aux[3]
         if not external:
-            controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk)
+            controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk, tan_tilt)
             armed = cs[CS_ARMED] > 0.5
         else:
             armed = armed_ext

@@ -350,7 +350,11 @@ class Simulator:
 
     def run(self, n_steps: int) -> TruthBatch:
         """Rows of the next ``n_steps`` states under the built-in controller (current state first)."""
-        return self.run_detailed(n_steps)[0]
+        if not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+            raise DynamicsError(f"n_steps: {n_steps!r} must be a positive integer")
+        k0 = self._k
+        out = self._advance(int(n_steps), external=False)[0]  # the log columns stay unread
+        return self._truth(out, self._times(k0, int(n_steps)))
 
     def run_detailed(self, n_steps: int) -> tuple[TruthBatch, FlightLog]:
         """``run`` plus the controller's log (references and tracking errors)."""
