@@ -190,6 +190,23 @@ def test_wmm_grid_gives_bit_identical_values_whatever_the_batching() -> None:
     np.testing.assert_array_equal(halves, batch)
 
 
+def test_wmm_grid_batch_equals_points_on_a_path_revisiting_many_cells() -> None:
+    # a zig-zag over ~40 cells that comes back to cells it left (the compiled batch path keeps a
+    # table of the distinct cells; it grows past its initial 16 entries here)
+    field = MagneticField(2026.0)
+    s = np.linspace(0.0, 1.0, 900)
+    lat = -33.9 + 0.4 * np.sin(6.0 * np.pi * s)
+    lon = 151.2 + 0.5 * s
+    alt = 40.0 + 1200.0 * np.abs(np.sin(4.0 * np.pi * s))
+    batch = field.field_ned_t(lat, lon, alt)
+    fresh = MagneticField(2026.0)
+    single = np.array([fresh.field_ned_t(lat[i : i + 1], lon[i : i + 1], alt[i : i + 1])[0] for i in range(900)])
+    cells = {(int(np.floor(a / 0.05)), int(np.floor(b / 0.05)), int(np.floor(c / 500.0)))
+             for a, b, c in zip(lat, lon, alt, strict=True)}
+    assert len(cells) > 16
+    np.testing.assert_array_equal(single, batch)
+
+
 def test_a_past_epoch_uses_the_wmm_release_of_its_time():
     # February 2018 (the shipped GPS almanac's week) is covered by WMM-2015v2, not by WMM-2025
     from hil_dynamics.models.environment import MagneticField, decimal_year_from_utc, wmm_release_for
