@@ -6,7 +6,8 @@ Figures (one run each, one core, JIT warm-up excluded and reported separately):
 - simulate(): the offline entry point with the full TruthBatch (environment fields, WMM);
 - node lockstep: ``dynamics_node`` stepping as fast as it can (max_speed_factor 0, nobody listening),
   truth + clock published per step (skipped without rclpy / hil_msgs, or with --no-ros).
-The last line is ``BENCH_JSON {...}`` for bench/suite.py. Target (issue 3): >= 200x real time.
+The last line is ``BENCH_JSON {...}`` for bench/suite.py. Target (issue 3): >= 200x real time; a sweep
+(issue 9) spends ``simulate()``'s CPU time per run (printed in ms per run) before sensors and bags.
 """
 
 from __future__ import annotations
@@ -91,7 +92,7 @@ def main() -> None:
           f"({args.duration:g} s simulated)")
     full, full_cpu = bench_simulate(args.duration)
     print(f"simulate() with TruthBatch, 1 kHz: {full:.0f}x real time per wall s, {full_cpu:.0f}x per CPU s "
-          f"({args.duration:g} s simulated)")
+          f"({args.duration:g} s simulated: {1e3 * args.duration / full_cpu:.0f} ms CPU per run)")
     node = None if args.no_ros else bench_node(args.node_duration)
     if node is not None:
         print(f"dynamics_node lockstep (truth + clock published per step): {node[0]:.1f}x real time per wall s, "
@@ -101,6 +102,7 @@ def main() -> None:
     print("BENCH_JSON " + json.dumps({
         "core_x": round(core, 1), "core_x_per_cpu_s": round(core_cpu, 1),
         "simulate_x": round(full, 1), "simulate_x_per_cpu_s": round(full_cpu, 1),
+        "simulate_cpu_ms_per_run": round(1e3 * args.duration / full_cpu, 1),
         "node_lockstep_x": None if node is None else round(node[0], 2),
         "node_lockstep_x_per_cpu_s": None if node is None else round(node[1], 2),
         "warmup_s": round(warm, 2), "load_avg": round(load, 2), "target_x": 200}))
