@@ -352,12 +352,12 @@ class MagneticField:
         """
         if lat.size == 1:
             return self._one_nt(float(lat[0]), float(lon[0]), float(alt[0])).reshape(1, 3)
-        cell, cells = _grid_cells(lat, lon, alt, self.grid_deg, self.grid_alt_m)
+        cell, cells, frac = _grid_cells(lat, lon, alt, self.grid_deg, self.grid_alt_m)
         corners = np.empty((cells.shape[0], 8, 3))
         for c, (i, j, k) in enumerate(cells.tolist()):
             for n, (di, dj, dk) in enumerate(_CORNERS):
                 corners[c, n] = self._node(i + di, j + dj, k + dk)
-        return _grid_interp(lat, lon, alt, self.grid_deg, self.grid_alt_m, cell, corners)
+        return _grid_interp(frac, cell, corners)
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
         """Field ``[north, east, down]`` [T], shape ``(3,)`` for scalars or ``(N, 3)`` (inputs broadcast).
@@ -381,7 +381,7 @@ class MagneticField:
         if np.any(~np.isfinite(lon)) or bad_alt:
             raise DynamicsError("MagneticField: lon_deg must be finite and alt_m within [-1000, 850000] m")
         shape = lat.shape
-        lat, lon, alt = lat.ravel(), ((lon.ravel() + 180.0) % 360.0) - 180.0, alt.ravel()
+        lat, lon, alt = lat.ravel(), _wrap_lon_deg(np.ascontiguousarray(lon.ravel())), alt.ravel()
         if self.grid_deg == 0.0:
             flat = np.array([self._exact_nt(a, b, c) for a, b, c in zip(lat, lon, alt, strict=True)]).reshape(-1, 3)
         else:
@@ -394,18 +394,34 @@ _CORNERS = tuple((di, dj, dk) for di in (0, 1) for dj in (0, 1) for dk in (0, 1)
 
 
 @njit(cache=True)
+def _wrap_lon_deg(lon):  # noqa: ANN001, ANN202
+    """``(lon + 180) % 360 - 180`` element by element (numba's float ``%`` is Python's, as numpy's)."""
+    out = np.empty_like(lon)
+    for r in range(lon.shape[0]):
+        out[r] = (lon[r] + 180.0) % 360.0 - 180.0
+    return out
+
+
+@njit(cache=True)
 def _grid_cells(lat, lon, alt, grid_deg, grid_alt_m):  # noqa: ANN001, ANN202
     """Per row the index of its grid cell in ``cells`` (the distinct cells' (i, j, k), in order of
-    first visit)."""
+    first visit) and its position inside the cell (``frac``, (N, 3), each in [0, 1))."""
     n = lat.shape[0]
     cell = np.empty(n, np.int64)
+    frac = np.empty((n, 3))
     cells = np.empty((16, 3), np.int64)
     nc = 0
     last = -1
     for r in range(n):
-        i = math.floor(lat[r] / grid_deg)
-        j = math.floor(lon[r] / grid_deg)
-        k = math.floor(alt[r] / grid_alt_m)
+        fi = lat[r] / grid_deg
+        fj = lon[r] / grid_deg
+        fk = alt[r] / grid_alt_m
+        i = math.floor(fi)
+        j = math.floor(fj)
+        k = math.floor(fk)
+        frac[r, 0] = fi - i
+        frac[r, 1] = fj - j
+        frac[r, 2] = fk - k
         if last >= 0 and cells[last, 0] == i and cells[last, 1] == j and cells[last, 2] == k:
             cell[r] = last
             continue
@@ -426,24 +442,21 @@ def _grid_cells(lat, lon, alt, grid_deg, grid_alt_m):  # noqa: ANN001, ANN202
             nc += 1
         cell[r] = found
         last = found
-    return cell, cells[:nc].copy()
+    return cell, cells[:nc].copy(), frac
 
 
 @njit(cache=True)
-def _grid_interp(lat, lon, alt, grid_deg, grid_alt_m, cell, corners):  # noqa: ANN001, ANN202
+def _grid_interp(frac, cell, corners):  # noqa: ANN001, ANN202
     """Trilinear field [nT] of every row from its cell's 8 corner nodes (``_CORNERS`` order)."""
-    n = lat.shape[0]
+    n = frac.shape[0]
     out = np.empty((n, 3))
     wi = np.empty(2)
     wj = np.empty(2)
     wk = np.empty(2)
     for r in range(n):
-        fi = lat[r] / grid_deg
-        fj = lon[r] / grid_deg
-        fk = alt[r] / grid_alt_m
-        a = fi - math.floor(fi)
-        b = fj - math.floor(fj)
-        c = fk - math.floor(fk)
+        a = frac[r, 0]
+        b = frac[r, 1]
+        c = frac[r, 2]
         wi[0] = 1.0 - a
         wi[1] = a
         wj[0] = 1.0 - b
