@@ -178,11 +178,50 @@ class MeasurementFaults:
         """Pre-stage effects at the sample times t_ns (N,)."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         n, k = t.shape[0], self.n_axes
+        if n > 1 and np.any(t[1:] < t[:-1]):  # the window search needs sorted times
+            return self._pre_effects(t)
+        i0, i1, part = self.pre_window(t)
+        if i0 == 0 and i1 == n:
+            return part
         scale = np.ones((n, k))
         bias = np.zeros((n, k))
         gain = np.ones((n, k))
         extra = np.zeros((n, k))
         temp = np.zeros(n)
+        scale[i0:i1] = part.scale
+        bias[i0:i1] = part.bias
+        gain[i0:i1] = part.noise_gain
+        extra[i0:i1] = part.extra_noise
+        temp[i0:i1] = part.temp_offset_degc
+        return PreEffects(scale, bias, gain, extra, temp)
+
+    def pre_window(self, t_ns: ArrayLike) -> tuple[int, int, PreEffects]:
+        """``(i0, i1, effects of t_ns[i0:i1])`` for sorted t_ns (N,): outside ``[i0, i1)`` no pre-stage
+        fault is in its window, so the effects there are the neutral values (scale and gain 1, the rest 0).
+        ``pre(t)`` is these effects with the neutral values around them (the same numbers: every effect
+        is a function of the sample time alone)."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        n = t.shape[0]
+        if n > 1 and np.any(t[1:] < t[:-1]):
+            raise FaultError("field 't_ns': sample times must be non-decreasing", field="t_ns")
+        lo, hi = n, 0
+        for p in self._pre:
+            if n and not p.outside(t):
+                lo = min(lo, int(np.searchsorted(t, p.onset, side="left")))
+                hi = max(hi, n if p.end == _NO_END else int(np.searchsorted(t, p.end, side="left")))
+        if lo >= hi:
+            lo = hi = 0
+        return lo, hi, self._pre_effects(t[lo:hi])
+
+    def _pre_effects(self, t: NDArray[np.int64]) -> PreEffects:
+        n, k = t.shape[0], self.n_axes
+        scale = np.ones((n, k))
+        bias = np.zeros((n, k))
+        gain = np.ones((n, k))
+        extra = np.zeros((n, k))
+        temp = np.zeros(n)
+        if n == 0:
+            return PreEffects(scale, bias, gain, extra, temp)
         for p in self._pre:
             if p.outside(t):
                 continue
@@ -285,6 +324,35 @@ class MeasurementFaults:
             else:
                 valid &= ~a
         return u, valid
+
+    def quiet(self, t_ns: ArrayLike) -> bool:
+        """True when ``post(t_ns, u)`` returns ``u`` unchanged with every sample valid, whatever ``u``: no
+        delay line and no post-stage or validity fault in its window during the batch."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        if self._delayed or t.shape[0] == 0:
+            return not self._delayed
+        return all(p.outside(t) for _, ps in self._post for p in ps) and all(p.outside(t) for p in self._valid)
+
+    def skip_post(self, t_ns: ArrayLike, u_last: ArrayLike) -> None:
+        """For a :meth:`quiet` batch: the checks of :meth:`post` and the state it carries on, given only the
+        last row ``u_last (k,)`` of ``u*`` (``post`` would return ``u*`` itself and all valid)."""
+        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        if t.shape[0] == 0:
+            return
+        if t.shape[0] > 1 and np.any(t[1:] < t[:-1]):
+            raise FaultError("field 't_ns': sample times must be non-decreasing", field="t_ns")
+        if self._last_t is not None and t[0] < self._last_t:
+            raise FaultError(f"field 't_ns': batch starts at {int(t[0])} ns, before the previous batch "
+                             f"ended ({self._last_t} ns); call reset() for a new run", field="t_ns")
+        if not self.quiet(t):
+            raise FaultError("skip_post: a post-stage fault acts in this batch; call post()", field="t_ns")
+        self._last_t = int(t[-1])
+        for _, preps in self._post:
+            for p in preps:
+                p.idle()
+        for p in self._valid:
+            p.idle()
+        self._stuck_last_in = np.array(u_last, dtype=np.float64).reshape(self.n_axes)
 
     def _delay_line(self, t: NDArray[np.int64], u: FloatArray) -> None:
         """Apply 'delayed' in place on u and keep the history the delays need."""
@@ -397,7 +465,15 @@ class MeasurementFaults:
     def labels(self, t_ns: ArrayLike) -> tuple[list[str], NDArray[np.bool_]]:
         """(fault ids, active (F, N) bool): which faults act on each sample time."""
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        n = t.shape[0]
         ids = [f.label() for f in self._faults]
-        if not self._faults:
-            return ids, np.zeros((0, t.shape[0]), dtype=bool)
-        return ids, np.stack([f.active(t) for f in self._faults])
+        active = np.zeros((len(self._preps), n), dtype=bool)
+        ordered = n < 2 or not np.any(t[1:] < t[:-1])
+        for row, p in zip(active, self._preps, strict=True):
+            if n == 0 or p.outside(t):
+                continue
+            if p.simple and ordered:  # the window is one run of samples
+                row[np.searchsorted(t, p.onset, side="left"):np.searchsorted(t, p.end, side="left")] = True
+            else:
+                row[:] = p.f.active(t)
+        return ids, active

@@ -264,10 +264,12 @@ class MeasurementChain:
 
     def _front(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
                tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool,
-               nz: FloatArray, keep: bool) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+               nz: FloatArray, keep: bool, fault: _FusedFaults | None = None
+               ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dynamics, ``C(T)``, bias, noise and the tail in one compiled pass (:func:`stages.chain_loop`):
         ``(clean (n, k), y (n, k), temp (n,), b (n, k))``; ``y``, ``temp``, ``b`` (``Bias.random_part``)
-        only with ``keep`` (else empty). The bias stage moves on by ``n`` samples."""
+        only with ``keep`` (else empty). With ``fault`` the pass also writes the faulted ``u*`` (or its
+        tail) into ``fault.faulted`` (see :class:`_FusedFaults`). The bias stage moves on by ``n`` samples."""
         n, k = t.shape[0], self.n_axes
         if k not in (1, 3):
             raise SensorError(f"n_axes: the compiled chain takes 1 or 3 axes, got {k}")
@@ -295,6 +297,7 @@ class MeasurementChain:
         bbuf, bd, bn0, bj0 = win if win is not None else (_NO_STATE, 1, 0, 0)
         dead, sat, quant = self._dead, self._sat, self._quant
         lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+        fz = fault if fault is not None else _NO_FAULTS
         clean = chain_loop(readonly_input(t, np.int64), readonly_input(ts, np.int64), readonly_input(xs), resample,
                            readonly_input(tt, np.int64), readonly_input(temps), resample_t, use_temp, fb, fa, zi,
                            filt is not None,
@@ -302,7 +305,8 @@ class MeasurementChain:
                            sc.reference_temp_degc, sc.temperature_dependent, bi.constant, win is not None, bbuf,
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
                            dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
-                           b_out, keep)
+                           b_out, keep, fault is not None, fz.p0, fz.p1, fz.scale, fz.bias, fz.gain, fz.extra,
+                           fz.faulted, fz.tail, fz.last)
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
@@ -393,9 +397,15 @@ class MeasurementChain:
         if self.faults is None:
             out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False)
             return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+        window = getattr(self.faults, "pre_window", None)
+        quiet = getattr(self.faults, "quiet", None)
+        if window is not None and quiet is not None:
+            p0, p1, part = window(t)
+            if not np.any(np.asarray(part.temp_offset_degc) != 0.0):
+                return self._run_fused(t, ts, xs, resample, tt, temps, resample_t, nz, p0, p1, part, bool(quiet(t)))
         clean_out, y, temp_kept, b = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=True)
         temp = temp_kept if self.uses_temperature else None  # only the temperature coefficients read it
-        pre = self.faults.pre(t)
+        pre = self.faults.pre(t)  # with a temperature offset (rare): the whole batch's effects
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
         if not np.any(offset != 0.0):
             u_star = self._fault_chain(y, temp, b, pre, nz)
@@ -413,6 +423,49 @@ class MeasurementChain:
         u, valid = self.faults.post(t, u_star)
         return ChainOutput(clean_out, self._output(np.asarray(u, dtype=float)),
                            np.asarray(valid, dtype=bool).reshape(n), offset, fault_labels(self.faults, t))
+
+    def _run_fused(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
+                   tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool, nz: FloatArray,
+                   p0: int, p1: int, part: Any, quiet: bool) -> ChainOutput:
+        """The faulted chain without a temperature offset: ``u*`` in the clean chain's pass with the pre
+        effects of samples ``[p0, p1)`` only (neutral elsewhere), and with no post-stage fault acting
+        (``quiet``) the tail in that pass too and no post pass over the batch."""
+        assert self.faults is not None
+        n, k = t.shape[0], self.n_axes
+
+        def rows(a: Any) -> FloatArray:
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=np.float64), (p1 - p0, k)))
+
+        fused = _FusedFaults(p0, p1, rows(part.scale), rows(part.bias), rows(part.noise_gain), rows(part.extra_noise),
+                             np.empty((n, k)), quiet, np.empty(k))
+        clean_out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, fault=fused)
+        if quiet:
+            self.faults.skip_post(t, fused.last)  # type: ignore[attr-defined]
+            out, valid = fused.faulted, np.ones(n, dtype=bool)
+        else:
+            u, valid = self.faults.post(t, fused.faulted)
+            out = self._output(np.asarray(u, dtype=float))
+        return ChainOutput(clean_out, out, np.asarray(valid, dtype=bool).reshape(n), np.zeros(n),
+                           fault_labels(self.faults, t))
+
+
+@dataclass(frozen=True)
+class _FusedFaults:
+    """The compiled pass's fault inputs: pre effects ``(p1 - p0, k)`` of samples ``[p0, p1)``, the
+    output ``faulted (n, k)`` (``u*``, or its tail with ``tail``) and ``last (k,)`` (the last ``u*`` row)."""
+
+    p0: int
+    p1: int
+    scale: FloatArray
+    bias: FloatArray
+    gain: FloatArray
+    extra: FloatArray
+    faulted: FloatArray
+    tail: bool
+    last: FloatArray
+
+
+_NO_FAULTS = _FusedFaults(0, 0, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, False, _ZERO)
 
 
 class DieTemperature:

@@ -519,10 +519,10 @@ def _c_row_value(c0: float, c1: float, c2: float, y0: float, y1: float, y2: floa
     return ((0.0 + c0 * y0) + c1 * y1) + c2 * y2
 
 
-def _out_value(y0: float, y1: float, y2: float, c0: float, c1: float, c2: float, kt: float, dts: float, b: float,
-               kb: float, dtb: float, nz: float, thr: float, lo: float, hi: float, lsb: float, use_c: bool,
-               use_ts: bool, use_tb: bool, dead: bool, quant: bool, k: int, y_own: float) -> float:
-    """One axis of the clean output: ``tail((C(T) y)_r + (b + dtb kb) + nz)`` (see :func:`_chain_kernel`)."""
+def _sum_value(y0: float, y1: float, y2: float, c0: float, c1: float, c2: float, kt: float, dts: float, b: float,
+               kb: float, dtb: float, use_c: bool, use_ts: bool, use_tb: bool, k: int, y_own: float
+               ) -> tuple[float, float]:
+    """One axis of ``(C(T) y)_r`` and of the bias ``b + dtb kb`` (see :func:`_chain_kernel`)."""
     if use_c:
         acc = _c_row(c0, c1, c2, y0, y1, y2, k)
         if use_ts:
@@ -532,13 +532,22 @@ def _out_value(y0: float, y1: float, y2: float, c0: float, c1: float, c2: float,
     bb = b
     if use_tb:
         bb = bb + dtb * kb
-    return _tail((acc + bb) + nz, thr, lo, hi, lsb, dead, quant)
+    return acc, bb
+
+
+def _faulted_value(acc: float, bb: float, nz: float, scale: float, bias: float, gain: float, extra: float,
+                   thr: float, lo: float, hi: float, lsb: float, dead: bool, quant: bool, tail: bool) -> float:
+    """One axis of ``u* = (((scale acc + bb) + bias) + gain nz) + extra`` (:func:`_fault_sums_kernel`'s
+    order), through the tail when ``tail`` (no post-stage fault acts)."""
+    u = (((scale * acc + bb) + bias) + gain * nz) + extra
+    return _tail(u, thr, lo, hi, lsb, dead, quant) if tail else u
 
 
 _lerp = _jit_inline(_lerp_value)
 _df2t = _jit_inline(_df2t_value)
 _c_row = _jit_inline(_c_row_value)
-_out = _jit_inline(_out_value)
+_sum = _jit_inline(_sum_value)
+_faulted = _jit_inline(_faulted_value)
 
 
 def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
@@ -548,7 +557,9 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                   bconst: FloatArray, use_gm: bool, bbuf: FloatArray, bd: int, bn0: int, bj0: int,
                   kb: FloatArray, ref_b: float, use_tb: bool, nz: FloatArray,
                   thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool,
-                  y_out: FloatArray, temp_out: FloatArray, b_out: FloatArray, keep: bool) -> FloatArray:
+                  y_out: FloatArray, temp_out: FloatArray, b_out: FloatArray, keep: bool,
+                  fault: bool, p0: int, p1: int, pscale: FloatArray, pbias: FloatArray, pgain: FloatArray,
+                  pextra: FloatArray, faulted: FloatArray, tail_f: bool, last: FloatArray) -> FloatArray:
     """The clean chain of a 1- or 3-axis quantity in one pass, per sample ``i`` at time ``tq[i]``:
 
     - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
@@ -567,6 +578,12 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     The axes are written out (``x0..x2``) and the first two filter memories of each axis live in
     registers: the recursion through memory ran 2-3x slower. With ``keep`` the dynamics output and the
     temperature go to ``y_out (n, k)``/``temp_out (n,)`` and the bias to ``b_out (n, k)`` for the fault path.
+
+    With ``fault`` the same pass writes the faulted ``u*`` of eq. 26 (:func:`_fault_chain_kernel`'s
+    operations, no temperature offset) to ``faulted (n, k)``: the pre-stage effects ``pscale``, ``pbias``,
+    ``pgain``, ``pextra`` ``(p1 - p0, k)`` hold for samples ``p0 <= i < p1``, the neutral values (1, 0, 1,
+    0) elsewhere; with ``tail_f`` (no post-stage fault acts) through the tail, and ``last (k,)`` gets
+    the last row of ``u*`` (the post stage's carried input).
     """
     n = tq.shape[0]
     k = xs.shape[1]
@@ -587,6 +604,7 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     z02 = zi[0, 2] if n_taps > 1 and has1 else 0.0
     z12 = zi[1, 2] if n_taps > 2 and has1 else 0.0
     x1 = x2 = y1 = y2 = 0.0
+    s1 = s2 = q1 = q2 = 0.0
     c00, kt0, kb0, thr0, lo0, hi0, lsb0 = c[0, 0], kt[0], kb[0], thr[0], lo[0], hi[0], lsb[0]
     c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
     kt1 = kb1 = thr1 = lo1 = hi1 = lsb1 = kt2 = kb2 = thr2 = lo2 = hi2 = lsb2 = 0.0
@@ -677,13 +695,32 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                 b_out[i, 2] = bb2
         dts = temp - ref_s
         dtb = temp - ref_b
-        clean[i, 0] = _out(y0, y1, y2, c00, c01, c02, kt0, dts, bb0, kb0, dtb, nz[i, 0], thr0, lo0, hi0, lsb0,
-                           use_c, use_ts, use_tb, dead, quant, k, y0)
+        s0, q0 = _sum(y0, y1, y2, c00, c01, c02, kt0, dts, bb0, kb0, dtb, use_c, use_ts, use_tb, k, y0)
+        clean[i, 0] = _tail((s0 + q0) + nz[i, 0], thr0, lo0, hi0, lsb0, dead, quant)
         if has1:
-            clean[i, 1] = _out(y0, y1, y2, c10, c11, c12, kt1, dts, bb1, kb1, dtb, nz[i, 1], thr1, lo1, hi1, lsb1,
-                               use_c, use_ts, use_tb, dead, quant, k, y1)
-            clean[i, 2] = _out(y0, y1, y2, c20, c21, c22, kt2, dts, bb2, kb2, dtb, nz[i, 2], thr2, lo2, hi2, lsb2,
-                               use_c, use_ts, use_tb, dead, quant, k, y2)
+            s1, q1 = _sum(y0, y1, y2, c10, c11, c12, kt1, dts, bb1, kb1, dtb, use_c, use_ts, use_tb, k, y1)
+            s2, q2 = _sum(y0, y1, y2, c20, c21, c22, kt2, dts, bb2, kb2, dtb, use_c, use_ts, use_tb, k, y2)
+            clean[i, 1] = _tail((s1 + q1) + nz[i, 1], thr1, lo1, hi1, lsb1, dead, quant)
+            clean[i, 2] = _tail((s2 + q2) + nz[i, 2], thr2, lo2, hi2, lsb2, dead, quant)
+        if fault:
+            sc0, bi0, g0, ex0 = 1.0, 0.0, 1.0, 0.0
+            sc1, bi1, g1, ex1 = 1.0, 0.0, 1.0, 0.0
+            sc2, bi2, g2, ex2 = 1.0, 0.0, 1.0, 0.0
+            if p0 <= i < p1:
+                e = i - p0
+                sc0, bi0, g0, ex0 = pscale[e, 0], pbias[e, 0], pgain[e, 0], pextra[e, 0]
+                if has1:
+                    sc1, bi1, g1, ex1 = pscale[e, 1], pbias[e, 1], pgain[e, 1], pextra[e, 1]
+                    sc2, bi2, g2, ex2 = pscale[e, 2], pbias[e, 2], pgain[e, 2], pextra[e, 2]
+            faulted[i, 0] = _faulted(s0, q0, nz[i, 0], sc0, bi0, g0, ex0, thr0, lo0, hi0, lsb0, dead, quant, tail_f)
+            if has1:
+                faulted[i, 1] = _faulted(s1, q1, nz[i, 1], sc1, bi1, g1, ex1, thr1, lo1, hi1, lsb1, dead, quant, tail_f)
+                faulted[i, 2] = _faulted(s2, q2, nz[i, 2], sc2, bi2, g2, ex2, thr2, lo2, hi2, lsb2, dead, quant, tail_f)
+            if i == n - 1:
+                last[0] = _faulted(s0, q0, nz[i, 0], sc0, bi0, g0, ex0, thr0, lo0, hi0, lsb0, dead, quant, False)
+                if has1:
+                    last[1] = _faulted(s1, q1, nz[i, 1], sc1, bi1, g1, ex1, thr1, lo1, hi1, lsb1, dead, quant, False)
+                    last[2] = _faulted(s2, q2, nz[i, 2], sc2, bi2, g2, ex2, thr2, lo2, hi2, lsb2, dead, quant, False)
     if n_taps > 1:
         zi[0, 0] = z00
         if has1:
