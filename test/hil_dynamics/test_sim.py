@@ -15,7 +15,7 @@ from hil_dynamics.models.airframe import load_airframe
 from hil_dynamics.models.environment import gravity_wgs84_mps2
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
 from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, simulate
-from hil_dynamics.models.state import TRUTH_FIELDS
+from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
 
 HOVER = {"type": "hover", "alt_m": 10.0}
 
@@ -235,6 +235,22 @@ def test_same_seed_gives_identical_states_and_stepping_equals_batch() -> None:
     stepped = TruthBatch.concat(rows)
     for name in ("pos_ned_m", "quat_wxyz", "vel_ned_mps", "wind_ned_mps", "specific_force_frd_mps2", "t_ns"):
         np.testing.assert_array_equal(getattr(stepped, name), getattr(a, name), err_msg=name)
+
+
+def test_every_truth_field_is_the_same_offline_stepped_and_chunked() -> None:
+    # the step path (observe + the one-row WMM lookup) and the batch path (run + the compiled WMM
+    # grid) fill the same fields bit for bit, with a temperature schedule in force
+    task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
+    kw: dict[str, Any] = {"seed": 3, "wind": {"steady_ned_mps": [1.0, 0.5, 0.0], "gust_sigma_mps": [0.8, 0.8, 0.3]},
+                          "ambient": {"schedule": [[1.0, 0.0], [4.0, 5.0]], "pressure_offset_pa": 50.0}}
+    a = simulate("quad_x_f450", task, 6.0, **kw)
+    sim = Simulator("quad_x_f450", task, **kw)
+    stepped = TruthBatch.concat([sim.state_row()] + [sim.step() for _ in range(len(a) - 1)])
+    sim = Simulator("quad_x_f450", task, **kw)
+    chunked = TruthBatch.concat([sim.run(n) for n in (1, 999, 3000, 2000)])
+    for name in TRUTH_FIELDS:
+        np.testing.assert_array_equal(getattr(stepped, name), getattr(a, name), err_msg=name)
+        np.testing.assert_array_equal(getattr(chunked, name), getattr(a, name), err_msg=name)
 
 
 def test_truth_batch_is_complete_and_consistent() -> None:
