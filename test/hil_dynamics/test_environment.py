@@ -199,8 +199,7 @@ def test_wmm_grid_batch_equals_points_on_a_path_revisiting_many_cells() -> None:
     lon = 151.2 + 0.5 * s
     alt = 40.0 + 1200.0 * np.abs(np.sin(4.0 * np.pi * s))
     batch = field.field_ned_t(lat, lon, alt)
-    fresh = MagneticField(2026.0)
-    single = np.array([fresh.field_ned_t(lat[i : i + 1], lon[i : i + 1], alt[i : i + 1])[0] for i in range(900)])
+    single = np.array([field.field_ned_t(lat[i : i + 1], lon[i : i + 1], alt[i : i + 1])[0] for i in range(900)])
     cells = {(int(np.floor(a / 0.05)), int(np.floor(b / 0.05)), int(np.floor(c / 500.0)))
              for a, b, c in zip(lat, lon, alt, strict=True)}
     assert len(cells) > 16

@@ -257,6 +257,11 @@ def wmm_release_for(decimal_year: float) -> str:
     return WMM_RELEASES[0][0]
 
 
+_NODE_CACHE: dict[tuple[str, float, float, float, bool], dict[tuple[int, int, int], FloatArray]] = {}
+_NODE_CACHE_FIELDS = 16  # distinct (model, year, grid) kept
+_NODE_CACHE_NODES = 200_000  # nodes kept per field kind (~40 MB)
+
+
 class MagneticField:
     """World Magnetic Model at a fixed decimal year; field in NED tesla.
 
@@ -265,7 +270,8 @@ class MagneticField:
 
     ``grid_deg`` / ``grid_alt_m`` set the interpolation grid (default 0.05 deg ~ 5.5 km and 500 m:
     the interpolation error is below 1 nT for mid-latitude gradients); ``grid_deg=0`` evaluates
-    pygeomag at every point (slow, exact). Grid nodes are computed on first use and cached.
+    pygeomag at every point (slow, exact). Grid nodes are computed on first use and cached per
+    process for every field of the same release, year and grid.
     """
 
     def __init__(
@@ -294,7 +300,12 @@ class MagneticField:
         self.grid_deg = float(grid_deg)
         self.grid_alt_m = float(grid_alt_m)
         self._allow = bool(allow_outside_lifespan)
-        self._nodes: dict[tuple[int, int, int], FloatArray] = {}
+        # grid nodes are a pure function of the model, the year and the grid, so every field of the
+        # same kind shares them (each Simulator makes its own MagneticField; a sweep flies many)
+        key = (self.release, self.decimal_year, self.grid_deg, self.grid_alt_m, self._allow)
+        if key not in _NODE_CACHE and len(_NODE_CACHE) >= _NODE_CACHE_FIELDS:
+            _NODE_CACHE.clear()
+        self._nodes: dict[tuple[int, int, int], FloatArray] = _NODE_CACHE.setdefault(key, {})
         self._last_cell: tuple[int, int, int] | None = None
         self._last_corners: list[tuple[float, ...]] = []
 
@@ -317,6 +328,9 @@ class MagneticField:
             lat = max(-90.0, min(90.0, i * self.grid_deg))
             lon = (j * self.grid_deg + 180.0) % 360.0 - 180.0
             v = self._exact_nt(lat, lon, k * self.grid_alt_m)
+            v.flags.writeable = False  # shared by every field with the same model, year and grid
+            if len(self._nodes) >= _NODE_CACHE_NODES:
+                self._nodes.clear()
             self._nodes[key] = v
         return v
 
