@@ -220,3 +220,80 @@ def test_a_spike_ends_early_when_the_fault_switches_off():
     u, _ = run([f])
     hit = np.flatnonzero(np.abs(u[:, 0] - signal(T)[:, 0]) > 50)
     assert hit.tolist() == list(range(1000, 1010)) + list(range(1020, 1030))
+
+
+# -- batch shortcuts: pre effects of the fault windows only, quiet batches, labels ---------------
+PRE = [fc("scale", 1.5, axes_mask=1, profile="ramp", profile_time_s=0.3),
+       fc("bias", -0.5, fault_id="b", onset_s=1.2, duration_s=0.4),
+       fc("noise", 4.0, fault_id="n", params={"std": 0.3}, intermittency="periodic", period_s=0.1, duty=0.5),
+       fc("vibration", 2.0, fault_id="v", params={"freq_hz": 30.0}, onset_s=1.5, duration_s=0.0),
+       fc("temperature", 2.0, fault_id="T", quantity="", params={"max_delta_degc": 0.5}, onset_s=2.2)]
+
+
+def _effects(e) -> list[np.ndarray]:
+    return [e.scale, e.bias, e.noise_gain, e.extra_noise, e.temp_offset_degc]
+
+
+@pytest.mark.parametrize("cut", [(0, 3000), (0, 900), (1100, 1300), (1900, 3000), (2500, 2600)])
+def test_pre_window_gives_the_whole_batch_numbers_inside_and_neutral_values_around_them(cut):
+    m = MeasurementFaults(PRE, "imu0", "accel", 3, FS)
+    t = T[cut[0]:cut[1]]
+    whole = _effects(m.pre(T))
+    i0, i1, part = m.pre_window(t)
+    for got, full, neutral in zip(_effects(part), whole, [1.0, 0.0, 1.0, 0.0, 0.0], strict=True):
+        ref = full[cut[0]:cut[1]]
+        assert np.array_equal(got, ref[i0:i1])
+        assert np.all(ref[:i0] == neutral) and np.all(ref[i1:] == neutral)
+    if cut == (0, 900):  # every pre fault starts at 1 s or later: nothing to compute
+        assert (i0, i1) == (0, 0)
+
+
+def test_pre_window_refuses_times_out_of_order():
+    m = MeasurementFaults(PRE, "imu0", "accel", 3, FS)
+    with pytest.raises(FaultError, match="t_ns"):
+        m.pre_window(T[::-7])
+
+
+def test_a_batch_is_quiet_only_while_no_post_or_validity_fault_is_in_its_window():
+    m = MeasurementFaults([fc("bias", 0.5), fc("stuck", fault_id="s", onset_s=1.5, duration_s=0.2),
+                           fc("off", fault_id="o", onset_s=2.5, duration_s=0.1)], "imu0", "accel", 3, FS)
+    assert m.quiet(T[:1500]) and m.quiet(T[1700:2500]) and m.quiet(T[2600:])
+    assert not m.quiet(T[1400:1600]) and not m.quiet(T[2550:2560])
+    delayed = MeasurementFaults([fc("delayed", 0.01, onset_s=2.0)], "imu0", "accel", 3, FS)
+    assert not delayed.quiet(T[:100])  # the delay line keeps its history in every batch
+
+
+def test_skip_post_leaves_the_state_post_leaves():
+    faults = [fc("stuck", onset_s=1.0, duration_s=0.5), fc("spike", 9.0, fault_id="p", onset_s=1.2,
+                                                           params={"samples": 3, "train_period_s": 0.1}),
+              fc("slow", 3.0, fault_id="w", onset_s=1.3)]
+    rng = np.random.default_rng(3)
+    u = rng.standard_normal((3000, 3))
+    cuts = [0, 400, 999, 1400, 2000, 3000]
+    ref = MeasurementFaults(faults, "imu0", "accel", 3, FS)
+    fast = MeasurementFaults(faults, "imu0", "accel", 3, FS)
+    outs_ref, outs_fast = [], []
+    for a, b in zip(cuts[:-1], cuts[1:], strict=True):
+        outs_ref.append(ref.post(T[a:b], u[a:b]))
+        if fast.quiet(T[a:b]):
+            fast.skip_post(T[a:b], u[b - 1])
+            outs_fast.append((u[a:b], np.ones(b - a, dtype=bool)))
+        else:
+            outs_fast.append(fast.post(T[a:b], u[a:b]))
+    assert [fast.quiet(T[a:b]) for a, b in zip(cuts[:-1], cuts[1:], strict=True)][:2] == [True, True]
+    for (ur, vr), (uf, vf) in zip(outs_ref, outs_fast, strict=True):
+        assert np.array_equal(ur, uf) and np.array_equal(vr, vf)
+    with pytest.raises(FaultError, match="batch starts at"):
+        fast.skip_post(T[10:20], u[19])
+    with pytest.raises(FaultError, match="call post"):
+        MeasurementFaults(faults, "imu0", "accel", 3, FS).skip_post(T[1000:1100], u[1099])
+
+
+def test_labels_are_the_fault_activity_for_step_and_intermittent_faults_in_any_order():
+    faults = [*PRE, fc("stuck", fault_id="s", intermittency="random", rate_hz=20.0, onset_s=0.3, duration_s=2.0)]
+    m = MeasurementFaults(faults, "imu0", "accel", 3, FS)
+    for t in (T, T[1500:1501], T[::-3], T[:0]):
+        ids, active = m.labels(t)
+        assert ids == [f.label() for f in m.faults]
+        assert active.shape == (len(ids), t.shape[0])
+        assert np.array_equal(active, np.array([f.active(t) for f in m.faults]).reshape(len(ids), -1))

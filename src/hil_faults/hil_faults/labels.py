@@ -45,6 +45,30 @@ class LabelTable:
         return np.zeros(self.t_ns.shape[0], dtype=bool)
 
 
+def _groups(act: NDArray[np.bool_]) -> tuple[NDArray[Any], NDArray[np.intp], NDArray[np.intp]]:
+    """Distinct columns of ``act (F, N)`` in the byte order of their ``packbits`` rows: ``(keys (G, ...),
+    order (N,), bounds (G + 1,))``, group ``g`` being ``order[bounds[g]:bounds[g + 1]]`` (ascending)."""
+    f, n = act.shape
+    if f > 63:  # no 64-bit code: the distinct packed rows themselves
+        keys, inverse = np.unique(np.packbits(act, axis=0).T, axis=0, return_inverse=True)
+        inverse = inverse.reshape(-1)
+        order = np.argsort(inverse, kind="stable")
+        return keys, order, np.searchsorted(inverse[order], np.arange(keys.shape[0] + 1))
+    # one integer per sample, fault 0 the most significant bit: sorted codes = sorted packed rows
+    code = np.zeros(n, dtype=np.uint64)
+    for j in range(f):
+        code[act[j]] |= np.uint64(1 << (f - 1 - j))
+    change = np.flatnonzero(code[1:] != code[:-1]) + 1
+    keys = np.unique(code[np.concatenate([[0], change])])  # from the runs: few values per batch
+    if keys.shape[0] <= 16:
+        groups = [np.flatnonzero(code == key) for key in keys]
+        order = np.concatenate(groups)
+        bounds = np.concatenate([[0], np.cumsum([g.shape[0] for g in groups])])
+        return keys, order, bounds
+    order = np.argsort(code, kind="stable")
+    return keys, order, np.searchsorted(code[order], np.concatenate([keys, [np.iinfo(np.uint64).max]]))
+
+
 def _label_groups(t: NDArray[np.int64], fault_ids: Sequence[str], modes: Sequence[str], act: NDArray[np.bool_],
                   target: str, quantity: str, frame_id: str, store: Typestore
                   ) -> list[tuple[NDArray[np.intp], CdrLayout, dict[str, NDArray[Any]]]]:
@@ -54,10 +78,7 @@ def _label_groups(t: NDArray[np.int64], fault_ids: Sequence[str], modes: Sequenc
     if t.size == 0:
         return []
     if act.shape[0] and act.any():
-        keys, inverse = np.unique(np.packbits(act, axis=0).T, axis=0, return_inverse=True)
-        inverse = inverse.reshape(-1)
-        order = np.argsort(inverse, kind="stable")
-        bounds = np.searchsorted(inverse[order], np.arange(keys.shape[0] + 1))
+        keys, order, bounds = _groups(act)
     else:  # no fault acts on these samples (most segments): one healthy group
         keys, order = np.zeros((1, 0), dtype=np.uint8), np.arange(t.shape[0])
         bounds = np.array([0, t.shape[0]])
@@ -116,7 +137,7 @@ def read_labels(topic: TopicData, store: Typestore | None = None) -> LabelTable:
     target = quantity = ""
     todo = np.arange(n)
     while todo.size:  # one pass per distinct label content (few per run)
-        msg = store.deserialize_cdr(topic.raw[int(todo[0])], LABEL_TYPE)
+        msg: Any = store.deserialize_cdr(topic.raw[int(todo[0])], LABEL_TYPE)
         target, quantity = msg.target, msg.quantity
         layout = layout_of(LABEL_TYPE, msg, store)
         cand = todo[sizes[todo] == layout.size]

@@ -470,7 +470,7 @@ class MeasurementFaults:
         active = np.zeros((len(self._preps), n), dtype=bool)
         ordered = n < 2 or not np.any(t[1:] < t[:-1])
         for row, p in zip(active, self._preps, strict=True):
-            if n == 0 or p.outside(t):
+            if n == 0 or (ordered and p.outside(t)):
                 continue
             if p.simple and ordered:  # the window is one run of samples
                 row[np.searchsorted(t, p.onset, side="left"):np.searchsorted(t, p.end, side="left")] = True

@@ -306,7 +306,7 @@ class MeasurementChain:
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
                            dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
                            b_out, keep, fault is not None, fz.p0, fz.p1, fz.scale, fz.bias, fz.gain, fz.extra,
-                           fz.faulted, fz.tail, fz.last)
+                           fz.faulted, fz.tail, fz.last, fz.count)
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
@@ -437,11 +437,13 @@ class MeasurementChain:
             return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=np.float64), (p1 - p0, k)))
 
         fused = _FusedFaults(p0, p1, rows(part.scale), rows(part.bias), rows(part.noise_gain), rows(part.extra_noise),
-                             np.empty((n, k)), quiet, np.empty(k))
+                             np.empty((n, k)), quiet, np.empty(k), np.zeros(1, dtype=np.int64))
         clean_out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, fault=fused)
         if quiet:
             self.faults.skip_post(t, fused.last)  # type: ignore[attr-defined]
-            out, valid = fused.faulted, np.ones(n, dtype=bool)
+            # no fault touched the batch and no value was computed apart: the clean batch itself
+            same = p0 == p1 and int(fused.count[0]) == 0
+            out, valid = (clean_out if same else fused.faulted), np.ones(n, dtype=bool)
         else:
             u, valid = self.faults.post(t, fused.faulted)
             out = self._output(np.asarray(u, dtype=float))
@@ -452,7 +454,8 @@ class MeasurementChain:
 @dataclass(frozen=True)
 class _FusedFaults:
     """The compiled pass's fault inputs: pre effects ``(p1 - p0, k)`` of samples ``[p0, p1)``, the
-    output ``faulted (n, k)`` (``u*``, or its tail with ``tail``) and ``last (k,)`` (the last ``u*`` row)."""
+    output ``faulted (n, k)`` (``u*``, or its tail with ``tail``), ``last (k,)`` (the last ``u*`` row) and
+    ``count (1,)`` (samples outside ``[p0, p1)`` whose faulted value was computed apart from the clean one)."""
 
     p0: int
     p1: int
@@ -463,9 +466,11 @@ class _FusedFaults:
     faulted: FloatArray
     tail: bool
     last: FloatArray
+    count: NDArray[np.int64]
 
 
-_NO_FAULTS = _FusedFaults(0, 0, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, False, _ZERO)
+_NO_FAULTS = _FusedFaults(0, 0, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, False, _ZERO,
+                          np.zeros(1, dtype=np.int64))
 
 
 class DieTemperature:

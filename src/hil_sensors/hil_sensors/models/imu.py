@@ -180,11 +180,16 @@ def _clean_and_faulted_means(clean: FloatArray, faulted: FloatArray, valid: NDAr
 
 
 def _segment_any(active: NDArray[np.bool_], offsets: NDArray[np.int64]) -> NDArray[np.bool_]:
-    """``active (F, M)`` -> ``(F, N)``: true where any chip sample of the segment is active."""
-    if active.shape[0] == 0:
-        return np.zeros((0, offsets.shape[0] - 1), dtype=bool)
-    c = np.concatenate([np.zeros((active.shape[0], 1)), np.cumsum(active, axis=1)], axis=1)
-    return (c[:, offsets[1:]] - c[:, offsets[:-1]]) > 0
+    """``active (F, M)`` -> ``(F, N)``: true where any chip sample of the segment is active (each active
+    chip sample marks the segment holding it; samples past ``offsets[-1]`` belong to none)."""
+    n = offsets.shape[0] - 1
+    out = np.zeros((active.shape[0], n), dtype=bool)
+    for row, hit in zip(out, active, strict=True):
+        idx = np.flatnonzero(hit)
+        if idx.size:
+            seg = np.searchsorted(offsets, idx[idx < offsets[-1]], side="right") - 1
+            row[seg] = True
+    return out
 
 
 class ImuModel:

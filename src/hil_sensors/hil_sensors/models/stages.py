@@ -559,7 +559,8 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                   thr: FloatArray, lo: FloatArray, hi: FloatArray, lsb: FloatArray, dead: bool, quant: bool,
                   y_out: FloatArray, temp_out: FloatArray, b_out: FloatArray, keep: bool,
                   fault: bool, p0: int, p1: int, pscale: FloatArray, pbias: FloatArray, pgain: FloatArray,
-                  pextra: FloatArray, faulted: FloatArray, tail_f: bool, last: FloatArray) -> FloatArray:
+                  pextra: FloatArray, faulted: FloatArray, tail_f: bool, last: FloatArray,
+                  count: NDArray[np.int64]) -> FloatArray:
     """The clean chain of a 1- or 3-axis quantity in one pass, per sample ``i`` at time ``tq[i]``:
 
     - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
@@ -583,7 +584,10 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     operations, no temperature offset) to ``faulted (n, k)``: the pre-stage effects ``pscale``, ``pbias``,
     ``pgain``, ``pextra`` ``(p1 - p0, k)`` hold for samples ``p0 <= i < p1``, the neutral values (1, 0, 1,
     0) elsewhere; with ``tail_f`` (no post-stage fault acts) through the tail, and ``last (k,)`` gets
-    the last row of ``u*`` (the post stage's carried input).
+    the last row of ``u*`` (the post stage's carried input). Outside ``[p0, p1)`` with ``tail_f`` the
+    faulted value is the clean one (``((w + 0) + nz) + 0`` with ``w`` the scaled input plus bias) unless a
+    zero's sign could flip (``w`` or ``w + nz`` zero): those samples are computed in full and counted
+    in ``count[0]``, so with ``p0 == p1`` and ``count[0] == 0`` the faulted batch equals the clean one.
     """
     n = tq.shape[0]
     k = xs.shape[1]
@@ -604,7 +608,8 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     z02 = zi[0, 2] if n_taps > 1 and has1 else 0.0
     z12 = zi[1, 2] if n_taps > 2 and has1 else 0.0
     x1 = x2 = y1 = y2 = 0.0
-    s1 = s2 = q1 = q2 = 0.0
+    s1 = s2 = q1 = q2 = w1 = w2 = v1 = v2 = o1 = o2 = 0.0
+    apart = 0
     c00, kt0, kb0, thr0, lo0, hi0, lsb0 = c[0, 0], kt[0], kb[0], thr[0], lo[0], hi[0], lsb[0]
     c01 = c02 = c10 = c11 = c12 = c20 = c21 = c22 = 0.0
     kt1 = kb1 = thr1 = lo1 = hi1 = lsb1 = kt2 = kb2 = thr2 = lo2 = hi2 = lsb2 = 0.0
@@ -696,31 +701,57 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
         dts = temp - ref_s
         dtb = temp - ref_b
         s0, q0 = _sum(y0, y1, y2, c00, c01, c02, kt0, dts, bb0, kb0, dtb, use_c, use_ts, use_tb, k, y0)
-        clean[i, 0] = _tail((s0 + q0) + nz[i, 0], thr0, lo0, hi0, lsb0, dead, quant)
+        w0 = s0 + q0
+        v0 = w0 + nz[i, 0]
+        o0 = _tail(v0, thr0, lo0, hi0, lsb0, dead, quant)
+        clean[i, 0] = o0
         if has1:
             s1, q1 = _sum(y0, y1, y2, c10, c11, c12, kt1, dts, bb1, kb1, dtb, use_c, use_ts, use_tb, k, y1)
             s2, q2 = _sum(y0, y1, y2, c20, c21, c22, kt2, dts, bb2, kb2, dtb, use_c, use_ts, use_tb, k, y2)
-            clean[i, 1] = _tail((s1 + q1) + nz[i, 1], thr1, lo1, hi1, lsb1, dead, quant)
-            clean[i, 2] = _tail((s2 + q2) + nz[i, 2], thr2, lo2, hi2, lsb2, dead, quant)
-        if fault:
+            w1 = s1 + q1
+            w2 = s2 + q2
+            v1 = w1 + nz[i, 1]
+            v2 = w2 + nz[i, 2]
+            o1 = _tail(v1, thr1, lo1, hi1, lsb1, dead, quant)
+            o2 = _tail(v2, thr2, lo2, hi2, lsb2, dead, quant)
+            clean[i, 1] = o1
+            clean[i, 2] = o2
+        if not fault:
+            continue
+        inside = p0 <= i < p1
+        if not inside and tail_f and w0 != 0.0 and v0 != 0.0 and (not has1 or (w1 != 0.0 and v1 != 0.0
+                                                                               and w2 != 0.0 and v2 != 0.0)):
+            # neutral effects: (((1 x w) + 0) + 1 x nz) + 0 is the clean value unless a zero's sign flips
+            faulted[i, 0] = o0
+            if has1:
+                faulted[i, 1] = o1
+                faulted[i, 2] = o2
+        else:
             sc0, bi0, g0, ex0 = 1.0, 0.0, 1.0, 0.0
             sc1, bi1, g1, ex1 = 1.0, 0.0, 1.0, 0.0
             sc2, bi2, g2, ex2 = 1.0, 0.0, 1.0, 0.0
-            if p0 <= i < p1:
+            if inside:
                 e = i - p0
                 sc0, bi0, g0, ex0 = pscale[e, 0], pbias[e, 0], pgain[e, 0], pextra[e, 0]
                 if has1:
                     sc1, bi1, g1, ex1 = pscale[e, 1], pbias[e, 1], pgain[e, 1], pextra[e, 1]
                     sc2, bi2, g2, ex2 = pscale[e, 2], pbias[e, 2], pgain[e, 2], pextra[e, 2]
+            else:
+                apart += 1
             faulted[i, 0] = _faulted(s0, q0, nz[i, 0], sc0, bi0, g0, ex0, thr0, lo0, hi0, lsb0, dead, quant, tail_f)
             if has1:
                 faulted[i, 1] = _faulted(s1, q1, nz[i, 1], sc1, bi1, g1, ex1, thr1, lo1, hi1, lsb1, dead, quant, tail_f)
                 faulted[i, 2] = _faulted(s2, q2, nz[i, 2], sc2, bi2, g2, ex2, thr2, lo2, hi2, lsb2, dead, quant, tail_f)
-            if i == n - 1:
-                last[0] = _faulted(s0, q0, nz[i, 0], sc0, bi0, g0, ex0, thr0, lo0, hi0, lsb0, dead, quant, False)
-                if has1:
-                    last[1] = _faulted(s1, q1, nz[i, 1], sc1, bi1, g1, ex1, thr1, lo1, hi1, lsb1, dead, quant, False)
-                    last[2] = _faulted(s2, q2, nz[i, 2], sc2, bi2, g2, ex2, thr2, lo2, hi2, lsb2, dead, quant, False)
+        if i == n - 1:  # the post stage's carried input: u* of the last sample
+            e = i - p0
+            for r in range(k):
+                sr = s0 if r == 0 else (s1 if r == 1 else s2)
+                qr = q0 if r == 0 else (q1 if r == 1 else q2)
+                if inside:
+                    last[r] = _faulted(sr, qr, nz[i, r], pscale[e, r], pbias[e, r], pgain[e, r], pextra[e, r],
+                                       0.0, 0.0, 0.0, 1.0, False, False, False)
+                else:
+                    last[r] = _faulted(sr, qr, nz[i, r], 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, False, False, False)
     if n_taps > 1:
         zi[0, 0] = z00
         if has1:
@@ -731,6 +762,8 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
         if has1:
             zi[1, 1] = z11
             zi[1, 2] = z12
+    if fault:
+        count[0] = apart
     return clean
 
 
