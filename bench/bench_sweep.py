@@ -6,11 +6,17 @@ faults, an MCAP bag per run). Figures are simulated seconds per wall second:
 
 - one run: a single run in this process (``--executor serial``), after a warm-up run (imports,
   numba JIT); the cold figure includes them;
-- sweep: ``--runs`` runs on a process pool of ``w`` workers for each ``w`` in ``--workers``; the pool
+- sweep: ``--runs`` runs (a grid over the accel bias magnitude: one flight, flown once per worker
+  by the runner's truth cache) on a process pool of ``w`` workers for each ``w`` in ``--workers``; the pool
   is warmed (one short run per worker slot) before the clock starts, so the figure is the steady
   throughput. The sum of the runs' ``sim_s`` over the wall time of the batch is the aggregate.
   Each run's CPU time is reported too: on a shared machine it is the steadier figure (``sim s /
-  CPU s`` of a run times the workers is what the pool reaches when it has the cores to itself).
+  CPU s`` of a run times the workers is what the pool reaches when it has the cores to itself);
+- sweep with every run its own flight: the same grid with 1 m/s gusts, whose noise comes from each
+  run's seed, so no two runs share a flight and every run pays ``simulate()``.
+
+The one-run figure is a warm run of the flight the warm-up flew (a truth-cache hit); the cold
+figure flies it.
 
 The last line is ``BENCH_JSON {...}`` for bench/suite.py.
 """
@@ -37,18 +43,21 @@ from hil_faults.sweep import load_sweep, run_sweep  # noqa: E402
 BASE = ROOT / "config" / "campaigns" / "default.yaml"
 
 
-def sweep_file(directory: Path, name: str, runs: int, duration_s: float, seed: int) -> Path:
-    """A grid of ``runs`` points over the accel-bias magnitude of the default campaign."""
+def sweep_file(directory: Path, name: str, runs: int, duration_s: float, seed: int, gust_mps: float = 0.0) -> Path:
+    """A grid of ``runs`` points over the accel-bias magnitude of the default campaign. Without gusts
+    every run flies the same flight (the runner's truth cache flies it once per worker); with
+    ``gust_mps`` > 0 each run's own seed draws its own gusts, so every run flies anew."""
     text = (f"name: {name}\nbase: {BASE}\nseed: {seed}\nparameters:\n"
             f"  duration_s: [{duration_s}]\n"
-            f"  faults[fault_id=accel-bias-x].magnitude: {{linspace: [0.2, 1.0, {runs}]}}\n")
+            + (f"  wind.gust_std_mps: [{gust_mps}]\n" if gust_mps else "")
+            + f"  faults[fault_id=accel-bias-x].magnitude: {{linspace: [0.2, 1.0, {runs}]}}\n")
     path = directory / f"{name}.yaml"
     path.write_text(text)
     return path
 
 
-def batch(executor, directory: Path, name: str, runs: int, duration_s: float, seed: int) -> dict:
-    spec = load_sweep(sweep_file(directory, name, runs, duration_s, seed))
+def batch(executor, directory: Path, name: str, runs: int, duration_s: float, seed: int, gust_mps: float = 0.0) -> dict:
+    spec = load_sweep(sweep_file(directory, name, runs, duration_s, seed, gust_mps))
     t0 = time.perf_counter()
     result = run_sweep(spec, directory / name, executor, resume=False)
     wall = time.perf_counter() - t0
@@ -94,12 +103,23 @@ def main(argv: list[str] | None = None) -> int:
             print(f"sweep, {w} worker{'s' if w > 1 else ''}: {res['speed']:.1f}x real time aggregate "
                   f"({res['runs']} runs x {args.duration:g} s in {res['wall_s']:.2f} s; per run {res['run_wall_s_mean']:.2f} s "
                   f"wall, {res['run_cpu_s_mean']:.2f} s CPU = {res['cpu_speed']:.1f}x by CPU time)")
+        w = max(args.workers)
+        pool = LocalPoolExecutor(workers=w)
+        try:  # every run its own flight (gusts from its seed): simulate() in every run
+            batch(pool, d, f"gwarm{w}", w, 15.0, 5, gust_mps=1.0)
+            res = batch(pool, d, f"gust{w}", args.runs, args.duration, 6, gust_mps=1.0)
+        finally:
+            pool.close()
+        figures["sweep_own_flights"] = res
+        print(f"sweep, {w} worker{'s' if w > 1 else ''}, every run its own flight (gusts 1 m/s from the run seed): "
+              f"{res['speed']:.1f}x real time aggregate (per run {res['run_cpu_s_mean']:.2f} s CPU = "
+              f"{res['cpu_speed']:.1f}x by CPU time)")
         ws = [str(w) for w in args.workers]
         if len(ws) >= 2:
             scale = figures["sweep"][ws[-1]]["speed"] / figures["sweep"][ws[0]]["speed"]
             figures["scaling"] = scale
             print(f"scaling {ws[-1]} vs {ws[0]} workers: {scale:.2f}x")
-        best = max(v["speed"] for v in figures["sweep"].values())
+        best = max(v["speed"] for v in figures["sweep"].values())  # the fault sweep: one flight
         figures["target"] = args.target
         print(f"best aggregate {best:.1f}x = {best / args.target:.2f} of the {args.target:g}x target")
         try:
