@@ -500,16 +500,22 @@ def _lerp_value(lo: float, hi: float, w: float, exact: bool) -> float:
     return lo if exact else lo + w * (hi - lo)
 
 
-def _df2t_value(x: float, z0: float, z1: float, z2: float, b0: float, b1: float, b2: float, a1: float, a2: float,
-                n_taps: int) -> tuple[float, float, float]:
-    """One step of ``lfilter``'s direct form II transposed recursion for the first two memories:
-    ``(y, z0', z1')`` from ``z0, z1, z2`` (``z2`` the third memory, read only when ``n_taps > 3``)."""
+def _df2t_value(x: float, z0: float, z1: float, z2: float, z3: float, z4: float, b0: float, b1: float, b2: float,
+                b3: float, b4: float, a1: float, a2: float, a3: float, a4: float, n_taps: int
+                ) -> tuple[float, float, float, float, float]:
+    """One step of ``lfilter``'s direct form II transposed recursion for the first four memories:
+    ``(y, z0', z1', z2', z3')`` from ``z0 .. z3`` and ``z4`` (the fifth memory, read only when ``n_taps > 5``);
+    the memories a filter of ``n_taps`` does not have come back 0."""
     y = z0 + b0 * x
     if n_taps == 2:
-        return y, x * b1 - y * a1, 0.0
+        return y, x * b1 - y * a1, 0.0, 0.0, 0.0
     if n_taps == 3:
-        return y, z1 + x * b1 - y * a1, x * b2 - y * a2
-    return y, z1 + x * b1 - y * a1, z2 + x * b2 - y * a2
+        return y, z1 + x * b1 - y * a1, x * b2 - y * a2, 0.0, 0.0
+    if n_taps == 4:
+        return y, z1 + x * b1 - y * a1, z2 + x * b2 - y * a2, x * b3 - y * a3, 0.0
+    if n_taps == 5:
+        return y, z1 + x * b1 - y * a1, z2 + x * b2 - y * a2, z3 + x * b3 - y * a3, x * b4 - y * a4
+    return y, z1 + x * b1 - y * a1, z2 + x * b2 - y * a2, z3 + x * b3 - y * a3, z4 + x * b4 - y * a4
 
 
 def _c_row_value(c0: float, c1: float, c2: float, y0: float, y1: float, y2: float, k: int) -> float:
@@ -543,6 +549,14 @@ def _faulted_value(acc: float, bb: float, nz: float, scale: float, bias: float, 
     return _tail(u, thr, lo, hi, lsb, dead, quant) if tail else u
 
 
+def _store_memories_kernel(zi: FloatArray, r: int, n_taps: int, z0: float, z1: float, z2: float, z3: float) -> None:
+    """The register memories ``z0 .. z3`` of axis ``r`` back into ``zi`` (those a filter of ``n_taps`` has)."""
+    regs = (z0, z1, z2, z3)
+    for q in range(min(n_taps - 1, 4)):
+        zi[q, r] = regs[q]
+
+
+_store_memories = _jit(_store_memories_kernel)
 _lerp = _jit_inline(_lerp_value)
 _df2t = _jit_inline(_df2t_value)
 _c_row = _jit_inline(_c_row_value)
@@ -576,7 +590,7 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
       ``bbuf`` (:meth:`SlowGrid.window`: decimation ``bd``, first fast index ``bn0``, slow index ``bj0``
       of ``bbuf[0]``) as :func:`_slow_read_kernel` does in mode 2.
 
-    The axes are written out (``x0..x2``) and the first two filter memories of each axis live in
+    The axes are written out (``x0..x2``) and the first four filter memories of each axis live in
     registers: the recursion through memory ran 2-3x slower. With ``keep`` the dynamics output and the
     temperature go to ``y_out (n, k)``/``temp_out (n,)`` and the bias to ``b_out (n, k)`` for the fault path.
 
@@ -599,14 +613,24 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     b0 = fb[0]
     b1 = fb[1] if n_taps > 1 else 0.0
     b2 = fb[2] if n_taps > 2 else 0.0
+    b3 = fb[3] if n_taps > 3 else 0.0
+    b4 = fb[4] if n_taps > 4 else 0.0
     a1 = fa[1] if n_taps > 1 else 0.0
     a2 = fa[2] if n_taps > 2 else 0.0
+    a3 = fa[3] if n_taps > 3 else 0.0
+    a4 = fa[4] if n_taps > 4 else 0.0
     z00 = zi[0, 0] if n_taps > 1 else 0.0
     z10 = zi[1, 0] if n_taps > 2 else 0.0
+    z20 = zi[2, 0] if n_taps > 3 else 0.0
+    z30 = zi[3, 0] if n_taps > 4 else 0.0
     z01 = zi[0, 1] if n_taps > 1 and has1 else 0.0
     z11 = zi[1, 1] if n_taps > 2 and has1 else 0.0
+    z21 = zi[2, 1] if n_taps > 3 and has1 else 0.0
+    z31 = zi[3, 1] if n_taps > 4 and has1 else 0.0
     z02 = zi[0, 2] if n_taps > 1 and has1 else 0.0
     z12 = zi[1, 2] if n_taps > 2 and has1 else 0.0
+    z22 = zi[2, 2] if n_taps > 3 and has1 else 0.0
+    z32 = zi[3, 2] if n_taps > 4 and has1 else 0.0
     x1 = x2 = y1 = y2 = 0.0
     s1 = s2 = q1 = q2 = w1 = w2 = v1 = v2 = o1 = o2 = 0.0
     apart = 0
@@ -677,17 +701,17 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
             if not use_filt:
                 y0, y1, y2 = x0, x1, x2
         else:
-            z20 = zi[2, 0] if n_taps > 3 else 0.0
-            y0, z00, z10 = _df2t(x0, z00, z10, z20, b0, b1, b2, a1, a2, n_taps)
+            z40 = zi[4, 0] if n_taps > 5 else 0.0
+            y0, z00, z10, z20, z30 = _df2t(x0, z00, z10, z20, z30, z40, b0, b1, b2, b3, b4, a1, a2, a3, a4, n_taps)
             if has1:
-                z21 = zi[2, 1] if n_taps > 3 else 0.0
-                z22 = zi[2, 2] if n_taps > 3 else 0.0
-                y1, z01, z11 = _df2t(x1, z01, z11, z21, b0, b1, b2, a1, a2, n_taps)
-                y2, z02, z12 = _df2t(x2, z02, z12, z22, b0, b1, b2, a1, a2, n_taps)
-            for r in range(k if n_taps > 3 else 0):  # the memories past the second (the delay's FIR part)
+                z41 = zi[4, 1] if n_taps > 5 else 0.0
+                z42 = zi[4, 2] if n_taps > 5 else 0.0
+                y1, z01, z11, z21, z31 = _df2t(x1, z01, z11, z21, z31, z41, b0, b1, b2, b3, b4, a1, a2, a3, a4, n_taps)
+                y2, z02, z12, z22, z32 = _df2t(x2, z02, z12, z22, z32, z42, b0, b1, b2, b3, b4, a1, a2, a3, a4, n_taps)
+            for r in range(k if n_taps > 5 else 0):  # the memories past the fourth (a long delay's FIR part)
                 xr = x0 if r == 0 else (x1 if r == 1 else x2)
                 yr = y0 if r == 0 else (y1 if r == 1 else y2)
-                for q in range(2, n_taps - 2):
+                for q in range(4, n_taps - 2):
                     zi[q, r] = zi[q + 1, r] + xr * fb[q + 1] - yr * fa[q + 1]
                 zi[n_taps - 2, r] = xr * fb[n_taps - 1] - yr * fa[n_taps - 1]
         if keep:
@@ -752,16 +776,10 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                                        0.0, 0.0, 0.0, 1.0, False, False, False)
                 else:
                     last[r] = _faulted(sr, qr, nz[i, r], 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, False, False, False)
-    if n_taps > 1:
-        zi[0, 0] = z00
-        if has1:
-            zi[0, 1] = z01
-            zi[0, 2] = z02
-    if n_taps > 2:
-        zi[1, 0] = z10
-        if has1:
-            zi[1, 1] = z11
-            zi[1, 2] = z12
+    _store_memories(zi, 0, n_taps, z00, z10, z20, z30)
+    if has1:
+        _store_memories(zi, 1, n_taps, z01, z11, z21, z31)
+        _store_memories(zi, 2, n_taps, z02, z12, z22, z32)
     if fault:
         count[0] = apart
     return clean
