@@ -131,10 +131,11 @@ class ImuSample:
                    chip)
 
 
-def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]
+def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], masked: bool, offsets: NDArray[np.int64]
                          ) -> tuple[FloatArray, NDArray[np.bool_]]:
     """Per segment, the sums of the ``ok`` rows of ``x (M, 3)`` left to right, divided by their count;
-    the three columns in registers (an accumulator array ran ~2x slower)."""
+    the three columns in registers (an accumulator array ran ~2x slower). Without ``masked`` every row
+    is ok (``ok`` is not read): the same sums and counts, without the test per row."""
     n = offsets.shape[0] - 1
     mean = np.full((n, 3), np.nan)
     has = np.zeros(n, dtype=np.bool_)
@@ -142,7 +143,7 @@ def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[
         cnt = 0
         a0 = a1 = a2 = 0.0
         for i in range(offsets[s], offsets[s + 1]):
-            if ok[i]:
+            if not masked or ok[i]:
                 cnt += 1
                 a0 += x[i, 0]
                 a1 += x[i, 1]
@@ -156,6 +157,7 @@ def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[
 
 
 _segment_mean_loop = _jit(_segment_mean_kernel)
+_NO_MASK = np.ones(0, dtype=np.bool_)
 
 
 def _segment_mean(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int64]) -> tuple[FloatArray, NDArray[np.bool_]]:
@@ -165,14 +167,14 @@ def _segment_mean(x: FloatArray, ok: NDArray[np.bool_], offsets: NDArray[np.int6
     samples were batched.
     """
     return _segment_mean_loop(np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(ok, dtype=np.bool_),
-                              np.ascontiguousarray(offsets, dtype=np.int64))
+                              True, np.ascontiguousarray(offsets, dtype=np.int64))
 
 
 def _clean_and_faulted_means(clean: FloatArray, faulted: FloatArray, valid: NDArray[np.bool_],
                              offsets: NDArray[np.int64]) -> tuple[FloatArray, FloatArray, NDArray[np.bool_]]:
     """Segment means of the clean and faulted chip samples; once when a fault-free chain gave one array."""
-    every = np.ones(clean.shape[0], dtype=bool)
-    mean_c, has_c = _segment_mean(clean, every, offsets)
+    mean_c, has_c = _segment_mean_loop(np.ascontiguousarray(clean, dtype=np.float64), _NO_MASK, False,
+                                       np.ascontiguousarray(offsets, dtype=np.int64))
     if faulted is clean and bool(np.all(valid)):
         return mean_c, mean_c.copy(), has_c
     mean_f, has_f = _segment_mean(faulted, valid, offsets)
