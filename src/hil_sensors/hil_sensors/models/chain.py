@@ -306,7 +306,7 @@ class MeasurementChain:
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
                            dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
                            b_out, keep, fault is not None, fz.p0, fz.p1, fz.scale, fz.bias, fz.gain, fz.extra,
-                           fz.faulted, fz.tail, fz.last, fz.count)
+                           fz.faulted, fz.tail, fz.last, fz.count, np.empty((n, k)))
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 

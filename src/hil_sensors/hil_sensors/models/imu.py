@@ -248,9 +248,7 @@ class ImuModel:
     def _chip_times(self, lower: int, upper: int, dt: int) -> NDArray[np.int64]:
         i0 = max(0, lower // dt + 1)
         i1 = upper // dt
-        tc = np.arange(i0, i1 + 1, dtype=np.int64)
-        tc *= dt  # in place: one array of chip times, not two
-        return tc
+        return np.arange(i0 * dt, (i1 + 1) * dt, dt, dtype=np.int64)  # one pass: the times i dt themselves
 
     @staticmethod
     def _offsets(tc: NDArray[np.int64], t: NDArray[np.int64], dt: int) -> NDArray[np.int64]:

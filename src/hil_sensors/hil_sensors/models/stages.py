@@ -574,7 +574,7 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
                   y_out: FloatArray, temp_out: FloatArray, b_out: FloatArray, keep: bool,
                   fault: bool, p0: int, p1: int, pscale: FloatArray, pbias: FloatArray, pgain: FloatArray,
                   pextra: FloatArray, faulted: FloatArray, tail_f: bool, last: FloatArray,
-                  count: NDArray[np.int64]) -> FloatArray:
+                  count: NDArray[np.int64], clean: FloatArray) -> FloatArray:
     """The clean chain of a 1- or 3-axis quantity in one pass, per sample ``i`` at time ``tq[i]``:
 
     - input ``x``: ``xs[i]``, or with ``resample`` ``xs (M, k)`` at sorted source times ``ts`` linearly
@@ -602,13 +602,15 @@ def _chain_kernel(tq: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, 
     faulted value is the clean one (``((w + 0) + nz) + 0`` with ``w`` the scaled input plus bias) unless a
     zero's sign could flip (``w`` or ``w + nz`` zero): those samples are computed in full and counted
     in ``count[0]``, so with ``p0 == p1`` and ``count[0] == 0`` the faulted batch equals the clean one.
+
+    The clean output goes to ``clean (n, k)`` (returned): allocated by numpy, which asks for huge pages
+    for a large array, where an array allocated here is faulted in 4 KiB page by page (~2 ms per 10 MB).
     """
     n = tq.shape[0]
     k = xs.shape[1]
     m = ts.shape[0]
     mt = tt.shape[0]
     n_taps = fb.shape[0] if use_filt else 1
-    clean = np.empty((n, k))
     has1 = k > 1
     b0 = fb[0]
     b1 = fb[1] if n_taps > 1 else 0.0
