@@ -264,12 +264,13 @@ class MeasurementChain:
 
     def _front(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
                tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool,
-               nz: FloatArray, keep: bool, fault: _FusedFaults | None = None
+               nz: FloatArray, keep: bool, fault: _FusedFaults | None = None, clean_buf: FloatArray | None = None
                ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
         """Dynamics, ``C(T)``, bias, noise and the tail in one compiled pass (:func:`stages.chain_loop`):
         ``(clean (n, k), y (n, k), temp (n,), b (n, k))``; ``y``, ``temp``, ``b`` (``Bias.random_part``)
         only with ``keep`` (else empty). With ``fault`` the pass also writes the faulted ``u*`` (or its
-        tail) into ``fault.faulted`` (see :class:`_FusedFaults`). The bias stage moves on by ``n`` samples."""
+        tail) into ``fault.faulted`` (see :class:`_FusedFaults`). ``clean`` is written into ``clean_buf`` when
+        given (C-contiguous ``(n, k)``), else into a new array. The bias stage moves on by ``n`` samples."""
         n, k = t.shape[0], self.n_axes
         if k not in (1, 3):
             raise SensorError(f"n_axes: the compiled chain takes 1 or 3 axes, got {k}")
@@ -306,7 +307,7 @@ class MeasurementChain:
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
                            dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
                            b_out, keep, fault is not None, fz.p0, fz.p1, fz.scale, fz.bias, fz.gain, fz.extra,
-                           fz.faulted, fz.tail, fz.last, fz.count, np.empty((n, k)))
+                           fz.faulted, fz.tail, fz.last, fz.count, np.empty((n, k)) if clean_buf is None else clean_buf)
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
@@ -366,11 +367,14 @@ class MeasurementChain:
         return self._run(t, t, np.ascontiguousarray(x), False, None if temp is None else t, temp, False)
 
     def run_resampled(self, t_src: ArrayLike, x_src: ArrayLike, t_ns: ArrayLike, temp_t_ns: ArrayLike | None = None,
-                      temp_src: ArrayLike | None = None) -> ChainOutput:
+                      temp_src: ArrayLike | None = None, clean_out: FloatArray | None = None) -> ChainOutput:
         """:meth:`run` of ``x_src (M, k)`` at sorted ``t_src (M,)`` linearly interpolated to ``t_ns (N,)``, with the
         die temperature ``temp_src`` at sorted ``temp_t_ns`` likewise (:func:`stages.interp_sorted`: ends held, a
         source time returned exactly), the interpolation inside the chain's compiled pass: the numbers of
-        ``run(interp_sorted(t_ns, t_src, x_src), t_ns, interp_sorted(t_ns, temp_t_ns, temp_src))``."""
+        ``run(interp_sorted(t_ns, t_src, x_src), t_ns, interp_sorted(t_ns, temp_t_ns, temp_src))``.
+
+        ``clean_out``: a C-contiguous float64 ``(N, k)`` array the clean output is written into (and handed
+        back as ``clean``), e.g. a view of one block holding several outputs (see ``ImuModel.measure``)."""
         ts = np.ascontiguousarray(np.asarray(t_src, dtype=np.int64)).reshape(-1)
         xs = np.ascontiguousarray(np.asarray(x_src, dtype=np.float64))
         if xs.ndim != 2 or xs.shape != (ts.shape[0], self.n_axes) or ts.shape[0] == 0:
@@ -385,25 +389,33 @@ class MeasurementChain:
             if tt.shape != temps.shape or tt.shape[0] == 0:
                 raise SensorError(f"temp_src: expected one value per temp_t_ns time (> 0), got {temps.shape} "
                                   f"for {tt.shape}")
+        n = np.atleast_1d(np.asarray(t_ns)).shape[0]
+        if clean_out is not None and not (isinstance(clean_out, np.ndarray) and clean_out.dtype == np.float64
+                                          and clean_out.shape == (n, self.n_axes) and clean_out.flags.c_contiguous
+                                          and clean_out.flags.writeable):
+            raise SensorError(f"clean_out: expected a writeable C-contiguous float64 ({n}, {self.n_axes}) array")
         t = self._check_times(t_ns)
-        return self._run(t, ts, xs, True, tt, temps, True)
+        return self._run(t, ts, xs, True, tt, temps, True, clean_out)
 
     def _run(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
-             tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool) -> ChainOutput:
+             tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool,
+             clean_buf: FloatArray | None = None) -> ChainOutput:
         n = t.shape[0]
         if temps is None and self.uses_temperature:
             raise SensorError(f"temp_degc: the {self.cfg.quantity} chain has temperature coefficients, give the die temperature")
         nz = self._noise.draw(n)
         if self.faults is None:
-            out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False)
-            return ChainOutput(out, out, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+            clean, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, clean_buf=clean_buf)
+            return ChainOutput(clean, clean, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
         window = getattr(self.faults, "pre_window", None)
         quiet = getattr(self.faults, "quiet", None)
         if window is not None and quiet is not None:
             p0, p1, part = window(t)
             if not np.any(np.asarray(part.temp_offset_degc) != 0.0):
-                return self._run_fused(t, ts, xs, resample, tt, temps, resample_t, nz, p0, p1, part, bool(quiet(t)))
-        clean_out, y, temp_kept, b = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=True)
+                return self._run_fused(t, ts, xs, resample, tt, temps, resample_t, nz, p0, p1, part, bool(quiet(t)),
+                                       clean_buf)
+        clean_out, y, temp_kept, b = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=True,
+                                                 clean_buf=clean_buf)
         temp = temp_kept if self.uses_temperature else None  # only the temperature coefficients read it
         pre = self.faults.pre(t)  # with a temperature offset (rare): the whole batch's effects
         offset = np.asarray(pre.temp_offset_degc, dtype=float).reshape(n)
@@ -426,7 +438,7 @@ class MeasurementChain:
 
     def _run_fused(self, t: NDArray[np.int64], ts: NDArray[np.int64], xs: FloatArray, resample: bool,
                    tt: NDArray[np.int64] | None, temps: FloatArray | None, resample_t: bool, nz: FloatArray,
-                   p0: int, p1: int, part: Any, quiet: bool) -> ChainOutput:
+                   p0: int, p1: int, part: Any, quiet: bool, clean_buf: FloatArray | None = None) -> ChainOutput:
         """The faulted chain without a temperature offset: ``u*`` in the clean chain's pass with the pre
         effects of samples ``[p0, p1)`` only (neutral elsewhere), and with no post-stage fault acting
         (``quiet``) the tail in that pass too and no post pass over the batch."""
@@ -438,7 +450,8 @@ class MeasurementChain:
 
         fused = _FusedFaults(p0, p1, rows(part.scale), rows(part.bias), rows(part.noise_gain), rows(part.extra_noise),
                              np.empty((n, k)), quiet, np.empty(k), np.zeros(1, dtype=np.int64))
-        clean_out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, fault=fused)
+        clean_out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, fault=fused,
+                                         clean_buf=clean_buf)
         if quiet:
             self.faults.skip_post(t, fused.last)  # type: ignore[attr-defined]
             # no fault touched the batch and no value was computed apart: the clean batch itself

@@ -157,6 +157,15 @@ def _segment_mean_kernel(x: FloatArray, ok: NDArray[np.bool_], masked: bool, off
 
 
 _segment_mean_loop = _jit(_segment_mean_kernel)
+
+
+def _grid_times_kernel(out: NDArray[np.int64], i0: int, dt: int) -> None:
+    """``out[i] = (i0 + i) dt``: the chip sample times, written in place."""
+    for i in range(out.shape[0]):
+        out[i] = (i0 + i) * dt
+
+
+_grid_times_loop = _jit(_grid_times_kernel)
 _NO_MASK = np.ones(0, dtype=np.bool_)
 
 
@@ -245,10 +254,11 @@ class ImuModel:
         return self.cfg.gyro.chain.white_variance(self.rate_hz)
 
     # ------------------------------------------------------------------ measurement
-    def _chip_times(self, lower: int, upper: int, dt: int) -> NDArray[np.int64]:
+    @staticmethod
+    def _chip_range(lower: int, upper: int, dt: int) -> tuple[int, int]:
+        """``(i0, count)`` of the chip samples ``i dt`` in ``(lower, upper]`` (none before time 0)."""
         i0 = max(0, lower // dt + 1)
-        i1 = upper // dt
-        return np.arange(i0 * dt, (i1 + 1) * dt, dt, dtype=np.int64)  # one pass: the times i dt themselves
+        return i0, max(0, upper // dt - i0 + 1)
 
     @staticmethod
     def _offsets(tc: NDArray[np.int64], t: NDArray[np.int64], dt: int) -> NDArray[np.int64]:
@@ -272,8 +282,17 @@ class ImuModel:
                               f"(last truth sample at {int(truth.t_ns[-1]) if len(truth) else None})")
         lower = int(t[0]) - self.period_ns if self._last_t is None else self._last_t
         self._last_t = int(t[-1])
-        tg = self._chip_times(lower, int(t[-1]), self.gyro_dt_ns)
-        ta = self._chip_times(lower, int(t[-1]), self.accel_dt_ns)
+        g0, ng = self._chip_range(lower, int(t[-1]), self.gyro_dt_ns)
+        a0, na = self._chip_range(lower, int(t[-1]), self.accel_dt_ns)
+        # One block for the chip times and the clean chip samples (views of it): numpy asks for huge pages
+        # for a large block, where separate arrays under ~4 MB are faulted in 4 KiB page by page.
+        block = np.empty(4 * ng + 4 * na)
+        gyro_clean = block[:3 * ng].reshape(ng, 3)
+        accel_clean = block[3 * ng:3 * (ng + na)].reshape(na, 3)
+        tg = block[3 * (ng + na):4 * ng + 3 * na].view(np.int64)
+        ta = block[4 * ng + 3 * na:].view(np.int64)
+        _grid_times_loop(tg, g0, self.gyro_dt_ns)
+        _grid_times_loop(ta, a0, self.accel_dt_ns)
         g_off = self._offsets(tg, t, self.gyro_dt_ns)
         a_off = self._offsets(ta, t, self.accel_dt_ns)
 
@@ -294,8 +313,8 @@ class ImuModel:
         self._last_die = (int(t[-1]), float(die_pub[-1]))
 
         # truth and die temperature interpolated to the chip times inside each chain's compiled pass
-        g = self._gyro.run_resampled(truth.t_ns, w, tg, t_ext, d_ext)
-        a = self._accel.run_resampled(truth.t_ns, accel_imu, ta, t_ext, d_ext)
+        g = self._gyro.run_resampled(truth.t_ns, w, tg, t_ext, d_ext, clean_out=gyro_clean)
+        a = self._accel.run_resampled(truth.t_ns, accel_imu, ta, t_ext, d_ext, clean_out=accel_clean)
         temp = self._temp_chain.run(die_pub[:, None], t)
 
         gyro_c, gyro_f, g_ok = _clean_and_faulted_means(g.clean, g.faulted, g.valid, g_off)
