@@ -47,8 +47,11 @@ def spin(node: object) -> None:
 
     When SIGINT/SIGTERM arrives, rclpy's signal handler shuts the context down; if that happens while
     the executor is building its wait set, rclpy raises ``RCLError`` ("the given context is not
-    valid") instead of ``ExternalShutdownException``. Both mean the same thing here: the process was
-    asked to stop. The error is re-raised when the context is still valid (a real failure).
+    valid") instead of ``ExternalShutdownException``, and if it happens while a subscription takes a
+    message, ``take_message`` raises pybind11's ``RuntimeError`` ("Unable to convert call argument
+    '0' to Python object"; seen once in CI on the magnetometer node). All mean the same thing here:
+    the process was asked to stop. The error is re-raised when the context is still valid (a real
+    failure).
     """
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -56,6 +59,7 @@ def spin(node: object) -> None:
     try:
         rclpy.spin(node)  # type: ignore[arg-type]
     except Exception as exc:
-        if type(exc).__name__ == "RCLError" and not node.context.ok():  # type: ignore[attr-defined]
+        if (type(exc).__name__ == "RCLError" or isinstance(exc, RuntimeError)) \
+                and not node.context.ok():  # type: ignore[attr-defined]
             raise ExternalShutdownException() from None
         raise
