@@ -557,26 +557,21 @@ def test_a_run_past_the_timeout_fails_with_the_reason_and_the_sweep_goes_on(tmp_
 
 
 def test_the_timeout_also_stops_a_run_in_a_worker_thread(tmp_path: Path) -> None:
-    # Dask runs tasks in worker threads, where no signal can be used
+    # Dask runs tasks in worker threads, where no signal can be used. The same thread then runs a
+    # second task: an exception left pending by the first run's watchdog would fail it.
     import threading
 
-    text = BASE.replace("mode: bias", "mode: hang")
-    outcomes = []
-    task = RunTask(run_id="rh", index=0, campaign_text=text, run_dir=str(tmp_path / "rh"), run_fn=STAND_IN,
-                   timeout_s=0.3)
-    worker = threading.Thread(target=lambda: outcomes.append(execute_run(task)))
-    worker.start()
-    worker.join(timeout=20.0)
-    assert not worker.is_alive() and outcomes[0].status == "failed"
-    assert "RunTimeout" in outcomes[0].error and outcomes[0].wall_s < 5.0
-    time.sleep(0.5)  # wait past the first run's deadline: its cancelled timer must not hit the next run
-    quick = RunTask(run_id="rq", index=0, campaign_text=BASE, run_dir=str(tmp_path / "rq"), run_fn=STAND_IN,
+    hang = RunTask(run_id="rh", index=0, campaign_text=BASE.replace("mode: bias", "mode: hang"),
+                   run_dir=str(tmp_path / "rh"), run_fn=STAND_IN, timeout_s=0.3)
+    quick = RunTask(run_id="rq", index=1, campaign_text=BASE, run_dir=str(tmp_path / "rq"), run_fn=STAND_IN,
                     timeout_s=30.0)
-    again = []
-    worker = threading.Thread(target=lambda: again.append(execute_run(quick)))
+    outcomes = []
+    worker = threading.Thread(target=lambda: outcomes.extend(execute_run(t) for t in (hang, quick)))
     worker.start()
-    worker.join(timeout=20.0)
-    assert again[0].status == "ok", again[0].error
+    worker.join(timeout=60.0)
+    assert not worker.is_alive() and len(outcomes) == 2
+    assert outcomes[0].status == "failed" and "RunTimeout" in outcomes[0].error and outcomes[0].wall_s < 5.0
+    assert outcomes[1].status == "ok", outcomes[1].error
 
 
 @pytest.mark.parametrize("value", [-1, "soon", True, 1e9])
