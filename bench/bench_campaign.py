@@ -1,7 +1,7 @@
 """Benchmark: an offline campaign of 60 s, quadrotor, all four sensors at default rates, three faults.
 
 Target (issue 5): >= 100x real time on one core, MCAP bag written. Prints the real-time factor of
-the whole run and where the wall time goes, per stage of ``hil_faults.runner`` (dynamics, each
+the whole run and where the wall time goes, per stage of ``hil_campaigns.runner`` (dynamics, each
 sensor's model and its message encoding, bag writing), after a warm-up run (imports, numba JIT
 caches, chip files). Then it compares the bag path alone against the per-message rosbags path
 (``serialize_cdr`` + ``Writer.write``) on the same IMU messages.
@@ -31,8 +31,8 @@ def per_message_reference(n: int, tmp: Path) -> tuple[float, float]:
     import numpy as np
     from rosbags.rosbag2 import StoragePlugin, Writer
 
-    from hil_faults.bag import BagWriter, blank, layout_of, stamp_fields
-    from hil_faults.bagtypes import typestore
+    from hil_campaigns.bag import BagWriter, blank, layout_of, stamp_fields
+    from hil_campaigns.bag.types import typestore
 
     store = typestore()
     t = np.arange(n, dtype=np.int64) * 1_000_000
@@ -66,8 +66,8 @@ def main() -> int:
     ap.add_argument("--repeat", type=int, default=3, help="timed runs after the warm-up (default 3)")
     args = ap.parse_args()
 
-    from hil_faults.models.campaign import load_campaign
-    from hil_faults.runner import run_campaign
+    from hil_campaigns.campaign import load_campaign
+    from hil_campaigns.runner import run_campaign
 
     c = load_campaign(args.campaign)
     c = dataclasses.replace(c, duration_s=args.duration)

@@ -25,10 +25,10 @@ for pkg in ("hil_dynamics", "hil_sensors", "hil_faults"):
 
 from hil_faults.models.fault import FaultCase  # noqa: E402
 from hil_sensors.models.config import load_sensor_config  # noqa: E402
-from hil_sensors.models.gnss import make_gnss_receiver  # noqa: E402
 from hil_sensors.models.gnss_constellation.config import parse_constellation_config  # noqa: E402
 from hil_sensors.models.gnss_constellation.receiver import ConstellationReceiver  # noqa: E402
 from hil_sensors.models.gnss_constellation.scenario import level_flight_truth  # noqa: E402
+from hil_sensors.models.gnss_receivers import make_gnss_receiver  # noqa: E402
 
 
 def _faults() -> list[FaultCase]:

@@ -21,7 +21,7 @@ import numpy as np
 from hil_dynamics.models.state import TruthBatch
 from hil_sensors.models.baro import BaroModel
 from hil_sensors.models.config import load_chip
-from hil_sensors.models.gnss import make_gnss_receiver
+from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.models.mag import MagModel
 from hil_sensors.models.synthetic import circle_truth
@@ -110,7 +110,7 @@ import rclpy
 from hil_dynamics.conversions import truth_to_msg
 from hil_msgs.msg import VehicleState
 from hil_sensors.models.synthetic import circle_truth
-from hil_sensors.nodes.common import QOS_RELIABLE
+from hil_common.qos import QOS_RELIABLE
 seconds = float(sys.argv[1])
 rclpy.init()
 node = rclpy.create_node("bench_truth_player")

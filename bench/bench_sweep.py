@@ -1,6 +1,6 @@
 """Sweep throughput: offline campaign speed for one run, and aggregate speed with 1..N workers.
 
-Runs the real offline runner (``hil_faults.runner.run_campaign``) through the sweep engine on the
+Runs the real offline runner (``hil_campaigns.runner.run_campaign``) through the sweep engine on the
 default campaign stretched to ``--duration`` s (quadrotor, the four sensors at default rates, three
 faults, an MCAP bag per run). Figures are simulated seconds per wall second:
 
@@ -37,8 +37,8 @@ for pkg in ("hil_dynamics", "hil_sensors", "hil_faults", "hil_adapter_bridge"):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-from hil_faults.executors import LocalPoolExecutor, SerialExecutor  # noqa: E402
-from hil_faults.sweep import load_sweep, run_sweep  # noqa: E402
+from hil_campaigns.sweep import load_sweep, run_sweep  # noqa: E402
+from hil_campaigns.sweep.executors import LocalPoolExecutor, SerialExecutor  # noqa: E402
 
 BASE = ROOT / "config" / "campaigns" / "default.yaml"
 

@@ -34,7 +34,7 @@ nodes:
     executable: fault_injector
     name: fault_injector
     parameters: {targets: [imu0, mag0, baro0, gnss0], use_sim_time: true}
-  - package: hil_faults
+  - package: hil_campaigns
     executable: recorder
     name: recorder
     parameters: {topics: ["/hil/*"], stamp_source: header, use_sim_time: true}

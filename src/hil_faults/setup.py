@@ -14,13 +14,11 @@ setup(
     zip_safe=True,
     maintainer='hil-fault-lab developers',
     maintainer_email='dev@hil-fault-lab.invalid',
-    description='Fault library, fault_injector node, campaigns, rosbag2 recording and reports.',
+    description='Fault data model, every fault effect, the fault-list schema and the fault_injector node.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'fault_injector = hil_faults.nodes.fault_injector:main',
-            'recorder = hil_faults.nodes.recorder:main',
-            'hil = hil_faults.cli:main',
         ],
     },
 )

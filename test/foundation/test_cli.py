@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-from hil_faults.cli import COMMANDS, main
+from hil_campaigns.cli import COMMANDS, main
 
 
 def test_help_lists_every_command(capsys):

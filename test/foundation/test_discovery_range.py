@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from hil_faults.rosenv import ensure_loopback_discovery, loopback_env
+from hil_common.rosenv import ensure_loopback_discovery, loopback_env
 
 ROOT = Path(__file__).resolve().parents[2]
 

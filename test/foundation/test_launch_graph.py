@@ -21,7 +21,7 @@ def test_the_default_graph_runs_records_and_stops_cleanly(tmp_path):
     pytest.importorskip("rclpy")
     if not (ROOT / "install" / "hil_dynamics" / "lib" / "hil_dynamics" / "dynamics_node").exists():
         pytest.skip("workspace not built (bin/hil setup)")
-    from hil_faults.bag import read_bag
+    from hil_campaigns.bag import read_bag
 
     env = dict(os.environ)
     env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)  # the launcher must apply the loopback default
@@ -31,12 +31,12 @@ def test_the_default_graph_runs_records_and_stops_cleanly(tmp_path):
     # in-process imports of src/ fill; on a fresh clone the first dynamics step would otherwise
     # spend the whole run compiling. A 0.2 s offline run calls every model once.
     warm = subprocess.run(
-        [sys.executable, "-m", "hil_faults.cli", "run", str(ROOT / "config" / "campaigns" / "default.yaml"),
+        [sys.executable, "-m", "hil_campaigns.cli", "run", str(ROOT / "config" / "campaigns" / "default.yaml"),
          "--duration", "0.2", "--out", str(tmp_path / "warmup"), "--quiet"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     assert warm.returncode == 0, (warm.stdout + warm.stderr)[-3000:]
     out = subprocess.run(
-        [sys.executable, "-m", "hil_faults.cli", "launch", str(ROOT / "config" / "launch" / "default.yaml"),
+        [sys.executable, "-m", "hil_campaigns.cli", "launch", str(ROOT / "config" / "launch" / "default.yaml"),
          "--duration", "30"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     log = out.stdout + out.stderr

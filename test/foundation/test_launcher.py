@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from hil_faults.launcher import LaunchError, find_executable, load_launch_file
+from hil_campaigns.launcher import LaunchError, find_executable, load_launch_file
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -82,7 +82,7 @@ def test_ctrl_c_stops_every_node_cleanly(prefix, tmp_path):
     env["AMENT_PREFIX_PATH"] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}"
     env["PROBE_DIR"] = str(tmp_path)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src" / "hil_faults"), env.get("PYTHONPATH", "")])
-    launcher = subprocess.Popen([sys.executable, "-m", "hil_faults.cli", "launch", str(launch)], env=env,
+    launcher = subprocess.Popen([sys.executable, "-m", "hil_campaigns.cli", "launch", str(launch)], env=env,
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     deadline = time.monotonic() + 30
     while not all((tmp_path / n).exists() for n in ("one", "two")):

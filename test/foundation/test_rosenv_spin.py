@@ -9,7 +9,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from rclpy.executors import ExternalShutdownException  # noqa: E402
 
-from hil_faults.rosenv import spin  # noqa: E402
+from hil_common.rosenv import spin  # noqa: E402
 
 
 class _Context:

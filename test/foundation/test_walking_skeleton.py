@@ -20,10 +20,10 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 
+from hil_campaigns.bag import read_bag  # noqa: E402
+from hil_campaigns.nodes.recorder import Recorder  # noqa: E402
 from hil_dynamics.nodes.dynamics_node import DynamicsNode  # noqa: E402
-from hil_faults.bag import read_bag  # noqa: E402
 from hil_faults.nodes.fault_injector import FaultInjector  # noqa: E402
-from hil_faults.nodes.recorder import Recorder  # noqa: E402
 from hil_msgs.msg import FaultCase, VehicleState  # noqa: E402
 from hil_msgs.srv import InjectFault  # noqa: E402
 from hil_sensors.nodes.imu_node import ImuNode  # noqa: E402
@@ -47,8 +47,8 @@ def compiled_models(tmp_path_factory):
     A 0.1 s offline run of the default campaign calls every model once."""
     import dataclasses
 
-    from hil_faults.models.campaign import load_campaign
-    from hil_faults.runner import run_campaign
+    from hil_campaigns.campaign import load_campaign
+    from hil_campaigns.runner import run_campaign
 
     campaign = dataclasses.replace(load_campaign("default"), duration_s=0.1)
     run_campaign(campaign, tmp_path_factory.mktemp("warmup"))

@@ -25,15 +25,17 @@ try:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import FluidPressure, MagneticField, Temperature
 
-    from hil_adapter_bridge.conversions import stamp_from_ns
-    from hil_adapter_bridge.nodes.bridge_node import QOS_RELIABLE, BridgeNode
-    from hil_faults.conversions import fault_to_msg
-    from hil_faults.nodes.fault_injector import FaultInjector
     from hil_msgs.msg import ActuatorCommand, ImuBatch, RawFrame
     from hil_msgs.srv import ClearFault, InjectFault
     HAVE_ROS = True
 except ImportError:  # pragma: no cover - depends on the environment
     HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_adapter_bridge.conversions import stamp_from_ns
+    from hil_adapter_bridge.nodes.bridge_node import BridgeNode
+    from hil_common.qos import QOS_RELIABLE
+    from hil_faults.conversions import fault_to_msg
+    from hil_faults.nodes.fault_injector import FaultInjector
 
 from hil_adapter_bridge.buses.socket_server import VirtualBusClient
 from hil_adapter_bridge.mavlink.px4_drivers import (

@@ -21,16 +21,17 @@ try:
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import NavSatFix
 
+    from hil_msgs.msg import ActuatorCommand, VehicleState
+    HAVE_ROS = True
+except ImportError:  # pragma: no cover - depends on the environment
+    HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
     from hil_adapter_bridge.nodes.bridge_node import BridgeNode
     from hil_dynamics.nodes.dynamics_node import DynamicsNode
-    from hil_msgs.msg import ActuatorCommand, VehicleState
     from hil_sensors.nodes.baro_node import BaroNode
     from hil_sensors.nodes.gnss_node import GnssNode
     from hil_sensors.nodes.imu_node import ImuNode
     from hil_sensors.nodes.mag_node import MagNode
-    HAVE_ROS = True
-except ImportError:  # pragma: no cover - depends on the environment
-    HAVE_ROS = False
 
 from hil_adapter_bridge.mavlink import px4
 from hil_adapter_bridge.mavlink.standin import Px4StandIn

@@ -22,6 +22,12 @@ try:
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
+    from hil_msgs.msg import ActuatorCommand, VehicleState
+    HAVE_ROS = True
+except ImportError:  # pragma: no cover - depends on the environment
+    HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_common.qos import QOS_COMMAND as QOS_CMD
     from hil_dynamics.conversions import (
         actuators_from_msg,
         odometry_from_truth,
@@ -29,12 +35,7 @@ try:
         truth_from_msgs,
         truth_to_msg,
     )
-    from hil_dynamics.nodes.dynamics_node import QOS_CMD, DynamicsNode
-    from hil_msgs.msg import ActuatorCommand, VehicleState
-
-    HAVE_ROS = True
-except ImportError:  # pragma: no cover - depends on the environment
-    HAVE_ROS = False
+    from hil_dynamics.nodes.dynamics_node import DynamicsNode
 
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.frames import quat_ned_frd_to_enu_flu

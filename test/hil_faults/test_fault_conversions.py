@@ -5,6 +5,13 @@ from __future__ import annotations
 import pytest
 
 try:
+    from hil_msgs.msg import FaultCase as FaultCaseMsg
+    from hil_msgs.msg import FaultEvent
+    HAVE_MSGS = True
+except ImportError:  # pragma: no cover
+    HAVE_MSGS = False
+if HAVE_MSGS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_common.stamps import stamp_from_ns, stamp_to_ns
     from hil_faults.conversions import (
         event_msg,
         event_name,
@@ -12,14 +19,7 @@ try:
         fault_set_msg,
         fault_to_msg,
         faults_from_set,
-        stamp_from_ns,
-        stamp_to_ns,
     )
-    from hil_msgs.msg import FaultCase as FaultCaseMsg
-    from hil_msgs.msg import FaultEvent
-    HAVE_MSGS = True
-except ImportError:  # pragma: no cover
-    HAVE_MSGS = False
 
 from hil_faults.errors import FaultError
 from hil_faults.models.fault import FaultCase

@@ -19,16 +19,19 @@ try:
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
 
-    from hil_faults.conversions import fault_to_msg
-    from hil_faults.nodes.fault_injector import QOS_EVENTS, QOS_FAULT_SET, FaultInjector
     from hil_msgs.msg import FaultEvent, FaultSet
     from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
     HAVE_ROS = True
 except ImportError:  # pragma: no cover - depends on the environment
     HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_common.qos import QOS_EVENTS
+    from hil_common.qos import QOS_LATCHED as QOS_FAULT_SET
+    from hil_faults.conversions import fault_to_msg
+    from hil_faults.nodes.fault_injector import FaultInjector
 
-from hil_faults.models.campaign import campaigns_dir
 from hil_faults.models.fault import FaultCase
+from hil_faults.models.faultlist import campaigns_dir
 
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
@@ -226,7 +229,7 @@ def test_campaign_parameter_schedules_its_faults_at_start():
 
 
 def test_fault_cli_inject_list_clear_load(h, monkeypatch, capsys):
-    from hil_faults import fault_cli
+    from hil_campaigns.cli import fault as fault_cli
 
     monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
     stop = threading.Event()

@@ -18,8 +18,8 @@ from hil_sensors.models.gnss import (
     GnssReceiver,
     GnssSample,
     SimpleGnssReceiver,
-    make_gnss_receiver,
 )
+from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.models.synthetic import circle_truth, static_truth
 
 

@@ -11,12 +11,13 @@ import pytest
 from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import load_sensor_config
-from hil_sensors.models.gnss import GnssReceiver, GnssSample, make_gnss_receiver
+from hil_sensors.models.gnss import GnssReceiver, GnssSample
 from hil_sensors.models.gnss_constellation.config import parse_constellation_config
 from hil_sensors.models.gnss_constellation.error_sources import dll_sigma_m
 from hil_sensors.models.gnss_constellation.geometry import ecef_to_enu_matrix, lla_to_ecef
 from hil_sensors.models.gnss_constellation.receiver import ConstellationReceiver
 from hil_sensors.models.gnss_constellation.scenario import level_flight_truth
+from hil_sensors.models.gnss_receivers import make_gnss_receiver
 
 ROOT = Path(__file__).resolve().parents[2]
 EPOCH = "2018-02-11T09:00:00"

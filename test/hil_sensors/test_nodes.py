@@ -20,18 +20,19 @@ try:
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, Temperature
 
-    from hil_faults.conversions import fault_set_msg
     from hil_msgs.msg import FaultLabel, FaultSet, GnssStatus, ImuBatch, VehicleState
-    from hil_sensors.conversions import truth_to_msg
-    from hil_sensors.nodes.baro_node import BaroNode
-    from hil_sensors.nodes.common import QOS_FAULT_SET, QOS_RELIABLE
-    from hil_sensors.nodes.gnss_node import GnssNode
-    from hil_sensors.nodes.imu_node import ImuNode
-    from hil_sensors.nodes.mag_node import MagNode
-
     HAVE_ROS = True
 except ImportError:  # pragma: no cover - depends on the environment
     HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_common.qos import QOS_LATCHED as QOS_FAULT_SET
+    from hil_common.qos import QOS_RELIABLE
+    from hil_faults.conversions import fault_set_msg
+    from hil_sensors.conversions import truth_to_msg
+    from hil_sensors.nodes.baro_node import BaroNode
+    from hil_sensors.nodes.gnss_node import GnssNode
+    from hil_sensors.nodes.imu_node import ImuNode
+    from hil_sensors.nodes.mag_node import MagNode
 
 from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError

@@ -14,13 +14,13 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix
 
 from hil_adapter_bridge.buses.faults import RawFrameRecord
 from hil_adapter_bridge.chips.ubx import GnssSolution
 from hil_adapter_bridge.link.samples import BaroSample, ImuChunk, MagSample
+from hil_common.stamps import stamp_from_ns, stamp_to_ns
 from hil_dynamics.models.frames import enu_to_ned, flu_to_frd
 from hil_msgs.msg import ActuatorCommand, GnssStatus, ImuBatch, RawFrame
 
@@ -39,13 +39,6 @@ __all__ = [
 _FIX_UBX = {GnssStatus.FIX_NONE: 0, GnssStatus.FIX_DEAD_RECKONING: 1, GnssStatus.FIX_2D: 2, GnssStatus.FIX_3D: 3}
 
 
-def stamp_to_ns(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def stamp_from_ns(t_ns: int) -> Time:
-    t = max(int(t_ns), 0)
-    return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
 
 
 def _hold_nan(x: np.ndarray) -> np.ndarray | None:

@@ -15,11 +15,11 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TransformStamped
 from nav_msgs.msg import Odometry
 from numpy.typing import NDArray
 
+from hil_common.stamps import stamp_from_ns
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.frames import frd_to_flu, ned_to_enu, quat_ned_frd_to_enu_flu
 from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
@@ -30,8 +30,7 @@ __all__ = [
     "FRAME_MAP",
     "FRAME_NED",
     "actuators_from_msg",
-    "ns_from_stamp",
-    "odometry_from_truth",
+        "odometry_from_truth",
     "stamp_from_ns",
     "transform_from_truth",
     "truth_from_msg",
@@ -47,16 +46,6 @@ _VEC_FIELDS = tuple(n for n in TRUTH_FIELDS if n not in ("t_ns", "lat_deg", "lon
 _SCALAR_FIELDS = ("lat_deg", "lon_deg", "alt_m", "ambient_temp_degc", "ambient_pressure_pa", "air_density_kgpm3")
 
 
-def stamp_from_ns(t_ns: int) -> Time:
-    """``builtin_interfaces/Time`` of a sim time in ns (t_ns >= 0)."""
-    t = int(t_ns)
-    if t < 0:
-        raise DynamicsError(f"t_ns: {t} must be >= 0 for a ROS stamp")
-    return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
-
-
-def ns_from_stamp(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def truth_to_msg(truth: TruthBatch, i: int = 0, msg: VehicleState | None = None) -> VehicleState:

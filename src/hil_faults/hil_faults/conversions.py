@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 
-from builtin_interfaces.msg import Time
-
+from hil_common.stamps import stamp_from_ns, stamp_to_ns
 from hil_faults.errors import FaultError
 from hil_faults.models.fault import FaultCase, Params
 from hil_msgs.msg import FaultCase as FaultCaseMsg
@@ -40,14 +39,6 @@ EVENTS: dict[str, int] = {
 _EVENT_NAMES = {v: k for k, v in EVENTS.items()}
 
 
-def stamp_from_ns(t_ns: int) -> Time:
-    """builtin_interfaces/Time of sim time t_ns (>= 0)."""
-    t = max(int(t_ns), 0)
-    return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
-
-
-def stamp_to_ns(stamp: Time) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def fault_to_msg(f: FaultCase) -> FaultCaseMsg:

@@ -17,11 +17,11 @@ import math
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from numpy.typing import NDArray
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, NavSatStatus, Temperature
 
+from hil_common.stamps import stamp_from_ns
 from hil_dynamics.conversions import truth_from_msg, truth_to_msg
 from hil_dynamics.models.frames import frd_to_flu, ned_to_enu
 from hil_msgs.msg import FaultLabel, GnssStatus, ImuBatch
@@ -46,9 +46,6 @@ __all__ = [
 ]
 
 
-def stamp_from_ns(t_ns: int) -> Time:
-    t = max(int(t_ns), 0)
-    return Time(sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
 
 
 def _diag9(var: NDArray[np.float64] | None) -> list[float]:

@@ -27,8 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import BridgeError
-from ._kernels import MODE_CODES, apply_fault_bits
+from hil_adapter_bridge.buses._kernels import MODE_CODES, apply_fault_bits
+from hil_adapter_bridge.errors import BridgeError
+from hil_faults.models import catalog, profile
+from hil_faults.models.communication import BUS_ORDER, apply_bus_faults
+from hil_faults.models.fault import FaultCase
 
 __all__ = ['RawFrameRecord', 'BusFaultInjector', 'ApplyFn', 'ber_from_noise', 'LOGIC_FAMILIES',
            'DIR_TO_CHIP', 'DIR_FROM_CHIP']
@@ -66,10 +69,6 @@ class RawFrameRecord:
 
 
 def _default_apply_fn() -> ApplyFn:
-    try:
-        from hil_faults.models.communication import apply_bus_faults
-    except ImportError as exc:       # hil_faults is a declared dependency; say so clearly
-        raise BridgeError('faults: hil_faults.models.communication is not importable; pass apply_fn') from exc
     return apply_bus_faults
 
 
@@ -223,12 +222,6 @@ class _Step:
 def _compile(faults: tuple[Any, ...], line: str, target: str | None) -> list[_Step] | None:
     """apply_bus_faults' choice and order of the faults for ``line``/``target``; None when a fault
     is not a hil_faults FaultCase (or the line is unknown: apply_bus_faults says so)."""
-    try:
-        from hil_faults.models import catalog, profile
-        from hil_faults.models.communication import BUS_ORDER
-        from hil_faults.models.fault import FaultCase
-    except ImportError:
-        return None
     if line not in catalog.LINES or not all(isinstance(f, FaultCase) for f in faults):
         return None
     code = catalog.LINES.index(line) + 1

@@ -17,6 +17,7 @@ from typing import Any
 
 from hil_adapter_bridge.buses.faults import DIR_FROM_CHIP, BusFaultInjector, RawFrameRecord
 from hil_adapter_bridge.link.protocol import Chip, LinkFault
+from hil_faults.models.fault import FaultCase
 
 __all__ = ["CHIP_OF_KIND", "LINK_CHIP_OF_KIND", "CommFaults", "case_from_link_fault", "link_fault_from_case",
            "split_target"]
@@ -86,8 +87,6 @@ def link_fault_from_case(case: Any) -> LinkFault:
 
 def case_from_link_fault(lf: LinkFault) -> Any:
     """LinkFault -> hil_faults FaultCase (empty profile/intermittency mean step/none)."""
-    from hil_faults.models.fault import FaultCase
-
     kw = {k: getattr(lf, k) for k in _CASE_FIELDS}
     kw["profile"] = kw["profile"] or "step"
     kw["intermittency"] = kw["intermittency"] or "none"

@@ -24,7 +24,6 @@ from datetime import datetime
 from functools import partial
 from typing import Any
 
-import rclpy
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -33,9 +32,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, Temperature
 
 from hil_adapter_bridge.conversions import (
@@ -56,19 +53,15 @@ from hil_adapter_bridge.link.protocol import Role
 from hil_adapter_bridge.link.samples import ImuChunk
 from hil_adapter_bridge.mavlink.hil_bridge import MavlinkHil
 from hil_adapter_bridge.mavlink.server import HilServer
+from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_NAMES, QOS_RELIABLE, qos_named
+from hil_common.rosenv import run_node
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
 from hil_faults.conversions import faults_from_set
-from hil_faults.rosenv import spin
 from hil_msgs.msg import ActuatorCommand, FaultSet, GnssStatus, ImuBatch, RawFrame, VehicleState
 
 __all__ = ["BridgeNode", "main"]
 
-QOS_RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE)
-QOS_FAULT_SET = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-QOS_CMD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-QOS_NAMES = {"reliable": QOS_RELIABLE, "sensor_data": qos_profile_sensor_data}
 
 
 def _d(description: str, read_only: bool = False, **kw: Any) -> ParameterDescriptor:
@@ -159,7 +152,8 @@ class BridgeNode(Node):
             raise BridgeError(f"parameter 'imu_source' = {src!r} not allowed (allowed: batch, imu)")
         qname = str(g("sensor_qos").value)
         if qname not in QOS_NAMES:
-            raise BridgeError(f"parameter 'sensor_qos' = {qname!r} not allowed (allowed: {', '.join(QOS_NAMES)})")
+            raise BridgeError(f"parameter 'sensor_qos' = {qname!r} not allowed (allowed: {', '.join(QOS_NAMES)})",
+                              field="sensor_qos")
         try:
             utc = datetime.fromisoformat(str(g("utc_start").value))
         except ValueError:
@@ -200,7 +194,7 @@ class BridgeNode(Node):
                                       gnss=self.gnss[0] if self.gnss else "gnss0",
                                       use_chips=bool(g("mavlink_use_chips").value),
                                       rate_hz=float(g("mavlink_rate_hz").value), utc_start=utc)
-        q = QOS_NAMES[qname]
+        q = qos_named(qname, "sensor_qos", BridgeError)
         for name in self.imus:
             if src == "batch":
                 self.create_subscription(ImuBatch, f"/hil/{name}/batch", partial(self._on_batch, name), q)
@@ -218,10 +212,10 @@ class BridgeNode(Node):
             self.create_subscription(TwistWithCovarianceStamped, f"/hil/{name}/vel",
                                      partial(self._gnss_part, name, "vel"), q)
             self.create_subscription(GnssStatus, f"/hil/{name}/status", partial(self._on_gnss_status, name), q)
-        self.create_subscription(FaultSet, "/hil/faults/set", self._on_fault_set, QOS_FAULT_SET)
+        self.create_subscription(FaultSet, "/hil/faults/set", self._on_fault_set, QOS_LATCHED)
         if self.mavlink is not None:
             self.create_subscription(VehicleState, "/hil/truth", self._on_truth, QOS_RELIABLE)
-        self.pub_cmd = self.create_publisher(ActuatorCommand, "/hil/actuators", QOS_CMD)
+        self.pub_cmd = self.create_publisher(ActuatorCommand, "/hil/actuators", QOS_COMMAND)
         self.pub_raw = self.create_publisher(RawFrame, "/hil/bridge/raw", QOS_RELIABLE)
         self.create_timer(float(g("tick_period_s").value), self._on_tick)
         self._next_status = time.monotonic() + self.status_period_s
@@ -433,18 +427,9 @@ class BridgeNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = BridgeNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
+    status = run_node(BridgeNode, args, errors=(BridgeError,))
+    if status:
+        raise SystemExit(status)
 
 if __name__ == "__main__":  # pragma: no cover
     main()

@@ -26,16 +26,15 @@ import time
 from pathlib import Path
 from typing import Any
 
-import rclpy
 import yaml
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
+from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
+from hil_common.rosenv import run_node
 from hil_dynamics.conversions import (
     actuators_from_msg,
     odometry_from_truth,
@@ -46,7 +45,6 @@ from hil_dynamics.conversions import (
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.sim import DEFAULT_HOME_LLA, RATE_RANGE_HZ, Simulator
 from hil_dynamics.models.state import TruthBatch
-from hil_faults.rosenv import spin
 from hil_msgs.msg import ActuatorCommand, VehicleState
 
 try:  # tf2_msgs is not in every install (the PyPI wheel set has none)
@@ -56,10 +54,6 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 __all__ = ["DynamicsNode", "main"]
 
-QOS_TRUTH = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
-QOS_CMD = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
-QOS_VIEW = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE)
 MODES = ("realtime", "lockstep")
 EXTERNAL = ("auto", "true", "false")
 
@@ -183,15 +177,15 @@ class DynamicsNode(Node):
         self.add_on_set_parameters_callback(self._on_set)
 
         self._msg = VehicleState()
-        self.pub_truth = self.create_publisher(VehicleState, "/hil/truth", QOS_TRUTH)
-        self.pub_odom = self.create_publisher(Odometry, "/hil/odom", QOS_VIEW)
-        self.pub_tf = self.create_publisher(TFMessage, "/tf", QOS_VIEW) if TFMessage is not None else None
+        self.pub_truth = self.create_publisher(VehicleState, "/hil/truth", QOS_RELIABLE)
+        self.pub_odom = self.create_publisher(Odometry, "/hil/odom", QOS_COMMAND)
+        self.pub_tf = self.create_publisher(TFMessage, "/tf", QOS_COMMAND) if TFMessage is not None else None
         if self.pub_tf is None:
             self.get_logger().warning("tf2_msgs is not installed: /tf is not published (/hil/odom carries the pose)")
-        self.pub_clock = self.create_publisher(Clock, "/clock", QOS_VIEW) if mode == "lockstep" else None
+        self.pub_clock = self.create_publisher(Clock, "/clock", QOS_COMMAND) if mode == "lockstep" else None
         self.sub_cmd = None
         if ext != "false":
-            self.sub_cmd = self.create_subscription(ActuatorCommand, "/hil/actuators", self._on_command, QOS_CMD)
+            self.sub_cmd = self.create_subscription(ActuatorCommand, "/hil/actuators", self._on_command, QOS_COMMAND)
 
         self._wall0 = time.monotonic()
         self._k0 = self.sim.step_index
@@ -343,22 +337,9 @@ class DynamicsNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = DynamicsNode()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except DynamicsError as exc:
-        if node is None:
-            rclpy.logging.get_logger("dynamics").error(str(exc))
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-
+    status = run_node(DynamicsNode, args, errors=(DynamicsError,))
+    if status:
+        raise SystemExit(status)
 
 if __name__ == "__main__":
     main()

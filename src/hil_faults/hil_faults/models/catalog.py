@@ -16,10 +16,11 @@ generous physical span; ``factor``, ``gain``, ``prob``...), so one table covers 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
+from hil_common.config import allowed as _allowed
 from hil_faults.errors import FaultError
 
 __all__ = [
@@ -246,9 +247,9 @@ MODES: Mapping[str, Mapping[str, ModeSpec]] = MappingProxyType({
 })
 
 
-def allowed(values: object) -> str:
-    """Comma-separated allowed values for error messages."""
-    return ", ".join(str(v) for v in values)  # type: ignore[attr-defined]
+def allowed(values: Iterable[object]) -> str:
+    """Comma-separated allowed values for error messages (hil_common.config.allowed)."""
+    return _allowed(values)
 
 
 def modes(layer: str) -> tuple[str, ...]:

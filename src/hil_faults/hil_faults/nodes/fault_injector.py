@@ -22,30 +22,24 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.exceptions import ParameterUninitializedException
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from hil_common.qos import QOS_EVENTS, QOS_LATCHED
+from hil_common.rosenv import run_node
 from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
-from hil_faults.models.campaign import load_campaign, parse_fault_source
 from hil_faults.models.fault import FaultCase
-from hil_faults.rosenv import spin
+from hil_faults.models.faultlist import load_fault_file, parse_fault_source
 from hil_msgs.msg import FaultEvent, FaultSet
 from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
 
-__all__ = ["QOS_EVENTS", "QOS_FAULT_SET", "FaultInjector", "FaultSchedule", "main", "parse_targets"]
+__all__ = ["FaultInjector", "FaultSchedule", "main", "parse_targets"]
 
-QOS_FAULT_SET = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-QOS_EVENTS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE)
 TIME_BASES = ("sim", "start")
 S = 1_000_000_000
 
@@ -208,7 +202,7 @@ class FaultInjector(Node):
 
         self._srv_group = MutuallyExclusiveCallbackGroup()
         self._tick_group = MutuallyExclusiveCallbackGroup()
-        self._set_pub = self.create_publisher(FaultSet, "/hil/faults/set", QOS_FAULT_SET)
+        self._set_pub = self.create_publisher(FaultSet, "/hil/faults/set", QOS_LATCHED)
         self._event_pub = self.create_publisher(FaultEvent, "/hil/faults/events", QOS_EVENTS)
         self.create_service(InjectFault, "/hil/faults/inject", self._on_inject, callback_group=self._srv_group)
         self.create_service(ClearFault, "/hil/faults/clear", self._on_clear, callback_group=self._srv_group)
@@ -219,11 +213,11 @@ class FaultInjector(Node):
         self._last_tick_ns = self.now_ns()
         campaign = self.get_parameter("campaign").value
         if campaign:
-            c = load_campaign(campaign)
-            added, _ = self.schedule.load(c.faults, self.now_s(), replace=True, targets=c.targets)
+            faults, targets, name = load_fault_file(campaign)
+            added, _ = self.schedule.load(faults, self.now_s(), replace=True, targets=targets)
             for f in added:
-                self._event("armed", f, f"from campaign {c.name}")
-            self.get_logger().info(f"campaign {c.name}: {len(added)} faults scheduled")
+                self._event("armed", f, f"from campaign {name}")
+            self.get_logger().info(f"campaign {name}: {len(added)} faults scheduled")
         self._publish_set()
         self.create_timer(float(self.get_parameter("tick_period_s").value), self._tick,
                           callback_group=self._tick_group)
@@ -366,24 +360,7 @@ class FaultInjector(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    from hil_faults.rosenv import ensure_loopback_discovery
-
-    ensure_loopback_discovery()
-    rclpy.init(args=args)
-    node: FaultInjector | None = None
-    try:
-        node = FaultInjector()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except FaultError as exc:
-        print(f"fault_injector: {exc}", file=sys.stderr)
-        return 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(FaultInjector, args, errors=(FaultError,))
 
 
 if __name__ == "__main__":

@@ -27,6 +27,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_faults.models.measurement import MeasurementFaults
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import ChainConfig, TemperatureConfig
 from hil_sensors.models.stages import (
@@ -178,8 +179,6 @@ def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
     mine = [f for f in faults if f.applies_to(target, quantity)]
     if not mine:
         return None
-    from hil_faults.models.measurement import MeasurementFaults
-
     fs = np.broadcast_to(np.asarray(_FALLBACK_FULL_SCALE[quantity] if full_scale is None else full_scale, float),
                          (n_axes,)).copy()
     fs[~np.isfinite(fs)] = _FALLBACK_FULL_SCALE[quantity]

@@ -5,7 +5,7 @@ times ``t_ns (N,)`` (the receiver's own grid, ``1 / rate_hz`` apart) and ``set_f
 A :class:`GnssSample` carries a ``clean`` and a ``faulted`` :class:`GnssSolution` (position,
 velocity, fix type, satellite counts, DOPs, accuracies, clock bias, per-satellite arrays
 ``(N, S)``, ``S = 0`` for the simple fidelity), a ``valid`` mask (a solution is delivered) and the
-fault labels. :func:`make_gnss_receiver` picks the fidelity from the chip file: ``simple`` is
+fault labels. ``gnss_receivers.make_gnss_receiver`` picks the fidelity from the chip file: ``simple`` is
 :class:`SimpleGnssReceiver`; ``constellation`` is built by
 ``hil_sensors.models.gnss_constellation.make_receiver(cfg, instance, faults)`` (imported lazily).
 
@@ -26,7 +26,6 @@ Simple fidelity:
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any, Protocol, runtime_checkable
@@ -34,6 +33,8 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_dynamics.models.environment import ned_to_lla
+from hil_faults.models.receiver import receiver_effects
 from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import ChainConfig, GnssConfig
@@ -48,7 +49,6 @@ __all__ = [
     "GnssSample",
     "GnssSolution",
     "SimpleGnssReceiver",
-    "make_gnss_receiver",
 ]
 
 FIX_NONE, FIX_DEAD_RECKONING, FIX_2D, FIX_3D = 0, 1, 2, 3
@@ -151,11 +151,7 @@ def _receiver_effects(faults: Sequence[Any], target: str, t: NDArray[np.int64]) 
     mine = [f for f in faults if getattr(f, "layer", "") == "receiver" and f.target == target]
     if not mine:
         return None
-    try:
-        receiver = importlib.import_module("hil_faults.models.receiver")
-    except ImportError as exc:  # the faults package ships it; without it receiver faults cannot act
-        raise SensorError(f"receiver faults given for {target!r} but hil_faults.models.receiver is missing: {exc}") from None
-    return receiver.receiver_effects(mine, target, t)
+    return receiver_effects(mine, target, t)
 
 
 class SimpleGnssReceiver:
@@ -245,8 +241,6 @@ class SimpleGnssReceiver:
     @staticmethod
     def _lla(tr: Any, err_ned: FloatArray) -> FloatArray:
         """The true position offset by ``err_ned (N, 3)`` (flat earth about each true position) ``(N, 3)``."""
-        from hil_dynamics.models.environment import ned_to_lla
-
         lla = np.empty((err_ned.shape[0], 3))
         for i in range(err_ned.shape[0]):
             lla[i] = ned_to_lla(err_ned[i], (tr.lat_deg[i], tr.lon_deg[i], tr.alt_m[i]))
@@ -313,25 +307,3 @@ class SimpleGnssReceiver:
                 hold = {name: out[name][i].copy() for name in out}
         self._hold = hold
         return GnssSolution(**out)
-
-
-def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = (),
-                       start_epoch_utc: str | None = None) -> GnssReceiver:
-    """The receiver of the chip file's ``fidelity`` (``simple`` | ``constellation``).
-
-    ``start_epoch_utc`` (ISO-8601 UTC of sim time 0, the campaign's ``start_epoch``) places the
-    constellation in the sky; the simple fidelity has no sky and ignores it. Empty/None keeps the
-    chip file's ``constellation.start_epoch``.
-    """
-    if cfg.fidelity == "simple":
-        return SimpleGnssReceiver(cfg, instance, faults)
-    if cfg.fidelity == "constellation":
-        try:
-            mod = importlib.import_module("hil_sensors.models.gnss_constellation")
-        except ImportError as exc:
-            raise SensorError(f"{cfg.path}: fidelity 'constellation' needs hil_sensors.models.gnss_constellation: {exc}") from None
-        rx = mod.make_receiver(cfg, instance, faults)
-        if start_epoch_utc:
-            rx.set_start_epoch(start_epoch_utc)
-        return rx
-    raise SensorError(f"{cfg.path}: key 'fidelity': unknown value {cfg.fidelity!r}; allowed values: ['simple', 'constellation']")

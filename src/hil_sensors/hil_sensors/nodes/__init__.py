@@ -1,9 +1,9 @@
 """ROS 2 nodes of hil_sensors: thin shells over hil_sensors.models.
 
 Importing this package applies the lab's loopback-only DDS discovery default before any node calls
-rclpy.init (see hil_faults.rosenv).
+rclpy.init (see hil_common.rosenv).
 """
 
-from hil_faults.rosenv import ensure_loopback_discovery
+from hil_common.rosenv import ensure_loopback_discovery
 
 ensure_loopback_discovery()

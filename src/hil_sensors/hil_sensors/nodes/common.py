@@ -30,31 +30,22 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor, SetParametersR
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 
+from hil_common import rosenv
+from hil_common.qos import QOS_LATCHED, QOS_NAMES, QOS_RELIABLE, QOS_SENSOR_DATA
+from hil_common.qos import qos_named as _qos_named
 from hil_dynamics.conversions import truth_from_msgs
 from hil_faults.conversions import faults_from_set
-from hil_faults.rosenv import spin
 from hil_msgs.msg import FaultSet, VehicleState
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import SensorConfig, load_chip
 
-__all__ = ["QOS_FAULT_SET", "QOS_RELIABLE", "QOS_SENSOR_DATA", "SensorNode", "qos_named"]
-
-QOS_RELIABLE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.VOLATILE)
-QOS_SENSOR_DATA = qos_profile_sensor_data
-QOS_FAULT_SET = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
-QOS_NAMES = ("reliable", "sensor_data")
+__all__ = ["QOS_RELIABLE", "QOS_SENSOR_DATA", "SensorNode", "qos_named", "run_node"]
 
 
-def qos_named(name: str) -> QoSProfile:
-    if name == "reliable":
-        return QOS_RELIABLE
-    if name == "sensor_data":
-        return QOS_SENSOR_DATA
-    raise SensorError(f"parameter 'qos': unknown profile {name!r}; allowed values: {list(QOS_NAMES)}")
+def qos_named(name: str) -> Any:
+    """The profile a sensor node's ``qos``/``truth_qos`` parameter names (hil_common.qos)."""
+    return _qos_named(name, "qos", SensorError)
 
 
 class SensorNode(Node):
@@ -106,7 +97,7 @@ class SensorNode(Node):
         if self.batch_size > 1:  # a steady-clock timer: sim time stops with the truth stream
             self.create_timer(self.batch_flush_s / 2, self._flush_stale, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(VehicleState, "/hil/truth", self._on_truth, truth_qos)
-        self.create_subscription(FaultSet, "/hil/faults/set", self._on_faults, QOS_FAULT_SET)
+        self.create_subscription(FaultSet, "/hil/faults/set", self._on_faults, QOS_LATCHED)
         self.topic = f"/hil/{self.instance}"
 
     # ------------------------------------------------------------------ parameters
@@ -211,30 +202,14 @@ class SensorNode(Node):
         self.samples_published += len(times)
 
 
+def _report_count(node: Node) -> None:
+    import sys
+
+    print(f"{node.get_name()}: {getattr(node, 'samples_published', 0)} samples published", file=sys.stderr)
+
+
 def run_node(factory: Callable[[], Node]) -> None:
-    """``main()`` of a sensor node, as the Jazzy demos do it."""
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init()
-    node = None
-    try:
-        node = factory()
-        spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:  # rclpy's RCLError: a publish racing the shutdown is not a failure
-        if rclpy.ok():
-            raise
-    except SensorError as exc:
-        import sys
-
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
-    finally:
-        if node is not None:
-            import sys
-
-            print(f"{node.get_name()}: {getattr(node, 'samples_published', 0)} samples published", file=sys.stderr)
-            node.destroy_node()
-        rclpy.try_shutdown()
+    """``main()`` of a sensor node: hil_common's ``run_node``, printing the samples published at exit."""
+    status = rosenv.run_node(factory, errors=(SensorError,), on_exit=_report_count)
+    if status:
+        raise SystemExit(status)

@@ -18,7 +18,7 @@ from sensor_msgs.msg import NavSatFix
 
 from hil_msgs.msg import FaultLabel, GnssStatus
 from hil_sensors.conversions import gnss_msgs, label_msg
-from hil_sensors.models.gnss import make_gnss_receiver
+from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.nodes.common import SensorNode, run_node
 
 __all__ = ["GnssNode", "main"]

@@ -10,9 +10,7 @@ GNSS receiver interface) and ``ins`` (the loosely coupled GNSS/INS filter of the
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Any
-
+from hil_sensors.models.gnss_constellation.adapter import make_receiver
 from hil_sensors.models.gnss_constellation.almanac import Almanac, load_almanac, parse_sem, parse_yuma
 from hil_sensors.models.gnss_constellation.config import (
     ConstellationConfig,
@@ -20,14 +18,6 @@ from hil_sensors.models.gnss_constellation.config import (
     parse_constellation_config,
 )
 from hil_sensors.models.gnss_constellation.receiver import ConstellationOutput, ConstellationReceiver
-
-
-def make_receiver(cfg: Any, instance: str = "gnss0", faults: Sequence[Any] = ()) -> Any:
-    """The ``GnssReceiver`` of ``fidelity: constellation`` (see :mod:`.adapter`; imported on use, so
-    the pure layers load without the measurement-chain modules)."""
-    from hil_sensors.models.gnss_constellation.adapter import make_receiver as _make
-
-    return _make(cfg, instance, faults)
 
 __all__ = [
     "Almanac",

@@ -36,6 +36,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_dynamics.models.environment import isa
+from hil_faults.models.receiver import receiver_effects  # the faults package owns the semantics
 from hil_sensors.errors import SensorError
 from hil_sensors.models.gnss_constellation.atmosphere import (
     klobuchar_delay_m,
@@ -334,8 +336,6 @@ class ConstellationReceiver:
         n = t_ns.shape[0]
         if not self._faults:
             return (), np.zeros((0, n), bool), vis_clean.copy(), np.zeros(n, bool)
-        from hil_faults.models.receiver import receiver_effects  # the faults package owns the semantics
-
         eff = receiver_effects(self._faults, self.target, t_ns)
         mask_f = eff.mask_for_azimuth(az_deg)  # (T, S) deg, NaN = unchanged
         mask = np.where(np.isnan(mask_f), mask_nom, np.radians(mask_f))
@@ -430,8 +430,6 @@ def _project_rac(rac: NDArray[np.float64], pos: NDArray[np.float64], vel: NDArra
 
 def _isa_pressure_temp(alt_m: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """ISA pressure [Pa] and temperature [K] (hil_dynamics' model, the receiver's standard atmosphere)."""
-    from hil_dynamics.models.environment import isa
-
     p, t_k, _ = isa(alt_m)
     return np.asarray(p, float), np.asarray(t_k, float)
 

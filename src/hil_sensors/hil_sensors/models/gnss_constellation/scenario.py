@@ -15,6 +15,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_dynamics.models.environment import gravity_wgs84_mps2, isa, ned_to_lla
+from hil_dynamics.models.frames import euler_to_quat, quat_to_dcm
+from hil_dynamics.models.state import TruthBatch
 from hil_sensors.errors import SensorError
 
 __all__ = ["level_flight_truth", "truth_imu"]
@@ -24,10 +27,6 @@ def level_flight_truth(duration_s: float, rate_hz: float = 100.0, speed_mps: flo
                        turn_rate_dps: float = 0.0, heading0_deg: float = 0.0,
                        home_lla: ArrayLike = (45.07, 7.65, 300.0), t0_ns: int = 0) -> Any:
     """Truth samples ``t0 .. t0 + duration`` at ``rate_hz`` of a level flight (see module doc)."""
-    from hil_dynamics.models.environment import gravity_wgs84_mps2, isa, ned_to_lla
-    from hil_dynamics.models.frames import euler_to_quat, quat_to_dcm
-    from hil_dynamics.models.state import TruthBatch
-
     if duration_s <= 0 or rate_hz <= 0:
         raise SensorError(f"duration_s {duration_s} and rate_hz {rate_hz} must be > 0")
     n = int(round(duration_s * rate_hz)) + 1

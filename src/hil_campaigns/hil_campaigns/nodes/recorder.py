@@ -1,0 +1,243 @@
+"""recorder: record live topics into a rosbag2 (MCAP or sqlite3) through raw subscriptions.
+
+Design: one ``raw=True`` subscription per recorded topic, so a message arrives as its CDR bytes
+and goes into the bag without being deserialised (hil_campaigns.bag.BagWriter, rosbags underneath).
+Topics are the ``types`` given (``topic=pkg/msg/Type``, subscribed at once) plus every topic on
+the graph that matches a ``topics`` pattern (fnmatch) and no ``exclude`` pattern, found by a
+discovery timer. The subscription QoS follows the publishers: best effort if any publisher is,
+transient local if all are (and for the ``latched`` topics), else reliable; depth ``qos_depth``.
+Fast CDR leaves the alignment padding of a message uninitialised, so with ``canonical`` (default)
+the padding is zeroed before writing: the bag is then a pure function of the message content.
+The log time of a message is its receive time on the node clock (``stamp_source: receive``, as
+rosbag2 does; sim time with ``use_sim_time``) or its ``header.stamp`` (``header``) for types
+whose first field is a ``std_msgs/Header``. ``~/counts`` (std_msgs/String, JSON, latched)
+reports the counts every ``status_period_s``; they also go into the bag's custom metadata
+(``hil.recorder.counts``) and the log when the bag is closed (destroy_node, SIGINT, SIGTERM).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import importlib
+import json
+import struct
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import Nodetype, Qos, QosDurability, QosReliability
+from std_msgs.msg import String
+
+from hil_campaigns.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, canonical_cdr
+from hil_campaigns.bag.types import ensure_type, typestore
+from hil_campaigns.errors import CampaignError
+from hil_common.rosenv import run_node
+
+__all__ = ["Recorder", "main"]
+
+_STAMP_SOURCES = ("receive", "header")
+_COMPRESSION = ("none", "zstd")
+_HEADER_STAMP = struct.Struct("<iI")  # header.stamp right after the 4-byte CDR header
+
+
+def _message_class(msgtype: str) -> Any:
+    pkg, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+
+
+def _bag_qos(reliable: bool, latched: bool, depth: int) -> Qos:
+    base = QOS_LATCHED if latched else QOS_RELIABLE
+    return base._replace(depth=depth, reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+                         durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE)
+
+
+class Recorder(Node):
+    """Records topics into one bag; ``counts`` per topic, ``close()`` finishes the bag."""
+
+    def __init__(self, node_name: str = "recorder", *, custom_data: Mapping[str, str] | None = None,
+                 **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.add_on_set_parameters_callback(self._on_set)
+        self._declare()
+        p = self._params()
+        output = p["output"] or str(Path("runs") / time.strftime("rec_%Y%m%d_%H%M%S"))
+        self.store = typestore()
+        self.bag = BagWriter(output, storage=p["storage"], store=self.store, custom_data=custom_data,
+                             compression=None if p["compression"] == "none" else p["compression"]).open()
+        self.path = self.bag.path
+        self.counts: dict[str, int] = {}
+        self._subs: dict[str, Any] = {}
+        self._header_first: dict[str, bool] = {}
+        self._closed = False
+        self._status_pub = self.create_publisher(
+            String, "~/counts", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
+        self._own = {self.resolve_topic_name("~/counts")}
+        for entry in p["types"]:
+            topic, _, msgtype = entry.partition("=")
+            self.record(topic.strip(), msgtype.strip())
+        self._discover()
+        self.create_timer(p["discovery_period_s"], self._discover)
+        if p["status_period_s"] > 0:
+            self.create_timer(p["status_period_s"], self.publish_counts)
+        self.get_logger().info(f"recording to {self.path} ({p['storage']})")
+
+    # ------------------------------------------------------------------ parameters
+    def _declare(self) -> None:
+        def desc(text: str, *, read_only: bool = True) -> ParameterDescriptor:
+            return ParameterDescriptor(description=text, read_only=read_only)
+
+        self.declare_parameter("output", "", desc("bag directory to create (must not exist); empty = runs/rec_<time>"))
+        self.declare_parameter("storage", "mcap", desc("rosbag2 storage: mcap | sqlite3"))
+        self.declare_parameter("compression", "none", desc("chunk/message compression: none | zstd"))
+        self.declare_parameter("topics", ["/hil/*"], desc(
+            "fnmatch patterns of topics to record when discovered", read_only=False))
+        self.declare_parameter("exclude", [""], desc("fnmatch patterns never recorded", read_only=False))
+        self.declare_parameter("types", [""], desc("topics recorded from the start, 'topic=pkg/msg/Type' each"))
+        self.declare_parameter("latched", ["/hil/faults/set"], desc(
+            "topics subscribed transient local (latched state), fnmatch patterns"))
+        self.declare_parameter("qos_depth", 2000, desc("subscription history depth [messages], 1..100000 (2000: a 2 s stall of this process at 1 kHz loses nothing)"))
+        self.declare_parameter("discovery_period_s", 0.2, desc("graph discovery period [s], 0.01..60"))
+        self.declare_parameter("status_period_s", 1.0, desc("~/counts publish period [s], 0 = off, 0..3600"))
+        self.declare_parameter("stamp_source", "receive", desc(
+            "bag log time: receive (node clock, sim time with use_sim_time) | header (header.stamp)"))
+        self.declare_parameter("canonical", True, desc("zero the CDR alignment padding before writing"))
+
+    def _params(self) -> dict[str, Any]:
+        names = ("output", "storage", "compression", "topics", "exclude", "types", "latched", "qos_depth",
+                 "discovery_period_s", "status_period_s", "stamp_source", "canonical")
+        out = {n: self.get_parameter(n).value for n in names}
+        for key in ("topics", "exclude", "types", "latched"):
+            out[key] = [v for v in (out[key] or []) if v]
+        return out
+
+    @staticmethod
+    def _check(param: Parameter) -> str | None:
+        v = param.value
+        checks = {
+            "storage": lambda: v in STORAGES or f"storage: {v!r} is not one of {', '.join(STORAGES)}",
+            "compression": lambda: v in _COMPRESSION or f"compression: {v!r} is not one of {', '.join(_COMPRESSION)}",
+            "stamp_source": lambda: v in _STAMP_SOURCES or f"stamp_source: {v!r} is not one of receive, header",
+            "qos_depth": lambda: 1 <= v <= 100_000 or f"qos_depth: {v} outside 1..100000",
+            "discovery_period_s": lambda: 0.01 <= v <= 60 or f"discovery_period_s: {v} outside 0.01..60 s",
+            "status_period_s": lambda: 0 <= v <= 3600 or f"status_period_s: {v} outside 0..3600 s",
+            "types": lambda: all(not e or ("=" in e and e.count("/") >= 3) for e in v)
+            or f"types: entries must read 'topic=pkg/msg/Type', got {list(v)}",
+        }
+        if param.name in checks:
+            ok = checks[param.name]()
+            return None if ok is True else str(ok)
+        return None
+
+    def _on_set(self, params: list[Parameter]) -> SetParametersResult:
+        for param in params:
+            if param.type_ == ParameterType.PARAMETER_NOT_SET:
+                continue
+            reason = self._check(param)
+            if reason:
+                return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    # ------------------------------------------------------------------ subscriptions
+    def record(self, topic: str, msgtype: str, *, publishers: Sequence[Any] = ()) -> None:
+        """Start recording ``topic`` of ``msgtype`` (idempotent)."""
+        if topic in self._subs or self._closed:
+            return
+        try:
+            ensure_type(self.store, msgtype)
+            cls = _message_class(msgtype)
+        except (CampaignError, ImportError, AttributeError, ValueError) as exc:
+            self.get_logger().error(f"cannot record {topic}: type {msgtype}: {exc}")
+            self._subs[topic] = None
+            return
+        p = self._params()
+        latched = any(fnmatch.fnmatchcase(topic, pat) for pat in p["latched"])
+        reliable = True
+        if publishers:
+            reliable = all(info.qos_profile.reliability != ReliabilityPolicy.BEST_EFFORT for info in publishers)
+            latched = latched or all(info.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                     for info in publishers)
+        depth = int(p["qos_depth"])
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+        self.bag.add_topic(topic, msgtype, qos=_bag_qos(reliable, latched, depth))
+        fields = self.store.get_msgdef(msgtype).fields
+        self._header_first[topic] = bool(fields) and fields[0][1] == (Nodetype.NAME, "std_msgs/msg/Header")
+        self.counts[topic] = 0
+        canonical = bool(p["canonical"])
+        by_header = p["stamp_source"] == "header" and self._header_first[topic]
+
+        def on_message(raw: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
+            self._write(topic, msgtype, raw, canonical, by_header)
+
+        self._subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        self.get_logger().info(f"recording {topic} [{msgtype}] {'latched' if latched else ''}".rstrip())
+
+    def _write(self, topic: str, msgtype: str, raw: bytes, canonical: bool, by_header: bool) -> None:
+        if self._closed:
+            return
+        if by_header and len(raw) >= 12:
+            sec, nsec = _HEADER_STAMP.unpack_from(raw, 4)
+            t_ns = max(0, sec * 1_000_000_000 + nsec)
+        else:
+            t_ns = self.get_clock().now().nanoseconds
+        try:
+            data = canonical_cdr(raw, msgtype, self.store) if canonical else raw
+        except Exception as exc:  # a malformed message is counted by its absence and logged, never raised
+            self.get_logger().error(f"{topic}: cannot canonicalise a {len(raw)}-byte message: {exc}")
+            return
+        self.bag.write_raw(topic, t_ns, data)
+        self.counts[topic] += 1
+
+    def _discover(self) -> None:
+        if self._closed:
+            return
+        p = self._params()
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._subs or topic in self._own or not types:
+                continue
+            if not any(fnmatch.fnmatchcase(topic, pat) for pat in p["topics"]):
+                continue
+            if any(fnmatch.fnmatchcase(topic, pat) for pat in p["exclude"]):
+                continue
+            self.record(topic, types[0], publishers=self.get_publishers_info_by_topic(topic))
+
+    # ------------------------------------------------------------------ status and close
+    def counts_json(self) -> str:
+        return json.dumps({"bag": str(self.path), "messages": sum(self.counts.values()), "topics": self.counts},
+                          sort_keys=True)
+
+    def publish_counts(self) -> None:
+        if not self._closed:
+            self._status_pub.publish(String(data=self.counts_json()))
+
+    def close(self) -> dict[str, int]:
+        """Finish the bag (metadata, index) and return the counts; safe to call twice."""
+        if not self._closed:
+            self._closed = True
+            self.bag.set_custom_data("hil.recorder.counts", self.counts_json())
+            self.bag.close()
+            total = sum(self.counts.values())
+            per_topic = ", ".join(f"{t}: {n}" for t, n in sorted(self.counts.items()))
+            self.get_logger().info(f"bag {self.path} closed: {total} messages ({per_topic})")
+        return dict(self.counts)
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> None:
+    status = run_node(Recorder, args if args is not None else sys.argv, errors=(CampaignError,))
+    if status:
+        raise SystemExit(status)
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,1 @@
+"""Analysis tools over recorded bags (``hil gnss-ins``)."""

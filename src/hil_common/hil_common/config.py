@@ -1,0 +1,312 @@
+"""The one typed YAML reader of hil-fault-lab: documents with marks, field readers, ``base:`` files.
+
+Every configuration the project reads (campaigns, fault lists, sweeps, vehicles, chips, the GNSS
+constellation, bag metadata) goes through ``YamlLoader``: PyYAML's safe loader (libyaml's parser
+when present) with YAML 1.2 scalars, so only true/false are booleans (``mode: off`` stays the
+string 'off') and ``1e-5`` is a float.
+
+``Doc(text, source)`` *composes* the YAML (not just loads it), so every value keeps the line it
+came from; ``Ctx.fail(path, msg)`` then builds the caller's error naming ``file:line``, the field
+path (``faults[2].magnitude``) and the message. ``Fields`` reads typed values out of a mapping
+with the same errors. Budgets keep hostile input bounded: a text over ``MAX_TEXT_BYTES`` is refused
+before parsing, and building stops once ``MAX_NODES`` values were produced (an alias bomb expands
+its aliases: 345 bytes can mean 10^9 values), with an error naming the budget.
+
+``load_with_base`` adds ``base: other.yaml`` inheritance (key by key, the base's ``name`` and
+``description`` dropped), resolving relative names against the including file, and only inside
+the ``roots`` given (a path outside them is refused without saying whether it exists).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from hil_common.errors import HilError
+
+__all__ = [
+    "MAX_NODES",
+    "MAX_TEXT_BYTES",
+    "Ctx",
+    "Doc",
+    "FieldPath",
+    "Fields",
+    "YamlLoader",
+    "allowed",
+    "config_dir",
+    "fmt_path",
+    "inside_roots",
+    "load_with_base",
+]
+
+FieldPath = tuple[str | int, ...]
+MAX_TEXT_BYTES = 4 * 1024 * 1024  # the largest config text read (the shipped files are < 20 kB)
+MAX_NODES = 1_000_000  # values built from one document (aliases count each time they are expanded)
+MAX_BASE_DEPTH = 8
+
+
+class YamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+    """SafeLoader (libyaml's parser when PyYAML has it: ~10x faster, the same nodes and marks) with
+    YAML 1.2 scalars: only true/false are booleans and ``1e-5`` is a float."""
+
+
+YamlLoader.yaml_implicit_resolvers = {
+    ch: [(tag, rx) for tag, rx in resolvers if tag not in ("tag:yaml.org,2002:bool", "tag:yaml.org,2002:float")]
+    for ch, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:bool", re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+# floats as YAML 1.2 writes them: 1e-5 is a float (YAML 1.1 wants a dot); a plain 10 stays an int
+YamlLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)?\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                  |[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+
+                  |[-+]?\.(?:inf|Inf|INF)
+                  |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def allowed(values: Iterable[Any]) -> str:
+    """``a, b, c``: the allowed values of a field, comma-separated, for an error message."""
+    return ", ".join(str(v) for v in values)
+
+
+def fmt_path(path: FieldPath) -> str:
+    """``faults[2].magnitude`` of ``('faults', 2, 'magnitude')``."""
+    s = ""
+    for p in path:
+        s += f"[{p}]" if isinstance(p, int) else (f".{p}" if s else str(p))
+    return s
+
+
+class Doc:
+    """Plain data of one composed YAML document and the (file, line) of every value by path.
+
+    ``error`` is the caller's error type (a ``HilError``): bad YAML, a text or node budget exceeded,
+    non-string keys and duplicate keys raise it with ``file:line``.
+    """
+
+    def __init__(self, text: str, source: str, error: type[HilError] = HilError,
+                 max_nodes: int = MAX_NODES) -> None:
+        self.source = source
+        self.error = error
+        self.marks: dict[FieldPath, tuple[str, int]] = {}
+        self.bare_null: set[FieldPath] = set()  # scalars written as the word null (mode: null)
+        if len(text) > MAX_TEXT_BYTES or len(text.encode("utf-8", "surrogatepass")) > MAX_TEXT_BYTES:
+            raise error(f"{source}: {len(text.encode('utf-8', 'surrogatepass'))} bytes of YAML; "
+                        f"at most {MAX_TEXT_BYTES} are read")
+        self._budget = max_nodes
+        loader = YamlLoader(text)
+        try:
+            node = loader.get_single_node()
+            self.data = None if node is None else self._build(loader, node, ())
+        except yaml.MarkedYAMLError as exc:
+            mark = exc.problem_mark or exc.context_mark
+            line = mark.line + 1 if mark is not None else 0
+            raise error(f"{source}:{line}: not valid YAML: {exc.problem or exc}") from None
+        except yaml.YAMLError as exc:  # e.g. control characters (ReaderError has no mark)
+            raise error(f"{source}: not valid YAML: {_yaml_reason(exc)}") from None
+        finally:
+            loader.dispose()
+
+    def _build(self, loader: YamlLoader, node: yaml.Node, path: FieldPath) -> Any:
+        self._budget -= 1
+        if self._budget < 0:
+            raise self.error(f"{self.where(path)}: more than {MAX_NODES} values (aliases expanded): "
+                             f"refused as too large")
+        self.marks[path] = (self.source, node.start_mark.line + 1)
+        if isinstance(node, yaml.MappingNode):
+            out: dict[Any, Any] = {}
+            for k_node, v_node in node.value:
+                if not isinstance(k_node, yaml.ScalarNode):
+                    raise self.error(f"{self.source}:{k_node.start_mark.line + 1}: keys must be strings")
+                key = loader.construct_object(k_node, deep=True)
+                if not isinstance(key, str | int):
+                    raise self.error(f"{self.source}:{k_node.start_mark.line + 1}: keys must be strings")
+                if key in out:
+                    raise self.error(f"{self.source}:{k_node.start_mark.line + 1}: field "
+                                     f"{fmt_path(path + (key,))!r}: duplicate key")
+                out[key] = self._build(loader, v_node, path + (key,))
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            return [self._build(loader, v, path + (i,)) for i, v in enumerate(node.value)]
+        value = loader.construct_object(node, deep=True)
+        if value is None and node.value in ("null", "Null", "NULL"):
+            self.bare_null.add(path)
+        return value
+
+    def where(self, path: FieldPath) -> str:
+        p = path
+        while p and p not in self.marks:
+            p = p[:-1]
+        src, line = self.marks.get(p, (self.source, 0))
+        return f"{src}:{line}" if line else src
+
+
+def _yaml_reason(exc: yaml.YAMLError) -> str:
+    text = str(exc).splitlines()
+    return text[0] if text else type(exc).__name__
+
+
+class Ctx:
+    """Error helper: names ``file:line`` of the deepest known node of a path."""
+
+    def __init__(self, marks: Mapping[FieldPath, tuple[str, int]], source: str,
+                 error: type[HilError] = HilError) -> None:
+        self.marks = marks
+        self.source = source
+        self.error = error
+
+    def where(self, path: FieldPath) -> str:
+        p = path
+        while p and p not in self.marks:
+            p = p[:-1]
+        src, line = self.marks.get(p, (self.source, 0))
+        return f"{src}:{line}" if line else src
+
+    def fail(self, path: FieldPath, msg: str) -> HilError:
+        return self.error(f"{self.where(path)}: field {fmt_path(path)!r}: {msg}", field=fmt_path(path))
+
+
+class Fields:
+    """Typed reads of the fields of a mapping at ``path``, errors through ``ctx`` (file:line, field)."""
+
+    def __init__(self, ctx: Ctx, d: Mapping[str, Any], path: FieldPath = ()) -> None:
+        self.ctx, self.d, self.path = ctx, d, path
+
+    def fail(self, key: str | int, msg: str) -> HilError:
+        return self.ctx.fail(self.path + (key,), msg)
+
+    def only(self, keys: Sequence[str]) -> Fields:
+        for k in self.d:
+            if k not in keys:
+                raise self.fail(k, f"unknown key {k!r}; allowed: {allowed(keys)}")
+        return self
+
+    def num(self, key: str, default: float | None, *, lo: float = -math.inf, hi: float = math.inf,
+            lo_open: bool = False) -> float:
+        if key not in self.d or self.d[key] is None:
+            if default is None:
+                raise self.fail(key, "required (a number)")
+            return default
+        v = self.d[key]
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise self.fail(key, f"must be a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            raise self.fail(key, f"must be finite, got {v!r}")
+        if v < lo or v > hi or (lo_open and v == lo):
+            br = "(" if lo_open else "["
+            raise self.fail(key, f"{v:g} out of range; allowed: {br}{lo:g}, {hi:g}]")
+        return v
+
+    def str(self, key: str, default: str | None, choices: Sequence[str] | None = None) -> str:
+        if key not in self.d or self.d[key] is None:
+            if default is None:
+                raise self.fail(key, "required (a string)")
+            return default
+        v = self.d[key]
+        if not isinstance(v, str):
+            raise self.fail(key, f"must be a string, got {v!r}")
+        if choices is not None and v not in choices:
+            raise self.fail(key, f"unknown value {v!r}; allowed: {allowed(choices)}")
+        return v
+
+    def map(self, key: str, keys: Sequence[str] | None = None) -> dict[str, Any]:
+        v = self.d.get(key)
+        if v is None:
+            return {}
+        if not isinstance(v, dict):
+            raise self.fail(key, "must be a mapping")
+        if keys is not None:
+            Fields(self.ctx, v, self.path + (key,)).only(keys)
+        return v
+
+
+def config_dir() -> Path | None:
+    """The workspace's config/ (env HIL_ROOT, else the source tree above this file), or None."""
+    roots = [Path(os.environ["HIL_ROOT"])] if os.environ.get("HIL_ROOT") else []
+    roots += list(Path(__file__).resolve().parents)
+    for r in roots:
+        if (r / "config" / "campaigns").is_dir():
+            return r / "config"
+    return None
+
+
+def inside_roots(path: Path, roots: Sequence[Path]) -> bool:
+    """Whether ``path`` (resolved, symlinks followed) lies inside one of ``roots``."""
+    try:
+        p = path.resolve()
+    except (OSError, RuntimeError):
+        return False
+    for r in roots:
+        try:
+            p.relative_to(Path(r).resolve())
+            return True
+        except (ValueError, OSError, RuntimeError):
+            continue
+    return False
+
+
+def load_with_base(text: str, source: str, base_dir: Path | None, *, default_dir: Path | None,
+                   error: type[HilError] = HilError, top_keys: Sequence[str] | None = None,
+                   roots: Sequence[Path] | None = None, what: str = "campaign",
+                   on_doc: Callable[[Doc], None] | None = None, depth: int = 0
+                   ) -> tuple[dict[str, Any], dict[FieldPath, tuple[str, int]], Doc]:
+    """The mapping of ``text`` with its ``base:`` file(s) merged under it, the marks, and its Doc.
+
+    A relative ``base`` is resolved against ``base_dir`` (the including file's directory), else
+    ``default_dir``. With ``roots``, a base outside them is refused with the same message whether
+    or not it exists. ``top_keys`` names the allowed keys for the "must be a mapping" error;
+    ``on_doc(doc)`` runs on each document as it is read (the fault list's ``mode: null`` rule).
+    """
+    doc = Doc(text, source, error)
+    if on_doc is not None:
+        on_doc(doc)
+    ctx = Ctx(doc.marks, source, error)
+    data = doc.data
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        keys = f" of {allowed(top_keys)}" if top_keys else ""
+        raise ctx.fail((), f"a {what} must be a mapping{keys}")
+    base = data.get("base")
+    if base is None:
+        return data, doc.marks, doc
+    if depth >= MAX_BASE_DEPTH:
+        raise ctx.fail(("base",), f"more than {MAX_BASE_DEPTH} nested base files (a cycle?)")
+    if not isinstance(base, str) or not base:
+        raise ctx.fail(("base",), f"must be a {what} file path (relative to this file)")
+    bpath = Path(base)
+    if not bpath.is_absolute():
+        d = base_dir or default_dir
+        if d is None:
+            raise ctx.fail(("base",), "a relative base needs the file's directory")
+        bpath = d / bpath
+    if roots is not None and not inside_roots(bpath, roots):
+        raise ctx.fail(("base",), f"{base!r} is not inside the allowed directories "
+                       f"({', '.join(str(r) for r in roots)})")
+    if not bpath.is_file():
+        raise ctx.fail(("base",), f"base {what} {str(bpath)!r} not found")
+    try:
+        btext = bpath.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ctx.fail(("base",), f"base file {str(bpath)!r}: {getattr(exc, 'strerror', None) or exc}") from None
+    bdata, bmarks, _ = load_with_base(btext, str(bpath), bpath.parent, default_dir=default_dir,
+                                      error=error, top_keys=top_keys, roots=roots, what=what,
+                                      on_doc=on_doc, depth=depth + 1)
+    merged = dict(bdata)
+    merged.pop("name", None)
+    merged.pop("description", None)
+    marks = {k: v for k, v in bmarks.items() if not (k and k[0] in data)}
+    for k, v in data.items():
+        if k != "base":
+            merged[k] = v
+    marks.update(doc.marks)
+    return merged, marks, doc

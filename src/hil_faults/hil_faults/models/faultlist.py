@@ -1,0 +1,192 @@
+"""The fault-list schema: faults written in YAML, for campaigns, the injector and the CLI.
+
+A fault list is one of: a bare list of fault mappings; a mapping with ``faults`` (and optionally
+``seed``); or a campaign-shaped mapping, whose ``sensors`` give the targets (instance -> kind) and
+whose ``faults`` are read (with ``base:`` files merged, as a campaign does). The rest of a campaign
+(vehicle, task, ...) is the campaign schema's business (hil_campaigns), not the fault list's: the
+injector schedules faults, it does not fly vehicles.
+
+Every fault is built by ``FaultCase.from_dict`` and checked by ``FaultCase.validate`` (the one place
+that builds a FaultCase); errors come back with ``file:line`` and the field path
+(``faults[2].magnitude``). A fault without ``fault_id`` gets ``f<n>-<mode>``, and without ``seed`` one
+derived from the list's seed and its index, so a campaign seed changes every random process.
+``mode: null`` written bare means the null fault mode, not a missing mode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from hil_common.config import Ctx, Doc, FieldPath, config_dir, load_with_base
+from hil_faults.errors import FaultError
+from hil_faults.models import catalog, profile
+from hil_faults.models.fault import FaultCase
+
+__all__ = [
+    "campaigns_dir",
+    "fault_items",
+    "fix_null_modes",
+    "load_fault_file",
+    "parse_fault_source",
+    "parse_faults",
+    "sensor_kind",
+]
+
+_SEED_RANGE = "0..2^64-1"
+
+
+def campaigns_dir() -> Path:
+    """The workspace's config/campaigns (the campaign library)."""
+    d = config_dir()
+    if d is None:
+        raise FaultError("campaign: cannot find config/campaigns (set HIL_ROOT to the workspace root)")
+    return d / "campaigns"
+
+
+def fix_null_modes(doc: Doc) -> None:
+    """``mode: null`` (unquoted) means the null fault mode, not a missing mode."""
+    for path in doc.bare_null:
+        if path and path[-1] == "mode":
+            parent: Any = doc.data
+            for p in path[:-1]:
+                parent = parent[p]
+            parent["mode"] = "null"
+
+
+def _field_path(fld: str) -> FieldPath:
+    if not fld:
+        return ()
+    return tuple(fld.split("."))
+
+
+def _strip(msg: str, fld: str) -> str:
+    """Drop the 'fault ... field 'x': ' prefix of a FaultError message (the loader adds its own)."""
+    tag = f"field '{fld}': "
+    return msg.split(tag, 1)[1] if tag in msg else msg
+
+
+def fault_items(ctx: Ctx, items: Any, path: FieldPath, seed: int, targets: Mapping[str, str] | None,
+                duration_s: float | None) -> tuple[FaultCase, ...]:
+    """The validated faults of a YAML list at ``path``: ids and seeds filled in, ids unique, and with
+    ``duration_s`` every onset before the end."""
+    if items is None:
+        return ()
+    if not isinstance(items, list):
+        raise ctx.fail(path, "must be a list of fault mappings")
+    out: list[FaultCase] = []
+    seen: dict[str, int] = {}
+    for i, item in enumerate(items):
+        p = path + (i,)
+        try:
+            f = FaultCase.from_dict(item)
+        except FaultError as exc:
+            raise ctx.fail(p + _field_path(exc.field), _strip(str(exc), exc.field)) from None
+        if not f.fault_id:
+            f = f.with_id(f"f{i + 1}-{f.mode}")
+        if not isinstance(item, Mapping) or "seed" not in item:
+            f = f.replace(seed=profile.stream_key(seed, "fault", i))
+        try:
+            f.validate(targets=targets)
+        except FaultError as exc:
+            raise ctx.fail(p + _field_path(exc.field), _strip(str(exc), exc.field)) from None
+        if f.fault_id in seen:
+            raise ctx.fail(p + ("fault_id",), f"duplicate fault id {f.fault_id!r} (also faults[{seen[f.fault_id]}])")
+        if duration_s is not None and f.onset_s >= duration_s:
+            raise ctx.fail(p + ("onset_s",), f"{f.onset_s:g} s is not before the campaign end "
+                           f"(duration_s {duration_s:g}); allowed: [0, {duration_s:g})")
+        seen[f.fault_id] = i
+        out.append(f)
+    return tuple(out)
+
+
+def sensor_kind(ctx: Ctx, name: Any, spec: Any) -> str:
+    """The kind of sensor instance ``name`` (``sensors.<name>`` of a campaign): its ``kind`` key, else
+    read from the name (``imu0`` -> imu); a contradiction or an unknown kind is an error."""
+    p: FieldPath = ("sensors", name)
+    if not isinstance(name, str) or not name:
+        raise ctx.fail(p, "sensor instance names must be strings (imu0, mag0, baro0, gnss0)")
+    inferred = catalog.kind_of_target(name)
+    given = spec.get("kind") if isinstance(spec, Mapping) else None
+    if given is None:
+        if inferred is None:
+            raise ctx.fail(p + ("kind",), f"required (a string); allowed: {catalog.allowed(catalog.SENSOR_KINDS)}")
+        return inferred
+    if not isinstance(given, str):
+        raise ctx.fail(p + ("kind",), f"must be a string, got {given!r}")
+    if given not in catalog.SENSOR_KINDS:
+        raise ctx.fail(p + ("kind",), f"unknown value {given!r}; allowed: {catalog.allowed(catalog.SENSOR_KINDS)}")
+    if inferred is not None and given != inferred:
+        raise ctx.fail(p + ("kind",), f"{given!r} contradicts the instance name {name!r} ({inferred})")
+    return given
+
+
+def _seed(ctx: Ctx, data: Mapping[str, Any], default: int) -> int:
+    s = data.get("seed", default)
+    if isinstance(s, bool) or not isinstance(s, int) or not 0 <= s < 2**64:
+        raise ctx.fail(("seed",), f"must be an integer in {_SEED_RANGE}, got {s!r}")
+    return s
+
+
+def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[str, str] | None = None,
+                       base_dir: Path | str | None = None, seed: int = 0,
+                       roots: Sequence[Path] | None = None
+                       ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None]:
+    """The faults of YAML text and, when the text is campaign-shaped (has ``sensors``), its targets.
+
+    A bare list or a ``{faults, seed}`` mapping is checked against ``targets`` (None = instance names
+    read as <kind><n>). ``roots`` limits where ``base:`` files may be read from (None: anywhere).
+    """
+    doc = Doc(text, source, FaultError)
+    fix_null_modes(doc)
+    data = doc.data
+    ctx = Ctx(doc.marks, source, FaultError)
+    if isinstance(data, list):
+        return fault_items(ctx, data, (), seed, targets, None), None
+    if isinstance(data, dict) and set(data) <= {"faults", "seed"}:
+        return fault_items(ctx, data.get("faults"), ("faults",), _seed(ctx, data, seed), targets, None), None
+    if not isinstance(data, dict):
+        raise ctx.fail((), "must be a campaign mapping, a mapping with 'faults', or a list of faults")
+    bdir = Path(base_dir) if base_dir is not None else None
+    merged, marks, _ = load_with_base(text, source, bdir, default_dir=campaigns_dir(), error=FaultError,
+                                      roots=roots, on_doc=fix_null_modes)
+    ctx = Ctx(marks, source, FaultError)
+    sensors = merged.get("sensors")
+    found: dict[str, str] | None = None
+    if sensors is not None:
+        if not isinstance(sensors, dict) or not sensors:
+            raise ctx.fail(("sensors",), "required: a mapping of sensor instance -> {chip, rate_hz, fidelity}")
+        found = {str(n): sensor_kind(ctx, n, s) for n, s in sensors.items()}
+    dur = merged.get("duration_s")
+    duration_s = float(dur) if isinstance(dur, int | float) and not isinstance(dur, bool) else None
+    faults = fault_items(ctx, merged.get("faults"), ("faults",), _seed(ctx, merged, seed),
+                         found if found is not None else targets, duration_s)
+    return faults, found
+
+
+def parse_faults(text: str, *, source: str = "<text>", targets: Mapping[str, str] | None = None,
+                 base_dir: Path | str | None = None, seed: int = 0) -> tuple[FaultCase, ...]:
+    """The faults of YAML text (see ``parse_fault_source``)."""
+    return parse_fault_source(text, source=source, targets=targets, base_dir=base_dir, seed=seed)[0]
+
+
+def load_fault_file(path: str | Path, roots: Sequence[Path] | None = None
+                    ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None, str]:
+    """The faults, targets and name of a fault or campaign file: a path, or a name in config/campaigns
+    (``default``, ``modes/imu0_bias``). The name is the file's ``name`` key, else its stem."""
+    p = Path(path)
+    if not p.is_file():
+        alt = campaigns_dir() / (str(path) if str(path).endswith(".yaml") else f"{path}.yaml")
+        if not p.suffix and alt.is_file():
+            p = alt
+        else:
+            raise FaultError(f"campaign file {str(path)!r} not found", field="path")
+    try:
+        text = p.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FaultError(f"campaign file {str(p)!r}: {getattr(exc, 'strerror', None) or exc}", field="path") from None
+    faults, targets = parse_fault_source(text, source=str(p), base_dir=p.parent, roots=roots)
+    doc = Doc(text, str(p), FaultError)
+    name = doc.data.get("name") if isinstance(doc.data, dict) else None
+    return faults, targets, name if isinstance(name, str) and name else p.stem

@@ -1,0 +1,157 @@
+"""The recorder node writes every published message, byte for byte, and closes on SIGINT/SIGTERM."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
+pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
+
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from sensor_msgs.msg import Imu, Temperature  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+
+from hil_campaigns.bag import canonical_cdr, read_bag  # noqa: E402
+from hil_campaigns.nodes.recorder import Recorder  # noqa: E402
+from hil_msgs.msg import FaultCase, FaultSet  # noqa: E402
+
+pytestmark = pytest.mark.ros
+ROOT = Path(__file__).resolve().parents[2]
+# a domain and topic prefix of our own: other developers' graphs run on this machine at the same time
+DOMAIN = 100 + os.getpid() % 100
+PREFIX = f"/rectest{os.getpid()}"
+RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@pytest.fixture
+def context():
+    ctx = rclpy.context.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def _spin_until(executor, condition, timeout_s: float) -> bool:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.02)
+    return condition()
+
+
+def _imu(i: int) -> Imu:
+    m = Imu()
+    m.header.frame_id = "imu0"
+    m.header.stamp.sec, m.header.stamp.nanosec = divmod(i * 1_000_000 + 7, 1_000_000_000)
+    m.linear_acceleration.x = float(i)
+    m.angular_velocity.z = -0.5 * i
+    m.orientation.w = 1.0
+    return m
+
+
+def test_recorded_messages_equal_the_published_ones(context, tmp_path):
+    pub_node = rclpy.create_node("rec_test_pub", context=context)
+    latched = pub_node.create_publisher(FaultSet, f"{PREFIX}/faults/set", LATCHED)
+    fault_set = FaultSet(revision=3, faults=[FaultCase(fault_id="f1", target="imu0", mode="bias", magnitude=0.5)])
+    latched.publish(fault_set)  # before the recorder exists: it must still get it (transient local)
+    imu_pub = pub_node.create_publisher(Imu, f"{PREFIX}/imu0/imu", RELIABLE)
+    temp_pub = pub_node.create_publisher(Temperature, f"{PREFIX}/imu0/temperature", RELIABLE)
+    rec = Recorder(context=context, custom_data={"hil.seed": "5"}, parameter_overrides=[
+        rclpy.parameter.Parameter("output", value=str(tmp_path / "bag")),
+        rclpy.parameter.Parameter("topics", value=[f"{PREFIX}/*"]),
+        rclpy.parameter.Parameter("exclude", value=[f"{PREFIX}/imu0/temp*"]),
+        rclpy.parameter.Parameter("types", value=[f"{PREFIX}/imu0/temperature_given=sensor_msgs/msg/Temperature"]),
+        rclpy.parameter.Parameter("stamp_source", value="header"),
+        rclpy.parameter.Parameter("discovery_period_s", value=0.05),
+    ])
+    given_pub = pub_node.create_publisher(Temperature, f"{PREFIX}/imu0/temperature_given", RELIABLE)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(pub_node)
+    ex.add_node(rec)
+    try:
+        assert _spin_until(ex, lambda: imu_pub.get_subscription_count() > 0
+                           and given_pub.get_subscription_count() > 0
+                           and rec.counts.get(f"{PREFIX}/faults/set") == 1, 10.0)
+        sent = [_imu(i) for i in range(400)]
+        for i, msg in enumerate(sent):
+            imu_pub.publish(msg)
+            temp_pub.publish(Temperature(temperature=float(i)))  # excluded by pattern
+            if i % 50 == 0:
+                given_pub.publish(Temperature(temperature=20.0 + i))
+            if i % 50 == 49:  # bursts within the QoS depth (100): reliable KEEP_LAST loses nothing
+                assert _spin_until(ex, lambda i=i: rec.counts.get(f"{PREFIX}/imu0/imu") == i + 1, 10.0)
+        assert _spin_until(ex, lambda: rec.counts.get(f"{PREFIX}/imu0/imu") == 400
+                           and rec.counts.get(f"{PREFIX}/imu0/temperature_given") == 8, 10.0), rec.counts
+        counts = rec.close()
+    finally:
+        ex.shutdown()
+        rec.destroy_node()
+        pub_node.destroy_node()
+    assert f"{PREFIX}/imu0/temperature" not in counts
+    data = read_bag(tmp_path / "bag")
+    imu = data[f"{PREFIX}/imu0/imu"]
+    assert len(imu) == 400
+    assert imu.raw == [canonical_cdr(serialize_message(m), "sensor_msgs/msg/Imu") for m in sent]
+    np.testing.assert_array_equal(imu.t_ns, [i * 1_000_000 + 7 for i in range(400)])  # header stamps
+    assert data[f"{PREFIX}/faults/set"].messages()[0].faults[0].fault_id == "f1"
+    assert data.custom_data["hil.seed"] == "5"
+    assert json.loads(data.custom_data["hil.recorder.counts"])["messages"] == 409
+
+
+def test_a_bad_parameter_is_refused_with_the_allowed_values(context, tmp_path):
+    with pytest.raises(rclpy.exceptions.InvalidParameterValueException, match="storage"):
+        Recorder(context=context, parameter_overrides=[
+            rclpy.parameter.Parameter("output", value=str(tmp_path / "bag")),
+            rclpy.parameter.Parameter("storage", value="rosbag1"),
+        ])
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(context, tmp_path, sig):
+    topic = f"{PREFIX}/sig/imu"
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=os.pathsep.join([str(ROOT / "src" / "hil_faults"), os.environ.get("PYTHONPATH", "")]))
+    node_name = f"rec{os.getpid()}_{int(sig)}"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hil_campaigns.nodes.recorder", "--ros-args", "-r", f"__node:={node_name}",
+         "-p", f"output:={tmp_path / 'bag'}", "-p", f"topics:=[{topic}]", "-p", "status_period_s:=0.1"],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    node = rclpy.create_node("rec_sig_pub", context=context)
+    pub = node.create_publisher(Imu, topic, RELIABLE)
+    status: list[dict] = []
+    node.create_subscription(String, f"/{node_name}/counts", lambda m: status.append(json.loads(m.data)), LATCHED)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        for i in range(200):
+            pub.publish(_imu(i))
+            if i % 50 == 49:  # bursts within the QoS depth (100)
+                assert _spin_until(ex, lambda i=i: bool(status) and status[-1]["messages"] == i + 1, 15.0)
+        assert _spin_until(ex, lambda: bool(status) and status[-1]["messages"] == 200, 15.0), status[-1:]
+        proc.send_signal(sig)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+    assert proc.returncode == 0, out
+    assert "closed: 200 messages" in out
+    data = read_bag(tmp_path / "bag")
+    assert len(data[topic]) == 200
+    assert json.loads(data.custom_data["hil.recorder.counts"])["topics"] == {topic: 200}
