@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import importlib
-
 import pytest
 
 from hil_campaigns.cli import COMMANDS, main
@@ -23,10 +21,10 @@ def test_an_unknown_command_is_refused_with_the_list_of_commands(capsys):
 
 
 @pytest.mark.parametrize("name", sorted(COMMANDS))
-def test_every_command_module_exists_and_answers_help(name, capsys):
-    module = importlib.import_module(COMMANDS[name][0])
-    assert callable(module.main)
+def test_every_command_exists_and_answers_help(name, capsys):
+    command_main = COMMANDS[name][0]()
+    assert callable(command_main)
     with pytest.raises(SystemExit) as exc:
-        module.main(["--help"])
+        command_main(["--help"])
     assert exc.value.code == 0
     assert "usage" in capsys.readouterr().out.lower()

@@ -60,7 +60,7 @@ def test_importing_any_nodes_package_sets_the_default_in_a_fresh_process():
     code = (
         "import os, sys; os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)\n"
         "import importlib\n"
-        "for p in ('hil_dynamics', 'hil_sensors', 'hil_faults', 'hil_adapter_bridge'):\n"
+        "for p in ('hil_dynamics', 'hil_sensors', 'hil_faults', 'hil_adapter_bridge', 'hil_campaigns'):\n"
         "    os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)\n"
         "    importlib.import_module(p + '.nodes')\n"
         "    importlib.reload(sys.modules[p + '.nodes'])\n"
@@ -69,7 +69,8 @@ def test_importing_any_nodes_package_sets_the_default_in_a_fresh_process():
     )
     env = _env_without_range()
     env["PYTHONPATH"] = os.pathsep.join(
-        [str(ROOT / "src" / p) for p in ("hil_dynamics", "hil_sensors", "hil_faults", "hil_adapter_bridge")]
+        [str(ROOT / "src" / p) for p in ("hil_common", "hil_dynamics", "hil_sensors", "hil_faults",
+                                         "hil_adapter_bridge", "hil_campaigns")]
     )
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr

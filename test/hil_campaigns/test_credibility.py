@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hil_campaigns.credibility import credibility, credibility_index, performance_parameter
-from hil_faults.errors import FaultError
+from hil_campaigns.errors import CampaignError
 
 # Table 2: per axis the error e_t and the threshold eps_t, and the paper's index
 TABLE_2 = [(0.000900, 0.002517, 0.90259640), (0.000744, 0.002607, 0.93463131), (0.000759, 0.002493, 0.92652503)]
@@ -45,9 +45,9 @@ def test_credibility_of_traces_uses_the_rms_deviation_per_axis():
 
 
 def test_bad_inputs_are_refused():
-    with pytest.raises(FaultError, match="field 'trace'"):
+    with pytest.raises(CampaignError, match="field 'trace'"):
         credibility([1.0], [1.0, 2.0])
-    with pytest.raises(FaultError, match="field 'simulated': 2 axes but measured has 3"):
+    with pytest.raises(CampaignError, match="field 'simulated': 2 axes but measured has 3"):
         credibility(np.zeros((5, 2)), np.zeros((5, 3)))
-    with pytest.raises(FaultError, match="field 'performance'"):
+    with pytest.raises(CampaignError, match="field 'performance'"):
         performance_parameter(np.zeros(4), "mae")

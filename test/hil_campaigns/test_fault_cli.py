@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from hil_campaigns.cli.fault import build_fault, build_parser, main, parse_param
-from hil_faults.errors import FaultError
+from hil_campaigns.errors import CampaignError
 
 
 def test_the_issue_example_becomes_the_expected_fault_case():
@@ -29,11 +29,11 @@ def test_params_profiles_and_intermittency_are_passed_through():
 
 
 def test_bad_params_are_refused_locally():
-    with pytest.raises(FaultError, match="expected key=value"):
+    with pytest.raises(CampaignError, match="expected key=value"):
         parse_param("ber")
-    with pytest.raises(FaultError, match="value must be a number"):
+    with pytest.raises(CampaignError, match="value must be a number"):
         parse_param("ber=lots")
-    with pytest.raises(FaultError, match="unknown bus line 'can'"):
+    with pytest.raises(CampaignError, match="unknown bus line 'can'"):
         parse_param("line=can")
     assert main(["inject", "imu0", "bias", "--param", "x"]) == 2
 

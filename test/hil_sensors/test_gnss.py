@@ -38,19 +38,16 @@ def test_simple_receiver_implements_the_receiver_interface(chip):
     assert rx.fidelity == "simple"
 
 
-def test_constellation_fidelity_is_loaded_from_its_own_module(chip, monkeypatch):
-    import sys
-    import types
+def test_constellation_fidelity_is_built_by_the_constellation_package(chip, monkeypatch):
+    from hil_sensors.models import gnss_receivers
 
-    mod = types.ModuleType("hil_sensors.models.gnss_constellation")
     made = {}
 
     def make_receiver(cfg, instance, faults):
         made["args"] = (cfg.fidelity, instance, tuple(faults))
         return SimpleGnssReceiver(cfg, instance, faults)
 
-    mod.make_receiver = make_receiver
-    monkeypatch.setitem(sys.modules, "hil_sensors.models.gnss_constellation", mod)
+    monkeypatch.setattr(gnss_receivers, "make_receiver", make_receiver)
     make_gnss_receiver(replace(chip, fidelity="constellation"), "gnss1")
     assert made["args"] == ("constellation", "gnss1", ())
 
