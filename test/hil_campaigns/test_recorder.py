@@ -28,19 +28,15 @@ from hil_msgs.msg import FaultCase, FaultSet  # noqa: E402
 
 pytestmark = pytest.mark.ros
 ROOT = Path(__file__).resolve().parents[2]
-# a domain and topic prefix of our own: other developers' graphs run on this machine at the same time
-DOMAIN = 100 + os.getpid() % 100
+# a topic prefix of our own (the domain is the ros_context fixture's): other graphs run on this machine
 PREFIX = f"/rectest{os.getpid()}"
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 @pytest.fixture
-def context():
-    ctx = rclpy.context.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+def context(ros_context):
+    return ros_context
 
 
 def _spin_until(executor, condition, timeout_s: float) -> bool:
@@ -122,8 +118,9 @@ def test_a_bad_parameter_is_refused_with_the_allowed_values(context, tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(context, tmp_path, sig):
     topic = f"{PREFIX}/sig/imu"
-    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "src" / "hil_faults"), os.environ.get("PYTHONPATH", "")]))
+    src = [str(ROOT / "src" / p) for p in ("hil_common", "hil_faults", "hil_campaigns")]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(context.get_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=os.pathsep.join([*src, os.environ.get("PYTHONPATH", "")]))
     node_name = f"rec{os.getpid()}_{int(sig)}"
     proc = subprocess.Popen(
         [sys.executable, "-m", "hil_campaigns.nodes.recorder", "--ros-args", "-r", f"__node:={node_name}",
