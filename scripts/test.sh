@@ -10,6 +10,7 @@ echo "== ruff"
 python -m ruff check .
 echo "== mypy (pure models)"
 python -m mypy src/hil_dynamics/hil_dynamics/models src/hil_sensors/hil_sensors/models \
-  src/hil_faults/hil_faults/models src/hil_adapter_bridge/hil_adapter_bridge/chips
+  src/hil_faults/hil_faults/models src/hil_adapter_bridge/hil_adapter_bridge/chips \
+  src/hil_autopilot/hil_autopilot/models
 echo "== pytest"
 python -m pytest -q -rs "$@"
