@@ -86,5 +86,6 @@ failsafe:
   tilt_max_deg: 60.0
   tilt_time_s: 0.5
   impact_accel_mps2: 40.0
+  impact_speed_mps: 2.0
   descend_rate_mps: 1.0
   descend_thrust: 0.9

@@ -48,9 +48,11 @@ def make_sensors(n_imu: int = 1, seed: int = 7, faults: tuple[Any, ...] = ()) ->
     return s
 
 
-def push_imu(ap: ReferenceAutopilot, i: int, smp: Any) -> None:
+def push_imu(ap: ReferenceAutopilot, i: int, smp: Any, hook: Any = None) -> None:
     g = np.where(smp.gyro_valid[:, None], smp.faulted.gyro_frd_radps, np.nan)
     a = np.where(smp.accel_valid[:, None], smp.faulted.accel_frd_mps2, np.nan)
+    if hook is not None:
+        g, a = hook(i, smp.t_ns, g.copy(), a.copy())
     ap.push_imu(i, smp.t_ns, g, a)
 
 
@@ -64,10 +66,10 @@ def push_baro(ap: ReferenceAutopilot, smp: Any) -> None:
     ap.push_baro(0, smp.t_ns, p, smp.temp_degc_faulted)
 
 
-def push_gnss(ap: ReferenceAutopilot, smp: Any) -> None:
+def push_gnss(ap: ReferenceAutopilot, smp: Any, keep: Any = None) -> None:
     f = smp.faulted
     for k in range(len(smp)):
-        if not smp.valid[k]:
+        if not smp.valid[k] or (keep is not None and not keep(int(smp.t_ns[k]))):
             continue
         ap.push_gnss(0, int(smp.t_ns[k]), int(f.fix_type[k]), float(f.lat_deg[k]), float(f.lon_deg[k]),
                      float(f.alt_m[k]), f.vel_ned_mps[k], float(f.h_acc_m[k]), float(f.v_acc_m[k]),
@@ -120,7 +122,8 @@ class ClosedLoop:
 
     def __init__(self, vehicle: str, task: dict[str, Any], ap: ReferenceAutopilot, *, seed: int = 7,
                  faults: tuple[Any, ...] = (), airborne: bool = True, wind: dict[str, Any] | None = None,
-                 n_imu: int = 1) -> None:
+                 n_imu: int = 1, imu_hook: Any = None, gnss_keep: Any = None, motor_hook: Any = None) -> None:
+        self.imu_hook, self.gnss_keep, self.motor_hook = imu_hook, gnss_keep, motor_hook
         self.sim = Simulator(vehicle, task, rate_hz=1000.0, seed=seed, wind=wind)
         self.ap = ap
         self.sensors = make_sensors(n_imu, seed, faults)
@@ -149,7 +152,7 @@ class ClosedLoop:
         self.imu_next_ns = int(t[-1]) + 1_000_000
         win = self._window(t.size + 1)
         for i, m in enumerate(s.imus):
-            push_imu(self.ap, i, m.measure(win, t, s.rngs[f"imu{i}"]))
+            push_imu(self.ap, i, m.measure(win, t, s.rngs[f"imu{i}"]), self.imu_hook)
 
     def _measure_slow(self, t_end: int) -> None:
         s = self.sensors
@@ -163,7 +166,10 @@ class ClosedLoop:
             if t[0] < win.t_ns[0]:  # the first samples at t = 0
                 win = self.rows[0] if len(self.rows) == 1 else TruthBatch.concat(list(self.rows))
             smp = model.measure(win, t, s.rngs[f"{name}0"])
-            {"mag": push_mag, "baro": push_baro, "gnss": push_gnss}[name](self.ap, smp)
+            if name == "gnss":
+                push_gnss(self.ap, smp, self.gnss_keep)
+            else:
+                {"mag": push_mag, "baro": push_baro}[name](self.ap, smp)
 
     def run(self, duration_s: float) -> Log:
         n = int(round(duration_s * 250))
@@ -175,6 +181,8 @@ class ClosedLoop:
             self._measure_imu(t)
             self._measure_slow(t)
             self.u = self.ap.update(t)
+            if self.motor_hook is not None:
+                self.u = self.motor_hook(t * 1e-9, self.u)
             e = self.ap.estimate()
             lg = self.log
             lg.t_s.append(t * 1e-9)

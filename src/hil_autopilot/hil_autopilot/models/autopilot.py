@@ -107,7 +107,7 @@ class ReferenceAutopilot:
             MIS = np.zeros((0, C.M_N))
         X = np.zeros((n_imu, C.X_N))
         X[:, C.X_Q] = 1.0
-        for k in (C.X_TLAST, C.X_STUCK_T0, C.X_T_START, C.X_T_CONS0, C.X_T_REJ0):
+        for k in (C.X_TLAST, C.X_STUCK_T0, C.X_STUCK_A0, C.X_T_START, C.X_T_CONS0, C.X_T_REJ0):
             X[:, k] = -1.0
         PC = np.zeros((n_imu, 15, 15))
         for i in range(n_imu):

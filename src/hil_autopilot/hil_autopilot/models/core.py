@@ -45,8 +45,8 @@ from numba import njit
  P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
  P_LAT0, P_LON0, P_H0, P_RM, P_RN,
  P_FS_EST_ACT, P_FS_EST_RATIO, P_FS_EST_T, P_FS_GPS_ACT, P_FS_GPS_T, P_FS_TILT, P_FS_TILT_T,
- P_FS_IMPACT_MPS2, P_FS_DESC_RATE, P_FS_DESC_THR, P_SEL_MARGIN, P_SEL_T,
- P_N) = range(107)
+ P_FS_IMPACT_MPS2, P_FS_IMPACT_V, P_FS_DESC_RATE, P_FS_DESC_THR, P_SEL_MARGIN, P_SEL_T,
+ P_N) = range(108)
 
 # rotor rows (ROT)
 R_PX, R_PY, R_PZ, R_SPIN, R_KT, R_KQ, R_CR, R_WB, R_N = range(9)
@@ -111,6 +111,7 @@ X_COMB = 73  # combined test ratio (selector)
 X_T_REJ0 = 74  # since when GNSS position is rejected [ns] (-1)
 X_NRESET = 75  # resets to GNSS
 X_DX = 76  # error-state accumulator (15)
+X_STUCK_A0 = 91  # since when the accel sample repeats exactly [ns] (X_STUCK_T0: the gyro)
 X_N = 96
 
 # fault / innovation-check flags (X_FLAGS), PX4 estimator_status meaning
@@ -652,17 +653,18 @@ def imu_ingest(x, IB, q, PRM, t: float) -> int:  # noqa: ANN001
             continue
         if x[X_T_START] < 0.0:
             x[X_T_START] = ts
-        same = (g0 == x[X_LASTG] and g1 == x[X_LASTG + 1] and g2 == x[X_LASTG + 2] and a0 == x[X_LASTA]
-                and a1 == x[X_LASTA + 1] and a2 == x[X_LASTA + 2])
-        if not same or x[X_STUCK_T0] < 0.0:
+        # a real sensor's noise never repeats a 3-axis sample exactly: repetition = stuck data
+        if not (g0 == x[X_LASTG] and g1 == x[X_LASTG + 1] and g2 == x[X_LASTG + 2]) or x[X_STUCK_T0] < 0.0:
             x[X_STUCK_T0] = ts
+        if not (a0 == x[X_LASTA] and a1 == x[X_LASTA + 1] and a2 == x[X_LASTA + 2]) or x[X_STUCK_A0] < 0.0:
+            x[X_STUCK_A0] = ts
         x[X_LASTG] = g0
         x[X_LASTG + 1] = g1
         x[X_LASTG + 2] = g2
         x[X_LASTA] = a0
         x[X_LASTA + 1] = a1
         x[X_LASTA + 2] = a2
-        if (ts - x[X_STUCK_T0]) * 1e-9 <= PRM[P_STUCK_T]:
+        if (ts - min(x[X_STUCK_T0], x[X_STUCK_A0])) * 1e-9 <= PRM[P_STUCK_T]:
             x[X_T_IMU_OK] = ts
         if x[X_ALIGNED] < 0.5:
             x[X_ALN_N] += 1.0
@@ -724,7 +726,7 @@ def ekf_status(x, PRM, t: float, armed: bool, landed: bool) -> None:  # noqa: AN
         flags |= F_IMU_TIMEOUT
     else:
         flags &= ~F_IMU_TIMEOUT
-    if started and (x[X_TLAST] - x[X_STUCK_T0]) * 1e-9 > PRM[P_STUCK_T]:
+    if started and (x[X_TLAST] - min(x[X_STUCK_T0], x[X_STUCK_A0])) * 1e-9 > PRM[P_STUCK_T]:
         flags |= F_IMU_STUCK
     else:
         flags &= ~F_IMU_STUCK
@@ -1379,7 +1381,9 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
         else:
             CS[C_FS_TILT_T0] = -1.0
         amag = math.sqrt(xs[X_AMEAN] ** 2 + xs[X_AMEAN + 1] ** 2 + xs[X_AMEAN + 2] ** 2)
-        if armed and amag > PRM[P_FS_IMPACT_MPS2] and (flags & (F_IMU_TIMEOUT | F_IMU_STUCK)) == 0:
+        # an impact: a deceleration spike right after descending faster than a landing does
+        if armed and amag > PRM[P_FS_IMPACT_MPS2] and CS[C_VPREV2] > PRM[P_FS_IMPACT_V] \
+                and (flags & (F_IMU_TIMEOUT | F_IMU_STUCK)) == 0:
             CS[C_IMPACT_N] += 1.0
             if CS[C_IMPACT_N] >= 2.0:
                 emit(EV, EQ, t, EV_FS_CRASH, 1, sel, amag)
@@ -1396,10 +1400,10 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
             if CS[C_FS_EST_T0] < 0.0:
                 CS[C_FS_EST_T0] = t
             if hard or (t - CS[C_FS_EST_T0]) * 1e-9 >= PRM[P_FS_EST_T]:
-                if flags & F_IMU_TIMEOUT:
-                    reason = 0
-                elif flags & F_IMU_STUCK:
+                if flags & F_IMU_STUCK:
                     reason = 1
+                elif flags & F_IMU_TIMEOUT:
+                    reason = 0
                 elif flags & F_NUMERICAL:
                     reason = 2
                 elif flags & F_BAD_ACC_VERT:

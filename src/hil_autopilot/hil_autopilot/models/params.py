@@ -160,6 +160,7 @@ class FailsafeParams:
     tilt_max_deg: float = 60.0
     tilt_time_s: float = 0.5
     impact_accel_mps2: float = 40.0
+    impact_speed_mps: float = 2.0  # descent speed before the spike (a landing is slower)
     descend_rate_mps: float = 1.0
     descend_thrust: float = 0.9  # fraction of the weight, fixed-thrust descent
 
@@ -443,6 +444,7 @@ def pack(p: Params) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[n
     P[C.P_FS_TILT] = math.radians(f.tilt_max_deg)
     P[C.P_FS_TILT_T] = f.tilt_time_s
     P[C.P_FS_IMPACT_MPS2] = f.impact_accel_mps2
+    P[C.P_FS_IMPACT_V] = f.impact_speed_mps
     P[C.P_FS_DESC_RATE] = f.descend_rate_mps
     P[C.P_FS_DESC_THR] = f.descend_thrust
     n = len(af.rotors)
