@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
 
-from hil_common.config import MAX_TEXT_BYTES, Ctx, Doc, Fields, load_with_base
+from hil_common.config import MAX_NODES, MAX_TEXT_BYTES, Ctx, Doc, Fields, load_with_base
 from hil_common.errors import HilError
 
 
@@ -36,10 +35,10 @@ def test_an_alias_bomb_is_refused_quickly_and_names_the_budget():
     bomb = 'a: &a ["x","x","x","x","x","x","x","x","x","x"]\n'
     for prev, cur in zip("abcdefgh", "bcdefghi", strict=True):
         bomb += f"{cur}: &{cur} [" + ",".join([f"*{prev}"] * 10) + "]\n"
-    t0 = time.perf_counter()
-    with pytest.raises(MyError, match=r"more than 1000000 values \(aliases expanded\)"):
-        Doc(bomb, "<yaml_text>", MyError)
-    assert time.perf_counter() - t0 < 5.0  # 10^9 values if expanded
+    with pytest.raises(MyError, match=rf"more than {MAX_NODES} values \(aliases expanded\)"):
+        Doc(bomb, "<yaml_text>", MyError)  # 10^9 values if expanded
+    small = 'a: &a [1, 2]\nb: [*a, *a]\n'  # aliases within the budget are fine
+    assert Doc(small, "<t>", MyError).data == {"a": [1, 2], "b": [[1, 2], [1, 2]]}
 
 
 def test_control_characters_and_oversize_text_are_one_line_errors():

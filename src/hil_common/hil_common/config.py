@@ -47,7 +47,7 @@ __all__ = [
 
 FieldPath = tuple[str | int, ...]
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # the largest config text read (the shipped files are < 20 kB)
-MAX_NODES = 1_000_000  # values built from one document (aliases count each time they are expanded)
+MAX_NODES = 200_000  # values built from one document (aliases count each time they are expanded)
 MAX_BASE_DEPTH = 8
 
 
