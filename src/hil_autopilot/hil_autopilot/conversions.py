@@ -1,0 +1,100 @@
+"""The autopilot's side of the ROS interface: sensor messages in, commands and telemetry out.
+
+This is the one place where the device under test meets ROS messages, as a real autopilot's ROS
+bridge (PX4's uXRCE-DDS client, a companion computer) would be. Inputs are REP-103 (FLU body, ENU
+world, tesla, Pa, degrees) and are turned into what the autopilot's core takes (FRD body, NED world,
+gauss); outputs go back the other way. The flips FLU <-> FRD and ENU <-> NED are sign changes and
+swaps, exact in floating point.
+
+``gnss_from_msgs`` builds one GNSS epoch from the NavSatFix, the velocity TwistWithCovarianceStamped
+(absent without a fix) and the hil_msgs/GnssStatus of one solution, as a u-blox driver reports it:
+fix type, position, NED velocity, the receiver's own accuracy estimates and satellites used. A
+no-fix epoch is passed on (fix type 0, NaN position): the estimator times the GNSS out itself.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = [
+    "GAUSS_PER_TESLA",
+    "baro_from_msg",
+    "flu_to_frd",
+    "gnss_from_msgs",
+    "imu_from_msg",
+    "mag_from_msg",
+    "ned_to_enu",
+    "odometry_fields",
+    "stamp_ns",
+]
+
+GAUSS_PER_TESLA = 1.0e4
+
+
+def stamp_ns(header: Any) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
+
+
+def flu_to_frd(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """A body vector from REP-103 FLU to FRD (x forward, y right, z down)."""
+    return x, -y, -z
+
+
+def ned_to_enu(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A world vector from NED to ENU."""
+    return np.array([v[1], v[0], -v[2]])
+
+
+def imu_from_msg(msg: Any) -> tuple[int, tuple[float, float, float], tuple[float, float, float]]:
+    """``(t_ns, gyro_frd_radps, accel_frd_mps2)`` of a sensor_msgs/Imu (NaN parts: not delivered)."""
+    w, a = msg.angular_velocity, msg.linear_acceleration
+    return stamp_ns(msg.header), flu_to_frd(w.x, w.y, w.z), flu_to_frd(a.x, a.y, a.z)
+
+
+def mag_from_msg(msg: Any) -> tuple[int, tuple[float, float, float]]:
+    """``(t_ns, mag_frd_gauss)`` of a sensor_msgs/MagneticField [T, FLU]."""
+    m = msg.magnetic_field
+    x, y, z = flu_to_frd(m.x, m.y, m.z)
+    return stamp_ns(msg.header), (x * GAUSS_PER_TESLA, y * GAUSS_PER_TESLA, z * GAUSS_PER_TESLA)
+
+
+def baro_from_msg(pressure: Any, temp_degc: float) -> tuple[int, float, float]:
+    """``(t_ns, pressure_pa, temp_degc)`` of a sensor_msgs/FluidPressure and the last temperature."""
+    return stamp_ns(pressure.header), float(pressure.fluid_pressure), float(temp_degc)
+
+
+def gnss_from_msgs(fix: Any | None, vel: Any | None, status: Any) -> dict[str, Any] | None:
+    """The keyword arguments of ``ReferenceAutopilot.push_gnss`` for one solution, or None when the
+    receiver delivered nothing (no NavSatFix: the faults dropped the epoch)."""
+    if fix is None:
+        return None
+    fix_type = int(status.fix_type)
+    if vel is not None:
+        v = vel.twist.twist.linear
+        vel_ned = (float(v.y), float(v.x), -float(v.z))
+    else:
+        vel_ned = (math.nan, math.nan, math.nan)
+    return {"t_ns": stamp_ns(fix.header), "fix_type": fix_type, "lat_deg": float(fix.latitude),
+            "lon_deg": float(fix.longitude), "alt_m": float(fix.altitude), "vel_ned_mps": vel_ned,
+            "eph_m": float(status.h_acc_m), "epv_m": float(status.v_acc_m), "sacc_mps": float(status.s_acc_mps),
+            "num_sats": int(status.satellites_used)}
+
+
+def odometry_fields(pos_ned_m: NDArray[np.float64], vel_ned_mps: NDArray[np.float64],
+                    quat_wxyz: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                             NDArray[np.float64]]:
+    """(position ENU, velocity ENU, quaternion xyzw FLU->ENU) of an NED/FRD estimate (nav_msgs/Odometry
+    as REP-103 wants it: pose in the map frame ENU, orientation of base_link FLU)."""
+    w, x, y, z = (float(c) for c in quat_wxyz)
+    # q_enu_flu = q_enu_ned * q_ned_frd * q_frd_flu; q_enu_ned = (0, s, s, 0), q_frd_flu = (0, 1, 0, 0)
+    s = math.sqrt(0.5)
+    # q_enu_ned * q (Hamilton product)
+    aw, ax, ay, az = -s * (x + y), s * (w + z), s * (w - z), s * (y - x)
+    # (...) * q_frd_flu (rotation of pi about x)
+    qw, qx, qy, qz = -ax, aw, az, -ay
+    sign = -1.0 if qw < 0.0 else 1.0  # the same rotation; w >= 0 as the platform writes it
+    return ned_to_enu(pos_ned_m), ned_to_enu(vel_ned_mps), sign * np.array([qx, qy, qz, qw])

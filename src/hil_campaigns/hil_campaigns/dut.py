@@ -1,0 +1,215 @@
+"""The device under test (DUT) of a campaign: what flies the vehicle, and how it sees the platform.
+
+A campaign's ``dut`` key picks it:
+
+- ``reference`` (the default): hil_autopilot's reference autopilot (EKF per IMU, selector,
+  failsafes, mission, cascaded control) flies the vehicle on the sensor data, so faults change
+  flights. ``path: message`` feeds it the sensor samples the sensor nodes publish (the message
+  path); ``path: chip`` (drivers over the emulated buses) is the chip-level issue's, refused here.
+- ``none``: the truth-state controller of hil_dynamics flies the task (open loop: the flight does
+  not depend on the faults; for data generation).
+
+``DutSpec.from_mapping`` is the schema (errors name the field and the allowed values).
+``ReferenceDut`` adapts the reference autopilot to the runner: it gets each sensor model's sample
+batch exactly as the nodes would publish it (only the samples a node publishes; FRD is what the
+autopilot node gets back from the REP-103 messages: the FLU <-> FRD flips are exact, tesla -> gauss
+is the same product in both paths; the GNSS epoch is built from the very NavSatFix/Twist/GnssStatus
+messages the GNSS node publishes, through the autopilot's own message conversion), and it converts
+the campaign's flight task (hil_dynamics' leg table) into the autopilot's mission items, as a
+ground station uploads a mission.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hil_autopilot.models.autopilot import ReferenceAutopilot
+from hil_autopilot.models.mission import MissionItem
+from hil_autopilot.models.params import load_params
+from hil_autopilot.nodes.conversions import gnss_from_msgs
+from hil_campaigns.errors import CampaignError
+from hil_common.config import allowed, config_dir
+from hil_dynamics.models import core as dyn
+from hil_dynamics.models.tasks import CompiledTask
+from hil_sensors.conversions import gnss_msgs
+
+__all__ = ["DUT_NAMES", "DUT_PATHS", "DutSpec", "ReferenceDut", "mission_from_task"]
+
+DUT_NAMES = ("reference", "none")
+DUT_PATHS = ("message", "chip")
+_KEYS = ("name", "path", "params", "status_rate_hz")
+GAUSS_PER_TESLA = 1.0e4
+
+
+@dataclass(frozen=True)
+class DutSpec:
+    """A campaign's device under test (see the module doc)."""
+
+    name: str = "reference"
+    path: str = "message"
+    params: str | None = None  # a name in config/autopilot or a YAML path; None: the vehicle's name
+    status_rate_hz: float = 50.0  # how often the estimate and status are recorded
+
+    @property
+    def closed_loop(self) -> bool:
+        return self.name != "none"
+
+    @classmethod
+    def from_mapping(cls, value: Any) -> DutSpec:
+        """``dut: reference | none`` or ``dut: {name, path, params, status_rate_hz}``."""
+        if value is None:
+            return cls()
+        if isinstance(value, str):
+            value = {"name": value}
+        if not isinstance(value, Mapping):
+            raise CampaignError(f"field 'dut': must be a DUT name ({allowed(DUT_NAMES)}) or a mapping of "
+                                f"{allowed(_KEYS)}", field="dut")
+        for k in value:
+            if k not in _KEYS:
+                raise CampaignError(f"field 'dut.{k}': unknown key {k!r}; allowed: {allowed(_KEYS)}", field=f"dut.{k}")
+        name = value.get("name", "reference")
+        if name not in DUT_NAMES:
+            raise CampaignError(f"field 'dut.name': unknown DUT {name!r}; allowed: {allowed(DUT_NAMES)}",
+                                field="dut.name")
+        path = value.get("path", "message")
+        if path not in DUT_PATHS:
+            raise CampaignError(f"field 'dut.path': unknown path {path!r}; allowed: {allowed(DUT_PATHS)}",
+                                field="dut.path")
+        if path == "chip":
+            raise CampaignError("field 'dut.path': 'chip' (drivers over the emulated buses) is not built yet; "
+                                "allowed now: message", field="dut.path")
+        params = value.get("params")
+        if params is not None and (not isinstance(params, str) or not params):
+            raise CampaignError("field 'dut.params': must be a parameter file name or path", field="dut.params")
+        rate = value.get("status_rate_hz", 50.0)
+        if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0.1 <= rate <= 1000.0:
+            raise CampaignError(f"field 'dut.status_rate_hz': {rate!r} out of range; allowed: [0.1, 1000] Hz",
+                                field="dut.status_rate_hz")
+        return cls(str(name), str(path), params, float(rate))
+
+
+def params_file(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> Path:
+    """The autopilot parameter file of ``spec`` for ``vehicle`` (config/autopilot/<name>.yaml)."""
+    name = spec.params or (vehicle if isinstance(vehicle, str) else str(vehicle.get("name", "")))
+    p = Path(name)
+    if p.suffix == ".yaml" and p.is_file():
+        return p
+    cfg = config_dir()
+    cand = (cfg / "autopilot" / f"{name}.yaml") if cfg is not None else None
+    if cand is None or not cand.is_file():
+        names = sorted(q.stem for q in (cfg / "autopilot").glob("*.yaml")) if cfg is not None else []
+        raise CampaignError(f"field 'dut.params': no autopilot parameter file {name!r}; allowed: {allowed(names)} "
+                            f"(config/autopilot) or a .yaml path", field="dut.params")
+    return cand
+
+
+def mission_from_task(task: CompiledTask) -> list[MissionItem]:
+    """The autopilot's mission items of a compiled flight task (NED metres about home)."""
+    kinds = {dyn.LEG_HOLD: "hold", dyn.LEG_GOTO: "goto", dyn.LEG_ORBIT: "orbit", dyn.LEG_TAKEOFF: "takeoff",
+             dyn.LEG_LAND: "land"}
+    items: list[MissionItem] = []
+    for row in task.legs:
+        kind = kinds[int(row[dyn.L_TYPE])]
+        pos = (float(row[dyn.L_X]), float(row[dyn.L_X + 1]), float(row[dyn.L_X + 2]))
+        speed = float(row[dyn.L_SPEED])
+        common: dict[str, Any] = {"pos_ned_m": pos, "duration_s": float(row[dyn.L_DURATION]),
+                                  "yaw_rad": float(row[dyn.L_YAW])}
+        if kind == "goto":
+            items.append(MissionItem("goto", speed_mps=speed, acceptance_m=float(row[dyn.L_RADIUS]), **common))
+        elif kind == "orbit":
+            items.append(MissionItem("orbit", speed_mps=speed, radius_m=float(row[dyn.L_RADIUS]),
+                                     direction=float(row[dyn.L_DIR]), **common))
+        elif kind in ("takeoff", "land"):
+            items.append(MissionItem(kind, rate_mps=speed if speed > 0 else 1.0, **common))
+        else:
+            items.append(MissionItem("hold", **common))
+    return items
+
+
+@dataclass
+class DutLog:
+    """What the DUT did: commands per control period, estimates and status at the status rate, events."""
+
+    cmd_t_ns: list[int] = field(default_factory=list)
+    cmd_controls: list[NDArray[np.float64]] = field(default_factory=list)
+    cmd_armed: list[bool] = field(default_factory=list)
+    est: list[Any] = field(default_factory=list)  # Estimate of the selected instance
+    status: list[Any] = field(default_factory=list)  # EstimatorStatus per instance
+    events: list[Any] = field(default_factory=list)
+
+
+class ReferenceDut:
+    """The reference autopilot behind the runner's DUT interface (see the module doc)."""
+
+    def __init__(self, spec: DutSpec, vehicle: str | Mapping[str, Any], task: CompiledTask,
+                 sensors: Mapping[str, str]) -> None:
+        self.spec = spec
+        self.params = load_params(params_file(spec, vehicle))
+        self.index: dict[str, int] = {}
+        counts = {"imu": 0, "mag": 0, "baro": 0, "gnss": 0}
+        for name, kind in sensors.items():
+            self.index[name] = counts[kind]
+            counts[kind] += 1
+        if counts["imu"] == 0:
+            raise CampaignError("field 'sensors': the reference autopilot needs at least one IMU")
+        self.kinds = MappingProxyType(dict(sensors))
+        self.ap = ReferenceAutopilot(self.params, mission_from_task(task), n_imu=counts["imu"],
+                                     n_mag=counts["mag"], n_baro=counts["baro"], n_gnss=counts["gnss"])
+        rate = float(self.params.control.rate_hz)
+        self.period_ns = int(round(1e9 / rate))
+        self.status_every = max(1, int(round(rate / spec.status_rate_hz)))
+        self.log = DutLog()
+        self._k = 0
+
+    def airborne_start(self, t_ns: int, pos_ned_m: Sequence[float], vel_ned_mps: Sequence[float],
+                       quat_wxyz: Sequence[float]) -> None:
+        self.ap.airborne_start(t_ns, pos_ned_m, vel_ned_mps, quat_wxyz)
+
+    # ------------------------------------------------------------------ sensor samples in
+    def push(self, name: str, sample: Any, frame_id: str) -> None:
+        """One sensor model's sample batch, reduced to what the node publishes."""
+        kind, i = self.kinds[name], self.index[name]
+        if kind == "imu":
+            a_ok, g_ok = sample.accel_valid, sample.gyro_valid
+            ok = a_ok | g_ok
+            if ok.any():
+                g = np.where(g_ok[:, None], sample.faulted.gyro_frd_radps, math.nan)[ok]
+                a = np.where(a_ok[:, None], sample.faulted.accel_frd_mps2, math.nan)[ok]
+                self.ap.push_imu(i, sample.t_ns[ok], g, a)
+        elif kind == "mag":
+            ok = sample.valid
+            if ok.any():
+                self.ap.push_mag(i, sample.t_ns[ok], sample.faulted[ok] * GAUSS_PER_TESLA)
+        elif kind == "baro":
+            ok = sample.valid
+            if ok.any():
+                self.ap.push_baro(i, sample.t_ns[ok], sample.pressure_pa_faulted[ok], sample.temp_degc_faulted[ok])
+        elif kind == "gnss":
+            for k in range(len(sample)):
+                fix, _, vel, status = gnss_msgs(sample, k, frame_id)
+                epoch = gnss_from_msgs(fix, vel, status)
+                if epoch is not None:
+                    self.ap.push_gnss(i, **epoch)
+
+    # ------------------------------------------------------------------ one control period
+    def update(self, t_ns: int) -> tuple[NDArray[np.float64], bool]:
+        u = self.ap.update(t_ns)
+        armed = self.ap.armed
+        log = self.log
+        log.cmd_t_ns.append(t_ns)
+        log.cmd_controls.append(u)
+        log.cmd_armed.append(armed)
+        if self._k % self.status_every == 0:
+            log.est.append(self.ap.estimate())
+            log.status.extend(self.ap.status(i) for i in range(self.ap.n_imu))
+        self._k += 1
+        log.events.extend(self.ap.drain_events())
+        return u, armed
