@@ -1,20 +1,31 @@
 """Virtual SPI/I2C bus over a local socket (Unix socket or TCP on 127.0.0.1), see docs/bus_socket.md.
 
-Design: a small binary request/response protocol, one request in flight per connection, served
-by one thread with ``selectors``; every transaction runs under one lock (the node feeding samples
-into the chips takes the same :attr:`VirtualBusServer.lock`). Requests carry the sim time ``t_ns``
-or ``CLOCK_NOW`` to use the server's clock callable. A malformed request gets ``BAD_REQUEST`` and
-the connection is closed; it changes no chip state.
+Design: a small binary request/response protocol served by one thread with ``selectors``; every
+transaction runs under one lock (the node feeding samples into the chips takes the same
+:attr:`VirtualBusServer.lock`). Requests carry the sim time ``t_ns`` or ``CLOCK_NOW`` to use the
+server's clock callable. A malformed request gets ``BAD_REQUEST`` and the connection is closed; it
+changes no chip state.
+
+Peers cannot hurt the server or each other: sockets are non-blocking both ways, replies wait in a
+bounded per-connection queue (a peer that does not read stops being read), a reset or broken pipe
+closes only that connection, a peer that leaves a request or its replies hanging for
+``stall_timeout_s`` or sends nothing for ``idle_timeout_s`` is closed, at most ``max_clients`` are
+served. Time is per connection (a connection's stamps must not decrease) and the chips' time is
+shared (a request stamped before it is served at it, the reply says when); with a clock, a
+request more than ``max_ahead_s`` ahead of it is refused for that client alone. Every such event is
+counted in :attr:`VirtualBusServer.stats`.
 """
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import selectors
 import socket
 import struct
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -22,7 +33,8 @@ from ..errors import BridgeError
 from .i2c import I2cBus
 from .spi import SpiBus
 
-__all__ = ['VirtualBusServer', 'VirtualBusClient', 'Reply', 'OP', 'STATUS', 'CLOCK_NOW', 'REQ', 'REP']
+__all__ = ['VirtualBusServer', 'VirtualBusClient', 'VirtualBusStats', 'Reply', 'OP', 'STATUS', 'CLOCK_NOW',
+           'REQ', 'REP']
 
 MAGIC = b'VB'
 VERSION = 1
@@ -31,6 +43,8 @@ REP = struct.Struct('<2sBBHBBQH')      # magic, version, op|0x80, seq, status, 0
 OP = {'SPI_TRANSFER': 1, 'I2C_WRITE': 2, 'I2C_READ': 3, 'I2C_WRITE_READ': 4, 'DESCRIBE': 5, 'CLOCK': 6}
 STATUS = {'OK': 0, 'NACK': 1, 'NO_DEVICE': 2, 'BAD_REQUEST': 3, 'ERROR': 4}
 CLOCK_NOW = 0xFFFF_FFFF_FFFF_FFFF
+OUT_LIMIT_BYTES = 256 * 1024           # replies queued per connection before it is no longer read
+_RESET_ERRNOS = (errno.ECONNRESET, errno.EPIPE, errno.ECONNABORTED, errno.ENOTCONN, errno.ETIMEDOUT)
 
 
 @dataclass(frozen=True)
@@ -40,6 +54,37 @@ class Reply:
     status: int
     t_ns: int
     payload: bytes
+
+
+@dataclass
+class VirtualBusStats:
+    """What the server did with its peers (all counts since start)."""
+
+    connections: int = 0      # accepted and served
+    refused: int = 0          # closed at once: max_clients were being served
+    closed: int = 0           # orderly closes by the peer
+    resets: int = 0           # connection reset / broken pipe / closed with replies unread
+    timeouts: int = 0         # closed by the server: idle, or a request / replies left hanging
+    bad_requests: int = 0     # bad magic or version (connection closed), unknown op
+    backwards: int = 0        # refused: stamped before the same connection's previous request
+    ahead: int = 0            # refused: stamped more than max_ahead_s beyond the clock
+    internal_errors: int = 0  # an unexpected exception in a chip or hook (answered ERROR)
+
+
+class _Conn:
+    """One peer: its socket, the bytes not yet parsed, the replies not yet sent and its own time."""
+
+    __slots__ = ('sock', 'inbuf', 'outbuf', 'last_t_ns', 'last_io', 'stalled_since', 'eof', 'closing')
+
+    def __init__(self, sock: socket.socket | None, now: float) -> None:
+        self.sock = sock
+        self.inbuf = bytearray()
+        self.outbuf = bytearray()
+        self.last_t_ns = 0                 # this connection's latest explicit stamp
+        self.last_io = now                 # last byte in or out
+        self.stalled_since: float | None = None
+        self.eof = False                   # the peer will send no more
+        self.closing = False               # bad request answered: close once the reply is out
 
 
 def _recv_exact(sock: socket.socket, n: int) -> bytes:
@@ -58,17 +103,40 @@ class VirtualBusServer:
     ``address`` is ``('127.0.0.1', port)`` (port 0 = any free port) or a filesystem path for a Unix
     socket. ``clock_ns`` gives the time for requests with ``t_ns = CLOCK_NOW`` and for CLOCK;
     ``before`` is called with ``t_ns`` before each transaction (e.g. to push samples up to then).
+    ``max_ahead_s`` (with ``clock_ns``): requests stamped further ahead of the clock are refused;
+    ``clock_name`` names that clock in the refusal. ``max_clients`` peers are served at once (more
+    are closed at once); a peer silent for ``idle_timeout_s`` with nothing pending, or leaving a
+    request unfinished or its replies unread for ``stall_timeout_s``, is closed (0 = never).
     """
 
     def __init__(self, spi: dict[int, SpiBus] | None = None, i2c: dict[int, I2cBus] | None = None,
                  address: tuple[str, int] | str = ('127.0.0.1', 0), clock_ns: Callable[[], int] | None = None,
-                 before: Callable[[int], None] | None = None) -> None:
+                 before: Callable[[int], None] | None = None, *, max_ahead_s: float | None = None,
+                 clock_name: str = 'server', max_clients: int = 32, idle_timeout_s: float = 60.0,
+                 stall_timeout_s: float = 5.0, mono_s: Callable[[], float] = time.monotonic) -> None:
+        if max_ahead_s is not None and not 0.0 <= float(max_ahead_s) <= 3600.0:
+            raise BridgeError(f'max_ahead_s: {max_ahead_s!r} not allowed (allowed: 0..3600 s, or None = no limit)')
+        if not 1 <= int(max_clients) <= 1024:
+            raise BridgeError(f'max_clients: {max_clients!r} not allowed (allowed: 1..1024)')
+        for name, v in (('idle_timeout_s', idle_timeout_s), ('stall_timeout_s', stall_timeout_s)):
+            if not 0.0 <= float(v) <= 86400.0:
+                raise BridgeError(f'{name}: {v!r} not allowed (allowed: 0..86400 s, 0 = never)')
         self.spi = dict(spi or {})
         self.i2c = dict(i2c or {})
         self.clock_ns = clock_ns
         self.before = before
+        self.max_ahead_ns = None if max_ahead_s is None else int(float(max_ahead_s) * 1e9)
+        self.clock_name = clock_name
+        self.max_clients = int(max_clients)
+        self.idle_timeout_s = float(idle_timeout_s)
+        self.stall_timeout_s = float(stall_timeout_s)
+        self._mono = mono_s
         self.lock = threading.Lock()
-        self._last_t_ns = 0
+        self.stats = VirtualBusStats()
+        self._last_t_ns = 0                  # the chips' time: the latest time a transaction used
+        self._direct = _Conn(None, 0.0)      # the time of callers of handle() without a connection
+        self._conns: dict[socket.socket, _Conn] = {}
+        self._next_expire = 0.0
         if isinstance(address, str):
             if os.path.exists(address):
                 raise BridgeError(f'address: {address} exists; remove it or choose another socket path')
@@ -90,7 +158,15 @@ class VirtualBusServer:
         self._sel.register(self._sock, selectors.EVENT_READ, None)
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self.bad_requests = 0
+
+    @property
+    def bad_requests(self) -> int:
+        return self.stats.bad_requests
+
+    @property
+    def clients(self) -> int:
+        """Connections being served now."""
+        return len(self._conns)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> VirtualBusServer:
@@ -107,6 +183,7 @@ class VirtualBusServer:
                 key.fileobj.close()  # type: ignore[union-attr]
             except OSError:
                 pass
+        self._conns.clear()
         self._sel.close()
         if self._unix_path and os.path.exists(self._unix_path):
             os.unlink(self._unix_path)
@@ -119,105 +196,199 @@ class VirtualBusServer:
 
     # ------------------------------------------------------------------ serving
     def _run(self) -> None:
-        buffers: dict[socket.socket, bytearray] = {}
         while not self._stop.is_set():
-            for key, _ in self._sel.select(timeout=0.05):
+            try:
+                events = self._sel.select(timeout=0.05)
+            except InterruptedError:
+                continue
+            except (OSError, ValueError):    # the selector was closed under us
+                return
+            now = self._mono()
+            for key, mask in events:
                 if key.data is None:
-                    try:
-                        conn, _ = self._sock.accept()
-                    except BlockingIOError:
-                        continue
-                    conn.setblocking(False)
-                    self._sel.register(conn, selectors.EVENT_READ, 'client')
-                    buffers[conn] = bytearray()
+                    self._accept(now)
                     continue
-                conn = key.fileobj  # type: ignore[assignment]
+                c = key.data
                 try:
-                    chunk = conn.recv(65536)
-                except (BlockingIOError, InterruptedError):
-                    continue
-                except OSError:
-                    chunk = b''
-                if not chunk:
-                    self._close(conn, buffers)
-                    continue
-                buf = buffers[conn]
-                buf += chunk
-                if not self._drain(conn, buf):
-                    self._close(conn, buffers)
+                    self._service(c, mask, now)
+                except OSError as exc:      # reset, broken pipe: this peer is gone, the others are not
+                    self._drop(c, 'resets' if exc.errno in _RESET_ERRNOS else 'internal_errors')
+                except Exception:  # noqa: BLE001 - no peer may stop the serving thread
+                    self._drop(c, 'internal_errors')
+            if now >= self._next_expire:
+                self._next_expire = now + 0.05
+                self._expire(now)
 
-    def _close(self, conn: socket.socket, buffers: dict[socket.socket, bytearray]) -> None:
-        self._sel.unregister(conn)
-        buffers.pop(conn, None)
-        conn.close()
+    def _accept(self, now: float) -> None:
+        while True:
+            try:
+                sock, _ = self._sock.accept()
+            except (BlockingIOError, InterruptedError):
+                return
+            except OSError:                  # e.g. out of file descriptors: try again next round
+                return
+            if len(self._conns) >= self.max_clients:
+                self.stats.refused += 1
+                sock.close()
+                continue
+            sock.setblocking(False)
+            if sock.family == socket.AF_INET:
+                sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            c = _Conn(sock, now)
+            self._conns[sock] = c
+            self._sel.register(sock, selectors.EVENT_READ, c)
+            self.stats.connections += 1
 
-    def _drain(self, conn: socket.socket, buf: bytearray) -> bool:
-        while len(buf) >= REQ.size:
-            magic, ver, op, seq, bus, target, t_ns, n_read, length = REQ.unpack_from(buf)
-            if magic != MAGIC or ver != VERSION:
-                self.bad_requests += 1
-                self._send(conn, REP.pack(MAGIC, VERSION, 0x80, 0, STATUS['BAD_REQUEST'], 0, 0, 0))
-                return False
-            if len(buf) < REQ.size + length:
-                return True
-            payload = bytes(buf[REQ.size:REQ.size + length])
-            del buf[:REQ.size + length]
-            status, t_used, out = self.handle(op, bus, target, t_ns, n_read, payload)
-            self._send(conn, REP.pack(MAGIC, VERSION, op | 0x80, seq, status, 0, t_used, len(out)) + out)
-        return True
+    def _service(self, c: _Conn, mask: int, now: float) -> None:
+        assert c.sock is not None
+        if mask & selectors.EVENT_READ and not (c.eof or c.closing):
+            try:
+                chunk = c.sock.recv(65536)
+            except (BlockingIOError, InterruptedError):
+                chunk = None
+            if chunk == b'':
+                c.eof = True                 # the peer sends no more; its queued requests are still answered
+            elif chunk:
+                c.inbuf += chunk
+                c.last_io = now
+        self._drain(c)
+        if c.outbuf:
+            try:
+                n = c.sock.send(c.outbuf)
+            except (BlockingIOError, InterruptedError):
+                n = 0
+            if n:
+                del c.outbuf[:n]
+                c.last_io = now
+        if not c.outbuf and (c.closing or (c.eof and not self._complete(c.inbuf))):
+            self._drop(c, None if c.closing else 'closed')
+            return
+        events = ((0 if c.eof or c.closing or len(c.outbuf) >= OUT_LIMIT_BYTES else selectors.EVENT_READ)
+                  | (selectors.EVENT_WRITE if c.outbuf else 0))
+        if events != self._sel.get_key(c.sock).events:
+            self._sel.modify(c.sock, events, c)
 
     @staticmethod
-    def _send(conn: socket.socket, data: bytes) -> None:
-        conn.setblocking(True)
-        try:
-            conn.sendall(data)
-        finally:
-            conn.setblocking(False)
+    def _complete(buf: bytearray) -> bool:
+        """True when ``buf`` holds at least one whole request (or a header that will be refused)."""
+        if len(buf) < REQ.size:
+            return False
+        if buf[:2] != MAGIC or buf[2] != VERSION:
+            return True
+        return len(buf) >= REQ.size + struct.unpack_from('<H', buf, 18)[0]
 
-    def handle(self, op: int, bus: int, target: int, t_ns: int, n_read: int, payload: bytes
-               ) -> tuple[int, int, bytes]:
-        """Execute one request: (status, t_ns used, reply payload). Never raises."""
+    def _drain(self, c: _Conn) -> None:
+        """Answer the whole requests in ``c.inbuf`` while its reply queue has room."""
+        buf = c.inbuf
+        while not c.closing and len(c.outbuf) < OUT_LIMIT_BYTES and len(buf) >= REQ.size:
+            magic, ver, op, seq, bus, target, t_ns, n_read, length = REQ.unpack_from(buf)
+            if magic != MAGIC or ver != VERSION:
+                self.stats.bad_requests += 1
+                c.outbuf += REP.pack(MAGIC, VERSION, 0x80, 0, STATUS['BAD_REQUEST'], 0, 0, 0)
+                c.closing = True
+                buf.clear()
+                return
+            if len(buf) < REQ.size + length:
+                return
+            payload = bytes(buf[REQ.size:REQ.size + length])
+            del buf[:REQ.size + length]
+            status, t_used, out = self.handle(op, bus, target, t_ns, n_read, payload, c)
+            c.outbuf += REP.pack(MAGIC, VERSION, (op | 0x80) & 0xFF, seq, status, 0, t_used, len(out)) + out
+
+    def _expire(self, now: float) -> None:
+        for c in list(self._conns.values()):
+            quiet = now - c.last_io
+            pending = bool(c.outbuf) or bool(c.inbuf)
+            if pending and self.stall_timeout_s > 0 and quiet > self.stall_timeout_s:
+                self._drop(c, 'timeouts')
+            elif not pending and self.idle_timeout_s > 0 and quiet > self.idle_timeout_s:
+                self._drop(c, 'timeouts')
+
+    def _drop(self, c: _Conn, counter: str | None) -> None:
+        if c.sock is None:
+            return
+        self._conns.pop(c.sock, None)
+        try:
+            self._sel.unregister(c.sock)
+        except (KeyError, ValueError):
+            pass
+        try:
+            c.sock.close()
+        except OSError:
+            pass
+        c.sock = None
+        if counter is not None:
+            setattr(self.stats, counter, getattr(self.stats, counter) + 1)
+
+    # ------------------------------------------------------------------ one request
+    def handle(self, op: int, bus: int, target: int, t_ns: int, n_read: int, payload: bytes,
+               conn: _Conn | None = None) -> tuple[int, int, bytes]:
+        """Execute one request of connection ``conn`` (None: a caller without one):
+        (status, t_ns used, reply payload). Never raises."""
+        c = conn if conn is not None else self._direct
         with self.lock:
-            if t_ns == CLOCK_NOW:
-                t_ns = int(self.clock_ns()) if self.clock_ns is not None else self._last_t_ns
-            if op == OP['CLOCK']:
-                return STATUS['OK'], t_ns, b''
-            if op == OP['DESCRIBE']:
-                desc = {'version': VERSION,
-                        'spi': {str(k): {'mode': b.mode, 'clock_hz': b.clock_hz, 'chip_selects': b.chip_selects}
-                                for k, b in self.spi.items()},
-                        'i2c': {str(k): {'clock_hz': b.clock_hz, 'addresses': b.addresses}
-                                for k, b in self.i2c.items()}}
-                return STATUS['OK'], t_ns, json.dumps(desc).encode()
-            if t_ns < self._last_t_ns:
-                return STATUS['ERROR'], t_ns, b'time went backwards'
             try:
-                if self.before is not None:
-                    self.before(t_ns)
-                if op == OP['SPI_TRANSFER']:
-                    b = self.spi.get(bus)
-                    if b is None or target not in b.chip_selects:
-                        return STATUS['NO_DEVICE'], t_ns, b''
-                    out = b.transfer(target, payload, t_ns)
-                    self._last_t_ns = t_ns
-                    return STATUS['OK'], t_ns, out
-                ib = self.i2c.get(bus)
-                if op not in (OP['I2C_WRITE'], OP['I2C_READ'], OP['I2C_WRITE_READ']):
-                    self.bad_requests += 1
-                    return STATUS['BAD_REQUEST'], t_ns, b'unknown op'
-                if ib is None:
-                    return STATUS['NO_DEVICE'], t_ns, b''
-                if op == OP['I2C_WRITE']:
-                    r = ib.write(target, payload, t_ns)
-                elif op == OP['I2C_READ']:
-                    r = ib.read(target, n_read, t_ns)
-                else:
-                    r = ib.write_read(target, payload, n_read, t_ns)
-                self._last_t_ns = t_ns
-                body = r.data if op != OP['I2C_WRITE'] else struct.pack('<H', r.acked_bytes)
-                return (STATUS['OK'] if r.ack else STATUS['NACK']), t_ns, body
+                return self._execute(c, op, bus, target, t_ns, n_read, payload)
             except BridgeError as exc:
-                return STATUS['ERROR'], t_ns, str(exc).encode()[:1024]
+                return STATUS['ERROR'], self._last_t_ns, str(exc).encode()[:1024]
+            except Exception as exc:  # noqa: BLE001 - a chip or hook failing answers ERROR, counted
+                self.stats.internal_errors += 1
+                return STATUS['ERROR'], self._last_t_ns, f'internal error: {type(exc).__name__}'.encode()
+
+    def _clock(self) -> int:
+        return int(self.clock_ns()) if self.clock_ns is not None else self._last_t_ns
+
+    def _execute(self, c: _Conn, op: int, bus: int, target: int, t_ns: int, n_read: int, payload: bytes
+                 ) -> tuple[int, int, bytes]:
+        if op == OP['CLOCK']:
+            return STATUS['OK'], self._clock(), b''
+        if op == OP['DESCRIBE']:
+            desc = {'version': VERSION,
+                    'spi': {str(k): {'mode': b.mode, 'clock_hz': b.clock_hz, 'chip_selects': b.chip_selects}
+                            for k, b in self.spi.items()},
+                    'i2c': {str(k): {'clock_hz': b.clock_hz, 'addresses': b.addresses}
+                            for k, b in self.i2c.items()}}
+            return STATUS['OK'], self._clock() if t_ns == CLOCK_NOW else t_ns, json.dumps(desc).encode()
+        if op not in (OP['SPI_TRANSFER'], OP['I2C_WRITE'], OP['I2C_READ'], OP['I2C_WRITE_READ']):
+            self.stats.bad_requests += 1
+            return STATUS['BAD_REQUEST'], self._last_t_ns if t_ns == CLOCK_NOW else t_ns, b'unknown op'
+        if t_ns == CLOCK_NOW:
+            t = self._clock()
+        else:
+            t = int(t_ns)
+            if t < c.last_t_ns:
+                self.stats.backwards += 1
+                return (STATUS['ERROR'], t, f'time went backwards: t_ns {t} before {c.last_t_ns}, the previous '
+                        'request of this connection'.encode())
+            if self.max_ahead_ns is not None and self.clock_ns is not None:
+                clock = int(self.clock_ns())
+                if t > clock + self.max_ahead_ns:
+                    self.stats.ahead += 1
+                    return (STATUS['ERROR'], t, f't_ns {t} more than {self.max_ahead_ns / 1e9:g} s ahead of the '
+                            f'{self.clock_name} clock ({clock} ns); this request changed nothing'.encode())
+            c.last_t_ns = t
+        t = max(t, self._last_t_ns)             # the chips' time is shared: no earlier than the last transaction
+        if self.before is not None:
+            self.before(t)
+        if op == OP['SPI_TRANSFER']:
+            b = self.spi.get(bus)
+            if b is None or target not in b.chip_selects:
+                return STATUS['NO_DEVICE'], t, b''
+            out = b.transfer(target, payload, t)
+            self._last_t_ns = t
+            return STATUS['OK'], t, out
+        ib = self.i2c.get(bus)
+        if ib is None:
+            return STATUS['NO_DEVICE'], t, b''
+        if op == OP['I2C_WRITE']:
+            r = ib.write(target, payload, t)
+        elif op == OP['I2C_READ']:
+            r = ib.read(target, n_read, t)
+        else:
+            r = ib.write_read(target, payload, n_read, t)
+        self._last_t_ns = t
+        body = r.data if op != OP['I2C_WRITE'] else struct.pack('<H', r.acked_bytes)
+        return (STATUS['OK'] if r.ack else STATUS['NACK']), t, body
 
 
 class VirtualBusClient:
