@@ -94,17 +94,22 @@ def test_the_soft_fpga_survives_100k_bad_datagrams_and_still_serves_the_driver()
     fpga.bus_server.start()
     host = LinkEndpoint(("127.0.0.1", 0), fpga.endpoint.address)
     feeder = FpgaFeeder(host, CommFaults(), time_rate=0.0)
-    fuzz = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    # most of the fuzz comes from the owner's own address (so every decoder runs), one batch in ten
+    # from another local process, which must not get past the owner check
+    owner_sock = host._sock  # noqa: SLF001 - the host endpoint's socket: datagrams from the owner's address
+    foreign = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rng = np.random.default_rng(20240607)
     pool = valid_pool(1_000_000)
     t0 = time.monotonic()
     try:
         feeder.tick(1_000_000, time.monotonic_ns())  # heartbeat, time sync, the (empty) fault lists
-        fuzzed = 0
+        fuzzed = from_foreign = 0
         for i in range(N_DATAGRAMS // BATCH):
+            src = foreign if i % 10 == 5 else owner_sock
             for _ in range(BATCH):
-                fuzz.sendto(mutate(rng, pool), fpga.endpoint.address)
+                src.sendto(mutate(rng, pool), fpga.endpoint.address)
             fuzzed += BATCH
+            from_foreign += BATCH if src is foreign else 0
             if i % 20 == 0:  # real host traffic keeps arriving in between
                 feeder.on_imu("imu0", ImuChunk(1_000_000 + i, 125_000, 250_000, np.zeros((8, 3)), np.zeros((4, 3)),
                                                25.0))
@@ -117,11 +122,15 @@ def test_the_soft_fpga_survives_100k_bad_datagrams_and_still_serves_the_driver()
         st = fpga.endpoint.stats
         rejected = sum(st.rejected.values())
         assert st.rx_datagrams == rejected + st.bad_payload + st.rx_ok + st.tracker.duplicated + st.tracker.stale
-        assert rejected > N_DATAGRAMS * 0.4 and st.bad_payload > 1000 and fpga.stats.bad_frames > 100
+        assert st.foreign == from_foreign == N_DATAGRAMS // 10 and st.owner_changes == 0
+        assert rejected - st.foreign > N_DATAGRAMS * 0.3 and st.bad_payload > 1000 and fpga.stats.bad_frames > 100
         assert fpga.stats.internal_errors == 0  # every refusal was a checked one, none an accident
         assert elapsed < 30.0
-        # the fuzz came from another socket: the FPGA follows the last valid sender; the real host
-        # takes it back with its next datagram, and the chips still do their job for a driver
+        # the owner's session survived its own garbage and nobody else took it; the chips still do
+        # their job for a driver
+        # garbage with forged sequence numbers from the owner's address leaves the tracker anywhere;
+        # a restarted host (same address, new session id) is taken at its first datagram
+        host.new_session()
         feeder.send_fault_masks(1_000_000)  # as with every heartbeat: the FPGA's lists follow the host's again
         bus = VirtualBusClient(fpga.bus_server.address)
         t = fpga.clock.now() // 1_000_000 * 1_000_000 + 1_000_000
@@ -140,12 +149,12 @@ def test_the_soft_fpga_survives_100k_bad_datagrams_and_still_serves_the_driver()
                 fpga.step(0.01)
             rows.append(imu.run_until(tk).gyro_frd_radps)
             mag.run_until(tk)
-        assert fpga.endpoint.peer == host.address
+        assert fpga.endpoint.peer == host.address and st.owner_changes == 0 and st.tracker.restarts >= 1
         g = np.vstack(rows[5:])
         assert len(g) > 100 and np.all(np.abs(g - gyro) <= GYRO_RADPS_PER_LSB)
         bus.close()
     finally:
-        fuzz.close()
+        foreign.close()
         host.close()
         fpga.close()
 

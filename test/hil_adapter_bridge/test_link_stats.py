@@ -61,3 +61,11 @@ def test_link_stats_sort_rejections_into_corrupted_and_malformed():
     s.bad_payload += 1
     c = s.counters()
     assert (c["corrupted"], c["malformed"]) == (2, 3)
+
+
+def test_datagrams_from_another_sender_are_foreign_not_a_fault_of_the_link():
+    s = LinkStats()
+    for reason in ("sender", "sender", "sender", "crc", "magic"):
+        s.reject(reason)
+    c = s.counters()
+    assert (c["foreign"], c["corrupted"], c["malformed"], c["owner_changes"]) == (3, 1, 1, 0)

@@ -5,10 +5,18 @@ stamps each datagram with the next sequence number; the first datagram of a sess
 HEARTBEAT carrying the session id, so the peer recognises a restart at once. Receiving drains the
 socket: every datagram is checked (``protocol.check_datagram``) and its payload decoded; rejects
 are counted by reason and dropped, duplicates and stale stragglers are counted and dropped,
-reordered datagrams are counted and delivered. The peer is either fixed or learned from the last
-valid datagram, so a peer that restarts on another port is picked up again. An optional
-``corrupt`` hook rewrites each datagram just before it goes on the wire (communication faults on
-the ``udp`` line). The caller drives everything (``receive``, ``send``); there is no thread.
+reordered datagrams are counted and delivered.
+
+A session has one owner, the peer: either fixed (``peer`` given, ``learn_peer`` False: the host
+side, or an FPGA told its host) or learned, the sender of the first valid datagram. Datagrams from
+any other address are counted (reason ``sender``) and dropped before they are parsed, so they can
+neither redirect the replies nor reach the caller. The owner restarting on the same address (a new
+session id in its HEARTBEAT, sequence from 0) is accepted and counted as a restart. A learned owner
+silent for ``owner_timeout_s`` (the protocol's 3 s "gone" rule; 0 = never) is released: the next
+valid datagram, from any address, opens a new session with a new owner; :meth:`reset_owner` releases
+it at once. An optional ``corrupt`` hook rewrites each datagram just before it goes on the wire
+(communication faults on the ``udp`` line). The caller drives everything (``receive``, ``send``);
+there is no thread.
 """
 
 from __future__ import annotations
@@ -65,8 +73,12 @@ class LinkEndpoint:
 
     def __init__(self, bind: Address = ("127.0.0.1", 0), peer: Address | None = None, *,
                  role: Role = Role.HOST, learn_peer: bool | None = None, session_id: int | None = None,
-                 rcvbuf_bytes: int = 4 << 20, clock_ns: Callable[[], int] = time.monotonic_ns) -> None:
+                 rcvbuf_bytes: int = 4 << 20, clock_ns: Callable[[], int] = time.monotonic_ns,
+                 owner_timeout_s: float = 3.0) -> None:
         bind = check_address(*bind, field_name="bind")
+        if not 0.0 <= float(owner_timeout_s) <= 86400.0:
+            raise BridgeError(f"owner_timeout_s: {owner_timeout_s!r} not allowed (allowed: 0..86400 s, 0 = never)")
+        self.owner_timeout_ns = int(float(owner_timeout_s) * 1e9)
         self.peer: Address | None = check_address(*peer, field_name="peer") if peer else None
         self.learn_peer = (peer is None) if learn_peer is None else learn_peer
         self.role = Role(role)
@@ -80,6 +92,7 @@ class LinkEndpoint:
         self._clock_ns = clock_ns
         self._t0_ns = clock_ns()
         self._seq = 0
+        self._released = False
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
@@ -110,6 +123,19 @@ class LinkEndpoint:
     @property
     def next_seq(self) -> int:
         return self._seq
+
+    def reset_owner(self) -> None:
+        """Forget a learned owner: the next valid datagram, from any address, opens the session."""
+        if self.learn_peer:
+            self._released = True
+
+    def owner_released(self) -> bool:
+        """True when a datagram from another address than the peer may take the session over."""
+        if not self.learn_peer:
+            return False
+        if self.peer is None or self._released or self.last_rx_ns is None:
+            return True
+        return self.owner_timeout_ns > 0 and self._clock_ns() - self.last_rx_ns > self.owner_timeout_ns
 
     def new_session(self, session_id: int | None = None) -> None:
         """Start a new session (as a restarted device would): sequence from 0, a new id."""
@@ -171,6 +197,10 @@ class LinkEndpoint:
                     break
                 raise
             st.rx_datagrams += 1
+            claim = sender != self.peer
+            if claim and self.peer is not None and not self.owner_released():
+                st.reject("sender")   # not the owner: never parsed, never answered
+                continue
             frame, reason = check_datagram(data)
             if frame is None:
                 st.reject(reason)
@@ -180,13 +210,13 @@ class LinkEndpoint:
             except BridgeError:
                 st.bad_payload += 1
                 continue
-            if self.learn_peer and sender != self.peer:
+            if self.learn_peer and (claim or self._released):
+                if self.peer is not None and claim:
+                    st.owner_changes += 1
                 self.peer = sender
-                self.stats.tracker.reset()
+                self._released = False
+                st.tracker.reset()
                 self.peer_session = None
-            elif not self.learn_peer and self.peer is not None and sender != self.peer:
-                st.reject("sender")
-                continue
             if isinstance(payload, Heartbeat) and payload.session_id != self.peer_session:
                 if self.peer_session is not None:
                     st.tracker.restarts += 1

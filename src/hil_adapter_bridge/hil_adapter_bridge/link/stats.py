@@ -12,7 +12,10 @@ numbers it has seen. For each arriving number ``s`` with ``d = s - highest``:
   the tracker starts over from ``s`` and counts a restart. A sender opens every session with a
   HEARTBEAT (sequence 0), so a restarted peer is recognised at its first datagram.
 
-So ``lost`` is the number of sequence numbers never seen, at any moment. Pure: no clock, no socket.
+So ``lost`` is the number of sequence numbers never seen, at any moment. Datagrams from an address
+that does not own the session (reason ``sender``) are counted apart, as ``foreign``: they say nothing
+about the link's quality, so they are neither *malformed* nor *corrupted*; ``owner_changes`` counts
+sessions taken over by a new address after the owner was released. Pure: no clock, no socket.
 """
 
 from __future__ import annotations
@@ -104,6 +107,7 @@ class LinkStats:
     bad_payload: int = 0
     tracker: SequenceTracker = field(default_factory=SequenceTracker)
     last_seq: int = 0
+    owner_changes: int = 0
 
     def reject(self, reason: str) -> None:
         self.rejected[reason] = self.rejected.get(reason, 0) + 1
@@ -114,16 +118,24 @@ class LinkStats:
         return self.rejected.get("crc", 0)
 
     @property
+    def foreign(self) -> int:
+        """Datagrams from an address that does not own the session (dropped unread)."""
+        return self.rejected.get("sender", 0)
+
+    @property
     def malformed(self) -> int:
-        """Datagrams rejected for any other reason, plus valid-CRC datagrams with a bad payload."""
-        return sum(v for k, v in self.rejected.items() if k != "crc") + self.bad_payload
+        """Datagrams of the owner rejected for any reason but the CRC, plus valid-CRC datagrams with
+        a bad payload."""
+        return sum(v for k, v in self.rejected.items() if k not in ("crc", "sender")) + self.bad_payload
 
     def counters(self) -> dict[str, int]:
-        """The LINK_STATUS counters (protocol.LINK_COUNTERS) plus tx_errors and bad_payload."""
+        """The LINK_STATUS counters (protocol.LINK_COUNTERS) plus tx_errors, bad_payload, foreign and
+        owner_changes (local only: not on the wire in version 1)."""
         t = self.tracker
         return {
             "rx_datagrams": self.rx_datagrams, "rx_ok": self.rx_ok, "lost": t.lost,
             "duplicated": t.duplicated, "reordered": t.reordered, "corrupted": self.corrupted,
             "malformed": self.malformed, "restarts": t.restarts, "tx_datagrams": self.tx_datagrams,
             "last_seq": self.last_seq, "tx_errors": self.tx_errors, "bad_payload": self.bad_payload,
+            "foreign": self.foreign, "owner_changes": self.owner_changes,
         }
