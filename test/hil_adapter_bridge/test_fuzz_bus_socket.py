@@ -1,6 +1,7 @@
 """Robustness of the software FPGA's virtual-bus socket: 100k random and mutated requests, junk
-connections and clients that hang up mid-request. Every request is answered or its connection
-closed, nothing stalls, and a well-formed driver request still gets the chip's answer.
+connections, clients that hang up mid-request and clients that reset the connection with replies
+unread (issue 18 item 3). Every request is answered or its connection closed, nothing stalls, and a
+well-formed driver request still gets the chip's answer.
 Deterministic (seeded generator); bounded in count and time.
 """
 
@@ -92,7 +93,7 @@ def test_100k_bad_requests_leave_the_virtual_bus_serving():
     addr = tuple(eps["bus"])
     reqs = Requests(np.random.default_rng(777), N_REQUESTS)
     t0 = time.monotonic()
-    answered = closed = 0
+    answered = closed = resets = 0
 
     def connect() -> socket.socket:
         c = socket.create_connection(addr)
@@ -116,6 +117,13 @@ def test_100k_bad_requests_leave_the_virtual_bus_serving():
                 s.close()
                 s = connect()
                 closed += 1
+            elif kind == 2:  # a client that pipelines requests, then resets the connection unread
+                s.sendall(reqs.request(i) * 20)
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+                s.close()
+                s = connect()
+                closed += 1
+                resets += 1
             else:  # one request in flight, as the protocol has it
                 req = reqs.request(i)
                 s.sendall(req)
@@ -125,13 +133,13 @@ def test_100k_bad_requests_leave_the_virtual_bus_serving():
         s.close()
         elapsed = time.monotonic() - t0
         assert elapsed < 30.0, elapsed
-        assert answered > 0.95 * N_REQUESTS and closed > 500
+        assert answered > 0.94 * N_REQUESTS and closed > 1000 and resets > 500
         with VirtualBusClient(addr) as c:  # a driver still gets the chips' answers
             assert c.spi_transfer(0, 0, b"\xf5\x00") == b"\x00\x98"  # ICM-20689 WHO_AM_I
             assert c.i2c_write_read(0, 0x0E, b"\x00", 1).payload == b"\x10"  # IST8310 WAI
             # the fuzz may have left the MS5611 resetting at a sim time the frozen clock never passes:
-            # read the PROM a few seconds of sim time later (still within what the FPGA accepts)
-            t = c.request(6).t_ns + 9_000_000_000
+            # read the PROM half a second of sim time later (within the 1 s the FPGA accepts ahead)
+            t = c.request(6).t_ns + 500_000_000
             assert c.spi_transfer(1, 0, b"\xa2\x00\x00", t)[1:] == (40127).to_bytes(2, "big")  # MS5611 C1
         assert proc.poll() is None  # still running
     finally:

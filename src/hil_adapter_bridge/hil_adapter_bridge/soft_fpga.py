@@ -14,7 +14,14 @@ instance i on chip select i, I2C bus i = IST8310 instance i at 0x0E. PWM capture
 of n little-endian u16 pulse widths [us] (channel 0 first) to the PWM address.
 
 Time: the FPGA keeps a sim clock from TIME_SYNC (``t + rate (local - local_rx)``) and the stamps of
-arriving frames, never going backwards; driver requests with ``t_ns = CLOCK_NOW`` use it.
+arriving frames, never going backwards; driver requests with ``t_ns = CLOCK_NOW`` use it, and a
+driver request stamped more than ``max_ahead_s`` beyond it is refused for that driver alone.
+
+Sessions: the link and the PWM input each have one owner, the configured address (``host``,
+``pwm_source``) or else the first sender of a valid datagram; datagrams of anyone else are counted
+and dropped, so no local process can redirect the replies or inject captures. A learned owner
+silent for ``owner_timeout_s`` is released (the next valid sender owns the session);
+:meth:`SoftFpga.reset_owners` (SIGHUP to the console script) releases both at once.
 
 Console script ``soft_fpga`` (``main(argv)``); everything binds to 127.0.0.1 unless told otherwise.
 """
@@ -44,7 +51,7 @@ from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, STATUS, VirtualBus
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611, TxChunk
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link.commfaults import case_from_link_fault
-from hil_adapter_bridge.link.endpoint import LinkEndpoint, Received
+from hil_adapter_bridge.link.endpoint import LinkEndpoint, Received, check_address
 from hil_adapter_bridge.link.protocol import (
     AFE_BARO_PRESSURE_MPA,
     AFE_BARO_TEMP_MDEGC,
@@ -76,6 +83,8 @@ __all__ = ["DEFAULT_BUS_PORT", "DEFAULT_FPGA_PORT", "DEFAULT_PWM_PORT", "RemoteI
 DEFAULT_FPGA_PORT = 15400
 DEFAULT_BUS_PORT = 15410
 DEFAULT_PWM_PORT = 15420
+DEFAULT_MAX_AHEAD_S = 1.0  # driver requests may be stamped this far beyond the FPGA clock
+PWM_MAX_US = 2500          # a captured width above this is not a servo/ESC pulse: the datagram is refused
 SPI_BUS_IMU, SPI_BUS_BARO = 0, 1
 IST8310_ADDRESS = 0x0E
 MAX_TIME_RATE = 1000.0
@@ -158,6 +167,8 @@ class SoftFpgaStats:
     raw_dropped: int = 0
     captures_sent: int = 0
     bad_pwm: int = 0
+    pwm_foreign: int = 0
+    pwm_owner_changes: int = 0
     late_samples: int = 0
     internal_errors: int = 0
 
@@ -171,11 +182,17 @@ class SoftFpga:
                  imus: Sequence[int] = (0,), mags: Sequence[int] = (0,), baros: Sequence[int] = (0,),
                  gnss: Sequence[int] = (0,), gps_pty: bool = True, apply_fn: Callable[..., Any] | None = None,
                  status_period_s: float = 1.0, max_raw_per_s: float = 2000.0,
-                 mono_ns: Callable[[], int] = time.monotonic_ns) -> None:
+                 mono_ns: Callable[[], int] = time.monotonic_ns, owner_timeout_s: float = 3.0,
+                 pwm_source: tuple[str, int] | None = None, max_ahead_s: float = DEFAULT_MAX_AHEAD_S) -> None:
         self.stats = SoftFpgaStats()
         self.clock = SimClock(mono_ns)
         self._mono = mono_ns
-        self.endpoint = LinkEndpoint(link, host, role=Role.FPGA, learn_peer=host is None, clock_ns=mono_ns)
+        self.endpoint = LinkEndpoint(link, host, role=Role.FPGA, learn_peer=host is None, clock_ns=mono_ns,
+                                     owner_timeout_s=owner_timeout_s)
+        self.pwm_source = check_address(*pwm_source, field_name="pwm_source") if pwm_source else None
+        self._pwm_owner: tuple[str, int] | None = self.pwm_source
+        self._pwm_last_rx_ns: int | None = None
+        self._owner_timeout_ns = int(float(owner_timeout_s) * 1e9)
         self._raw: deque[RawFrameRecord] = deque(maxlen=10_000)
         self.injector = BusFaultInjector((), apply_fn=apply_fn, on_record=self._raw.append)
         self.icm = {i: Icm20689() for i in imus}
@@ -190,9 +207,8 @@ class SoftFpga:
         for i, ist in self.ist.items():
             i2c[i] = I2cBus(400e3, self.injector)
             i2c[i].attach(IST8310_ADDRESS, ist, "ist8310", i, f"mag{i}")
-        self.max_ahead_ns = int(10e9)
         self.bus_server = VirtualBusServer({SPI_BUS_IMU: imu_bus, SPI_BUS_BARO: baro_bus}, i2c, bus_address,
-                                           clock_ns=self.clock.now, before=self._check_bus_time)
+                                           clock_ns=self.clock.now, max_ahead_s=max_ahead_s, clock_name="FPGA")
         self.lock = self.bus_server.lock
         self.uarts: dict[int, RemoteUart] = {}
         self.ptys: dict[int, GpsPty] = {}
@@ -386,11 +402,12 @@ class SoftFpga:
     def faults(self) -> tuple[Any, ...]:
         return self.injector.faults
 
-    def _check_bus_time(self, t_ns: int) -> None:
-        """Refuse driver requests stamped far beyond the FPGA's clock (they would drag every chip's
-        clock along; a real FPGA has no way to be asked about the future)."""
-        if t_ns > self.clock.now() + self.max_ahead_ns:
-            raise BridgeError(f"t_ns {t_ns} more than {self.max_ahead_ns / 1e9:g} s ahead of the FPGA clock")
+    def reset_owners(self) -> None:
+        """Release the link's and the PWM input's learned owners (a configured one stays): the next
+        valid sender of each opens a new session."""
+        self.endpoint.reset_owner()
+        self._pwm_owner = self.pwm_source
+        self._pwm_last_rx_ns = None
 
     def _uart_rx_of(self, inst: int) -> Callable[[bytes, int, int], None]:
         def to_host(data: bytes, baud: int, t_ns: int) -> None:
@@ -402,20 +419,38 @@ class SoftFpga:
             self.endpoint.send(FrameType.UART_RX, UartBytes(baud, data[k:k + 1024]), chip=Chip.UBX_M8N,
                                instance=inst, t_ns=t_ns)
 
+    def _pwm_owner_released(self, mono: int) -> bool:
+        if self._pwm_owner is None:
+            return True
+        if self.pwm_source is not None or self._owner_timeout_ns == 0:
+            return False
+        return self._pwm_last_rx_ns is None or mono - self._pwm_last_rx_ns > self._owner_timeout_ns
+
     def _read_pwm(self) -> None:
         if self._pwm is None:
             return
-        while True:
+        for _ in range(1024):
             try:
-                data = self._pwm.recv(2048)
+                data, sender = self._pwm.recvfrom(2048)
             except (BlockingIOError, InterruptedError):
                 return
             except OSError:
                 return
+            mono = self._mono()
+            if sender != self._pwm_owner and not self._pwm_owner_released(mono):
+                self.stats.pwm_foreign += 1
+                continue
             if not data or len(data) % 2 or len(data) > 2 * 255:
                 self.stats.bad_pwm += 1
                 continue
             widths = struct.unpack(f"<{len(data) // 2}H", data)
+            if max(widths) > PWM_MAX_US:
+                self.stats.bad_pwm += 1
+                continue
+            if sender != self._pwm_owner:
+                self.stats.pwm_owner_changes += int(self._pwm_owner is not None)
+                self._pwm_owner = sender
+            self._pwm_last_rx_ns = mono
             if self.endpoint.send(FrameType.ACTUATOR_CAPTURE, ActuatorCapture(widths), t_ns=self.clock.now()) is not None:
                 self.stats.captures_sent += 1
 
@@ -484,6 +519,16 @@ def _ints(text: str) -> list[int]:
     return out
 
 
+def _host_port(text: str) -> tuple[str, int]:
+    host, sep, port = text.rpartition(":")
+    try:
+        if not sep:
+            raise ValueError
+        return check_address(host, int(port))
+    except (ValueError, BridgeError):
+        raise argparse.ArgumentTypeError(f"{text!r}: expected IPv4:PORT, e.g. 127.0.0.1:15401") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="soft_fpga", description=__doc__.split("\n\n")[0])
     ap.add_argument("--host", default="127.0.0.1", help="address to bind all sockets to (default 127.0.0.1)")
@@ -497,6 +542,14 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--baros", type=_ints, default=[0], help="MS5611 instances (default 0)")
     ap.add_argument("--gnss", type=_ints, default=[0], help="u-blox M8N UART instances (default 0)")
     ap.add_argument("--no-gps-pty", action="store_true", help="do not open a pty for the GPS UART")
+    ap.add_argument("--owner", type=_host_port, default=None,
+                    help="the host's link address IPv4:PORT; default: the first valid sender owns the session")
+    ap.add_argument("--pwm-source", type=_host_port, default=None,
+                    help="the only sender accepted on the PWM input, IPv4:PORT; default: its first valid sender")
+    ap.add_argument("--owner-timeout", type=float, default=3.0,
+                    help="release a learned owner silent this long [s] (0 = never; SIGHUP releases at once)")
+    ap.add_argument("--max-ahead-s", type=float, default=DEFAULT_MAX_AHEAD_S,
+                    help="refuse driver requests stamped further beyond the FPGA clock [s]")
     ap.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = until signal)")
     return ap
 
@@ -508,22 +561,31 @@ def main(argv: Sequence[str] | None = None) -> int:
                         bus_address=args.bus_socket or (args.host, args.bus_port),
                         pwm_address=None if args.no_pwm else (args.host, args.pwm_port),
                         imus=args.imus, mags=args.mags, baros=args.baros, gnss=args.gnss,
-                        gps_pty=not args.no_gps_pty)
+                        gps_pty=not args.no_gps_pty, host=args.owner, pwm_source=args.pwm_source,
+                        owner_timeout_s=args.owner_timeout, max_ahead_s=args.max_ahead_s)
     except (BridgeError, OSError) as exc:
         print(f"soft_fpga: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()
+    release = threading.Event()
 
     def on_signal(signum: int, frame: object) -> None:
         stop.set()
 
+    def on_hup(signum: int, frame: object) -> None:
+        release.set()
+
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    signal.signal(signal.SIGHUP, on_hup)
     fpga.bus_server.start()
     print(json.dumps(fpga.endpoints()), flush=True)
     deadline = time.monotonic() + args.duration if args.duration > 0 else None
     try:
         while not stop.is_set() and (deadline is None or time.monotonic() < deadline):
+            if release.is_set():
+                release.clear()
+                fpga.reset_owners()
             fpga.step(0.002)
     finally:
         fpga.close()
