@@ -364,7 +364,8 @@ class BridgeNode(Node):
             c = self.feeder.endpoint.stats.counters()
             alive = "alive" if self.feeder.endpoint.peer_alive(3.0) else "silent for 3 s"
             parts.append(f"link tx {c['tx_datagrams']} rx {c['rx_ok']} lost {c['lost']} corrupted {c['corrupted']} "
-                         f"malformed {c['malformed']}; fpga {alive}, its counters {self.feeder.remote_status}")
+                         f"malformed {c['malformed']} foreign {c['foreign']} (not from {self.feeder.endpoint.peer}); "
+                         f"fpga {alive}, its counters {self.feeder.remote_status}")
         if self.server is not None and self.mavlink is not None:
             s = self.server.stats
             parts.append(f"mavlink {'connected' if self.server.connected else 'waiting'} steps {self.mavlink.stats.steps} "
