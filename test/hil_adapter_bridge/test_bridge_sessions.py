@@ -20,11 +20,12 @@ try:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from hil_adapter_bridge.nodes.bridge_node import BridgeNode
     from hil_msgs.msg import ActuatorCommand
     HAVE_ROS = True
 except ImportError:  # pragma: no cover - depends on the environment
     HAVE_ROS = False
+if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, never skips
+    from hil_adapter_bridge.nodes.bridge_node import BridgeNode
 
 from hil_adapter_bridge.link import protocol as p
 from hil_adapter_bridge.link.endpoint import LinkEndpoint
