@@ -7,7 +7,8 @@ server's clock callable. A malformed request gets ``BAD_REQUEST`` and the connec
 changes no chip state.
 
 Peers cannot hurt the server or each other: sockets are non-blocking both ways, replies wait in a
-bounded per-connection queue (a peer that does not read stops being read), a reset or broken pipe
+bounded per-connection queue (a peer that does not read stops being read), connections take turns
+(at most ``TURN_REQUESTS`` answered before the next one's), a reset or broken pipe
 closes only that connection, a peer that leaves a request or its replies hanging for
 ``stall_timeout_s`` or sends nothing for ``idle_timeout_s`` is closed, at most ``max_clients`` are
 served. Time is per connection (a connection's stamps must not decrease) and the chips' time is
@@ -44,6 +45,8 @@ OP = {'SPI_TRANSFER': 1, 'I2C_WRITE': 2, 'I2C_READ': 3, 'I2C_WRITE_READ': 4, 'DE
 STATUS = {'OK': 0, 'NACK': 1, 'NO_DEVICE': 2, 'BAD_REQUEST': 3, 'ERROR': 4}
 CLOCK_NOW = 0xFFFF_FFFF_FFFF_FFFF
 OUT_LIMIT_BYTES = 256 * 1024           # replies queued per connection before it is no longer read
+IN_LIMIT_BYTES = 128 * 1024            # request bytes buffered per connection before it is no longer read
+TURN_REQUESTS = 32                     # requests of one connection answered before the others get a turn
 _RESET_ERRNOS = (errno.ECONNRESET, errno.EPIPE, errno.ECONNABORTED, errno.ENOTCONN, errno.ETIMEDOUT)
 
 
@@ -136,6 +139,7 @@ class VirtualBusServer:
         self._last_t_ns = 0                  # the chips' time: the latest time a transaction used
         self._direct = _Conn(None, 0.0)      # the time of callers of handle() without a connection
         self._conns: dict[socket.socket, _Conn] = {}
+        self._ready: dict[_Conn, None] = {}  # connections with whole requests left over from their turn
         self._next_expire = 0.0
         if isinstance(address, str):
             if os.path.exists(address):
@@ -198,17 +202,18 @@ class VirtualBusServer:
     def _run(self) -> None:
         while not self._stop.is_set():
             try:
-                events = self._sel.select(timeout=0.05)
+                events = self._sel.select(timeout=0.0 if self._ready else 0.05)
             except InterruptedError:
                 continue
             except (OSError, ValueError):    # the selector was closed under us
                 return
             now = self._mono()
-            for key, mask in events:
-                if key.data is None:
-                    self._accept(now)
-                    continue
-                c = key.data
+            turns = [(key.data, mask) for key, mask in events if key.data is not None]
+            if len(turns) < len(events):
+                self._accept(now)
+            seen = {c for c, _ in turns}
+            turns += [(c, 0) for c in list(self._ready) if c not in seen]
+            for c, mask in turns:
                 try:
                     self._service(c, mask, now)
                 except OSError as exc:      # reset, broken pipe: this peer is gone, the others are not
@@ -240,8 +245,10 @@ class VirtualBusServer:
             self.stats.connections += 1
 
     def _service(self, c: _Conn, mask: int, now: float) -> None:
-        assert c.sock is not None
-        if mask & selectors.EVENT_READ and not (c.eof or c.closing):
+        self._ready.pop(c, None)
+        if c.sock is None:
+            return
+        if mask & selectors.EVENT_READ and not (c.eof or c.closing) and len(c.inbuf) < IN_LIMIT_BYTES:
             try:
                 chunk = c.sock.recv(65536)
             except (BlockingIOError, InterruptedError):
@@ -263,9 +270,12 @@ class VirtualBusServer:
         if not c.outbuf and (c.closing or (c.eof and not self._complete(c.inbuf))):
             self._drop(c, None if c.closing else 'closed')
             return
-        events = ((0 if c.eof or c.closing or len(c.outbuf) >= OUT_LIMIT_BYTES else selectors.EVENT_READ)
-                  | (selectors.EVENT_WRITE if c.outbuf else 0))
-        if events != self._sel.get_key(c.sock).events:
+        full = len(c.outbuf) >= OUT_LIMIT_BYTES
+        if not (full or c.closing) and self._complete(c.inbuf):
+            self._ready[c] = None            # more whole requests: its next turn comes after the others'
+        reading = not (c.eof or c.closing or full) and len(c.inbuf) < IN_LIMIT_BYTES
+        events = (selectors.EVENT_READ if reading else 0) | (selectors.EVENT_WRITE if c.outbuf else 0)
+        if events and events != self._sel.get_key(c.sock).events:   # 0: it is in _ready, served next round
             self._sel.modify(c.sock, events, c)
 
     @staticmethod
@@ -278,9 +288,11 @@ class VirtualBusServer:
         return len(buf) >= REQ.size + struct.unpack_from('<H', buf, 18)[0]
 
     def _drain(self, c: _Conn) -> None:
-        """Answer the whole requests in ``c.inbuf`` while its reply queue has room."""
+        """Answer up to TURN_REQUESTS whole requests in ``c.inbuf`` while its reply queue has room."""
         buf = c.inbuf
-        while not c.closing and len(c.outbuf) < OUT_LIMIT_BYTES and len(buf) >= REQ.size:
+        for _ in range(TURN_REQUESTS):
+            if c.closing or len(c.outbuf) >= OUT_LIMIT_BYTES or len(buf) < REQ.size:
+                return
             magic, ver, op, seq, bus, target, t_ns, n_read, length = REQ.unpack_from(buf)
             if magic != MAGIC or ver != VERSION:
                 self.stats.bad_requests += 1
@@ -305,6 +317,7 @@ class VirtualBusServer:
                 self._drop(c, 'timeouts')
 
     def _drop(self, c: _Conn, counter: str | None) -> None:
+        self._ready.pop(c, None)
         if c.sock is None:
             return
         self._conns.pop(c.sock, None)
