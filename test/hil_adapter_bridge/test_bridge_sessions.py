@@ -1,7 +1,8 @@
 """bridge_node + software FPGA under foreign traffic (issue 18 item 8): only the PWM owner's widths,
 captured by the FPGA that owns the bridge's link, become /hil/actuators messages, one per capture,
 while other local processes send valid frames and garbage to the bridge's link port, to the FPGA's
-link port and to its PWM port; every foreign datagram is counted.
+link port and to its PWM port; every foreign datagram is counted. A soft FPGA restarted on the same
+port is taken as a new session and the captures flow again.
 Launch-free: own rclpy context on a private domain; the soft FPGA runs in its own thread.
 """
 
@@ -116,3 +117,33 @@ def test_only_the_owners_captures_become_actuator_commands_one_each(graph):
             s.close()
         fake_fpga.close()
         fake_host.close()
+
+
+def test_a_restarted_fpga_on_the_same_port_is_taken_and_the_captures_flow_again(graph):
+    fpga, bridge, test, ex, cmds = graph
+    link = bridge.feeder.endpoint
+    assert spin_until(ex, lambda: fpga.endpoint.peer == link.address)
+    assert spin_until(ex, lambda: bridge.pub_cmd.get_subscription_count() > 0)
+    owner = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    rogue = LinkEndpoint(("127.0.0.1", 0), link.address, role=p.Role.FPGA)
+    fpga2 = None
+    n_fpga = lambda: sum(c.source == ActuatorCommand.SOURCE_FPGA for c in cmds)  # noqa: E731
+    try:
+        owner.sendto(struct.pack("<4H", 1200, 1200, 1200, 1200), tuple(fpga.endpoints()["pwm"]))
+        assert spin_until(ex, lambda: n_fpga() == 1)
+        port = fpga.endpoint.address[1]
+        fpga.close()                                            # the FPGA restarts on its port
+        rogue.send(p.FrameType.ACTUATOR_CAPTURE, p.ActuatorCapture((2000,) * 4), t_ns=2**61)  # while it is away
+        fpga2 = SoftFpga(link=("127.0.0.1", port), bus_address=("127.0.0.1", 0), pwm_address=("127.0.0.1", 0),
+                         gps_pty=False).start()
+        assert spin_until(ex, lambda: fpga2.endpoint.peer == link.address and bridge.feeder.stats.fpga_restarts == 1)
+        owner.sendto(struct.pack("<4H", 1400, 1400, 1400, 1400), tuple(fpga2.endpoints()["pwm"]))
+        assert spin_until(ex, lambda: n_fpga() == 2)
+        mine = [c for c in cmds if c.source == ActuatorCommand.SOURCE_FPGA]
+        assert [round(c.controls[0] * 10) for c in mine] == [2, 4]
+        assert link.stats.foreign == rogue.stats.tx_datagrams == 2 and link.stats.tracker.restarts >= 1
+    finally:
+        owner.close()
+        rogue.close()
+        if fpga2 is not None:
+            fpga2.close()

@@ -218,3 +218,24 @@ def test_the_console_script_refuses_a_bad_owner_address(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["--owner", "localhost", "--no-gps-pty"])
     assert exc.value.code == 2 and "expected IPv4:PORT" in capsys.readouterr().err
+
+
+def test_an_owner_that_vanishes_costs_nothing_and_its_restart_on_the_same_port_is_served(fpga):
+    f, host = fpga
+    port = host.address[1]
+    host.send_heartbeat()
+    step_until(f, lambda: f.endpoint.peer == host.address)
+    host.close()                                   # gone without a word (ICMP port unreachable, if anything)
+    tx = f.endpoint.stats.tx_datagrams
+    for _ in range(3):
+        f._next_status_ns = 0                      # status reports now instead of at 1 Hz
+        f.step(0.0)
+    assert f.endpoint.stats.tx_datagrams + f.endpoint.stats.tx_errors >= tx + 6 and f.stats.internal_errors == 0
+    again = LinkEndpoint(("127.0.0.1", port), f.endpoint.address)   # restarted on its fixed port
+    try:
+        again.send(T.TIME_SYNC, p.TimeSync(0, 0.0), t_ns=3 * S)
+        step_until(f, lambda: f.clock.now() == 3 * S)
+        assert f.endpoint.stats.tracker.restarts == 1 and f.endpoint.stats.owner_changes == 0
+        step_until(f, lambda: again.wait(0) and bool(frames_of(again, T.LINK_STATUS)))
+    finally:
+        again.close()
