@@ -239,3 +239,10 @@ def test_an_owner_that_vanishes_costs_nothing_and_its_restart_on_the_same_port_i
         step_until(f, lambda: again.wait(0) and bool(frames_of(again, T.LINK_STATUS)))
     finally:
         again.close()
+
+
+def test_the_console_script_reports_what_it_counted_when_it_stops(capsys):
+    assert main(["--link-port", "0", "--bus-port", "0", "--no-pwm", "--no-gps-pty", "--duration", "0.1"]) == 0
+    err = capsys.readouterr().err
+    counters = json.loads(err.split("soft_fpga: counters ", 1)[1])
+    assert counters["link"]["foreign"] == 0 and counters["bus"]["resets"] == 0 and counters["fpga"]["pwm_foreign"] == 0

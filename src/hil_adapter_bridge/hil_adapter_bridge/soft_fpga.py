@@ -39,7 +39,7 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -245,6 +245,11 @@ class SoftFpga:
                 "pwm": list(self._pwm.getsockname()) if self._pwm else None,
                 "gps_pty": {str(i): p.path for i, p in self.ptys.items()},
                 "spi": {"imu_bus": SPI_BUS_IMU, "baro_bus": SPI_BUS_BARO}, "i2c_ist8310_address": IST8310_ADDRESS}
+
+    def counters(self) -> dict[str, Any]:
+        """Everything counted so far: the link's receive counters, the FPGA's own, the virtual bus's."""
+        return {"link": self.endpoint.stats.counters(), "fpga": asdict(self.stats),
+                "bus": asdict(self.bus_server.stats)}
 
     # ------------------------------------------------------------------ lifecycle
     def start(self) -> SoftFpga:
@@ -588,6 +593,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 fpga.reset_owners()
             fpga.step(0.002)
     finally:
+        print(f"soft_fpga: counters {json.dumps(fpga.counters())}", file=sys.stderr, flush=True)
         fpga.close()
     return 0
 
