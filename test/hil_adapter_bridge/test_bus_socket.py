@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from hil_adapter_bridge.buses import I2cBus, SpiBus, VirtualBusClient, VirtualBusServer
-from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, MAGIC, OP, REP, REQ, STATUS
+from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, MAGIC, OP, REP, REQ, STATUS, TURN_REQUESTS
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611
 from hil_adapter_bridge.errors import BridgeError
 
@@ -228,3 +228,27 @@ def test_bad_server_limits_are_refused_naming_the_field():
         VirtualBusServer(max_clients=0)
     with pytest.raises(BridgeError, match='stall_timeout_s: -2 not allowed'):
         VirtualBusServer(stall_timeout_s=-2)
+
+
+def test_a_client_flooding_requests_cannot_make_another_wait_for_all_of_them():
+    server, _, _ = make_server(('127.0.0.1', 0))
+    order: list[int] = []
+    handle = server.handle
+
+    def logged(op, *args):  # type: ignore[no-untyped-def]
+        order.append(op)
+        return handle(op, *args)
+
+    server.handle = logged  # type: ignore[method-assign]
+    with server:
+        flood = socket.create_connection(server.address, timeout=5)
+        other = socket.create_connection(server.address, timeout=5)
+        assert wait_for(lambda: server.clients == 2)
+        with server.lock:                                        # hold the server inside the flood's first request
+            flood.sendall(raw_request(OP['DESCRIBE']) * 2000)
+            assert wait_for(lambda: len(order) == 1)
+            other.sendall(raw_request(OP['CLOCK']))
+        assert len(other.recv(REP.size)) == REP.size
+        assert order.index(OP['CLOCK']) <= TURN_REQUESTS + 1    # the next turn is the other's, not after 2000
+        flood.close()
+        other.close()
