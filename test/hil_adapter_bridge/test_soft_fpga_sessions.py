@@ -246,3 +246,10 @@ def test_the_console_script_reports_what_it_counted_when_it_stops(capsys):
     err = capsys.readouterr().err
     counters = json.loads(err.split("soft_fpga: counters ", 1)[1])
     assert counters["link"]["foreign"] == 0 and counters["bus"]["resets"] == 0 and counters["fpga"]["pwm_foreign"] == 0
+
+
+@pytest.mark.parametrize("flag", ["--owner-timeout", "--max-ahead-s", "--bus-idle-timeout"])
+def test_the_console_script_refuses_a_negative_time_naming_the_flag(flag, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main([flag, "-1", "--no-gps-pty"])
+    assert exc.value.code == 2 and flag in capsys.readouterr().err

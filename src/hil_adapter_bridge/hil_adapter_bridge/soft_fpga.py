@@ -183,7 +183,8 @@ class SoftFpga:
                  gnss: Sequence[int] = (0,), gps_pty: bool = True, apply_fn: Callable[..., Any] | None = None,
                  status_period_s: float = 1.0, max_raw_per_s: float = 2000.0,
                  mono_ns: Callable[[], int] = time.monotonic_ns, owner_timeout_s: float = 3.0,
-                 pwm_source: tuple[str, int] | None = None, max_ahead_s: float = DEFAULT_MAX_AHEAD_S) -> None:
+                 pwm_source: tuple[str, int] | None = None, max_ahead_s: float = DEFAULT_MAX_AHEAD_S,
+                 bus_idle_timeout_s: float = 60.0) -> None:
         self.stats = SoftFpgaStats()
         self.clock = SimClock(mono_ns)
         self._mono = mono_ns
@@ -208,7 +209,8 @@ class SoftFpga:
             i2c[i] = I2cBus(400e3, self.injector)
             i2c[i].attach(IST8310_ADDRESS, ist, "ist8310", i, f"mag{i}")
         self.bus_server = VirtualBusServer({SPI_BUS_IMU: imu_bus, SPI_BUS_BARO: baro_bus}, i2c, bus_address,
-                                           clock_ns=self.clock.now, max_ahead_s=max_ahead_s, clock_name="FPGA")
+                                           clock_ns=self.clock.now, max_ahead_s=max_ahead_s, clock_name="FPGA",
+                                           idle_timeout_s=bus_idle_timeout_s)
         self.lock = self.bus_server.lock
         self.uarts: dict[int, RemoteUart] = {}
         self.ptys: dict[int, GpsPty] = {}
@@ -534,6 +536,18 @@ def _host_port(text: str) -> tuple[str, int]:
         raise argparse.ArgumentTypeError(f"{text!r}: expected IPv4:PORT, e.g. 127.0.0.1:15401") from None
 
 
+def _seconds(hi: float) -> Callable[[str], float]:
+    def parse(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            v = float("nan")
+        if not 0.0 <= v <= hi:
+            raise argparse.ArgumentTypeError(f"{text!r} not allowed (allowed: 0..{hi:g} s)")
+        return v
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="soft_fpga", description=__doc__.split("\n\n")[0])
     ap.add_argument("--host", default="127.0.0.1", help="address to bind all sockets to (default 127.0.0.1)")
@@ -551,10 +565,12 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the host's link address IPv4:PORT; default: the first valid sender owns the session")
     ap.add_argument("--pwm-source", type=_host_port, default=None,
                     help="the only sender accepted on the PWM input, IPv4:PORT; default: its first valid sender")
-    ap.add_argument("--owner-timeout", type=float, default=3.0,
+    ap.add_argument("--owner-timeout", type=_seconds(86400.0), default=3.0,
                     help="release a learned owner silent this long [s] (0 = never; SIGHUP releases at once)")
-    ap.add_argument("--max-ahead-s", type=float, default=DEFAULT_MAX_AHEAD_S,
+    ap.add_argument("--max-ahead-s", type=_seconds(3600.0), default=DEFAULT_MAX_AHEAD_S,
                     help="refuse driver requests stamped further beyond the FPGA clock [s]")
+    ap.add_argument("--bus-idle-timeout", type=_seconds(86400.0), default=60.0,
+                    help="close a virtual-bus client silent this long with nothing pending [s] (0 = never)")
     ap.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = until signal)")
     return ap
 
@@ -567,7 +583,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                         pwm_address=None if args.no_pwm else (args.host, args.pwm_port),
                         imus=args.imus, mags=args.mags, baros=args.baros, gnss=args.gnss,
                         gps_pty=not args.no_gps_pty, host=args.owner, pwm_source=args.pwm_source,
-                        owner_timeout_s=args.owner_timeout, max_ahead_s=args.max_ahead_s)
+                        owner_timeout_s=args.owner_timeout, max_ahead_s=args.max_ahead_s,
+                        bus_idle_timeout_s=args.bus_idle_timeout)
     except (BridgeError, OSError) as exc:
         print(f"soft_fpga: {exc}", file=sys.stderr)
         return 2
