@@ -16,6 +16,7 @@
   <exec_depend>hil_faults</exec_depend>
   <exec_depend>hil_sensors</exec_depend>
   <exec_depend>hil_adapter_bridge</exec_depend>
+  <exec_depend>hil_autopilot</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
