@@ -369,6 +369,24 @@ class Simulator:
                         armed=out[:, C.O_ARMED] > 0.5)
         return self._truth(out, t_ns), log
 
+    def run_commanded(self, n_steps: int, actuators: ArrayLike, *, armed: bool = True) -> TruthBatch:
+        """Rows of the next ``n_steps`` states with ``actuators`` held (an external DUT's command for
+        one control period): the current state first, the simulator ``n_steps`` later, one compiled
+        call (the same numbers as ``n_steps`` calls of ``step`` with the same command)."""
+        if not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
+            raise DynamicsError(f"n_steps: {n_steps!r} must be a positive integer")
+        u = np.asarray(actuators, dtype=float).reshape(-1)
+        if u.shape != (self.airframe.n_act,) or not np.all(np.isfinite(u)):
+            raise DynamicsError(
+                f"actuators: expected {self.airframe.n_act} finite values in the order "
+                f"{list(self.airframe.actuator_names)}, got {u.shape[0]}"
+            )
+        k0 = self._k
+        self._u[:] = u
+        self._armed_ext = bool(armed)
+        out = self._advance(int(n_steps), external=True)[0]
+        return self._truth(out, self._times(k0, int(n_steps)))
+
     def step(self, actuators: ArrayLike | None = None, *, armed: bool = True) -> TruthBatch:
         """Advance one step with ``actuators`` (None: built-in controller); return the new state's row."""
         if actuators is None:
