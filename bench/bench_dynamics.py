@@ -25,7 +25,7 @@ sys.path.insert(0, str(ROOT / "src" / "hil_dynamics"))
 from hil_dynamics.models.sim import Simulator, simulate  # noqa: E402
 
 TASK = {"type": "circle", "alt_m": 10.0, "radius_m": 10.0, "speed_mps": 4.0}
-WIND = {"steady_ned_mps": [2.0, 1.0, 0.0], "gust_sigma_mps": [0.5, 0.5, 0.2]}
+WIND = {"vel_ned_mps": [2.0, 1.0, 0.0], "gust_std_mps": [0.5, 0.5, 0.2]}
 
 
 def bench_core(duration_s: float) -> tuple[float, float]:

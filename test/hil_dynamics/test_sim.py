@@ -209,7 +209,7 @@ GUST_SIGMA_REL_TOL = 0.25
 
 
 def test_gusts_have_the_configured_intensity_and_replay_with_the_seed() -> None:
-    wind = {"gust_sigma_mps": [1.0, 1.0, 0.5], "gust_tau_s": [0.5, 0.5, 0.5]}
+    wind = {"gust_std_mps": [1.0, 1.0, 0.5], "gust_tau_s": [0.5, 0.5, 0.5]}
     a = simulate("quad_x_f450", HOVER, 40.0, seed=11, wind=wind)
     b = simulate("quad_x_f450", HOVER, 40.0, seed=11, wind=wind)
     c = simulate("quad_x_f450", HOVER, 40.0, seed=12, wind=wind)
@@ -222,7 +222,7 @@ def test_gusts_have_the_configured_intensity_and_replay_with_the_seed() -> None:
 # --------------------------------------------------------------------------------------- determinism
 def test_same_seed_gives_identical_states_and_stepping_equals_batch() -> None:
     task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
-    wind = {"steady_ned_mps": [1.0, 0.5, 0.0], "gust_sigma_mps": [0.8, 0.8, 0.3]}
+    wind = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.8, 0.8, 0.3]}
     a = simulate("quad_x_f450", task, 6.0, seed=3, wind=wind)
     b = simulate("quad_x_f450", task, 6.0, seed=3, wind=wind)
     for name in TRUTH_FIELDS:
@@ -241,7 +241,7 @@ def test_every_truth_field_is_the_same_offline_stepped_and_chunked() -> None:
     # the step path (observe + the one-row WMM lookup) and the batch path (run + the compiled WMM
     # grid) fill the same fields bit for bit, with a temperature schedule in force
     task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
-    kw: dict[str, Any] = {"seed": 3, "wind": {"steady_ned_mps": [1.0, 0.5, 0.0], "gust_sigma_mps": [0.8, 0.8, 0.3]},
+    kw: dict[str, Any] = {"seed": 3, "wind": {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.8, 0.8, 0.3]},
                           "ambient": {"schedule": [[1.0, 0.0], [4.0, 5.0]], "pressure_offset_pa": 50.0}}
     a = simulate("quad_x_f450", task, 6.0, **kw)
     sim = Simulator("quad_x_f450", task, **kw)

@@ -141,10 +141,10 @@ def sensor_seed(seed: int, instance: str) -> int:
 
 def sim_kwargs(c: Campaign) -> dict[str, Any]:
     """Keyword arguments of ``hil_dynamics.models.sim.simulate`` for campaign ``c``."""
-    wind: dict[str, Any] = {"steady_ned_mps": list(c.wind.vel_ned_mps)}
+    wind: dict[str, Any] = {"vel_ned_mps": list(c.wind.vel_ned_mps)}
     if c.wind.gust_std_mps > 0:
-        wind["gust_sigma_mps"] = [c.wind.gust_std_mps] * 3
-        wind["gust_tau_s"] = [c.wind.gust_tau_s] * 3
+        wind["gust_std_mps"] = c.wind.gust_std_mps
+        wind["gust_tau_s"] = c.wind.gust_tau_s
     ambient: dict[str, Any] = {}
     if c.ambient.temp_offset_degc:
         ambient["sea_level_temp_degc"] = 15.0 + c.ambient.temp_offset_degc
@@ -186,7 +186,7 @@ class _TruthCache:
         import json
 
         kk = dict(kw)
-        if "gust_sigma_mps" not in kk["wind"]:
+        if "gust_std_mps" not in kk["wind"]:
             kk["seed"] = None
         return json.dumps(kk, sort_keys=True, default=repr)
 

@@ -1,15 +1,33 @@
-"""The numba core: index constants of the packed arrays, the 6DOF derivative, RK4, controllers, tasks.
-
-Constants and kernels share this one file on purpose: numba's on-disk cache (``cache=True``) is keyed
-on the source file of a kernel, so constants kept in another module could go stale in the cache.
+"""The 6DOF core: the layout of the packed arrays, the state derivative (numba kernels).
 
 ``P``: scalar vehicle parameters; ``ACT`` (n_act, A_N): one row per actuator; ``CP`` (n_cp, C_N): one row
 per contact / buoyancy point; ``G``: controller gains; ``X``: the state vector; ``LEGS`` (n_legs, L_N):
 the compiled flight task; ``CS``: controller state; ``OUT`` (n, O_N): one row per physics step.
 Numba treats these module-level ints as compile-time constants.
+
+The kernels are split by concern, each module importing only those above it in this list:
+``environment`` (gravity, ISA: one scalar kernel each), ``core`` (this file: the layout, the scalar
+helpers, the derivative with actuators, contacts and aerodynamics, and the environment at the vehicle),
+``guidance`` (flight-task legs, profiles, path following), ``control`` (the built-in controllers and
+the multirotor mixer), ``integrator`` (the RK4 loop ``run``, ``observe``, the output rows). A kernel
+holds the compiled code of the kernels it calls and the constants it reads from other modules, so
+the whole group shares one on-disk cache stamp (``jit``): an edit of any of these files recompiles
+them all. Calls between the modules cost what calls inside one file cost (numba links the callee
+into the caller either way); the loop ``run`` keeps the hot path in one compiled function.
 """
 
 from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from hil_dynamics.models import jit
+from hil_dynamics.models.environment import R_AIR_JPKGK, geopotential_kernel, gravity_kernel, isa_kernel
+from hil_dynamics.models.jit import NO_NRT
+
+jit.install()  # before the first @njit(cache=True) of this module
 
 # vehicle kinds
 KIND_MULTIROTOR = 0
@@ -96,16 +114,6 @@ P_HYD_QUAD = 97  # 6
 P_RUD_K = 103
 P_RUD_WASH = 104
 P_RUD_X = 105
-# WGS84 normal gravity (Somigliana + free air), filled from hil_dynamics.models.environment
-P_G_E = 106  # equatorial normal gravity
-P_G_K = 107  # Somigliana k
-P_G_E2 = 108  # e^2
-P_G_FA1 = 109  # 2/a (1 + f + m)
-P_G_FA2 = 110  # 4 f / a
-P_G_FA3 = 111  # 3 / a^2
-P_ATM_R = 112  # gas constant of air
-P_ATM_G0 = 113  # ISA g0
-P_ATM_RGEO = 114  # radius for geopotential altitude
 P_LON0 = 115  # home longitude [rad]
 P_RN = 116  # prime-vertical radius of curvature at home [m]
 P_N = 120
@@ -254,71 +262,59 @@ O_TEMP = 46  # ambient temperature [degC]
 O_EULER = 47  # 3: roll, pitch, yaw [rad]
 O_N = 50
 
-
-# =====================================================================================================
-# kernels
-# =====================================================================================================
-import math  # noqa: E402
-from typing import Any  # noqa: E402
-
-import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
-
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
-# Every helper the step loop calls is compiled without numba's reference counting (they allocate
-# nothing): each array argument otherwise costs an atomic incref + decref per call, and perf put ~55 %
-# of a quadrotor step in those atomics. Only ``run``, ``observe`` and ``schedule_offset`` (np.interp)
-# keep the NRT. (``_nrt`` is numba's internal flag; passed by keyword so the stubs type-check.)
-_NO_NRT: dict[str, Any] = {"_nrt": False}
 
 
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
 def wrap_pi(a: float) -> float:
     """Angle wrapped to [-pi, pi)."""
     return (a + _PI) % _TWO_PI - _PI
 
 
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
 def clip(v: float, lo: float, hi: float) -> float:
     return lo if v < lo else (hi if v > hi else v)
 
 
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
+def quat_yaw(x) -> float:  # noqa: ANN001
+    qw = x[6]
+    qx = x[7]
+    qy = x[8]
+    qz = x[9]
+    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+
+
+@njit(cache=True, **NO_NRT)
+def quat_euler(x):  # noqa: ANN001, ANN201
+    qw = x[6]
+    qx = x[7]
+    qy = x[8]
+    qz = x[9]
+    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
+    pitch = math.asin(clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
+    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+    return roll, pitch, yaw
+
+
+@njit(cache=True, **NO_NRT)
 def gravity_mps2(x, P) -> float:  # noqa: ANN001
     """WGS84 normal gravity at the vehicle (latitude from the flat-earth north offset)."""
-    lat = P[P_LAT0] + x[X_POS] / (P[P_RM] + P[P_H0])
-    h = P[P_H0] - x[X_POS + 2]
-    s2 = math.sin(lat) ** 2
-    g0 = P[P_G_E] * (1.0 + P[P_G_K] * s2) / math.sqrt(1.0 - P[P_G_E2] * s2)
-    return g0 * (1.0 - (P[P_G_FA1] - P[P_G_FA2] * s2) * h + P[P_G_FA3] * h * h)
+    return gravity_kernel(P[P_LAT0] + x[X_POS] / (P[P_RM] + P[P_H0]), P[P_H0] - x[X_POS + 2])
 
 
-@njit(cache=True, **_NO_NRT)
-def atmosphere(h_m: float, temp_off_k: float, P, ATM):  # noqa: ANN001, ANN201
-    """(pressure_pa, temp_k, density) at ellipsoidal height ``h_m``: the ISA layers of
-    ``environment.isa`` at geopotential altitude, plus the pressure / sea-level temperature offsets
-    and ``temp_off_k``, the scheduled temperature offset of ``environment.AmbientTemperature``
-    (``schedule_offset``; 0 without a schedule)."""
-    r = P[P_ATM_RGEO]
-    hg = r * h_m / (r + h_m)
-    nl = ATM.shape[1]
-    i = 0
-    while i < nl - 1 and hg >= ATM[0, i + 1]:
-        i += 1
-    hb = ATM[0, i]
-    lapse = ATM[1, i]
-    tb = ATM[2, i]
-    pb = ATM[3, i]
-    temp = tb + lapse * (hg - hb)
-    if lapse == 0.0:
-        p = pb * math.exp(-P[P_ATM_G0] * (hg - hb) / (P[P_ATM_R] * tb))
-    else:
-        p = pb * (temp / tb) ** (-P[P_ATM_G0] / (lapse * P[P_ATM_R]))
+@njit(cache=True, **NO_NRT)
+def atmosphere(h_m: float, temp_off_k: float, P):  # noqa: ANN001, ANN201
+    """(pressure_pa, temp_k, density) at ellipsoidal height ``h_m``: ``environment.isa_kernel`` at the
+    geopotential altitude, plus the pressure / sea-level temperature offsets and ``temp_off_k``, the
+    scheduled temperature offset of ``environment.AmbientTemperature`` (``schedule_offset``; 0 without
+    a schedule)."""
+    p, temp = isa_kernel(geopotential_kernel(h_m))
     p += P[P_P_OFF]
     temp += P[P_T_OFF]
     temp += temp_off_k  # exact no-op when 0 (temp > 0 K)
-    rho = p / (P[P_ATM_R] * max(temp, 100.0)) if p > 0.0 else 0.0
+    rho = p / (R_AIR_JPKGK * max(temp, 100.0)) if p > 0.0 else 0.0
     return p, temp, rho
 
 
@@ -330,43 +326,7 @@ def schedule_offset(t_s: float, SCHT, SCHV) -> float:  # noqa: ANN001
     return 0.0
 
 
-@njit(cache=True, **_NO_NRT)
-def write_row(x, k1, aux, wind, p, temp, rho, lon_den, P, out, i) -> None:  # noqa: ANN001, PLR0913
-    """Fill OUT row ``i`` (state, accelerations, environment) from the state and its derivative.
-
-    ``p, temp, rho``: ``atmosphere`` at the vehicle (the step computed it already); ``lon_den``:
-    ``(R_N + h0) cos(lat0)``, the east-to-longitude divisor of the flat earth.
-    """
-    o = out[i]
-    for k in range(13):
-        o[k] = x[k]
-    for k in range(3):
-        o[O_ALPHA + k] = k1[X_W + k]
-        o[O_ACC + k] = k1[X_VEL + k]
-        o[O_SF + k] = aux[k]
-        o[O_WIND + k] = wind[k]
-        o[O_VA + k] = aux[4 + k]
-        o[O_VFRD + k] = aux[9 + k]
-    o[O_G] = aux[7]
-    o[O_GROUND] = aux[3]
-    h0 = P[P_H0]
-    lat = P[P_LAT0] + x[0] / (P[P_RM] + h0)
-    lon = P[P_LON0] + x[1] / lon_den
-    lon_deg = (math.degrees(lon) + 180.0) % 360.0 - 180.0
-    alt = h0 - x[2]
-    o[O_LLA] = math.degrees(lat)
-    o[O_LLA + 1] = lon_deg
-    o[O_LLA + 2] = alt
-    o[O_PRES] = p
-    o[O_TEMP] = temp - 273.15
-    o[O_RHO] = rho
-    roll, pitch, yaw = quat_euler(x)
-    o[O_EULER] = roll
-    o[O_EULER + 1] = pitch
-    o[O_EULER + 2] = yaw
-
-
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
 def deriv(x, u, armed, wind, rho, P, ACT, CP, dx, aux):  # noqa: ANN001, C901
     """State derivative (FPGA paper eq. 1-5 with a quaternion) and auxiliary outputs.
 
@@ -629,585 +589,7 @@ def deriv(x, u, armed, wind, rho, P, ACT, CP, dx, aux):  # noqa: ANN001, C901
     aux[12] = thrust_total
 
 
-# ----------------------------------------------------------------------------------------- helpers
-@njit(cache=True, **_NO_NRT)
-def quat_yaw(x) -> float:  # noqa: ANN001
-    qw = x[6]
-    qx = x[7]
-    qy = x[8]
-    qz = x[9]
-    return math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-
-
-@njit(cache=True, **_NO_NRT)
-def quat_euler(x):  # noqa: ANN001, ANN201
-    qw = x[6]
-    qx = x[7]
-    qy = x[8]
-    qz = x[9]
-    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    pitch = math.asin(clip(2.0 * (qw * qy - qz * qx), -1.0, 1.0))
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return roll, pitch, yaw
-
-
-@njit(cache=True, **_NO_NRT)
-def trapezoid(length: float, vmax: float, amax: float, tau: float):  # noqa: ANN201
-    """Distance, speed and acceleration of a rest-to-rest trapezoidal profile at time ``tau``."""
-    if length <= 0.0 or vmax <= 0.0 or amax <= 0.0:
-        return max(length, 0.0), 0.0, 0.0, 0.0
-    if length < vmax * vmax / amax:
-        vpk = math.sqrt(length * amax)
-    else:
-        vpk = vmax
-    ta = vpk / amax
-    tc = (length - vpk * ta) / vpk
-    total = 2.0 * ta + tc
-    if tau <= 0.0:
-        return 0.0, 0.0, amax, total
-    if tau < ta:
-        return 0.5 * amax * tau * tau, amax * tau, amax, total
-    if tau < ta + tc:
-        return 0.5 * amax * ta * ta + vpk * (tau - ta), vpk, 0.0, total
-    if tau < total:
-        td = total - tau
-        return length - 0.5 * amax * td * td, amax * td, -amax, total
-    return length, 0.0, 0.0, total
-
-
-@njit(cache=True, **_NO_NRT)
-def _leg_target(LEGS, leg, cs, k: int) -> float:  # noqa: ANN001
-    v = LEGS[leg, L_X + k]
-    return cs[CS_START + k] if math.isnan(v) else v
-
-
-@njit(cache=True, **_NO_NRT)
-def leg_begin(x, t, cs, LEGS, leg, kind) -> None:  # noqa: ANN001
-    cs[CS_LEG] = leg
-    cs[CS_T_LEG] = t
-    cs[CS_START] = x[0]
-    cs[CS_START + 1] = x[1]
-    cs[CS_START + 2] = x[2]
-    cs[CS_YAW0] = quat_yaw(x)
-    cs[CS_INIT] = 1.0
-    typ = int(LEGS[leg, L_TYPE])
-    if typ == LEG_ORBIT or (typ == LEG_HOLD and kind == KIND_FIXED_WING):
-        cn = _leg_target(LEGS, leg, cs, 0)
-        ce = _leg_target(LEGS, leg, cs, 1)
-        cs[CS_THETA] = math.atan2(x[1] - ce, x[0] - cn)
-        cs[CS_THETA_DOT] = 0.0
-
-
-@njit(cache=True, **_NO_NRT)
-def leg_done(x, t, cs, LEGS, leg, kind) -> bool:  # noqa: ANN001
-    typ = int(LEGS[leg, L_TYPE])
-    el = t - cs[CS_T_LEG]
-    dur = LEGS[leg, L_DURATION]
-    if typ == LEG_HOLD or typ == LEG_ORBIT:
-        return dur >= 0.0 and el >= dur
-    if typ == LEG_LAND:
-        return False
-    tn = _leg_target(LEGS, leg, cs, 0)
-    te = _leg_target(LEGS, leg, cs, 1)
-    td = _leg_target(LEGS, leg, cs, 2)
-    if typ == LEG_TAKEOFF:
-        _, _, _, total = trapezoid(abs(cs[CS_START + 2] - td), LEGS[leg, L_SPEED], LEGS[leg, L_ACCEL], el)
-        return el >= total and abs(x[2] - td) < 0.5
-    # goto
-    acc = LEGS[leg, L_RADIUS]
-    if kind == KIND_MULTIROTOR:
-        dn = tn - cs[CS_START]
-        de = te - cs[CS_START + 1]
-        dd = td - cs[CS_START + 2]
-        length = math.sqrt(dn * dn + de * de + dd * dd)
-        _, _, _, total = trapezoid(length, LEGS[leg, L_SPEED], LEGS[leg, L_ACCEL], el)
-        en = x[0] - tn
-        ee = x[1] - te
-        ed = x[2] - td
-        return el >= total and math.sqrt(en * en + ee * ee + ed * ed) < acc
-    dn = tn - cs[CS_START]
-    de = te - cs[CS_START + 1]
-    length = math.sqrt(dn * dn + de * de)
-    en = x[0] - tn
-    ee = x[1] - te
-    if math.sqrt(en * en + ee * ee) < acc:
-        return True
-    if length > 0.0:
-        along = ((x[0] - cs[CS_START]) * dn + (x[1] - cs[CS_START + 1]) * de) / length
-        return along >= length
-    return True
-
-
-@njit(cache=True, **_NO_NRT)
-def mission_update(x, t, cs, LEGS, kind) -> int:  # noqa: ANN001
-    n = LEGS.shape[0]
-    if cs[CS_INIT] < 0.5:
-        leg_begin(x, t, cs, LEGS, 0, kind)
-    leg = int(cs[CS_LEG])
-    while leg < n - 1 and leg_done(x, t, cs, LEGS, leg, kind):
-        leg += 1
-        leg_begin(x, t, cs, LEGS, leg, kind)
-    return leg
-
-
-# ----------------------------------------------------------------------------------------- multirotor
-@njit(cache=True, **_NO_NRT)
-def control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk, g, tan_tilt):  # noqa: ANN001, C901, PLR0913
-    """Cascaded position / velocity / attitude / rate control; ``g``: gravity at ``x`` [m/s^2],
-    ``tan_tilt``: tan of the tilt limit ``G[G_MAX_TILT]``."""
-    leg = mission_update(x, t, cs, LEGS, KIND_MULTIROTOR)
-    typ = int(LEGS[leg, L_TYPE])
-    el = t - cs[CS_T_LEG]
-    m = P[P_MASS]
-    yaw_sp = LEGS[leg, L_YAW]
-    if math.isnan(yaw_sp):
-        yaw_sp = cs[CS_YAW0]
-    spn = cs[CS_START]
-    spe = cs[CS_START + 1]
-    spd = cs[CS_START + 2]
-    vfn = 0.0
-    vfe = 0.0
-    vfd = 0.0
-    afn = 0.0
-    afe = 0.0
-    afd = 0.0
-    vz_mode = False
-    amax = LEGS[leg, L_ACCEL]
-    if typ == LEG_HOLD:
-        spn = _leg_target(LEGS, leg, cs, 0)
-        spe = _leg_target(LEGS, leg, cs, 1)
-        spd = _leg_target(LEGS, leg, cs, 2)
-    elif typ == LEG_GOTO or typ == LEG_TAKEOFF:
-        tn = _leg_target(LEGS, leg, cs, 0)
-        te = _leg_target(LEGS, leg, cs, 1)
-        td = _leg_target(LEGS, leg, cs, 2)
-        if typ == LEG_TAKEOFF:
-            tn = cs[CS_START]
-            te = cs[CS_START + 1]
-        dn = tn - cs[CS_START]
-        de = te - cs[CS_START + 1]
-        dd = td - cs[CS_START + 2]
-        length = math.sqrt(dn * dn + de * de + dd * dd)
-        s, sd, sdd, _ = trapezoid(length, LEGS[leg, L_SPEED], amax, el)
-        if length > 0.0:
-            dn /= length
-            de /= length
-            dd /= length
-        spn = cs[CS_START] + s * dn
-        spe = cs[CS_START + 1] + s * de
-        spd = cs[CS_START + 2] + s * dd
-        vfn = sd * dn
-        vfe = sd * de
-        vfd = sd * dd
-        afn = sdd * dn
-        afe = sdd * de
-        afd = sdd * dd
-    elif typ == LEG_ORBIT:
-        cn = _leg_target(LEGS, leg, cs, 0)
-        ce = _leg_target(LEGS, leg, cs, 1)
-        spd = _leg_target(LEGS, leg, cs, 2)
-        rad = LEGS[leg, L_RADIUS]
-        lam = LEGS[leg, L_DIR]
-        vmax = LEGS[leg, L_SPEED]
-        ta = vmax / amax
-        if el < ta:
-            th = cs[CS_THETA] + lam * 0.5 * amax * el * el / rad
-            thd = lam * amax * el / rad
-            thdd = lam * amax / rad
-        else:
-            th = cs[CS_THETA] + lam * (0.5 * amax * ta * ta + vmax * (el - ta)) / rad
-            thd = lam * vmax / rad
-            thdd = 0.0
-        c = math.cos(th)
-        s_ = math.sin(th)
-        spn = cn + rad * c
-        spe = ce + rad * s_
-        vfn = -rad * thd * s_
-        vfe = rad * thd * c
-        afn = -rad * thdd * s_ - rad * thd * thd * c
-        afe = rad * thdd * c - rad * thd * thd * s_
-    elif typ == LEG_LAND:
-        vz_mode = True
-        rate = LEGS[leg, L_SPEED]
-        vfd = min(rate, amax * el)
-        spn = _leg_target(LEGS, leg, cs, 0)
-        spe = _leg_target(LEGS, leg, cs, 1)
-        spd = x[2]
-    # ---- landing detection -> disarm
-    if typ == LEG_LAND:
-        if cs[CS_ONGROUND] > 0.5 and abs(x[5]) < 0.15:
-            if cs[CS_T_GROUND] < 0.0:
-                cs[CS_T_GROUND] = t
-            elif t - cs[CS_T_GROUND] > 1.0:
-                cs[CS_ARMED] = 0.0
-        else:
-            cs[CS_T_GROUND] = -1.0
-    # ---- position -> velocity
-    kp = G[G_POS_P]
-    vsn = vfn + kp * (spn - x[0])
-    vse = vfe + kp * (spe - x[1])
-    vsd = vfd + (0.0 if vz_mode else kp * (spd - x[2]))
-    vh = math.sqrt(vsn * vsn + vse * vse)
-    if vh > G[G_VMAX_XY]:
-        vsn *= G[G_VMAX_XY] / vh
-        vse *= G[G_VMAX_XY] / vh
-    vsd = clip(vsd, -G[G_VMAX_Z], G[G_VMAX_Z])
-    # ---- velocity -> acceleration (PI + feedforward)
-    evn = vsn - x[3]
-    eve = vse - x[4]
-    evd = vsd - x[5]
-    on_ground = cs[CS_ONGROUND] > 0.5
-    if not (on_ground and typ == LEG_TAKEOFF and el < 0.5):
-        lim = 2.0 * G[G_AMAX] / max(G[G_VEL_I], 1e-6)
-        cs[CS_VI] = clip(cs[CS_VI] + evn * dt, -lim, lim)
-        cs[CS_VI + 1] = clip(cs[CS_VI + 1] + eve * dt, -lim, lim)
-        cs[CS_VI + 2] = clip(cs[CS_VI + 2] + evd * dt, -lim, lim)
-    asn = afn + G[G_VEL_P] * evn + G[G_VEL_I] * cs[CS_VI]
-    ase = afe + G[G_VEL_P] * eve + G[G_VEL_I] * cs[CS_VI + 1]
-    asd = afd + G[G_VEL_P] * evd + G[G_VEL_I] * cs[CS_VI + 2]
-    # ---- thrust vector f = m (a - g), tilt limited
-    fn_ = m * asn
-    fe_ = m * ase
-    fd_ = m * (asd - g)
-    fd_ = min(fd_, -0.1 * m * g)
-    fh = math.sqrt(fn_ * fn_ + fe_ * fe_)
-    fh_max = -fd_ * tan_tilt
-    if fh > fh_max:
-        fn_ *= fh_max / fh
-        fe_ *= fh_max / fh
-    fnorm = math.sqrt(fn_ * fn_ + fe_ * fe_ + fd_ * fd_)
-    zbn = -fn_ / fnorm
-    zbe = -fe_ / fnorm
-    zbd = -fd_ / fnorm
-    # desired attitude from body z and yaw
-    xcn = math.cos(yaw_sp)
-    xce = math.sin(yaw_sp)
-    ybn = zbe * 0.0 - zbd * xce
-    ybe = zbd * xcn - zbn * 0.0
-    ybd = zbn * xce - zbe * xcn
-    yl = math.sqrt(ybn * ybn + ybe * ybe + ybd * ybd)
-    ybn /= yl
-    ybe /= yl
-    ybd /= yl
-    xbn = ybe * zbd - ybd * zbe
-    xbe = ybd * zbn - ybn * zbd
-    xbd = ybn * zbe - ybe * zbn
-    # rotation matrix columns x_b, y_b, z_b -> quaternion (Shepperd)
-    m00 = xbn
-    m10 = xbe
-    m20 = xbd
-    m01 = ybn
-    m11 = ybe
-    m21 = ybd
-    m02 = zbn
-    m12 = zbe
-    m22 = zbd
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        dw = 0.25 * s
-        dxq = (m21 - m12) / s
-        dyq = (m02 - m20) / s
-        dzq = (m10 - m01) / s
-    elif m00 > m11 and m00 > m22:
-        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
-        dw = (m21 - m12) / s
-        dxq = 0.25 * s
-        dyq = (m01 + m10) / s
-        dzq = (m02 + m20) / s
-    elif m11 > m22:
-        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
-        dw = (m02 - m20) / s
-        dxq = (m01 + m10) / s
-        dyq = 0.25 * s
-        dzq = (m12 + m21) / s
-    else:
-        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
-        dw = (m10 - m01) / s
-        dxq = (m02 + m20) / s
-        dyq = (m12 + m21) / s
-        dzq = 0.25 * s
-    # attitude error q_e = conj(q) * q_des
-    qw = x[6]
-    qx = -x[7]
-    qy = -x[8]
-    qz = -x[9]
-    ew = qw * dw - qx * dxq - qy * dyq - qz * dzq
-    ex = qw * dxq + qx * dw + qy * dzq - qz * dyq
-    ey = qw * dyq - qx * dzq + qy * dw + qz * dxq
-    ez = qw * dzq + qx * dyq - qy * dxq + qz * dw
-    if ew < 0.0:
-        ex = -ex
-        ey = -ey
-        ez = -ez
-    rmax = G[G_RMAX]
-    wsx = clip(2.0 * G[G_ATT_P] * ex, -rmax, rmax)
-    wsy = clip(2.0 * G[G_ATT_P] * ey, -rmax, rmax)
-    wsz = clip(2.0 * G[G_YAW_P] * ez, -rmax, rmax)
-    # ---- rate loop -> torque demand
-    ewx = wsx - x[10]
-    ewy = wsy - x[11]
-    ewz = wsz - x[12]
-    if not on_ground:
-        cs[CS_WI] = clip(cs[CS_WI] + ewx * dt, -0.3, 0.3)
-        cs[CS_WI + 1] = clip(cs[CS_WI + 1] + ewy * dt, -0.3, 0.3)
-        cs[CS_WI + 2] = clip(cs[CS_WI + 2] + ewz * dt, -0.3, 0.3)
-    axd = G[G_RATE_P] * ewx + G[G_RATE_I] * cs[CS_WI]
-    ayd = G[G_RATE_P] * ewy + G[G_RATE_I] * cs[CS_WI + 1]
-    azd = G[G_RATE_P] * ewz + G[G_RATE_I] * cs[CS_WI + 2]
-    p = x[10]
-    q = x[11]
-    r = x[12]
-    jx = P[P_J] * p + P[P_J + 1] * q + P[P_J + 2] * r
-    jy = P[P_J + 3] * p + P[P_J + 4] * q + P[P_J + 5] * r
-    jz = P[P_J + 6] * p + P[P_J + 7] * q + P[P_J + 8] * r
-    tqx = P[P_J] * axd + P[P_J + 1] * ayd + P[P_J + 2] * azd + (q * jz - r * jy)
-    tqy = P[P_J + 3] * axd + P[P_J + 4] * ayd + P[P_J + 5] * azd + (r * jx - p * jz)
-    tqz = P[P_J + 6] * axd + P[P_J + 7] * ayd + P[P_J + 8] * azd + (p * jy - q * jx)
-    # collective thrust: projection of f on the current body -z axis
-    r02 = 2.0 * (x[7] * x[9] + x[6] * x[8])
-    r12 = 2.0 * (x[8] * x[9] - x[6] * x[7])
-    r22 = 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8])
-    thrust = -(fn_ * r02 + fe_ * r12 + fd_ * r22)
-    if thrust < 0.0:
-        thrust = 0.0
-    if cs[CS_ARMED] < 0.5:
-        for j in range(u.shape[0]):
-            u[j] = 0.0
-    else:
-        mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk)
-    trace[0] = spn
-    trace[1] = spe
-    trace[2] = spd
-    trace[3] = math.sqrt((x[0] - spn) ** 2 + (x[1] - spe) ** 2)
-    trace[4] = spd - x[2]
-    trace[5] = math.sqrt((x[3] - vfn) ** 2 + (x[4] - vfe) ** 2 + (x[5] - vfd) ** 2)
-    trace[6] = leg
-
-
-@njit(cache=True, **_NO_NRT)
-def mix_multirotor(thrust, tqx, tqy, tqz, ACT, MIX, u, wk) -> None:  # noqa: ANN001
-    """omega^2 = pinv(E) [T, Mx, My, Mz] with roll/pitch > thrust > yaw priority, then invert eq. 1."""
-    n = MIX.shape[0]
-    lo = 1e300
-    hi = 1e300
-    for j in range(n):
-        wb = max(ACT[j, A_WB], 0.0)
-        lo = wb * wb if j == 0 else min(lo, wb * wb)
-        hi = ACT[j, A_WMAX] ** 2 if j == 0 else min(hi, ACT[j, A_WMAX] ** 2)
-    base = wk[0]
-    rp = wk[1]
-    yw = wk[2]
-    for j in range(n):
-        base[j] = MIX[j, 0] * thrust
-        rp[j] = MIX[j, 1] * tqx + MIX[j, 2] * tqy
-        yw[j] = MIX[j, 3] * tqz
-    # roll/pitch must fit in the range: scale it down if needed
-    rmin = rp[0]
-    rmax = rp[0]
-    for j in range(1, n):
-        rmin = min(rmin, rp[j])
-        rmax = max(rmax, rp[j])
-    span = rmax - rmin
-    avail = hi - lo
-    if span > avail and span > 0.0:
-        k = avail / span
-        for j in range(n):
-            rp[j] *= k
-    # shift the collective so roll/pitch fits (thrust gives way)
-    mmin = 1e300
-    mmax = -1e300
-    for j in range(n):
-        v = base[j] + rp[j]
-        mmin = min(mmin, v)
-        mmax = max(mmax, v)
-    shift = 0.0
-    if mmin < lo:
-        shift = lo - mmin
-    if mmax + shift > hi:
-        shift = hi - mmax
-    # yaw with the largest scale that keeps every motor in range
-    lam = 1.0
-    for j in range(n):
-        v = base[j] + rp[j] + shift
-        if yw[j] > 0.0:
-            lam = min(lam, max(hi - v, 0.0) / yw[j])
-        elif yw[j] < 0.0:
-            lam = min(lam, max(v - lo, 0.0) / -yw[j])
-    for j in range(n):
-        w2 = base[j] + rp[j] + shift + lam * yw[j]
-        w2 = clip(w2, lo, hi)
-        s = (math.sqrt(w2) - ACT[j, A_WB]) / ACT[j, A_CR]
-        u[j] = clip(s, 0.0, 1.0)
-
-
-# ----------------------------------------------------------------------------------------- guidance
-@njit(cache=True, **_NO_NRT)
-def path_course(x, t, cs, LEGS, leg, kind, k_path, chi_inf, k_orbit, r_loiter, speed):  # noqa: ANN001, ANN201
-    """Vector-field guidance (Beard & McLain ch. 10): course command, track error, feed-forward turn rate."""
-    typ = int(LEGS[leg, L_TYPE])
-    if typ == LEG_GOTO:
-        tn = _leg_target(LEGS, leg, cs, 0)
-        te = _leg_target(LEGS, leg, cs, 1)
-        dn = tn - cs[CS_START]
-        de = te - cs[CS_START + 1]
-        if dn * dn + de * de < 1e-9:
-            return cs[CS_YAW0], 0.0, 0.0, tn, te
-        chi_q = math.atan2(de, dn)
-        e_py = -math.sin(chi_q) * (x[0] - cs[CS_START]) + math.cos(chi_q) * (x[1] - cs[CS_START + 1])
-        chi_c = chi_q - chi_inf * 2.0 / _PI * math.atan(k_path * e_py)
-        length = math.sqrt(dn * dn + de * de)
-        along = ((x[0] - cs[CS_START]) * dn + (x[1] - cs[CS_START + 1]) * de) / length
-        along = clip(along, 0.0, length)
-        return chi_c, abs(e_py), 0.0, cs[CS_START] + along * dn / length, cs[CS_START + 1] + along * de / length
-    # orbit (fixed-wing hold = loiter orbit)
-    cn = _leg_target(LEGS, leg, cs, 0)
-    ce = _leg_target(LEGS, leg, cs, 1)
-    if typ == LEG_ORBIT:
-        rad = LEGS[leg, L_RADIUS]
-        lam = LEGS[leg, L_DIR]
-    else:
-        rad = r_loiter
-        lam = 1.0
-    dn = x[0] - cn
-    de = x[1] - ce
-    d = math.sqrt(dn * dn + de * de)
-    phi = math.atan2(de, dn)
-    chi_c = phi + lam * (0.5 * _PI + math.atan(k_orbit * (d - rad) / rad))
-    rate_ff = lam * speed / rad if d > 0.5 * rad else 0.0
-    return chi_c, abs(d - rad), rate_ff, cn + rad * math.cos(phi), ce + rad * math.sin(phi)
-
-
-@njit(cache=True, **_NO_NRT)
-def control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace):  # noqa: ANN001
-    leg = mission_update(x, t, cs, LEGS, KIND_FIXED_WING)
-    typ = int(LEGS[leg, L_TYPE])
-    el = t - cs[CS_T_LEG]
-    g = aux[7]  # gravity at x, from the derivative
-    speed_c = LEGS[leg, L_SPEED]
-    if not speed_c > 0.0:
-        speed_c = G[G_FW_VCRUISE]
-    chi_c, track, rate_ff, rn, re = path_course(x, t, cs, LEGS, leg, KIND_FIXED_WING, G[G_FW_KPATH],
-                                                G[G_FW_CHIINF], G[G_FW_KORBIT], G[G_FW_RLOITER], speed_c)
-    # altitude reference (ramped at L_VZ when given)
-    h_t = -_leg_target(LEGS, leg, cs, 2)
-    h0 = -cs[CS_START + 2]
-    vz = LEGS[leg, L_VZ]
-    if vz > 0.0 and typ == LEG_GOTO:
-        dh = h_t - h0
-        step = vz * el
-        h_c = h_t if abs(dh) <= step else h0 + (step if dh > 0 else -step)
-    else:
-        h_c = h_t
-    roll, pitch, yaw = quat_euler(x)
-    va = math.sqrt(aux[4] * aux[4] + aux[5] * aux[5] + aux[6] * aux[6])
-    vg = math.sqrt(x[3] * x[3] + x[4] * x[4])
-    chi = math.atan2(x[4], x[3]) if vg > 1.0 else yaw
-    e_chi = wrap_pi(chi_c - chi)
-    cs[CS_INT_A] = clip(cs[CS_INT_A] + e_chi * dt, -0.5, 0.5)
-    phi_ff = math.atan(rate_ff * vg / g)
-    phi_c = clip(phi_ff + G[G_FW_CHI_P] * e_chi + G[G_FW_CHI_I] * cs[CS_INT_A], -G[G_FW_PHIMAX], G[G_FW_PHIMAX])
-    ia = int(P[P_IDX_AIL])
-    ie = int(P[P_IDX_ELE])
-    ir = int(P[P_IDX_RUD])
-    it = int(P[P_IDX_THR])
-    sgn_a = 1.0 if P[P_CRDA] >= 0.0 else -1.0
-    sgn_e = 1.0 if P[P_CMDE] >= 0.0 else -1.0
-    sgn_r = 1.0 if P[P_CNDR] >= 0.0 else -1.0
-    u[ia] = clip(sgn_a * (G[G_FW_PHI_P] * (phi_c - roll) - G[G_FW_PHI_D] * x[10]), -1.0, 1.0)
-    r_c = g * math.tan(roll) * math.cos(pitch) / max(va, 5.0)
-    u[ir] = clip(sgn_r * G[G_FW_YD] * (r_c - x[12]), -1.0, 1.0)
-    e_h = h_c - (-x[2])
-    lim_h = G[G_FW_THMAX] / max(G[G_FW_H_I], 1e-6)
-    cs[CS_INT_B] = clip(cs[CS_INT_B] + e_h * dt, -lim_h, lim_h)
-    th_c = clip(G[G_FW_H_P] * e_h + G[G_FW_H_I] * cs[CS_INT_B], -G[G_FW_THMAX], G[G_FW_THMAX])
-    alpha = math.atan2(aux[6], aux[4]) if va > 1.0 else 0.0
-    de_trim = -(P[P_CM0] + P[P_CMA] * alpha) / P[P_CMDE] / ACT[ie, A_DMAX]
-    u[ie] = clip(de_trim + sgn_e * (G[G_FW_TH_P] * (th_c - pitch) - G[G_FW_TH_D] * x[11]), -1.0, 1.0)
-    e_v = speed_c - va
-    lim_v = 1.0 / max(G[G_FW_V_I], 1e-6)
-    cs[CS_INT_C] = clip(cs[CS_INT_C] + e_v * dt, 0.0, lim_v)
-    u[it] = clip(G[G_FW_V_P] * e_v + G[G_FW_V_I] * cs[CS_INT_C], 0.0, 1.0)
-    trace[0] = rn
-    trace[1] = re
-    trace[2] = -h_c
-    trace[3] = track
-    trace[4] = -x[2] - h_c
-    trace[5] = va - speed_c
-    trace[6] = leg
-
-
-@njit(cache=True, **_NO_NRT)
-def control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind):  # noqa: ANN001
-    """Rover and boat: vector-field guidance, heading -> yaw rate -> steering/rudder, speed PI -> throttle."""
-    leg = mission_update(x, t, cs, LEGS, kind)
-    typ = int(LEGS[leg, L_TYPE])
-    speed_c = LEGS[leg, L_SPEED]
-    if not speed_c > 0.0:
-        speed_c = G[G_GV_VCRUISE]
-    yaw = quat_yaw(x)
-    ub = aux[9]
-    it = int(P[P_IDX_THR])
-    if kind == KIND_ROVER:
-        isteer = int(P[P_IDX_STEER])
-    else:
-        isteer = int(P[P_IDX_RUD])
-    if typ == LEG_HOLD:
-        u[it] = 0.0
-        u[isteer] = 0.0
-        cs[CS_INT_A] = 0.0
-        cs[CS_INT_B] = 0.0
-        hn = _leg_target(LEGS, leg, cs, 0)
-        he = _leg_target(LEGS, leg, cs, 1)
-        trace[0] = hn
-        trace[1] = he
-        trace[2] = 0.0
-        trace[3] = math.sqrt((x[0] - hn) ** 2 + (x[1] - he) ** 2)
-        trace[4] = 0.0
-        trace[5] = math.sqrt(x[3] * x[3] + x[4] * x[4])
-        trace[6] = leg
-        return
-    chi_c, track, rate_ff, rn, re = path_course(x, t, cs, LEGS, leg, kind, G[G_GV_KPATH], G[G_GV_CHIINF],
-                                                G[G_GV_KORBIT], 1.0, speed_c)
-    e_psi = wrap_pi(chi_c - yaw)
-    r_c = clip(G[G_GV_PSI_P] * e_psi + rate_ff, -G[G_GV_RMAX], G[G_GV_RMAX])
-    if kind == KIND_ROVER:
-        delta = math.atan(P[P_WHEELBASE] * r_c / max(ub, 0.5))
-        u[isteer] = clip(delta / ACT[isteer, A_DMAX], -1.0, 1.0)
-        vmax = ACT[it, A_WMAX] * ACT[it, A_WHEELV]
-        ff = speed_c / vmax
-    else:
-        e_r = r_c - x[12]
-        cs[CS_INT_B] = clip(cs[CS_INT_B] + e_r * dt, -1.0, 1.0)
-        u[isteer] = clip(G[G_GV_R_P] * e_r + G[G_GV_R_I] * cs[CS_INT_B], -1.0, 1.0)
-        ff = 0.0
-    e_u = speed_c - ub
-    lim = 1.0 / max(G[G_GV_V_I], 1e-6)
-    cs[CS_INT_A] = clip(cs[CS_INT_A] + e_u * dt, -lim, lim)
-    u[it] = clip(ff + G[G_GV_V_P] * e_u + G[G_GV_V_I] * cs[CS_INT_A], 0.0, 1.0)
-    trace[0] = rn
-    trace[1] = re
-    trace[2] = 0.0
-    trace[3] = track
-    trace[4] = 0.0
-    trace[5] = ub - speed_c
-    trace[6] = leg
-
-
-@njit(cache=True, **_NO_NRT)
-def controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk, tan_tilt) -> None:  # noqa: ANN001, PLR0913
-    """The built-in controller of the vehicle kind; ``aux``: ``deriv``'s auxiliary outputs at ``x``."""
-    kind = int(P[P_KIND])
-    if kind == KIND_MULTIROTOR:
-        control_multirotor(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, trace, wk, aux[7], tan_tilt)
-    elif kind == KIND_FIXED_WING:
-        control_fixed_wing(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace)
-    else:
-        control_surface(x, t, dt, cs, P, ACT, LEGS, G, u, aux, trace, kind)
-
-
-# ----------------------------------------------------------------------------------------- main loop
-@njit(cache=True, **_NO_NRT)
+@njit(cache=True, **NO_NRT)
 def actuator_rates(x, u, armed, ACT, dx) -> None:  # noqa: ANN001
     """The actuator part of the derivative (eq. 1 lag for motors, first-order servos)."""
     for j in range(ACT.shape[0]):
@@ -1221,83 +603,3 @@ def actuator_rates(x, u, armed, ACT, dx) -> None:  # noqa: ANN001
         else:
             tgt = clip(u[j], -1.0, 1.0) * ACT[j, A_DMAX]
         dx[X_ACT + j] = (tgt - a) / ACT[j, A_TAU]
-
-
-@njit(cache=True)
-def run(x, cs, u, gust, n, k0, dt, P, ACT, CP, ATM, SCHT, SCHV, LEGS, G, MIX,  # noqa: ANN001, PLR0913
-        wind_steady, gust_a, gust_b, noise, external, armed_ext, out, uout, aout) -> None:
-    """Advance ``n`` RK4 steps from step index ``k0``; row i of ``out`` is the state *before* step i.
-
-    ``external``: use ``u`` as given (armed = ``armed_ext``) instead of the built-in controller.
-    """
-    nx = x.shape[0]
-    n_act = ACT.shape[0]
-    k1 = np.zeros(nx)
-    k2 = np.zeros(nx)
-    k3 = np.zeros(nx)
-    k4 = np.zeros(nx)
-    xt = np.zeros(nx)
-    aux = np.zeros(16)
-    auxt = np.zeros(16)
-    wind = np.zeros(3)
-    trace = np.zeros(8)
-    wk = np.zeros((3, n_act))  # mixer workspace
-    lon_den = (P[P_RN] + P[P_H0]) * math.cos(P[P_LAT0])
-    tan_tilt = math.tan(G[G_MAX_TILT])
-    for i in range(n):
-        t = (k0 + i) * dt
-        for k in range(3):
-            wind[k] = wind_steady[k] + gust[k]
-        # forces depend on the state only (every actuator is lagged), so one evaluation serves the
-        # outputs, the controller's view of the truth and the first RK4 stage; only the actuator
-        # rates are redone once the command is known
-        pres, temp, rho = atmosphere(P[P_H0] - x[2], schedule_offset(t, SCHT, SCHV), P, ATM)
-        deriv(x, u, cs[CS_ARMED] > 0.5, wind, rho, P, ACT, CP, k1, aux)
-        cs[CS_ONGROUND] = aux[3]
-        if not external:
-            controller(x, t, dt, cs, P, ACT, LEGS, G, MIX, u, aux, trace, wk, tan_tilt)
-            armed = cs[CS_ARMED] > 0.5
-        else:
-            armed = armed_ext
-            trace[:] = np.nan
-        actuator_rates(x, u, armed, ACT, k1)
-        write_row(x, k1, aux, wind, pres, temp, rho, lon_den, P, out, i)
-        for k in range(3):
-            out[i, O_SP + k] = trace[k]
-        out[i, O_LEG] = trace[6]
-        out[i, O_TRACK] = trace[3]
-        out[i, O_ALTERR] = trace[4]
-        out[i, O_SPDERR] = trace[5]
-        out[i, O_ARMED] = 1.0 if armed else 0.0
-        for j in range(n_act):
-            uout[i, j] = u[j]
-            aout[i, j] = x[X_ACT + j]
-        # RK4 with u and wind held over the step
-        for k in range(nx):
-            xt[k] = x[k] + 0.5 * dt * k1[k]
-        deriv(xt, u, armed, wind, rho, P, ACT, CP, k2, auxt)
-        for k in range(nx):
-            xt[k] = x[k] + 0.5 * dt * k2[k]
-        deriv(xt, u, armed, wind, rho, P, ACT, CP, k3, auxt)
-        for k in range(nx):
-            xt[k] = x[k] + dt * k3[k]
-        deriv(xt, u, armed, wind, rho, P, ACT, CP, k4, auxt)
-        for k in range(nx):
-            x[k] += dt / 6.0 * (k1[k] + 2.0 * k2[k] + 2.0 * k3[k] + k4[k])
-        qn = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-        for k in range(6, 10):
-            x[k] /= qn
-        for k in range(3):
-            gust[k] = gust_a[k] * gust[k] + gust_b[k] * noise[i, k]
-
-
-@njit(cache=True)
-def observe(x, u, armed, wind, t, P, ACT, CP, ATM, SCHT, SCHV, out) -> None:  # noqa: ANN001
-    """One output row of the current state (no stepping), as ``run`` writes it."""
-    nx = x.shape[0]
-    k1 = np.zeros(nx)
-    aux = np.zeros(16)
-    pres, temp, rho = atmosphere(P[P_H0] - x[2], schedule_offset(t, SCHT, SCHV), P, ATM)
-    deriv(x, u, armed, wind, rho, P, ACT, CP, k1, aux)
-    write_row(x, k1, aux, wind, pres, temp, rho, (P[P_RN] + P[P_H0]) * math.cos(P[P_LAT0]), P, out, 0)
-    out[0, O_ARMED] = 1.0 if armed else 0.0

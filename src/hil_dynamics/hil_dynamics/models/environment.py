@@ -8,6 +8,10 @@
   second-order free-air correction in height (NIMA TR8350.2 eq. 4-1 and 4-3).
 - ``isa``: the International Standard Atmosphere (ICAO / US Standard Atmosphere 1976 layers) from
   -610 m to 84 852 m geopotential altitude; ``geopotential_altitude_m`` converts geometric heights.
+- Gravity, ISA and the geopotential altitude are written once, as scalar numba kernels
+  (``gravity_kernel``, ``isa_kernel``, ``geopotential_kernel``): the array functions here loop over
+  them and the 6DOF core (``core.gravity_mps2``, ``core.atmosphere``) calls them per step, so the
+  truth rows and these functions agree bit for bit.
 - ``MagneticField``: World Magnetic Model 2025 through pygeomag (its shipped WMM.COF), evaluated on
   a coarse lazily-filled grid and interpolated trilinearly, because one pygeomag call costs ~1 ms.
 - ``AmbientTemperature``: ISA temperature shifted to a configured sea-level temperature, plus an
@@ -29,6 +33,10 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.errors import DynamicsError
+from hil_dynamics.models import jit
+from hil_dynamics.models.jit import NO_NRT
+
+jit.install()  # before the first @njit(cache=True) of this module
 
 __all__ = [
     "ISA_P0_PA",
@@ -41,8 +49,11 @@ __all__ = [
     "MagneticField",
     "decimal_year_from_utc",
     "geopotential_altitude_m",
+    "geopotential_kernel",
+    "gravity_kernel",
     "gravity_wgs84_mps2",
     "isa",
+    "isa_kernel",
     "lla_to_ned",
     "ned_to_lla",
 ]
@@ -67,6 +78,29 @@ def _check_lat(lat_deg: FloatArray, name: str = "lat_deg") -> None:
         raise DynamicsError(f"{name}: must be finite and within [-90, 90] deg")
 
 
+# free-air factors of ``gravity_kernel``: 2/a (1 + f + m), 4 f / a, 3 / a^2
+_G_FA1 = 2.0 / WGS84_A_M * (1.0 + WGS84_F + _WGS84_M)
+_G_FA2 = 4.0 * WGS84_F / WGS84_A_M
+_G_FA3 = 3.0 / WGS84_A_M**2
+
+
+@njit(cache=True, **NO_NRT)
+def gravity_kernel(lat_rad: float, h_m: float) -> float:
+    """WGS84 normal gravity [m/s^2] at geodetic latitude ``lat_rad`` [rad], ellipsoidal height ``h_m``:
+    the one implementation (``gravity_wgs84_mps2`` and the 6DOF core call it)."""
+    s2 = math.sin(lat_rad) ** 2
+    g0 = WGS84_GAMMA_E_MPS2 * (1.0 + _SOMIGLIANA_K * s2) / math.sqrt(1.0 - WGS84_E2 * s2)
+    return g0 * (1.0 - (_G_FA1 - _G_FA2 * s2) * h_m + _G_FA3 * h_m * h_m)
+
+
+@njit(cache=True)
+def _gravity_array(lat_deg, h_m):  # noqa: ANN001, ANN202
+    out = np.empty(lat_deg.shape[0])
+    for i in range(lat_deg.shape[0]):
+        out[i] = gravity_kernel(math.radians(lat_deg[i]), h_m[i])
+    return out
+
+
 def gravity_wgs84_mps2(lat_deg: ArrayLike, alt_m: ArrayLike = 0.0) -> FloatArray | float:
     """Magnitude of WGS84 normal gravity [m/s^2] at geodetic latitude and ellipsoidal height.
 
@@ -74,14 +108,12 @@ def gravity_wgs84_mps2(lat_deg: ArrayLike, alt_m: ArrayLike = 0.0) -> FloatArray
     ``g = g0 (1 - 2/a (1 + f + m - 2 f sin^2 phi) h + 3 h^2 / a^2)``. Shapes broadcast; a scalar
     input gives a float. In NED the vector is ``[0, 0, g]`` (deflection from the normal ignored).
     """
-    lat = np.asarray(lat_deg, dtype=float)
-    h = np.asarray(alt_m, dtype=float)
+    lat, h = np.broadcast_arrays(np.asarray(lat_deg, dtype=float), np.asarray(alt_m, dtype=float))
     _check_lat(lat)
-    s2 = np.sin(np.radians(lat)) ** 2
-    g0 = WGS84_GAMMA_E_MPS2 * (1.0 + _SOMIGLIANA_K * s2) / np.sqrt(1.0 - WGS84_E2 * s2)
-    g = g0 * (1.0 - 2.0 / WGS84_A_M * (1.0 + WGS84_F + _WGS84_M - 2.0 * WGS84_F * s2) * h
-              + 3.0 / WGS84_A_M**2 * h**2)
-    return float(g) if g.ndim == 0 else g
+    if lat.ndim == 0:
+        return float(gravity_kernel(math.radians(float(lat)), float(h)))
+    g = _gravity_array(np.ascontiguousarray(lat).ravel(), np.ascontiguousarray(h).ravel())
+    return np.asarray(g.reshape(lat.shape))
 
 
 # ---------------------------------------------------------------------------------- flat earth
@@ -167,11 +199,61 @@ def _isa_bases() -> tuple[FloatArray, FloatArray]:
 _ISA_TB, _ISA_PB = _isa_bases()
 
 
+@njit(cache=True, **NO_NRT)
+def geopotential_kernel(h_m: float) -> float:
+    """Geopotential altitude ``H = r h / (r + h)`` [m] of geometric height ``h_m`` (r = 6 356 766 m)."""
+    r = EARTH_RADIUS_GEOPOTENTIAL_M
+    return r * h_m / (r + h_m)
+
+
+@njit(cache=True, **NO_NRT)
+def isa_kernel(alt_m: float) -> tuple[float, float]:
+    """ISA ``(pressure_pa, temp_k)`` at geopotential altitude ``alt_m``: the one implementation (``isa``
+    and the 6DOF core call it). No range check: below -610 m the first layer, above 84 852 m the last
+    one is extrapolated."""
+    i = 0
+    while i < _ISA_L.shape[0] - 1 and alt_m >= _ISA_H[i + 1]:
+        i += 1
+    hb = _ISA_H[i]
+    lapse = _ISA_L[i]
+    tb = _ISA_TB[i]
+    pb = _ISA_PB[i]
+    temp = tb + lapse * (alt_m - hb)
+    if lapse == 0.0:
+        p = pb * math.exp(-ISA_G0_MPS2 * (alt_m - hb) / (R_AIR_JPKGK * tb))
+    else:
+        p = pb * (temp / tb) ** (-ISA_G0_MPS2 / (lapse * R_AIR_JPKGK))
+    return p, temp
+
+
+@njit(cache=True)
+def _isa_array(alt_m):  # noqa: ANN001, ANN202
+    n = alt_m.shape[0]
+    p = np.empty(n)
+    temp = np.empty(n)
+    rho = np.empty(n)
+    for k in range(n):
+        pk, tk = isa_kernel(alt_m[k])
+        p[k] = pk
+        temp[k] = tk
+        rho[k] = pk / (R_AIR_JPKGK * tk)
+    return p, temp, rho
+
+
+@njit(cache=True)
+def _geopotential_array(h_m):  # noqa: ANN001, ANN202
+    out = np.empty(h_m.shape[0])
+    for k in range(h_m.shape[0]):
+        out[k] = geopotential_kernel(h_m[k])
+    return out
+
+
 def geopotential_altitude_m(h_geometric_m: ArrayLike) -> FloatArray | float:
     """Geopotential altitude ``H = r h / (r + h)`` [m] of geometric height ``h`` (r = 6 356 766 m)."""
     h = np.asarray(h_geometric_m, dtype=float)
-    out = EARTH_RADIUS_GEOPOTENTIAL_M * h / (EARTH_RADIUS_GEOPOTENTIAL_M + h)
-    return float(out) if out.ndim == 0 else out
+    if h.ndim == 0:
+        return float(geopotential_kernel(float(h)))
+    return np.asarray(_geopotential_array(np.ascontiguousarray(h).ravel()).reshape(h.shape))
 
 
 def isa(alt_m: ArrayLike) -> tuple[Any, Any, Any]:
@@ -184,21 +266,11 @@ def isa(alt_m: ArrayLike) -> tuple[Any, Any, Any]:
     h = np.asarray(alt_m, dtype=float)
     if np.any(~np.isfinite(h)) or np.any(h < _ISA_MIN_M) or np.any(h > _ISA_H[-1]):
         raise DynamicsError(f"alt_m: ISA is defined from {_ISA_MIN_M} m to {_ISA_H[-1]} m geopotential")
-    i = np.clip(np.searchsorted(_ISA_H, h, side="right") - 1, 0, len(_ISA_L) - 1)
-    lapse = _ISA_L[i]
-    tb = _ISA_TB[i]
-    pb = _ISA_PB[i]
-    dh = h - _ISA_H[i]
-    temp = tb + lapse * dh
-    iso = lapse == 0.0
-    safe_lapse = np.where(iso, 1.0, lapse)
-    p_grad = pb * (temp / tb) ** (-ISA_G0_MPS2 / (safe_lapse * R_AIR_JPKGK))
-    p_iso = pb * np.exp(-ISA_G0_MPS2 * dh / (R_AIR_JPKGK * tb))
-    p = np.where(iso, p_iso, p_grad)
-    rho = p / (R_AIR_JPKGK * temp)
     if h.ndim == 0:
-        return float(p), float(temp), float(rho)
-    return p, temp, rho
+        p, temp = isa_kernel(float(h))
+        return float(p), float(temp), float(p / (R_AIR_JPKGK * temp))
+    p, temp, rho = _isa_array(np.ascontiguousarray(h).ravel())
+    return p.reshape(h.shape), temp.reshape(h.shape), rho.reshape(h.shape)
 
 
 # ---------------------------------------------------------------------------------- time

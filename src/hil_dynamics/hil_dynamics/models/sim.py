@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
 from hil_dynamics.models import environment as env
+from hil_dynamics.models import integrator
 from hil_dynamics.models.airframe import Airframe, load_airframe
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
 from hil_dynamics.models.state import TruthBatch
@@ -36,21 +37,28 @@ DEFAULT_HOME_LLA = (47.397742, 8.545594, 488.0)  # PX4's default SITL home (Zuri
 DEFAULT_EPOCH_UTC = "2026-01-01T00:00:00Z"
 RATE_RANGE_HZ = (250.0, 20000.0)
 _NOISE_BLOCK = 4096
-_WIND_KEYS = ("steady_ned_mps", "speed_mps", "from_deg", "gust_sigma_mps", "gust_tau_s")
+_WIND_KEYS = ("vel_ned_mps", "speed_mps", "from_deg", "gust_std_mps", "gust_tau_s")
+_WIND_RENAMED = {"steady_ned_mps": "vel_ned_mps", "gust_sigma_mps": "gust_std_mps"}  # before the one schema
 _AMBIENT_KEYS = ("sea_level_temp_degc", "schedule", "pressure_offset_pa")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
 
 @dataclass(frozen=True)
 class WindModel:
     """Steady wind plus a first-order Gauss-Markov gust per NED axis (Dryden's low-frequency form).
 
-    ``wind`` mapping keys: ``steady_ned_mps`` [n, e, d] or ``speed_mps`` + ``from_deg`` (the
-    direction the wind blows from, meteorological); ``gust_sigma_mps`` [n, e, d] standard deviation;
-    ``gust_tau_s`` [n, e, d] correlation times (Dryden ``L / V``; default 3, 3, 1 s).
+    The ``wind`` mapping is the campaign's block (hil_faults README, "Campaign files"), passed through
+    as it is: ``vel_ned_mps`` [n, e, d] or ``speed_mps`` + ``from_deg`` (the direction the wind blows
+    from, meteorological); ``gust_std_mps`` the gust standard deviation, one number for every axis or
+    [n, e, d] (default 0); ``gust_tau_s`` the correlation time(s), a number or [n, e, d] (Dryden
+    ``L / V``; default 3, 3, 1 s). The fields hold the per-axis values.
     """
 
-    steady_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gust_sigma_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    vel_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gust_std_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
     gust_tau_s: tuple[float, float, float] = (3.0, 3.0, 1.0)
 
     @classmethod
@@ -59,22 +67,29 @@ class WindModel:
             return cls()
         if not isinstance(wind, Mapping):
             raise DynamicsError(f"wind: must be a mapping with keys {list(_WIND_KEYS)}")
+        for old, new in _WIND_RENAMED.items():
+            if old in wind:
+                raise DynamicsError(f"wind.{old}: renamed to {new} (the campaign's wind schema); allowed keys "
+                                    f"{list(_WIND_KEYS)}")
         unknown = [k for k in wind if k not in _WIND_KEYS]
         if unknown:
             raise DynamicsError(f"wind: unknown keys {unknown}; allowed {list(_WIND_KEYS)}")
 
-        def vec(key: str, default: tuple[float, float, float]) -> tuple[float, float, float]:
+        def vec(key: str, default: tuple[float, float, float], scalar: bool) -> tuple[float, float, float]:
             v = wind.get(key, default)
-            try:
+            if scalar and _is_number(v):
+                a = np.full(3, float(v))
+            elif isinstance(v, (list, tuple, np.ndarray)) and len(v) == 3 and all(_is_number(e) for e in v):
                 a = np.asarray(v, dtype=float)
-            except (TypeError, ValueError):
-                raise DynamicsError(f"wind.{key}: must be three numbers [n, e, d]") from None
-            if a.shape != (3,) or not np.all(np.isfinite(a)):
-                raise DynamicsError(f"wind.{key}: must be three finite numbers [n, e, d], got {v!r}")
+            else:
+                what = "a number or three numbers [n, e, d]" if scalar else "three numbers [n, e, d]"
+                raise DynamicsError(f"wind.{key}: must be {what}, got {v!r}")
+            if not np.all(np.isfinite(a)):
+                raise DynamicsError(f"wind.{key}: must be finite, got {v!r}")
             return (float(a[0]), float(a[1]), float(a[2]))
 
-        if "steady_ned_mps" in wind and ("speed_mps" in wind or "from_deg" in wind):
-            raise DynamicsError("wind: give steady_ned_mps or speed_mps + from_deg, not both")
+        if "vel_ned_mps" in wind and ("speed_mps" in wind or "from_deg" in wind):
+            raise DynamicsError("wind: give vel_ned_mps or speed_mps + from_deg, not both")
         if "speed_mps" in wind or "from_deg" in wind:
             try:
                 spd = float(wind.get("speed_mps", 0.0))
@@ -85,14 +100,14 @@ class WindModel:
                 raise DynamicsError(f"wind.speed_mps: {spd} outside [0, 60] m/s")
             steady = (-spd * math.cos(frm), -spd * math.sin(frm), 0.0)
         else:
-            steady = vec("steady_ned_mps", (0.0, 0.0, 0.0))
-        sigma = vec("gust_sigma_mps", (0.0, 0.0, 0.0))
-        tau = vec("gust_tau_s", (3.0, 3.0, 1.0))
-        if min(sigma) < 0.0 or max(sigma) > 30.0:
-            raise DynamicsError("wind.gust_sigma_mps: each within [0, 30] m/s")
+            steady = vec("vel_ned_mps", (0.0, 0.0, 0.0), scalar=False)
+        std = vec("gust_std_mps", (0.0, 0.0, 0.0), scalar=True)
+        tau = vec("gust_tau_s", (3.0, 3.0, 1.0), scalar=True)
+        if min(std) < 0.0 or max(std) > 30.0:
+            raise DynamicsError(f"wind.gust_std_mps: each within [0, 30] m/s, got {list(std)}")
         if min(tau) <= 0.0:
-            raise DynamicsError("wind.gust_tau_s: each must be > 0 s")
-        return cls(steady, sigma, tau)
+            raise DynamicsError(f"wind.gust_tau_s: each must be > 0 s, got {list(tau)}")
+        return cls(steady, std, tau)
 
 
 @dataclass(frozen=True, eq=False)
@@ -182,35 +197,19 @@ class Simulator:
         P[C.P_RN] = rn
         P[C.P_T_OFF] = self.ambient_temperature.sea_level_temp_degc - 15.0
         P[C.P_P_OFF] = p_off
-        P[C.P_G_E] = env.WGS84_GAMMA_E_MPS2
-        P[C.P_G_K] = env._SOMIGLIANA_K
-        P[C.P_G_E2] = env.WGS84_E2
-        P[C.P_G_FA1] = 2.0 / env.WGS84_A_M * (1.0 + env.WGS84_F + env._WGS84_M)
-        P[C.P_G_FA2] = 4.0 * env.WGS84_F / env.WGS84_A_M
-        P[C.P_G_FA3] = 3.0 / env.WGS84_A_M**2
-        P[C.P_ATM_R] = env.R_AIR_JPKGK
-        P[C.P_ATM_G0] = env.ISA_G0_MPS2
-        P[C.P_ATM_RGEO] = env.EARTH_RADIUS_GEOPOTENTIAL_M
         self._P = P
-        n_l = len(env._ISA_L)
-        atm = np.zeros((4, n_l))  # per layer: base altitude, lapse, base temperature, base pressure
-        atm[0] = env._ISA_H[:n_l]
-        atm[1] = env._ISA_L
-        atm[2] = env._ISA_TB
-        atm[3] = env._ISA_PB
-        self._ATM = atm
         self._SCHT = self.ambient_temperature._sched_t_s.copy()
         self._SCHV = self.ambient_temperature._sched_off.copy()
         wm = self.wind_model
-        self._wind_steady = np.array(wm.steady_ned_mps)
+        self._wind_steady = np.array(wm.vel_ned_mps)
         tau = np.array(wm.gust_tau_s)
         self._gust_a = np.exp(-self.dt_s / tau)
-        self._gust_b = np.array(wm.gust_sigma_mps) * np.sqrt(1.0 - self._gust_a**2)
+        self._gust_b = np.array(wm.gust_std_mps) * np.sqrt(1.0 - self._gust_a**2)
         self._noise_cache: dict[int, NDArray[np.float64]] = {}
         # ---- state
         self._k = 0
         self._x, self._cs, self._u = self._initial_state()
-        self._gust = np.array(wm.gust_sigma_mps) * self._block_rng(-1).standard_normal(3)
+        self._gust = np.array(wm.gust_std_mps) * self._block_rng(-1).standard_normal(3)
         self._armed_ext = True
 
     # ------------------------------------------------------------------ initial condition
@@ -336,9 +335,9 @@ class Simulator:
         out = np.empty((n, C.O_N))  # the core writes every column of every row
         uout = np.empty((n, af.n_act))
         aout = np.empty((n, af.n_act))
-        C.run(self._x, self._cs, self._u, self._gust, n, self._k, self.dt_s, self._P, af.ACT, af.CP, self._ATM,
-              self._SCHT, self._SCHV, self.task.legs, af.G, af.MIX, self._wind_steady, self._gust_a,
-              self._gust_b, self._noise(self._k, n), external, self._armed_ext, out, uout, aout)
+        integrator.run(self._x, self._cs, self._u, self._gust, n, self._k, self.dt_s, self._P, af.ACT, af.CP,
+                       self._SCHT, self._SCHV, self.task.legs, af.G, af.MIX, self._wind_steady, self._gust_a,
+                       self._gust_b, self._noise(self._k, n), external, self._armed_ext, out, uout, aout)
         self._k += n
         return out, uout, aout
 
@@ -389,8 +388,8 @@ class Simulator:
         """The truth at the current time (one row)."""
         row = np.zeros((1, C.O_N))
         wind = self._wind_steady + self._gust
-        C.observe(self._x, self._u, self._cs[C.CS_ARMED] > 0.5, wind, self._k * self.dt_s, self._P,
-                  self.airframe.ACT, self.airframe.CP, self._ATM, self._SCHT, self._SCHV, row)
+        integrator.observe(self._x, self._u, self._cs[C.CS_ARMED] > 0.5, wind, self._k * self.dt_s, self._P,
+                           self.airframe.ACT, self.airframe.CP, self._SCHT, self._SCHV, row)
         return self._truth(row, self._times(self._k, 1))
 
     def set_state(
