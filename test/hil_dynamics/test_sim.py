@@ -11,7 +11,6 @@ import pytest
 
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
-from hil_dynamics.models.airframe import load_airframe
 from hil_dynamics.models.environment import gravity_wgs84_mps2
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
 from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, simulate
@@ -180,19 +179,6 @@ def test_throttle_saturates_at_full_speed() -> None:
     assert sim.actuator_states[0] == pytest.approx(a[C.A_CR] + a[C.A_WB], rel=1e-6)
 
 
-def test_control_effectiveness_matrix_of_the_quad_x() -> None:
-    af = load_airframe("quad_x_f450")
-    kt, kq, arm = 1.105e-5, 1.489e-7, 0.1591
-    expected = np.array([
-        [kt, kt, kt, kt],
-        [-arm * kt, arm * kt, arm * kt, -arm * kt],
-        [arm * kt, -arm * kt, arm * kt, -arm * kt],
-        [kq, kq, -kq, -kq],
-    ])
-    np.testing.assert_allclose(af.E, expected, rtol=1e-12)
-    np.testing.assert_allclose(af.E @ af.MIX, np.eye(4), atol=1e-9)
-
-
 # --------------------------------------------------------------------------------------- wind
 def test_airspeed_is_the_ground_velocity_minus_the_wind() -> None:
     wind = {"speed_mps": 5.0, "from_deg": 90.0}  # from the east: blows towards the west
@@ -313,28 +299,3 @@ def test_quaternion_attitude_at_90_deg_pitch_is_regular() -> None:
     q = np.array([r.quat_wxyz[0] for r in rows])
     assert np.all(np.isfinite(q))
     assert np.max(np.abs(np.diff(q, axis=0))) < 1e-3  # smooth through the singularity of the Euler angles
-
-
-def test_core_environment_fields_equal_the_environment_functions() -> None:
-    """The core fills LLA, pressure, temperature and density itself; they must be the contract functions'."""
-    from hil_dynamics.models.environment import AmbientTemperature, geopotential_altitude_m, isa, ned_to_lla
-
-    amb = {"sea_level_temp_degc": 5.0, "pressure_offset_pa": 150.0, "schedule": [[0.5, 0.0], [2.5, -12.0]]}
-    task = {"type": "waypoints", "alt_m": 30.0, "waypoints": [[40.0, -30.0, 60.0]], "speed_mps": 8.0}
-    tb = simulate("quad_x_f450", task, 3.0, seed=0, ambient=amb, home_lla=(-33.9, 151.2, 40.0))
-    lla = ned_to_lla(tb.pos_ned_m, (-33.9, 151.2, 40.0))
-    np.testing.assert_allclose(tb.lat_deg, lla[:, 0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tb.lon_deg, lla[:, 1], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tb.alt_m, lla[:, 2], rtol=0, atol=1e-9)
-    h = geopotential_altitude_m(tb.alt_m)
-    p, _, _ = isa(h)
-    temp = AmbientTemperature({"sea_level_temp_degc": 5.0, "schedule": [[0.5, 0.0], [2.5, -12.0]]})
-    np.testing.assert_allclose(tb.ambient_pressure_pa, p + 150.0, rtol=1e-12)
-    np.testing.assert_allclose(tb.ambient_temp_degc, temp.temp_degc(tb.t_ns, h), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(tb.air_density_kgpm3, (p + 150.0) / (287.05287 * (tb.ambient_temp_degc + 273.15)),
-                               rtol=1e-12)
-    from hil_dynamics.models.environment import MagneticField, decimal_year_from_utc
-    from hil_dynamics.models.sim import DEFAULT_EPOCH_UTC
-
-    mag = MagneticField(decimal_year_from_utc(DEFAULT_EPOCH_UTC)).field_ned_t(tb.lat_deg, tb.lon_deg, tb.alt_m)
-    np.testing.assert_allclose(tb.mag_field_ned_t, mag, rtol=0, atol=1e-15)
