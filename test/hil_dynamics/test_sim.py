@@ -13,7 +13,7 @@ from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
 from hil_dynamics.models.environment import gravity_wgs84_mps2
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
-from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, simulate
+from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, WindModel, simulate
 from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
 
 HOVER = {"type": "hover", "alt_m": 10.0}
@@ -205,6 +205,18 @@ def test_gusts_have_the_configured_intensity_and_replay_with_the_seed() -> None:
     assert np.max(np.hypot(a.pos_ned_m[:, 0], a.pos_ned_m[:, 1])) < 1.0  # still hovers in gusts
 
 
+def test_the_campaign_wind_block_is_taken_as_it_is() -> None:
+    # a campaign writes one gust std and one correlation time for every axis
+    block = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": 0.3, "gust_tau_s": 2.0}
+    per_axis = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.3, 0.3, 0.3], "gust_tau_s": [2.0, 2.0, 2.0]}
+    assert WindModel.from_mapping(block) == WindModel((1.0, 0.5, 0.0), (0.3, 0.3, 0.3), (2.0, 2.0, 2.0))
+    a = simulate("quad_x_f450", HOVER, 2.0, seed=4, wind=block)
+    b = simulate("quad_x_f450", HOVER, 2.0, seed=4, wind=per_axis)
+    np.testing.assert_array_equal(a.wind_ned_mps, b.wind_ned_mps)
+    assert np.std(a.wind_ned_mps[:, 0]) > 0.0
+    assert WindModel.from_mapping({"speed_mps": 2.0, "from_deg": 180.0}).vel_ned_mps == pytest.approx((2.0, 0.0, 0.0))
+
+
 # --------------------------------------------------------------------------------------- determinism
 def test_same_seed_gives_identical_states_and_stepping_equals_batch() -> None:
     task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
@@ -273,6 +285,13 @@ def test_ambient_schedule_and_offsets_reach_the_truth() -> None:
         ({"rate_hz": 100}, "rate_hz"),
         ({"seed": -1}, "seed"),
         ({"wind": {"gust": 3}}, "unknown keys"),
+        ({"wind": {"steady_ned_mps": [1.0, 0.0, 0.0]}}, "wind.steady_ned_mps: renamed to vel_ned_mps"),
+        ({"wind": {"gust_sigma_mps": [1.0, 1.0, 0.5]}}, "wind.gust_sigma_mps: renamed to gust_std_mps"),
+        ({"wind": {"vel_ned_mps": 3.0}}, r"wind.vel_ned_mps: must be three numbers \[n, e, d\]"),
+        ({"wind": {"gust_std_mps": -0.1}}, r"wind.gust_std_mps: each within \[0, 30\] m/s"),
+        ({"wind": {"gust_tau_s": [1.0, 2.0]}}, "wind.gust_tau_s: must be a number or three numbers"),
+        ({"wind": {"gust_tau_s": 0.0}}, "wind.gust_tau_s: each must be > 0 s"),
+        ({"wind": {"vel_ned_mps": [1.0, 0.0, 0.0], "speed_mps": 2.0}}, "not both"),
         ({"ambient": {"pressure_offset_pa": 1e6}}, "pressure_offset_pa"),
         ({"home_lla": (0.0, 0.0)}, "home_lla"),
         ({"start_epoch_utc": "2005-01-01T00:00:00Z"}, "decimal_year"),  # before every shipped WMM
