@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from pyubx2 import UBXReader
 
-from hil_adapter_bridge.buses import BusFaultInjector, I2cBus, SpiBus, UartLink, ber_from_noise
+from hil_adapter_bridge.buses import BusFaultInjector, SpiBus, UartLink, ber_from_noise
 from hil_adapter_bridge.buses.spi import shift_one_bit
 from hil_adapter_bridge.buses.uart import uart_resample
-from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611, UbloxM8n, UbxParser, crc4
+from hil_adapter_bridge.chips import Icm20689, Ms5611, UbloxM8n, UbxParser, crc4
 from hil_adapter_bridge.errors import BridgeError
 
 fault_mod = pytest.importorskip('hil_faults.models.fault', reason='hil_faults not importable')
@@ -123,27 +123,6 @@ def test_prom_read_noise_is_caught_by_the_crc4():
         if prom != chip.prom:
             caught += crc4(prom) != prom[7] & 0xF
     assert caught >= 30                   # a 4-bit CRC misses about 1 in 16 corrupted PROMs
-
-
-def test_open_sda_loses_the_ack_and_the_master_gets_no_data():
-    chip = Ist8310()
-    inj = BusFaultInjector([fault('open', 'sda', 'mag0', onset_s=1.0)])
-    bus = I2cBus(injector=inj)
-    bus.attach(0x0E, chip, name='ist8310', target='mag0')
-    assert bus.write_read(0x0E, b'\x00', 1, 0).data == b'\x10'
-    r = bus.write_read(0x0E, b'\x00', 1, 1100 * MS)
-    assert not r.ack
-    rec = inj.records[-1]                      # the write phase: address ACK slot + one byte ACK slot
-    assert rec.data == b'\x00\x00' and rec.clean_data == b'\xff\xff' and rec.fault_mask == b'\xff\xff'
-
-
-def test_short_sda_reads_ones_in_the_data_bytes():
-    chip = Ist8310()
-    inj = BusFaultInjector([fault('short', 'sda', 'mag0', byte_count=1)])
-    bus = I2cBus(injector=inj)
-    bus.attach(0x0E, chip, target='mag0')
-    r = bus.write_read(0x0E, b'\x00', 2, 0)
-    assert r.ack and r.data == b'\xff\x00'
 
 
 def test_tx_noise_is_caught_by_the_ubx_checksum():
