@@ -5,7 +5,10 @@
 - ``state``: ``TruthBatch``, the truth every sensor model measures.
 - ``airframe``: vehicle files (config/vehicles) -> packed arrays; control-effectiveness matrix E.
 - ``tasks``: flight tasks -> the leg table the built-in controller flies.
-- ``core``: the numba kernels (6DOF derivative, RK4, contacts, controllers) and their array layouts.
+- ``jit``: numba settings shared by the kernel modules (no-NRT flag, one cache stamp for the group).
+- ``core``: the array layouts and the 6DOF derivative (actuators, aerodynamics, contacts) in numba.
+- ``guidance``: flight-task legs, profiles and path following; ``control``: the built-in controllers;
+  ``integrator``: the RK4 loop and the output rows (numba kernels).
 - ``sim``: ``simulate(...)`` (offline) and ``Simulator`` (stepping, for the node).
 
 Import the submodules directly; this package imports nothing so that ``frames`` / ``environment`` /
