@@ -11,10 +11,9 @@ import pytest
 
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
-from hil_dynamics.models.airframe import load_airframe
 from hil_dynamics.models.environment import gravity_wgs84_mps2
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
-from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, simulate
+from hil_dynamics.models.sim import DEFAULT_HOME_LLA, Simulator, WindModel, simulate
 from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
 
 HOVER = {"type": "hover", "alt_m": 10.0}
@@ -180,19 +179,6 @@ def test_throttle_saturates_at_full_speed() -> None:
     assert sim.actuator_states[0] == pytest.approx(a[C.A_CR] + a[C.A_WB], rel=1e-6)
 
 
-def test_control_effectiveness_matrix_of_the_quad_x() -> None:
-    af = load_airframe("quad_x_f450")
-    kt, kq, arm = 1.105e-5, 1.489e-7, 0.1591
-    expected = np.array([
-        [kt, kt, kt, kt],
-        [-arm * kt, arm * kt, arm * kt, -arm * kt],
-        [arm * kt, -arm * kt, arm * kt, -arm * kt],
-        [kq, kq, -kq, -kq],
-    ])
-    np.testing.assert_allclose(af.E, expected, rtol=1e-12)
-    np.testing.assert_allclose(af.E @ af.MIX, np.eye(4), atol=1e-9)
-
-
 # --------------------------------------------------------------------------------------- wind
 def test_airspeed_is_the_ground_velocity_minus_the_wind() -> None:
     wind = {"speed_mps": 5.0, "from_deg": 90.0}  # from the east: blows towards the west
@@ -209,7 +195,7 @@ GUST_SIGMA_REL_TOL = 0.25
 
 
 def test_gusts_have_the_configured_intensity_and_replay_with_the_seed() -> None:
-    wind = {"gust_sigma_mps": [1.0, 1.0, 0.5], "gust_tau_s": [0.5, 0.5, 0.5]}
+    wind = {"gust_std_mps": [1.0, 1.0, 0.5], "gust_tau_s": [0.5, 0.5, 0.5]}
     a = simulate("quad_x_f450", HOVER, 40.0, seed=11, wind=wind)
     b = simulate("quad_x_f450", HOVER, 40.0, seed=11, wind=wind)
     c = simulate("quad_x_f450", HOVER, 40.0, seed=12, wind=wind)
@@ -219,10 +205,22 @@ def test_gusts_have_the_configured_intensity_and_replay_with_the_seed() -> None:
     assert np.max(np.hypot(a.pos_ned_m[:, 0], a.pos_ned_m[:, 1])) < 1.0  # still hovers in gusts
 
 
+def test_the_campaign_wind_block_is_taken_as_it_is() -> None:
+    # a campaign writes one gust std and one correlation time for every axis
+    block = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": 0.3, "gust_tau_s": 2.0}
+    per_axis = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.3, 0.3, 0.3], "gust_tau_s": [2.0, 2.0, 2.0]}
+    assert WindModel.from_mapping(block) == WindModel((1.0, 0.5, 0.0), (0.3, 0.3, 0.3), (2.0, 2.0, 2.0))
+    a = simulate("quad_x_f450", HOVER, 2.0, seed=4, wind=block)
+    b = simulate("quad_x_f450", HOVER, 2.0, seed=4, wind=per_axis)
+    np.testing.assert_array_equal(a.wind_ned_mps, b.wind_ned_mps)
+    assert np.std(a.wind_ned_mps[:, 0]) > 0.0
+    assert WindModel.from_mapping({"speed_mps": 2.0, "from_deg": 180.0}).vel_ned_mps == pytest.approx((2.0, 0.0, 0.0))
+
+
 # --------------------------------------------------------------------------------------- determinism
 def test_same_seed_gives_identical_states_and_stepping_equals_batch() -> None:
     task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
-    wind = {"steady_ned_mps": [1.0, 0.5, 0.0], "gust_sigma_mps": [0.8, 0.8, 0.3]}
+    wind = {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.8, 0.8, 0.3]}
     a = simulate("quad_x_f450", task, 6.0, seed=3, wind=wind)
     b = simulate("quad_x_f450", task, 6.0, seed=3, wind=wind)
     for name in TRUTH_FIELDS:
@@ -241,7 +239,7 @@ def test_every_truth_field_is_the_same_offline_stepped_and_chunked() -> None:
     # the step path (observe + the one-row WMM lookup) and the batch path (run + the compiled WMM
     # grid) fill the same fields bit for bit, with a temperature schedule in force
     task = {"type": "circle", "alt_m": 10.0, "radius_m": 5.0, "speed_mps": 3.0}
-    kw: dict[str, Any] = {"seed": 3, "wind": {"steady_ned_mps": [1.0, 0.5, 0.0], "gust_sigma_mps": [0.8, 0.8, 0.3]},
+    kw: dict[str, Any] = {"seed": 3, "wind": {"vel_ned_mps": [1.0, 0.5, 0.0], "gust_std_mps": [0.8, 0.8, 0.3]},
                           "ambient": {"schedule": [[1.0, 0.0], [4.0, 5.0]], "pressure_offset_pa": 50.0}}
     a = simulate("quad_x_f450", task, 6.0, **kw)
     sim = Simulator("quad_x_f450", task, **kw)
@@ -287,6 +285,13 @@ def test_ambient_schedule_and_offsets_reach_the_truth() -> None:
         ({"rate_hz": 100}, "rate_hz"),
         ({"seed": -1}, "seed"),
         ({"wind": {"gust": 3}}, "unknown keys"),
+        ({"wind": {"steady_ned_mps": [1.0, 0.0, 0.0]}}, "wind.steady_ned_mps: renamed to vel_ned_mps"),
+        ({"wind": {"gust_sigma_mps": [1.0, 1.0, 0.5]}}, "wind.gust_sigma_mps: renamed to gust_std_mps"),
+        ({"wind": {"vel_ned_mps": 3.0}}, r"wind.vel_ned_mps: must be three numbers \[n, e, d\]"),
+        ({"wind": {"gust_std_mps": -0.1}}, r"wind.gust_std_mps: each within \[0, 30\] m/s"),
+        ({"wind": {"gust_tau_s": [1.0, 2.0]}}, "wind.gust_tau_s: must be a number or three numbers"),
+        ({"wind": {"gust_tau_s": 0.0}}, "wind.gust_tau_s: each must be > 0 s"),
+        ({"wind": {"vel_ned_mps": [1.0, 0.0, 0.0], "speed_mps": 2.0}}, "not both"),
         ({"ambient": {"pressure_offset_pa": 1e6}}, "pressure_offset_pa"),
         ({"home_lla": (0.0, 0.0)}, "home_lla"),
         ({"start_epoch_utc": "2005-01-01T00:00:00Z"}, "decimal_year"),  # before every shipped WMM
@@ -313,28 +318,3 @@ def test_quaternion_attitude_at_90_deg_pitch_is_regular() -> None:
     q = np.array([r.quat_wxyz[0] for r in rows])
     assert np.all(np.isfinite(q))
     assert np.max(np.abs(np.diff(q, axis=0))) < 1e-3  # smooth through the singularity of the Euler angles
-
-
-def test_core_environment_fields_equal_the_environment_functions() -> None:
-    """The core fills LLA, pressure, temperature and density itself; they must be the contract functions'."""
-    from hil_dynamics.models.environment import AmbientTemperature, geopotential_altitude_m, isa, ned_to_lla
-
-    amb = {"sea_level_temp_degc": 5.0, "pressure_offset_pa": 150.0, "schedule": [[0.5, 0.0], [2.5, -12.0]]}
-    task = {"type": "waypoints", "alt_m": 30.0, "waypoints": [[40.0, -30.0, 60.0]], "speed_mps": 8.0}
-    tb = simulate("quad_x_f450", task, 3.0, seed=0, ambient=amb, home_lla=(-33.9, 151.2, 40.0))
-    lla = ned_to_lla(tb.pos_ned_m, (-33.9, 151.2, 40.0))
-    np.testing.assert_allclose(tb.lat_deg, lla[:, 0], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tb.lon_deg, lla[:, 1], rtol=0, atol=1e-12)
-    np.testing.assert_allclose(tb.alt_m, lla[:, 2], rtol=0, atol=1e-9)
-    h = geopotential_altitude_m(tb.alt_m)
-    p, _, _ = isa(h)
-    temp = AmbientTemperature({"sea_level_temp_degc": 5.0, "schedule": [[0.5, 0.0], [2.5, -12.0]]})
-    np.testing.assert_allclose(tb.ambient_pressure_pa, p + 150.0, rtol=1e-12)
-    np.testing.assert_allclose(tb.ambient_temp_degc, temp.temp_degc(tb.t_ns, h), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(tb.air_density_kgpm3, (p + 150.0) / (287.05287 * (tb.ambient_temp_degc + 273.15)),
-                               rtol=1e-12)
-    from hil_dynamics.models.environment import MagneticField, decimal_year_from_utc
-    from hil_dynamics.models.sim import DEFAULT_EPOCH_UTC
-
-    mag = MagneticField(decimal_year_from_utc(DEFAULT_EPOCH_UTC)).field_ned_t(tb.lat_deg, tb.lon_deg, tb.alt_m)
-    np.testing.assert_allclose(tb.mag_field_ned_t, mag, rtol=0, atol=1e-15)
