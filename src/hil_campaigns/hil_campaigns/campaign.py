@@ -5,7 +5,8 @@ components, impact factors and flight task). Top-level keys:
 
     name, description, seed, duration_s, physics_rate_hz, start_epoch,
     vehicle (a name in config/vehicles or an inline mapping), home {lat_deg, lon_deg, alt_m},
-    wind {vel_ned_mps, gust_std_mps, gust_tau_s}, ambient {temp_offset_degc, temp_profile},
+    wind (hil_dynamics' WindModel schema: vel_ned_mps | speed_mps + from_deg, gust_std_mps, gust_tau_s),
+    ambient {temp_offset_degc, temp_profile},
     task (the flight task: hil_dynamics' schema, passed through as a mapping),
     sensors {instance: {chip, kind, rate_hz, fidelity}}, faults [FaultCase mappings],
     base (optional: another campaign file whose keys this one overrides, key by key).
@@ -32,6 +33,7 @@ from hil_campaigns.errors import CampaignError
 from hil_common.config import Ctx, FieldPath, Fields, YamlLoader, config_dir, load_with_base
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
+from hil_dynamics.models.sim import WindModel
 from hil_dynamics.models.tasks import compile_task
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase
@@ -45,7 +47,6 @@ __all__ = [
     "Campaign",
     "Home",
     "SensorSpec",
-    "Wind",
     "YamlLoader",
     "campaigns_dir",
     "config_dir",
@@ -68,15 +69,6 @@ class Home:
     lat_deg: float = 47.397742
     lon_deg: float = 8.545594
     alt_m: float = 488.0
-
-
-@dataclass(frozen=True)
-class Wind:
-    """Mean wind (NED, the velocity of the air) and a first-order gust process."""
-
-    vel_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gust_std_mps: float = 0.0
-    gust_tau_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -110,7 +102,7 @@ class Campaign:
     start_epoch: str  # ISO 8601 UTC
     vehicle: str | Mapping[str, Any]
     home: Home
-    wind: Wind
+    wind: WindModel
     ambient: Ambient
     task: Mapping[str, Any]
     sensors: Mapping[str, SensorSpec]
@@ -199,14 +191,10 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
     home = Home(Fields(ctx, h, ("home",)).num("lat_deg", Home.lat_deg, lo=-90.0, hi=90.0),
                 Fields(ctx, h, ("home",)).num("lon_deg", Home.lon_deg, lo=-180.0, hi=180.0),
                 Fields(ctx, h, ("home",)).num("alt_m", Home.alt_m, lo=-500.0, hi=20000.0))
-    w = top.map("wind", ("vel_ned_mps", "gust_std_mps", "gust_tau_s"))
-    vel = w.get("vel_ned_mps", [0.0, 0.0, 0.0])
-    if (not isinstance(vel, list) or len(vel) != 3
-            or not all(isinstance(x, int | float) and not isinstance(x, bool) and math.isfinite(x) for x in vel)):
-        raise ctx.fail(("wind", "vel_ned_mps"), f"must be 3 finite numbers [n, e, d] m/s, got {vel!r}")
-    wind = Wind((float(vel[0]), float(vel[1]), float(vel[2])),
-                Fields(ctx, w, ("wind",)).num("gust_std_mps", 0.0, lo=0.0, hi=50.0),
-                Fields(ctx, w, ("wind",)).num("gust_tau_s", 2.0, lo=0.0, hi=1.0e4, lo_open=True))
+    try:  # the dynamics' wind schema is the one schema (hil_dynamics.models.sim.WindModel)
+        wind = WindModel.from_mapping(top.map("wind"))
+    except DynamicsError as exc:
+        raise ctx.fail(("wind",), str(exc).removeprefix("wind: ")) from None
     a = top.map("ambient", ("temp_offset_degc", "temp_profile"))
     prof = a.get("temp_profile") or []
     pts: list[tuple[float, float]] = []

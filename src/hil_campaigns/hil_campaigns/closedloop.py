@@ -94,7 +94,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
         part = sim.run_commanded(n, u, armed=armed)
         done += n
         rows.append(part)
-        t0, t_end = k * dut.period_ns, k * dut.period_ns + n * phys_ns  # samples in [t0, t_end)
+        t_end = k * dut.period_ns + n * phys_ns  # this period's samples: the grid points before t_end
         window = part if prev is None else TruthBatch.concat([prev, part])
         for name, (model, rng, period) in models.items():
             t_first = next_t[name]

@@ -31,10 +31,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_autopilot.conversions import gnss_from_msgs
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem
 from hil_autopilot.models.params import load_params
-from hil_autopilot.nodes.conversions import gnss_from_msgs
 from hil_campaigns.errors import CampaignError
 from hil_common.config import allowed, config_dir
 from hil_dynamics.models import core as dyn

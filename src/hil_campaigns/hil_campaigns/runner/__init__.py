@@ -47,6 +47,7 @@ from hil_campaigns.bag import STORAGES, BagWriter, CdrLayout, blank, layout_of, 
 from hil_campaigns.campaign import Campaign, load_campaign, parse_campaign
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import write_labels
+from hil_dynamics.models.sim import WindModel
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase
 
@@ -141,10 +142,7 @@ def sensor_seed(seed: int, instance: str) -> int:
 
 def sim_kwargs(c: Campaign) -> dict[str, Any]:
     """Keyword arguments of ``hil_dynamics.models.sim.simulate`` for campaign ``c``."""
-    wind: dict[str, Any] = {"vel_ned_mps": list(c.wind.vel_ned_mps)}
-    if c.wind.gust_std_mps > 0:
-        wind["gust_std_mps"] = c.wind.gust_std_mps
-        wind["gust_tau_s"] = c.wind.gust_tau_s
+    wind = _plain(c.data.get("wind") or {})  # the campaign's block as written: one wind schema (WindModel)
     ambient: dict[str, Any] = {}
     if c.ambient.temp_offset_degc:
         ambient["sea_level_temp_degc"] = 15.0 + c.ambient.temp_offset_degc
@@ -186,7 +184,7 @@ class _TruthCache:
         import json
 
         kk = dict(kw)
-        if "gust_std_mps" not in kk["wind"]:
+        if not any(WindModel.from_mapping(kk["wind"]).gust_std_mps):
             kk["seed"] = None
         return json.dumps(kk, sort_keys=True, default=repr)
 

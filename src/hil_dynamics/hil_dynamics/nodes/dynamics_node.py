@@ -106,8 +106,8 @@ class DynamicsNode(Node):
             description="'realtime' (wall-clock paced) or 'lockstep' (publishes /clock; others use_sim_time)",
             **ro))
         self.declare_parameter("wind", "", ParameterDescriptor(
-            description="wind: YAML text or .yaml path (steady_ned_mps | speed_mps + from_deg, gust_sigma_mps, "
-                        "gust_tau_s); '' = calm", **ro))
+            description="wind: YAML text or .yaml path (vel_ned_mps | speed_mps + from_deg, gust_std_mps, "
+                        "gust_tau_s: a number or [n, e, d]; the campaign's wind block); '' = calm", **ro))
         self.declare_parameter("ambient", "", ParameterDescriptor(
             description="ambient: YAML text or .yaml path (sea_level_temp_degc, pressure_offset_pa, schedule); "
                         "'' = ISA", **ro))
