@@ -89,37 +89,37 @@ def test_a_minimal_file_is_an_ideal_sensor():
 def test_unknown_key_names_file_key_and_allowed_keys():
     data = _imu_text("")
     data["gyro"]["noise_densty"] = {"value": 1, "unit": "rad/s/sqrt(Hz)", "source": "x"}
-    with pytest.raises(SensorError, match=r"bad\.yaml: key 'gyro\.noise_densty': unknown key; allowed keys here: .*noise_density"):
+    with pytest.raises(SensorError, match=r"^bad\.yaml: field 'gyro\.noise_densty': unknown key 'noise_densty'; allowed: .*noise_density"):
         parse_sensor_config(data, "bad.yaml")
 
 
 def test_wrong_unit_lists_the_allowed_units():
     data = _imu_text("")
     data["gyro"]["noise_density"] = {"value": 1, "unit": "rad/s", "source": "x"}
-    with pytest.raises(SensorError, match=r"key 'gyro\.noise_density\.unit': unit 'rad/s' not allowed; allowed units: .*deg/s/sqrt\(Hz\)"):
+    with pytest.raises(SensorError, match=r"field 'gyro\.noise_density\.unit': unit 'rad/s' not allowed; allowed: .*deg/s/sqrt\(Hz\)"):
         parse_sensor_config(data, "bad.yaml")
 
 
 def test_a_number_without_source_is_refused():
     data = _imu_text("")
     data["gyro"]["bias_fixed"] = {"value": 1, "unit": "rad/s"}
-    with pytest.raises(SensorError, match=r"key 'gyro\.bias_fixed\.source': required"):
+    with pytest.raises(SensorError, match=r"field 'gyro\.bias_fixed\.source': required"):
         parse_sensor_config(data, "bad.yaml")
 
 
 def test_a_bare_number_is_refused():
     data = _imu_text("")
     data["gyro"]["bias_fixed"] = 0.1
-    with pytest.raises(SensorError, match=r"key 'gyro\.bias_fixed': expected \{value"):
+    with pytest.raises(SensorError, match=r"field 'gyro\.bias_fixed': expected \{value"):
         parse_sensor_config(data, "bad.yaml")
 
 
 def test_unknown_kind_and_dynamics_model_list_the_allowed_values():
-    with pytest.raises(SensorError, match=r"key 'kind': unknown value 'lidar'; allowed values: \['imu', 'mag', 'baro', 'gnss'\]"):
+    with pytest.raises(SensorError, match=r"field 'kind': unknown value 'lidar'; allowed: imu, mag, baro, gnss$"):
         parse_sensor_config({"chip": "x", "kind": "lidar"}, "bad.yaml")
     data = _imu_text("")
     data["gyro"]["dynamics"] = {"model": "third_order"}
-    with pytest.raises(SensorError, match=r"gyro\.dynamics\.model': unknown value 'third_order'; allowed values: \['static', 'second_order', 'hysteretic'\]"):
+    with pytest.raises(SensorError, match=r"gyro\.dynamics\.model': unknown value 'third_order'; allowed: static, second_order, hysteretic$"):
         parse_sensor_config(data, "bad.yaml")
 
 
@@ -156,7 +156,7 @@ def test_unreadable_and_invalid_yaml_name_the_file(tmp_path: Path):
         load_sensor_config(tmp_path / "missing.yaml")
     bad = tmp_path / "broken.yaml"
     bad.write_text("chip: [unclosed\n")
-    with pytest.raises(SensorError, match="broken.yaml: not valid YAML"):
+    with pytest.raises(SensorError, match=r"broken\.yaml:2: not valid YAML"):
         load_sensor_config(bad)
 
 
@@ -166,3 +166,20 @@ def test_ideal_config_removes_every_error():
     assert c.noise_density == (0.0, 0.0, 0.0) and c.lsb == (0.0, 0.0, 0.0) and c.dynamics.model == "static"
     g = ideal_config(load_chip("ublox_m8n"))
     assert g.latency_s == 0.0 and np.all(np.asarray(g.position_gm_sigma_m) == 0.0)
+
+
+def test_errors_in_a_chip_file_name_its_line(tmp_path: Path):
+    text = find_chip_file("icm20689").read_text()
+    lines = text.splitlines()
+    i = next(n for n, line in enumerate(lines) if line.strip().startswith("noise_density:"))
+    lines[i] = lines[i].replace("noise_density:", "noise_densty:", 1)
+    bad = tmp_path / "icm.yaml"
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(SensorError, match=rf"icm\.yaml:{i + 1}: field '\w+\.noise_densty': unknown key") as exc:
+        load_sensor_config(bad)
+    assert exc.value.field.endswith(".noise_densty")
+    assert "\nrate:\n  value: 1000\n" in text
+    bad.write_text(text.replace("\nrate:\n  value: 1000\n", "\nrate:\n  value: -5\n"))
+    line = text.splitlines().index("rate:") + 2
+    with pytest.raises(SensorError, match=rf"icm\.yaml:{line}: field 'rate\.value': must be > 0 Hz"):
+        load_sensor_config(bad)

@@ -373,15 +373,17 @@ def test_dll_jitter_follows_the_early_late_formula():
 
 # ----------------------------------------------------------------------------- config errors
 @pytest.mark.parametrize(("block", "match"), [
-    ({"filter": "lsq"}, "constellation.filter: 'lsq'; allowed: wls, ekf, ukf"),
-    ({"colour": 1}, "constellation.colour: unknown key"),
-    ({"errors": {"multipath": {"tau_s": -1}}}, r"errors.multipath.tau_s: -1 outside \(0"),
-    ({"errors": {"orbit": {"sigma_rac_m": [1, 2]}}}, "expected a list of 3 numbers"),
-    ({"mask_deg": [[10, 5], [5, 5]]}, "mask_deg: mask.azimuth_deg"),
+    ({"filter": "lsq"}, r"^chip\.yaml: field 'constellation\.filter': unknown value 'lsq'; allowed: wls, ekf, ukf$"),
+    ({"colour": 1}, "field 'constellation.colour': unknown key 'colour'; allowed: almanac, start_epoch"),
+    ({"errors": {"multipath": {"tau_s": -1}}}, r"'constellation\.errors\.multipath\.tau_s': -1 out of range; allowed: \(0"),
+    ({"errors": {"orbit": {"sigma_rac_m": [1, 2]}}}, "'constellation.errors.orbit.sigma_rac_m': must be a list of 3 numbers"),
+    ({"errors": {"orbit": {"sigma_rac_m": [1, -2, 3]}}}, r"'constellation\.errors\.orbit\.sigma_rac_m\[1\]': -2 out of range"),
+    ({"use_unhealthy": "yes"}, "'constellation.use_unhealthy': must be true or false, got 'yes'"),
+    ({"mask_deg": [[10, 5], [5, 5]]}, "field 'constellation.mask_deg': mask.azimuth_deg"),
     ({"start_epoch": "2018-03-30T00:00:00"}, r"allowed within \+-5 days"),
-    ({"start_epoch": "yesterday"}, "start_epoch: 'yesterday' is not a date"),
-    ({"almanac": {"file": "nope.yuma"}}, "almanac.file: 'nope.yuma' not found"),
-    ({"weighting": {"sigma_rr_mps": {"value": 1.0, "unit": "cm/s"}}}, "unit 'cm/s'; this key takes 'm/s'"),
+    ({"start_epoch": "yesterday"}, "field 'constellation.start_epoch': 'yesterday' is not a date"),
+    ({"almanac": {"file": "nope.yuma"}}, "field 'constellation.almanac.file': 'nope.yuma' not found"),
+    ({"weighting": {"sigma_rr_mps": {"value": 1.0, "unit": "cm/s"}}}, "'constellation.weighting.sigma_rr_mps.unit': unit 'cm/s'; this key takes 'm/s'"),
 ])
 def test_bad_constellation_block_names_the_key_and_the_allowed_values(block, match):
     with pytest.raises(SensorError, match=match):
@@ -405,3 +407,21 @@ def test_ecef_to_lla_matches_pymap3d_from_the_ground_to_gps_altitude():
     la, lo, al = ecef_to_lla(np.stack([x, y, z], axis=-1))
     assert np.abs(la - lat).max() < 1e-10 and np.abs(al - alt).max() < 1e-6
     assert np.abs((lo - lon + 180.0) % 360.0 - 180.0).max() < 1e-10
+
+
+def test_a_bad_constellation_block_names_the_line_in_the_chip_file_or_the_gnss_file(tmp_path: Path):
+    from hil_sensors.models.config import find_chip_file, load_sensor_config
+    from hil_sensors.models.gnss_constellation.adapter import make_receiver
+
+    chip = find_chip_file("ublox_m8n").read_text().replace("fidelity: simple", "fidelity: constellation")
+    n = len(chip.splitlines())
+    bad = tmp_path / "gnss.yaml"
+    bad.write_text(chip + "constellation:\n  filter: ekf\n  errors:\n    multipath: {tau_s: -1}\n")
+    cfg = load_sensor_config(bad)  # the chip reader keeps the block (and its lines) for the receiver
+    with pytest.raises(SensorError, match=rf"gnss\.yaml:{n + 4}: field 'constellation\.errors\.multipath\.tau_s': "
+                       r"-1 out of range"):
+        make_receiver(cfg)
+    own = tmp_path / "own.yaml"  # a file of its own, the block's keys at the top level
+    own.write_text("filter: ekf\nmask_deg: 5.0\nuse_unhealthy: 1\n")
+    with pytest.raises(SensorError, match=r"own\.yaml:3: field 'constellation\.use_unhealthy': must be true or false"):
+        load_constellation_config(own)

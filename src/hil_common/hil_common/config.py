@@ -171,13 +171,15 @@ class Ctx:
         return f"{src}:{line}" if line else src
 
     def fail(self, path: FieldPath, msg: str) -> HilError:
+        if not path:  # the document itself
+            return self.error(f"{self.where(path)}: {msg}")
         return self.error(f"{self.where(path)}: field {fmt_path(path)!r}: {msg}", field=fmt_path(path))
 
 
 class Fields:
     """Typed reads of the fields of a mapping at ``path``, errors through ``ctx`` (file:line, field)."""
 
-    def __init__(self, ctx: Ctx, d: Mapping[str, Any], path: FieldPath = ()) -> None:
+    def __init__(self, ctx: Ctx, d: Mapping[Any, Any], path: FieldPath = ()) -> None:
         self.ctx, self.d, self.path = ctx, d, path
 
     def fail(self, key: str | int, msg: str) -> HilError:
@@ -189,13 +191,15 @@ class Fields:
                 raise self.fail(k, f"unknown key {k!r}; allowed: {allowed(keys)}")
         return self
 
-    def num(self, key: str, default: float | None, *, lo: float = -math.inf, hi: float = math.inf,
+    def num(self, key: str | int, default: float | None, *, lo: float = -math.inf, hi: float = math.inf,
             lo_open: bool = False) -> float:
         if key not in self.d or self.d[key] is None:
             if default is None:
                 raise self.fail(key, "required (a number)")
             return default
-        v = self.d[key]
+        return self._number(key, self.d[key], lo, hi, lo_open)
+
+    def _number(self, key: str | int, v: Any, lo: float, hi: float, lo_open: bool) -> float:
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(key, f"must be a number, got {v!r}")
         v = float(v)
@@ -204,6 +208,100 @@ class Fields:
         if v < lo or v > hi or (lo_open and v == lo):
             br = "(" if lo_open else "["
             raise self.fail(key, f"{v:g} out of range; allowed: {br}{lo:g}, {hi:g}]")
+        return v
+
+    def map(self, key: str, keys: Sequence[str] | None = None) -> dict[str, Any]:
+        v = self.d.get(key)
+        if v is None:
+            return {}
+        if not isinstance(v, dict):
+            raise self.fail(key, "must be a mapping")
+        if keys is not None:
+            Fields(self.ctx, v, self.path + (key,)).only(keys)
+        return v
+
+    def has(self, key: str) -> bool:
+        """Whether ``key`` is given (a null value counts as absent, as in every read here)."""
+        return self.d.get(key) is not None
+
+    def sub(self, key: str, keys: Sequence[str] | None = None) -> Fields:
+        """The ``Fields`` of the mapping at ``key`` (absent or null: an empty one), keys checked."""
+        return Fields.at(self.ctx, self.d.get(key), self.path + (key,), keys)
+
+    @staticmethod
+    def at(ctx: Ctx, value: Any, path: FieldPath, keys: Sequence[str] | None = None) -> Fields:
+        """``Fields`` of ``value`` (a mapping; None: an empty one) at ``path`` (``actuators[2]``)."""
+        if value is None:
+            value = {}
+        if not isinstance(value, Mapping):
+            raise ctx.fail(path, "must be a mapping" + (f" with keys {allowed(keys)}" if keys else "")
+                           + f", got {type(value).__name__}")
+        f = Fields(ctx, value, path)
+        return f.only(keys) if keys is not None else f
+
+    def seq(self, key: str, default: Sequence[Any] | None = None, *, what: str = "values",
+            min_len: int = 0, max_len: int | None = None) -> list[Any]:
+        """The list at ``key`` (``what`` names its items in messages), its length checked."""
+        if self.d.get(key) is None:
+            if default is None:
+                raise self.fail(key, f"required (a list of {what})")
+            return list(default)
+        v = self.d[key]
+        if not isinstance(v, list):
+            raise self.fail(key, f"must be a list of {what}, got {v!r}")
+        if len(v) < min_len:
+            raise self.fail(key, f"must not be empty (a list of {what})" if min_len == 1 else
+                            f"must be a list of at least {min_len} {what}, got {len(v)}")
+        if max_len is not None and len(v) > max_len:
+            raise self.fail(key, f"at most {max_len} {what}, got {len(v)}")
+        return v
+
+    def vec(self, key: str | int, n: int, default: Sequence[float] | None, *, lo: float = -math.inf,
+            hi: float = math.inf) -> tuple[float, ...]:
+        """A list of exactly ``n`` finite numbers in ``[lo, hi]`` (errors name the element)."""
+        if key not in self.d or self.d[key] is None:
+            if default is None:
+                raise self.fail(key, f"required (a list of {n} numbers)")
+            return tuple(float(x) for x in default)
+        v = self.d[key]
+        if not isinstance(v, list | tuple) or len(v) != n:
+            raise self.fail(key, f"must be a list of {n} numbers, got {v!r}")
+        items = Fields(self.ctx, {}, self.path + (key,))
+        return tuple(items._number(i, x, lo, hi, False) for i, x in enumerate(v))
+
+    def choice(self, key: str, default: str | None, choices: Sequence[str]) -> str:
+        """One of ``choices`` (a string); absent: ``default``, or an error listing the choices."""
+        if (key not in self.d or self.d[key] is None) and default is None:
+            raise self.fail(key, f"required; allowed: {allowed(choices)}")
+        return self.str(key, default, choices)
+
+    # int, bool and str last: below their definitions mypy would read these names as the methods
+    def int(self, key: str, default: int | None, *, lo: int | None = None, hi: int | None = None) -> int:
+        """A whole number (``3`` or ``3.0``) in ``[lo, hi]``."""
+        if key not in self.d or self.d[key] is None:
+            if default is None:
+                raise self.fail(key, "required (a whole number)")
+            return default
+        v = self.d[key]
+        if isinstance(v, bool) or not isinstance(v, int | float) or (
+                isinstance(v, float) and not (math.isfinite(v) and v == math.floor(v))):
+            raise self.fail(key, f"must be a whole number, got {v!r}")
+        i = int(v)
+        if (lo is not None and i < lo) or (hi is not None and i > hi):
+            lo_s = "-inf" if lo is None else lo
+            hi_s = "inf" if hi is None else hi
+            raise self.fail(key, f"{i} out of range; allowed: [{lo_s}, {hi_s}]")
+        return i
+
+    def bool(self, key: str, default: bool | None) -> bool:
+        """``true`` or ``false`` (YAML 1.2: ``yes``/``on`` are strings, refused here)."""
+        if key not in self.d or self.d[key] is None:
+            if default is None:
+                raise self.fail(key, "required (true or false)")
+            return default
+        v = self.d[key]
+        if not isinstance(v, bool):
+            raise self.fail(key, f"must be true or false, got {v!r}")
         return v
 
     def str(self, key: str, default: str | None, choices: Sequence[str] | None = None) -> str:
@@ -216,16 +314,6 @@ class Fields:
             raise self.fail(key, f"must be a string, got {v!r}")
         if choices is not None and v not in choices:
             raise self.fail(key, f"unknown value {v!r}; allowed: {allowed(choices)}")
-        return v
-
-    def map(self, key: str, keys: Sequence[str] | None = None) -> dict[str, Any]:
-        v = self.d.get(key)
-        if v is None:
-            return {}
-        if not isinstance(v, dict):
-            raise self.fail(key, "must be a mapping")
-        if keys is not None:
-            Fields(self.ctx, v, self.path + (key,)).only(keys)
         return v
 
 

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
+from hil_common.config import Ctx, Doc, Fields, allowed
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as L
 
@@ -66,70 +66,6 @@ def vehicles_dir() -> Path:
 def list_vehicles() -> list[str]:
     """Names of the airframe files in ``config/vehicles``."""
     return sorted(p.stem for p in vehicles_dir().glob("*.yaml"))
-
-
-# --------------------------------------------------------------------------- small validators
-class _Reader:
-    """Typed access to one mapping of the file; errors name the file and the key path."""
-
-    def __init__(self, data: Mapping[str, Any], where: str, allowed: tuple[str, ...]) -> None:
-        if not isinstance(data, Mapping):
-            raise DynamicsError(f"{where}: must be a mapping")
-        unknown = [k for k in data if k not in allowed]
-        if unknown:
-            raise DynamicsError(f"{where}: unknown keys {unknown}; allowed {sorted(allowed)}")
-        self.d = data
-        self.where = where
-
-    def has(self, key: str) -> bool:
-        return key in self.d
-
-    def num(self, key: str, default: float | None = None, *, lo: float = -math.inf, hi: float = math.inf,
-            lo_open: bool = False) -> float:
-        if key not in self.d:
-            if default is None:
-                raise DynamicsError(f"{self.where}.{key}: required (a number in [{lo}, {hi}])")
-            return float(default)
-        v = self.d[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(float(v)):
-            raise DynamicsError(f"{self.where}.{key}: {v!r} is not a finite number")
-        v = float(v)
-        if v < lo or v > hi or (lo_open and v == lo):
-            raise DynamicsError(f"{self.where}.{key}: {v} outside {'(' if lo_open else '['}{lo}, {hi}]")
-        return v
-
-    def vec(self, key: str, n: int, default: Any = None) -> NDArray[np.float64]:
-        if key not in self.d:
-            if default is None:
-                raise DynamicsError(f"{self.where}.{key}: required (a list of {n} numbers)")
-            return np.asarray(default, dtype=float)
-        v = self.d[key]
-        try:
-            arr = np.asarray(v, dtype=float)
-        except (TypeError, ValueError):
-            raise DynamicsError(f"{self.where}.{key}: must be a list of {n} numbers") from None
-        if arr.shape != (n,) or not np.all(np.isfinite(arr)):
-            raise DynamicsError(f"{self.where}.{key}: must be a list of {n} finite numbers, got {v!r}")
-        return arr
-
-    def text(self, key: str, default: str | None = None, choices: tuple[str, ...] | None = None) -> str:
-        if key not in self.d:
-            if default is None:
-                raise DynamicsError(f"{self.where}.{key}: required" + (f" (one of {list(choices)})" if choices else ""))
-            return default
-        v = self.d[key]
-        if not isinstance(v, str) or (choices is not None and v not in choices):
-            raise DynamicsError(f"{self.where}.{key}: {v!r} not allowed; allowed {list(choices or ['a string'])}")
-        return v
-
-    def flag(self, key: str, default: bool) -> bool:
-        v = self.d.get(key, default)
-        if not isinstance(v, bool):
-            raise DynamicsError(f"{self.where}.{key}: must be true or false")
-        return v
-
-    def sub(self, key: str, allowed: tuple[str, ...]) -> _Reader:
-        return _Reader(self.d.get(key) or {}, f"{self.where}.{key}", allowed)
 
 
 # --------------------------------------------------------------------------- the dataclass
@@ -201,22 +137,26 @@ def _load_file(path: str, _mtime_ns: int) -> Airframe:
 
 def _load(vehicle: Path | Mapping[str, Any]) -> Airframe:
     if isinstance(vehicle, Mapping):
-        data = dict(vehicle)
-        where = f"vehicle {data.get('name', '<dict>')}"
+        data: Any = dict(vehicle)
         source = "<dict>"
+        ctx = Ctx({}, f"vehicle {data.get('name', '<dict>')}", DynamicsError)
     else:
-        path = vehicle
+        source = str(vehicle)
         try:
-            data = yaml.safe_load(path.read_text()) or {}
-        except yaml.YAMLError as exc:
-            raise DynamicsError(f"vehicle file {path}: not valid YAML: {exc}") from None
-        where = str(path)
-        source = str(path)
-    top = _Reader(data, where, _TOP_KEYS)
-    kind = top.text("kind", choices=KINDS)
+            text = vehicle.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DynamicsError(f"{source}: cannot read the vehicle file: "
+                                f"{getattr(exc, 'strerror', None) or exc}") from None
+        doc = Doc(text, source, DynamicsError)
+        data = {} if doc.data is None else doc.data
+        ctx = Ctx(doc.marks, source, DynamicsError)
+    if not isinstance(data, Mapping):
+        raise ctx.fail((), f"a vehicle file must be a mapping with keys {allowed(_TOP_KEYS)}")
+    top = Fields(ctx, data).only(_TOP_KEYS)
+    kind = top.choice("kind", None, KINDS)
     name = str(data.get("name", Path(source).stem if source != "<dict>" else "vehicle"))
-    mass = top.num("mass_kg", lo=0.0, hi=10000.0, lo_open=True)
-    inertia = _inertia(data.get("inertia_kgm2"), f"{where}.inertia_kgm2")
+    mass = top.num("mass_kg", None, lo=0.0, hi=10000.0, lo_open=True)
+    inertia = _inertia(top, "inertia_kgm2")
 
     P = np.zeros(L.P_N)
     P[L.P_KIND] = _KIND_ID[kind]
@@ -225,15 +165,13 @@ def _load(vehicle: Path | Mapping[str, Any]) -> Airframe:
     P[L.P_JINV : L.P_JINV + 9] = np.linalg.inv(inertia).ravel()
 
     drag = top.sub("drag", ("force_n_per_mps2", "moment_nm_per_radps2", "moment_nm_per_radps"))
-    P[L.P_DRAG : L.P_DRAG + 3] = drag.vec("force_n_per_mps2", 3, [0.0, 0.0, 0.0])
-    P[L.P_DAMPQ : L.P_DAMPQ + 3] = drag.vec("moment_nm_per_radps2", 3, [0.0, 0.0, 0.0])
-    P[L.P_DAMPL : L.P_DAMPL + 3] = drag.vec("moment_nm_per_radps", 3, [0.0, 0.0, 0.0])
-    if np.any(P[L.P_DRAG : L.P_DAMPL + 3] < 0):
-        raise DynamicsError(f"{where}.drag: coefficients must be >= 0")
+    P[L.P_DRAG : L.P_DRAG + 3] = drag.vec("force_n_per_mps2", 3, _Z3, lo=0.0)
+    P[L.P_DAMPQ : L.P_DAMPQ + 3] = drag.vec("moment_nm_per_radps2", 3, _Z3, lo=0.0)
+    P[L.P_DAMPL : L.P_DAMPL + 3] = drag.vec("moment_nm_per_radps", 3, _Z3, lo=0.0)
 
-    names, roles, ACT = _actuators(data.get("actuators"), f"{where}.actuators", kind)
-    CP = _contacts(data.get("contacts"), f"{where}.contacts", kind, mass)
-    _kind_params(top, where, kind, P, ACT, roles)
+    names, roles, ACT = _actuators(top, kind)
+    CP = _contacts(top, kind, mass)
+    _kind_params(top, kind, P, ACT, roles)
 
     E = np.zeros((4, len(names)))
     for i, role in enumerate(roles):
@@ -248,31 +186,39 @@ def _load(vehicle: Path | Mapping[str, Any]) -> Airframe:
     if kind == "multirotor":
         MIX = np.linalg.pinv(E)
         if np.linalg.matrix_rank(E) < 4:
-            raise DynamicsError(f"{where}.actuators: the rotor layout cannot control thrust, roll, pitch and yaw "
-                                "(control-effectiveness matrix E has rank < 4)")
+            raise top.fail("actuators", "the rotor layout cannot control thrust, roll, pitch and yaw "
+                           "(control-effectiveness matrix E has rank < 4)")
     else:
         MIX = np.zeros((len(names), 4))
 
-    G = _controller(top, where, kind, P, ACT, roles, mass)
+    G = _controller(top, kind)
     return Airframe(name=name, kind=kind, mass_kg=mass, inertia_kgm2=inertia, actuator_names=tuple(names),
                     actuator_roles=tuple(roles), P=P, ACT=ACT, CP=CP, G=G, E=E, MIX=MIX, source=source,
                     raw=data)
 
 
-def _inertia(v: Any, where: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise DynamicsError(f"{where}: must be [Ixx, Iyy, Izz], [Ixx, Iyy, Izz, Ixz] or a 3x3 matrix") from None
-    if arr.shape == (3,):
-        arr = np.diag(arr)
-    elif arr.shape == (4,):
-        ixx, iyy, izz, ixz = arr
-        arr = np.array([[ixx, 0.0, -ixz], [0.0, iyy, 0.0], [-ixz, 0.0, izz]])
-    elif arr.shape != (3, 3):
-        raise DynamicsError(f"{where}: must be [Ixx, Iyy, Izz], [Ixx, Iyy, Izz, Ixz] or a 3x3 matrix")
+_Z3 = (0.0, 0.0, 0.0)
+_INERTIA_SHAPES = "[Ixx, Iyy, Izz], [Ixx, Iyy, Izz, Ixz] or a 3x3 matrix [kg m^2]"
+
+
+def _inertia(top: Fields, key: str) -> NDArray[np.float64]:
+    v = top.d.get(key)
+    if v is None:
+        raise top.fail(key, f"required ({_INERTIA_SHAPES})")
+    if isinstance(v, list) and len(v) == 3 and all(isinstance(row, list) for row in v):
+        rows = Fields(top.ctx, dict(enumerate(v)), top.path + (key,))
+        arr = np.array([rows.vec(i, 3, None) for i in range(3)])
+    elif isinstance(v, list) and len(v) in (3, 4):
+        arr = np.asarray(top.vec(key, len(v), None))
+        if arr.shape == (3,):
+            arr = np.diag(arr)
+        else:
+            ixx, iyy, izz, ixz = arr
+            arr = np.array([[ixx, 0.0, -ixz], [0.0, iyy, 0.0], [-ixz, 0.0, izz]])
+    else:
+        raise top.fail(key, f"must be {_INERTIA_SHAPES}, got {v!r}")
     if not np.allclose(arr, arr.T) or np.any(np.linalg.eigvalsh(arr) <= 0):
-        raise DynamicsError(f"{where}: must be symmetric positive definite [kg m^2]")
+        raise top.fail(key, "must be symmetric positive definite [kg m^2]")
     return arr
 
 
@@ -281,55 +227,54 @@ _ACT_KEYS = ("name", "type", "role", "pos_frd_m", "axis_frd", "spin", "k_thrust_
              "t_m_s", "max_deflection_deg", "tau_s", "wheel_speed_mps_per_radps")
 
 
-def _actuators(items: Any, where: str, kind: str) -> tuple[list[str], list[str], NDArray[np.float64]]:
-    if not isinstance(items, list) or not items:
-        raise DynamicsError(f"{where}: required, a non-empty list in ActuatorCommand channel order")
-    if len(items) > L.MAX_ACT:
-        raise DynamicsError(f"{where}: at most {L.MAX_ACT} actuators")
+def _actuators(top: Fields, kind: str) -> tuple[list[str], list[str], NDArray[np.float64]]:
+    key = "actuators"
+    items = top.seq(key, what="actuators (in ActuatorCommand channel order)", min_len=1, max_len=L.MAX_ACT)
     names: list[str] = []
     roles: list[str] = []
     ACT = np.zeros((len(items), L.A_N))
     for i, it in enumerate(items):
-        r = _Reader(it, f"{where}[{i}]", _ACT_KEYS)
-        typ = r.text("type", choices=("motor", "servo"))
-        allowed = _ROLES[kind][typ]
-        if not allowed:
-            raise DynamicsError(f"{where}[{i}].type: a {kind} has no {typ} actuators")
-        role = r.text("role", default=allowed[0], choices=allowed)
+        r = Fields.at(top.ctx, it, top.path + (key, i), _ACT_KEYS)
+        typ = r.choice("type", None, ("motor", "servo"))
+        allowed_roles = _ROLES[kind][typ]
+        if not allowed_roles:
+            raise r.fail("type", f"a {kind} has no {typ} actuators")
+        role = r.choice("role", allowed_roles[0], allowed_roles)
         a = ACT[i]
         a[L.A_ROLE] = _ROLE_ID[role]
         if typ == "motor":
             a[L.A_TYPE] = L.ACT_MOTOR
-            a[L.A_TAU] = r.num("t_m_s", lo=0.0, hi=5.0, lo_open=True)
-            a[L.A_CR] = r.num("c_r_radps", lo=0.0, hi=1e5, lo_open=True)
+            a[L.A_TAU] = r.num("t_m_s", None, lo=0.0, hi=5.0, lo_open=True)
+            a[L.A_CR] = r.num("c_r_radps", None, lo=0.0, hi=1e5, lo_open=True)
             a[L.A_WB] = r.num("omega_b_radps", 0.0, lo=-1e5, hi=1e5)
             a[L.A_WMAX] = a[L.A_CR] + a[L.A_WB]
             if a[L.A_WMAX] <= 0:
-                raise DynamicsError(f"{where}[{i}]: c_r_radps + omega_b_radps (full-throttle speed) must be > 0")
-            a[L.A_PX : L.A_PX + 3] = r.vec("pos_frd_m", 3, [0.0, 0.0, 0.0])
-            axis_default = [0.0, 0.0, -1.0] if role == "rotor" else [1.0, 0.0, 0.0]
-            axis = r.vec("axis_frd", 3, axis_default)
+                raise r.fail("omega_b_radps", "c_r_radps + omega_b_radps (full-throttle speed) must be > 0")
+            a[L.A_PX : L.A_PX + 3] = r.vec("pos_frd_m", 3, _Z3)
+            axis_default = (0.0, 0.0, -1.0) if role == "rotor" else (1.0, 0.0, 0.0)
+            axis = np.asarray(r.vec("axis_frd", 3, axis_default))
             if np.linalg.norm(axis) == 0:
-                raise DynamicsError(f"{where}[{i}].axis_frd: must be a non-zero vector")
+                raise r.fail("axis_frd", "must be a non-zero vector")
             a[L.A_AX : L.A_AX + 3] = axis / np.linalg.norm(axis)
-            spin = r.text("spin", "ccw", ("ccw", "cw"))
+            spin = r.choice("spin", "ccw", ("ccw", "cw"))
             # a rotor turning counter-clockwise seen from its thrust side pushes the body clockwise:
             # reaction torque -yaw_sign * k_Q omega^2 * axis with yaw_sign = +1 for ccw
             a[L.A_YAWSIGN] = 1.0 if spin == "ccw" else -1.0
             if role == "drive":
-                a[L.A_WHEELV] = r.num("wheel_speed_mps_per_radps", lo=0.0, hi=10.0, lo_open=True)
+                a[L.A_WHEELV] = r.num("wheel_speed_mps_per_radps", None, lo=0.0, hi=10.0, lo_open=True)
             else:
-                a[L.A_KT] = r.num("k_thrust_n_per_radps2", lo=0.0, hi=10.0, lo_open=True)
+                a[L.A_KT] = r.num("k_thrust_n_per_radps2", None, lo=0.0, hi=10.0, lo_open=True)
                 a[L.A_KQ] = r.num("k_torque_nm_per_radps2", 0.0, lo=0.0, hi=10.0)
                 a[L.A_KTV] = r.num("k_thrust_airspeed_n_per_radps_mps", 0.0, lo=0.0, hi=10.0)
         else:
             a[L.A_TYPE] = L.ACT_SERVO
-            a[L.A_TAU] = r.num("tau_s", lo=0.0, hi=5.0, lo_open=True)
-            a[L.A_DMAX] = math.radians(r.num("max_deflection_deg", lo=0.0, hi=90.0, lo_open=True))
-        names.append(str(it.get("name", f"{role}{i}")))
+            a[L.A_TAU] = r.num("tau_s", None, lo=0.0, hi=5.0, lo_open=True)
+            a[L.A_DMAX] = math.radians(r.num("max_deflection_deg", None, lo=0.0, hi=90.0, lo_open=True))
+        name = str(r.d.get("name", f"{role}{i}"))
+        if name in names:
+            raise r.fail("name", f"actuator names must be unique; {name!r} is also actuators[{names.index(name)}]")
+        names.append(name)
         roles.append(role)
-    if len(set(names)) != len(names):
-        raise DynamicsError(f"{where}: actuator names must be unique, got {names}")
     return names, roles, ACT
 
 
@@ -337,42 +282,38 @@ _CONTACT_KEYS = ("pos_frd_m", "stiffness_npm", "damping_nspm", "friction", "whee
                  "area_m2", "max_depth_m")
 
 
-def _contacts(items: Any, where: str, kind: str, mass: float) -> NDArray[np.float64]:
-    if items is None:
-        items = []
-    if not isinstance(items, list):
-        raise DynamicsError(f"{where}: must be a list of contact points")
+def _contacts(top: Fields, kind: str, mass: float) -> NDArray[np.float64]:
+    key = "contacts"
+    items = top.seq(key, (), what="contact points", max_len=L.MAX_CONTACTS)
     if kind in ("multirotor", "rover") and not items:
-        raise DynamicsError(f"{where}: a {kind} needs ground contact points (landing gear or wheels)")
+        raise top.fail(key, f"a {kind} needs ground contact points (landing gear or wheels)")
     if kind == "boat" and not items:
-        raise DynamicsError(f"{where}: a boat needs buoyancy points (area_m2)")
-    if len(items) > L.MAX_CONTACTS:
-        raise DynamicsError(f"{where}: at most {L.MAX_CONTACTS} contact points")
+        raise top.fail(key, "a boat needs buoyancy points (area_m2)")
     CP = np.zeros((len(items), L.C_N))
     n = max(len(items), 1)
     for i, it in enumerate(items):
-        r = _Reader(it, f"{where}[{i}]", _CONTACT_KEYS)
+        r = Fields.at(top.ctx, it, top.path + (key, i), _CONTACT_KEYS)
         c = CP[i]
-        c[L.C_PX : L.C_PX + 3] = r.vec("pos_frd_m", 3)
+        c[L.C_PX : L.C_PX + 3] = r.vec("pos_frd_m", 3, None)
         if kind == "boat":
-            c[L.C_AREA] = r.num("area_m2", lo=0.0, hi=1e3, lo_open=True)
+            c[L.C_AREA] = r.num("area_m2", None, lo=0.0, hi=1e3, lo_open=True)
             c[L.C_MAXD] = r.num("max_depth_m", 1.0, lo=0.0, hi=100.0, lo_open=True)
-            c[L.C_C] = r.num("damping_nspm", lo=0.0, hi=1e7)
+            c[L.C_C] = r.num("damping_nspm", None, lo=0.0, hi=1e7)
             continue
         # default: 5 mm static deflection, damping ratio 0.8 per contact point
         k_default = mass * 9.81 / (n * 0.005)
         c[L.C_K] = r.num("stiffness_npm", k_default, lo=0.0, hi=1e8, lo_open=True)
         c[L.C_C] = r.num("damping_nspm", 1.6 * math.sqrt(c[L.C_K] * mass / n), lo=0.0, hi=1e7)
         c[L.C_MU] = r.num("friction", 0.6, lo=0.0, hi=3.0)
-        c[L.C_WHEEL] = 1.0 if r.flag("wheel", False) else 0.0
-        c[L.C_STEER] = 1.0 if r.flag("steer", False) else 0.0
-        c[L.C_DRIVE] = 1.0 if r.flag("drive", False) else 0.0
+        c[L.C_WHEEL] = 1.0 if r.bool("wheel", False) else 0.0
+        c[L.C_STEER] = 1.0 if r.bool("steer", False) else 0.0
+        c[L.C_DRIVE] = 1.0 if r.bool("drive", False) else 0.0
         if kind == "rover" and not c[L.C_WHEEL]:
-            raise DynamicsError(f"{where}[{i}].wheel: rover contact points must be wheels (wheel: true)")
+            raise r.fail("wheel", "rover contact points must be wheels (wheel: true)")
     return CP
 
 
-def _kind_params(top: _Reader, where: str, kind: str, P: NDArray[np.float64], ACT: NDArray[np.float64],
+def _kind_params(top: Fields, kind: str, P: NDArray[np.float64], ACT: NDArray[np.float64],
                  roles: list[str]) -> None:
     def idx(role: str) -> float:
         return float(roles.index(role)) if role in roles else -1.0
@@ -383,41 +324,40 @@ def _kind_params(top: _Reader, where: str, kind: str, P: NDArray[np.float64], AC
     motors = [i for i, r in enumerate(roles) if r in ("rotor", "propeller", "drive")]
     P[L.P_IDX_THR] = float(motors[0]) if motors else -1.0
     if kind == "multirotor" and len(motors) < 4:
-        raise DynamicsError(f"{where}.actuators: a multirotor needs at least 4 rotors")
+        raise top.fail("actuators", "a multirotor needs at least 4 rotors")
     if kind == "fixed_wing":
         for role in ("aileron", "elevator", "rudder", "propeller"):
             if role not in roles:
-                raise DynamicsError(f"{where}.actuators: a fixed_wing needs a {role}")
+                raise top.fail("actuators", f"a fixed_wing needs a {role}")
         a = top.sub("aero", tuple(_AERO_KEYS))
         for k, slot in _AERO_KEYS.items():
             default = _AERO_DEFAULTS.get(k)
             P[slot] = a.num(k, default)
-        if P[L.P_S] <= 0 or P[L.P_B] <= 0 or P[L.P_C] <= 0:
-            raise DynamicsError(f"{where}.aero: wing_area_m2, span_m and chord_m must be > 0")
+        for k in ("wing_area_m2", "span_m", "chord_m"):
+            if P[_AERO_KEYS[k]] <= 0:
+                raise a.fail(k, "wing_area_m2, span_m and chord_m must be > 0")
     elif kind == "rover":
         for role in ("drive", "steering"):
             if role not in roles:
-                raise DynamicsError(f"{where}.actuators: a rover needs a {role} actuator")
+                raise top.fail("actuators", f"a rover needs a {role} actuator")
         g = top.sub("ground", ("cornering_stiffness_n_per_rad", "longitudinal_stiffness_n_per_mps",
                                "rolling_resistance", "wheelbase_m"))
-        P[L.P_TYRE_CA] = g.num("cornering_stiffness_n_per_rad", lo=0.0, hi=1e7, lo_open=True)
-        P[L.P_TYRE_CX] = g.num("longitudinal_stiffness_n_per_mps", lo=0.0, hi=1e7, lo_open=True)
+        P[L.P_TYRE_CA] = g.num("cornering_stiffness_n_per_rad", None, lo=0.0, hi=1e7, lo_open=True)
+        P[L.P_TYRE_CX] = g.num("longitudinal_stiffness_n_per_mps", None, lo=0.0, hi=1e7, lo_open=True)
         P[L.P_TYRE_RR] = g.num("rolling_resistance", 0.015, lo=0.0, hi=1.0)
-        P[L.P_WHEELBASE] = g.num("wheelbase_m", lo=0.0, hi=100.0, lo_open=True)
+        P[L.P_WHEELBASE] = g.num("wheelbase_m", None, lo=0.0, hi=100.0, lo_open=True)
     elif kind == "boat":
         for role in ("propeller", "rudder"):
             if role not in roles:
-                raise DynamicsError(f"{where}.actuators: a boat needs a {role}")
+                raise top.fail("actuators", f"a boat needs a {role}")
         h = top.sub("hydro", ("water_density_kgpm3", "damping_linear", "damping_quadratic",
                               "rudder_side_force_n_per_mps2_rad", "rudder_wash_per_rad", "rudder_x_m"))
         P[L.P_RHO_W] = h.num("water_density_kgpm3", 1025.0, lo=900.0, hi=1100.0)
-        P[L.P_HYD_LIN : L.P_HYD_LIN + 6] = h.vec("damping_linear", 6)
-        P[L.P_HYD_QUAD : L.P_HYD_QUAD + 6] = h.vec("damping_quadratic", 6)
-        if np.any(P[L.P_HYD_LIN : L.P_HYD_QUAD + 6] < 0):
-            raise DynamicsError(f"{where}.hydro: damping coefficients must be >= 0")
-        P[L.P_RUD_K] = h.num("rudder_side_force_n_per_mps2_rad", lo=0.0, hi=1e6)
+        P[L.P_HYD_LIN : L.P_HYD_LIN + 6] = h.vec("damping_linear", 6, None, lo=0.0)
+        P[L.P_HYD_QUAD : L.P_HYD_QUAD + 6] = h.vec("damping_quadratic", 6, None, lo=0.0)
+        P[L.P_RUD_K] = h.num("rudder_side_force_n_per_mps2_rad", None, lo=0.0, hi=1e6)
         P[L.P_RUD_WASH] = h.num("rudder_wash_per_rad", 0.0, lo=0.0, hi=10.0)
-        P[L.P_RUD_X] = h.num("rudder_x_m", lo=-100.0, hi=0.0)
+        P[L.P_RUD_X] = h.num("rudder_x_m", None, lo=-100.0, hi=0.0)
 
 
 _AERO_KEYS = {
@@ -474,8 +414,7 @@ def controller_gain_names(kind: str) -> list[str]:
     return sorted(_GAINS[kind])
 
 
-def _controller(top: _Reader, where: str, kind: str, P: NDArray[np.float64], ACT: NDArray[np.float64],
-                roles: list[str], mass: float) -> NDArray[np.float64]:
+def _controller(top: Fields, kind: str) -> NDArray[np.float64]:
     spec = _GAINS[kind]
     c = top.sub("controller", tuple(spec))
     G = np.zeros(L.G_N)

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_faults.models.fault import FaultCase
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import BaroConfig, ChainConfig
 from hil_sensors.models.grid import UniformGrid, truth_fields
@@ -82,7 +83,7 @@ class BaroSample:
 class BaroModel:
     """One barometer instance; see the module docstring."""
 
-    def __init__(self, cfg: BaroConfig, instance: str = "baro0", faults: Sequence[Any] = ()) -> None:
+    def __init__(self, cfg: BaroConfig, instance: str = "baro0", faults: Sequence[FaultCase] = ()) -> None:
         self.cfg = cfg
         self.instance = instance
         self.rate_hz = cfg.rate_hz
@@ -91,13 +92,13 @@ class BaroModel:
         t = cfg.temperature
         self._temp_cfg = ChainConfig.ideal("temperature", 1, noise_density=(t.noise_degc / np.sqrt(cfg.rate_hz),),
                                            lsb=(t.lsb_degc,))
-        self._faults: list[Any] = list(faults)
+        self._faults: list[FaultCase] = list(faults)
         self._binder = StreamBinder(f"BaroModel({instance})")
         self._chain: MeasurementChain | None = None
         self._temp_chain: MeasurementChain | None = None
         self._die: DieTemperature | None = None
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         self._faults = list(faults)
         for chain in (self._chain, self._temp_chain):
             if chain is not None:

@@ -21,12 +21,14 @@ temperature fault's offset is added to its faulted input.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_faults.models.fault import FaultCase
 from hil_faults.models.measurement import MeasurementFaults
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import ChainConfig, TemperatureConfig
@@ -173,7 +175,7 @@ _FALLBACK_FULL_SCALE = {"accel": 16 * 9.80665, "gyro": 2000 * math.pi / 180, "ma
                         "temperature": 150.0, "position": 1.0e7, "velocity": 1000.0}
 
 
-def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
+def measurement_faults(faults: Iterable[FaultCase], target: str, quantity: str, n_axes: int,
                        full_scale: ArrayLike | None = None) -> FaultsLike | None:
     """A ``MeasurementFaults`` for (target, quantity), or None when no fault in ``faults`` aims at it."""
     mine = [f for f in faults if f.applies_to(target, quantity)]
@@ -185,7 +187,7 @@ def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
     return MeasurementFaults(mine, target, quantity, n_axes, fs)
 
 
-def attach_faults(chain: MeasurementChain, faults: Any, target: str) -> None:
+def attach_faults(chain: MeasurementChain, faults: Iterable[FaultCase], target: str) -> None:
     """Give ``chain`` the faults in ``faults`` aimed at (target, its quantity); swap live if it has some."""
     cur = chain.faults
     if cur is not None and hasattr(cur, "set_faults"):

@@ -20,11 +20,11 @@ import os
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
-import yaml
 
+from hil_common.config import Ctx, Doc, FieldPath, Fields, allowed
 from hil_sensors.errors import SensorError
 
 __all__ = [
@@ -86,37 +86,30 @@ def _units(template: str, su: str | None = None) -> dict[str, float]:
     raise AssertionError(template)
 
 
-class _Reader:
-    """Walks one parsed file, checking keys, units and shapes; collects the sources."""
+def _path(key: str) -> FieldPath:
+    """``('gyro', 'noise_density', 'unit')`` of ``'gyro.noise_density.unit'`` (chip keys hold no dots)."""
+    return tuple(key.split(".")) if key else ()
 
-    def __init__(self, path: str) -> None:
-        self.path = path
+
+class _Reader:
+    """Walks one parsed file, checking keys, units and shapes; collects the sources. Errors go
+    through ``hil_common.config.Ctx`` (``file:line: field 'gyro.noise_density': ...``)."""
+
+    def __init__(self, ctx: Ctx) -> None:
+        self.ctx = ctx
+        self.path = ctx.source
         self.sources: dict[str, str] = {}
 
     def fail(self, key: str, msg: str) -> SensorError:
-        return SensorError(f"{self.path}: key '{key}': {msg}")
+        return cast(SensorError, self.ctx.fail(_path(key), msg))
 
     def mapping(self, node: Any, key: str, allowed: tuple[str, ...]) -> dict[str, Any]:
-        if node is None:
-            return {}
-        if not isinstance(node, Mapping):
-            raise self.fail(key, f"expected a mapping with keys {list(allowed)}, got {type(node).__name__}")
-        unknown = [k for k in node if k not in allowed]
-        if unknown:
-            raise self.fail(f"{key}.{unknown[0]}" if key else str(unknown[0]),
-                            f"unknown key; allowed keys here: {list(allowed)}")
-        return dict(node)
+        return dict(Fields.at(self.ctx, node, _path(key), allowed).d)
 
     def text(self, node: Mapping[str, Any], name: str, key: str, allowed: tuple[str, ...] | None = None,
              default: str | None = None) -> str:
-        raw = node.get(name, default)
-        if raw is None:
-            raise self.fail(key, "required" + (f"; allowed values: {list(allowed)}" if allowed else ""))
-        if not isinstance(raw, str):
-            raise self.fail(key, f"expected a string, got {raw!r}")
-        if allowed is not None and raw not in allowed:
-            raise self.fail(key, f"unknown value {raw!r}; allowed values: {list(allowed)}")
-        return raw
+        f = Fields(self.ctx, node, _path(key)[:-1])
+        return f.choice(name, default, allowed) if allowed is not None else f.str(name, default)
 
     def number(
         self,
@@ -143,14 +136,14 @@ class _Reader:
                                  "and a source")
         extra = [k for k in raw if k not in ("value", "unit", "source")]
         if extra:
-            raise self.fail(f"{key}.{extra[0]}", "unknown key; allowed keys here: ['value', 'unit', 'source']")
+            raise self.fail(f"{key}.{extra[0]}", f"unknown key {extra[0]!r}; allowed: value, unit, source")
         for part in ("value", "unit", "source"):
             if part not in raw or raw[part] is None or raw[part] == "":
                 raise self.fail(f"{key}.{part}", "required (every number has a value, a unit and a source)")
         units = _units(template, su)
         unit = str(raw["unit"]).strip()
         if unit not in units:
-            raise self.fail(f"{key}.unit", f"unit {unit!r} not allowed; allowed units: {list(units)}")
+            raise self.fail(f"{key}.unit", f"unit {unit!r} not allowed; allowed: {allowed(units)}")
         try:
             value = np.asarray(raw["value"], dtype=float) * units[unit]
         except (TypeError, ValueError):
@@ -378,6 +371,9 @@ class GnssConfig:
     alt_lsb_m: float
     vel_lsb_mps: float
     constellation: Mapping[str, Any] = field(default_factory=dict, compare=False)
+    # (file, line) of each value of the constellation block by path inside it, for its errors
+    constellation_marks: Mapping[FieldPath, tuple[str, int]] = field(default_factory=dict, compare=False,
+                                                                      repr=False)
     description: str = ""
     sources: Mapping[str, str] = field(default_factory=dict, compare=False)
     kind: str = "gnss"
@@ -418,13 +414,13 @@ def _dynamics(r: _Reader, node: Any, key: str) -> DynamicsConfig:
     if model == "static":
         for extra in d:
             if extra not in ("model", "delay"):
-                raise r.fail(f"{key}.{extra}", "not used by model 'static'; allowed keys: ['model', 'delay']")
+                raise r.fail(f"{key}.{extra}", "not used by model 'static'; allowed: model, delay")
         return DynamicsConfig(model="static", delay_s=r.number(d, "delay", f"{key}.delay", "s", default=0.0, lo=0))
     if model == "second_order":
         for extra in d:
             if extra not in ("model", "delay", "natural_frequency", "damping_ratio"):
-                raise r.fail(f"{key}.{extra}", "not used by model 'second_order'; allowed keys: "
-                             "['model', 'natural_frequency', 'damping_ratio', 'delay']")
+                raise r.fail(f"{key}.{extra}", "not used by model 'second_order'; allowed: "
+                             "model, natural_frequency, damping_ratio, delay")
         return DynamicsConfig(
             model=model,
             natural_frequency_hz=r.number(d, "natural_frequency", f"{key}.natural_frequency", "Hz", lo=0, lo_open=True),
@@ -557,11 +553,14 @@ _TOP = {
 }
 
 
-def parse_sensor_config(data: Any, path: str = "<memory>") -> SensorConfig:
-    """Parse an already loaded chip mapping (``path`` only names it in messages)."""
-    r = _Reader(path)
+def parse_sensor_config(data: Any, path: str = "<memory>",
+                        marks: Mapping[FieldPath, tuple[str, int]] | None = None) -> SensorConfig:
+    """Parse an already loaded chip mapping (``path`` names it in messages; ``marks``, the
+    ``Doc.marks`` of its text, add the line)."""
+    marks = {} if marks is None else marks
+    r = _Reader(Ctx(marks, path, SensorError))
     if not isinstance(data, Mapping):
-        raise SensorError(f"{path}: expected a mapping at the top level with keys 'chip' and 'kind'")
+        raise r.ctx.fail((), "expected a mapping at the top level with keys 'chip' and 'kind'")
     kind = r.text(data, "kind", "kind", KINDS)
     top = r.mapping(data, "", _TOP[kind])
     chip = r.text(top, "chip", "chip")
@@ -631,6 +630,7 @@ def parse_sensor_config(data: Any, path: str = "<memory>") -> SensorConfig:
         alt_lsb_m=r.number(top, "alt_lsb", "alt_lsb", "m", default=0.0, lo=0),
         vel_lsb_mps=r.number(top, "vel_lsb", "vel_lsb", "m/s", default=0.0, lo=0),
         constellation=dict(const),
+        constellation_marks={p[1:]: m for p, m in marks.items() if p[:1] == ("constellation",)},
         sources=r.sources,
     )
     if cfg_g.satellites_used > cfg_g.satellites_visible:
@@ -667,13 +667,10 @@ def load_sensor_config(path: str | os.PathLike[str]) -> SensorConfig:
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SensorError(f"{p}: cannot read the chip file: {exc.strerror}") from None
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise SensorError(f"{p}: not valid YAML: {exc}") from None
-    return parse_sensor_config(data, str(p))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SensorError(f"{p}: cannot read the chip file: {getattr(exc, 'strerror', None) or exc}") from None
+    doc = Doc(text, str(p), SensorError)
+    return parse_sensor_config(doc.data, str(p), doc.marks)
 
 
 def chip_search_path() -> list[Path]:

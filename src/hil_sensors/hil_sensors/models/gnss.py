@@ -34,7 +34,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.models.environment import ned_to_lla
-from hil_faults.models.receiver import receiver_effects
+from hil_faults.models.fault import FaultCase
+from hil_faults.models.receiver import ReceiverEffects, receiver_effects
 from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import ChainConfig, GnssConfig
@@ -135,19 +136,23 @@ class GnssReceiver(Protocol):
     """The one receiver interface (simple and constellation fidelity)."""
 
     fidelity: str  # "simple" | "constellation"
-    receiver_filter: str  # "none" | "wls" | "ekf" | "ukf"
     rate_hz: float
+
+    @property
+    def receiver_filter(self) -> str:
+        """``none`` | ``wls`` | ``ekf`` | ``ukf`` (read-only: the constellation receiver derives it)."""
+        ...
 
     def measure(self, truth: Any, t_ns: ArrayLike, rng: np.random.Generator) -> GnssSample:
         """Solutions at ``t_ns (N,)`` from a TruthBatch covering ``[t_ns[0] - latency, t_ns[-1]]``."""
         ...
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         """Replace the fault list (FaultCase objects; those not aimed at this instance are ignored)."""
         ...
 
 
-def _receiver_effects(faults: Sequence[Any], target: str, t: NDArray[np.int64]) -> Any | None:
+def _receiver_effects(faults: Sequence[FaultCase], target: str, t: NDArray[np.int64]) -> ReceiverEffects | None:
     mine = [f for f in faults if getattr(f, "layer", "") == "receiver" and f.target == target]
     if not mine:
         return None
@@ -160,12 +165,12 @@ class SimpleGnssReceiver:
     fidelity = "simple"
     receiver_filter = "none"
 
-    def __init__(self, cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = ()) -> None:
+    def __init__(self, cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[FaultCase] = ()) -> None:
         self.cfg = cfg
         self.instance = instance
         self.rate_hz = cfg.rate_hz
         self.period_ns = int(round(1e9 / cfg.rate_hz))
-        self._faults: list[Any] = list(faults)
+        self._faults: list[FaultCase] = list(faults)
         self._binder = StreamBinder("SimpleGnssReceiver")
         self._pos: MeasurementChain | None = None
         self._vel: MeasurementChain | None = None
@@ -185,7 +190,7 @@ class SimpleGnssReceiver:
             noise_density=tuple(np.asarray(cfg.velocity_white_sigma_mps) / sq),
         )
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         self._faults = list(faults)
         if self._pos is not None and self._vel is not None:
             self._update_chain_faults()
@@ -247,7 +252,7 @@ class SimpleGnssReceiver:
         return lla
 
     def _solution(self, lla: FloatArray, vel: FloatArray, acquired: NDArray[np.bool_],
-                  eff: Any | None, track: bool) -> GnssSolution:
+                  eff: ReceiverEffects | None, track: bool) -> GnssSolution:
         """The solution from its LLA ``(N, 3)`` (changed in place: LSBs, NaN without a fix) and velocity."""
         cfg = self.cfg
         n = lla.shape[0]

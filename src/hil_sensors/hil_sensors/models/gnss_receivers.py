@@ -5,8 +5,8 @@ other."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
+from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import GnssConfig
 from hil_sensors.models.gnss import GnssReceiver, SimpleGnssReceiver
@@ -15,7 +15,7 @@ from hil_sensors.models.gnss_constellation.adapter import make_receiver
 __all__ = ["make_gnss_receiver"]
 
 
-def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = (),
+def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[FaultCase] = (),
                        start_epoch_utc: str | None = None) -> GnssReceiver:
     """The receiver of the chip file's ``fidelity`` (``simple`` | ``constellation``).
 

@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import ChainConfig, ImuConfig
@@ -206,7 +207,7 @@ def _segment_any(active: NDArray[np.bool_], offsets: NDArray[np.int64]) -> NDArr
 class ImuModel:
     """One IMU instance (accel + gyro + die temperature); see the module docstring."""
 
-    def __init__(self, cfg: ImuConfig, instance: str = "imu0", faults: Sequence[Any] = ()) -> None:
+    def __init__(self, cfg: ImuConfig, instance: str = "imu0", faults: Sequence[FaultCase] = ()) -> None:
         self.cfg = cfg
         self.instance = instance
         self.rate_hz = cfg.rate_hz
@@ -217,7 +218,7 @@ class ImuModel:
         t = cfg.temperature
         self._temp_cfg = ChainConfig.ideal("temperature", 1, noise_density=(t.noise_degc / np.sqrt(cfg.rate_hz),),
                                            lsb=(t.lsb_degc,))
-        self._faults: list[Any] = list(faults)
+        self._faults: list[FaultCase] = list(faults)
         self._binder = StreamBinder(f"ImuModel({instance})")
         self._gyro: MeasurementChain | None = None
         self._accel: MeasurementChain | None = None
@@ -237,7 +238,7 @@ class ImuModel:
         self._temp_chain = MeasurementChain(self._temp_cfg, self.rate_hz, t_rng, input_is_temperature=True)
         self.set_faults(self._faults)
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         """Replace the fault list (FaultCase objects; those not aimed at this instance are ignored)."""
         self._faults = list(faults)
         for chain in (self._gyro, self._accel, self._temp_chain):

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.models.frames import quat_conj, quat_rotate
+from hil_faults.models.fault import FaultCase
 from hil_sensors.models.chain import DieTemperature, Labels, MeasurementChain, attach_faults
 from hil_sensors.models.config import MagConfig
 from hil_sensors.models.grid import UniformGrid, truth_fields
@@ -52,18 +53,18 @@ class MagSample:
 class MagModel:
     """One magnetometer instance; see the module docstring."""
 
-    def __init__(self, cfg: MagConfig, instance: str = "mag0", faults: Sequence[Any] = ()) -> None:
+    def __init__(self, cfg: MagConfig, instance: str = "mag0", faults: Sequence[FaultCase] = ()) -> None:
         self.cfg = cfg
         self.instance = instance
         self.rate_hz = cfg.rate_hz
         self._grid = UniformGrid(cfg.rate_hz, f"MagModel({instance})")
         self.period_ns = self._grid.period_ns
-        self._faults: list[Any] = list(faults)
+        self._faults: list[FaultCase] = list(faults)
         self._binder = StreamBinder(f"MagModel({instance})")
         self._chain: MeasurementChain | None = None
         self._die: DieTemperature | None = None
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         self._faults = list(faults)
         if self._chain is not None:
             attach_faults(self._chain, self._faults, self.instance)

@@ -27,8 +27,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
 from hil_sensors.models.chain import Labels, fault_labels, measurement_faults
+from hil_sensors.models.config import GnssConfig
 from hil_sensors.models.gnss import GnssSample, GnssSolution
 from hil_sensors.models.gnss_constellation.config import ConstellationConfig, parse_constellation_config
 from hil_sensors.models.gnss_constellation.geometry import ecef_to_enu_matrix, ecef_to_lla, lla_to_ecef
@@ -48,14 +50,14 @@ class ConstellationGnssReceiver:
 
     fidelity = "constellation"
 
-    def __init__(self, gnss_cfg: Any, constellation: ConstellationConfig, instance: str = "gnss0",
-                 faults: Sequence[Any] = ()) -> None:
+    def __init__(self, gnss_cfg: GnssConfig, constellation: ConstellationConfig, instance: str = "gnss0",
+                 faults: Sequence[FaultCase] = ()) -> None:
         self.gnss_cfg = gnss_cfg
         self.constellation = constellation
         self.instance = instance
         self.rate_hz = float(gnss_cfg.rate_hz)
         self.period_ns = int(round(1e9 / self.rate_hz))
-        self._faults: list[Any] = list(faults)
+        self._faults: list[FaultCase] = list(faults)
         self._core: ConstellationReceiver | None = None
         self._last_t: int | None = None
         self._pos_faults: Any = None
@@ -77,7 +79,7 @@ class ConstellationGnssReceiver:
             raise SensorError("start_epoch: can only be set before the first measure() call")
         self.constellation = self.constellation.with_start_epoch(epoch)
 
-    def set_faults(self, faults: Sequence[Any]) -> None:
+    def set_faults(self, faults: Sequence[FaultCase]) -> None:
         self._faults = list(faults)
         if self._core is not None:
             self._core.set_faults(self._faults)
@@ -194,12 +196,14 @@ class ConstellationGnssReceiver:
         return dataclasses.replace(sol, lat_deg=lat, lon_deg=lon, alt_m=alt, vel_ned_mps=vel), valid, labels
 
 
-def make_receiver(cfg: Any, instance: str = "gnss0", faults: Sequence[Any] = ()) -> ConstellationGnssReceiver:
+def make_receiver(cfg: GnssConfig, instance: str = "gnss0",
+                  faults: Sequence[FaultCase] = ()) -> ConstellationGnssReceiver:
     """The constellation receiver of a GNSS chip config (``hil_sensors.models.config.GnssConfig``)."""
     block = dict(getattr(cfg, "constellation", {}) or {})
     if "time_to_first_fix_s" not in block and float(getattr(cfg, "acquisition_time_s", 0.0)) > 0:
         block["time_to_first_fix_s"] = float(cfg.acquisition_time_s)
     path = str(getattr(cfg, "path", "<memory>"))
     base = Path(path).parent if path and not path.startswith("<") else None
-    const = parse_constellation_config(block, source=path, base_dir=base)
+    const = parse_constellation_config(block, source=path, base_dir=base,
+                                       marks=getattr(cfg, "constellation_marks", None))
     return ConstellationGnssReceiver(cfg, const, instance, faults)

@@ -20,10 +20,9 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
-import yaml
-
+from hil_common.config import Ctx, Doc, FieldPath, Fields
 from hil_sensors.errors import SensorError
 from hil_sensors.models.gnss_constellation.almanac import Almanac, load_almanac
 from hil_sensors.models.gnss_constellation.atmosphere import KLOBUCHAR_DEFAULT_ALPHA, KLOBUCHAR_DEFAULT_BETA
@@ -188,66 +187,71 @@ def _replace(obj: Any, **changes: Any) -> Any:
     return dataclasses.replace(obj, **changes)
 
 
-class _Reader:
-    """Typed access to a nested mapping; errors name the source and the key path."""
+def _path(key: str) -> FieldPath:
+    """``('constellation', 'errors', 'orbit', 'sigma_rac_m', 0)`` of ``'errors.orbit.sigma_rac_m[0]'``."""
+    out: list[str | int] = ["constellation"]
+    for part in key.split(".") if key else ():
+        name, _, idx = part.partition("[")
+        out.append(name)
+        if idx:
+            out.append(int(idx.rstrip("]")))
+    return tuple(out)
 
-    def __init__(self, source: str) -> None:
-        self.source = source
+
+class _Reader:
+    """Typed access to the block; errors through ``hil_common.config.Ctx`` name ``file:line`` and the
+    key path (``field 'constellation.errors.orbit.tau_s'``)."""
+
+    def __init__(self, ctx: Ctx) -> None:
+        self.ctx = ctx
+        self.source = ctx.source
 
     def fail(self, key: str, msg: str) -> SensorError:
-        return SensorError(f"{self.source}: constellation.{key}: {msg}")
+        return cast(SensorError, self.ctx.fail(_path(key), msg))
+
+    def refail(self, key: str, exc: SensorError, prefix: str) -> SensorError:
+        """``exc`` (whose message starts ``prefix: ``) again, at ``key`` of this block."""
+        msg = str(exc)
+        return self.fail(key, msg[len(prefix) + 2:] if msg.startswith(prefix + ": ") else msg)
 
     def mapping(self, data: Any, key: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
-        if data is None:
-            return {}
-        if not isinstance(data, Mapping):
-            raise self.fail(key, f"expected a mapping with keys {allowed}")
-        unknown = sorted(set(data) - set(allowed))
-        if unknown:
-            raise self.fail(f"{key}.{unknown[0]}" if key else unknown[0],
-                            f"unknown key; allowed: {', '.join(allowed)}")
-        return data
+        return Fields.at(self.ctx, data, _path(key), allowed).d
 
     def number(self, d: Mapping[str, Any], key: str, path: str, default: float, lo: float = -math.inf,
                hi: float = math.inf, lo_open: bool = False) -> float:
-        raw = d.get(key, default)
+        """A plain number or ``{value, unit, source}`` with the key's unit; null means the default."""
+        raw = d.get(key)
+        if raw is None:
+            raw = default
         if isinstance(raw, Mapping):
-            if "value" not in raw:
+            extra = [k for k in raw if k not in ("value", "unit", "source")]
+            if extra:
+                raise self.fail(f"{path}.{extra[0]}", "unknown key; allowed: value, unit, source")
+            if raw.get("value") is None:
                 raise self.fail(path, "a mapping must hold 'value' (and optionally 'unit', 'source')")
             unit = raw.get("unit")
             want = _unit_of(key)
             if unit is not None and want is not None and str(unit) != want:
-                raise self.fail(path, f"unit {unit!r}; this key takes {want!r}")
+                raise self.fail(f"{path}.unit", f"unit {unit!r}; this key takes {want!r}")
             raw = raw["value"]
-        if isinstance(raw, bool) or not isinstance(raw, int | float):
-            raise self.fail(path, f"expected a number, got {raw!r}")
-        v = float(raw)
-        if not math.isfinite(v) or v < lo or v > hi or (lo_open and v == lo):
-            lo_s = "(" if lo_open else "["
-            raise self.fail(path, f"{v:g} outside {lo_s}{lo:g}, {hi:g}]")
-        return v
+            path = f"{path}.value"
+        return Fields(self.ctx, {}, _path(path)[:-1])._number(_path(path)[-1], raw, lo, hi, lo_open)
 
     def vector(self, d: Mapping[str, Any], key: str, path: str, default: tuple[float, ...],
                lo: float = -math.inf) -> tuple[float, ...]:
-        raw = d.get(key, default)
+        raw = d.get(key)
+        if raw is None:
+            raw = default
         if not isinstance(raw, list | tuple) or len(raw) != len(default):
-            raise self.fail(path, f"expected a list of {len(default)} numbers, got {raw!r}")
+            raise self.fail(path, f"must be a list of {len(default)} numbers, got {raw!r}")
         return tuple(self.number({key: v}, key, f"{path}[{i}]", 0.0, lo=lo) for i, v in enumerate(raw))
 
     def flag(self, d: Mapping[str, Any], key: str, path: str, default: bool) -> bool:
-        raw = d.get(key, default)
-        if not isinstance(raw, bool):
-            raise self.fail(path, f"expected true or false, got {raw!r}")
-        return raw
+        return Fields(self.ctx, d, _path(path)[:-1]).bool(key, default)
 
     def text(self, d: Mapping[str, Any], key: str, path: str, default: str, allowed: tuple[str, ...] | None = None
              ) -> str:
-        raw = d.get(key, default)
-        if not isinstance(raw, str):
-            raise self.fail(path, f"expected a string, got {raw!r}")
-        if allowed is not None and raw not in allowed:
-            raise self.fail(path, f"{raw!r}; allowed: {', '.join(allowed)}")
-        return raw
+        return Fields(self.ctx, d, _path(path)[:-1]).str(key, default, allowed)
 
 
 def _unit_of(key: str) -> str | None:
@@ -265,19 +269,24 @@ _ERRORS = ("receiver_clock", "satellite_clock", "orbit", "troposphere", "ionosph
 
 
 def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: str | Path | None = None,
-                               start_epoch: str | float | None = None) -> ConstellationConfig:
+                               start_epoch: str | float | None = None,
+                               marks: Mapping[FieldPath, tuple[str, int]] | None = None) -> ConstellationConfig:
     """Parse the ``constellation`` mapping (None or ``{}`` gives every default).
 
     ``base_dir``: where a relative almanac path is looked up first; ``start_epoch`` overrides the
-    file's (the campaign parameter).
+    file's (the campaign parameter); ``marks``: (file, line) of the block's values by path inside
+    the block (``GnssConfig.constellation_marks``), so errors name the line.
     """
-    r = _Reader(source)
+    r = _Reader(Ctx({("constellation",) + p: m for p, m in (marks or {}).items()}, source, SensorError))
     top = r.mapping(data or {}, "", _TOP)
     # --- epoch and almanac
     epoch_raw = start_epoch if start_epoch is not None else top.get("start_epoch", "2018-02-10T20:00:00")
     if isinstance(epoch_raw, bool) or not isinstance(epoch_raw, str | int | float):
         raise r.fail("start_epoch", f"expected a GPS-time string 'YYYY-MM-DDTHH:MM:SS', got {epoch_raw!r}")
-    t0 = float(epoch_raw) if isinstance(epoch_raw, int | float) else gps_seconds(epoch_raw, "start_epoch")
+    try:
+        t0 = float(epoch_raw) if isinstance(epoch_raw, int | float) else gps_seconds(epoch_raw, "start_epoch")
+    except SensorError as exc:
+        raise r.refail("start_epoch", exc, "start_epoch") from None
     alm_d = r.mapping(top.get("almanac"), "almanac",
                       ("file", "format", "reference_epoch", "toa_week", "max_age_days", "source"))
     alm_file = r.text(alm_d, "file", "almanac.file", DEFAULT_ALMANAC)
@@ -298,7 +307,10 @@ def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: st
         toa_week = int(tw)
     alm = load_almanac(path, fmt=fmt, toa_week=toa_week, near_gps_s=t0)
     if "reference_epoch" in alm_d:
-        ref = gps_seconds(str(alm_d["reference_epoch"]), "almanac.reference_epoch")
+        try:
+            ref = gps_seconds(str(alm_d["reference_epoch"]), "almanac.reference_epoch")
+        except SensorError as exc:
+            raise r.refail("almanac.reference_epoch", exc, "almanac.reference_epoch") from None
         week_f = (ref - float(alm.toa_s[0])) / SECONDS_PER_WEEK
         if abs(week_f - round(week_f)) > 1e-9:
             raise r.fail("almanac.reference_epoch",
@@ -308,7 +320,10 @@ def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: st
             raise r.fail("almanac.reference_epoch", f"implies toa week {week}, but toa_week says {toa_week}")
         alm = alm.with_toa_week(week)
     max_age = r.number(alm_d, "max_age_days", "almanac.max_age_days", 5.0, lo=0.0, lo_open=True)
-    alm.check_age(t0, max_age, field=f"{source}: constellation.start_epoch")
+    try:
+        alm.check_age(t0, max_age)
+    except SensorError as exc:
+        raise r.refail("start_epoch", exc, "start_epoch") from None
     # --- receiver
     filt = r.text(top, "filter", "filter", "ekf", FILTERS)
     try:
@@ -424,11 +439,13 @@ def load_constellation_config(path: str | Path, start_epoch: str | float | None 
     """Read a YAML file holding a ``constellation:`` block (or the block's keys at the top level)."""
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SensorError(f"{p}: {exc.strerror}") from None
-    except yaml.YAMLError as exc:
-        raise SensorError(f"{p}: not valid YAML: {exc}") from None
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SensorError(f"{p}: {getattr(exc, 'strerror', None) or exc}") from None
+    doc = Doc(text, str(p), SensorError)
+    data, marks = doc.data, dict(doc.marks)
     if isinstance(data, Mapping) and "constellation" in data:
         data = data["constellation"]
-    return parse_constellation_config(data, source=str(p), base_dir=p.parent, start_epoch=start_epoch)
+        marks = {k[1:]: v for k, v in marks.items() if k[:1] == ("constellation",)}
+    return parse_constellation_config(data, source=str(p), base_dir=p.parent, start_epoch=start_epoch,
+                                      marks=marks)

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_dynamics.models.environment import isa
+from hil_faults.models.fault import FaultCase
 from hil_faults.models.receiver import receiver_effects  # the faults package owns the semantics
 from hil_sensors.errors import SensorError
 from hil_sensors.models.gnss_constellation.atmosphere import (
@@ -161,12 +162,12 @@ class ConstellationReceiver:
     is the power-on.
     """
 
-    def __init__(self, config: ConstellationConfig, target: str = "gnss0", faults: Iterable[Any] = ()) -> None:
+    def __init__(self, config: ConstellationConfig, target: str = "gnss0", faults: Iterable[FaultCase] = ()) -> None:
         self.cfg = config
         self.target = target
         alm = config.almanac
         self.n_sat = len(alm)
-        self._faults: tuple[Any, ...] = tuple(faults)
+        self._faults: tuple[FaultCase, ...] = tuple(faults)
         self._clock = ReceiverClock(config.receiver_clock.h0, config.receiver_clock.h_2,
                                     config.receiver_clock.bias0_sigma_s, config.receiver_clock.drift0_sigma_sps,
                                     config.receiver_clock.enabled)
@@ -189,7 +190,7 @@ class ConstellationReceiver:
         self._streams: dict[str, np.random.Generator] = {}
 
     # ------------------------------------------------------------------ faults
-    def set_faults(self, faults: Iterable[Any]) -> None:
+    def set_faults(self, faults: Iterable[FaultCase]) -> None:
         """Swap the fault list live (``hil_faults`` FaultCase objects; others' targets are ignored)."""
         self._faults = tuple(faults)
 
