@@ -59,3 +59,66 @@ def test_base_files_merge_key_by_key_and_stay_inside_the_roots(tmp_path: Path):
     sub.mkdir()
     with pytest.raises(MyError, match="not inside the allowed directories"):
         load_with_base("base: ../base.yaml\n", "<t>", sub, default_dir=None, error=MyError, roots=[sub])
+
+
+def _fields(text: str) -> Fields:
+    doc = Doc(text, "f.yaml", MyError)
+    return Fields(Ctx(doc.marks, "f.yaml", MyError), doc.data)
+
+
+def test_vec_reads_n_finite_numbers_and_names_the_bad_element_and_its_line():
+    f = _fields("a: [1, 2.5, -3]\nb:\n  - 1\n  - x\n  - 3\nc: [1, 2]\n")
+    assert f.vec("a", 3, None) == (1.0, 2.5, -3.0)
+    assert f.vec("missing", 2, (0, 1)) == (0.0, 1.0)
+    with pytest.raises(MyError, match=r"^f.yaml:4: field 'b\[1\]': must be a number, got 'x'$") as exc:
+        f.vec("b", 3, None)
+    assert exc.value.field == "b[1]"
+    with pytest.raises(MyError, match=r"^f.yaml:6: field 'c': must be a list of 3 numbers, got \[1, 2\]$"):
+        f.vec("c", 3, None)
+    with pytest.raises(MyError, match=r"field 'a\[2\]': -3 out of range; allowed: \[0, inf\]"):
+        f.vec("a", 3, None, lo=0.0)
+    with pytest.raises(MyError, match=r"field 'missing': required \(a list of 3 numbers\)"):
+        f.vec("missing", 3, None)
+
+
+def test_int_bool_and_choice_take_yaml_12_values_only():
+    f = _fields("n: 3\nm: 3.0\nh: 3.5\nt: true\ny: yes\nk: ekf\nnull_k: null\n")
+    assert f.int("n", None) == 3 and f.int("m", None) == 3 and f.int("absent", 7) == 7
+    with pytest.raises(MyError, match=r"f.yaml:3: field 'h': must be a whole number, got 3.5"):
+        f.int("h", None)
+    with pytest.raises(MyError, match=r"field 'n': 3 out of range; allowed: \[4, inf\]"):
+        f.int("n", None, lo=4)
+    assert f.bool("t", None) is True and f.bool("absent", False) is False
+    with pytest.raises(MyError, match=r"f.yaml:5: field 'y': must be true or false, got 'yes'"):
+        f.bool("y", None)  # YAML 1.2: yes is a string
+    assert f.choice("k", None, ("wls", "ekf")) == "ekf" and f.choice("null_k", "wls", ("wls", "ekf")) == "wls"
+    with pytest.raises(MyError, match=r"field 'absent': required; allowed: wls, ekf$"):
+        f.choice("absent", None, ("wls", "ekf"))
+    with pytest.raises(MyError, match=r"f.yaml:6: field 'k': unknown value 'ekf'; allowed: wls, ukf$"):
+        f.choice("k", None, ("wls", "ukf"))
+
+
+def test_sub_seq_and_at_walk_nested_mappings_and_lists_with_their_lines():
+    f = _fields("m:\n  a: 1\n  b: 2\nitems:\n  - {x: 1}\n  - 5\nempty: []\n")
+    m = f.sub("m", ("a", "b"))
+    assert m.num("a", None) == 1.0 and m.path == ("m",) and not m.has("c")
+    assert f.sub("absent").d == {}  # absent or null: an empty mapping
+    with pytest.raises(MyError, match=r"^f.yaml:3: field 'm.b': unknown key 'b'; allowed: a$"):
+        f.sub("m", ("a",))
+    items = f.seq("items", what="points")
+    assert Fields.at(f.ctx, items[0], ("items", 0), ("x",)).num("x", None) == 1.0
+    with pytest.raises(MyError, match=r"^f.yaml:6: field 'items\[1\]': must be a mapping with keys x, got int$"):
+        Fields.at(f.ctx, items[1], ("items", 1), ("x",))
+    with pytest.raises(MyError, match=r"f.yaml:7: field 'empty': must not be empty \(a list of points\)"):
+        f.seq("empty", what="points", min_len=1)
+    with pytest.raises(MyError, match=r"field 'items': at most 1 points, got 2"):
+        f.seq("items", what="points", max_len=1)
+    with pytest.raises(MyError, match=r"field 'absent': required \(a list of points\)"):
+        f.seq("absent", what="points")
+    assert f.seq("absent", ()) == []
+
+
+def test_an_error_about_the_whole_document_names_no_empty_field():
+    doc = Doc("- 1\n", "f.yaml", MyError)
+    with pytest.raises(MyError, match=r"^f.yaml:1: a vehicle file must be a mapping$"):
+        raise Ctx(doc.marks, "f.yaml", MyError).fail((), "a vehicle file must be a mapping")

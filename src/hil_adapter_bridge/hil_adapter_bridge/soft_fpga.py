@@ -69,6 +69,7 @@ from hil_adapter_bridge.link.protocol import (
     TimeSync,
     UartBytes,
 )
+from hil_faults.models.fault import FaultCase
 
 __all__ = ["DEFAULT_BUS_PORT", "DEFAULT_FPGA_PORT", "DEFAULT_PWM_PORT", "RemoteI2cBus", "RemoteSpiBus",
            "RemoteUart", "SimClock", "SoftFpga", "main"]
@@ -212,7 +213,7 @@ class SoftFpga:
                 raise BridgeError(f"pwm address: cannot bind UDP {pwm_address} ({exc.strerror})") from None
             self._pwm.setblocking(False)
         self._pending_masks: dict[tuple[int, int, int], dict[int, FaultMasks]] = {}
-        self._faults: dict[tuple[int, int], tuple[Any, ...]] = {}
+        self._faults: dict[tuple[int, int], tuple[FaultCase, ...]] = {}
         self._status_period_ns = int(status_period_s * 1e9)
         self._next_status_ns = 0
         self._raw_budget = 0.0

@@ -206,7 +206,7 @@ class BusFaultInjector:
 class _Step:
     """One fault of a plan, with what apply_bus_faults derives from it per transfer precomputed."""
 
-    fault: Any
+    fault: FaultCase
     label: str
     mode: int                      # _kernels.MODE_CODES
     step_profile: bool             # profile 'step': envelope 0 means off (no intermittency look-up)
@@ -251,7 +251,7 @@ def _as_int64(u: int) -> int:
     return u - (1 << 64) if u >= 1 << 63 else u
 
 
-def _plain_window(f: Any) -> tuple[int, float] | None:
+def _plain_window(f: FaultCase) -> tuple[int, float] | None:
     """FaultCase.envelope_at of a step fault without intermittency is 1 in [onset, end), else 0."""
     if (f.profile or 'step') != 'step' or (f.intermittency or 'none') != 'none':
         return None

@@ -44,20 +44,20 @@ class CommFaults:
     def __init__(self, apply_fn: Callable[..., Any] | None = None,
                  on_record: Callable[[RawFrameRecord], None] | None = None, record_all: bool = False) -> None:
         self.injector = BusFaultInjector((), apply_fn=apply_fn, record_all=record_all, on_record=on_record)
-        self._by_target: dict[str, tuple[Any, ...]] = {}
+        self._by_target: dict[str, tuple[FaultCase, ...]] = {}
         self.revision = 0
 
-    def set_faults(self, faults: Iterable[Any], revision: int | None = None) -> None:
+    def set_faults(self, faults: Iterable[FaultCase], revision: int | None = None) -> None:
         """Keep the communication-layer faults of ``faults`` (FaultCase objects)."""
         comm = tuple(f for f in faults if getattr(f, "layer", "") == "communication")
-        by: dict[str, list[Any]] = {}
+        by: dict[str, list[FaultCase]] = {}
         for f in comm:
             by.setdefault(f.target, []).append(f)
         self._by_target = {k: tuple(v) for k, v in by.items()}
         self.injector.set_faults(comm)
         self.revision = self.revision + 1 if revision is None else int(revision)
 
-    def for_target(self, target: str) -> tuple[Any, ...]:
+    def for_target(self, target: str) -> tuple[FaultCase, ...]:
         return self._by_target.get(target, ())
 
     @property
@@ -79,13 +79,13 @@ class CommFaults:
         return out
 
 
-def link_fault_from_case(case: Any) -> LinkFault:
-    """hil_faults FaultCase (or anything with its fields) -> LinkFault for a FAULT_MASKS frame."""
+def link_fault_from_case(case: FaultCase) -> LinkFault:
+    """hil_faults FaultCase -> LinkFault for a FAULT_MASKS frame."""
     kw = {k: getattr(case, k) for k in _CASE_FIELDS}
     return LinkFault(params=dict(case.params), **kw)
 
 
-def case_from_link_fault(lf: LinkFault) -> Any:
+def case_from_link_fault(lf: LinkFault) -> FaultCase:
     """LinkFault -> hil_faults FaultCase (empty profile/intermittency mean step/none)."""
     kw = {k: getattr(lf, k) for k in _CASE_FIELDS}
     kw["profile"] = kw["profile"] or "step"

@@ -50,6 +50,7 @@ from hil_adapter_bridge.link.protocol import (
     split_fault_masks,
 )
 from hil_adapter_bridge.link.samples import BaroSample, ImuChunk, MagSample
+from hil_faults.models.fault import FaultCase
 
 __all__ = ["FpgaCapture", "FpgaFeeder", "pwm_to_controls"]
 
@@ -193,7 +194,7 @@ class FpgaFeeder:
         m.set_solution(sol)
 
     # ------------------------------------------------------------------ faults
-    def set_faults(self, faults: Iterable[Any], revision: int) -> None:
+    def set_faults(self, faults: Iterable[FaultCase], revision: int) -> None:
         """New FaultSet: FAULT_MASKS for every chip at once."""
         self.faults.set_faults(faults, revision)
         self.send_fault_masks(0)

@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from hil_faults.models.fault import FaultCase
-from hil_faults.models.measurement import MeasurementFaults
+from hil_faults.models.measurement import MeasurementFaults, PreEffects
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import ChainConfig, TemperatureConfig
 from hil_sensors.models.stages import (
@@ -70,9 +70,9 @@ class FaultsLike(Protocol):
     """What the chain needs of ``hil_faults.models.measurement.MeasurementFaults``."""
 
     @property
-    def faults(self) -> Any: ...
+    def faults(self) -> tuple[FaultCase, ...]: ...
 
-    def pre(self, t_ns: ArrayLike) -> Any: ...
+    def pre(self, t_ns: ArrayLike) -> PreEffects: ...
 
     def post(self, t_ns: ArrayLike, u_star: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]: ...
 
@@ -312,7 +312,7 @@ class MeasurementChain:
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
-    def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: Any,
+    def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: PreEffects,
                      nz: FloatArray) -> FloatArray:
         """``u*`` of :meth:`_fault_sums` with ``yf = scale.apply(y, temp)``, ``bf = b + bias.temperature_part(temp)``
         (no temperature offset), the scale and bias stages included in the same compiled pass."""
@@ -332,7 +332,7 @@ class MeasurementChain:
                                 bi.temp_coeff, dtb, use_tb, full(pre.scale), full(pre.bias), full(pre.noise_gain),
                                 full(nz), full(pre.extra_noise))
 
-    def _fault_sums(self, yf: FloatArray, bf: FloatArray, pre: Any, nz: FloatArray) -> FloatArray:
+    def _fault_sums(self, yf: FloatArray, bf: FloatArray, pre: PreEffects, nz: FloatArray) -> FloatArray:
         """``pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise`` in one compiled pass,
         element by element the same operations as that numpy expression."""
         shape = nz.shape

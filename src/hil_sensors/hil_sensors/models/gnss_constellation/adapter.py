@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
-from hil_sensors.models.chain import Labels, fault_labels, measurement_faults
+from hil_sensors.models.chain import FaultsLike, Labels, fault_labels, measurement_faults
 from hil_sensors.models.config import GnssConfig
 from hil_sensors.models.gnss import GnssSample, GnssSolution
 from hil_sensors.models.gnss_constellation.config import ConstellationConfig, parse_constellation_config
@@ -60,8 +60,8 @@ class ConstellationGnssReceiver:
         self._faults: list[FaultCase] = list(faults)
         self._core: ConstellationReceiver | None = None
         self._last_t: int | None = None
-        self._pos_faults: Any = None
-        self._vel_faults: Any = None
+        self._pos_faults: FaultsLike | None = None
+        self._vel_faults: FaultsLike | None = None
         self.last_output: ConstellationOutput | None = None
         self._refresh_measurement_faults()
 
