@@ -24,7 +24,7 @@ import os
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import yaml
 
@@ -49,6 +49,7 @@ FieldPath = tuple[str | int, ...]
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # the largest config text read (the shipped files are < 20 kB)
 MAX_NODES = 1_000_000  # values built from one document (aliases count each time they are expanded)
 MAX_BASE_DEPTH = 8
+_T = TypeVar("_T")
 
 
 class YamlLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
@@ -185,6 +186,12 @@ class Fields:
     def fail(self, key: str | int, msg: str) -> HilError:
         return self.ctx.fail(self.path + (key,), msg)
 
+    def _default(self, key: str | int, default: _T | None, what: str) -> _T:
+        """``default`` of an absent (or null) field, or the error that it is required."""
+        if default is None:
+            raise self.fail(key, f"required ({what})")
+        return default
+
     def only(self, keys: Sequence[str]) -> Fields:
         for k in self.d:
             if k not in keys:
@@ -193,10 +200,8 @@ class Fields:
 
     def num(self, key: str | int, default: float | None, *, lo: float = -math.inf, hi: float = math.inf,
             lo_open: bool = False) -> float:
-        if key not in self.d or self.d[key] is None:
-            if default is None:
-                raise self.fail(key, "required (a number)")
-            return default
+        if self.d.get(key) is None:
+            return self._default(key, default, "a number")
         return self._number(key, self.d[key], lo, hi, lo_open)
 
     def _number(self, key: str | int, v: Any, lo: float, hi: float, lo_open: bool) -> float:
@@ -220,7 +225,7 @@ class Fields:
             Fields(self.ctx, v, self.path + (key,)).only(keys)
         return v
 
-    def has(self, key: str) -> bool:
+    def has(self, key: str | int) -> bool:
         """Whether ``key`` is given (a null value counts as absent, as in every read here)."""
         return self.d.get(key) is not None
 
@@ -243,9 +248,7 @@ class Fields:
             min_len: int = 0, max_len: int | None = None) -> list[Any]:
         """The list at ``key`` (``what`` names its items in messages), its length checked."""
         if self.d.get(key) is None:
-            if default is None:
-                raise self.fail(key, f"required (a list of {what})")
-            return list(default)
+            return list(self._default(key, default, f"a list of {what}"))
         v = self.d[key]
         if not isinstance(v, list):
             raise self.fail(key, f"must be a list of {what}, got {v!r}")
@@ -259,10 +262,8 @@ class Fields:
     def vec(self, key: str | int, n: int, default: Sequence[float] | None, *, lo: float = -math.inf,
             hi: float = math.inf) -> tuple[float, ...]:
         """A list of exactly ``n`` finite numbers in ``[lo, hi]`` (errors name the element)."""
-        if key not in self.d or self.d[key] is None:
-            if default is None:
-                raise self.fail(key, f"required (a list of {n} numbers)")
-            return tuple(float(x) for x in default)
+        if self.d.get(key) is None:
+            return tuple(float(x) for x in self._default(key, default, f"a list of {n} numbers"))
         v = self.d[key]
         if not isinstance(v, list | tuple) or len(v) != n:
             raise self.fail(key, f"must be a list of {n} numbers, got {v!r}")
@@ -271,17 +272,15 @@ class Fields:
 
     def choice(self, key: str, default: str | None, choices: Sequence[str]) -> str:
         """One of ``choices`` (a string); absent: ``default``, or an error listing the choices."""
-        if (key not in self.d or self.d[key] is None) and default is None:
+        if self.d.get(key) is None and default is None:
             raise self.fail(key, f"required; allowed: {allowed(choices)}")
         return self.str(key, default, choices)
 
     # int, bool and str last: below their definitions mypy would read these names as the methods
     def int(self, key: str, default: int | None, *, lo: int | None = None, hi: int | None = None) -> int:
         """A whole number (``3`` or ``3.0``) in ``[lo, hi]``."""
-        if key not in self.d or self.d[key] is None:
-            if default is None:
-                raise self.fail(key, "required (a whole number)")
-            return default
+        if self.d.get(key) is None:
+            return self._default(key, default, "a whole number")
         v = self.d[key]
         if isinstance(v, bool) or not isinstance(v, int | float) or (
                 isinstance(v, float) and not (math.isfinite(v) and v == math.floor(v))):
@@ -295,20 +294,16 @@ class Fields:
 
     def bool(self, key: str, default: bool | None) -> bool:
         """``true`` or ``false`` (YAML 1.2: ``yes``/``on`` are strings, refused here)."""
-        if key not in self.d or self.d[key] is None:
-            if default is None:
-                raise self.fail(key, "required (true or false)")
-            return default
+        if self.d.get(key) is None:
+            return self._default(key, default, "true or false")
         v = self.d[key]
         if not isinstance(v, bool):
             raise self.fail(key, f"must be true or false, got {v!r}")
         return v
 
     def str(self, key: str, default: str | None, choices: Sequence[str] | None = None) -> str:
-        if key not in self.d or self.d[key] is None:
-            if default is None:
-                raise self.fail(key, "required (a string)")
-            return default
+        if self.d.get(key) is None:
+            return self._default(key, default, "a string")
         v = self.d[key]
         if not isinstance(v, str):
             raise self.fail(key, f"must be a string, got {v!r}")
