@@ -8,6 +8,10 @@ the control-effectiveness matrix E of eq. 2 is built (rows: thrust, roll, pitch,
 unit ``omega^2``); the multirotor mixer is its pseudo-inverse. The numeric content is packed into
 float64 arrays (``P``, ``ACT``, ``CP``, ``G``) indexed by the constants in ``hil_dynamics.models.core``
 so the numba kernels take plain arrays.
+
+The file is read with the project's one YAML reader (``hil_common.config``: YAML 1.2 scalars, size
+budgets); a bad value raises ``DynamicsError`` naming ``file:line``, the field
+(``actuators[2].t_m_s``) and the allowed values or range. A null value means the default.
 """
 
 from __future__ import annotations

@@ -4,9 +4,11 @@ A chip file names its ``chip`` and ``kind`` (imu | mag | baro | gnss) and gives 
 ``{value: ..., unit: ..., source: ...}``: the unit is checked against the key's dimension (a
 datasheet unit such as ``deg/s/sqrt(Hz)``, ``mg/K`` or ``gauss`` is converted to SI here, once),
 the source (datasheet section, driver file, paper equation) is kept in ``sources``. Strings
-(``dynamics.model``, ``fidelity``) are plain. Unknown keys, wrong units, wrong shapes and values
-out of range raise :class:`SensorError` naming the file, the key and the allowed values. Keys that
-are absent take the neutral default (no error of that kind), so a minimal file is an ideal sensor.
+(``dynamics.model``, ``fidelity``) are plain. The text is read with ``hil_common.config`` (YAML
+1.2 scalars, size budgets); unknown keys, wrong units, wrong shapes and values out of range raise
+:class:`SensorError` naming ``file:line``, the field (``gyro.noise_density.unit``) and the allowed
+values. Keys that are absent take the neutral default (no error of that kind), so a minimal file is
+an ideal sensor. A GNSS chip keeps the lines of its ``constellation:`` block for that reader.
 
 The measurement chain of each quantity (``accel``, ``gyro``, ``mag``, ``pressure``) has the same
 keys (:data:`CHAIN_KEYS`), in the order of the ADAHRS paper's Fig. 4. A user adds a chip by adding a

@@ -5,7 +5,8 @@ parsed by :func:`parse_constellation_config`. Numbers are plain (the unit is in 
 ``mask_deg``, ``tau_s``) or ``{value: ..., unit: ..., source: ...}`` with the key's unit spelled
 exactly. Absent keys take the defaults below (a u-blox M8-class receiver, ADAHRS Table 7 for the
 clock and Doppler accuracy); unknown keys, wrong types and out-of-range values raise
-:class:`SensorError` naming the file, the key path and the allowed values. Each error source has
+:class:`SensorError` naming ``file:line`` (``hil_common.config`` marks: of the chip file or of the
+file of its own), the field (``constellation.errors.multipath.tau_s``) and the allowed values. Each error source has
 ``enabled`` so a campaign can switch it off; ``errors: none`` switches them all off.
 
 The almanac's reference epoch (GPS time) is taken from ``almanac.reference_epoch`` when given and
