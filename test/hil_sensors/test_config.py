@@ -183,3 +183,16 @@ def test_errors_in_a_chip_file_name_its_line(tmp_path: Path):
     line = text.splitlines().index("rate:") + 2
     with pytest.raises(SensorError, match=rf"icm\.yaml:{line}: field 'rate\.value': must be > 0 Hz"):
         load_sensor_config(bad)
+
+
+def test_a_gnss_chip_names_its_fidelity_and_the_allowed_ones():
+    from dataclasses import replace
+
+    from hil_sensors.models.gnss_receivers import make_gnss_receiver
+
+    cfg = load_chip("ublox_m8n")
+    with pytest.raises(SensorError, match=r"ublox_m8n\.yaml: field 'fidelity': unknown value 'exact'; "
+                       r"allowed: simple, constellation$"):
+        parse_sensor_config({**yaml.safe_load(Path(cfg.path).read_text()), "fidelity": "exact"}, cfg.path)
+    with pytest.raises(SensorError, match=r"field 'fidelity': unknown value 'exact'; allowed: simple, constellation"):
+        make_gnss_receiver(replace(cfg, fidelity="exact"))
