@@ -202,9 +202,11 @@ class Fields:
             lo_open: bool = False) -> float:
         if self.d.get(key) is None:
             return self._default(key, default, "a number")
-        return self._number(key, self.d[key], lo, hi, lo_open)
+        return self.number(key, self.d[key], lo=lo, hi=hi, lo_open=lo_open)
 
-    def _number(self, key: str | int, v: Any, lo: float, hi: float, lo_open: bool) -> float:
+    def number(self, key: str | int, v: Any, *, lo: float = -math.inf, hi: float = math.inf,
+               lo_open: bool = False) -> float:
+        """``v`` (the value of ``key``, already taken out: a ``{value, unit}`` form) checked as :meth:`num`."""
         if isinstance(v, bool) or not isinstance(v, int | float):
             raise self.fail(key, f"must be a number, got {v!r}")
         v = float(v)
@@ -268,7 +270,7 @@ class Fields:
         if not isinstance(v, list | tuple) or len(v) != n:
             raise self.fail(key, f"must be a list of {n} numbers, got {v!r}")
         items = Fields(self.ctx, {}, self.path + (key,))
-        return tuple(items._number(i, x, lo, hi, False) for i, x in enumerate(v))
+        return tuple(items.number(i, x, lo=lo, hi=hi) for i, x in enumerate(v))
 
     def choice(self, key: str, default: str | None, choices: Sequence[str]) -> str:
         """One of ``choices`` (a string); absent: ``default``, or an error listing the choices."""

@@ -276,7 +276,8 @@ def _actuators(top: Fields, kind: str) -> tuple[list[str], list[str], NDArray[np
             a[L.A_DMAX] = math.radians(r.num("max_deflection_deg", None, lo=0.0, hi=90.0, lo_open=True))
         name = str(r.d.get("name", f"{role}{i}"))
         if name in names:
-            raise r.fail("name", f"actuator names must be unique; {name!r} is also actuators[{names.index(name)}]")
+            raise r.fail("name", f"actuator names must be unique; {name!r} is also "
+                         f"actuators[{names.index(name)}]")
         names.append(name)
         roles.append(role)
     return names, roles, ACT

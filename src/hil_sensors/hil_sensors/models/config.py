@@ -670,7 +670,8 @@ def load_sensor_config(path: str | os.PathLike[str]) -> SensorConfig:
     try:
         text = p.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
-        raise SensorError(f"{p}: cannot read the chip file: {getattr(exc, 'strerror', None) or exc}") from None
+        reason = getattr(exc, "strerror", None) or exc
+        raise SensorError(f"{p}: cannot read the chip file: {reason}") from None
     doc = Doc(text, str(p), SensorError)
     return parse_sensor_config(doc.data, str(p), doc.marks)
 

@@ -152,7 +152,8 @@ class GnssReceiver(Protocol):
         ...
 
 
-def _receiver_effects(faults: Sequence[FaultCase], target: str, t: NDArray[np.int64]) -> ReceiverEffects | None:
+def _receiver_effects(faults: Sequence[FaultCase], target: str,
+                      t: NDArray[np.int64]) -> ReceiverEffects | None:
     mine = [f for f in faults if getattr(f, "layer", "") == "receiver" and f.target == target]
     if not mine:
         return None

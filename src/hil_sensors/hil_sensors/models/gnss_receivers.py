@@ -30,5 +30,5 @@ def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequenc
         if start_epoch_utc:
             rx.set_start_epoch(start_epoch_utc)
         return rx
-    raise SensorError(f"{cfg.path}: field 'fidelity': unknown value {cfg.fidelity!r}; allowed: simple, constellation",
-                      field="fidelity")
+    raise SensorError(f"{cfg.path}: field 'fidelity': unknown value {cfg.fidelity!r}; "
+                      "allowed: simple, constellation", field="fidelity")

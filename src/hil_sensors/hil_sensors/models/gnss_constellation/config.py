@@ -6,8 +6,9 @@ parsed by :func:`parse_constellation_config`. Numbers are plain (the unit is in 
 exactly. Absent keys take the defaults below (a u-blox M8-class receiver, ADAHRS Table 7 for the
 clock and Doppler accuracy); unknown keys, wrong types and out-of-range values raise
 :class:`SensorError` naming ``file:line`` (``hil_common.config`` marks: of the chip file or of the
-file of its own), the field (``constellation.errors.multipath.tau_s``) and the allowed values. Each error source has
-``enabled`` so a campaign can switch it off; ``errors: none`` switches them all off.
+file of its own), the field (``constellation.errors.multipath.tau_s``) and the allowed values.
+Each error source has ``enabled`` so a campaign can switch it off; ``errors: none`` switches them
+all off.
 
 The almanac's reference epoch (GPS time) is taken from ``almanac.reference_epoch`` when given and
 must then equal ``toa_week * 604800 + toa`` for a whole week; otherwise ``almanac.toa_week`` (full
@@ -227,7 +228,7 @@ class _Reader:
         if isinstance(raw, Mapping):
             extra = [k for k in raw if k not in ("value", "unit", "source")]
             if extra:
-                raise self.fail(f"{path}.{extra[0]}", "unknown key; allowed: value, unit, source")
+                raise self.fail(f"{path}.{extra[0]}", f"unknown key {extra[0]!r}; allowed: value, unit, source")
             if raw.get("value") is None:
                 raise self.fail(path, "a mapping must hold 'value' (and optionally 'unit', 'source')")
             unit = raw.get("unit")
@@ -236,7 +237,8 @@ class _Reader:
                 raise self.fail(f"{path}.unit", f"unit {unit!r}; this key takes {want!r}")
             raw = raw["value"]
             path = f"{path}.value"
-        return Fields(self.ctx, {}, _path(path)[:-1])._number(_path(path)[-1], raw, lo, hi, lo_open)
+        *parent, last = _path(path)
+        return Fields(self.ctx, {}, tuple(parent)).number(last, raw, lo=lo, hi=hi, lo_open=lo_open)
 
     def vector(self, d: Mapping[str, Any], key: str, path: str, default: tuple[float, ...],
                lo: float = -math.inf) -> tuple[float, ...]:
@@ -271,7 +273,8 @@ _ERRORS = ("receiver_clock", "satellite_clock", "orbit", "troposphere", "ionosph
 
 def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: str | Path | None = None,
                                start_epoch: str | float | None = None,
-                               marks: Mapping[FieldPath, tuple[str, int]] | None = None) -> ConstellationConfig:
+                               marks: Mapping[FieldPath, tuple[str, int]] | None = None
+                               ) -> ConstellationConfig:
     """Parse the ``constellation`` mapping (None or ``{}`` gives every default).
 
     ``base_dir``: where a relative almanac path is looked up first; ``start_epoch`` overrides the

@@ -162,7 +162,8 @@ class ConstellationReceiver:
     is the power-on.
     """
 
-    def __init__(self, config: ConstellationConfig, target: str = "gnss0", faults: Iterable[FaultCase] = ()) -> None:
+    def __init__(self, config: ConstellationConfig, target: str = "gnss0",
+                 faults: Iterable[FaultCase] = ()) -> None:
         self.cfg = config
         self.target = target
         alm = config.almanac
