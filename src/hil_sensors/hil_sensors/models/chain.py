@@ -21,13 +21,15 @@ temperature fault's offset is added to its faulted input.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from hil_faults.models.measurement import MeasurementFaults
+from hil_faults.models.fault import FaultCase
+from hil_faults.models.measurement import MeasurementFaults, PreEffects
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import ChainConfig, TemperatureConfig
 from hil_sensors.models.stages import (
@@ -68,9 +70,9 @@ class FaultsLike(Protocol):
     """What the chain needs of ``hil_faults.models.measurement.MeasurementFaults``."""
 
     @property
-    def faults(self) -> Any: ...
+    def faults(self) -> tuple[FaultCase, ...]: ...
 
-    def pre(self, t_ns: ArrayLike) -> Any: ...
+    def pre(self, t_ns: ArrayLike) -> PreEffects: ...
 
     def post(self, t_ns: ArrayLike, u_star: ArrayLike) -> tuple[FloatArray, NDArray[np.bool_]]: ...
 
@@ -173,7 +175,7 @@ _FALLBACK_FULL_SCALE = {"accel": 16 * 9.80665, "gyro": 2000 * math.pi / 180, "ma
                         "temperature": 150.0, "position": 1.0e7, "velocity": 1000.0}
 
 
-def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
+def measurement_faults(faults: Iterable[FaultCase], target: str, quantity: str, n_axes: int,
                        full_scale: ArrayLike | None = None) -> FaultsLike | None:
     """A ``MeasurementFaults`` for (target, quantity), or None when no fault in ``faults`` aims at it."""
     mine = [f for f in faults if f.applies_to(target, quantity)]
@@ -185,7 +187,7 @@ def measurement_faults(faults: Any, target: str, quantity: str, n_axes: int,
     return MeasurementFaults(mine, target, quantity, n_axes, fs)
 
 
-def attach_faults(chain: MeasurementChain, faults: Any, target: str) -> None:
+def attach_faults(chain: MeasurementChain, faults: Iterable[FaultCase], target: str) -> None:
     """Give ``chain`` the faults in ``faults`` aimed at (target, its quantity); swap live if it has some."""
     cur = chain.faults
     if cur is not None and hasattr(cur, "set_faults"):
@@ -310,7 +312,7 @@ class MeasurementChain:
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
-    def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: Any,
+    def _fault_chain(self, y: FloatArray, temp: FloatArray | None, b: FloatArray, pre: PreEffects,
                      nz: FloatArray) -> FloatArray:
         """``u*`` of :meth:`_fault_sums` with ``yf = scale.apply(y, temp)``, ``bf = b + bias.temperature_part(temp)``
         (no temperature offset), the scale and bias stages included in the same compiled pass."""
@@ -330,7 +332,7 @@ class MeasurementChain:
                                 bi.temp_coeff, dtb, use_tb, full(pre.scale), full(pre.bias), full(pre.noise_gain),
                                 full(nz), full(pre.extra_noise))
 
-    def _fault_sums(self, yf: FloatArray, bf: FloatArray, pre: Any, nz: FloatArray) -> FloatArray:
+    def _fault_sums(self, yf: FloatArray, bf: FloatArray, pre: PreEffects, nz: FloatArray) -> FloatArray:
         """``pre.scale * yf + bf + pre.bias + pre.noise_gain * nz + pre.extra_noise`` in one compiled pass,
         element by element the same operations as that numpy expression."""
         shape = nz.shape

@@ -5,8 +5,8 @@ other."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
+from hil_faults.models.fault import FaultCase
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import GnssConfig
 from hil_sensors.models.gnss import GnssReceiver, SimpleGnssReceiver
@@ -15,7 +15,7 @@ from hil_sensors.models.gnss_constellation.adapter import make_receiver
 __all__ = ["make_gnss_receiver"]
 
 
-def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[Any] = (),
+def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequence[FaultCase] = (),
                        start_epoch_utc: str | None = None) -> GnssReceiver:
     """The receiver of the chip file's ``fidelity`` (``simple`` | ``constellation``).
 
@@ -30,4 +30,5 @@ def make_gnss_receiver(cfg: GnssConfig, instance: str = "gnss0", faults: Sequenc
         if start_epoch_utc:
             rx.set_start_epoch(start_epoch_utc)
         return rx
-    raise SensorError(f"{cfg.path}: key 'fidelity': unknown value {cfg.fidelity!r}; allowed values: ['simple', 'constellation']")
+    raise SensorError(f"{cfg.path}: field 'fidelity': unknown value {cfg.fidelity!r}; "
+                      "allowed: simple, constellation", field="fidelity")
