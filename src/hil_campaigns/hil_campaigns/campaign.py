@@ -9,6 +9,7 @@ components, impact factors and flight task). Top-level keys:
     ambient {temp_offset_degc, temp_profile},
     task (the flight task: hil_dynamics' schema, passed through as a mapping),
     sensors {instance: {chip, kind, rate_hz, fidelity}}, faults [FaultCase mappings],
+    dut (who flies: reference | none | {name, path, params, status_rate_hz, twin}; hil_campaigns.dut_spec),
     base (optional: another campaign file whose keys this one overrides, key by key).
 
 The YAML is *composed* (not just loaded) so every value keeps its node mark: an error names
@@ -29,6 +30,7 @@ from typing import Any
 
 import yaml
 
+from hil_campaigns.dut_spec import DutSpec, default_dut, params_file
 from hil_campaigns.errors import CampaignError
 from hil_common.config import Ctx, FieldPath, Fields, YamlLoader, config_dir, load_with_base
 from hil_dynamics.errors import DynamicsError
@@ -56,7 +58,7 @@ __all__ = [
 
 CAMPAIGN_KEYS: tuple[str, ...] = (
     "name", "description", "seed", "duration_s", "physics_rate_hz", "start_epoch", "vehicle", "home",
-    "wind", "ambient", "task", "sensors", "faults", "base")
+    "wind", "ambient", "task", "sensors", "faults", "dut", "base")
 _SENSOR_KEYS = ("chip", "kind", "rate_hz", "fidelity")
 _GNSS_FIDELITIES = ("simple", "constellation")
 _DEFAULT_EPOCH = "2025-06-01T12:00:00Z"
@@ -107,6 +109,7 @@ class Campaign:
     task: Mapping[str, Any]
     sensors: Mapping[str, SensorSpec]
     faults: tuple[FaultCase, ...]
+    dut: DutSpec = field(default_factory=DutSpec)  # who flies: the reference autopilot, or none (open loop)
     source: str = "<text>"  # the file path, or "<text>"
     text: str = ""  # the YAML text (the merged campaign when a base file was used), for bag metadata
     data: Mapping[str, Any] = field(default_factory=dict)  # the merged plain mapping
@@ -227,10 +230,22 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
         # with a base file, the text is the merged campaign, self-contained
         text = (f"# {source} resolved with its base file(s); parse this text to replay the campaign\n"
                 + yaml.safe_dump({k: v for k, v in data.items() if k != "base"}, sort_keys=False))
+    if "dut" in data:
+        try:
+            dut = DutSpec.from_mapping(data["dut"])
+        except CampaignError as exc:
+            raise ctx.fail(tuple(exc.field.split(".")), str(exc).split("': ", 1)[-1]) from None
+        if dut.closed_loop:
+            try:
+                params_file(dut, vehicle)
+            except CampaignError as exc:
+                raise ctx.fail(("dut", "params"), str(exc).split("': ", 1)[-1]) from None
+    else:
+        dut = default_dut(vehicle)
     return Campaign(name=name, description=description, seed=seed, duration_s=duration_s,
                     physics_rate_hz=physics_rate_hz, start_epoch=epoch, vehicle=vehicle, home=home,
                     wind=wind, ambient=ambient, task=MappingProxyType(task),
-                    sensors=MappingProxyType(sensors), faults=faults, source=source, text=text,
+                    sensors=MappingProxyType(sensors), faults=faults, dut=dut, source=source, text=text,
                     data=MappingProxyType({k: v for k, v in data.items() if k != "base"}))
 
 

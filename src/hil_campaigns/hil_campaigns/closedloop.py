@@ -29,6 +29,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_autopilot.conversions import odometry_fields
+from hil_campaigns.bag import BagWriter, blank
 from hil_campaigns.campaign import Campaign
 from hil_campaigns.dut import DutLog, DutSpec, ReferenceDut
 from hil_campaigns.errors import CampaignError
@@ -36,7 +38,7 @@ from hil_dynamics.models.outcome import FlightEvent, FlightLimits, flight_events
 from hil_dynamics.models.sim import Simulator
 from hil_dynamics.models.state import TruthBatch
 
-__all__ = ["ClosedLoopFlight", "fly"]
+__all__ = ["ClosedLoopFlight", "fly", "write_dut_topics"]
 
 SensorFactory = Callable[[str], tuple[Any, np.random.Generator, int]]
 """``factory(instance) -> (model, generator, period_ns)``: a fresh sensor model as the runner builds it."""
@@ -113,3 +115,55 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
             progress("closed loop", t_end * 1e-9, duration_s)
     truth = TruthBatch.concat(rows)
     return ClosedLoopFlight(truth, dut.log, flight_events(truth, limits), dut.period_ns, seen)
+
+
+def _stamp(t_ns: int, store: Any) -> Any:
+    t = max(int(t_ns), 0)
+    return blank("builtin_interfaces/msg/Time", store, sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+
+
+def _header(t_ns: int, frame_id: str, store: Any) -> Any:
+    return blank("std_msgs/msg/Header", store, stamp=_stamp(t_ns, store), frame_id=frame_id)
+
+
+def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
+    """The DUT's outputs as the autopilot node publishes them: /hil/actuators (every control period),
+    /hil/dut/estimate (nav_msgs/Odometry, map ENU -> base_link FLU), /hil/dut/status (one
+    hil_msgs/EstimatorStatus per estimator instance) at the status rate, /hil/dut/events."""
+    s = bag.store
+    log = flight.log
+    bag.add_topic("/hil/actuators", "hil_msgs/msg/ActuatorCommand")
+    bag.add_topic("/hil/dut/estimate", "nav_msgs/msg/Odometry")
+    bag.add_topic("/hil/dut/status", "hil_msgs/msg/EstimatorStatus")
+    bag.add_topic("/hil/dut/events", "hil_msgs/msg/AutopilotEvent")
+    for t, u, armed in zip(log.cmd_t_ns, log.cmd_controls, log.cmd_armed, strict=True):
+        bag.write("/hil/actuators", t, blank(
+            "hil_msgs/msg/ActuatorCommand", s, header=_header(t, "", s), t_ns=np.uint64(t),
+            controls=np.asarray(u, dtype=np.float32), source=3, armed=bool(armed), lockstep=False))
+    for e in log.est:
+        pos, vel, q = odometry_fields(e.pos_ned_m, e.vel_ned_mps, e.quat_wxyz)
+        pose = blank("geometry_msgs/msg/PoseWithCovariance", s, pose=blank(
+            "geometry_msgs/msg/Pose", s, position=blank("geometry_msgs/msg/Point", s, x=pos[0], y=pos[1], z=pos[2]),
+            orientation=blank("geometry_msgs/msg/Quaternion", s, x=q[0], y=q[1], z=q[2], w=q[3])))
+        twist = blank("geometry_msgs/msg/TwistWithCovariance", s, twist=blank(
+            "geometry_msgs/msg/Twist", s, linear=blank("geometry_msgs/msg/Vector3", s, x=vel[0], y=vel[1], z=vel[2])))
+        bag.write("/hil/dut/estimate", e.t_ns, blank("nav_msgs/msg/Odometry", s, header=_header(e.t_ns, "map", s),
+                                                     child_frame_id="base_link", pose=pose, twist=twist))
+    for st in log.status:
+        bag.write("/hil/dut/status", st.t_ns, blank(
+            "hil_msgs/msg/EstimatorStatus", s, header=_header(st.t_ns, "", s), t_ns=np.uint64(st.t_ns),
+            instance=int(st.instance), selected=int(st.selected),
+            innov_vel_ned_mps=np.asarray(st.innov_vel_ned_mps, dtype=np.float32),
+            innov_pos_ne_m=np.asarray(st.innov_pos_ne_m, dtype=np.float32), innov_hgt_m=float(st.innov_hgt_m),
+            innov_heading_rad=float(st.innov_heading_rad), test_ratio_vel=float(st.test_ratio_vel),
+            test_ratio_pos=float(st.test_ratio_pos), test_ratio_hgt=float(st.test_ratio_hgt),
+            test_ratio_heading=float(st.test_ratio_heading), combined_test_ratio=float(st.combined_test_ratio),
+            fault_flags=int(st.fault_flags), control_mode_flags=int(st.control_mode_flags),
+            solution_status_flags=int(st.solution_status_flags),
+            imu_consistency_gyro_radps=float(st.imu_consistency_gyro_radps),
+            imu_consistency_accel_mps2=float(st.imu_consistency_accel_mps2), fault_names=st.fault_names(),
+            mode=st.mode, armed=bool(st.armed)))
+    for ev in log.events:
+        bag.write("/hil/dut/events", ev.t_ns, blank(
+            "hil_msgs/msg/AutopilotEvent", s, header=_header(ev.t_ns, "", s), t_ns=np.uint64(ev.t_ns), kind=ev.kind,
+            reason=ev.reason, instance=int(ev.instance), value=float(ev.value)))

@@ -9,7 +9,7 @@ A campaign's ``dut`` key picks it:
 - ``none``: the truth-state controller of hil_dynamics flies the task (open loop: the flight does
   not depend on the faults; for data generation).
 
-``DutSpec.from_mapping`` is the schema (errors name the field and the allowed values).
+The schema is ``hil_campaigns.dut_spec.DutSpec``.
 ``ReferenceDut`` adapts the reference autopilot to the runner: it gets each sensor model's sample
 batch exactly as the nodes would publish it (only the samples a node publishes; FRD is what the
 autopilot node gets back from the REP-103 messages: the FLU <-> FRD flips are exact, tesla -> gauss
@@ -24,92 +24,23 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_autopilot.conversions import gnss_from_msgs
+from hil_autopilot.conversions import GAUSS_PER_TESLA, gnss_from_msgs
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem
 from hil_autopilot.models.params import load_params
+from hil_campaigns.dut_spec import DutSpec, params_file
 from hil_campaigns.errors import CampaignError
-from hil_common.config import allowed, config_dir
 from hil_dynamics.models import core as dyn
 from hil_dynamics.models.tasks import CompiledTask
 from hil_sensors.conversions import gnss_msgs
 
-__all__ = ["DUT_NAMES", "DUT_PATHS", "DutSpec", "ReferenceDut", "mission_from_task"]
-
-DUT_NAMES = ("reference", "none")
-DUT_PATHS = ("message", "chip")
-_KEYS = ("name", "path", "params", "status_rate_hz")
-GAUSS_PER_TESLA = 1.0e4
-
-
-@dataclass(frozen=True)
-class DutSpec:
-    """A campaign's device under test (see the module doc)."""
-
-    name: str = "reference"
-    path: str = "message"
-    params: str | None = None  # a name in config/autopilot or a YAML path; None: the vehicle's name
-    status_rate_hz: float = 50.0  # how often the estimate and status are recorded
-
-    @property
-    def closed_loop(self) -> bool:
-        return self.name != "none"
-
-    @classmethod
-    def from_mapping(cls, value: Any) -> DutSpec:
-        """``dut: reference | none`` or ``dut: {name, path, params, status_rate_hz}``."""
-        if value is None:
-            return cls()
-        if isinstance(value, str):
-            value = {"name": value}
-        if not isinstance(value, Mapping):
-            raise CampaignError(f"field 'dut': must be a DUT name ({allowed(DUT_NAMES)}) or a mapping of "
-                                f"{allowed(_KEYS)}", field="dut")
-        for k in value:
-            if k not in _KEYS:
-                raise CampaignError(f"field 'dut.{k}': unknown key {k!r}; allowed: {allowed(_KEYS)}", field=f"dut.{k}")
-        name = value.get("name", "reference")
-        if name not in DUT_NAMES:
-            raise CampaignError(f"field 'dut.name': unknown DUT {name!r}; allowed: {allowed(DUT_NAMES)}",
-                                field="dut.name")
-        path = value.get("path", "message")
-        if path not in DUT_PATHS:
-            raise CampaignError(f"field 'dut.path': unknown path {path!r}; allowed: {allowed(DUT_PATHS)}",
-                                field="dut.path")
-        if path == "chip":
-            raise CampaignError("field 'dut.path': 'chip' (drivers over the emulated buses) is not built yet; "
-                                "allowed now: message", field="dut.path")
-        params = value.get("params")
-        if params is not None and (not isinstance(params, str) or not params):
-            raise CampaignError("field 'dut.params': must be a parameter file name or path", field="dut.params")
-        rate = value.get("status_rate_hz", 50.0)
-        if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0.1 <= rate <= 1000.0:
-            raise CampaignError(f"field 'dut.status_rate_hz': {rate!r} out of range; allowed: [0.1, 1000] Hz",
-                                field="dut.status_rate_hz")
-        return cls(str(name), str(path), params, float(rate))
-
-
-def params_file(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> Path:
-    """The autopilot parameter file of ``spec`` for ``vehicle`` (config/autopilot/<name>.yaml)."""
-    name = spec.params or (vehicle if isinstance(vehicle, str) else str(vehicle.get("name", "")))
-    p = Path(name)
-    if p.suffix == ".yaml" and p.is_file():
-        return p
-    cfg = config_dir()
-    cand = (cfg / "autopilot" / f"{name}.yaml") if cfg is not None else None
-    if cand is None or not cand.is_file():
-        names = sorted(q.stem for q in (cfg / "autopilot").glob("*.yaml")) if cfg is not None else []
-        raise CampaignError(f"field 'dut.params': no autopilot parameter file {name!r}; allowed: {allowed(names)} "
-                            f"(config/autopilot) or a .yaml path", field="dut.params")
-    return cand
-
+__all__ = ["DutLog", "ReferenceDut", "mission_from_task"]
 
 def mission_from_task(task: CompiledTask) -> list[MissionItem]:
     """The autopilot's mission items of a compiled flight task (NED metres about home)."""

@@ -45,8 +45,10 @@ from numpy.typing import NDArray
 
 from hil_campaigns.bag import STORAGES, BagWriter, CdrLayout, blank, layout_of, stamp_fields
 from hil_campaigns.campaign import Campaign, load_campaign, parse_campaign
+from hil_campaigns.closedloop import ClosedLoopFlight, fly, write_dut_topics
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import write_labels
+from hil_campaigns.outcome import RunSummary, classify
 from hil_dynamics.models.sim import WindModel
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase
@@ -645,15 +647,45 @@ def _custom_data(c: Campaign, mode: str) -> dict[str, str]:
             "hil.sensor_seeds": ",".join(f"{n}={sensor_seed(c.seed, n)}" for n in c.sensors)}
 
 
+def _sensor_factory(c: Campaign) -> Callable[[str], tuple[Any, np.random.Generator, int]]:
+    """Fresh sensor models with the run's generators, as the recording pass builds them."""
+    def make(name: str) -> tuple[Any, np.random.Generator, int]:
+        model = _sensor_model(name, c.sensors[name], c.faults, c.start_epoch or None)
+        return model, np.random.default_rng(sensor_seed(c.seed, name)), int(round(1e9 / float(model.rate_hz)))
+    return make
+
+
+def _fly(c: Campaign, progress: Progress | None) -> tuple[ClosedLoopFlight, RunSummary]:
+    """The closed-loop flight of ``c`` and its summary (against the fault-free twin when asked)."""
+    flight = fly(c, c.dut, sim_kwargs(c), _sensor_factory(c), progress=progress)
+    twin = None
+    if c.dut.twin and c.faults:
+        clean = dataclasses.replace(c, faults=())
+        twin = fly(clean, c.dut, sim_kwargs(clean), _sensor_factory(clean))
+    elif c.dut.twin:
+        twin = flight
+    return flight, classify(flight, twin, c.faults)
+
+
 def _run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | None, segment_s: float,
                  clock: _Clock, frames: FrameHook | None = None) -> BagWriter:
     duration_ns = int(round(c.duration_s * 1e9))
-    with clock("dynamics"):
-        truth = truth_cache.simulate(sim_kwargs(c))
+    flight = None
+    if c.dut.closed_loop:
+        with clock("closed loop"):
+            flight, summary = _fly(c, progress)
+        truth = flight.truth
+    else:
+        with clock("dynamics"):
+            truth = truth_cache.simulate(sim_kwargs(c))
     if progress:
         progress("dynamics", c.duration_s, c.duration_s)
     bag = BagWriter(bag_path, storage=storage, custom_data=_custom_data(c, "offline")).open()
     try:
+        if flight is not None:
+            bag.set_custom_data("hil.run_summary", summary.to_json())
+            with clock("dut messages"):
+                write_dut_topics(bag, flight)
         with clock("faults"):
             _write_faults(bag, c, duration_ns)
         bag.add_topic("/hil/truth", "hil_msgs/msg/VehicleState")
@@ -940,6 +972,10 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, mode: str
     if frames is not None and mode != "offline":
         raise CampaignError("frames: the bus-frame hook is for offline runs; over the graph the bridge node "
                          "publishes /hil/bridge/raw")
+    if mode == "ros" and c.dut.closed_loop:
+        raise CampaignError(f"dut: {c.dut.name!r} over the graph: start it with `hil launch "
+                            "config/launch/closed_loop.yaml` (the autopilot node in the graph); `hil run --mode ros` "
+                            "records open-loop campaigns (dut: none)")
     if mode == "offline":
         bag = _run_offline(c, bag_path, storage, progress, segment_s, clock, frames)
     else:
