@@ -20,7 +20,7 @@ from hil_campaigns.bag import (
     stamp_fields,
 )
 from hil_campaigns.bag.types import find_msg_dir, make_typestore, typestore
-from hil_faults.errors import FaultError
+from hil_campaigns.errors import CampaignError
 
 STORE = typestore()
 ROOT = Path(__file__).resolve().parents[2]
@@ -92,7 +92,7 @@ def test_typestore_can_be_built_from_the_source_tree():
 
 
 def test_a_directory_without_msg_files_is_refused_by_name(tmp_path):
-    with pytest.raises(FaultError, match="holds no .msg files"):
+    with pytest.raises(CampaignError, match="holds no .msg files"):
         find_msg_dir(tmp_path)
 
 
@@ -126,9 +126,9 @@ def test_a_nested_message_prefix_takes_its_leaves_in_definition_order():
 
 def test_an_unknown_field_is_refused_naming_the_allowed_fields():
     layout = layout_of("sensor_msgs/msg/Temperature", TEMPLATES["sensor_msgs/msg/Temperature"])
-    with pytest.raises(FaultError, match="unknown field 'temp'.*temperature"):
+    with pytest.raises(CampaignError, match="unknown field 'temp'.*temperature"):
         layout.encode({"temp": np.zeros(3)})
-    with pytest.raises(FaultError, match="needs 3 values"):
+    with pytest.raises(CampaignError, match="needs 3 values"):
         layout_of("sensor_msgs/msg/Imu", TEMPLATES["sensor_msgs/msg/Imu"]).encode(
             {"linear_acceleration": np.zeros((4, 2))})
 
@@ -278,20 +278,20 @@ def test_no_message_is_lost_at_chunk_edges_with_wall_clock_stamps(tmp_path):
 
 
 def test_bag_writer_refuses_bad_requests_by_name(tmp_path):
-    with pytest.raises(FaultError, match="storage: 'rosbag1' is not one of mcap, sqlite3"):
+    with pytest.raises(CampaignError, match="storage: 'rosbag1' is not one of mcap, sqlite3"):
         BagWriter(tmp_path / "x", storage="rosbag1")
     (tmp_path / "exists").mkdir()
-    with pytest.raises(FaultError, match="exists already"):
+    with pytest.raises(CampaignError, match="exists already"):
         BagWriter(tmp_path / "exists")
     with BagWriter(tmp_path / "ok") as bag:
-        with pytest.raises(FaultError, match="not in the typestore"):
+        with pytest.raises(CampaignError, match="not in the typestore"):
             bag.add_topic("/x", "no_msgs/msg/Nothing")
         bag.add_topic("/x", "sensor_msgs/msg/Imu")
-        with pytest.raises(FaultError, match="already added as sensor_msgs/msg/Imu"):
+        with pytest.raises(CampaignError, match="already added as sensor_msgs/msg/Imu"):
             bag.add_topic("/x", "sensor_msgs/msg/Temperature")
-        with pytest.raises(FaultError, match="topic /y: not added"):
+        with pytest.raises(CampaignError, match="topic /y: not added"):
             bag.write_raw("/y", 0, b"")
-        with pytest.raises(FaultError, match="payload shape"):
+        with pytest.raises(CampaignError, match="payload shape"):
             bag.write_block("/x", np.arange(3), np.zeros((2, 10), np.uint8))
 
 

@@ -7,8 +7,8 @@ import pytest
 
 from hil_campaigns.bag import BagWriter, blank, read_bag
 from hil_campaigns.bag.types import typestore
+from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import LABEL_TYPE, encode_labels, read_labels, write_labels
-from hil_faults.errors import FaultError
 
 STORE = typestore()
 
@@ -56,5 +56,5 @@ def test_a_healthy_stream_is_one_group_and_mismatched_modes_are_refused():
     t = np.arange(5, dtype=np.int64)
     groups = encode_labels(t, (), (), np.zeros((0, 5), bool), target="baro0", quantity="pressure", frame_id="baro0")
     assert len(groups) == 1 and groups[0][1].shape[0] == 5
-    with pytest.raises(FaultError, match="1 modes for 2 fault_ids"):
+    with pytest.raises(CampaignError, match="1 modes for 2 fault_ids"):
         encode_labels(t, ("a", "b"), ("bias",), np.zeros((2, 5), bool), target="x", quantity="", frame_id="")

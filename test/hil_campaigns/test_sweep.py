@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
+from hil_campaigns.errors import CampaignError
 from hil_campaigns.sweep import (
     RunTask,
     derive_seed,
@@ -31,7 +32,6 @@ from hil_campaigns.sweep import (
     verify_run,
 )
 from hil_campaigns.sweep.executors import LocalPoolExecutor, SerialExecutor, make_executor
-from hil_faults.errors import FaultError
 
 STAND_IN = f"{Path(__file__).resolve()}:stand_in_run"
 
@@ -138,13 +138,13 @@ def test_dotted_paths_get_and_set_keys_indices_and_selectors() -> None:
 
 def test_a_path_that_does_not_exist_names_what_is_there() -> None:
     doc = yaml.safe_load(BASE)
-    with pytest.raises(FaultError, match=r"index 3 out of range for a list of 1 items \(0..0\)"):
+    with pytest.raises(CampaignError, match=r"index 3 out of range for a list of 1 items \(0..0\)"):
         set_path(doc, "faults.3.magnitude", 1.0)
-    with pytest.raises(FaultError, match="no key 'windd' in a mapping with keys: name, seed"):
+    with pytest.raises(CampaignError, match="no key 'windd' in a mapping with keys: name, seed"):
         set_path(doc, "windd.gust_std_mps", 1.0)
-    with pytest.raises(FaultError, match=r"\[fault_id=f9\] matches 0 items; allowed values of fault_id: f1"):
+    with pytest.raises(CampaignError, match=r"\[fault_id=f9\] matches 0 items; allowed values of fault_id: f1"):
         get_path(doc, "faults[fault_id=f9].onset_s")
-    with pytest.raises(FaultError, match="ends with '.'"):
+    with pytest.raises(CampaignError, match="ends with '.'"):
         get_path(doc, "faults.")
 
 
@@ -174,13 +174,13 @@ def test_a_path_that_does_not_exist_names_what_is_there() -> None:
 def test_a_bad_sweep_file_names_file_line_and_field(tmp_path: Path, base_file: Path, body: str,
                                                     message: str) -> None:
     (tmp_path / "bad_base.yaml").write_text(BASE.replace("duration_s: 2.0", "duration_s: -2.0"))
-    with pytest.raises(FaultError, match=message):
+    with pytest.raises(CampaignError, match=message):
         load_sweep(write_sweep(tmp_path, body))
 
 
 def test_a_repeated_grid_value_is_refused_at_expansion(tmp_path: Path, base_file: Path) -> None:
     spec = load_sweep(write_sweep(tmp_path, "base: base.yaml\nseed: 1\nparameters:\n  faults.0.magnitude: [1, 1]\n"))
-    with pytest.raises(FaultError, match="runs 0 and 1 have the same parameters"):
+    with pytest.raises(CampaignError, match="runs 0 and 1 have the same parameters"):
         expand(spec)
 
 
@@ -461,11 +461,11 @@ def test_the_cli_runs_resumes_and_reports_bad_files(tmp_path: Path, base_file: P
 
 
 def test_an_unknown_executor_or_address_without_dask_is_refused() -> None:
-    with pytest.raises(FaultError, match="executor: unknown 'ray'; allowed: process, dask, serial"):
+    with pytest.raises(CampaignError, match="executor: unknown 'ray'; allowed: process, dask, serial"):
         make_executor("ray")
-    with pytest.raises(FaultError, match="address: only with executor dask"):
+    with pytest.raises(CampaignError, match="address: only with executor dask"):
         make_executor("process", address="tcp://127.0.0.1:8786")
-    with pytest.raises(FaultError, match="workers: must be an integer >= 1"):
+    with pytest.raises(CampaignError, match="workers: must be an integer >= 1"):
         LocalPoolExecutor(workers=0)
 
 
@@ -576,5 +576,5 @@ def test_the_timeout_also_stops_a_run_in_a_worker_thread(tmp_path: Path) -> None
 
 @pytest.mark.parametrize("value", [-1, "soon", True, 1e9])
 def test_a_bad_timeout_is_rejected_naming_the_field(tmp_path: Path, base_file: Path, value) -> None:
-    with pytest.raises(FaultError, match="timeout_s"):
+    with pytest.raises(CampaignError, match="timeout_s"):
         load_sweep(write_sweep(tmp_path, f"base: base.yaml\nseed: 1\ntimeout_s: {value}\nparameters: {{}}\n"))

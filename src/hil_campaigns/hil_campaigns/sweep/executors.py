@@ -1,7 +1,7 @@
 """Executors of sweep runs: in-process serial, a local process pool (default) and Dask distributed.
 
-One interface: ``run(tasks, on_outcome)`` executes :class:`~hil_campaigns.sweep.RunTask` s with
-:func:`~hil_campaigns.sweep.execute_run` and calls ``on_outcome(RunOutcome)`` in the calling thread as
+One interface: ``run(tasks, on_outcome)`` executes :class:`~hil_campaigns.sweep.worker.RunTask` s with
+:func:`~hil_campaigns.sweep.worker.execute_run` and calls ``on_outcome(RunOutcome)`` in the calling thread as
 each finishes; ``close()`` releases the workers; ``transfer`` says where workers write bags
 (``shared``: straight into the sweep directory; ``gather``: in a worker temp dir, files returned with
 the outcome and written by the caller, for clusters without a shared filesystem); ``describe()``
@@ -40,7 +40,7 @@ from contextlib import contextmanager
 from typing import Any
 
 from hil_campaigns.errors import CampaignError
-from hil_campaigns.sweep import RunOutcome, RunTask, execute_run, resolve_run_fn
+from hil_campaigns.sweep.worker import RunOutcome, RunTask, execute_run, resolve_run_fn
 
 __all__ = [
     "EXECUTORS",

@@ -1,0 +1,369 @@
+"""The MCAP storage of the bags: a chunk writer with a bulk block path, and a fast indexed reader.
+
+Written from the MCAP specification. :class:`McapStorage` implements the rosbags storage-writer
+protocol: message records of a fixed-size block are laid out with one numpy structured array
+(:data:`MSG_HDR_DTYPE` in front of each payload), message indexes are numpy arrays, and chunks are
+cut by time window, so writing costs a few ``memcpy`` per block instead of Python work per message.
+The file has the layout rosbag2's MCAP plugin writes (chunks with message indexes, the ``rosbag2``
+metadata record, summary with schemas, channels, chunk indexes and statistics, summary offsets).
+:func:`read_mcap_messages` reads such a file back through its chunk indexes, about 20x faster than
+rosbags' reader; whatever it does not handle it leaves to rosbags (:class:`McapUnsupported`).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from rosbags.interfaces import Connection
+from rosbags.rosbag2.enums import CompressionMode
+
+try:  # zlib-ng's SIMD CRC-32 is ~6x zlib's on this machine; same values
+    from zlib_ng.zlib_ng import crc32 as _crc32
+except ImportError:  # pragma: no cover - zlib-ng is in src/hil_faults/requirements.txt
+    from zlib import crc32 as _crc32
+
+try:  # Python 3.14 has it in the standard library; rosbags depends on the backport before
+    from compression import zstd  # type: ignore[import-not-found]
+except ImportError:  # pragma: no cover - depends on the interpreter
+    from backports import zstd  # type: ignore[no-redef]
+
+__all__ = ["MSG_HDR_DTYPE", "McapStorage", "McapUnsupported", "read_mcap_messages"]
+
+def _u16(v: int) -> bytes:
+    return struct.pack("<H", v)
+
+
+def _u32(v: int) -> bytes:
+    return struct.pack("<I", v)
+
+
+def _u64(v: int) -> bytes:
+    return struct.pack("<Q", v)
+
+
+def _str(s: str) -> bytes:
+    b = s.encode()
+    return _u32(len(b)) + b
+
+
+def _record(op: int, body: bytes) -> bytes:
+    return bytes((op,)) + _u64(len(body)) + body
+
+
+_MSG_HEADER = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
+MSG_HDR_DTYPE = np.dtype({
+    "names": ["\0op", "\0len", "\0chan", "\0seq", "\0log", "\0pub"],  # names no message field has
+    "formats": ["u1", "<u8", "<u2", "<u4", "<u8", "<u8"],
+    "offsets": [0, 1, 9, 11, 15, 23],
+    "itemsize": _MSG_HEADER,
+})
+_INDEX_DTYPE = np.dtype([("t", "<u8"), ("off", "<u8")])
+
+
+@dataclass
+class _Pending:
+    """Messages of one channel waiting for a chunk: fixed blocks and single messages."""
+
+    blocks: list[tuple[NDArray[np.int64], NDArray[np.uint8]]] = field(default_factory=list)  # t, record rows
+    singles_t: list[int] = field(default_factory=list)
+    singles: list[bytes] = field(default_factory=list)
+
+
+class McapStorage:
+    """MCAP storage plugin for the rosbags ``Writer`` with a bulk block path.
+
+    Implements the rosbags storage-writer protocol (``add_msgtype``, ``add_connection``, ``write``,
+    ``close``, ``abort``) plus :meth:`write_block`. Messages are buffered and written as chunks of
+    about ``chunk_bytes`` (cut by time window); chunks carry a CRC32 and optional zstd compression.
+    """
+
+    CHUNK_BYTES = 4 << 20
+    FLUSH_BYTES = 64 << 20
+
+    def __init__(self, path: Path, compression: CompressionMode) -> None:
+        self.path = path / f"{path.name}.mcap"
+        self.bio = self.path.open("xb")
+        self.compression = "zstd" if compression == CompressionMode.STORAGE else ""
+        self.chunk_bytes = self.CHUNK_BYTES
+        self.flush_bytes = self.FLUSH_BYTES
+        self.bio.write(b"\x89MCAP0\r\n")
+        self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
+        self.schemas: list[bytes] = []  # schema record bodies
+        self.schema_ids: dict[str, int] = {}
+        self.channels: list[bytes] = []  # channel record bodies
+        self.pending: dict[int, _Pending] = defaultdict(_Pending)
+        self.pending_bytes = 0
+        self.chunk_index: list[bytes] = []
+        self.counts: dict[int, int] = {}
+        self.t_min = 2**64 - 1
+        self.t_max = 0
+
+    # ---------------------------------------------------------------- protocol
+    def add_msgtype(self, connection: Connection) -> None:
+        sid = len(self.schemas) + 1
+        encoding = "ros2msg" if connection.msgdef.format.name == "MSG" else "ros2idl"
+        body = _u16(sid) + _str(connection.msgtype) + _str(encoding) + _str(connection.msgdef.data)
+        self.schemas.append(body)
+        self.schema_ids[connection.msgtype] = sid
+        self.bio.write(_record(0x03, body))
+
+    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
+        meta = _str("offered_qos_profiles") + _str(offered_qos_profiles)
+        body = (_u16(connection.id) + _u16(self.schema_ids[connection.msgtype]) + _str(connection.topic)
+                + _str(connection.ext.serialization_format) + _u32(len(meta)) + meta)  # type: ignore[union-attr]
+        self.channels.append(body)
+        self.counts[connection.id] = 0
+        self.bio.write(_record(0x04, body))
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        pend = self.pending[connection.id]
+        pend.singles_t.append(int(timestamp))
+        pend.singles.append(bytes(data))
+        self.pending_bytes += _MSG_HEADER + len(data)
+        if self.pending_bytes >= self.flush_bytes:
+            self.flush()
+
+    def write_block(self, cid: int, t_ns: NDArray[np.int64], payload: NDArray[np.uint8]) -> None:
+        """Queue ``payload (N, S)`` (N messages of S bytes) with log times ``t_ns (N,)``."""
+        n, size = payload.shape
+        rows = np.empty((n, _MSG_HEADER + size), dtype=np.uint8)
+        rows[:, _MSG_HEADER:] = payload
+        rec = rows.view(np.dtype({"names": list(MSG_HDR_DTYPE.names or ()),
+                                  "formats": [MSG_HDR_DTYPE.fields[k][0] for k in MSG_HDR_DTYPE.names or ()],
+                                  "offsets": [MSG_HDR_DTYPE.fields[k][1] for k in MSG_HDR_DTYPE.names or ()],
+                                  "itemsize": _MSG_HEADER + size})).reshape(n)
+        self.write_rows(cid, t_ns, rows, rec)
+
+    def write_rows(self, cid: int, t_ns: NDArray[np.int64], rows: NDArray[np.uint8], rec: NDArray[np.void]) -> None:
+        """Queue message records ``rows (N, 31 + S)`` whose payload is in place; ``rec`` views them with
+        the record header fields (of :data:`MSG_HDR_DTYPE`), which are filled here."""
+        rec["\0op"] = 0x05
+        rec["\0len"] = rows.shape[1] - 9
+        rec["\0chan"] = cid
+        rec["\0seq"] = 0
+        rec["\0log"] = t_ns
+        rec["\0pub"] = t_ns
+        self.pending[cid].blocks.append((t_ns, rows))
+        self.pending_bytes += rows.nbytes
+        if self.pending_bytes >= self.flush_bytes:
+            self.flush()
+
+    # ---------------------------------------------------------------- chunks
+    def flush(self) -> None:
+        """Write everything pending as chunks of about ``chunk_bytes`` each, cut by time."""
+        if not self.pending_bytes:
+            return
+        groups: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]] = []
+        for cid, pend in self.pending.items():
+            for t, payload in pend.blocks:
+                if t.size > 1 and np.any(np.diff(t) < 0):
+                    order = np.argsort(t, kind="stable")
+                    t, payload = t[order], payload[order]
+                groups.append((cid, t, payload))
+            if pend.singles:
+                t = np.asarray(pend.singles_t, dtype=np.int64)
+                if t.size > 1 and bool(np.any(t[1:] < t[:-1])):
+                    order = np.argsort(t, kind="stable")
+                    groups.append((cid, t[order], [pend.singles[i] for i in order]))
+                else:
+                    groups.append((cid, t, pend.singles))
+        t_lo = min(int(g[1][0]) for g in groups if g[1].size)
+        t_hi = max(int(g[1][-1]) for g in groups if g[1].size)
+        n_chunks = max(1, math.ceil(self.pending_bytes / self.chunk_bytes))
+        span = t_hi + 1 - t_lo  # integer edges: wall-clock stamps (~1.8e18 ns) do not fit a float64
+        edges = np.array([t_lo + span * k // n_chunks for k in range(n_chunks + 1)], dtype=np.int64)
+        cuts = [np.searchsorted(g[1], edges, side="left") for g in groups]
+        for k in range(n_chunks):
+            parts = [(g[0], g[1][c[k]:c[k + 1]], g[2][c[k]:c[k + 1]]) for g, c in zip(groups, cuts, strict=True)
+                     if c[k + 1] > c[k]]
+            if parts:
+                self._write_chunk(parts)
+        self.pending.clear()
+        self.pending_bytes = 0
+
+    def _write_chunk(self, parts: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]]) -> None:
+        blobs: list[bytes | NDArray[np.uint8]] = []
+        index: dict[int, list[tuple[NDArray[np.int64], NDArray[np.uint64]]]] = defaultdict(list)
+        pos = 0
+        for cid, t, payload in parts:
+            n = t.shape[0]
+            if isinstance(payload, np.ndarray):  # record rows, headers filled
+                rec_size = payload.shape[1]
+                blobs.append(payload)
+                offsets = pos + np.arange(n, dtype=np.uint64) * np.uint64(rec_size)
+                pos += n * rec_size
+            else:
+                offs = np.empty(n, dtype=np.uint64)
+                for i, (ti, data) in enumerate(zip(t.tolist(), payload, strict=True)):
+                    rec = struct.pack("<BQHIQQ", 0x05, 22 + len(data), cid, 0, ti, ti) + data
+                    blobs.append(rec)
+                    offs[i] = pos
+                    pos += len(rec)
+                offsets = offs
+            index[cid].append((t, offsets))
+            self.counts[cid] += n
+        size_records = pos
+        crc = 0
+        for blob in blobs:
+            crc = _crc32(blob, crc)
+        if self.compression == "zstd":
+            blobs = [zstd.compress(b"".join(bytes(b) for b in blobs))]
+        size_stored = sum(len(b) if isinstance(b, bytes) else b.nbytes for b in blobs)
+        t_start = min(int(p[1][0]) for p in parts)
+        t_end = max(int(p[1][-1]) for p in parts)
+        self.t_min = min(self.t_min, t_start)
+        self.t_max = max(self.t_max, t_end)
+        chunk_start = self.bio.tell()
+        body = (_u64(t_start) + _u64(t_end) + _u64(size_records) + _u32(crc)
+                + _str(self.compression) + _u64(size_stored))
+        self.bio.write(bytes((0x06,)) + _u64(len(body) + size_stored) + body)
+        for blob in blobs:
+            self.bio.write(blob)
+        chunk_len = self.bio.tell() - chunk_start
+        index_offsets: list[tuple[int, int]] = []
+        for cid in sorted(index):
+            ts = np.concatenate([x[0] for x in index[cid]])
+            offs = np.concatenate([x[1] for x in index[cid]])
+            entries = np.empty(ts.shape[0], dtype=_INDEX_DTYPE)
+            if ts.size > 1 and bool(np.any(ts[1:] < ts[:-1])):  # several blocks of one channel: sort
+                order = np.argsort(ts, kind="stable")
+                ts, offs = ts[order], offs[order]
+            entries["t"] = ts
+            entries["off"] = offs
+            index_offsets.append((cid, self.bio.tell()))
+            raw = entries.tobytes()
+            self.bio.write(_record(0x07, _u16(cid) + _u32(len(raw)) + raw))
+        index_len = self.bio.tell() - chunk_start - chunk_len
+        offsets_map = b"".join(_u16(c) + _u64(o) for c, o in index_offsets)
+        self.chunk_index.append(
+            _u64(t_start) + _u64(t_end) + _u64(chunk_start) + _u64(chunk_len) + _u32(len(offsets_map))
+            + offsets_map + _u64(index_len) + _str(self.compression) + _u64(size_stored)
+            + _u64(size_records)
+        )
+
+    # ---------------------------------------------------------------- close
+    def close(self, version: int, metadata: str) -> None:
+        _ = version
+        self.flush()
+        bio = self.bio
+        meta_start = bio.tell()
+        meta = _str("serialized_metadata") + _str(metadata)
+        bio.write(_record(0x0C, _str("rosbag2") + _u32(len(meta)) + meta))
+        meta_end = bio.tell()
+        bio.write(_record(0x0F, _u32(0)))  # data end, no data-section CRC
+        summary_start = bio.tell()
+        for body in self.schemas:
+            bio.write(_record(0x03, body))
+        channel_start = bio.tell()
+        for body in self.channels:
+            bio.write(_record(0x04, body))
+        chunk_start = bio.tell()
+        for body in self.chunk_index:
+            bio.write(_record(0x08, body))
+        meta_index_start = bio.tell()
+        bio.write(_record(0x0D, _u64(meta_start) + _u64(meta_end - meta_start) + _str("rosbag2")))
+        stats_start = bio.tell()
+        counts = b"".join(_u16(c) + _u64(n) for c, n in sorted(self.counts.items()))
+        total = sum(self.counts.values())
+        bio.write(_record(0x0B, _u64(total) + _u16(len(self.schemas)) + _u32(len(self.channels))
+                          + _u32(0) + _u32(1) + _u32(len(self.chunk_index))
+                          + _u64(self.t_min if total else 0) + _u64(self.t_max if total else 0)
+                          + _u32(len(counts)) + counts))
+        offsets_start = bio.tell()
+        groups = [(0x03, summary_start, channel_start), (0x04, channel_start, chunk_start),
+                  (0x08, chunk_start, meta_index_start), (0x0D, meta_index_start, stats_start),
+                  (0x0B, stats_start, offsets_start)]
+        for op, start, end in groups:
+            if end > start:
+                bio.write(_record(0x0E, bytes((op,)) + _u64(start) + _u64(end - start)))
+        bio.write(_record(0x02, _u64(summary_start) + _u64(offsets_start) + _u32(0)))
+        bio.write(b"\x89MCAP0\r\n")
+        bio.close()
+
+    def abort(self) -> None:
+        self.bio.close()
+
+
+class McapUnsupported(Exception):
+    """An MCAP feature the fast reader leaves to rosbags."""
+
+
+def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, str], dict[str, list[int]],
+                                                                  dict[str, list[bytes]]] | None:
+    """Messages of an indexed MCAP file (chunk indexes in the summary), in file order per topic.
+
+    A plain loop over the records of each chunk (``struct.unpack_from``), about 20x faster than
+    rosbags' reader; None when the file has no summary/chunk index, so the caller falls back.
+    """
+    buf = file.read_bytes()
+    mv = memoryview(buf)
+    if buf[:8] != b"\x89MCAP0\r\n" or buf[-8:] != b"\x89MCAP0\r\n" or len(buf) < 45:
+        return None
+    foot = len(buf) - 8 - 29
+    if buf[foot] != 0x02:
+        return None
+    (summary_start,) = struct.unpack_from("<Q", buf, foot + 9)
+    if not summary_start:
+        return None
+    schemas: dict[int, str] = {}
+    channels: dict[int, tuple[str, int]] = {}
+    chunks: list[int] = []
+    pos = summary_start
+    while pos < foot:
+        op = buf[pos]
+        (length,) = struct.unpack_from("<Q", buf, pos + 1)
+        body = pos + 9
+        if op == 0x03:
+            (sid,) = struct.unpack_from("<H", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 2)
+            schemas[sid] = bytes(mv[body + 6:body + 6 + n]).decode()
+        elif op == 0x04:
+            cid, sid = struct.unpack_from("<HH", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 4)
+            channels[cid] = (bytes(mv[body + 8:body + 8 + n]).decode(), sid)
+        elif op == 0x08:
+            (chunk_start,) = struct.unpack_from("<Q", buf, body + 16)
+            chunks.append(chunk_start)
+        pos = body + length
+    if not chunks:
+        return None
+    types: dict[str, str] = {}
+    keep: dict[int, str] = {}
+    for cid, (topic, sid) in channels.items():
+        if wanted is None or topic in wanted:
+            types[topic] = schemas.get(sid, "")
+            keep[cid] = topic
+    times: dict[str, list[int]] = {t: [] for t in types}
+    raws: dict[str, list[bytes]] = {t: [] for t in types}
+    unpack = struct.Struct("<BQHIQ").unpack_from
+    for chunk_start in chunks:
+        if buf[chunk_start] != 0x06:
+            raise McapUnsupported("chunk index does not point at a chunk")
+        body = chunk_start + 9
+        (usize,) = struct.unpack_from("<Q", buf, body + 16)
+        (clen,) = struct.unpack_from("<I", buf, body + 28)
+        comp = bytes(mv[body + 32:body + 32 + clen]).decode()
+        (rsize,) = struct.unpack_from("<Q", buf, body + 32 + clen)
+        rec0 = body + 40 + clen
+        if comp == "":
+            records, base, end = mv, rec0, rec0 + rsize
+        elif comp == "zstd":
+            records, base = memoryview(zstd.decompress(bytes(mv[rec0:rec0 + rsize]))), 0
+            end = usize
+        else:
+            raise McapUnsupported(f"chunk compression {comp!r}")
+        pos = base
+        while pos < end:
+            op, length, cid, _seq, log_time = unpack(records, pos)
+            if op == 0x05 and cid in keep:
+                topic = keep[cid]
+                times[topic].append(log_time)
+                raws[topic].append(bytes(records[pos + 31:pos + 9 + length]))
+            pos += 9 + length
+    return types, times, raws

@@ -1,0 +1,69 @@
+"""The files of a sweep directory, and the digest that says a run's bag is still the one recorded.
+
+``runs/<id>/campaign.yaml`` (the expanded campaign), ``runs/<id>/run.json`` (its manifest), the
+bag under ``runs/<id>/out/``; every manifest and index is written atomically (temp file, rename).
+:func:`bag_digest` is SHA-256 over a bag's relative file names and bytes (or only the sizes, for
+``verify='quick'``) plus the message count of its ``metadata.yaml``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+
+import yaml
+
+from hil_campaigns.campaign import YamlLoader
+from hil_campaigns.errors import CampaignError
+
+__all__ = ["CAMPAIGN_FILE", "MANIFEST", "bag_digest", "message_count", "run_dir_of", "write_atomic"]
+
+MANIFEST = "run.json"
+CAMPAIGN_FILE = "campaign.yaml"
+
+
+def run_dir_of(out: Path, run_id: str) -> Path:
+    return out / "runs" / run_id
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def bag_digest(bag: str | os.PathLike[str], *, checksum: bool = True) -> tuple[str, dict[str, int], int]:
+    """(SHA-256 over the bag's files, sizes per file, message count from metadata.yaml or -1).
+
+    ``bag`` is a rosbag2 directory (or a single file). The digest covers relative names and bytes;
+    with ``checksum=False`` it is '' and the files are only stat'ed (``verify='quick'`` sweeps).
+    """
+    bag = Path(bag)
+    files = sorted(p for p in bag.rglob("*") if p.is_file()) if bag.is_dir() else [bag]
+    if not files:
+        raise CampaignError(f"bag {bag}: no files", field="bag_path")
+    h = hashlib.sha256()
+    sizes: dict[str, int] = {}
+    for p in files:
+        rel = p.relative_to(bag).as_posix() if bag.is_dir() else p.name
+        if not checksum:
+            sizes[rel] = p.stat().st_size
+            continue
+        h.update(rel.encode() + b"\0")
+        n = 0
+        with p.open("rb") as fh:
+            while chunk := fh.read(1 << 20):
+                h.update(chunk)
+                n += len(chunk)
+        sizes[rel] = n
+    return (h.hexdigest() if checksum else ""), sizes, message_count(bag)
+
+
+def message_count(bag: Path) -> int:
+    meta = bag / "metadata.yaml" if bag.is_dir() else bag.with_name("metadata.yaml")
+    try:
+        info = yaml.load(meta.read_text(encoding="utf-8"), Loader=YamlLoader)  # noqa: S506 (a SafeLoader)
+        return int(info["rosbag2_bagfile_information"]["message_count"])
+    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return -1
