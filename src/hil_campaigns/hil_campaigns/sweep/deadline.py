@@ -11,6 +11,7 @@ from typing import Any
 
 __all__ = ["RunTimeout", "deadline"]
 
+
 class RunTimeout(Exception):  # noqa: N818 - the name a user reads in the index's error column
     """A run went past its sweep's ``timeout_s``."""
 
