@@ -31,6 +31,8 @@ from hil_campaigns.sweep import expand, load_sweep, validate_plan
      r"sweep.yaml:5: parameters.faults\[fault_id=f1\].onset_s: path faults\[fault_id=f1\].onset_s addresses the same "
      r"value as faults.0.onset_s \(line 4\)"),
     ("base: base.yaml\nseed: [1\n", r"sweep.yaml:3: not valid YAML"),
+    ("base: base.yaml\nseed: 1\nparameters:\n  faults.0.magnitude: [1]\n  faults.0.magnitude: [2]\n",
+     r"sweep.yaml:5: field 'parameters.faults.0.magnitude': duplicate key"),
 ])
 def test_a_bad_sweep_file_names_file_line_and_field(tmp_path: Path, body: str,
                                                     message: str, kit) -> None:

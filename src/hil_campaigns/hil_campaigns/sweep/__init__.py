@@ -2,11 +2,10 @@
 
 One module per concern, bottom up (each imports only those above it in this list):
 
-- :mod:`~hil_campaigns.sweep.yaml_lines`, :mod:`~hil_campaigns.sweep.paths`: a sweep file's YAML
-  with the line of every value; dotted paths into a campaign document (``faults.0.magnitude``,
-  ``faults[id=f1].onset_s``).
-- :mod:`~hil_campaigns.sweep.spec`: the sweep file, parsed and validated into a :class:`SweepSpec`
-  (errors name the file, the line and the field).
+- :mod:`~hil_campaigns.sweep.paths`: dotted paths into a campaign document
+  (``faults.0.magnitude``, ``faults[id=f1].onset_s``).
+- :mod:`~hil_campaigns.sweep.spec`: the sweep file, read with ``hil_common.config.Doc`` and
+  validated into a :class:`SweepSpec` (errors name the file, the line and the field).
 - :mod:`~hil_campaigns.sweep.plan`: :func:`expand`, pure and deterministic: content-addressed run
   ids, derived seeds, one expanded campaign per :class:`RunPlan` that replays alone with ``hil run``.
 - :mod:`~hil_campaigns.sweep.files`, :mod:`~hil_campaigns.sweep.deadline`: the sweep directory's

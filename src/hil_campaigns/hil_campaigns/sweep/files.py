@@ -14,8 +14,8 @@ from pathlib import Path
 
 import yaml
 
-from hil_campaigns.campaign import YamlLoader
 from hil_campaigns.errors import CampaignError
+from hil_common.config import YamlLoader
 
 __all__ = ["CAMPAIGN_FILE", "MANIFEST", "bag_digest", "message_count", "run_dir_of", "write_atomic"]
 

@@ -2,9 +2,11 @@
 
 A sweep file (YAML, see ``docs/sweeps.md``) names a base campaign and parameters addressed by
 dotted paths into the campaign *document* (:mod:`~hil_campaigns.sweep.paths`); several paths joined
-by commas vary together (``faults.0.target,faults.0.quantity``). The base campaign goes through the
-campaign loader (its own ``base:`` inheritance merged), every parameter path must exist in it, and
-two spellings of one value are refused. Errors name the sweep file, the line and the field.
+by commas vary together (``faults.0.target,faults.0.quantity``). The file is read with the project's
+YAML reader (``hil_common.config.Doc``: the line of every value; duplicate keys and oversized input
+refused). The base campaign goes through the campaign loader (its own ``base:`` inheritance
+merged), every parameter path must exist in it, and two spellings of one value are refused.
+Errors name the sweep file, the line and the field.
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hil_campaigns.campaign import YamlLoader, load_campaign
+from hil_campaigns.campaign import load_campaign
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.sweep.paths import location
-from hil_campaigns.sweep.yaml_lines import compose_with_lines
+from hil_common.config import Doc, YamlLoader
 from hil_common.errors import HilError
 
 __all__ = ["GRID_KINDS", "MAX_RUNS", "RANDOM_KINDS", "SEED_POLICIES", "STRATEGIES", "Param", "SweepSpec",
@@ -257,7 +259,9 @@ def _base_document(path: Path, source: str, line: int | None) -> dict[str, Any]:
 
 def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathLike[str] | None = None) -> SweepSpec:
     """Parse and validate sweep YAML; ``base`` is resolved against ``base_dir`` (default: cwd)."""
-    data, lines = compose_with_lines(text, source)
+    doc = Doc(text, source, CampaignError)  # the project's YAML reader: bad YAML, duplicate keys, budgets
+    data = doc.data
+    lines = {path: line for path, (_, line) in doc.marks.items()}
     if not isinstance(data, Mapping):
         raise _err(source, 1, "sweep", "the file must be a mapping with at least base, seed and parameters")
     for key in data:
