@@ -100,7 +100,7 @@ class CdrLayout:
         edges = np.flatnonzero(np.diff(np.concatenate(([0], keep.astype(np.int8), [0]))))
         self._const_runs = [(int(a), int(b), data[a:b]) for a, b in zip(edges[::2], edges[1::2], strict=True)]
 
-    # ------------------------------------------------------------------ layout walk
+    # the layout walk (once per type and template)
     def _pad(self, pos: int, size: int) -> int:
         new = _align(pos, size)
         if new > pos:
@@ -143,7 +143,7 @@ class CdrLayout:
             pos = self._field(store, sub, value[i], f"{path}[{i}]", pos, out)
         return pos
 
-    # ------------------------------------------------------------------ encode / decode
+    # encoding and decoding N messages
     @property
     def fields(self) -> tuple[str, ...]:
         return tuple(leaf.path for leaf in self.leaves)

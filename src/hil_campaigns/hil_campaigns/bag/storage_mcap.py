@@ -104,7 +104,7 @@ class McapStorage:
         self.t_min = 2**64 - 1
         self.t_max = 0
 
-    # ---------------------------------------------------------------- protocol
+    # the rosbags storage-writer protocol, plus the bulk block path
     def add_msgtype(self, connection: Connection) -> None:
         sid = len(self.schemas) + 1
         encoding = "ros2msg" if connection.msgdef.format.name == "MSG" else "ros2idl"
@@ -154,7 +154,7 @@ class McapStorage:
         if self.pending_bytes >= self.flush_bytes:
             self.flush()
 
-    # ---------------------------------------------------------------- chunks
+    # cutting pending messages into chunks
     def flush(self) -> None:
         """Write everything pending as chunks of about ``chunk_bytes`` each, cut by time."""
         if not self.pending_bytes:
@@ -247,7 +247,7 @@ class McapStorage:
             + _u64(size_records)
         )
 
-    # ---------------------------------------------------------------- close
+    # data end, summary and footer
     def close(self, version: int, metadata: str) -> None:
         _ = version
         self.flush()
