@@ -11,9 +11,9 @@ import pytest
 from hil_campaigns.bag import read_bag
 from hil_campaigns.campaign import parse_campaign
 from hil_campaigns.cli.run import main as cli_main
+from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import read_labels
 from hil_campaigns.runner import fault_events, run_campaign, sensor_seed
-from hil_faults.errors import FaultError
 
 CAMPAIGN = """\
 name: runner_test
@@ -144,12 +144,12 @@ def test_a_bus_frame_hook_records_its_frames_on_the_raw_topic(campaign, tmp_path
 
 
 def test_bad_requests_are_refused_by_name(campaign, tmp_path):
-    with pytest.raises(FaultError, match="mode: 'live' is not one of offline, ros"):
+    with pytest.raises(CampaignError, match="mode: 'live' is not one of offline, ros"):
         run_campaign(campaign, tmp_path, mode="live")
-    with pytest.raises(FaultError, match="storage: 'bag1'"):
+    with pytest.raises(CampaignError, match="storage: 'bag1'"):
         run_campaign(campaign, tmp_path, storage="bag1")
     (tmp_path / "runner_test").mkdir()
-    with pytest.raises(FaultError, match="exists already"):
+    with pytest.raises(CampaignError, match="exists already"):
         run_campaign(campaign, tmp_path)
 
 

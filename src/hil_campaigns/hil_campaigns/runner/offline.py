@@ -1,0 +1,124 @@
+"""The offline run: dynamics, sensor models and bag writer in one process, no middleware.
+
+The dynamics fly the task (``hil_dynamics.models.sim.simulate``, through the truth cache), every
+sensor model of the campaign measures the whole flight with the campaign's faults, in segments of
+``segment_s`` sim seconds (the models carry their state, so segments give the numbers of one
+call), and each segment's messages are serialised in bulk (:mod:`hil_campaigns.runner.messages`)
+and written as blocks, then the bag is flushed, so chunks are in time order.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from hil_campaigns.bag import BagWriter, blank
+from hil_campaigns.campaign import Campaign, SensorSpec
+from hil_campaigns.runner.faults import stamp_msg, write_faults
+from hil_campaigns.runner.messages import SensorTopics, layout
+from hil_campaigns.runner.models import custom_data, sensor_model, sensor_seed, sim_kwargs, truth_cache
+from hil_campaigns.runner.result import Progress, StageClock
+from hil_dynamics.models.state import TruthBatch
+from hil_faults.models.fault import FaultCase
+
+__all__ = ["FrameHook", "SensorWriter", "run_offline"]
+
+FrameHook = Callable[[str, str, Any, NDArray[np.int64]], Any]
+"""``frames(instance, kind, sample, t_ns) -> iterable of raw frames`` for the offline run's bus frames.
+
+Called once per sensor and segment with the model's sample batch; each frame has the fields of
+``hil_msgs/RawFrame`` without the header as attributes (``t_ns, chip, instance, bus, direction,
+sequence, data, clean_data, fault_mask, fault_ids``: hil_adapter_bridge's ``RawFrameRecord``). The
+frames go to ``/hil/bridge/raw`` stamped with their ``t_ns``.
+"""
+
+
+class SensorWriter:
+    """One sensor instance offline: its model, generator, sample grid and topics (as its node publishes)."""
+
+    def __init__(self, name: str, spec: SensorSpec, faults: Sequence[FaultCase], seed: int, bag: BagWriter,
+                 temperature_decimation: int = 10, start_epoch_utc: str | None = None) -> None:
+        self.name, self.kind = name, spec.kind
+        self.model = sensor_model(name, spec, faults, start_epoch_utc)
+        self.rng = np.random.default_rng(sensor_seed(seed, name))
+        self.rate_hz = float(self.model.rate_hz)
+        self.period_ns = int(round(1e9 / self.rate_hz))
+        self.bag = bag
+        self.topics = SensorTopics(name, spec.kind, self.model, bag, temperature_decimation)
+
+    def grid(self, last_truth_ns: int) -> NDArray[np.int64]:
+        """The node's sample times: ``k * period`` from t = 0 up to the last truth sample."""
+        return np.arange(0, last_truth_ns // self.period_ns + 1, dtype=np.int64) * self.period_ns
+
+    def write(self, truth: TruthBatch, t: NDArray[np.int64], clock: StageClock, frames: FrameHook | None = None) -> None:
+        """Measure at ``t`` and write every topic of the segment (stages ``<name> model`` / ``messages``)."""
+        with clock(f"{self.name} model"):
+            sample = self.model.measure(truth, t, self.rng)
+        if frames is not None:
+            with clock("bus frames"):
+                write_frames(self.bag, frames(self.name, self.kind, sample, t))
+        with clock(f"{self.name} messages"):
+            self.topics.write(sample, t)
+
+
+def write_frames(bag: BagWriter, frames: Any) -> None:
+    """Record the frames of a FrameHook on /hil/bridge/raw (hil_msgs/RawFrame)."""
+    bag.add_topic("/hil/bridge/raw", "hil_msgs/msg/RawFrame")
+    s = bag.store
+    for f in frames:
+        t = int(f.t_ns)
+        bag.write("/hil/bridge/raw", t, blank(
+            "hil_msgs/msg/RawFrame", s, header=blank("std_msgs/msg/Header", s, stamp=stamp_msg(t)), t_ns=t,
+            chip=str(f.chip), instance=int(f.instance), bus=str(f.bus), direction=int(f.direction),
+            sequence=int(f.sequence), data=np.frombuffer(bytes(f.data), np.uint8),
+            clean_data=np.frombuffer(bytes(f.clean_data), np.uint8),
+            fault_mask=np.frombuffer(bytes(f.fault_mask), np.uint8), fault_ids=[str(x) for x in f.fault_ids]))
+
+
+def run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | None, segment_s: float,
+                clock: StageClock, frames: FrameHook | None = None) -> BagWriter:
+    """Run ``c`` offline into a new bag at ``bag_path`` (the module docstring); returns the closed writer."""
+    duration_ns = int(round(c.duration_s * 1e9))
+    with clock("dynamics"):
+        truth = truth_cache.simulate(sim_kwargs(c))
+    if progress:
+        progress("dynamics", c.duration_s, c.duration_s)
+    bag = BagWriter(bag_path, storage=storage, custom_data=custom_data(c, "offline")).open()
+    try:
+        with clock("faults"):
+            write_faults(bag, c, duration_ns)
+        bag.add_topic("/hil/truth", "hil_msgs/msg/VehicleState")
+        truth_layout = layout("hil_msgs/msg/VehicleState", "ned", bag.store)
+        with clock("sensor setup"):
+            sensors = [SensorWriter(name, spec, c.faults, c.seed, bag, start_epoch_utc=c.start_epoch or None)
+                       for name, spec in c.sensors.items()]
+            grids = [s.grid(int(truth.t_ns[-1])) for s in sensors]
+        seg_ns = max(int(round(segment_s * 1e9)), 1)
+        for s0 in range(0, duration_ns, seg_ns):
+            s1 = min(s0 + seg_ns, duration_ns)
+            i0, i1 = np.searchsorted(truth.t_ns, [s0, s1])
+            with clock("truth messages"):
+                bag.write_block("/hil/truth", truth.t_ns[i0:i1], truth_cache.encoded(truth, i0, i1, truth_layout))
+            lo = int(np.searchsorted(truth.t_ns, s0 - 2_000_000_000))  # truth margin for the models' look-back
+            hi = int(np.searchsorted(truth.t_ns, s1, side="right"))
+            part = truth.slice(lo, hi)
+            for sensor, grid in zip(sensors, grids, strict=True):
+                t = grid[(grid >= s0) & (grid < s1)]
+                if t.size:
+                    sensor.write(part, t, clock, frames)
+            with clock("bag write"):
+                bag.flush()
+            if progress:
+                progress("offline", s1 * 1e-9, c.duration_s)
+        with clock("bag write"):
+            bag.close()
+    except BaseException:
+        bag.abort()
+        raise
+    return bag
+
+
