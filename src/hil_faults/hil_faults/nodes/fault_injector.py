@@ -5,20 +5,21 @@ the whole set latched on ``/hil/faults/set`` (reliable, transient local, depth 1
 every change) and the sensor nodes and the bridge apply the faults aimed at them at the samples
 whose stamps fall in the window, so onset is sample-exact however late the set arrives.
 
-Every request is validated completely before anything changes (``FaultSchedule``): a refused
+Every request is validated completely before anything changes (``FaultSchedule`` of
+:mod:`hil_faults.models.schedule`): a refused
 request (unknown target or mode, NaN/inf, negative duration, magnitude out of range, onset in the
 past when ``forbid_past_onset``, unknown or duplicate id, bad campaign file) returns
 ``accepted=False`` with a reason naming the field and the allowed values, publishes a ``rejected``
 FaultEvent, and leaves the schedule untouched. A timer on the node clock (sim time with
 ``use_sim_time``) publishes ``active``/``inactive`` events when a window opens or closes; their
-``t_ns`` is the exact transition time (onset, end, or the intermittency switch found by bisection).
+``t_ns`` is the exact transition time (onset, end, or the intermittency switch found by bisection:
+``schedule.tick_events``, the search the offline runner uses too).
 Services sit in their own callback group so they never wait behind the timer.
 """
 
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -33,133 +34,14 @@ from hil_common.rosenv import run_node
 from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
-from hil_faults.models.fault import FaultCase
 from hil_faults.models.faultlist import load_fault_file, parse_fault_source
+from hil_faults.models.schedule import FaultSchedule, parse_targets, tick_events
 from hil_msgs.msg import FaultEvent, FaultSet
 from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
 
 __all__ = ["FaultInjector", "FaultSchedule", "main", "parse_targets"]
 
 TIME_BASES = ("sim", "start")
-S = 1_000_000_000
-
-
-def parse_targets(items: Iterable[str]) -> dict[str, str]:
-    """``['imu0', 'ext:mag']`` -> {'imu0': 'imu', 'ext': 'mag'}; FaultError naming a bad entry."""
-    out: dict[str, str] = {}
-    for item in items:
-        name, _, kind = str(item).partition(":")
-        kind = kind or (catalog.kind_of_target(name) or "")
-        if not name or kind not in catalog.SENSOR_KINDS:
-            raise FaultError(f"field 'targets': entry {item!r} needs a kind: name a sensor <kind><n> "
-                             f"or give name:kind with kind in {catalog.allowed(catalog.SENSOR_KINDS)}",
-                             field="targets")
-        out[name] = kind
-    return out
-
-
-class FaultSchedule:
-    """The injector's fault list, with all-or-nothing changes (no ROS in here).
-
-    targets: the known sensor instances (instance -> kind); None accepts any ``<kind><n>`` name.
-    """
-
-    def __init__(self, targets: Mapping[str, str] | None = None, forbid_past_onset: bool = True) -> None:
-        self.targets = dict(targets) if targets else None
-        self.forbid_past_onset = forbid_past_onset
-        self._faults: dict[str, FaultCase] = {}
-        self._next = 1
-        self.revision = 0
-
-    @property
-    def faults(self) -> tuple[FaultCase, ...]:
-        return tuple(self._faults.values())
-
-    def _check(self, f: FaultCase, now_s: float, taken: set[str], targets: Mapping[str, str] | None) -> None:
-        if targets is None and f.target and catalog.kind_of_target(f.target) is None:
-            raise FaultError(f"fault field 'target': unknown target {f.target!r}; allowed: names <kind><n> "
-                             f"with kind in {catalog.allowed(catalog.SENSOR_KINDS)} (or set the targets "
-                             "parameter)", field="target")
-        f.validate(targets=targets, now_s=now_s if self.forbid_past_onset else None)
-        if f.fault_id in taken:
-            raise FaultError(f"fault field 'fault_id': id {f.fault_id!r} is already scheduled; clear it first "
-                             "or leave fault_id empty for a new one", field="fault_id")
-
-    def _new_id(self, f: FaultCase, taken: set[str]) -> str:
-        while True:
-            fid = f"i{self._next}-{f.mode or 'fault'}"
-            self._next += 1
-            if fid not in taken:
-                return fid
-
-    def inject(self, f: FaultCase, now_s: float, relative_onset: bool = False) -> FaultCase:
-        """Validate and add one fault; returns it with its id. FaultError changes nothing."""
-        if relative_onset:
-            f = f.replace(onset_s=f.onset_s + now_s)
-        taken = set(self._faults)
-        self._check(f, now_s, taken, self.targets)
-        if not f.fault_id:
-            f = f.with_id(self._new_id(f, taken))
-        self._faults[f.fault_id] = f
-        self.revision += 1
-        return f
-
-    def load(self, faults: Iterable[FaultCase], now_s: float, replace: bool,
-             targets: Mapping[str, str] | None = None) -> tuple[list[FaultCase], list[FaultCase]]:
-        """Add faults all or nothing: (added, removed). targets: extra known targets (a campaign's)."""
-        known = None if self.targets is None and targets is None else {**(self.targets or {}), **(targets or {})}
-        taken = set() if replace else set(self._faults)
-        added: list[FaultCase] = []
-        for i, f in enumerate(faults):
-            try:
-                self._check(f, now_s, taken, known)
-            except FaultError as exc:
-                raise FaultError(f"faults[{i}] ({f.fault_id or f.mode}): {exc}", field=exc.field) from None
-            if not f.fault_id:
-                f = f.with_id(self._new_id(f, taken))
-            taken.add(f.fault_id)
-            added.append(f)
-        removed = list(self._faults.values()) if replace else []
-        if replace:
-            self._faults.clear()
-        if targets:
-            self.targets = known
-        for f in added:
-            self._faults[f.fault_id] = f
-        self.revision += 1
-        return added, removed
-
-    def clear(self, fault_id: str = "", all_faults: bool = False) -> list[FaultCase]:
-        """Remove one fault or all; FaultError for an unknown id (nothing changes)."""
-        if all_faults:
-            removed = list(self._faults.values())
-            self._faults.clear()
-        else:
-            if not fault_id:
-                raise FaultError("field 'fault_id': give a fault id or set all=true", field="fault_id")
-            if fault_id not in self._faults:
-                raise FaultError(f"field 'fault_id': unknown fault id {fault_id!r}; allowed: "
-                                 f"{catalog.allowed(self._faults) or '(no faults scheduled)'}", field="fault_id")
-            removed = [self._faults.pop(fault_id)]
-        if removed:
-            self.revision += 1
-        return removed
-
-
-def _switch_time(f: FaultCase, lo_ns: int, hi_ns: int, new_active: bool) -> int:
-    """A t in (lo, hi] where f.active switches to new_active: the onset if it lies there, else by
-    bisection (assuming active(lo) != new_active == active(hi); with several switches in between
-    it finds one of them)."""
-    onset = f.onset_ns
-    if new_active and lo_ns < onset <= hi_ns and bool(f.active([onset])[0]):
-        return onset
-    while hi_ns - lo_ns > 1:
-        mid = (lo_ns + hi_ns) // 2
-        if bool(f.active([mid])[0]) == new_active:
-            hi_ns = mid
-        else:
-            lo_ns = mid
-    return hi_ns
 
 
 class FaultInjector(Node):
@@ -258,28 +140,11 @@ class FaultInjector(Node):
 
     def _tick(self) -> None:
         now = self.now_ns()
-        lo = self._last_tick_ns
         for f in self.schedule.faults:
-            state = f.state_at(now)
-            prev = self._states.get(f.fault_id, "armed")
-            if state == prev:
-                continue
+            state, events = tick_events(f, self._states.get(f.fault_id, "armed"), self._last_tick_ns, now)
             self._states[f.fault_id] = state
-            if state == "active":
-                t = _switch_time(f, lo, now, True) if lo < now else now
-                self._event("active", f, "window open" if prev == "armed" else "intermittency on", t)
-            elif state in ("inactive", "expired"):
-                if prev == "armed":  # the window opened and the fault switched off within one tick
-                    self._event("active", f, "window open", f.onset_ns)
-                    lo = max(lo, f.onset_ns)
-                if state == "expired" and f.end_ns is not None:
-                    self._event("inactive", f, "window closed", f.end_ns)
-                else:
-                    t = _switch_time(f, lo, now, False) if lo < now else now
-                    self._event("inactive", f, "intermittency off", t)
-                lo = self._last_tick_ns
-            else:  # armed again: the clock went back (a new run)
-                self._event("armed", f, "sim time went back before the onset")
+            for t, name, detail in events:
+                self._event(name, f, detail, t)
         self._last_tick_ns = now
 
     # -- services (never raise) --------------------------------------------------------------
