@@ -7,13 +7,21 @@ diagonal, from the chain's noise model (``ChainConfig.white_variance``); a quant
 made undeliverable on a sample has NaN values and covariance ``[-1, 0, ...]`` ("not provided",
 sensor_msgs convention). ``ImuBatch`` carries the FRD chip-rate samples as the chip's FIFO would.
 
+The conventions are written once, as column (bulk) builders: ``*_columns(sample, ...)`` turn a
+model sample batch into the messages of one topic as :class:`Columns` (which samples are published,
+their stamps, one array per message field). The nodes build their messages from them
+(:func:`fill`, :class:`ImuMessages`) and the offline campaign runner (hil_campaigns.runner)
+serialises the same columns in bulk, so both give the same payloads.
+
 Truth comes in as ``hil_msgs/VehicleState``; its conversion to ``TruthBatch`` is owned by
 hil_dynamics and re-exported here (``truth_from_msg``, ``truth_to_msg`` of ``hil_dynamics.conversions``).
 """
 
 from __future__ import annotations
 
-import math
+import array
+from collections.abc import Iterator
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -32,78 +40,306 @@ from hil_sensors.models.imu import ImuSample
 from hil_sensors.models.mag import MagSample
 
 __all__ = [
+    "LABEL_QUANTITY",
+    "Columns",
     "ImuMessages",
+    "SV_FIELDS",
+    "Ragged",
+    "baro_columns",
     "baro_msgs",
+    "diag9",
+    "fill",
+    "gnss_columns",
     "gnss_msgs",
-    "imu_batch_msg",
-    "imu_msg",
+    "imu_batch_columns",
+    "imu_columns",
+    "imu_temperature_columns",
     "label_msg",
-    "mag_msg",
+    "mag_columns",
+    "mag_msgs",
     "stamp_from_ns",
-    "temperature_msg",
     "truth_from_msg",
     "truth_to_msg",
 ]
 
+NOT_PROVIDED = np.array([-1.0] + [0.0] * 8)
+"""sensor_msgs covariance "not provided" (a quantity the faults made undeliverable)."""
+
+LABEL_QUANTITY = {"imu": "imu", "mag": "mag", "baro": "pressure", "gnss": "position"}
+"""The ``quantity`` of each sensor kind's ``hil_msgs/FaultLabel``."""
+
+_GNSS_F32 = ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m", "v_acc_m", "s_acc_mps")
+SV_FIELDS = (("sv_prn", np.uint8), ("sv_elevation_deg", np.float32), ("sv_azimuth_deg", np.float32),
+       ("sv_cn0_dbhz", np.float32), ("sv_used", np.bool_), ("sv_healthy", np.bool_))
 
 
+@dataclass(frozen=True)
+class Ragged:
+    """A variable-length field: message ``i`` holds ``values[starts[i]:starts[i] + counts[i]]`` (flattened)."""
 
-def _diag9(var: NDArray[np.float64] | None) -> list[float]:
-    if var is None:
-        return [-1.0] + [0.0] * 8
-    return [float(var[0]), 0.0, 0.0, 0.0, float(var[1]), 0.0, 0.0, 0.0, float(var[2])]
+    values: NDArray[Any]
+    starts: NDArray[np.int64]
+    counts: NDArray[np.int64]
+
+    def row(self, i: int) -> NDArray[Any]:
+        s = int(self.starts[i])
+        return self.values[s:s + int(self.counts[i])].reshape(-1)
+
+    def block(self, idx: NDArray[np.intp], width: int) -> NDArray[Any]:
+        """Messages ``idx`` (all of ``width`` values) as one ``(len(idx), width * ...)`` array; a reshaped
+        slice when they are back to back (the usual case), so no index array and no gather."""
+        v = self.values.reshape(self.values.shape[0], -1)
+        starts = self.starts[idx]
+        m = starts.shape[0]
+        if m and int(starts[-1]) - int(starts[0]) == (m - 1) * width and np.all(np.diff(starts) == width):
+            s0 = int(starts[0])
+            return v[s0:s0 + m * width].reshape(m, width * v.shape[1])
+        return v[starts[:, None] + np.arange(width)].reshape(m, width * v.shape[1])
 
 
-def _vec(target: Any, v: NDArray[np.float64]) -> None:
-    target.x, target.y, target.z = float(v[0]), float(v[1]), float(v[2])
+@dataclass(frozen=True)
+class Columns:
+    """The messages of one topic for a sample batch, column-wise: message ``i`` is row ``i`` of each field.
+
+    ``rows``: the sample indices the messages belong to (which samples are published); ``t_ns``:
+    their stamps (``header.stamp``; the frame id is the instance); ``fields``: message field path
+    (dotted for a nested field; a vector sub-message takes an ``(n, 3)`` array) -> one row per
+    message, or a :class:`Ragged`; ``const``: fields with the same value in every message.
+    """
+
+    rows: NDArray[np.intp]
+    t_ns: NDArray[np.int64]
+    fields: dict[str, Any]
+    const: dict[str, Any] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return int(self.rows.shape[0])
 
 
-def imu_msg(sample: ImuSample, k: int, frame_id: str, accel_var: NDArray[np.float64],
-            gyro_var: NDArray[np.float64], clean: bool = False) -> Imu | None:
-    """``sensor_msgs/Imu`` (FLU) of publish sample ``k``; None if the faults deliver nothing."""
-    vals = sample.clean if clean else sample.faulted
-    a_ok = True if clean else bool(sample.accel_valid[k])
-    g_ok = True if clean else bool(sample.gyro_valid[k])
-    if not (a_ok or g_ok):
-        return None
-    m = Imu()
-    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
-    m.header.frame_id = frame_id
-    m.orientation.w = 1.0
-    m.orientation_covariance = [-1.0] + [0.0] * 8
-    _vec(m.linear_acceleration, frd_to_flu(vals.accel_frd_mps2[k]) if a_ok else np.full(3, math.nan))
-    _vec(m.angular_velocity, frd_to_flu(vals.gyro_frd_radps[k]) if g_ok else np.full(3, math.nan))
-    m.linear_acceleration_covariance = _diag9(accel_var if a_ok else None)
-    m.angular_velocity_covariance = _diag9(gyro_var if g_ok else None)
-    return m
+def diag9(var: Any) -> NDArray[np.float64]:
+    """A 3x3 diagonal covariance, row-major, from 3 variances (or one for all axes)."""
+    v = np.zeros(9)
+    v[[0, 4, 8]] = np.broadcast_to(np.asarray(var, dtype=float), (3,))
+    return v
+
+
+def _where_rows(mask: NDArray[np.bool_], a: NDArray[Any], b: Any) -> NDArray[Any]:
+    """Per row: ``a`` where ``mask`` else ``b`` (``b`` broadcast)."""
+    return np.where(mask.reshape(-1, *([1] * (a.ndim - 1))), a, b)
+
+
+def _nan_where_invalid_f32(x: NDArray[np.float64], valid: NDArray[np.bool_]) -> NDArray[np.float32]:
+    """``np.where(valid[:, None], x, nan).astype(float32)`` without the float64 temporary."""
+    out = x.astype(np.float32)
+    if not valid.all():
+        out[~valid] = np.nan
+    return out
+
+
+def _all(n: int) -> NDArray[np.intp]:
+    return np.arange(n, dtype=np.intp)
+
+
+# ---------------------------------------------------------------------------------------- columns
+def imu_columns(sample: ImuSample, accel_var: Any, gyro_var: Any) -> tuple[Columns, Columns]:
+    """``(imu, imu_clean)`` (sensor_msgs/Imu, FLU): the faulted message of every sample on which the
+    faults deliver accel or gyro (an undelivered one NaN with covariance "not provided"), the clean
+    message of every sample; orientation not provided."""
+    t = sample.t_ns
+    cov_a, cov_g = diag9(accel_var), diag9(gyro_var)
+    const = {"orientation.w": 1.0, "orientation_covariance": NOT_PROVIDED}
+    a_ok, g_ok = sample.accel_valid, sample.gyro_valid
+    pub = a_ok | g_ok
+    n = int(pub.sum())
+    f, c = sample.faulted, sample.clean
+    imu = Columns(np.flatnonzero(pub), t[pub], {
+        "linear_acceleration": _where_rows(a_ok, frd_to_flu(f.accel_frd_mps2), np.nan)[pub],
+        "angular_velocity": _where_rows(g_ok, frd_to_flu(f.gyro_frd_radps), np.nan)[pub],
+        "linear_acceleration_covariance": _where_rows(a_ok[pub], np.broadcast_to(cov_a, (n, 9)), NOT_PROVIDED),
+        "angular_velocity_covariance": _where_rows(g_ok[pub], np.broadcast_to(cov_g, (n, 9)), NOT_PROVIDED)},
+        const)
+    clean = Columns(_all(t.shape[0]), t, {
+        "linear_acceleration": frd_to_flu(c.accel_frd_mps2), "angular_velocity": frd_to_flu(c.gyro_frd_radps)},
+        {**const, "linear_acceleration_covariance": cov_a, "angular_velocity_covariance": cov_g})
+    return imu, clean
+
+
+def imu_batch_columns(sample: ImuSample, rows: NDArray[np.intp], gyro_dt_ns: int, accel_dt_ns: int) -> Columns:
+    """``hil_msgs/ImuBatch`` of samples ``rows`` (the published ones): the faulted FRD chip samples of
+    each period as they enter the FIFO (float32, NaN = not delivered), ``t0_ns`` of the first."""
+    ch = sample.chip
+    go, ao = ch.gyro_offsets, ch.accel_offsets
+    ng, na = (go[1:] - go[:-1])[rows], (ao[1:] - ao[:-1])[rows]
+    n_chip = len(ch.gyro_t_ns)
+    t0 = np.where(ng > 0, ch.gyro_t_ns[np.minimum(go[rows], max(n_chip - 1, 0))] if n_chip else 0,
+                  sample.t_ns[rows])
+    return Columns(rows, sample.t_ns[rows], {
+        "t0_ns": t0.astype(np.uint64), "temp_degc": sample.faulted.temp_degc[rows].astype(np.float32),
+        "gyro_frd_radps": Ragged(_nan_where_invalid_f32(ch.gyro_faulted, ch.gyro_valid), go[rows], ng),
+        "accel_frd_mps2": Ragged(_nan_where_invalid_f32(ch.accel_faulted, ch.accel_valid), ao[rows], na)},
+        {"gyro_dt_ns": int(gyro_dt_ns), "accel_dt_ns": int(accel_dt_ns)})
+
+
+def imu_temperature_columns(sample: ImuSample, period_ns: int, every: int, variance: float) -> Columns:
+    """``sensor_msgs/Temperature`` [degC] of every ``every``-th sample of the grid (``t // period``)
+    whose die temperature was delivered."""
+    t, temp = sample.t_ns, sample.faulted.temp_degc
+    sel = ((t // period_ns) % every == 0) & np.isfinite(temp)
+    return Columns(np.flatnonzero(sel), t[sel], {"temperature": temp[sel]}, {"variance": float(variance)})
+
+
+def mag_columns(sample: MagSample, variance_t2: Any) -> tuple[Columns, Columns]:
+    """``(mag, mag_clean)`` (sensor_msgs/MagneticField [T], FLU): faulted where delivered, clean always."""
+    cov = {"magnetic_field_covariance": diag9(variance_t2)}
+    t, ok = sample.t_ns, sample.valid
+    mag = Columns(np.flatnonzero(ok), t[ok], {"magnetic_field": frd_to_flu(sample.faulted[ok])}, cov)
+    clean = Columns(_all(t.shape[0]), t, {"magnetic_field": frd_to_flu(sample.clean)}, cov)
+    return mag, clean
+
+
+def baro_columns(sample: BaroSample, variance_pa2: float, temp_variance_degc2: float
+                 ) -> tuple[Columns, Columns, Columns]:
+    """``(pressure, pressure_clean, temperature)``: sensor_msgs/FluidPressure [Pa] faulted where
+    delivered and clean always; sensor_msgs/Temperature [degC], the chip's reading where delivered."""
+    t, ok = sample.t_ns, sample.valid
+    var = {"variance": float(variance_pa2)}
+    p = Columns(np.flatnonzero(ok), t[ok], {"fluid_pressure": sample.pressure_pa_faulted[ok]}, var)
+    clean = Columns(_all(t.shape[0]), t, {"fluid_pressure": sample.pressure_pa_clean}, var)
+    temp = sample.temp_degc_faulted
+    sel = np.isfinite(temp)
+    return p, clean, Columns(np.flatnonzero(sel), t[sel], {"temperature": temp[sel]},
+                             {"variance": float(temp_variance_degc2)})
+
+
+def _fix_columns(sol: Any, t: NDArray[np.int64], sel: NDArray[np.bool_]) -> Columns:
+    h, v = sol.h_acc_m[sel], sol.v_acc_m[sel]
+    known = np.isfinite(h) & np.isfinite(v)
+    cov = np.zeros((h.shape[0], 9))
+    cov[:, 0] = cov[:, 4] = np.where(known, h * h / 2, 0.0)
+    cov[:, 8] = np.where(known, v * v, 0.0)
+    return Columns(np.flatnonzero(sel), t[sel], {
+        "status.status": np.where(sol.fix_type[sel] == FIX_NONE, NavSatStatus.STATUS_NO_FIX,
+                                  NavSatStatus.STATUS_FIX).astype(np.int8),
+        "latitude": sol.lat_deg[sel], "longitude": sol.lon_deg[sel], "altitude": sol.alt_m[sel],
+        "position_covariance": cov,
+        "position_covariance_type": np.where(known, NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN,
+                                             NavSatFix.COVARIANCE_TYPE_UNKNOWN).astype(np.uint8)},
+        {"status.service": NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS})
+
+
+def _sv_ragged(arr: Any, used: Any, dtype: Any) -> Ragged:
+    if isinstance(used, np.ndarray) and used.ndim == 2:
+        counts = used.sum(axis=1).astype(np.int64)
+        values = np.asarray(arr)[used].astype(dtype)
+    else:  # one array per solution (satellite lists of varying length)
+        counts = np.array([int(np.count_nonzero(u)) for u in used], dtype=np.int64)
+        values = np.concatenate([np.asarray(a)[u] for a, u in zip(arr, used, strict=True)] or [np.zeros(0)])
+        values = values.astype(dtype)
+    starts = np.concatenate(([0], np.cumsum(counts)[:-1])).astype(np.int64)
+    return Ragged(values, starts, counts)
+
+
+def gnss_columns(sample: GnssSample) -> tuple[Columns, Columns, Columns, Columns]:
+    """``(fix, fix_clean, vel, status)`` of a receiver batch.
+
+    ``fix``/``fix_clean``: sensor_msgs/NavSatFix (WGS84 deg, m; faulted where delivered, clean
+    always); ``h_acc_m`` is the horizontal 1-sigma radius, so east and north get ``h_acc^2 / 2``, up
+    ``v_acc^2`` (covariance unknown without accuracies). ``vel``: geometry_msgs/TwistWithCovarianceStamped
+    (ENU m/s, variance ``s_acc^2 / 3`` per axis, -1 unknown), only with a fix (a receiver without one
+    reports none). ``status``: hil_msgs/GnssStatus of every solution, the used satellites and the
+    active fault ids.
+    """
+    t, ok, f, lab = sample.t_ns, sample.valid, sample.faulted, sample.labels
+    n = t.shape[0]
+    fix = _fix_columns(f, t, ok)
+    clean = _fix_columns(sample.clean, t, np.ones_like(ok))
+    has_vel = ok & (f.fix_type != FIX_NONE)
+    sacc = f.s_acc_mps[has_vel]
+    cov = np.zeros((int(has_vel.sum()), 36))
+    var = np.where(np.isfinite(sacc), sacc * sacc / 3.0, -1.0)
+    cov[:, 0] = cov[:, 7] = cov[:, 14] = var
+    vel = Columns(np.flatnonzero(has_vel), t[has_vel], {
+        "twist.twist.linear": ned_to_enu(f.vel_ned_mps[has_vel]), "twist.covariance": cov})
+    prn = f.sv_prn
+    used = np.asarray(prn) != 0 if np.ndim(prn) == 2 else [np.asarray(p) != 0 for p in prn]
+    active = np.asarray(lab.active, dtype=bool).reshape(len(lab.fault_ids), n)
+    ids = np.asarray(lab.fault_ids, dtype=object)
+    fields: dict[str, Any] = {
+        "t_ns": t.astype(np.uint64),
+        "fix_type": np.where(ok, np.asarray(f.fix_type), FIX_NONE).astype(np.uint8),
+        "satellites_used": np.asarray(f.satellites_used).astype(np.uint8),
+        "satellites_visible": np.asarray(f.satellites_visible).astype(np.uint8),
+        **{name: np.asarray(getattr(f, name)).astype(np.float32) for name in _GNSS_F32},
+        "clock_bias_s": np.asarray(f.clock_bias_s, dtype=np.float64),
+        **{name: _sv_ragged(getattr(f, name), used, dt) for name, dt in SV_FIELDS},
+        "active_faults": [tuple(ids[active[:, k]].tolist()) for k in range(n)]}
+    status = Columns(_all(n), t, fields, {"fidelity": sample.fidelity, "receiver_filter": sample.receiver_filter})
+    return fix, clean, vel, status
+
+
+# ---------------------------------------------------------------------------------------- messages
+def _set(m: Any, path: str, value: Any) -> None:
+    *parents, name = path.split(".")
+    for p in parents:
+        m = getattr(m, p)
+    cur = getattr(m, name)
+    if hasattr(cur, "get_fields_and_field_types"):  # a vector sub-message: components in field order
+        for sub, v in zip(cur.get_fields_and_field_types(), np.asarray(value).tolist(), strict=True):
+            setattr(cur, sub, v)
+    elif isinstance(cur, bool):
+        setattr(m, name, bool(value))
+    elif isinstance(cur, float):
+        setattr(m, name, float(value))
+    elif isinstance(cur, int):
+        setattr(m, name, int(value))
+    elif isinstance(cur, str):
+        setattr(m, name, str(value))
+    elif isinstance(cur, np.ndarray):  # a fixed-size array
+        setattr(m, name, np.asarray(value, dtype=cur.dtype))
+    elif isinstance(cur, array.array):
+        setattr(m, name, array.array(cur.typecode, np.asarray(value).tolist()))
+    else:  # a sequence of bool or string
+        setattr(m, name, [v.item() if isinstance(v, np.generic) else v for v in value])
+
+
+def fill(msg: Any, cols: Columns, i: int, frame_id: str) -> Any:
+    """``msg`` (a message of the columns' type) as message ``i`` of ``cols``, stamped, in ``frame_id``."""
+    msg.header.stamp = stamp_from_ns(int(cols.t_ns[i]))
+    msg.header.frame_id = frame_id
+    for path, v in cols.const.items():
+        _set(msg, path, v)
+    for path, v in cols.fields.items():
+        _set(msg, path, v.row(i) if isinstance(v, Ragged) else v[i])
+    return msg
+
+
+def by_sample(cols: Columns, n: int) -> list[int | None]:
+    """For each of ``n`` samples the index of its message in ``cols`` (None: none published)."""
+    out: list[int | None] = [None] * n
+    for j, k in enumerate(cols.rows.tolist()):
+        out[k] = j
+    return out
 
 
 class ImuMessages:
-    """Reusable message objects for the IMU node's 1 kHz stream (the same content as :func:`imu_msg`,
-    :func:`imu_batch_msg`, :func:`label_msg`, built without per-message allocation).
+    """Reusable message objects for the IMU node's 1 kHz stream (:func:`imu_columns`,
+    :func:`imu_batch_columns`, :func:`label_msg`, built without per-message allocation).
 
-    ``messages(sample)`` yields per publish sample ``(imu or None, imu_clean, batch or None, label)``;
+    ``messages(sample)`` yields per sample ``(imu or None, imu_clean, batch or None, label)``;
     the objects are reused, so publish each before taking the next.
     """
 
     def __init__(self, frame_id: str, accel_var: NDArray[np.float64], gyro_var: NDArray[np.float64],
                  gyro_dt_ns: int, accel_dt_ns: int, target: str) -> None:
         self.frame_id = frame_id
-        self._cov_a = _diag9(accel_var)
-        self._cov_g = _diag9(gyro_var)
-        self._cov_none = _diag9(None)
+        self.accel_var, self.gyro_var = accel_var, gyro_var
+        self.gyro_dt_ns, self.accel_dt_ns = int(gyro_dt_ns), int(accel_dt_ns)
         self.imu, self.clean, self.batch, self.label = Imu(), Imu(), ImuBatch(), FaultLabel()
         for m in (self.imu, self.clean, self.batch, self.label):
             m.header.frame_id = frame_id
-        for m in (self.imu, self.clean):
-            m.orientation.w = 1.0
-            m.orientation_covariance = self._cov_none
-        self.clean.linear_acceleration_covariance = self._cov_a
-        self.clean.angular_velocity_covariance = self._cov_g
-        self.batch.gyro_dt_ns = int(gyro_dt_ns)
-        self.batch.accel_dt_ns = int(accel_dt_ns)
         self.label.target = target
-        self.label.quantity = "imu"
+        self.label.quantity = LABEL_QUANTITY["imu"]
+        self._const_done = False
 
     @staticmethod
     def _stamp(m: Any, t_ns: int) -> None:
@@ -111,45 +347,45 @@ class ImuMessages:
         m.header.stamp.sec = t // 1_000_000_000
         m.header.stamp.nanosec = t % 1_000_000_000
 
-    def messages(self, sample: ImuSample) -> Any:
-        n = len(sample)
-        acc_c = frd_to_flu(sample.clean.accel_frd_mps2).tolist()
-        gyr_c = frd_to_flu(sample.clean.gyro_frd_radps).tolist()
-        acc_f = frd_to_flu(sample.faulted.accel_frd_mps2).tolist()
-        gyr_f = frd_to_flu(sample.faulted.gyro_frd_radps).tolist()
-        a_ok = sample.accel_valid.tolist()
-        g_ok = sample.gyro_valid.tolist()
+    def messages(self, sample: ImuSample) -> Iterator[tuple[Imu | None, Imu, ImuBatch | None, FaultLabel]]:
+        imu_c, clean_c = imu_columns(sample, self.accel_var, self.gyro_var)
+        batch_c = imu_batch_columns(sample, imu_c.rows, self.gyro_dt_ns, self.accel_dt_ns)
+        if not self._const_done:
+            for m, cols in ((self.imu, imu_c), (self.clean, clean_c), (self.batch, batch_c)):
+                for path, v in cols.const.items():
+                    _set(m, path, v)
+            self._const_done = True
+        acc_c = clean_c.fields["linear_acceleration"].tolist()
+        gyr_c = clean_c.fields["angular_velocity"].tolist()
+        acc_f = imu_c.fields["linear_acceleration"].tolist()
+        gyr_f = imu_c.fields["angular_velocity"].tolist()
+        cov_a, cov_g = imu_c.fields["linear_acceleration_covariance"], imu_c.fields["angular_velocity_covariance"]
+        t0, temp = batch_c.fields["t0_ns"].tolist(), batch_c.fields["temp_degc"].tolist()
+        g_chip, a_chip = batch_c.fields["gyro_frd_radps"], batch_c.fields["accel_frd_mps2"]
+        pub = by_sample(imu_c, len(sample))
         t_list = sample.t_ns.tolist()
-        temps = sample.faulted.temp_degc.tolist()
-        c = sample.chip
-        g_off, a_off = c.gyro_offsets.tolist(), c.accel_offsets.tolist()
-        g_chip = np.where(c.gyro_valid[:, None], c.gyro_faulted, np.nan).astype(np.float32)
-        a_chip = np.where(c.accel_valid[:, None], c.accel_faulted, np.nan).astype(np.float32)
-        g_t = c.gyro_t_ns.tolist()
-        for k in range(n):
-            t_ns = t_list[k]
+        for k, t_ns in enumerate(t_list):
             cl = self.clean
             self._stamp(cl, t_ns)
             la, av = cl.linear_acceleration, cl.angular_velocity
             la.x, la.y, la.z = acc_c[k]
             av.x, av.y, av.z = gyr_c[k]
-            imu = None
-            batch = None
-            if a_ok[k] or g_ok[k]:
+            imu = batch = None
+            j = pub[k]
+            if j is not None:
                 imu = self.imu
                 self._stamp(imu, t_ns)
                 la, av = imu.linear_acceleration, imu.angular_velocity
-                la.x, la.y, la.z = acc_f[k] if a_ok[k] else (math.nan, math.nan, math.nan)
-                av.x, av.y, av.z = gyr_f[k] if g_ok[k] else (math.nan, math.nan, math.nan)
-                imu.linear_acceleration_covariance = self._cov_a if a_ok[k] else self._cov_none
-                imu.angular_velocity_covariance = self._cov_g if g_ok[k] else self._cov_none
+                la.x, la.y, la.z = acc_f[j]
+                av.x, av.y, av.z = gyr_f[j]
+                imu.linear_acceleration_covariance = cov_a[j]
+                imu.angular_velocity_covariance = cov_g[j]
                 batch = self.batch
                 self._stamp(batch, t_ns)
-                g0, g1, a0, a1 = g_off[k], g_off[k + 1], a_off[k], a_off[k + 1]
-                batch.t0_ns = int(g_t[g0]) if g1 > g0 else int(t_ns)
-                batch.gyro_frd_radps = g_chip[g0:g1].ravel()
-                batch.accel_frd_mps2 = a_chip[a0:a1].ravel()
-                batch.temp_degc = temps[k] if math.isfinite(temps[k]) else math.nan
+                batch.t0_ns = int(t0[j])
+                batch.gyro_frd_radps = g_chip.row(j)
+                batch.accel_frd_mps2 = a_chip.row(j)
+                batch.temp_degc = temp[j]
             lab = self.label
             self._stamp(lab, t_ns)
             lab.t_ns = int(t_ns)
@@ -159,32 +395,9 @@ class ImuMessages:
             yield imu, cl, batch, lab
 
 
-def temperature_msg(t_ns: int, temp_degc: float, frame_id: str, variance: float) -> Temperature | None:
-    """``sensor_msgs/Temperature`` [degC]; None for a NaN (undelivered) reading."""
-    if not math.isfinite(temp_degc):
-        return None
-    m = Temperature()
-    m.header.stamp = stamp_from_ns(t_ns)
-    m.header.frame_id = frame_id
-    m.temperature = float(temp_degc)
-    m.variance = float(variance)
-    return m
-
-
-def imu_batch_msg(sample: ImuSample, k: int, frame_id: str, gyro_dt_ns: int, accel_dt_ns: int) -> ImuBatch:
-    """``hil_msgs/ImuBatch`` of publish sample ``k``: the faulted FRD chip samples (NaN = not delivered)."""
-    g, a, t0 = sample.chip_samples(k)
-    m = ImuBatch()
-    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
-    m.header.frame_id = frame_id
-    m.t0_ns = int(t0)
-    m.gyro_dt_ns = int(gyro_dt_ns)
-    m.accel_dt_ns = int(accel_dt_ns)
-    m.gyro_frd_radps = g.astype(np.float32).ravel().tolist()
-    m.accel_frd_mps2 = a.astype(np.float32).ravel().tolist()
-    temp = float(sample.faulted.temp_degc[k])
-    m.temp_degc = temp if math.isfinite(temp) else float("nan")
-    return m
+def messages(cls: type, cols: Columns, frame_id: str) -> list[Any]:
+    """Every message of ``cols`` as a new ``cls`` message."""
+    return [fill(cls(), cols, i, frame_id) for i in range(len(cols))]
 
 
 def label_msg(labels: Labels, k: int, t_ns: int, target: str, quantity: str, frame_id: str) -> FaultLabel:
@@ -201,98 +414,39 @@ def label_msg(labels: Labels, k: int, t_ns: int, target: str, quantity: str, fra
     return m
 
 
-def mag_msg(sample: MagSample, k: int, frame_id: str, variance_t2: NDArray[np.float64],
-            clean: bool = False) -> MagneticField | None:
-    """``sensor_msgs/MagneticField`` [T], FLU; None if the faults deliver nothing."""
-    if not clean and not bool(sample.valid[k]):
-        return None
-    v = (sample.clean if clean else sample.faulted)[k]
-    m = MagneticField()
-    m.header.stamp = stamp_from_ns(int(sample.t_ns[k]))
-    m.header.frame_id = frame_id
-    _vec(m.magnetic_field, frd_to_flu(v))
-    m.magnetic_field_covariance = _diag9(variance_t2)
-    return m
+def mag_msgs(sample: MagSample, frame_id: str, variance_t2: Any
+             ) -> list[tuple[MagneticField | None, MagneticField]]:
+    """Per sample ``(faulted or None, clean)`` sensor_msgs/MagneticField (:func:`mag_columns`)."""
+    mag, clean = mag_columns(sample, variance_t2)
+    idx = by_sample(mag, len(sample))
+    return [(None if j is None else fill(MagneticField(), mag, j, frame_id), fill(MagneticField(), clean, k, frame_id))
+            for k, j in enumerate(idx)]
 
 
-def baro_msgs(sample: BaroSample, k: int, frame_id: str, variance_pa2: float, temp_variance: float
-              ) -> tuple[FluidPressure | None, FluidPressure, Temperature | None]:
-    """(faulted pressure or None, clean pressure, temperature reading or None) of sample ``k``."""
-    t_ns = int(sample.t_ns[k])
-
-    def fp(p: float) -> FluidPressure:
-        m = FluidPressure()
-        m.header.stamp = stamp_from_ns(t_ns)
-        m.header.frame_id = frame_id
-        m.fluid_pressure = float(p)
-        m.variance = float(variance_pa2)
-        return m
-
-    faulted = fp(sample.pressure_pa_faulted[k]) if bool(sample.valid[k]) else None
-    temp = temperature_msg(t_ns, float(sample.temp_degc_faulted[k]), frame_id, temp_variance)
-    return faulted, fp(sample.pressure_pa_clean[k]), temp
+def baro_msgs(sample: BaroSample, frame_id: str, variance_pa2: float, temp_variance: float
+              ) -> list[tuple[FluidPressure | None, FluidPressure, Temperature | None]]:
+    """Per sample ``(faulted pressure or None, clean pressure, temperature or None)`` (:func:`baro_columns`)."""
+    p, clean, temp = baro_columns(sample, variance_pa2, temp_variance)
+    ip, it = by_sample(p, len(sample)), by_sample(temp, len(sample))
+    return [(None if ip[k] is None else fill(FluidPressure(), p, ip[k], frame_id),
+             fill(FluidPressure(), clean, k, frame_id),
+             None if it[k] is None else fill(Temperature(), temp, it[k], frame_id)) for k in range(len(sample))]
 
 
-def _navsat(sol: Any, k: int, t_ns: int, frame_id: str) -> NavSatFix:
-    m = NavSatFix()
-    m.header.stamp = stamp_from_ns(t_ns)
-    m.header.frame_id = frame_id
-    m.status.service = NavSatStatus.SERVICE_GPS | NavSatStatus.SERVICE_GLONASS
-    fix = int(sol.fix_type[k])
-    m.status.status = NavSatStatus.STATUS_NO_FIX if fix == FIX_NONE else NavSatStatus.STATUS_FIX
-    m.latitude = float(sol.lat_deg[k])
-    m.longitude = float(sol.lon_deg[k])
-    m.altitude = float(sol.alt_m[k])
-    h, v = float(sol.h_acc_m[k]), float(sol.v_acc_m[k])
-    if math.isfinite(h) and math.isfinite(v):
-        m.position_covariance = [h * h / 2, 0.0, 0.0, 0.0, h * h / 2, 0.0, 0.0, 0.0, v * v]
-        m.position_covariance_type = NavSatFix.COVARIANCE_TYPE_DIAGONAL_KNOWN
-    else:
-        m.position_covariance_type = NavSatFix.COVARIANCE_TYPE_UNKNOWN
-    return m
+def gnss_msgs(sample: GnssSample, frame_id: str
+              ) -> list[tuple[NavSatFix | None, NavSatFix, TwistWithCovarianceStamped | None, GnssStatus]]:
+    """Per solution ``(faulted fix or None, clean fix, ENU velocity or None, status)`` (:func:`gnss_columns`)."""
+    fix, clean, vel, status = gnss_columns(sample)
+    n = len(sample)
+    i_fix, i_vel = by_sample(fix, n), by_sample(vel, n)
+    return [(None if i_fix[k] is None else fill(NavSatFix(), fix, i_fix[k], frame_id),
+             fill(NavSatFix(), clean, k, frame_id),
+             None if i_vel[k] is None else fill(TwistWithCovarianceStamped(), vel, i_vel[k], frame_id),
+             fill(GnssStatus(), status, k, frame_id)) for k in range(n)]
 
 
-def gnss_msgs(sample: GnssSample, k: int, frame_id: str
-              ) -> tuple[NavSatFix | None, NavSatFix, TwistWithCovarianceStamped | None, GnssStatus]:
-    """(faulted fix or None, clean fix, ENU velocity or None, status) of solution ``k``.
+def temperature_msgs(cols: Columns, frame_id: str) -> list[Temperature]:
+    """The sensor_msgs/Temperature messages of temperature columns."""
+    return messages(Temperature, cols, frame_id)
 
-    The velocity is published only with a fix (a receiver without one reports none).
-    ``h_acc_m`` is the horizontal 1-sigma radius: each of east and north gets ``h_acc^2 / 2``.
-    """
-    t_ns = int(sample.t_ns[k])
-    ok = bool(sample.valid[k])
-    f = sample.faulted
-    fix = _navsat(f, k, t_ns, frame_id) if ok else None
-    clean = _navsat(sample.clean, k, t_ns, frame_id)
-    vel = None
-    if ok and int(f.fix_type[k]) != FIX_NONE:
-        vel = TwistWithCovarianceStamped()
-        vel.header.stamp = stamp_from_ns(t_ns)
-        vel.header.frame_id = frame_id
-        _vec(vel.twist.twist.linear, ned_to_enu(f.vel_ned_mps[k]))
-        s = float(f.s_acc_mps[k])
-        cov = [0.0] * 36
-        var = s * s / 3.0 if math.isfinite(s) else -1.0
-        cov[0] = cov[7] = cov[14] = var
-        vel.twist.covariance = cov
-    st = GnssStatus()
-    st.header.stamp = stamp_from_ns(t_ns)
-    st.header.frame_id = frame_id
-    st.t_ns = t_ns
-    st.fidelity = sample.fidelity
-    st.receiver_filter = sample.receiver_filter
-    st.fix_type = int(f.fix_type[k]) if ok else FIX_NONE
-    st.satellites_used = int(f.satellites_used[k])
-    st.satellites_visible = int(f.satellites_visible[k])
-    for name in ("gdop", "pdop", "hdop", "vdop", "tdop", "h_acc_m", "v_acc_m", "s_acc_mps"):
-        setattr(st, name, float(getattr(f, name)[k]))
-    st.clock_bias_s = float(f.clock_bias_s[k])
-    used = f.sv_prn[k] != 0
-    st.sv_prn = f.sv_prn[k][used].astype(np.uint8).tolist()
-    st.sv_elevation_deg = f.sv_elevation_deg[k][used].astype(np.float32).tolist()
-    st.sv_azimuth_deg = f.sv_azimuth_deg[k][used].astype(np.float32).tolist()
-    st.sv_cn0_dbhz = f.sv_cn0_dbhz[k][used].astype(np.float32).tolist()
-    st.sv_used = [bool(x) for x in f.sv_used[k][used]]
-    st.sv_healthy = [bool(x) for x in f.sv_healthy[k][used]]
-    st.active_faults = sample.labels.at(k)[0]
-    return fix, clean, vel, st
+

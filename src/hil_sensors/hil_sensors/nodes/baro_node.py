@@ -14,7 +14,7 @@ from typing import Any
 from sensor_msgs.msg import FluidPressure, Temperature
 
 from hil_msgs.msg import FaultLabel
-from hil_sensors.conversions import baro_msgs, label_msg
+from hil_sensors.conversions import LABEL_QUANTITY, baro_msgs, label_msg
 from hil_sensors.models.baro import BaroModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -41,15 +41,15 @@ class BaroNode(SensorNode):
 
     def publish_samples(self, sample: Any) -> None:
         m = self.model
-        for k in range(len(sample)):
-            p, clean, temp = baro_msgs(sample, k, self.instance, m.variance_pa2, m.temp_variance_degc2)
+        for k, (p, clean, temp) in enumerate(baro_msgs(sample, self.instance, m.variance_pa2,
+                                                        m.temp_variance_degc2)):
             if p is not None:
                 self.pub_p.publish(p)
             self.pub_clean.publish(clean)
             if temp is not None:
                 self.pub_temp.publish(temp)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance, "pressure",
-                                             self.instance))
+            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
+                                             LABEL_QUANTITY[self.KIND], self.instance))
 
 
 def main() -> None:

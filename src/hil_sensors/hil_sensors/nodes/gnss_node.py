@@ -17,7 +17,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import NavSatFix
 
 from hil_msgs.msg import FaultLabel, GnssStatus
-from hil_sensors.conversions import gnss_msgs, label_msg
+from hil_sensors.conversions import LABEL_QUANTITY, gnss_msgs, label_msg
 from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -50,16 +50,15 @@ class GnssNode(SensorNode):
         return int(round(self.cfg.latency_s * 1e9)) + self.period_ns
 
     def publish_samples(self, sample: Any) -> None:
-        for k in range(len(sample)):
-            fix, clean, vel, status = gnss_msgs(sample, k, self.instance)
+        for k, (fix, clean, vel, status) in enumerate(gnss_msgs(sample, self.instance)):
             if fix is not None:
                 self.pub_fix.publish(fix)
             if vel is not None:
                 self.pub_vel.publish(vel)
             self.pub_clean.publish(clean)
             self.pub_status.publish(status)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance, "position",
-                                             self.instance))
+            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
+                                             LABEL_QUANTITY[self.KIND], self.instance))
 
 
 def main() -> None:

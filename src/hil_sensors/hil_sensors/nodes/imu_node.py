@@ -17,7 +17,7 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import Imu, Temperature
 
 from hil_msgs.msg import FaultLabel, ImuBatch
-from hil_sensors.conversions import ImuMessages, temperature_msg
+from hil_sensors.conversions import ImuMessages, fill, imu_temperature_columns
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -51,17 +51,16 @@ class ImuNode(SensorNode):
         return ImuModel(self.cfg, self.instance)
 
     def publish_samples(self, sample: Any) -> None:
-        m = self.model
+        temps = imu_temperature_columns(sample, self.model.period_ns, self.temp_every, self.temp_var)
+        temp_of = dict(zip(temps.rows.tolist(), range(len(temps)), strict=True))
         for k, (imu, clean, batch, label) in enumerate(self._msgs.messages(sample)):
             if imu is not None:
                 self.pub_imu.publish(imu)
                 self.pub_batch.publish(batch)
             self.pub_clean.publish(clean)
-            t_ns = int(sample.t_ns[k])
-            if (t_ns // m.period_ns) % self.temp_every == 0:
-                temp = temperature_msg(t_ns, float(sample.faulted.temp_degc[k]), self.instance, self.temp_var)
-                if temp is not None:
-                    self.pub_temp.publish(temp)
+            j = temp_of.get(k)
+            if j is not None:
+                self.pub_temp.publish(fill(Temperature(), temps, j, self.instance))
             self.pub_label.publish(label)
 
 

@@ -12,7 +12,7 @@ from typing import Any
 from sensor_msgs.msg import MagneticField
 
 from hil_msgs.msg import FaultLabel
-from hil_sensors.conversions import label_msg, mag_msg
+from hil_sensors.conversions import LABEL_QUANTITY, label_msg, mag_msgs
 from hil_sensors.models.mag import MagModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -38,14 +38,12 @@ class MagNode(SensorNode):
         return 0
 
     def publish_samples(self, sample: Any) -> None:
-        for k in range(len(sample)):
-            msg = mag_msg(sample, k, self.instance, self.var)
+        for k, (msg, clean) in enumerate(mag_msgs(sample, self.instance, self.var)):
             if msg is not None:
                 self.pub_mag.publish(msg)
-            clean = mag_msg(sample, k, self.instance, self.var, clean=True)
-            assert clean is not None
             self.pub_clean.publish(clean)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance, "mag", self.instance))
+            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
+                                             LABEL_QUANTITY[self.KIND], self.instance))
 
 
 def main() -> None:
