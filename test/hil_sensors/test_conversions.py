@@ -92,3 +92,13 @@ def test_an_undelivered_mag_sample_is_not_published_its_clean_one_is():
     pairs = mag_msgs(s, "mag0", model.variance_t2)
     assert [p[0] is None for p in pairs] == (~s.valid).tolist()
     assert all(isinstance(c, MagneticField) for _, c in pairs)
+
+
+def test_with_everything_delivered_every_sample_is_published_with_the_noise_covariance():
+    truth = static_truth(0.05)
+    model = ImuModel(load_chip("icm20689"), "imu0")
+    s = model.measure(truth, truth.t_ns, np.random.default_rng(1))
+    faulted, clean = imu_columns(s, model.accel_variance, model.gyro_variance)
+    cov = faulted.fields["linear_acceleration_covariance"]
+    assert len(faulted) == len(s) and cov.shape == (len(s), 9)
+    assert (cov[:, [0, 4, 8]] == model.accel_variance).all() and (cov[:, [1, 2, 3, 5, 6, 7]] == 0).all()

@@ -20,6 +20,7 @@ hil_dynamics and re-exported here (``truth_from_msg``, ``truth_to_msg`` of ``hil
 from __future__ import annotations
 
 import array
+import functools
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -117,9 +118,15 @@ class Columns:
 
 
 def diag9(var: Any) -> NDArray[np.float64]:
-    """A 3x3 diagonal covariance, row-major, from 3 variances (or one for all axes)."""
+    """A 3x3 diagonal covariance, row-major, from 3 variances (or one for all axes); read-only."""
+    return _diag9(tuple(np.asarray(var, dtype=float).ravel().tolist()))
+
+
+@functools.lru_cache(maxsize=64)
+def _diag9(var: tuple[float, ...]) -> NDArray[np.float64]:
     v = np.zeros(9)
-    v[[0, 4, 8]] = np.broadcast_to(np.asarray(var, dtype=float), (3,))
+    v[[0, 4, 8]] = np.broadcast_to(np.asarray(var), (3,))
+    v.flags.writeable = False
     return v
 
 
@@ -149,19 +156,33 @@ def imu_columns(sample: ImuSample, accel_var: Any, gyro_var: Any) -> tuple[Colum
     cov_a, cov_g = diag9(accel_var), diag9(gyro_var)
     const = {"orientation.w": 1.0, "orientation_covariance": NOT_PROVIDED}
     a_ok, g_ok = sample.accel_valid, sample.gyro_valid
+    f, c = sample.faulted, sample.clean
+    n_all = t.shape[0]
+    if a_ok.all() and g_ok.all():  # the usual case: everything delivered (the same values, no masking)
+        imu = Columns(_all(n_all), t, {
+            "linear_acceleration": frd_to_flu(f.accel_frd_mps2), "angular_velocity": frd_to_flu(f.gyro_frd_radps),
+            "linear_acceleration_covariance": cov_a[None][np.zeros(n_all, np.intp)],
+            "angular_velocity_covariance": cov_g[None][np.zeros(n_all, np.intp)]}, const)
+    else:
+        imu = _imu_faulted(sample, cov_a, cov_g, const)
+    clean = Columns(_all(n_all), t, {
+        "linear_acceleration": frd_to_flu(c.accel_frd_mps2), "angular_velocity": frd_to_flu(c.gyro_frd_radps)},
+        {**const, "linear_acceleration_covariance": cov_a, "angular_velocity_covariance": cov_g})
+    return imu, clean
+
+
+def _imu_faulted(sample: ImuSample, cov_a: NDArray[np.float64], cov_g: NDArray[np.float64],
+                 const: dict[str, Any]) -> Columns:
+    t, f = sample.t_ns, sample.faulted
+    a_ok, g_ok = sample.accel_valid, sample.gyro_valid
     pub = a_ok | g_ok
     n = int(pub.sum())
-    f, c = sample.faulted, sample.clean
-    imu = Columns(np.flatnonzero(pub), t[pub], {
+    return Columns(np.flatnonzero(pub), t[pub], {
         "linear_acceleration": _where_rows(a_ok, frd_to_flu(f.accel_frd_mps2), np.nan)[pub],
         "angular_velocity": _where_rows(g_ok, frd_to_flu(f.gyro_frd_radps), np.nan)[pub],
         "linear_acceleration_covariance": _where_rows(a_ok[pub], np.broadcast_to(cov_a, (n, 9)), NOT_PROVIDED),
         "angular_velocity_covariance": _where_rows(g_ok[pub], np.broadcast_to(cov_g, (n, 9)), NOT_PROVIDED)},
         const)
-    clean = Columns(_all(t.shape[0]), t, {
-        "linear_acceleration": frd_to_flu(c.accel_frd_mps2), "angular_velocity": frd_to_flu(c.gyro_frd_radps)},
-        {**const, "linear_acceleration_covariance": cov_a, "angular_velocity_covariance": cov_g})
-    return imu, clean
 
 
 def imu_batch_columns(sample: ImuSample, rows: NDArray[np.intp], gyro_dt_ns: int, accel_dt_ns: int) -> Columns:

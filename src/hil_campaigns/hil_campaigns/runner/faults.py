@@ -41,15 +41,14 @@ def write_faults(bag: BagWriter, c: Campaign, end_ns: int) -> None:
     bag.add_topic("/hil/faults/set", "hil_msgs/msg/FaultSet", qos=QOS_LATCHED)
     bag.add_topic("/hil/faults/events", "hil_msgs/msg/FaultEvent")
     events = fault_events(c.faults, end_ns, armed_detail=f"from campaign {c.name}")
-    for t, name, f, detail in [e for e in events if e[1] == "armed"]:
-        bag.write("/hil/faults/events", t, blank(
-            "hil_msgs/msg/FaultEvent", header=blank("std_msgs/msg/Header", stamp=stamp_msg(t)), t_ns=t,
-            event=EVENTS[name], fault_id=f.fault_id, detail=detail, fault=fault_msg(f)))
+
+    def write_events(which: list[tuple[int, str, FaultCase, str]]) -> None:
+        for t, name, f, detail in which:
+            bag.write("/hil/faults/events", t, blank(
+                "hil_msgs/msg/FaultEvent", header=blank("std_msgs/msg/Header", stamp=stamp_msg(t)), t_ns=t,
+                event=EVENTS[name], fault_id=f.fault_id, detail=detail, fault=fault_msg(f)))
+
+    write_events([e for e in events if e[1] == "armed"])  # the injector arms the faults, then publishes the set
     bag.write("/hil/faults/set", 0, blank("hil_msgs/msg/FaultSet", header=blank("std_msgs/msg/Header"),
                                           revision=1, faults=[fault_msg(f) for f in c.faults]))
-    for t, name, f, detail in [e for e in events if e[1] != "armed"]:
-        bag.write("/hil/faults/events", t, blank(
-            "hil_msgs/msg/FaultEvent", header=blank("std_msgs/msg/Header", stamp=stamp_msg(t)), t_ns=t,
-            event=EVENTS[name], fault_id=f.fault_id, detail=detail, fault=fault_msg(f)))
-
-
+    write_events([e for e in events if e[1] != "armed"])
