@@ -38,3 +38,22 @@ nodes:
     executable: recorder
     name: recorder
     parameters: {topics: ["/hil/*"], stamp_source: header, use_sim_time: true}
+
+# MAVLink preset for PX4 SITL (`bin/hil launch` runs `nodes` only; write the preset's graph with
+#   python -m hil_adapter_bridge.mavlink.preset config/launch/default.yaml > runs/px4.yaml
+# then `bin/hil launch runs/px4.yaml`, and start PX4: see the hil_adapter_bridge README, PX4 SITL).
+# PX4's lockstep: physics and HIL_SENSOR at 250 Hz (SITL's IMU_INTEG_RATE; the 1 kHz chip content is
+# averaged into each HIL_SENSOR), the vehicle on the ground, zero controls and disarmed until PX4
+# arms, the dynamics stopping at each HIL_SENSOR time until PX4's answer to it (timeout 1 s, counted).
+mavlink_px4:
+  set:  # parameters merged into the nodes above, by node name
+    dynamics: {rate_hz: 250.0, use_external_actuators: "true", lockstep_period_s: 0.004,
+               lockstep_timeout_s: 1.0, max_speed_factor: 1.0,
+               task: "type: hover\nalt_m: 10\nstart: {on_ground: true}\n"}
+    imu0: {batch_size: 1}
+  add:  # nodes appended to the graph
+    - package: hil_adapter_bridge
+      executable: bridge_node
+      name: bridge
+      parameters: {mavlink_enabled: true, mavlink_host: 127.0.0.1, mavlink_port: 4560, mavlink_instance: 0,
+                   mavlink_rate_hz: 250.0, use_sim_time: true}

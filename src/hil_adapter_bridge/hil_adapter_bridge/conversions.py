@@ -113,11 +113,14 @@ def gnss_solution(status: GnssStatus, fix: NavSatFix | None, vel: TwistWithCovar
     lat = float(fix.latitude) if fix is not None else 0.0
     lon = float(fix.longitude) if fix is not None else 0.0
     alt = float(fix.altitude) if fix is not None else 0.0
+    if not (math.isfinite(lat) and math.isfinite(lon) and math.isfinite(alt)):
+        fix_type, lat, lon, alt = 0, 0.0, 0.0, 0.0  # an epoch without fix (NaN position): no fix
     v_ned: tuple[float, float, float] = (0.0, 0.0, 0.0)
     if vel is not None:
         v = vel.twist.twist.linear
         n, e, d = (float(x) for x in enu_to_ned([v.x, v.y, v.z]))
-        v_ned = (n, e, d)
+        if math.isfinite(n) and math.isfinite(e) and math.isfinite(d):
+            v_ned = (n, e, d)
 
     def fin(x: float, default: float) -> float:
         return float(x) if math.isfinite(x) and x > 0 else default

@@ -7,6 +7,7 @@ Payload builders take a :class:`GnssSolution` and follow the u-blox 8 / M8 proto
 
 from __future__ import annotations
 
+import dataclasses
 import struct
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
@@ -16,7 +17,7 @@ import numpy as np
 
 from ..errors import BridgeError
 
-__all__ = ['GnssSolution', 'solution_from_gnss_sample', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
+__all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'NO_FIX_ACC_M', 'NO_FIX_SPEED_ACC_MPS', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
            'nav_sat', 'nav_svinfo', 'mon_hw', 'mon_ver', 'ack', 'gps_time', 'CLS', 'MSG']
 
 SYNC = b'\xb5\x62'
@@ -112,6 +113,40 @@ def solution_from_gnss_sample(sample: Any, i: int, faulted: bool = True, geoid_s
         sv_pr_res_m=np.zeros(int(keep.sum())))
 
 
+NO_FIX_ACC_M = (2**32 - 1) / MM                  # hAcc / vAcc of a receiver without fix (u4 mm saturated)
+NO_FIX_SPEED_ACC_MPS = 20.0                       # sAcc a cold M8 reports before its first fix
+NO_FIX_DOP = 99.99
+_POS_FIELDS = ('lat_deg', 'lon_deg', 'height_m', 'hmsl_m')
+
+
+def _finite(*xs: float) -> bool:
+    return all(x == x and x not in (float('inf'), float('-inf')) for x in xs)
+
+
+def receiver_report(sol: GnssSolution, last_fix: GnssSolution | None = None) -> GnssSolution:
+    """The solution as a u-blox receiver reports it: unchanged with a valid fix; otherwise (fix type
+    below 2D, or a non-finite position / velocity, e.g. NaN lat/lon of an epoch without fix) fixType
+    0 (1 = dead reckoning is kept only with a finite position), gnssFixOK 0, the position of the last
+    fix (0 before the first one), velocity 0, hAcc/vAcc saturated (4294967 m), sAcc 20 m/s, DOPs
+    99.99: what an M8 without fix sends. Never raises; NaN never reaches a payload builder."""
+    pos_ok = _finite(sol.lat_deg, sol.lon_deg, sol.height_m, sol.hmsl_m)
+    vel_ok = _finite(*sol.vel_ned_mps)
+    if sol.fix_type >= 2 and pos_ok and vel_ok and _finite(sol.h_acc_m, sol.v_acc_m, sol.s_acc_mps):
+        return sol
+    fix_type = 1 if sol.fix_type == 1 and pos_ok else 0
+    if fix_type == 1:
+        pos = {k: getattr(sol, k) for k in _POS_FIELDS}
+    elif last_fix is not None:
+        pos = {k: getattr(last_fix, k) for k in _POS_FIELDS}
+    else:
+        pos = dict.fromkeys(_POS_FIELDS, 0.0)
+    return dataclasses.replace(
+        sol, **pos, vel_ned_mps=(0.0, 0.0, 0.0), fix_type=fix_type, fix_ok=False,
+        h_acc_m=NO_FIX_ACC_M, v_acc_m=NO_FIX_ACC_M, s_acc_mps=NO_FIX_SPEED_ACC_MPS, head_acc_deg=180.0,
+        gdop=NO_FIX_DOP, pdop=NO_FIX_DOP, tdop=NO_FIX_DOP, vdop=NO_FIX_DOP, hdop=NO_FIX_DOP, ndop=NO_FIX_DOP,
+        edop=NO_FIX_DOP)
+
+
 def gps_time(t_ns: int, utc_start: datetime) -> tuple[datetime, int, int, int]:
     """UTC datetime, GPS week, iTOW [ms] and UTC nano residual [ns] at sim time ``t_ns``.
 
@@ -187,7 +222,10 @@ class UbxParser:
 # ---------------------------------------------------------------------- payload builders
 def _rint_clip(x: float, lo: int, hi: int) -> int:
     """``int(np.clip(np.rint(x), lo, hi))`` for a scalar without numpy's per-call cost: the same
-    half-to-even rounding (bounds are integers, so clipping before rounding is the same); NaN raises."""
+    half-to-even rounding (bounds are integers, so clipping before rounding is the same); NaN -> 0
+    clipped (a last line of defence: :func:`receiver_report` keeps NaN out of the payloads)."""
+    if x != x:
+        return min(max(0, lo), hi)
     if x >= hi:
         return hi
     if x <= lo:

@@ -1,21 +1,36 @@
 """The MAVLink HIL output of the bridge: faulted samples in, HIL_SENSOR / HIL_GPS out, controls back.
 
-One :class:`MavlinkHil` per PX4 instance. IMU chunks drive the steps: each chunk (or every chunk
-that completes ``1 / rate_hz`` of sim time) is one HIL_SENSOR with id ``sensor_id`` (id 0 advances
-PX4's lockstep clock) stamped with the chunk's newest sample time. With ``use_chips`` (default) the
-samples go into the chip emulators and come back through PX4's driver loops (``px4_drivers``), so
-communication faults and quantisation act as on the board and ``fields_updated`` carries a group only
-when PX4's driver produced a sample for it in that step; without, the values pass straight
-(mean of the chunk, latest mag/baro since the last step). GNSS solutions become HIL_GPS at once
-(through the NAV-PVT bytes with ``use_chips``). ``poll`` returns PX4's HIL_ACTUATOR_CONTROLS.
-Ground truth (HIL_STATE_QUATERNION) is sent when PX4 asks for it with SET_MESSAGE_INTERVAL.
-The server object does the sockets; this class holds no clock (time comes with the samples).
+One :class:`MavlinkHil` per PX4 instance. Sensors map onto HIL_SENSOR ids as PX4's simulator_mavlink
+reads them: id ``i`` carries IMU ``imus[i]`` (up to 3), magnetometer ``mags[i]`` (up to 2) and
+barometer ``baros[i]`` (up to 2); GNSS ``gnss[i]`` goes out as HIL_GPS id ``i`` (up to 3). Chunks of
+the first IMU drive the steps: every chunk that completes ``1 / rate_hz`` of sim time (every chunk
+with ``rate_hz`` 0) is one step: one HIL_SENSOR per id, id 0 first (id 0 advances PX4's lockstep
+clock), all stamped with the chunk's newest sample time. A step at sim time 0 is not sent (PX4's
+clock cannot start at 0): the first HIL_SENSOR has the first step time after 0. The chip content of
+the whole step interval (e.g. 1 kHz physics, 8 kHz FIFO content) is averaged into the one sample PX4
+gets per step (PX4 SITL treats each HIL_SENSOR as one integrated 250 Hz IMU sample).
+
+With ``use_chips`` (default) the samples go into the chip emulators and come back through PX4's
+driver loops (``px4_drivers``), so communication faults and quantisation act as on the board and
+``fields_updated`` carries a group only when PX4's driver produced a sample for it in that step;
+without, the values pass straight (mean of the chunks, latest mag/baro since the last step). GNSS
+solutions become HIL_GPS at once (through the NAV-PVT bytes with ``use_chips``); an epoch without a
+fix (NaN lat/lon) goes out as a receiver without fix reports it (``ubx.receiver_report``): fix_type
+1 (no fix), the last fix's position (0 before the first), eph/epv 65535.
+
+From PX4: HIL_ACTUATOR_CONTROLS are returned by ``poll``/``handle``; every COMMAND_LONG gets a
+COMMAND_ACK (ACCEPTED for SET_MESSAGE_INTERVAL of HIL_STATE_QUATERNION, DENIED for one with unusable
+parameters, UNSUPPORTED for any other command); ground truth (HIL_STATE_QUATERNION) is sent on the
+sim-time grid of the interval PX4 asked for (``k * interval``, at the first truth at or after each
+grid point), independent of the physics step. The server object does the sockets; this class holds
+no clock (time comes with the samples).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any
 
@@ -24,7 +39,7 @@ from numpy.typing import NDArray
 
 from hil_adapter_bridge.buses import I2cBus, SpiBus
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611
-from hil_adapter_bridge.chips.ubx import GnssSolution
+from hil_adapter_bridge.chips.ubx import GnssSolution, receiver_report
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link.commfaults import CommFaults, split_target
 from hil_adapter_bridge.link.samples import BaroSample, ImuChunk, MagSample
@@ -49,128 +64,200 @@ from hil_adapter_bridge.mavlink.px4_drivers import (
 )
 from hil_adapter_bridge.mavlink.server import HilServer
 
-__all__ = ["MavlinkHil", "MavlinkStats"]
+__all__ = ["MAX_BAROS", "MAX_GPS", "MAX_IMUS", "MAX_MAGS", "MavlinkHil", "MavlinkStats"]
+
+MAX_IMUS, MAX_MAGS, MAX_BAROS, MAX_GPS = 3, 2, 2, 3  # PX4 simulator_mavlink's instance counts
+MSG_ID_HIL_STATE_QUATERNION = 115
+MAV_CMD_SET_MESSAGE_INTERVAL = 511
+MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, MAV_RESULT_UNSUPPORTED = 0, 2, 3
 
 
 def _instance(target: str) -> int:
     return split_target(target)[1]
 
-MSG_ID_HIL_STATE_QUATERNION = 115
-MAV_CMD_SET_MESSAGE_INTERVAL = 511
+
+def _names(value: str | Sequence[str] | None, what: str, limit: int) -> list[str]:
+    names = [] if value is None else [value] if isinstance(value, str) else [str(v) for v in value]
+    if len(names) > limit:
+        raise BridgeError(f"mavlink {what}: {len(names)} instances {names} not allowed "
+                          f"(allowed: at most {limit}, PX4 simulator_mavlink's count)")
+    if len(set(names)) != len(names):
+        raise BridgeError(f"mavlink {what}: {names} names an instance twice")
+    return names
 
 
 @dataclass
 class MavlinkStats:
     steps: int = 0
+    sensors_sent: int = 0
     gps_sent: int = 0
     gps_dropped: int = 0
     controls: int = 0
     late_samples: int = 0
     skipped_steps: int = 0
     bad_messages: int = 0
+    commands: int = 0
+    commands_unsupported: int = 0
+    truth_sent: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return dict(self.__dict__)
+
+
+@dataclass
+class _SensorId:
+    """What one HIL_SENSOR id carries: an IMU, a magnetometer and a barometer (any may be absent)."""
+
+    sid: int
+    imu: str | None
+    mag: str | None
+    baro: str | None
+    icm: Px4Icm20689Driver | None = None
+    ist: Px4Ist8310Driver | None = None
+    ms: Px4Ms5611Driver | None = None
+    chips: dict[str, Any] = field(default_factory=dict)
+    gyro_acc: list[NDArray[np.float64]] = field(default_factory=list)
+    accel_acc: list[NDArray[np.float64]] = field(default_factory=list)
+    pending_mag: list[MagSample] = field(default_factory=list)
+    pending_baro: list[BaroSample] = field(default_factory=list)
+    accel_last: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    gyro_last: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    mag_last: NDArray[np.float64] = field(default_factory=lambda: np.zeros(3))
+    p_last_pa: float = 101325.0
+    t_last_degc: float = 20.0
 
 
 class MavlinkHil:
     """HIL_SENSOR / HIL_GPS producer and HIL_ACTUATOR_CONTROLS consumer for one PX4 (see module doc)."""
 
-    def __init__(self, server: HilServer | None, faults: CommFaults, *, imu: str = "imu0", mag: str = "mag0",
-                 baro: str = "baro0", gnss: str = "gnss0", use_chips: bool = True, rate_hz: float = 0.0,
-                 sensor_id: int = 0, utc_start: datetime | None = None, n_channels: int = 16) -> None:
+    def __init__(self, server: HilServer | None, faults: CommFaults, *, imu: str | Sequence[str] = "imu0",
+                 mag: str | Sequence[str] | None = "mag0", baro: str | Sequence[str] | None = "baro0",
+                 gnss: str | Sequence[str] | None = "gnss0", use_chips: bool = True, rate_hz: float = 0.0,
+                 utc_start: datetime | None = None, n_channels: int = 16) -> None:
         if rate_hz < 0.0 or not np.isfinite(rate_hz):
             raise BridgeError(f"mavlink rate_hz = {rate_hz} not allowed (allowed: 0 = every IMU chunk, or > 0 Hz)")
+        imus = _names(imu, "imus", MAX_IMUS)
+        if not imus:
+            raise BridgeError("mavlink imus: at least one IMU is needed (its chunks drive the steps)")
+        mags, baros = _names(mag, "mags", MAX_MAGS), _names(baro, "baros", MAX_BAROS)
+        self.gnss = _names(gnss, "gnss", MAX_GPS)
         self.server, self.faults = server, faults
-        self.names = {"imu": imu, "mag": mag, "baro": baro, "gnss": gnss}
-        self.use_chips, self.rate_hz, self.sensor_id = use_chips, rate_hz, sensor_id
+        self.imus, self.mags, self.baros = imus, mags, baros
+        self.use_chips, self.rate_hz = use_chips, rate_hz
         self.utc_start = utc_start or datetime.fromisoformat("2025-01-01T00:00:00+00:00")
         self.n_channels = n_channels
         self.stats = MavlinkStats()
         self.gt_interval_ns: int | None = None
         self._gt_next_ns = 0
         self._last_step_ns: int | None = None
-        self._last_usec = -1
-        self.chips: dict[str, Any] = {}
-        self._icm: Px4Icm20689Driver | None = None
-        self._ist: Px4Ist8310Driver | None = None
-        self._ms: Px4Ms5611Driver | None = None
-        self._gps = Px4UbxGps(faults, gnss, self.utc_start) if use_chips else None
-        self._pending_mag: list[MagSample] = []
-        self._pending_baro: list[BaroSample] = []
-        self._gyro_acc: list[NDArray[np.float64]] = []
-        self._accel_acc: list[NDArray[np.float64]] = []
-        self._mag_g: NDArray[np.float64] | None = None
-        self._baro: tuple[float, float] | None = None
-        self._new_mag = self._new_baro = False
-        self._accel_last = np.zeros(3)
-        self._gyro_last = np.zeros(3)
-        self._mag_last = np.zeros(3)
-        self._p_last_pa = 101325.0
-        self._t_last_degc = 20.0
+        self._last_usec = 0
+        n_ids = max(len(imus), len(mags), len(baros))
+        self.ids = [_SensorId(i, imus[i] if i < len(imus) else None, mags[i] if i < len(mags) else None,
+                              baros[i] if i < len(baros) else None) for i in range(n_ids)]
+        self._by_imu = {s.imu: s for s in self.ids if s.imu}
+        self._by_mag = {s.mag: s for s in self.ids if s.mag}
+        self._by_baro = {s.baro: s for s in self.ids if s.baro}
+        self._started = False
+        self._gps = {g: Px4UbxGps(faults, g, self.utc_start) for g in self.gnss} if use_chips else {}
+        self._last_fix: dict[str, GnssSolution] = {}
+
+    @property
+    def names(self) -> dict[str, str]:
+        """The id-0 instances (the first of each kind)."""
+        return {"imu": self.imus[0], "mag": self.mags[0] if self.mags else "", "baro": self.baros[0] if self.baros else "",
+                "gnss": self.gnss[0] if self.gnss else ""}
 
     # ------------------------------------------------------------------ drivers
     def _start(self, t_ns: int) -> None:
-        """The Pixhawk 4 sensor buses: ICM-20689 on SPI (8 MHz), IST8310 on I2C (400 kHz), MS5611 on
-        SPI (20 MHz), each bus with the shared fault injector; PX4's drivers start at ``t_ns``."""
-        inj, n = self.faults.injector, self.names
-        self.chips = {"imu": Icm20689(), "mag": Ist8310(), "baro": Ms5611()}
-        imu_bus, baro_bus = SpiBus(3, 8e6, inj), SpiBus(3, 20e6, inj)
-        mag_bus = I2cBus(400e3, inj)
-        imu_bus.attach(0, self.chips["imu"], "icm20689", _instance(n["imu"]), n["imu"])
-        baro_bus.attach(0, self.chips["baro"], "ms5611", _instance(n["baro"]), n["baro"])
-        mag_bus.attach(0x0E, self.chips["mag"], "ist8310", _instance(n["mag"]), n["mag"])
-        self._icm = Px4Icm20689Driver(imu_bus, 0, t_ns)
-        self._ist = Px4Ist8310Driver(mag_bus, 0x0E, t_ns)
-        self._ms = Px4Ms5611Driver(baro_bus, 0, t_ns)
+        """The Pixhawk sensor buses per id: ICM-20689 on SPI (8 MHz), IST8310 on I2C (400 kHz), MS5611
+        on SPI (20 MHz), each bus with the shared fault injector; PX4's drivers start at ``t_ns``."""
+        inj = self.faults.injector
+        for s in self.ids:
+            if s.imu:
+                s.chips["imu"] = Icm20689()
+                bus = SpiBus(3, 8e6, inj)
+                bus.attach(0, s.chips["imu"], "icm20689", _instance(s.imu), s.imu)
+                s.icm = Px4Icm20689Driver(bus, 0, t_ns)
+            if s.mag:
+                s.chips["mag"] = Ist8310()
+                i2c = I2cBus(400e3, inj)
+                i2c.attach(0x0E, s.chips["mag"], "ist8310", _instance(s.mag), s.mag)
+                s.ist = Px4Ist8310Driver(i2c, 0x0E, t_ns)
+            if s.baro:
+                s.chips["baro"] = Ms5611()
+                bus = SpiBus(3, 20e6, inj)
+                bus.attach(0, s.chips["baro"], "ms5611", _instance(s.baro), s.baro)
+                s.ms = Px4Ms5611Driver(bus, 0, t_ns)
+        self._started = True
+        for s in self.ids:  # samples that came before the first IMU chunk
+            mags, baros = s.pending_mag, s.pending_baro
+            s.pending_mag, s.pending_baro = [], []
+            for m in mags:
+                self.on_mag(m, s.mag)
+            for b in baros:
+                self.on_baro(b, s.baro)
+
+    @property
+    def chips(self) -> dict[str, Any]:
+        """The id-0 chip emulators (imu, mag, baro), once started."""
+        return self.ids[0].chips
 
     def driver_counters(self) -> dict[str, dict[str, int]]:
         out = {}
-        for key, d in (("imu", self._icm), ("mag", self._ist), ("baro", self._ms), ("gnss", self._gps)):
-            if d is not None:
-                out[self.names[key]] = d.counters.as_dict()
+        for s in self.ids:
+            for name, d in ((s.imu, s.icm), (s.mag, s.ist), (s.baro, s.ms)):
+                if name and d is not None:
+                    out[name] = d.counters.as_dict()
+        for name, g in self._gps.items():
+            out[name] = g.counters.as_dict()
         return out
 
     # ------------------------------------------------------------------ inputs
-    def on_mag(self, s: MagSample) -> None:
-        if self.use_chips and self._ist is not None:
+    def on_mag(self, s: MagSample, name: str | None = None) -> None:
+        sid = self._by_mag.get(name or (self.mags[0] if self.mags else ""))
+        if sid is None:
+            return
+        if self.use_chips and self._started:
             try:
-                self.chips["mag"].push_sample(s.t_ns, s.mag_frd_t, s.temp_degc)
+                sid.chips["mag"].push_sample(s.t_ns, s.mag_frd_t, s.temp_degc)
             except BridgeError:
                 self.stats.late_samples += 1
         else:
-            self._pending_mag.append(s)
+            sid.pending_mag.append(s)
 
-    def on_baro(self, s: BaroSample) -> None:
-        if self.use_chips and self._ms is not None:
+    def on_baro(self, s: BaroSample, name: str | None = None) -> None:
+        sid = self._by_baro.get(name or (self.baros[0] if self.baros else ""))
+        if sid is None:
+            return
+        if self.use_chips and self._started:
             try:
-                self.chips["baro"].push_sample(s.t_ns, s.pressure_pa, s.temp_degc)
+                sid.chips["baro"].push_sample(s.t_ns, s.pressure_pa, s.temp_degc)
             except BridgeError:
                 self.stats.late_samples += 1
         else:
-            self._pending_baro.append(s)
+            sid.pending_baro.append(s)
 
-    def on_imu(self, chunk: ImuChunk) -> HilSensor | None:
-        """Feed one chunk; returns the HIL_SENSOR sent for it (None when this chunk is not a step)."""
-        t_step = chunk.last_t_ns
+    def on_imu(self, chunk: ImuChunk, name: str | None = None) -> list[HilSensor] | None:
+        """Feed one chunk of IMU ``name`` (default: the first); a chunk of the first IMU that ends a
+        step returns the HIL_SENSORs sent for it (id 0 first), otherwise None."""
+        sid = self._by_imu.get(name or self.imus[0])
+        if sid is None:
+            return None
         if self.use_chips:
-            if self._icm is None:
+            if not self._started:
                 self._start(chunk.t0_ns)
-                for ms in self._pending_mag:
-                    self.on_mag(ms)
-                for bs in self._pending_baro:
-                    self.on_baro(bs)
-                self._pending_mag, self._pending_baro = [], []
-            assert self._icm is not None
             try:
-                self.chips["imu"].push_samples(chunk.t0_ns, chunk.gyro_frd_radps, chunk.accel_frd_mps2,
-                                               chunk.temp_degc, chunk.gyro_dt_ns, chunk.accel_dt_ns)
+                sid.chips["imu"].push_samples(chunk.t0_ns, chunk.gyro_frd_radps, chunk.accel_frd_mps2,
+                                              chunk.temp_degc, chunk.gyro_dt_ns, chunk.accel_dt_ns)
             except BridgeError:
                 self.stats.late_samples += 1
                 return None
         else:
-            self._gyro_acc.append(chunk.gyro_frd_radps)
-            self._accel_acc.append(chunk.accel_frd_mps2)
-        if not self._is_step(t_step):
+            sid.gyro_acc.append(chunk.gyro_frd_radps)
+            sid.accel_acc.append(chunk.accel_frd_mps2)
+        if sid.sid != 0 or not self._is_step(chunk.last_t_ns):
             return None
-        return self.step(t_step)
+        return self.step(chunk.last_t_ns)
 
     def _is_step(self, t_ns: int) -> bool:
         if self.rate_hz <= 0.0 or self._last_step_ns is None:
@@ -178,58 +265,77 @@ class MavlinkHil:
         period = 1e9 / self.rate_hz
         return (t_ns - self._last_step_ns) >= period * 0.999
 
-    def step(self, t_ns: int) -> HilSensor | None:
-        """Build and send the HIL_SENSOR for sim time ``t_ns`` from what the drivers produced."""
-        usec = int(t_ns) // 1000
-        if usec <= self._last_usec:
-            self.stats.skipped_steps += 1
-            return None
-        self._last_usec = usec
-        self._last_step_ns = int(t_ns)
+    def _measure(self, s: _SensorId, t_ns: int) -> int:
+        """Run the id's drivers (or take the passed values) up to ``t_ns``; the fields updated."""
         fields = 0
         gyro = accel = None
         if self.use_chips:
-            assert self._icm is not None and self._ist is not None and self._ms is not None
-            gyro, accel = self._icm.run_until(t_ns).mean()
-            mags = self._ist.run_until(t_ns)
-            baros = self._ms.run_until(t_ns)
+            if s.icm is not None:
+                gyro, accel = s.icm.run_until(t_ns).mean()
+            mags = s.ist.run_until(t_ns) if s.ist is not None else []
+            baros = s.ms.run_until(t_ns) if s.ms is not None else []
             if mags:
-                self._mag_last = mags[-1][1]
+                s.mag_last = mags[-1][1]
                 fields |= FIELDS_MAG
             if baros:
-                self._p_last_pa, self._t_last_degc = baros[-1][1], baros[-1][2]
+                s.p_last_pa, s.t_last_degc = baros[-1][1], baros[-1][2]
                 fields |= FIELDS_BARO
         else:
-            if self._gyro_acc:
-                gyro = np.vstack(self._gyro_acc).mean(axis=0)
-                accel = np.vstack(self._accel_acc).mean(axis=0)
-                self._gyro_acc, self._accel_acc = [], []
-            if self._pending_mag:
-                self._mag_last = np.asarray(self._pending_mag[-1].mag_frd_t, dtype=float) * GAUSS_PER_T
-                self._pending_mag = []
+            if s.gyro_acc:
+                gyro = np.vstack(s.gyro_acc).mean(axis=0)
+                accel = np.vstack(s.accel_acc).mean(axis=0)
+                s.gyro_acc, s.accel_acc = [], []
+            if s.pending_mag:
+                s.mag_last = np.asarray(s.pending_mag[-1].mag_frd_t, dtype=float) * GAUSS_PER_T
+                s.pending_mag = []
                 fields |= FIELDS_MAG
-            if self._pending_baro:
-                b = self._pending_baro[-1]
-                self._p_last_pa, self._t_last_degc = float(b.pressure_pa), float(b.temp_degc)
-                self._pending_baro = []
+            if s.pending_baro:
+                b = s.pending_baro[-1]
+                s.p_last_pa, s.t_last_degc = float(b.pressure_pa), float(b.temp_degc)
+                s.pending_baro = []
                 fields |= FIELDS_BARO
         if gyro is not None:
-            self._gyro_last = gyro
+            s.gyro_last = gyro
             fields |= FIELDS_GYRO
         if accel is not None:
-            self._accel_last = accel
+            s.accel_last = accel
             fields |= FIELDS_ACCEL
-        msg = HilSensor(usec, self._accel_last, self._gyro_last, self._mag_last, self._p_last_pa * HPA_PER_PA,
-                        pressure_altitude_m(self._p_last_pa), self._t_last_degc, fields, self.sensor_id)
-        if self.server is not None:
-            self.server.send_hil_sensor(msg)
-        self.stats.steps += 1
-        return msg
+        return fields
 
-    def on_gnss(self, sol: GnssSolution, gps_id: int = 0) -> HilGps | None:
-        """Send one HIL_GPS for a solution (None when the faulted NAV-PVT frame was lost)."""
-        if self._gps is not None:
-            pvt = self._gps.decode(sol)
+    def step(self, t_ns: int) -> list[HilSensor] | None:
+        """Build and send the HIL_SENSORs (id 0 first) for sim time ``t_ns`` from what the drivers
+        produced; None when the time is not after the previous step's (or is 0)."""
+        usec = int(t_ns) // 1000
+        if usec <= self._last_usec:
+            if usec > 0 or self._last_step_ns is not None:
+                self.stats.skipped_steps += 1
+            return None
+        if self.use_chips and not self._started:
+            self._start(int(t_ns))
+        self._last_usec = usec
+        self._last_step_ns = int(t_ns)
+        out = []
+        for s in self.ids:
+            fields = self._measure(s, int(t_ns))
+            msg = HilSensor(usec, s.accel_last, s.gyro_last, s.mag_last, s.p_last_pa * HPA_PER_PA,
+                            pressure_altitude_m(s.p_last_pa), s.t_last_degc, fields, s.sid)
+            if self.server is not None:
+                self.server.send_hil_sensor(msg)
+            self.stats.sensors_sent += 1
+            out.append(msg)
+        self.stats.steps += 1
+        return out
+
+    def on_gnss(self, sol: GnssSolution, name: str | None = None) -> HilGps | None:
+        """Send one HIL_GPS (id = the receiver's index) for a solution (None when the faulted NAV-PVT
+        frame was lost, or the receiver is not served)."""
+        name = name or (self.gnss[0] if self.gnss else "")
+        if name not in self.gnss:
+            return None
+        gps_id = self.gnss.index(name)
+        g = self._gps.get(name)
+        if g is not None:
+            pvt = g.decode(sol)
             if pvt is None:
                 self.stats.gps_dropped += 1
                 return None
@@ -237,6 +343,9 @@ class MavlinkHil:
             msg = hil_gps_from_fix(sol.t_ns, pvt.lat_deg, pvt.lon_deg, pvt.hmsl_m, pvt.vel_ned_mps, pvt.h_acc_m,
                                    pvt.v_acc_m, min(fix, 3), pvt.num_sv, gps_id)
         else:
+            sol = receiver_report(sol, self._last_fix.get(name))
+            if sol.fix_type >= 2:
+                self._last_fix[name] = sol
             msg = hil_gps_from_fix(sol.t_ns, sol.lat_deg, sol.lon_deg, sol.hmsl_m, sol.vel_ned_mps, sol.h_acc_m,
                                    sol.v_acc_m, min(int(sol.fix_type), 3) if sol.fix_ok else 0, sol.num_sv, gps_id)
         if self.server is not None:
@@ -244,19 +353,35 @@ class MavlinkHil:
         self.stats.gps_sent += 1
         return msg
 
-    def on_truth(self, t_ns: int, quat_wxyz, omega_frd_radps, lat_deg: float, lon_deg: float, alt_m: float,
-                 vel_ned_mps, specific_force_frd_mps2) -> bool:
-        """Send HIL_STATE_QUATERNION when PX4 asked for it and its interval has passed."""
+    def on_truth(self, t_ns: int, quat_wxyz: Any, omega_frd_radps: Any, lat_deg: float, lon_deg: float,
+                 alt_m: float, vel_ned_mps: Any, specific_force_frd_mps2: Any) -> bool:
+        """Send HIL_STATE_QUATERNION when PX4 asked for it and the next point of its interval's
+        sim-time grid has been reached."""
         if self.server is None or self.gt_interval_ns is None or t_ns < self._gt_next_ns:
             return False
-        self._gt_next_ns = int(t_ns) + self.gt_interval_ns
+        self._gt_next_ns = (int(t_ns) // self.gt_interval_ns + 1) * self.gt_interval_ns
+        self.stats.truth_sent += 1
         return self.server.send_hil_state_quaternion(int(t_ns) // 1000, tuple(quat_wxyz), tuple(omega_frd_radps),
                                                      lat_deg, lon_deg, alt_m, tuple(vel_ned_mps),
                                                      tuple(specific_force_frd_mps2))
 
     # ------------------------------------------------------------------ from PX4
+    def _command(self, m: Any) -> int:
+        """The MAV_RESULT of one COMMAND_LONG (SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION handled)."""
+        if int(m.command) != MAV_CMD_SET_MESSAGE_INTERVAL:
+            return MAV_RESULT_UNSUPPORTED
+        p1, p2 = float(m.param1), float(m.param2)
+        if not (math.isfinite(p1) and math.isfinite(p2)):
+            return MAV_RESULT_DENIED
+        if int(p1) != MSG_ID_HIL_STATE_QUATERNION:
+            return MAV_RESULT_UNSUPPORTED
+        # interval [us]: > 0 sets it (at most 10 s), -1 stops, 0 = default (off here)
+        self.gt_interval_ns = int(min(p2, 1e7) * 1000) if p2 > 0 else None
+        self._gt_next_ns = 0
+        return MAV_RESULT_ACCEPTED
+
     def handle(self, msgs: list[object]) -> list[HilActuatorControls]:
-        """Interpret messages from PX4: actuator controls out, message-interval requests noted."""
+        """Interpret messages from PX4: actuator controls out, every command acknowledged."""
         out = []
         for m in msgs:
             kind = m.get_type()  # type: ignore[attr-defined]
@@ -264,11 +389,17 @@ class MavlinkHil:
                 if kind == "HIL_ACTUATOR_CONTROLS":
                     out.append(HilActuatorControls.from_fields(m.time_usec, m.controls, m.mode,  # type: ignore[attr-defined]
                                                                m.flags, self.n_channels))  # type: ignore[attr-defined]
-                elif kind == "COMMAND_LONG" and int(m.command) == MAV_CMD_SET_MESSAGE_INTERVAL:  # type: ignore[attr-defined]
-                    p1, p2 = float(m.param1), float(m.param2)  # type: ignore[attr-defined]
-                    if math.isfinite(p1) and int(p1) == MSG_ID_HIL_STATE_QUATERNION and math.isfinite(p2):
-                        # interval [us]: > 0 sets it (at most 10 s), -1 / 0 stop or default
-                        self.gt_interval_ns = int(min(p2, 1e7) * 1000) if p2 > 0 else None
+                elif kind == "COMMAND_LONG":
+                    self.stats.commands += 1
+                    try:
+                        result = self._command(m)
+                    except (TypeError, ValueError, OverflowError):
+                        result = MAV_RESULT_DENIED
+                    if result == MAV_RESULT_UNSUPPORTED:
+                        self.stats.commands_unsupported += 1
+                    if self.server is not None:
+                        self.server.send_command_ack(int(m.command), result,  # type: ignore[attr-defined]
+                                                     m.get_srcSystem(), m.get_srcComponent())  # type: ignore[attr-defined]
             except (TypeError, ValueError, OverflowError):
                 self.stats.bad_messages += 1
         self.stats.controls += len(out)

@@ -1,10 +1,16 @@
 """MAVLink HIL TCP server for PX4 SITL (simulator_mavlink connects to it as the client).
 
 PX4 connects to ``127.0.0.1:4560 + instance`` (the address is a parameter; loopback unless the user
-configures another), sends a HEARTBEAT, then expects HIL_SENSOR / HIL_GPS and answers each HIL_SENSOR
-with id 0 with HIL_ACTUATOR_CONTROLS. The server is one non-blocking listening socket and at most one
-client: a new connection replaces the old one (a restarted PX4 is picked up at once), a closed or
-broken one is dropped and the server keeps listening. Incoming bytes go through pymavlink's parser in
+configures another), sends a HEARTBEAT and SET_MESSAGE_INTERVAL, then gets HIL_SENSOR / HIL_GPS and
+sends HIL_ACTUATOR_CONTROLS when its outputs update. The server is one non-blocking listening socket
+and one session owner: the first client (or, with ``peer_host``, the first client from that
+address). A second connection while the owner is active is accepted, closed at once and counted
+(``refused``): it never replaces the owner, so a stray client cannot take a running PX4's link. An
+owner whose connection ends (FIN, reset, error) is dropped and the next client becomes the owner (a
+restarted PX4 is picked up). A half-open owner (its host died without closing: nothing more will
+arrive) is detected two ways: TCP keep-alive on the owner's socket (probes after 2 s idle, 3 x 1 s),
+and a newcomer is let in when the owner has sent nothing for ``owner_idle_s`` (``taken_over``).
+Incoming bytes go through pymavlink's parser in
 robust mode; bad frames (CRC, unknown message ids, garbage) are counted and dropped. Outgoing bytes
 are queued and flushed without blocking; a client that stops reading for more than
 ``max_out_bytes`` is dropped rather than stalling the simulation. The caller drives it (``poll``);
@@ -17,6 +23,8 @@ import errno
 import select
 import socket
 import threading
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -35,7 +43,8 @@ _RECV = 65536
 class ServerStats:
     connections: int = 0
     disconnects: int = 0
-    replaced: int = 0
+    refused: int = 0
+    taken_over: int = 0
     rx_bytes: int = 0
     rx_messages: int = 0
     bad_data: int = 0
@@ -48,12 +57,32 @@ class ServerStats:
         return dict(self.__dict__)
 
 
+def _keepalive(conn: socket.socket) -> None:
+    """TCP keep-alive: a peer whose host vanished is found within ~5 s of silence (Linux options)."""
+    try:
+        conn.setsockopt(socket.SOL_SOCKET, socket.SO_KEEPALIVE, 1)
+        for name, value in (("TCP_KEEPIDLE", 2), ("TCP_KEEPINTVL", 1), ("TCP_KEEPCNT", 3)):
+            if hasattr(socket, name):
+                conn.setsockopt(socket.IPPROTO_TCP, getattr(socket, name), value)
+    except OSError:
+        pass
+
+
 class HilServer:
     """The simulator side of PX4's MAVLink HIL link (see module docstring)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *, system_id: int = 1,
-                 component_id: int = 51, max_out_bytes: int = 1 << 20) -> None:
+                 component_id: int = 51, max_out_bytes: int = 1 << 20, peer_host: str | None = None,
+                 owner_idle_s: float = 5.0, clock_s: Callable[[], float] = time.monotonic) -> None:
         host, port = check_address(host, port, field_name="mavlink address")
+        if not owner_idle_s > 0.0:
+            raise BridgeError(f"mavlink owner_idle_s = {owner_idle_s} not allowed (allowed: > 0 s)")
+        if peer_host:
+            check_address(peer_host, 1, field_name="mavlink peer")
+        self.peer_host = peer_host or None
+        self.owner_idle_s = float(owner_idle_s)
+        self._clock = clock_s
+        self._last_rx_s = 0.0
         self.stats = ServerStats()
         self._lock = threading.RLock()
         self._listen = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -138,15 +167,31 @@ class HilServer:
                 if exc.errno in (errno.EAGAIN, errno.ECONNABORTED, errno.EMFILE, errno.ENFILE):
                     return
                 raise
+            if self.peer_host is not None and addr[0] != self.peer_host:
+                self._refuse(conn)
+                continue
             if self._client is not None:
-                self.stats.replaced += 1
+                if self._clock() - self._last_rx_s < self.owner_idle_s:
+                    self._refuse(conn)
+                    continue
+                self.stats.taken_over += 1  # the owner went silent: half-open, its host is gone
                 self._drop_client()
             conn.setblocking(False)
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            _keepalive(conn)
             self._client, self._peer = conn, addr
+            self._last_rx_s = self._clock()
             self._rx = self._new_parser()
             self.heartbeat_seen = False
             self.stats.connections += 1
+
+    def _refuse(self, conn: socket.socket) -> None:
+        """A connection that is not the session owner: closed at once (the owner keeps the link)."""
+        self.stats.refused += 1
+        try:
+            conn.close()
+        except OSError:
+            pass
 
     def _read(self) -> list[object]:
         out: list[object] = []
@@ -162,6 +207,7 @@ class HilServer:
                 self._drop_client()
                 break
             self.stats.rx_bytes += len(data)
+            self._last_rx_s = self._clock()
             try:
                 msgs = self._rx.parse_buffer(data) or []
             except Exception:  # pymavlink raises assorted errors on some garbage; drop and resync
@@ -215,6 +261,10 @@ class HilServer:
 
     def send_hil_gps(self, g: HilGps) -> bool:
         return self.send_message(self._tx.hil_gps_encode(*g.args()))
+
+    def send_command_ack(self, command: int, result: int, target_system: int = 0, target_component: int = 0) -> bool:
+        return self.send_message(self._tx.command_ack_encode(int(command) & 0xFFFF, int(result), 0, 0,
+                                                             int(target_system) & 0xFF, int(target_component) & 0xFF))
 
     def send_heartbeat(self) -> bool:
         return self.send_message(self._tx.heartbeat_encode(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,

@@ -54,7 +54,7 @@ from hil_adapter_bridge.link.endpoint import LinkEndpoint
 from hil_adapter_bridge.link.feeder import FpgaFeeder, pwm_to_controls
 from hil_adapter_bridge.link.protocol import Role
 from hil_adapter_bridge.link.samples import ImuChunk
-from hil_adapter_bridge.mavlink.hil_bridge import MavlinkHil
+from hil_adapter_bridge.mavlink.hil_bridge import MAX_BAROS, MAX_GPS, MAX_IMUS, MAX_MAGS, MavlinkHil
 from hil_adapter_bridge.mavlink.server import HilServer
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
@@ -113,8 +113,14 @@ class BridgeNode(Node):
                                                          integer_range=_irange(0, 65535)))
         self.declare_parameter("mavlink_instance", 0, _d("PX4 instance number [0..255]", ro,
                                                           integer_range=_irange(0, 255)))
+        self.declare_parameter("mavlink_peer_host", "", _d(
+            "the only client address that may own the MAVLink session ('' = the first client)", ro))
+        self.declare_parameter("mavlink_owner_idle_s", 5.0, _d(
+            "a new MAVLink client may take over from an owner silent this long [s] (half-open) [0.1..600]", ro,
+            floating_point_range=_frange(0.1, 600.0)))
         self.declare_parameter("mavlink_rate_hz", 0.0, _d(
-            "HIL_SENSOR rate [Hz]; 0 = one per IMU message [0..10000]", ro, floating_point_range=_frange(0.0, 1e4)))
+            "HIL_SENSOR rate [Hz] (PX4 SITL: 250); 0 = one per IMU message [0..10000]", ro,
+            floating_point_range=_frange(0.0, 1e4)))
         self.declare_parameter("mavlink_use_chips", True, _d(
             "pass values through the chip emulators and PX4's driver loops (communication faults act)", ro))
         self.declare_parameter("utc_start", "2025-06-01T12:00:00+00:00", _d(
@@ -193,11 +199,11 @@ class BridgeNode(Node):
                                      time_rate=float(g("fpga_time_rate").value))
         if bool(g("mavlink_enabled").value):
             port = int(g("mavlink_port").value) + int(g("mavlink_instance").value)
-            self.server = HilServer(str(g("mavlink_host").value), port)
-            self.mavlink = MavlinkHil(self.server, self.faults, imu=self.imus[0] if self.imus else "imu0",
-                                      mag=self.mags[0] if self.mags else "mag0",
-                                      baro=self.baros[0] if self.baros else "baro0",
-                                      gnss=self.gnss[0] if self.gnss else "gnss0",
+            self.server = HilServer(str(g("mavlink_host").value), port,
+                                    peer_host=str(g("mavlink_peer_host").value) or None,
+                                    owner_idle_s=float(g("mavlink_owner_idle_s").value))
+            self.mavlink = MavlinkHil(self.server, self.faults, imu=self.imus[:MAX_IMUS], mag=self.mags[:MAX_MAGS],
+                                      baro=self.baros[:MAX_BAROS], gnss=self.gnss[:MAX_GPS],
                                       use_chips=bool(g("mavlink_use_chips").value),
                                       rate_hz=float(g("mavlink_rate_hz").value), utc_start=utc)
         q = QOS_NAMES[qname]
@@ -267,8 +273,8 @@ class BridgeNode(Node):
             self._seen(chunk.last_t_ns)
             if self.feeder is not None:
                 self.feeder.on_imu(name, chunk)
-            if self.mavlink is not None and name == self.mavlink.names["imu"]:
-                self.mavlink.on_imu(chunk)
+            if self.mavlink is not None:
+                self.mavlink.on_imu(chunk, name)
 
     def _on_batch(self, name: str, msg: ImuBatch) -> None:
         chunk = imu_chunk_from_batch(msg)
@@ -291,8 +297,8 @@ class BridgeNode(Node):
             self._seen(s.t_ns)
             if self.feeder is not None:
                 self.feeder.on_mag(name, s)
-            if self.mavlink is not None and name == self.mavlink.names["mag"]:
-                self.mavlink.on_mag(s)
+            if self.mavlink is not None:
+                self.mavlink.on_mag(s, name)
 
     def _on_baro(self, name: str, msg: FluidPressure) -> None:
         s = baro_sample(msg, self._temps.get(name, 20.0))
@@ -302,8 +308,8 @@ class BridgeNode(Node):
             self._seen(s.t_ns)
             if self.feeder is not None:
                 self.feeder.on_baro(name, s)
-            if self.mavlink is not None and name == self.mavlink.names["baro"]:
-                self.mavlink.on_baro(s)
+            if self.mavlink is not None:
+                self.mavlink.on_baro(s, name)
 
     def _gnss_part(self, name: str, kind: str, msg: Any) -> None:
         self._gnss_parts[name][kind] = msg
@@ -320,8 +326,8 @@ class BridgeNode(Node):
             self._seen(t)
             if self.feeder is not None:
                 self.feeder.on_gnss(name, sol)
-            if self.mavlink is not None and name == self.mavlink.names["gnss"]:
-                self.mavlink.on_gnss(sol)
+            if self.mavlink is not None:
+                self.mavlink.on_gnss(sol, name)
 
     def _on_truth(self, msg: VehicleState) -> None:
         if self.mavlink is None or self.mavlink.gt_interval_ns is None:
@@ -366,9 +372,11 @@ class BridgeNode(Node):
             parts.append(f"link tx {c['tx_datagrams']} rx {c['rx_ok']} lost {c['lost']} corrupted {c['corrupted']} "
                          f"malformed {c['malformed']}; fpga {alive}, its counters {self.feeder.remote_status}")
         if self.server is not None and self.mavlink is not None:
-            s = self.server.stats
-            parts.append(f"mavlink {'connected' if self.server.connected else 'waiting'} steps {self.mavlink.stats.steps} "
-                         f"controls {self.mavlink.stats.controls} bad {s.bad_data + s.unknown}")
+            s, m = self.server.stats, self.mavlink.stats
+            parts.append(f"mavlink {'connected ' + str(self.server.peer) if self.server.connected else 'waiting'} "
+                         f"steps {m.steps} controls {m.controls} commands {m.commands} "
+                         f"(unsupported {m.commands_unsupported}) bad {s.bad_data + s.unknown}; sessions "
+                         f"{s.connections} refused {s.refused} taken over {s.taken_over} dropped {s.disconnects}")
         return "; ".join(parts) or "no output enabled"
 
     def _io_loop(self) -> None:

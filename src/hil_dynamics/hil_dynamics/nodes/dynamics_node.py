@@ -10,10 +10,19 @@ Modes:
 - ``lockstep``: the node is the clock master (/clock = the sim time of the last published state).
   With the built-in controller it steps at ``max_speed_factor`` times real time (0: as fast as
   possible, yielding to the executor every tick; subscribers that cannot keep up then miss states:
-  reliable depth 100 keeps only the newest). With an external autopilot every step waits for
-  its ActuatorCommand (PX4-style lockstep): the state at t_k is published, the command answering it
-  is applied from t_k to t_k+1; after ``lockstep_timeout_s`` without a command the step is taken with
-  the last command and counted as a timeout.
+  reliable depth 100 keeps only the newest). With an external autopilot (PX4-style lockstep, the
+  rule of PX4's gazebo-classic bridge): until the autopilot's first command the vehicle steps
+  paced by ``max_speed_factor`` with zero controls, disarmed (PX4 boots on the ground and answers
+  only once its modules run). From the first command on, a command *answers* the step whose time
+  it carries (``ActuatorCommand.t_ns`` = PX4's lockstep clock = the ``time_usec`` of the HIL_SENSOR
+  it has processed; a command without the lockstep flag answers the newest state). The dynamics
+  may run at most ``lockstep_period_s`` of sim time (at least one physics step) past the newest
+  answered step, then waits: with PX4 (HIL_SENSOR and control loop at 250 Hz, period 0.004 s) it
+  stops at each HIL_SENSOR time until PX4's answer to it arrives, and that answer is applied from
+  that step on; steps between HIL_SENSORs (1 kHz physics) run with the latest command. A command
+  for an older step (PX4 answered twice, or late) updates the controls but releases no step. After
+  ``lockstep_timeout_s`` of waiting one step is taken with the last command and counted as a
+  timeout (logged).
 ``wait_for_subscribers`` holds the start until that many /hil/truth subscriptions are matched.
 External commands: ``use_external_actuators`` = ``auto`` (the first command from a source other
 than INTERNAL takes over for good), ``true`` (from the start) or ``false`` (ignored).
@@ -26,6 +35,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import rclpy
 import yaml
 from nav_msgs.msg import Odometry
@@ -136,6 +146,10 @@ class DynamicsNode(Node):
         self.declare_parameter("lockstep_timeout_s", 1.0, ParameterDescriptor(
             description="lockstep with an external autopilot: wall time to wait for a command [s], (0, 60]",
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=60.0)]))
+        self.declare_parameter("lockstep_period_s", 0.0, ParameterDescriptor(
+            description="lockstep with an external autopilot: how far [s] of sim time the dynamics runs past the "
+                        "step the newest command answers (PX4: its HIL_SENSOR period 0.004); 0 = one physics step",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)], **ro))
         self.declare_parameter("wait_for_subscribers", 0, ParameterDescriptor(
             description="do not start stepping before /hil/truth has this many subscriptions (0 = start at once)",
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)], **ro))
@@ -165,9 +179,14 @@ class DynamicsNode(Node):
         self.external_policy = ext
         self.external = ext == "true"
         self.n_act = self.sim.airframe.n_act
-        self._u_ext = self.sim.controls
-        self._armed_ext = True
+        # an external autopilot starts disarmed with zero controls (PX4 on the ground, before it arms)
+        self._u_ext = self.sim.controls if ext == "auto" else np.zeros(self.n_act)
+        self._armed_ext = ext == "auto"
         self._have_cmd = False
+        self._t_answered_ns: int | None = None  # step time the newest external command answers
+        dt_ns = int(round(1e9 / self.sim.rate_hz))
+        self.lockstep_lead_ns = max(int(round(float(p("lockstep_period_s")) * 1e9)), dt_ns)
+        self.stale_commands = 0
         self.odom_rate_hz = float(p("odom_rate_hz"))
         self.max_lag_s = float(p("max_lag_s"))
         self.max_speed_factor = float(p("max_speed_factor"))
@@ -229,7 +248,7 @@ class DynamicsNode(Node):
     # ------------------------------------------------------------------ commands
     def _on_command(self, msg: ActuatorCommand) -> None:
         try:
-            u, armed, _, source = actuators_from_msg(msg, self.n_act)
+            u, armed, t_cmd_ns, source = actuators_from_msg(msg, self.n_act)
         except DynamicsError as exc:
             self.rejected_commands += 1
             self.get_logger().warning(f"/hil/actuators rejected: {exc}", throttle_duration_sec=2.0)
@@ -243,15 +262,34 @@ class DynamicsNode(Node):
         self._u_ext = u
         self._armed_ext = armed
         self._have_cmd = True
+        # the step this command answers (its own stamp in lockstep; the newest state otherwise)
+        answered = min(t_cmd_ns, self.sim.t_ns) if msg.lockstep else self.sim.t_ns
+        if self._t_answered_ns is not None and answered <= self._t_answered_ns:
+            self.stale_commands += 1
+        else:
+            self._t_answered_ns = answered
+            self._waiting_since = time.monotonic()  # the autopilot made progress
         if self.mode == "lockstep" and self._started:
-            self._step_external()
+            self._advance()
 
     # ------------------------------------------------------------------ stepping
     def _done(self) -> bool:
         return self.duration_ns > 0 and self.sim.t_ns >= self.duration_ns
 
+    def _may_step(self) -> bool:
+        """Lockstep with an autopilot: the next step stays within the lead past the answered step."""
+        if self._t_answered_ns is None:
+            return False
+        dt_ns = int(round(1e9 / self.sim.rate_hz))
+        return self.sim.t_ns + dt_ns <= self._t_answered_ns + self.lockstep_lead_ns
+
+    def _advance(self) -> None:
+        """Take the steps the newest answer releases (one lead window at most)."""
+        while self._may_step() and not self._done():
+            self._step_external()
+
     def _step_external(self) -> None:
-        """Lockstep with an autopilot: one step with the command that answered the last state."""
+        """Lockstep with an autopilot: one step with the newest command."""
         if self._done():
             return
         self._have_cmd = False
@@ -273,6 +311,9 @@ class DynamicsNode(Node):
             self._waiting_since = now
             if self.external:
                 self._publish_current()  # t = 0: what the autopilot sees first
+        if self.mode == "lockstep" and self.external and self._t_answered_ns is None:
+            self._paced(now)  # before the autopilot's first answer: paced, zero controls, disarmed
+            return
         if self.mode == "lockstep" and self.external:
             if now - self._waiting_since > self.lockstep_timeout_s:
                 self.timeouts += 1
@@ -295,13 +336,18 @@ class DynamicsNode(Node):
                 due = 1
             self._run(due)
         else:  # lockstep, built-in controller
-            if self.max_speed_factor > 0.0:
-                due = int((now - self._wall0) * rate * self.max_speed_factor) + self._k0 - self.sim.step_index
-                self._run(min(due, int(rate * 0.05 * self.max_speed_factor) + 1))
-            else:
-                deadline = now + self.timer.timer_period_ns * 1e-9
-                while time.monotonic() < deadline and not self._done():
-                    self._run(50)
+            self._paced(now)
+
+    def _paced(self, now: float) -> None:
+        """Lockstep steps at ``max_speed_factor`` times real time (0: as fast as possible)."""
+        rate = self.sim.rate_hz
+        if self.max_speed_factor > 0.0:
+            due = int((now - self._wall0) * rate * self.max_speed_factor) + self._k0 - self.sim.step_index
+            self._run(min(due, int(rate * 0.05 * self.max_speed_factor) + 1))
+        else:
+            deadline = now + self.timer.timer_period_ns * 1e-9
+            while time.monotonic() < deadline and not self._done():
+                self._run(50)
 
     def _run(self, n: int) -> None:
         if n <= 0:
