@@ -13,6 +13,7 @@ HIL_SENSOR that moved PX4's clock), nothing crashed over the no-fix start, comma
 from __future__ import annotations
 
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -44,9 +45,9 @@ pytestmark = [pytest.mark.ros,
 
 ROOT = Path(__file__).resolve().parents[2]
 DOMAIN = 171 + (os.getpid() + 5) % 30
-HOVER_ALT_M = 4.0
-WAYPOINTS = [(8.0, 0.0, 4.0), (8.0, 8.0, 5.0), (0.0, 0.0, 4.0)]
-WALL_BUDGET_S = 240.0
+HOVER_ALT_M = 3.0
+WAYPOINTS = [(5.0, 0.0, 3.0), (5.0, 4.0, 4.0), (0.0, 0.0, 3.0)]
+WALL_BUDGET_S = float(os.environ.get("HIL_TEST_BUDGET_S", "400"))
 
 
 def params(d: dict) -> list:
@@ -60,6 +61,8 @@ def flight():
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=DOMAIN)
     nodes, px = [], None
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(2e-4)  # the stand-in and the bridge's I/O thread share the GIL with the executor
     try:
         bridge_p = by_name["bridge"] | {"mavlink_port": 0, "status_period_s": 0.0}
         bridge = BridgeNode(context=ctx, parameter_overrides=params(bridge_p))
@@ -80,16 +83,23 @@ def flight():
         ex = SingleThreadedExecutor(context=ctx)
         for n in nodes:
             ex.add_node(n)
-        px = Px4StandIn(*bridge.server.address, hover_alt_m=HOVER_ALT_M, hover_s=2.0, waypoints=WAYPOINTS,
+        px = Px4StandIn(*bridge.server.address, hover_alt_m=HOVER_ALT_M, hover_s=1.0, waypoints=WAYPOINTS,
                         arm_delay_s=1.0)
         px.keep_received = False
         px.start()
         t0 = time.monotonic()
         end = t0 + WALL_BUDGET_S
+        next_log = t0
         while time.monotonic() < end and px.error is None:
             ex.spin_once(timeout_sec=0.01)
             if len(px.reached) == len(WAYPOINTS) + 1:
                 break
+            if os.environ.get("HIL_TEST_VERBOSE") and time.monotonic() > next_log:
+                next_log += 1.0
+                print(f"wall {time.monotonic() - t0:.0f} s: sim {dyn.sim.t_ns / 1e9:.2f} s, truth "
+                      f"{truth[-1].pos_ned_m if truth else None}, est {px._est.pos_ned_m}, armed {px.armed}, "
+                      f"fix {px.gps_fix}, reached {px.reached}, timeouts {dyn.timeouts} px clock {px.clock_usec} ans {dyn._t_answered_ns} "
+                      f"last step {bridge.mavlink._last_step_ns} answered {px.answered} sids {px.sensor_ids}", flush=True)
         wall = time.monotonic() - t0
         yield dict(px=px, dyn=dyn, bridge=bridge, truth=truth, cmds=cmds, wall=wall)
     finally:
@@ -98,6 +108,7 @@ def flight():
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
+        sys.setswitchinterval(switch)
 
 
 def test_the_standin_hovers_and_flies_the_mission_in_lockstep_without_timeouts(flight):

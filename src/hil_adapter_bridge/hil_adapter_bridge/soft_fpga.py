@@ -131,8 +131,12 @@ class RemoteUart:
         self.max_backlog = 4096
 
     def push_tx(self, t_ns: int, baud: int, data: bytes) -> None:
+        """A UART_TX chunk: its baud becomes the UART's (both directions, as one baud register); an
+        empty chunk only sets the baud (the host's port changed after its last output)."""
         if baud:
             self.baud = int(baud)
+        if not data:
+            return
         self._tx.append(TxChunk(int(t_ns), bytes(data), self.baud))
         while len(self._tx) > self.max_backlog:
             self._tx.popleft()

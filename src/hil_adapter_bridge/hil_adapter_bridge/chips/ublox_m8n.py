@@ -9,8 +9,13 @@ Behaviour (u-blox 8 / M8 protocol 18, what PX4, ArduPilot and gpsd rely on):
 - power-on: 9600 baud, UBX + NMEA in and out, NMEA GGA/GLL/GSA/GSV/RMC/VTG at 1 Hz, TXT banner;
 - CFG-VALSET/VALGET/VALDEL (generation 9) -> ACK-NAK (PX4 then falls back to CFG-PRT);
 - CFG-PRT: ACK at the old baud, then the new baud and protocol masks take effect (also for a
-  baud change, where PX4 expects no ACK but reads the buffer anyway); polls answered;
+  baud change, where PX4 expects no ACK but reads the buffer anyway); polls answered; while chunks
+  at the old baud are still queued, ``tx_baud_settled`` is False (the FPGA path sends the new baud
+  only after them);
 - CFG-MSG 2-byte poll, 3-byte (current port) and 8-byte (per port) forms; rate 0 turns a message off;
+  a rate > 0 for a message it does not send is NAKed (every ACKed message is sent at its rate:
+  NAV-PVT/POSECEF/POSLLH/SOL/VELECEF/VELNED/STATUS/DOP/TIMEGPS/TIMEUTC/TIMELS/SAT/SVINFO/EOE, MON-HW,
+  the NMEA set);
 - CFG-RATE (measRate >= 25 ms, navRate >= 1), CFG-NAV5, CFG-GNSS, CFG-SBAS, other CFG: stored + ACK;
 - MON-VER / MON-HW / NAV-* polls answered; $PUBX,41 (port config) and $PUBX,40 (NMEA rates);
 - navigation epochs at multiples of measRate x navRate on the sim clock; each enabled message is
@@ -37,7 +42,18 @@ TX_BUFFER_BYTES = 4096
 BITS_PER_CHAR = 10                                  # 8N1
 NMEA_CLASS = 0xF0
 UART1 = 1
-_UBX_OUTPUT_ORDER = ('NAV-PVT', 'NAV-STATUS', 'NAV-DOP', 'NAV-SAT', 'NAV-SVINFO', 'MON-HW')
+# the epoch's output order (NAV-EOE closes the navigation messages of an epoch, as on the receiver)
+_UBX_OUTPUT_ORDER = ('NAV-PVT', 'NAV-POSECEF', 'NAV-POSLLH', 'NAV-SOL', 'NAV-VELECEF', 'NAV-VELNED',
+                     'NAV-STATUS', 'NAV-DOP', 'NAV-TIMEGPS', 'NAV-TIMEUTC', 'NAV-TIMELS', 'NAV-SAT', 'NAV-SVINFO',
+                     'NAV-EOE', 'MON-HW')
+_UBX_BUILDERS = {
+    'NAV-PVT': ubx.nav_pvt, 'NAV-STATUS': ubx.nav_status, 'NAV-DOP': ubx.nav_dop, 'NAV-SAT': ubx.nav_sat,
+    'NAV-SVINFO': ubx.nav_svinfo, 'NAV-POSLLH': ubx.nav_posllh, 'NAV-SOL': ubx.nav_sol,
+    'NAV-VELNED': ubx.nav_velned, 'NAV-TIMEUTC': ubx.nav_timeutc, 'NAV-TIMEGPS': ubx.nav_timegps,
+    'NAV-POSECEF': ubx.nav_posecef, 'NAV-VELECEF': ubx.nav_velecef, 'NAV-TIMELS': ubx.nav_timels,
+    'NAV-EOE': ubx.nav_eoe,
+}
+_UBX_PERIODIC = {MSG[m] for m in _UBX_OUTPUT_ORDER}
 _NAV5_DEFAULT = struct.pack('<HBBiIbBHHHHBBBB2sHB5s', 0xFFFF, 0, 3, 0, 10000, 5, 0, 250, 250, 100, 300,
                             0, 60, 0, 0, b'\0\0', 0, 0, b'\0' * 5)
 _GNSS_DEFAULT = bytes([0, 32, 32, 4]) + b''.join(
@@ -141,6 +157,16 @@ class UbloxM8n:
         return b''.join(c.data for c in self.transmit(t_ns))
 
     @property
+    def last_t_ns(self) -> int:
+        """The latest time the chip was driven at (its clock; 0 before the first call)."""
+        return self._t_last_ns or 0
+
+    @property
+    def tx_baud_settled(self) -> bool:
+        """No queued output at a baud other than the current one (a baud change has reached the line)."""
+        return all(c.baud == self.baud for c in self._tx)
+
+    @property
     def epoch_period_ns(self) -> int:
         return self.meas_rate_ms * self.nav_rate * 1_000_000
 
@@ -196,12 +222,7 @@ class UbloxM8n:
                     self._queue(nmea.NMEA_BUILDERS[name](sol, self.utc_start), t_ns)
 
     def _ubx_message(self, name: str, sol: GnssSolution) -> bytes:
-        u = self.utc_start
-        payload = {
-            'NAV-PVT': lambda: ubx.nav_pvt(sol, u), 'NAV-STATUS': lambda: ubx.nav_status(sol, u),
-            'NAV-DOP': lambda: ubx.nav_dop(sol, u), 'NAV-SAT': lambda: ubx.nav_sat(sol, u),
-            'NAV-SVINFO': lambda: ubx.nav_svinfo(sol, u), 'MON-HW': lambda: ubx.mon_hw(sol),
-        }[name]()
+        payload = ubx.mon_hw(sol) if name == 'MON-HW' else _UBX_BUILDERS[name](sol, self.utc_start)
         return ubx_frame(*MSG[name], payload)
 
     def _ack(self, cls: int, mid: int, ok: bool, t_ns: int) -> None:
@@ -302,7 +323,12 @@ class UbloxM8n:
         else:
             self._ack(cls, mid, False, t_ns)
             return
-        self.rates[(p[0], p[1])] = rate
+        key = (p[0], p[1])
+        known = key in _UBX_PERIODIC or (p[0] == NMEA_CLASS and p[1] in nmea.NMEA_MSG_IDS.values())
+        if rate and not known:  # a message this emulator does not produce: refused, never a silent ACK
+            self._ack(cls, mid, False, t_ns)
+            return
+        self.rates[key] = rate
         self._ack(cls, mid, True, t_ns)
 
     def _on_nmea(self, line: bytes, t_ns: int) -> None:

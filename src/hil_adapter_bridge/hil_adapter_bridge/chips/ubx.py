@@ -18,7 +18,9 @@ import numpy as np
 from ..errors import BridgeError
 
 __all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'NO_FIX_ACC_M', 'NO_FIX_SPEED_ACC_MPS', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
-           'nav_sat', 'nav_svinfo', 'mon_hw', 'mon_ver', 'ack', 'gps_time', 'CLS', 'MSG']
+           'nav_sat', 'nav_svinfo', 'nav_posllh', 'nav_sol', 'nav_velned', 'nav_timeutc', 'nav_timegps',
+           'nav_posecef', 'nav_velecef', 'nav_timels', 'nav_eoe', 'ecef_from_lla', 'mon_hw', 'mon_ver', 'ack',
+           'gps_time', 'CLS', 'MSG']
 
 SYNC = b'\xb5\x62'
 CLS = {'NAV': 0x01, 'RXM': 0x02, 'INF': 0x04, 'ACK': 0x05, 'CFG': 0x06, 'MON': 0x0A, 'TIM': 0x0D}
@@ -26,6 +28,7 @@ MSG = {
     'NAV-PVT': (0x01, 0x07), 'NAV-STATUS': (0x01, 0x03), 'NAV-DOP': (0x01, 0x04), 'NAV-SAT': (0x01, 0x35),
     'NAV-SVINFO': (0x01, 0x30), 'NAV-POSLLH': (0x01, 0x02), 'NAV-SOL': (0x01, 0x06),
     'NAV-VELNED': (0x01, 0x12), 'NAV-TIMEGPS': (0x01, 0x20), 'NAV-TIMEUTC': (0x01, 0x21),
+    'NAV-POSECEF': (0x01, 0x01), 'NAV-VELECEF': (0x01, 0x11), 'NAV-TIMELS': (0x01, 0x26), 'NAV-EOE': (0x01, 0x61),
     'MON-HW': (0x0A, 0x09), 'MON-VER': (0x0A, 0x04), 'ACK-ACK': (0x05, 0x01), 'ACK-NAK': (0x05, 0x00),
     'CFG-PRT': (0x06, 0x00), 'CFG-MSG': (0x06, 0x01), 'CFG-RATE': (0x06, 0x08), 'CFG-CFG': (0x06, 0x09),
     'CFG-RST': (0x06, 0x04), 'CFG-NAV5': (0x06, 0x24), 'CFG-GNSS': (0x06, 0x3E), 'CFG-SBAS': (0x06, 0x16),
@@ -314,6 +317,114 @@ def nav_svinfo(sol: GnssSolution, utc_start: datetime) -> bytes:
                            _rint_clip(sol.sv_elev_deg[k], -90, 90),
                            int(np.rint(sol.sv_azim_deg[k])) % 360, _i4(sol.sv_pr_res_m[k] * 100))
     return bytes(out)
+
+
+_WGS84_A = 6378137.0
+_WGS84_E2 = 6.69437999014e-3
+CM = 100.0
+
+
+def ecef_from_lla(lat_deg: float, lon_deg: float, height_m: float) -> tuple[float, float, float]:
+    """WGS84 ECEF [m] of a geodetic position (height above the ellipsoid)."""
+    lat, lon = np.radians(lat_deg), np.radians(lon_deg)
+    n = _WGS84_A / np.sqrt(1.0 - _WGS84_E2 * np.sin(lat) ** 2)
+    return (float((n + height_m) * np.cos(lat) * np.cos(lon)), float((n + height_m) * np.cos(lat) * np.sin(lon)),
+            float((n * (1.0 - _WGS84_E2) + height_m) * np.sin(lat)))
+
+
+def _ecef_vel(sol: GnssSolution) -> tuple[float, float, float]:
+    lat, lon = np.radians(sol.lat_deg), np.radians(sol.lon_deg)
+    sl, cl, so, co = np.sin(lat), np.cos(lat), np.sin(lon), np.cos(lon)
+    vn, ve, vd = sol.vel_ned_mps
+    return (float(-sl * co * vn - so * ve - cl * co * vd), float(-sl * so * vn + co * ve - cl * so * vd),
+            float(cl * vn - sl * vd))
+
+
+def _ecef(sol: GnssSolution) -> tuple[float, float, float]:
+    """ECEF of the solution; (0, 0, 0) for a receiver that never had a fix (LLH reported as 0)."""
+    if sol.fix_type < 2 and sol.lat_deg == 0.0 and sol.lon_deg == 0.0 and sol.height_m == 0.0:
+        return (0.0, 0.0, 0.0)
+    return ecef_from_lla(sol.lat_deg, sol.lon_deg, sol.height_m)
+
+
+def _gps_fix_flags(sol: GnssSolution) -> int:
+    return (0x01 if sol.fix_ok and sol.fix_type >= 2 else 0) | 0x04 | 0x08    # gpsFixOk, WKNSET, TOWSET
+
+
+def nav_posllh(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-POSLLH (0x01 0x02), 28 bytes."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    return struct.pack('<IiiiiII', itow, _i4(sol.lon_deg * DEG_1E7), _i4(sol.lat_deg * DEG_1E7),
+                       _i4(sol.height_m * MM), _i4(sol.hmsl_m * MM), _u4(sol.h_acc_m * MM), _u4(sol.v_acc_m * MM))
+
+
+def _ftow_week(sol: GnssSolution, utc_start: datetime) -> tuple[int, int, int]:
+    _, week, itow, nano = gps_time(sol.t_ns, utc_start)
+    ftow = nano % 1_000_000 if nano % 1_000_000 < 500_000 else nano % 1_000_000 - 1_000_000
+    return itow, ftow, week
+
+
+def nav_sol(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-SOL (0x01 0x06), 52 bytes: ECEF position / velocity [cm, cm/s]."""
+    itow, ftow, week = _ftow_week(sol, utc_start)
+    x, y, z = _ecef(sol)
+    vx, vy, vz = _ecef_vel(sol)
+    p_acc = float(np.hypot(sol.h_acc_m, sol.v_acc_m))
+    return struct.pack('<IihBBiiiIiiiIHBB4s', itow, ftow, week, int(sol.fix_type), _gps_fix_flags(sol),
+                       _i4(x * CM), _i4(y * CM), _i4(z * CM), _u4(p_acc * CM), _i4(vx * CM), _i4(vy * CM),
+                       _i4(vz * CM), _u4(sol.s_acc_mps * CM), _u2(sol.pdop * DOP_SCALE), 0,
+                       int(min(sol.num_sv, 255)), bytes(4))
+
+
+def nav_velned(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-VELNED (0x01 0x12), 36 bytes [cm/s, 1e-5 deg]."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    vn, ve, vd = sol.vel_ned_mps
+    head = float(np.degrees(np.arctan2(ve, vn)) % 360.0)
+    return struct.pack('<IiiiIIiII', itow, _i4(vn * CM), _i4(ve * CM), _i4(vd * CM),
+                       _u4(float(np.sqrt(vn * vn + ve * ve + vd * vd)) * CM), _u4(float(np.hypot(vn, ve)) * CM),
+                       _i4(head * HEAD_1E5), _u4(sol.s_acc_mps * CM), _u4(sol.head_acc_deg * HEAD_1E5))
+
+
+def nav_timeutc(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-TIMEUTC (0x01 0x21), 20 bytes."""
+    utc, _, itow, nano = gps_time(sol.t_ns, utc_start)
+    return struct.pack('<IIiHBBBBBB', itow, _u4(sol.t_acc_ns), nano, utc.year, utc.month, utc.day, utc.hour,
+                       utc.minute, utc.second, 0x07)
+
+
+def nav_timegps(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-TIMEGPS (0x01 0x20), 16 bytes: leap seconds valid (the receiver has the almanac)."""
+    itow, ftow, week = _ftow_week(sol, utc_start)
+    return struct.pack('<IihbBI', itow, ftow, week, GPS_LEAP_S, 0x07, _u4(sol.t_acc_ns))
+
+
+def nav_posecef(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-POSECEF (0x01 0x01), 20 bytes [cm]."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    x, y, z = _ecef(sol)
+    return struct.pack('<IiiiI', itow, _i4(x * CM), _i4(y * CM), _i4(z * CM),
+                       _u4(float(np.hypot(sol.h_acc_m, sol.v_acc_m)) * CM))
+
+
+def nav_velecef(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-VELECEF (0x01 0x11), 20 bytes [cm/s]."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    vx, vy, vz = _ecef_vel(sol)
+    return struct.pack('<IiiiI', itow, _i4(vx * CM), _i4(vy * CM), _i4(vz * CM), _u4(sol.s_acc_mps * CM))
+
+
+def nav_timels(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-TIMELS (0x01 0x26), 24 bytes: current leap seconds 18 from GPS navigation data, no
+    announced change (source 2 = GPS, lsChange 0, timeToLsEvent and date invalid)."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    return struct.pack('<IB3sBbBbiHH3sB', itow, 0, bytes(3), 2, GPS_LEAP_S, 2, 0, 0, 0, 0, bytes(3), 0x01)
+
+
+def nav_eoe(sol: GnssSolution, utc_start: datetime) -> bytes:
+    """NAV-EOE (0x01 0x61), 4 bytes: end of the epoch's navigation messages."""
+    _, _, itow, _ = gps_time(sol.t_ns, utc_start)
+    return struct.pack('<I', itow)
 
 
 def mon_hw(sol: GnssSolution) -> bytes:

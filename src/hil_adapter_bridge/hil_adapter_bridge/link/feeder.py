@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_adapter_bridge.buses.faults import RawFrameRecord
+from hil_adapter_bridge.buses.uart import uart_resample
 from hil_adapter_bridge.chips.ublox_m8n import UbloxM8n
 from hil_adapter_bridge.chips.ubx import GnssSolution
 from hil_adapter_bridge.errors import BridgeError
@@ -95,6 +96,8 @@ class FeederStats:
     afe_frames: int = 0
     uart_tx_bytes: int = 0
     uart_rx_bytes: int = 0
+    uart_baud_changes: int = 0
+    uart_rx_baud_mismatch: int = 0
     fault_mask_frames: int = 0
     captures: int = 0
     fpga_restarts: int = 0
@@ -126,6 +129,7 @@ class FpgaFeeder:
     _fpga_session: int | None = None
     _t_last_ns: int = 0
     _addr: dict[str, tuple[Chip, int]] = field(default_factory=dict)
+    _uart_baud: dict[str, int] = field(default_factory=dict)  # baud the FPGA's UART was last told
 
     def __post_init__(self) -> None:
         start = self.utc_start or datetime.fromisoformat("2025-06-01T12:00:00+00:00")
@@ -227,7 +231,8 @@ class FpgaFeeder:
             self.send_fault_masks(t_ns)
         for name, m in self._m8n.items():
             try:
-                chunks = m.transmit(t_ns)
+                # the chip's clock never goes back: UART_RX stamped by the FPGA may be a little ahead
+                chunks = m.transmit(max(t_ns, m.last_t_ns))
             except BridgeError:
                 self.stats.late_gnss += 1
                 continue
@@ -235,6 +240,13 @@ class FpgaFeeder:
                 for k in range(0, len(c.data), 1024):
                     self._send(FrameType.UART_TX, UartBytes(c.baud, c.data[k:k + 1024]), name, c.t_ns)
                     self.stats.uart_tx_bytes += len(c.data[k:k + 1024])
+                self._uart_baud[name] = c.baud
+            if m.baud != self._uart_baud.get(name, 9600) and m.tx_baud_settled:
+                # the driver moved the port (CFG-PRT / PUBX,41): the FPGA's UART follows once the output
+                # at the old baud (the ACK) is out: an empty UART_TX carries the new baud
+                self._send(FrameType.UART_TX, UartBytes(m.baud, b""), name, t_ns)
+                self._uart_baud[name] = m.baud
+                self.stats.uart_baud_changes += 1
 
     # ------------------------------------------------------------------ from the FPGA
     def poll(self) -> list[FpgaCapture]:
@@ -259,8 +271,14 @@ class FpgaFeeder:
             kind = _KIND_OF_CHIP.get(f.chip)
             m = self._m8n.get(f"{kind}{f.instance}")
             if m is not None:
+                data = p.data
+                if p.baud and p.baud != m.baud:
+                    # the FPGA sampled the driver at another baud than the chip's port: what the chip's
+                    # UART at its baud makes of that line (garbage, as on hardware)
+                    data = uart_resample(data, p.baud, m.baud)
+                    self.stats.uart_rx_baud_mismatch += 1
                 try:
-                    m.receive(p.data, max(f.t_ns, self._t_last_ns))
+                    m.receive(data, max(f.t_ns, self._t_last_ns, m.last_t_ns))
                 except BridgeError:
                     self.stats.late_gnss += 1
                 self.stats.uart_rx_bytes += len(p.data)

@@ -3,8 +3,8 @@
 One :class:`MavlinkHil` per PX4 instance. Sensors map onto HIL_SENSOR ids as PX4's simulator_mavlink
 reads them: id ``i`` carries IMU ``imus[i]`` (up to 3), magnetometer ``mags[i]`` (up to 2) and
 barometer ``baros[i]`` (up to 2); GNSS ``gnss[i]`` goes out as HIL_GPS id ``i`` (up to 3). Chunks of
-the first IMU drive the steps: every chunk that completes ``1 / rate_hz`` of sim time (every chunk
-with ``rate_hz`` 0) is one step: one HIL_SENSOR per id, id 0 first (id 0 advances PX4's lockstep
+the first IMU drive the steps: the chunk that reaches the next point of the sim-time grid
+``k / rate_hz`` (every chunk with ``rate_hz`` 0) is one step: one HIL_SENSOR per id, id 0 first (id 0 advances PX4's lockstep
 clock), all stamped with the chunk's newest sample time. A step at sim time 0 is not sent (PX4's
 clock cannot start at 0): the first HIL_SENSOR has the first step time after 0. The chip content of
 the whole step interval (e.g. 1 kHz physics, 8 kHz FIFO content) is averaged into the one sample PX4
@@ -260,10 +260,13 @@ class MavlinkHil:
         return self.step(chunk.last_t_ns)
 
     def _is_step(self, t_ns: int) -> bool:
-        if self.rate_hz <= 0.0 or self._last_step_ns is None:
+        """A step on the sim-time grid ``k / rate_hz``: the first chunk that reaches the next grid point
+        (so HIL_SENSOR times coincide with physics steps and PX4's answers with the states)."""
+        if self.rate_hz <= 0.0:
             return True
-        period = 1e9 / self.rate_hz
-        return (t_ns - self._last_step_ns) >= period * 0.999
+        period = int(round(1e9 / self.rate_hz))
+        last = 0 if self._last_step_ns is None else self._last_step_ns
+        return int(t_ns) >= (last // period + 1) * period
 
     def _measure(self, s: _SensorId, t_ns: int) -> int:
         """Run the id's drivers (or take the passed values) up to ``t_ns``; the fields updated."""
