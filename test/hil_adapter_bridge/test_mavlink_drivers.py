@@ -35,8 +35,10 @@ def run(faults=(), steps=600, use_chips=True):
         if k % 10 == 0:
             hil.on_mag(MagSample(t, MAG_T, 30.0))
             hil.on_baro(BaroSample(t, 95000.0, 21.5))
-        out.append(hil.on_imu(ImuChunk(t - 875_000, 125_000, 250_000, np.tile(GYRO, (8, 1)),
-                                       np.tile(ACCEL, (4, 1)), 35.0)))
+        sent = hil.on_imu(ImuChunk(t - 875_000, 125_000, 250_000, np.tile(GYRO, (8, 1)),
+                                   np.tile(ACCEL, (4, 1)), 35.0))
+        assert sent is not None and [m.sensor_id for m in sent] == [0]  # one IMU/mag/baro: id 0 only
+        out.append(sent[0])
     return hil, cf, out
 
 

@@ -150,6 +150,7 @@ class MavlinkHil:
         self.gt_interval_ns: int | None = None
         self._gt_next_ns = 0
         self._last_step_ns: int | None = None
+        self._grid_next_ns: int | None = None
         self._last_usec = 0
         n_ids = max(len(imus), len(mags), len(baros))
         self.ids = [_SensorId(i, imus[i] if i < len(imus) else None, mags[i] if i < len(mags) else None,
@@ -265,8 +266,11 @@ class MavlinkHil:
         if self.rate_hz <= 0.0:
             return True
         period = int(round(1e9 / self.rate_hz))
-        last = 0 if self._last_step_ns is None else self._last_step_ns
-        return int(t_ns) >= (last // period + 1) * period
+        if self._last_step_ns is None:  # the first grid point at or after the first chunk
+            if self._grid_next_ns is None:
+                self._grid_next_ns = max(-(-int(t_ns) // period) * period, period)  # never 0
+            return int(t_ns) >= self._grid_next_ns
+        return int(t_ns) >= (self._last_step_ns // period + 1) * period
 
     def _measure(self, s: _SensorId, t_ns: int) -> int:
         """Run the id's drivers (or take the passed values) up to ``t_ns``; the fields updated."""
