@@ -1,8 +1,12 @@
-"""MAVLink HIL end to end: dynamics (lockstep) -> sensor nodes -> bridge_node -> a scripted PX4 stand-in.
+"""MAVLink HIL end to end: dynamics (lockstep, 1 kHz) -> sensor nodes -> bridge_node -> the PX4 stand-in.
 
-The stand-in (pymavlink TCP client, as PX4 SITL's simulator_mavlink) connects, checks HIL_SENSOR /
-HIL_GPS units, frames and fields_updated, and answers every HIL_SENSOR id 0 with actuator controls;
-the bridge turns them into ActuatorCommand (source MAVLINK, lockstep) and the dynamics steps on each.
+The physics runs at 1 kHz, the bridge sends HIL_SENSOR at 250 Hz (the 1 kHz chip content averaged)
+and the stand-in (mavlink/standin.py, PX4's simulator_mavlink behaviour with its own 250 Hz loop and
+scripted controls) answers when its outputs update; the bridge turns the answers into ActuatorCommand
+(source MAVLINK, lockstep) and the dynamics, with ``lockstep_period_s`` 0.004, runs up to the next
+HIL_SENSOR time and waits there for PX4's answer. Checked: HIL_SENSOR / HIL_GPS units, frames and
+fields_updated, the lockstep held without a 1 s timeout, the vehicle moved with the commands. A
+second part drives the dynamics node's lockstep rule with hand-made commands.
 Launch-free: own rclpy context on a private domain, all nodes on one SingleThreadedExecutor.
 """
 
@@ -40,7 +44,7 @@ pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
 DOMAIN = 201 + (os.getpid() + 11) % 30
-STEPS = 120
+STEPS = 600
 THROTTLE = 0.9
 
 
@@ -58,7 +62,7 @@ def run(tmp_path_factory):
     try:
         bridge = BridgeNode(context=ctx, parameter_overrides=[
             Parameter("mavlink_enabled", value=True), Parameter("mavlink_port", value=0),
-            Parameter("status_period_s", value=0.0)])
+            Parameter("mavlink_rate_hz", value=250.0), Parameter("status_period_s", value=0.0)])
         nodes.append(bridge)
         seed = [Parameter("seed", value=5), Parameter("use_sim_time", value=True)]
         nodes += [cls(context=ctx, parameter_overrides=seed) for cls in (ImuNode, MagNode, BaroNode)]
@@ -82,21 +86,22 @@ def run(tmp_path_factory):
                 if cond():
                     return True
                 ex.spin_once(timeout_sec=0.002)
-                px.poll(0.0) if px is not None else None
             return bool(cond())
 
-        px = Px4StandIn(*bridge.server.address, controls=lambda m: [THROTTLE] * 4)
+        px = Px4StandIn(*bridge.server.address, controls=lambda p: [THROTTLE] * 4, arm_delay_s=0.1,
+                        need_fix=False).start()
         assert spin_until(lambda: bridge.server.connected and bridge.server.heartbeat_seen, 5.0)
         # the dynamics starts once the four sensors, the bridge and the test listen to /hil/truth
         dyn = DynamicsNode(context=ctx, parameter_overrides=[
             Parameter("mode", value="lockstep"), Parameter("use_external_actuators", value="true"),
-            Parameter("lockstep_timeout_s", value=30.0), Parameter("odom_rate_hz", value=0.0),
-            Parameter("wait_for_subscribers", value=6)])
+            Parameter("lockstep_period_s", value=0.004), Parameter("max_speed_factor", value=0.0),
+            Parameter("odom_rate_hz", value=0.0), Parameter("wait_for_subscribers", value=6),
+            Parameter("task", value="type: hover\nalt_m: 10\nstart: {on_ground: true}\n")])
         nodes.insert(0, dyn)
         ex.add_node(dyn)
         t_start = time.monotonic()
-        assert spin_until(lambda: len(truth) >= STEPS, 40.0), (f"only {len(truth)} steps", bridge.mavlink.stats,
-                                                               bridge.server.stats, px.answered, dyn.timeouts)
+        assert spin_until(lambda: len(truth) >= STEPS, 120.0), (f"only {len(truth)} steps", bridge.mavlink.stats,
+                                                                bridge.server.stats, px.answered, dyn.timeouts)
         wall = time.monotonic() - t_start
         yield dict(truth=truth, cmds=cmds, px=px, bridge=bridge, dyn=dyn, wall=wall, fixes=fixes)
     finally:
@@ -111,28 +116,35 @@ def sensors(px):  # type: ignore[no-untyped-def]
     return [m for m in px.received if m.get_type() == "HIL_SENSOR"]
 
 
-def test_every_step_is_one_hil_sensor_answered_by_one_lockstep_command(run):
+def test_hil_sensor_at_250_hz_and_answers_at_px4s_rate_hold_the_1khz_physics_in_lockstep(run):
     truth, cmds, px, dyn = run["truth"], run["cmds"], run["px"], run["dyn"]
     hs = sensors(px)
-    assert len(hs) >= STEPS - 1 and dyn.timeouts == 0
+    assert dyn.timeouts == 0 and dyn.stale_commands == 0
     times = [m.time_usec for m in hs]
     assert times == sorted(set(times)) and {m.id for m in hs} == {0}
-    assert times[:3] == [0, 1000, 2000]  # IMU at 1 kHz on the sim grid, stamped with the sample time
+    assert times[0] > 0 and all(t % 4000 == 0 for t in times)  # on the 250 Hz grid of the physics steps
+    assert [m.t_ns for m in truth[:3]] == [0, 1_000_000, 2_000_000]  # the physics at 1 kHz
     mav = [c for c in cmds if c.source == ActuatorCommand.SOURCE_MAVLINK]
-    assert mav and all(c.lockstep and c.armed for c in mav)
+    assert mav and all(c.lockstep for c in mav)
+    assert {c.t_ns // 1000 for c in mav} <= set(times)  # every command answers a HIL_SENSOR
+    first = next(i for i, c in enumerate(mav) if c.armed)
+    assert first > 0 and all(max(c.controls) == 0.0 for c in mav[:first])  # disarmed boot: zero controls
     assert list(mav[-1].controls[:4]) == pytest.approx([THROTTLE] * 4)
-    assert [m.t_ns for m in truth[:3]] == [0, 1_000_000, 2_000_000]
+    # the dynamics never ran more than one PX4 period past the step PX4 had answered
+    assert dyn.lockstep_lead_ns == 4_000_000
 
 
 def test_hil_sensor_carries_px4_units_frames_and_complete_field_groups(run):
     hs = sensors(run["px"])
     assert all(m.fields_updated & 0x3F == 0x3F for m in hs[1:])  # accel + gyro every step (chip FIFO)
-    first = hs[1]
+    first = hs[1]  # on the ground, before PX4 armed
     assert first.zacc == pytest.approx(-9.8, abs=0.3) and abs(first.xacc) < 0.3  # FRD: on the ground, z down
     assert np.linalg.norm([first.xgyro, first.ygyro, first.zgyro]) < 0.1  # rad/s
     mag = [m for m in hs if m.fields_updated & px4.FIELDS_MAG == px4.FIELDS_MAG]
     baro = [m for m in hs if m.fields_updated & px4.FIELDS_BARO == px4.FIELDS_BARO]
-    assert len(mag) >= STEPS / 20 - 3 and len(baro) >= STEPS / 10 * 3 / 4 - 4
+    sim_s = (hs[-1].time_usec - hs[0].time_usec) / 1e6
+    # mag driver 50 Hz; baro driver 100 Hz cycles of which 3 in 4 give a pressure (at most 75 Hz)
+    assert sim_s * 50 - 6 <= len(mag) <= sim_s * 50 + 2 and sim_s * 50 <= len(baro) <= sim_s * 75 + 2
     field_gauss = np.linalg.norm([mag[-1].xmag, mag[-1].ymag, mag[-1].zmag])
     assert 0.2 < field_gauss < 0.7  # the Earth's field in gauss, not tesla
     assert 850.0 < baro[-1].abs_pressure < 1100.0  # hPa
@@ -143,7 +155,7 @@ def test_hil_sensor_carries_px4_units_frames_and_complete_field_groups(run):
 def test_hil_gps_carries_degE7_mm_and_cm_per_s(run):
     truth, fixes = run["truth"], run["fixes"]
     gps = [m for m in run["px"].received if m.get_type() == "HIL_GPS"]
-    assert len(gps) >= 1  # 10 Hz, the first fix at t = 0
+    assert len(gps) >= 1  # 5 Hz, the first fix at t = 0 (hot-start file)
     g = gps[0]
     fix = next(f for f in fixes if f.header.stamp.sec * 1_000_000 + f.header.stamp.nanosec // 1000 == g.time_usec)
     assert g.fix_type == 3 and g.satellites_visible >= 4
@@ -159,4 +171,51 @@ def test_the_dynamics_moves_with_the_autopilots_commands(run):
     truth = run["truth"]
     z = [m.pos_ned_m[2] for m in truth]
     vz = truth[-1].vel_ned_mps[2]
-    assert z[-1] < z[0] - 0.02 and vz < -0.3  # 0.9 throttle: the quad climbs (NED z up is negative)
+    assert z[-1] < z[0] - 0.02 and vz < -0.3  # 0.9 throttle once armed: the quad climbs (NED z up is negative)
+
+
+def test_the_dynamics_steps_by_which_step_a_command_answers():
+    """1 kHz physics, lockstep_period 4 ms: before the first command it runs paced; a command stamped
+    T lets it run to T + 4 ms and no further; a command for an older step releases nothing."""
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN - 60)
+    try:
+        dyn = DynamicsNode(context=ctx, parameter_overrides=[
+            Parameter("mode", value="lockstep"), Parameter("use_external_actuators", value="true"),
+            Parameter("lockstep_period_s", value=0.004), Parameter("max_speed_factor", value=1.0),
+            Parameter("lockstep_timeout_s", value=60.0), Parameter("odom_rate_hz", value=0.0),
+            Parameter("task", value="type: hover\nalt_m: 10\nstart: {on_ground: true}\n")])
+        node = rclpy.create_node("lockstep_rule_test", context=ctx)
+        pub = node.create_publisher(ActuatorCommand, "/hil/actuators", 10)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(dyn)
+        ex.add_node(node)
+
+        def spin(cond, timeout: float = 10.0) -> bool:  # type: ignore[no-untyped-def]
+            end = time.monotonic() + timeout
+            while time.monotonic() < end and not cond():
+                ex.spin_once(timeout_sec=0.005)
+            return bool(cond())
+
+        def command(t_ns: int) -> None:
+            m = ActuatorCommand()
+            m.t_ns, m.controls, m.source, m.armed, m.lockstep = t_ns, [0.0] * 4, ActuatorCommand.SOURCE_MAVLINK, False, True
+            pub.publish(m)
+
+        assert spin(lambda: pub.get_subscription_count() > 0)
+        assert spin(lambda: dyn.sim.t_ns >= 20_000_000)  # paced before the autopilot's first answer
+        t_first = dyn.sim.t_ns
+        command(t_first)
+        assert spin(lambda: dyn.sim.t_ns == t_first + 4_000_000)
+        spin(lambda: False, 0.3)
+        assert dyn.sim.t_ns == t_first + 4_000_000  # waits for the answer to the next HIL_SENSOR time
+        command(t_first - 4_000_000)  # an answer to an older step: no step
+        spin(lambda: dyn.stale_commands == 1)
+        spin(lambda: False, 0.2)
+        assert dyn.sim.t_ns == t_first + 4_000_000
+        command(t_first + 4_000_000)
+        assert spin(lambda: dyn.sim.t_ns == t_first + 8_000_000) and dyn.timeouts == 0
+        node.destroy_node()
+        dyn.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=ctx)

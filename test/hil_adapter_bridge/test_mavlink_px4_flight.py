@@ -136,7 +136,8 @@ def test_px4s_clock_and_answers_follow_its_own_rate(flight):
     first_armed = next(i for i, c in enumerate(mav) if c.armed)
     assert first_armed > 0 and all(max(c.controls) == 0.0 for c in mav[:first_armed])
     stamps = [c.t_ns for c in mav]
-    assert stamps == sorted(stamps) and stamps[0] > 0 and all(s % 4_000_000 == 0 for s in stamps)
+    assert stamps == sorted(stamps) and stamps[0] > 0, stamps[:5]
+    assert all(s % 4_000_000 == 0 for s in stamps), [s for s in stamps if s % 4_000_000][:5]
     assert px.sensor_ids.get(0, 0) >= len(mav) and bridge.mavlink.stats.steps == px.sensor_ids[0]
     # the stand-in asked for HIL_STATE_QUATERNION at 200 Hz and got an ACK, then the truth at that rate
     assert [(a.command, a.result) for a in px.acks] == [(511, 0)]

@@ -5,7 +5,7 @@ reads them: id ``i`` carries IMU ``imus[i]`` (up to 3), magnetometer ``mags[i]``
 barometer ``baros[i]`` (up to 2); GNSS ``gnss[i]`` goes out as HIL_GPS id ``i`` (up to 3). Chunks of
 the first IMU drive the steps: the chunk that reaches the next point of the sim-time grid
 ``k / rate_hz`` (every chunk with ``rate_hz`` 0) is one step: one HIL_SENSOR per id, id 0 first (id 0 advances PX4's lockstep
-clock), all stamped with the chunk's newest sample time. A step at sim time 0 is not sent (PX4's
+clock), all stamped with the grid point (with ``rate_hz`` 0: the chunk's newest sample time). A step at sim time 0 is not sent (PX4's
 clock cannot start at 0): the first HIL_SENSOR has the first step time after 0. The chip content of
 the whole step interval (e.g. 1 kHz physics, 8 kHz FIFO content) is averaged into the one sample PX4
 gets per step (PX4 SITL treats each HIL_SENSOR as one integrated 250 Hz IMU sample).
@@ -258,6 +258,9 @@ class MavlinkHil:
             sid.accel_acc.append(chunk.accel_frd_mps2)
         if sid.sid != 0 or not self._is_step(chunk.last_t_ns):
             return None
+        if self.rate_hz > 0.0:  # stamped with the grid point (the physics step), not a chip sample's time
+            period = int(round(1e9 / self.rate_hz))
+            return self.step(chunk.last_t_ns // period * period)
         return self.step(chunk.last_t_ns)
 
     def _is_step(self, t_ns: int) -> bool:
