@@ -8,10 +8,12 @@
    message would) to (a) ``sendto`` returning ("on the wire") and (b) the receiver holding it,
    p50/p99/max; datagrams sent and received, lost/duplicated/reordered by sequence number; the
    bridge's CPU (thread time of the feeder calls) per datagram and per sample message. Target p99 < 1 ms.
-2. MAVLink lockstep: the bridge's HIL core and TCP server against a PX4 stand-in in another process
-   that answers every HIL_SENSOR with HIL_ACTUATOR_CONTROLS (as PX4 SITL in lockstep); the loop waits
-   for each answer before the next step. Steps per second at 250 Hz and 1 kHz sensor steps, with the
-   chip path (values through the chip emulators and PX4's driver loops) and without.
+2. MAVLink lockstep: the bridge's HIL core and TCP server against the PX4 stand-in
+   (mavlink/standin.py) in another process, which runs its own 250 Hz loop on its lockstep clock and
+   answers when its outputs update (as PX4 SITL). HIL_SENSOR at 250 Hz on the step grid; a step that
+   sent one waits for the answer stamped with its time (after the first answer), as the dynamics node
+   does. Physics steps per second at 250 Hz and 1 kHz physics, with the chip path (values through the
+   chip emulators and PX4's driver loops) and without.
 
 The ROS transport in front of the bridge (sensor node -> bridge_node callback) is not included; see
 reference/performance.md for its figures. Usage:
@@ -175,18 +177,22 @@ def bench_link(duration_s: float) -> None:
 
 
 def px4_standin(port: int, stop: mp.Event) -> None:
+    """The PX4 stand-in (its own 250 Hz loop on its lockstep clock, answers when its outputs update)."""
     from hil_adapter_bridge.mavlink.standin import Px4StandIn
 
-    px = Px4StandIn("127.0.0.1", port, controls=lambda m: [0.5, 0.5, 0.5, 0.5])
+    px = Px4StandIn("127.0.0.1", port, controls=lambda p: [0.5, 0.5, 0.5, 0.5], arm_delay_s=0.0, need_fix=False)
+    px.keep_received = False
     while not stop.is_set():
         try:
             px.poll(0.05)
         except Exception:  # noqa: BLE001 - the simulator closed: done
             break
-        px.received.clear()
 
 
-def bench_lockstep(rate_hz: float, steps: int, use_chips: bool) -> float:
+def bench_lockstep(physics_hz: float, steps: int, use_chips: bool, sensor_hz: float = 250.0) -> float:
+    """Physics steps per wall second in PX4's lockstep: HIL_SENSOR at ``sensor_hz`` on the step grid,
+    each answered by the stand-in's 250 Hz loop; a step that sent a HIL_SENSOR waits for the answer
+    stamped with its time (after the first answer), as the dynamics node does."""
     from hil_adapter_bridge.mavlink.hil_bridge import MavlinkHil
     from hil_adapter_bridge.mavlink.server import HilServer
 
@@ -198,13 +204,24 @@ def bench_lockstep(rate_hz: float, steps: int, use_chips: bool) -> float:
     deadline = time.monotonic() + 30
     while not server.connected and time.monotonic() < deadline:
         server.poll(0.01)
-    hil = MavlinkHil(server, CommFaults(), use_chips=use_chips)
-    dt = int(round(1e9 / rate_hz))
+    hil = MavlinkHil(server, CommFaults(), use_chips=use_chips, rate_hz=sensor_hz)
+    dt = int(round(1e9 / physics_hz))
     n_g, n_a = dt // 125_000, dt // 250_000
     g = np.tile([0.01, -0.02, 0.03], (n_g, 1))
     a = np.tile([0.0, 0.0, -9.81], (n_a, 1))
-    per_mag = max(int(round(rate_hz / 100)), 1)
-    per_gnss = max(int(round(rate_hz / 10)), 1)
+    per_mag = max(int(round(physics_hz / 100)), 1)
+    per_gnss = max(int(round(physics_hz / 5)), 1)
+    answered = [-1]
+
+    def take(wait_for_us: int | None) -> None:
+        until = time.monotonic() + 5.0
+        while True:
+            for c in hil.poll(0.001 if wait_for_us is not None else 0.0):
+                answered[0] = max(answered[0], c.time_usec)
+            if wait_for_us is None or answered[0] >= wait_for_us:
+                return
+            if time.monotonic() > until:
+                raise RuntimeError(f"no HIL_ACTUATOR_CONTROLS for {wait_for_us} us")
 
     def step(k: int) -> None:
         t = k * dt
@@ -213,13 +230,10 @@ def bench_lockstep(rate_hz: float, steps: int, use_chips: bool) -> float:
             hil.on_baro(BaroSample(t, 100000.0, 20.0))
         if k % per_gnss == 0:
             hil.on_gnss(GnssSolution(t_ns=t, lat_deg=47.0, lon_deg=8.0, height_m=500.0, hmsl_m=450.0))
-        hil.on_imu(ImuChunk(t - (n_g - 1) * 125_000, 125_000, 250_000, g, a, 30.0))
-        wait = time.monotonic() + 5.0
-        while not hil.poll(0.001):
-            if time.monotonic() > wait:
-                raise RuntimeError(f"no HIL_ACTUATOR_CONTROLS for step {k}")
+        sent = hil.on_imu(ImuChunk(t - (n_g - 1) * 125_000, 125_000, 250_000, g, a, 30.0))
+        take(sent[0].time_usec if sent and answered[0] >= 0 else None)
 
-    for k in range(1, 51):  # warm-up (JIT caches, connection)
+    for k in range(1, 51):  # warm-up (JIT caches, connection, PX4's first answer)
         step(k)
     t0 = time.monotonic()
     for k in range(51, 51 + steps):
@@ -238,11 +252,12 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     print(f"machine: {os.cpu_count()} cores, load average {', '.join(f'{x:.2f}' for x in os.getloadavg())}")
     bench_link(args.duration)
-    print(f"MAVLink lockstep against a PX4 stand-in process ({args.lockstep_steps} steps each):")
+    print(f"MAVLink lockstep against the PX4 stand-in process (own 250 Hz loop; HIL_SENSOR 250 Hz; "
+          f"{args.lockstep_steps} physics steps each):")
     for rate in (250.0, 1000.0):
         for chips in (True, False):
             sps = bench_lockstep(rate, args.lockstep_steps, chips)
-            print(f"  {rate:6.0f} Hz steps, chip path {'on ' if chips else 'off'}: {sps:7.0f} steps/s "
+            print(f"  {rate:6.0f} Hz physics, chip path {'on ' if chips else 'off'}: {sps:7.0f} steps/s "
                   f"= {sps / rate:5.2f} x real time")
     return 0
 
