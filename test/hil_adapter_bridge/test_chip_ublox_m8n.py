@@ -241,3 +241,40 @@ def test_a_gnss_sensor_sample_row_maps_onto_the_solution():
     payload = __import__('hil_adapter_bridge.chips.ubx', fromlist=['nav_pvt']).nav_pvt(sol, UTC0)
     parsed = UBXReader.parse(ubx_frame(0x01, 0x07, payload))
     assert abs(parsed.lat - 47.1) < 1e-7 and parsed.hMSL == 483000
+
+
+def test_an_epoch_without_fix_is_reported_as_a_receiver_without_fix_does():
+    """NaN lat/lon (the GNSS model without a fix) never raises; NAV-PVT says fixType 0, gnssFixOK 0,
+    the last fix's position (0 before the first one) and saturated accuracies; NMEA has empty fields."""
+    chip = UbloxM8n(utc_start=UTC0)
+    h = Host(UartLink(chip, host_baud=9600))
+    nan = float('nan')
+    no_fix = GnssSolution(t_ns=0, lat_deg=nan, lon_deg=nan, height_m=nan, hmsl_m=nan, vel_ned_mps=(nan, nan, nan),
+                          fix_type=0, fix_ok=False, num_sv=0, h_acc_m=nan, v_acc_m=nan)
+    chip.set_solution(no_fix)
+    h.send(ubx_frame(0x06, 0x01, bytes([0x01, 0x07, 1])))
+    assert h.wait_ack(0x06, 0x01, 2000) is True
+    t0 = h.t
+    chip.set_solution(GnssSolution(**{**no_fix.__dict__, 't_ns': t0 + 500 * MS}))
+    pvt = [UBXReader.parse(ubx_frame(c, i, p)) for c, i, p in h.wait(1100) if (c, i) == (0x01, 0x07)]
+    assert pvt and pvt[-1].fixType == 0 and pvt[-1].gnssFixOk == 0 and pvt[-1].invalidLlh == 1
+    assert (pvt[-1].lat, pvt[-1].lon, pvt[-1].hMSL) == (0, 0, 0) and pvt[-1].hAcc == 2**32 - 1
+    chip.set_solution(solution(t0 + 1500 * MS))
+    chip.set_solution(GnssSolution(**{**no_fix.__dict__, 't_ns': t0 + 2500 * MS}))  # fix lost again
+    # epochs 3 s (no fix, still on the 9600-baud line at 3.1 s), 4 s (the fix), 5 s (lost again)
+    pvt = [UBXReader.parse(ubx_frame(c, i, p)) for c, i, p in h.wait(2600) if (c, i) == (0x01, 0x07)]
+    assert [m.fixType for m in pvt] == [0, 3, 0]
+    assert abs(pvt[-1].lat - 47.3977419) < 1e-7 and abs(pvt[-1].lon - 8.5455938) < 1e-7  # the last fix
+    assert b'$GPGGA,' in bytes(h.rx) and b'nan' not in bytes(h.rx).lower()
+
+
+def test_cfg_msg_for_a_message_it_does_not_send_is_nakked(link):
+    h = Host(link)
+    link.host_baud = 9600
+    h.send(ubx_frame(0x06, 0x01, bytes([0x02, 0x15, 1])))  # RXM-RAWX at rate 1: not produced
+    assert h.wait_ack(0x06, 0x01, 2000) is False
+    h.send(ubx_frame(0x06, 0x01, bytes([0x02, 0x15, 0])))  # turning it off is fine
+    assert h.wait_ack(0x06, 0x01, 2000) is True
+    h.send(ubx_frame(0x06, 0x01, bytes([0x01, 0x61, 1])))  # NAV-EOE: produced, ACKed, then sent
+    assert h.wait_ack(0x06, 0x01, 2000) is True
+    assert any((c, i) == (0x01, 0x61) for c, i, _ in h.wait(1100))
