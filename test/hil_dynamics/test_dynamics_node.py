@@ -114,20 +114,29 @@ def test_lockstep_with_the_builtin_controller_publishes_every_step_and_the_clock
 
 
 def test_lockstep_with_an_external_autopilot_waits_for_each_command(make_graph) -> None:
+    """PX4's lockstep (gazebo-classic's rule): paced on the ground, disarmed, until the autopilot's
+    first command; from then on a command stamped with the newest state releases one step."""
     g = make_graph(mode="lockstep", use_external_actuators="true", lockstep_timeout_s=30.0, odom_rate_hz=0.0,
-                   wait_for_subscribers=1)
+                   wait_for_subscribers=1, task="type: hover\nalt_m: 10\nstart: {on_ground: true}\n")
     assert g.spin_until(lambda: len(g.truth) >= 1)
     assert g.truth[0].t_ns == 0
-    g.spin_until(lambda: False, timeout=0.1)
-    assert len(g.truth) == 1  # no step without a command
+    assert g.spin_until(lambda: g.node.sim.t_ns >= 30_000_000)  # no command yet: paced, not waiting
+    assert g.truth[-1].on_ground and g.node.steps > 0
     hover = Simulator("quad_x_f450", {"type": "hover", "alt_m": 10}, seed=0).controls
-    for k in range(1, 21):
-        msg = ActuatorCommand(controls=[float(v) for v in hover], armed=True, t_ns=g.truth[-1].t_ns,
-                              source=ActuatorCommand.SOURCE_MAVLINK, lockstep=True)
-        g.cmd.publish(msg)
-        assert g.spin_until(lambda k=k: len(g.truth) >= k + 1), f"step {k}"
-    assert [m.t_ns for m in g.truth] == [k * 1_000_000 for k in range(21)], [m.t_ns for m in g.truth]
-    assert abs(g.truth[-1].pos_ned_m[2] + 10.0) < 1e-6  # the hover command holds it
+    # the first answer is for a state the paced run has already passed: from then on it waits
+    g.cmd.publish(ActuatorCommand(controls=[0.0] * 4, armed=False, t_ns=g.node.sim.t_ns,
+                                  source=ActuatorCommand.SOURCE_MAVLINK, lockstep=True))
+    assert g.spin_until(lambda: g.node._t_answered_ns is not None)
+    for _ in range(20):
+        t = g.node.sim.t_ns
+        g.cmd.publish(ActuatorCommand(controls=[float(v) for v in hover], armed=True, t_ns=t,
+                                      source=ActuatorCommand.SOURCE_MAVLINK, lockstep=True))
+        assert g.spin_until(lambda t=t: g.node.sim.t_ns == t + 1_000_000), f"step after {t}"
+    t = g.node.sim.t_ns
+    g.spin_until(lambda: False, timeout=0.1)
+    assert g.node.sim.t_ns == t  # waits for the answer to the newest state
+    assert g.spin_until(lambda: len(g.truth) == t // 1_000_000 + 1)
+    assert [m.t_ns for m in g.truth] == [k * 1_000_000 for k in range(len(g.truth))]
     assert g.node.timeouts == 0
 
 
