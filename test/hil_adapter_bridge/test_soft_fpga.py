@@ -150,3 +150,38 @@ def test_the_console_script_prints_its_endpoints_and_stops_after_its_duration(ca
 def test_the_console_script_refuses_a_bad_instance_list():
     with pytest.raises(SystemExit):
         main(["--imus", "0,x"])
+
+
+def test_an_empty_uart_tx_moves_the_fpgas_uart_to_the_new_baud_in_both_directions(fpga):
+    """The host's port change (the driver's CFG-PRT): after an empty UART_TX at 38400 the FPGA decodes
+    the driver's 38400-baud bytes and stamps UART_RX with 38400; before it, the same bytes are garbage."""
+    import termios
+    import tty
+
+    f, host = fpga
+    fd = os.open(f.ptys[0].path, os.O_RDWR | os.O_NOCTTY)
+    poll = b"\xb5\x62\x0a\x04\x00\x00\x0e\x34"
+    try:
+        tty.setraw(fd)
+        a = termios.tcgetattr(fd)
+        a[4] = a[5] = termios.B38400
+        termios.tcsetattr(fd, termios.TCSANOW, a)
+
+        def rx_after_write() -> list:
+            os.write(fd, poll)
+            got: list = []
+            deadline = time.monotonic() + 3.0
+            while not got and time.monotonic() < deadline:
+                f.step(0.01)
+                got = [r.payload for r in host.receive() if r.frame.frame_type == T.UART_RX]
+            return got
+
+        deliver(f, host, (T.TIME_SYNC, C.LINK, p.TimeSync(0, 0.0), 1_000_000))
+        before = rx_after_write()  # the FPGA's UART still at 9600: a 38400 line is garbage to it
+        assert before and before[0].baud == 9600 and before[0].data != poll
+        deliver(f, host, (T.UART_TX, C.UBX_M8N, p.UartBytes(38400, b""), 2_000_000))
+        assert f.uarts[0].baud == 38400 and not f.uarts[0].transmit(10**12)  # nothing queued to send
+        after = rx_after_write()
+        assert after and after[0].baud == 38400 and after[0].data == poll
+    finally:
+        os.close(fd)
