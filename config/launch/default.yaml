@@ -44,11 +44,12 @@ nodes:
 # then `bin/hil launch runs/px4.yaml`, and start PX4: see the hil_adapter_bridge README, PX4 SITL).
 # PX4's lockstep: physics and HIL_SENSOR at 250 Hz (SITL's IMU_INTEG_RATE; the 1 kHz chip content is
 # averaged into each HIL_SENSOR), the vehicle on the ground, zero controls and disarmed until PX4
-# arms, the dynamics stopping at each HIL_SENSOR time until PX4's answer to it (timeout 1 s, counted).
+# arms, the dynamics stopping at each HIL_SENSOR time until PX4's answer to it (timeout 1 s, counted);
+# it starts once the four sensors and the bridge listen to /hil/truth (wait_for_subscribers 5).
 mavlink_px4:
   set:  # parameters merged into the nodes above, by node name
     dynamics: {rate_hz: 250.0, use_external_actuators: "true", lockstep_period_s: 0.004,
-               lockstep_timeout_s: 1.0, max_speed_factor: 1.0,
+               lockstep_timeout_s: 1.0, max_speed_factor: 1.0, wait_for_subscribers: 5,
                task: "type: hover\nalt_m: 10\nstart: {on_ground: true}\n"}
     imu0: {batch_size: 1}
   add:  # nodes appended to the graph
