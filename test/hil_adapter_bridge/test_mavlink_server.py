@@ -268,3 +268,16 @@ def test_a_client_that_stops_reading_is_dropped_instead_of_stalling(server):
         c.close()
     finally:
         small.close()
+
+
+@pytest.mark.parametrize("use_chips", [False, True], ids=["values", "chips"])
+def test_a_250_hz_hil_sensor_averages_the_1khz_content_of_its_interval(use_chips):
+    hil = MavlinkHil(None, CommFaults(), use_chips=use_chips, rate_hz=250.0)
+    sent = []
+    for k in range(1, 41):  # 1 kHz chunks; gyro x ramps 0.1, 0.2, 0.3, 0.4 rad/s within each 4 ms
+        out = hil.on_imu(chunk(k * 1_000_000, 8, gyro=(0.1 * ((k - 1) % 4 + 1), 0.0, 0.0)))
+        sent += out or []
+    assert [m.time_usec for m in sent] == [4000 * i for i in range(1, 11)]  # on the grid, from 4 ms
+    lsb = 2000.0 / 32768.0 * math.pi / 180.0
+    for m in sent[1:]:
+        assert m.gyro_frd_radps[0] == pytest.approx(0.25, abs=lsb if use_chips else 1e-12)
