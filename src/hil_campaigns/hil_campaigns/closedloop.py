@@ -161,7 +161,7 @@ def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
             fault_flags=int(st.fault_flags), control_mode_flags=int(st.control_mode_flags),
             solution_status_flags=int(st.solution_status_flags),
             imu_consistency_gyro_radps=float(st.imu_consistency_gyro_radps),
-            imu_consistency_accel_mps2=float(st.imu_consistency_accel_mps2), fault_names=st.fault_names(),
+            imu_consistency_accel_mps2=float(st.imu_consistency_accel_mps2), fault_names=list(st.fault_names),
             mode=st.mode, armed=bool(st.armed)))
     for ev in log.events:
         bag.write("/hil/dut/events", ev.t_ns, blank(

@@ -124,8 +124,7 @@ class ReferenceDut:
             if ok.any():
                 self.ap.push_baro(i, sample.t_ns[ok], sample.pressure_pa_faulted[ok], sample.temp_degc_faulted[ok])
         elif kind == "gnss":
-            for k in range(len(sample)):
-                fix, _, vel, status = gnss_msgs(sample, k, frame_id)
+            for fix, _, vel, status in gnss_msgs(sample, frame_id):
                 epoch = gnss_from_msgs(fix, vel, status)
                 if epoch is not None:
                     self.ap.push_gnss(i, **epoch)
