@@ -1,12 +1,13 @@
 """Benchmark: an offline campaign of 60 s, quadrotor, all four sensors at default rates, three faults.
 
-Target (issue 5): >= 100x real time on one core, MCAP bag written. Prints the real-time factor of
+Target (issue 5): >= 100x real time on one core, MCAP bag written; with ``--dut reference`` the same
+campaign flown closed loop by the reference autopilot (issue 14's target: >= 100x as well). Prints the real-time factor of
 the whole run and where the wall time goes, per stage of ``hil_campaigns.runner`` (dynamics, each
 sensor's model and its message encoding, bag writing), after a warm-up run (imports, numba JIT
 caches, chip files). Then it compares the bag path alone against the per-message rosbags path
 (``serialize_cdr`` + ``Writer.write``) on the same IMU messages.
 
-    .venv/bin/python bench/bench_campaign.py [--duration 60] [--repeat 3] [--campaign default]
+    .venv/bin/python bench/bench_campaign.py [--duration 60] [--repeat 3] [--campaign default] [--dut reference]
 
 The machine is shared: take the best of ``--repeat`` runs and the ratios, not the absolutes.
 """
@@ -22,7 +23,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ("hil_faults", "hil_dynamics", "hil_sensors"):
+for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge", "hil_autopilot", "hil_campaigns"):
     sys.path.insert(0, str(ROOT / "src" / pkg))
 
 
@@ -64,16 +65,22 @@ def main() -> int:
     ap.add_argument("--campaign", default="default", help="campaign name or file (default: default, 3 faults)")
     ap.add_argument("--duration", type=float, default=60.0, help="sim seconds (default 60)")
     ap.add_argument("--repeat", type=int, default=3, help="timed runs after the warm-up (default 3)")
+    ap.add_argument("--dut", choices=("none", "reference"), default="none",
+                    help="none: open loop, the truth-state controller flies (default, the recording path alone); "
+                         "reference: closed loop, the reference autopilot flies on the faulted sensors (target "
+                         ">= 100x); the fault-free twin is not flown here")
     args = ap.parse_args()
 
     from hil_campaigns.campaign import load_campaign
+    from hil_campaigns.dut_spec import DutSpec
     from hil_campaigns.runner import run_campaign
 
     c = load_campaign(args.campaign)
-    c = dataclasses.replace(c, duration_s=args.duration)
+    c = dataclasses.replace(c, duration_s=args.duration,
+                            dut=DutSpec(name=args.dut, twin=False) if args.dut == "reference" else DutSpec(name="none"))
     print(f"campaign {c.name}: {args.duration:g} s, vehicle {c.vehicle}, sensors "
           + ", ".join(f"{n} ({s.chip} {s.rate_hz:g} Hz)" for n, s in c.sensors.items())
-          + f", {len(c.faults)} faults")
+          + f", {len(c.faults)} faults, dut {c.dut.name}")
     tmp = Path(tempfile.mkdtemp(prefix="bench_campaign_"))
     try:
         warm = dataclasses.replace(c, duration_s=min(2.0, args.duration))

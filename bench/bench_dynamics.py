@@ -20,7 +20,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src" / "hil_dynamics"))
+for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge", "hil_autopilot", "hil_campaigns"):
+    sys.path.insert(0, str(ROOT / "src" / pkg))
 
 from hil_dynamics.models.sim import Simulator, simulate  # noqa: E402
 

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "hil_faults"))
+for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge", "hil_autopilot", "hil_campaigns"):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / pkg))
 
 from hil_faults.models import catalog  # noqa: E402
 from hil_faults.models.communication import apply_bus_faults  # noqa: E402

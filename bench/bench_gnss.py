@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ("hil_dynamics", "hil_sensors", "hil_faults"):
+for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge", "hil_autopilot", "hil_campaigns"):
     sys.path.insert(0, str(ROOT / "src" / pkg))
 
 from hil_faults.models.fault import FaultCase  # noqa: E402

@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-for pkg in ("hil_dynamics", "hil_sensors", "hil_faults", "hil_adapter_bridge"):
+for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge", "hil_autopilot", "hil_campaigns"):
     p = str(ROOT / "src" / pkg)
     if p not in sys.path:
         sys.path.insert(0, p)

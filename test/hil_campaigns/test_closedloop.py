@@ -1,0 +1,114 @@
+"""The closed loop offline: the reference autopilot flies on the faulted sensors, and faults change flights."""
+
+from __future__ import annotations
+
+import dataclasses
+import textwrap
+
+import numpy as np
+import pytest
+
+from hil_campaigns.campaign import parse_campaign
+from hil_campaigns.closedloop import fly
+from hil_campaigns.dut_spec import DutSpec
+from hil_campaigns.errors import CampaignError
+from hil_campaigns.runner.models import sim_kwargs
+from hil_campaigns.runner.offline import fly_campaign, sensor_factory
+from hil_dynamics.models.outcome import tilt_deg
+
+HOVER = textwrap.dedent("""\
+    name: cl
+    seed: 3
+    duration_s: 12.0
+    vehicle: quad_x_f450
+    task: {type: hover, alt_m: 8.0}
+    sensors:
+      imu0: {chip: icm20689, rate_hz: 1000.0}
+      mag0: {chip: ist8310, rate_hz: 100.0}
+      baro0: {chip: ms5611, rate_hz: 50.0}
+      gnss0: {chip: ublox_m8n, rate_hz: 5.0, fidelity: simple}
+    dut: {twin: false}
+    """)
+
+
+def _campaign(faults: str = "", **changes: object):
+    c = parse_campaign(HOVER + (f"faults:\n  - {faults}\n" if faults else ""))
+    return dataclasses.replace(c, **changes) if changes else c
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    c = _campaign()
+    return c, fly(c, c.dut, sim_kwargs(c), sensor_factory(c), keep_samples=True)
+
+
+def test_the_dut_is_the_default_for_the_quad_and_none_is_open_loop():
+    assert parse_campaign(HOVER.replace("dut: {twin: false}\n", "")).dut == DutSpec()
+    assert not parse_campaign(HOVER.replace("dut: {twin: false}", "dut: none")).dut.closed_loop
+    with pytest.raises(CampaignError, match=r"field 'dut.name': unknown DUT 'px5'; allowed: reference, none"):
+        parse_campaign(HOVER.replace("dut: {twin: false}", "dut: px5"))
+    with pytest.raises(CampaignError, match=r"field 'dut.path': 'chip'"):
+        parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {path: chip}"))
+    boat = HOVER.replace("vehicle: quad_x_f450", "vehicle: boat").replace("task: {type: hover, alt_m: 8.0}",
+                                                                          "task: {type: cruise, speed_mps: 2.0}")
+    assert not parse_campaign(boat.replace("dut: {twin: false}\n", "")).dut.closed_loop  # no autopilot file
+
+
+def test_a_nominal_hover_holds_position_on_the_estimated_state(nominal):
+    _, flight = nominal
+    tr = flight.truth
+    settled = tr.t_ns >= 4_000_000_000
+    horiz = np.hypot(tr.pos_ned_m[settled, 0], tr.pos_ned_m[settled, 1])
+    height_err = np.abs(tr.pos_ned_m[settled, 2] + 8.0)
+    assert horiz.max() < 3.0 and height_err.max() < 1.0  # GNSS-limited (M8N ~1-2 m); measured ~1.3 / 0.3
+    assert tilt_deg(tr.quat_wxyz).max() < 10.0
+    assert flight.events == []  # no impact, flip or geofence
+    est = np.array([e.pos_ned_m for e in flight.log.est])
+    idx = np.searchsorted(tr.t_ns, [e.t_ns for e in flight.log.est])
+    assert np.abs(est - tr.pos_ned_m[np.clip(idx, 0, len(tr) - 1)]).max() < 3.0
+    assert len(flight.log.cmd_t_ns) == 12 * 250 and all(flight.log.cmd_armed)
+
+
+def test_the_dut_saw_exactly_the_samples_the_recording_pass_measures(nominal):
+    c, flight = nominal
+    make = sensor_factory(c)
+    for name in ("imu0", "mag0", "baro0"):
+        model, rng, period = make(name)
+        seen = flight.seen[name]
+        t = np.concatenate([s.t_ns for s in seen])
+        again = model.measure(flight.truth, t, rng)
+        if name == "imu0":
+            got = np.concatenate([s.faulted.accel_frd_mps2 for s in seen])
+            np.testing.assert_array_equal(got, again.faulted.accel_frd_mps2)
+        elif name == "mag0":
+            np.testing.assert_array_equal(np.concatenate([s.faulted for s in seen]), again.faulted)
+        else:
+            np.testing.assert_array_equal(np.concatenate([s.pressure_pa_faulted for s in seen]),
+                                          again.pressure_pa_faulted)
+
+
+def test_a_flight_is_deterministic(nominal):
+    c, flight = nominal
+    again = fly(c, c.dut, sim_kwargs(c), sensor_factory(c))
+    np.testing.assert_array_equal(again.truth.pos_ned_m, flight.truth.pos_ned_m)
+    np.testing.assert_array_equal(np.array(again.log.cmd_controls), np.array(flight.log.cmd_controls))
+
+
+def test_a_stuck_accelerometer_is_noticed_by_the_estimator_and_changes_the_flight():
+    c = _campaign("{target: imu0, quantity: accel, mode: stuck, onset_s: 5.0, duration_s: 0.0}",
+                  dut=DutSpec(twin=True))
+    flight, summary = fly_campaign(c)
+    assert summary.detection_delay_s is not None and summary.detection_delay_s < 2.0
+    assert summary.outcome != "nominal"
+    kinds = {e.kind for e in flight.log.events}
+    assert kinds & {"ekf_flag", "failsafe_estimator"}
+
+
+def test_a_small_accel_bias_is_absorbed_by_the_bias_state():
+    c = _campaign("{target: imu0, quantity: accel, axes: x, mode: bias, magnitude: 0.3, onset_s: 4.0, duration_s: 0.0}",
+                  dut=DutSpec(twin=True))
+    flight, summary = fly_campaign(c)
+    assert summary.outcome in ("nominal", "degraded") and summary.time_to_loss_of_control_s is None
+    assert summary.max_pos_err_vs_twin_m is not None and summary.max_pos_err_vs_twin_m < 3.0
+    bias = flight.log.est[-1].accel_bias_frd_mps2[0]
+    assert bias == pytest.approx(0.3, abs=0.15)  # the EKF learned the bias it was given
