@@ -22,6 +22,7 @@ name: tiny
 seed: 1
 duration_s: 2.0
 vehicle: quad_x_f450
+dut: none  # open loop: these tests check the recording path, not the flight
 wind: {vel_ned_mps: [0.0, 0.0, 0.0], gust_std_mps: 0.0}
 task: {type: hover, alt_m: 5.0}
 sensors:

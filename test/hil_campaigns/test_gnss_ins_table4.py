@@ -33,7 +33,7 @@ def bags(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("table4")
     camp = yaml.safe_load(CAMPAIGN.read_text(encoding="utf-8"))
     assert camp["start_epoch"].startswith("2018-02-")
-    camp.update(duration_s=160.0, physics_rate_hz=250.0)
+    camp.update(duration_s=160.0, physics_rate_hz=250.0, dut="none")  # the GNSS/INS analysis of one flight
     chip = yaml.safe_load(CHIP.read_text(encoding="utf-8"))
     chip["fidelity"] = "constellation"
     out = []

@@ -14,6 +14,7 @@ seed: 21
 duration_s: 0.6
 physics_rate_hz: 1000.0
 vehicle: quad_x_f450
+dut: none  # open loop: these tests check the recording path, not the flight
 task: {type: hover, alt_m: 2.0}
 sensors:
   imu0: {chip: icm20689, rate_hz: 1000.0}

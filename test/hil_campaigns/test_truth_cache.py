@@ -16,6 +16,7 @@ name: cache_test
 seed: 3
 duration_s: 1.0
 vehicle: quad_x_f450
+dut: none  # open loop: these tests check the recording path, not the flight
 task: {type: hover, alt_m: 2.0}
 wind: {vel_ned_mps: [1.0, 0.0, 0.0], gust_std_mps: GUST}
 sensors:

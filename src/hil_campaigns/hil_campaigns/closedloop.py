@@ -36,7 +36,7 @@ from hil_campaigns.dut import DutLog, DutSpec, ReferenceDut
 from hil_campaigns.errors import CampaignError
 from hil_dynamics.models.outcome import FlightEvent, FlightLimits, flight_events
 from hil_dynamics.models.sim import Simulator
-from hil_dynamics.models.state import TruthBatch
+from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
 
 __all__ = ["ClosedLoopFlight", "fly", "write_dut_topics"]
 
@@ -84,8 +84,9 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
     armed = True
     n_periods = int(round(duration_s * 1e9)) // dut.period_ns
     total_steps = int(round(duration_s * sim.rate_hz))
-    rows: list[TruthBatch] = []
-    prev: TruthBatch | None = None
+    # the flight's truth in one preallocated block; each period's window is a view of it (no copies)
+    store = {name: np.empty((total_steps,) + getattr(first, name).shape[1:], getattr(first, name).dtype)
+             for name in TRUTH_FIELDS}
     seen: dict[str, list[Any]] = {n: [] for n in c.sensors} if keep_samples else {}
     next_t = {n: 0 for n in c.sensors}
     done = 0
@@ -94,10 +95,12 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
         if n <= 0:
             break
         part = sim.run_commanded(n, u, armed=armed)
+        for name in TRUTH_FIELDS:
+            store[name][done:done + n] = getattr(part, name)
+        lo = max(done - 1, 0)  # the previous period's last row: the models interpolate from their last sample
         done += n
-        rows.append(part)
+        window = TruthBatch._trusted(**{name: store[name][lo:done] for name in TRUTH_FIELDS})
         t_end = k * dut.period_ns + n * phys_ns  # this period's samples: the grid points before t_end
-        window = part if prev is None else TruthBatch.concat([prev, part])
         for name, (model, rng, period) in models.items():
             t_first = next_t[name]
             if t_first >= t_end:
@@ -108,12 +111,11 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
             dut.push(name, sample, name)
             if keep_samples:
                 seen[name].append(sample)
-        prev = part.row(len(part) - 1)
         if n == n_steps:
             u, armed = dut.update(t_end)
         if progress is not None and k % 250 == 0:
             progress("closed loop", t_end * 1e-9, duration_s)
-    truth = TruthBatch.concat(rows)
+    truth = TruthBatch._trusted(**{name: store[name][:done] for name in TRUTH_FIELDS})
     return ClosedLoopFlight(truth, dut.log, flight_events(truth, limits), dut.period_ns, seen)
 
 
