@@ -143,11 +143,16 @@ class Doc:
         return value
 
     def where(self, path: FieldPath) -> str:
-        p = path
-        while p and p not in self.marks:
-            p = p[:-1]
-        src, line = self.marks.get(p, (self.source, 0))
-        return f"{src}:{line}" if line else src
+        return where(self.marks, self.source, path)
+
+
+def where(marks: Mapping[FieldPath, tuple[str, int]], source: str, path: FieldPath) -> str:
+    """``file:line`` of the deepest known node of ``path`` (``source`` when no line is known)."""
+    p = path
+    while p and p not in marks:
+        p = p[:-1]
+    src, line = marks.get(p, (source, 0))
+    return f"{src}:{line}" if line else src
 
 
 def _yaml_reason(exc: yaml.YAMLError) -> str:
@@ -165,11 +170,7 @@ class Ctx:
         self.error = error
 
     def where(self, path: FieldPath) -> str:
-        p = path
-        while p and p not in self.marks:
-            p = p[:-1]
-        src, line = self.marks.get(p, (self.source, 0))
-        return f"{src}:{line}" if line else src
+        return where(self.marks, self.source, path)
 
     def fail(self, path: FieldPath, msg: str) -> HilError:
         if not path:  # the document itself
