@@ -76,7 +76,7 @@ ekf:
   imu_stuck_time_s: 0.1
   imu_consistency_gyro_radps: 0.09   # ArduPilot INS gyro consistency 5 deg/s
   imu_consistency_accel_mps2: 0.75   # ArduPilot INS accel consistency
-  imu_consistency_time_s: 1.0
+  imu_consistency_time_s: 0.5
 failsafe:
   estimator_action: land        # none | land | descend
   estimator_test_ratio: 1.0

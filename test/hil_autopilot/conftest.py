@@ -198,6 +198,29 @@ class ClosedLoop:
         return self.log
 
 
+def measure_all(truth: TruthBatch, sensors: Sensors) -> dict[str, Any]:
+    """Every sensor over the whole flight (open loop): IMU 1 kHz, mag/baro/GNSS on their grids."""
+    t_end = int(truth.t_ns[-1])
+    t_imu = np.arange(0, t_end + 1, 1_000_000, dtype=np.int64)
+    out: dict[str, Any] = {"imu": [m.measure(truth, t_imu, sensors.rngs[f"imu{i}"]) for i, m in enumerate(sensors.imus)]}
+    for name, model in (("mag", sensors.mags[0]), ("baro", sensors.baros[0]), ("gnss", sensors.gnss[0])):
+        t = np.arange(0, t_end + 1, model.period_ns, dtype=np.int64)
+        out[name] = model.measure(truth, t, sensors.rngs[f"{name}0"])
+    return out
+
+
+def push_all(ap: ReferenceAutopilot, smp: dict[str, Any], imu_hook: Any = None, gnss_keep: Any = None,
+             baro_keep: Any = None) -> None:
+    for i, s in enumerate(smp["imu"]):
+        push_imu(ap, i, s, imu_hook)
+    push_mag(ap, smp["mag"])
+    b = smp["baro"]
+    keep = np.ones(len(b), dtype=bool) if baro_keep is None else np.array([baro_keep(int(t)) for t in b.t_ns])
+    p = np.where(b.valid & keep, b.pressure_pa_faulted, np.nan)
+    ap.push_baro(0, b.t_ns, p, b.temp_degc_faulted)
+    push_gnss(ap, smp["gnss"], gnss_keep)
+
+
 def open_loop_feed(ap: ReferenceAutopilot, truth: TruthBatch, sensors: Sensors) -> None:
     """Measure the whole flight with every sensor and push it all (the DUT consumes it period by period)."""
     t_end = int(truth.t_ns[-1])

@@ -1342,12 +1342,17 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
         if X[i, X_COMB] < X[best, X_COMB]:
             best = i
     if best != sel:
-        hard = X[sel, X_COMB] >= 1e8
+        # a failed instance, or an IMU the others outvote (the flag has its own time filter), goes at once
+        hard = X[sel, X_COMB] >= 1e8 or ((int(X[sel, X_FLAGS]) & F_IMU_INCONS) != 0
+                                         and (int(X[best, X_FLAGS]) & F_IMU_INCONS) == 0)
         if hard or X[sel, X_COMB] - X[best, X_COMB] > PRM[P_SEL_MARGIN]:
             if CS[C_SEL_T0] < 0.0:
                 CS[C_SEL_T0] = t
             if hard or (t - CS[C_SEL_T0]) * 1e-9 >= PRM[P_SEL_T]:
-                reason = 0 if hard else (2 if int(X[sel, X_FLAGS]) & F_IMU_INCONS else 1)
+                if int(X[sel, X_FLAGS]) & F_IMU_INCONS:
+                    reason = 2
+                else:
+                    reason = 0 if X[sel, X_COMB] >= 1e8 else 1
                 emit(EV, EQ, t, EV_IMU_FAILOVER, reason, best, float(sel))
                 CS[C_SEL] = best
                 sel = best

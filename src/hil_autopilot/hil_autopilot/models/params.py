@@ -141,7 +141,7 @@ class EkfParams:
     imu_stuck_time_s: float = 0.1
     imu_consistency_gyro_radps: float = 0.09
     imu_consistency_accel_mps2: float = 0.75
-    imu_consistency_time_s: float = 1.0
+    imu_consistency_time_s: float = 0.5
     fake_pos_noise_m: float = 0.5
     gyro_bias_limit_radps: float = 0.4
     accel_bias_limit_mps2: float = 0.4
