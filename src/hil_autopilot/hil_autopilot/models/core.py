@@ -42,11 +42,11 @@ from numba import njit
  P_GATE_POS, P_GATE_VEL, P_GATE_HGT, P_GATE_HDG, P_GPS_DELAY, P_DECL, P_MAG_STR, P_MAG_STR_TOL,
  P_GPS_TOUT, P_BARO_TOUT, P_MAG_TOUT, P_IMU_TOUT, P_ALIGN_T, P_GPS_MAXEPH, P_GPS_MINSAT, P_RESET_TOUT,
  P_BARO_OFF_TAU, P_INIT_TILT, P_INIT_YAW, P_INIT_VEL, P_INIT_POS, P_INIT_HGT, P_INIT_BG, P_INIT_BA,
- P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
+ P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_NOAID_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
  P_LAT0, P_LON0, P_H0, P_RM, P_RN,
  P_FS_EST_ACT, P_FS_EST_RATIO, P_FS_EST_T, P_FS_GPS_ACT, P_FS_GPS_T, P_FS_TILT, P_FS_TILT_T,
  P_FS_IMPACT_MPS2, P_FS_IMPACT_V, P_FS_DESC_RATE, P_FS_DESC_THR, P_SEL_MARGIN, P_SEL_T,
- P_N) = range(108)
+ P_N) = range(109)
 
 # rotor rows (ROT)
 R_PX, R_PY, R_PZ, R_SPIN, R_KT, R_KQ, R_CR, R_WB, R_N = range(9)
@@ -112,6 +112,8 @@ X_T_REJ0 = 74  # since when GNSS position is rejected [ns] (-1)
 X_NRESET = 75  # resets to GNSS
 X_DX = 76  # error-state accumulator (15)
 X_STUCK_A0 = 91  # since when the accel sample repeats exactly [ns] (X_STUCK_T0: the gyro)
+X_LAST_PN = 92  # last accepted GNSS position N, E [m] (the no-aiding fake position)
+X_LAST_PE = 93
 X_N = 96
 
 # fault / innovation-check flags (X_FLAGS), PX4 estimator_status meaning
@@ -494,6 +496,8 @@ def ekf_fuse_gnss(x, Pc, PRM, g, ned, t: float, EV, EQ, inst: int) -> None:  # n
         ekf_fuse(x, Pc, 6, pn - x[X_P], rp)
         ekf_fuse(x, Pc, 7, pe - x[X_P + 1], rp)
         x[X_T_POS_OK] = t
+        x[X_LAST_PN] = pn
+        x[X_LAST_PE] = pe
         x[X_T_REJ0] = -1.0
         flags &= ~F_REJ_POS
     else:
@@ -1315,13 +1319,20 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                     if X[i, X_ALIGNED] > 0.5:
                         ekf_fuse_gnss(X[i], PC[i], PRM, row, W[16:19], row[0], EV, EQ, i)
     _switch_sensor(AUX, CS, S_GNSS, C_SEL_GNSS, GB.shape[0], PRM[P_GPS_TOUT], t, EV, EQ)
-    # ---- fake position before the first fix (EKF2's no-aiding mode), numerics, status
+    # ---- fake position without horizontal aiding (EKF2's no-aiding mode): before the first fix at the
+    # alignment point, after a GNSS loss at the last accepted position with a large noise (as if at
+    # 5 Hz), which bounds the tilt and velocity drift; then numerics, status
     for i in range(n_imu):
         x = X[i]
-        if x[X_ALIGNED] > 0.5 and x[X_GPS_ORIGIN] < 0.5:
-            rf = PRM[P_FAKE_POS_N] ** 2
-            ekf_fuse(x, PC[i], 6, -x[X_P], rf)
-            ekf_fuse(x, PC[i], 7, -x[X_P + 1], rf)
+        if x[X_ALIGNED] > 0.5 and (x[X_GPS_ORIGIN] < 0.5 or int(x[X_FLAGS]) & F_GPS_TIMEOUT):
+            if x[X_GPS_ORIGIN] < 0.5:
+                rf = PRM[P_FAKE_POS_N] ** 2
+                fn, fe = 0.0, 0.0
+            else:
+                rf = PRM[P_NOAID_N] ** 2 / (5.0 * PRM[P_DT])
+                fn, fe = x[X_LAST_PN], x[X_LAST_PE]
+            ekf_fuse(x, PC[i], 6, fn - x[X_P], rf)
+            ekf_fuse(x, PC[i], 7, fe - x[X_P + 1], rf)
             ekf_inject(x, PRM)
         if x[X_ALIGNED] > 0.5 and not ekf_check_numerics(x, PC[i]):
             x[X_FLAGS] = int(x[X_FLAGS]) | F_NUMERICAL
@@ -1491,10 +1502,17 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     controller(PRM, ROT, MIX, CS, xs, t, dtc, xy_mode, z_mode, U, R)
     if landing:
         vh = math.sqrt(xs[X_V] ** 2 + xs[X_V + 1] ** 2)
-        low = CS[C_THR] < 0.75 * PRM[P_MASS] * PRM[P_G]
-        if z_mode == 2:
-            low = True
-        if low and abs(xs[X_V + 2]) < 0.3 and (vh < 0.5 or z_mode == 2):
+        weight = PRM[P_MASS] * PRM[P_G]
+        low = CS[C_THR] < 0.75 * weight or z_mode == 2
+        # horizontal speed counts only while it is observed (GNSS); without it the estimate drifts
+        moving = abs(xs[X_V + 2]) >= 0.3 or (vh >= 0.5 and z_mode != 2 and (sol & SOL_VEL_H) != 0)
+        # PX4's "maybe landed": the descent controller has wound the thrust down to near its minimum and
+        # the body does not rotate, whatever the velocity estimate says
+        rate2 = 0.0
+        for k in range(3):
+            rate2 += (xs[X_GMEAN + k] - xs[X_BG + k]) ** 2
+        maybe = z_mode == 1 and CS[C_THR] < 0.3 * weight and rate2 < 0.35 ** 2
+        if (low and not moving) or maybe:
             if CS[C_T_LAND0] < 0.0:
                 CS[C_T_LAND0] = t
             elif (t - CS[C_T_LAND0]) * 1e-9 >= PRM[P_LAND_T]:

@@ -143,6 +143,7 @@ class EkfParams:
     imu_consistency_accel_mps2: float = 0.75
     imu_consistency_time_s: float = 0.5
     fake_pos_noise_m: float = 0.5
+    noaid_pos_noise_m: float = 10.0
     gyro_bias_limit_radps: float = 0.4
     accel_bias_limit_mps2: float = 0.4
     test_ratio_tau_s: float = 1.0
@@ -423,6 +424,7 @@ def pack(p: Params) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[n
     P[C.P_CONS_ACC] = e.imu_consistency_accel_mps2
     P[C.P_CONS_T] = e.imu_consistency_time_s
     P[C.P_FAKE_POS_N] = e.fake_pos_noise_m
+    P[C.P_NOAID_N] = e.noaid_pos_noise_m
     P[C.P_BG_LIM] = e.gyro_bias_limit_radps
     P[C.P_BA_LIM] = e.accel_bias_limit_mps2
     P[C.P_RATIO_TAU] = e.test_ratio_tau_s
