@@ -157,17 +157,13 @@ class ReferenceAutopilot:
             row[0, 0] = float(t_ns)  # type: ignore[arg-type]
             row[0, 1:4] = gyro_frd_radps
             row[0, 4:7] = accel_frd_mps2
-        else:
-            t = np.asarray(t_ns, dtype=float).reshape(-1)
-            g = np.asarray(gyro_frd_radps, dtype=float)
-            a = np.asarray(accel_frd_mps2, dtype=float)
-            if g.shape != (t.shape[0], 3) or a.shape != (t.shape[0], 3):
-                raise AutopilotError(f"push_imu: gyro {g.shape} and accel {a.shape} must be ({t.shape[0]}, 3)")
-            row = np.empty((t.shape[0], 7))
-            row[:, 0] = t
-            row[:, 1:4] = g
-            row[:, 4:7] = a
-        return int(C.push_rows(self._IB[i], self._QI[C.S_IMU, i], row))
+            return int(C.push_rows(self._IB[i], self._QI[C.S_IMU, i], row))
+        t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
+        g = np.asarray(gyro_frd_radps, dtype=float)
+        a = np.asarray(accel_frd_mps2, dtype=float)
+        if g.shape != (t.shape[0], 3) or a.shape != (t.shape[0], 3):
+            raise AutopilotError(f"push_imu: gyro {g.shape} and accel {a.shape} must be ({t.shape[0]}, 3)")
+        return int(C.push_imu_block(self._IB[i], self._QI[C.S_IMU, i], t, g, a))
 
     def push_mag(self, i: int, t_ns: ArrayLike, mag_frd_gauss: ArrayLike) -> int:
         """Magnetometer sample(s) [gauss], FRD."""

@@ -1565,3 +1565,26 @@ def push_rows(B, q, rows) -> int:  # noqa: ANN001
         q[0] += 1
         acc += 1
     return acc
+
+
+@njit(cache=True)
+def push_imu_block(B, q, t, g, a) -> int:  # noqa: ANN001
+    """``push_rows`` for IMU samples given as ``t (n,)``, ``g (n, 3)``, ``a (n, 3)`` (no row array built)."""
+    cap = B.shape[0]
+    acc = 0
+    for r in range(t.shape[0]):
+        tr = float(t[r])
+        if q[0] > 0 and tr < B[(q[0] - 1) % cap, 0]:
+            q[2] += 1
+            continue
+        if q[0] - q[1] >= cap:
+            q[1] += 1
+            q[2] += 1
+        j = q[0] % cap
+        B[j, 0] = tr
+        for c in range(3):
+            B[j, 1 + c] = g[r, c]
+            B[j, 4 + c] = a[r, c]
+        q[0] += 1
+        acc += 1
+    return acc
