@@ -1,0 +1,84 @@
+"""The Python API of the DUT: inputs a caller gets wrong are named, malformed samples are counted and dropped."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hil_autopilot.errors import AutopilotError
+from hil_autopilot.models import core as C
+from hil_autopilot.models.autopilot import ReferenceAutopilot
+from hil_autopilot.models.mission import MissionItem
+
+HOLD = [MissionItem("hold", (0.0, 0.0, -10.0))]
+G = np.zeros(3)
+A = np.array([0.0, 0.0, -9.81])
+
+
+def test_bad_counts_instances_and_times_are_named() -> None:
+    with pytest.raises(AutopilotError, match=r"n_imu: 4 outside \[1, 3\]"):
+        ReferenceAutopilot("quad_x_f450", HOLD, n_imu=4)
+    ap = ReferenceAutopilot("quad_x_f450", HOLD)
+    with pytest.raises(AutopilotError, match=r"imu instance: 1 outside \[0, 0\] \(1 configured\)"):
+        ap.push_imu(1, 0, G, A)
+    with pytest.raises(AutopilotError, match=r"push_imu: gyro \(2, 3\) and accel \(3, 3\) must be \(3, 3\)"):
+        ap.push_imu(0, np.arange(3), np.zeros((2, 3)), np.zeros((3, 3)))
+    ap.update(4_000_000)
+    with pytest.raises(AutopilotError, match="update: t_ns 4000000 must increase"):
+        ap.update(4_000_000)
+    with pytest.raises(AutopilotError, match="airborne_start: quat_wxyz is zero"):
+        ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [0, 0, 0, 0])
+
+
+def test_out_of_order_and_overflowing_samples_are_dropped_and_counted() -> None:
+    ap = ReferenceAutopilot("quad_x_f450", HOLD, imu_capacity=8)
+    assert ap.push_imu(0, 5_000_000, G, A) == 1
+    assert ap.push_imu(0, 4_000_000, G, A) == 0  # older than the newest: dropped
+    t = np.arange(6, 16) * 1_000_000
+    assert ap.push_imu(0, t, np.zeros((10, 3)), np.tile(A, (10, 1))) == 10  # the ring keeps the newest 8
+    assert ap.dropped_samples["imu"] == [1 + 3]
+    ap.update(20_000_000)  # consumes what is left without complaint
+
+
+def test_nan_rows_are_absent_samples() -> None:
+    ap = ReferenceAutopilot("quad_x_f450", HOLD)
+    ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [1, 0, 0, 0])
+    for k in range(1, 101):
+        ap.push_imu(0, k * 1_000_000, G + 0.001 * k, A)
+        if k % 4 == 0:
+            ap.update(k * 1_000_000)
+    assert not ap.status().fault_flags & C.F_IMU_TIMEOUT
+    for k in range(101, 301):
+        ap.push_imu(0, k * 1_000_000, np.full(3, math.nan), A)
+        if k % 4 == 0:
+            ap.update(k * 1_000_000)
+    assert ap.status().fault_flags & C.F_IMU_TIMEOUT
+    assert np.all(np.isfinite(ap.estimate().quat_wxyz))
+
+
+def test_events_are_drained_once_and_named() -> None:
+    ap = ReferenceAutopilot("quad_x_f450", HOLD)
+    ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [1, 0, 0, 0])
+    ap.push_imu(0, 1_000_000, G, A)
+    ap.update(4_000_000)
+    ev = ap.drain_events()
+    assert [(e.kind, e.t_ns) for e in ev] == [("armed", 0), ("mission_item", 4_000_000)]
+    assert ev[1].reason == "item 0: hold"
+    assert ap.drain_events() == []
+
+
+def test_the_compiled_step_is_the_api() -> None:
+    """A compiled loop calling core.step on the arrays gets what update() gives."""
+    a, b = ReferenceAutopilot("quad_x_f450", HOLD), ReferenceAutopilot("quad_x_f450", HOLD)
+    for ap in (a, b):
+        ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [1, 0, 0, 0])
+    for k in range(1, 41):
+        for ap in (a, b):
+            ap.push_imu(0, k * 1_000_000, G + [0.01, -0.02, 0.0], A)
+        if k % 4 == 0:
+            u = a.update(k * 1_000_000)
+            C.step(k * 1_000_000, *b.arrays)
+            assert np.array_equal(u, b.arrays[15][:-1])
+    assert np.any(u != u[0])  # the roll/pitch rates moved the motors apart
