@@ -82,3 +82,19 @@ def test_the_compiled_step_is_the_api() -> None:
             C.step(k * 1_000_000, *b.arrays)
             assert np.array_equal(u, b.arrays[15][:-1])
     assert np.any(u != u[0])  # the roll/pitch rates moved the motors apart
+
+
+def test_ground_alignment_waits_for_the_magnetometer_unless_there_is_none() -> None:
+    for n_mag in (1, 0):
+        ap = ReferenceAutopilot("quad_x_f450", HOLD, n_mag=n_mag)
+        for k in range(1, 1301):
+            ap.push_imu(0, k * 1_000_000, G + 1e-4 * (k % 3), A + 1e-3 * (k % 5))
+            if k % 4 == 0:
+                ap.update(k * 1_000_000)
+        aligned = [e for e in ap.drain_events() if e.kind == "aligned"]
+        assert bool(aligned) == (n_mag == 0)
+        if n_mag == 0:
+            assert 1_000_000_000 < aligned[0].t_ns <= 1_008_000_000 and "no magnetometer" in aligned[0].reason
+            assert abs(ap.estimate().euler_rpy_rad[2]) < 0.01
+            assert ap.estimate().cov_diag[2] > 0.9  # yaw unknown: 1 rad SD
+        assert not ap.armed  # no GNSS fix: no auto-arm

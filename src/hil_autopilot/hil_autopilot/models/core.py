@@ -594,10 +594,13 @@ def ekf_fuse_mag(x, Pc, PRM, mx: float, my: float, mz: float, t: float, R) -> No
 
 
 @njit(cache=True)
-def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
-    """On-ground alignment: tilt from the mean accel, yaw from the magnetometer; True when done."""
+def ekf_align(x, Pc, PRM, mag, has_mag: int, t: float) -> bool:  # noqa: ANN001
+    """On-ground alignment: tilt from the mean accel, yaw from the magnetometer; True when done.
+
+    ``has_mag``: 1 a field sample is there, 0 wait for one, -1 no magnetometer configured (yaw 0 with a
+    1 rad standard deviation)."""
     n = x[X_ALN_N]
-    if n < 1.0 or not has_mag:
+    if n < 1.0 or has_mag == 0:
         return False
     if (t - x[X_T_START]) * 1e-9 < PRM[P_ALIGN_T]:
         return False
@@ -607,9 +610,11 @@ def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
     quat_from_euler(roll, pitch, 0.0, x[X_Q:X_Q + 4])
     R = np.empty((3, 3))
     quat_to_dcm(x[X_Q:X_Q + 4], R)
-    mn = R[0, 0] * mag[0] + R[0, 1] * mag[1] + R[0, 2] * mag[2]
-    me = R[1, 0] * mag[0] + R[1, 1] * mag[1] + R[1, 2] * mag[2]
-    yaw = wrap_pi(PRM[P_DECL] - math.atan2(me, mn))
+    yaw = 0.0
+    if has_mag > 0:
+        mn = R[0, 0] * mag[0] + R[0, 1] * mag[1] + R[0, 2] * mag[2]
+        me = R[1, 0] * mag[0] + R[1, 1] * mag[1] + R[1, 2] * mag[2]
+        yaw = wrap_pi(PRM[P_DECL] - math.atan2(me, mn))
     quat_from_euler(roll, pitch, yaw, x[X_Q:X_Q + 4])
     for i in range(3):
         x[X_V + i] = 0.0
@@ -617,8 +622,8 @@ def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
         x[X_BG + i] = 0.0
         x[X_BA + i] = 0.0
         x[X_DX + i] = 0.0
-    ekf_reset_cov(x, Pc, PRM, PRM[P_INIT_TILT], PRM[P_INIT_YAW], PRM[P_INIT_VEL], PRM[P_INIT_POS],
-                  PRM[P_INIT_HGT])
+    ekf_reset_cov(x, Pc, PRM, PRM[P_INIT_TILT], PRM[P_INIT_YAW] if has_mag > 0 else 1.0, PRM[P_INIT_VEL],
+                  PRM[P_INIT_POS], PRM[P_INIT_HGT])
     x[X_ALIGNED] = 1.0
     x[X_T_MAG] = t
     x[X_T_BARO] = t
@@ -1279,11 +1284,14 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                         ekf_fuse_mag(X[i], PC[i], PRM, row[1], row[2], row[3], row[0], R)
     _switch_sensor(AUX, CS, S_MAG, C_SEL_MAG, MB.shape[0], PRM[P_MAG_TOUT], t, EV, EQ)
     # ---- on-ground alignment
-    has_mag = MB.shape[0] > 0 and AUX[S_MAG, int(CS[C_SEL_MAG]), 0] >= 0.0
+    if MB.shape[0] == 0:
+        has_mag = -1
+    else:
+        has_mag = 1 if AUX[S_MAG, int(CS[C_SEL_MAG]), 0] >= 0.0 else 0
     for i in range(n_imu):
         if X[i, X_ALIGNED] < 0.5 and not armed:
             if ekf_align(X[i], PC[i], PRM, AUX[S_MAG, int(CS[C_SEL_MAG]), 1:4], has_mag, t):
-                emit(EV, EQ, t, EV_ALIGNED, 0, i, 0.0)
+                emit(EV, EQ, t, EV_ALIGNED, 0 if has_mag > 0 else 1, i, 0.0)
     # ---- barometers
     sel_baro = int(CS[C_SEL_BARO])
     gh = CS[C_GNSS_H] if (t - CS[C_GNSS_H_T]) * 1e-9 < 1.0 else math.nan

@@ -34,7 +34,8 @@ _ITEM = {C.ITEM_HOLD: "hold", C.ITEM_GOTO: "goto", C.ITEM_ORBIT: "orbit", C.ITEM
 _REASONS: dict[int, dict[int, str]] = {
     C.EV_ARMED: {0: "auto-arm: estimator aligned with a position fix"},
     C.EV_DISARMED: {0: "landed", 2: "motor cut"},
-    C.EV_ALIGNED: {0: "on-ground alignment: tilt from accel, yaw from mag"},
+    C.EV_ALIGNED: {0: "on-ground alignment: tilt from accel, yaw from mag",
+                   1: "on-ground alignment: tilt from accel, no magnetometer: yaw 0 (1 rad SD)"},
     C.EV_GPS_AID: {0: "first usable GNSS fix: position and velocity initialised"},
     C.EV_EKF_RESET: {0: "GNSS position rejected too long: reset to GNSS", 1: "numerical error: state reset"},
     C.EV_IMU_FAILOVER: {0: "selected instance failed (IMU timeout/stuck/numerical)",
