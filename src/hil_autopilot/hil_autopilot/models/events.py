@@ -32,7 +32,7 @@ _SENSOR = {C.S_IMU: "imu", C.S_MAG: "mag", C.S_BARO: "baro", C.S_GNSS: "gnss"}
 _ITEM = {C.ITEM_HOLD: "hold", C.ITEM_GOTO: "goto", C.ITEM_ORBIT: "orbit", C.ITEM_TAKEOFF: "takeoff",
          C.ITEM_LAND: "land"}
 _REASONS: dict[int, dict[int, str]] = {
-    C.EV_ARMED: {0: "auto-arm: estimator aligned with a position fix"},
+    C.EV_ARMED: {0: "auto-arm: estimator aligned with a position fix", 1: "airborne start"},
     C.EV_DISARMED: {0: "landed", 2: "motor cut"},
     C.EV_ALIGNED: {0: "on-ground alignment: tilt from accel, yaw from mag",
                    1: "on-ground alignment: tilt from accel, no magnetometer: yaw 0 (1 rad SD)"},
