@@ -42,11 +42,11 @@ from numba import njit
  P_GATE_POS, P_GATE_VEL, P_GATE_HGT, P_GATE_HDG, P_GPS_DELAY, P_DECL, P_MAG_STR, P_MAG_STR_TOL,
  P_GPS_TOUT, P_BARO_TOUT, P_MAG_TOUT, P_IMU_TOUT, P_ALIGN_T, P_GPS_MAXEPH, P_GPS_MINSAT, P_RESET_TOUT,
  P_BARO_OFF_TAU, P_INIT_TILT, P_INIT_YAW, P_INIT_VEL, P_INIT_POS, P_INIT_HGT, P_INIT_BG, P_INIT_BA,
- P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
+ P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_NOAID_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
  P_LAT0, P_LON0, P_H0, P_RM, P_RN,
  P_FS_EST_ACT, P_FS_EST_RATIO, P_FS_EST_T, P_FS_GPS_ACT, P_FS_GPS_T, P_FS_TILT, P_FS_TILT_T,
  P_FS_IMPACT_MPS2, P_FS_IMPACT_V, P_FS_DESC_RATE, P_FS_DESC_THR, P_SEL_MARGIN, P_SEL_T,
- P_N) = range(108)
+ P_N) = range(109)
 
 # rotor rows (ROT)
 R_PX, R_PY, R_PZ, R_SPIN, R_KT, R_KQ, R_CR, R_WB, R_N = range(9)
@@ -112,6 +112,8 @@ X_T_REJ0 = 74  # since when GNSS position is rejected [ns] (-1)
 X_NRESET = 75  # resets to GNSS
 X_DX = 76  # error-state accumulator (15)
 X_STUCK_A0 = 91  # since when the accel sample repeats exactly [ns] (X_STUCK_T0: the gyro)
+X_LAST_PN = 92  # last accepted GNSS position N, E [m] (the no-aiding fake position)
+X_LAST_PE = 93
 X_N = 96
 
 # fault / innovation-check flags (X_FLAGS), PX4 estimator_status meaning
@@ -494,6 +496,8 @@ def ekf_fuse_gnss(x, Pc, PRM, g, ned, t: float, EV, EQ, inst: int) -> None:  # n
         ekf_fuse(x, Pc, 6, pn - x[X_P], rp)
         ekf_fuse(x, Pc, 7, pe - x[X_P + 1], rp)
         x[X_T_POS_OK] = t
+        x[X_LAST_PN] = pn
+        x[X_LAST_PE] = pe
         x[X_T_REJ0] = -1.0
         flags &= ~F_REJ_POS
     else:
@@ -590,10 +594,13 @@ def ekf_fuse_mag(x, Pc, PRM, mx: float, my: float, mz: float, t: float, R) -> No
 
 
 @njit(cache=True)
-def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
-    """On-ground alignment: tilt from the mean accel, yaw from the magnetometer; True when done."""
+def ekf_align(x, Pc, PRM, mag, has_mag: int, t: float) -> bool:  # noqa: ANN001
+    """On-ground alignment: tilt from the mean accel, yaw from the magnetometer; True when done.
+
+    ``has_mag``: 1 a field sample is there, 0 wait for one, -1 no magnetometer configured (yaw 0 with a
+    1 rad standard deviation)."""
     n = x[X_ALN_N]
-    if n < 1.0 or not has_mag:
+    if n < 1.0 or has_mag == 0:
         return False
     if (t - x[X_T_START]) * 1e-9 < PRM[P_ALIGN_T]:
         return False
@@ -603,9 +610,11 @@ def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
     quat_from_euler(roll, pitch, 0.0, x[X_Q:X_Q + 4])
     R = np.empty((3, 3))
     quat_to_dcm(x[X_Q:X_Q + 4], R)
-    mn = R[0, 0] * mag[0] + R[0, 1] * mag[1] + R[0, 2] * mag[2]
-    me = R[1, 0] * mag[0] + R[1, 1] * mag[1] + R[1, 2] * mag[2]
-    yaw = wrap_pi(PRM[P_DECL] - math.atan2(me, mn))
+    yaw = 0.0
+    if has_mag > 0:
+        mn = R[0, 0] * mag[0] + R[0, 1] * mag[1] + R[0, 2] * mag[2]
+        me = R[1, 0] * mag[0] + R[1, 1] * mag[1] + R[1, 2] * mag[2]
+        yaw = wrap_pi(PRM[P_DECL] - math.atan2(me, mn))
     quat_from_euler(roll, pitch, yaw, x[X_Q:X_Q + 4])
     for i in range(3):
         x[X_V + i] = 0.0
@@ -613,8 +622,8 @@ def ekf_align(x, Pc, PRM, mag, has_mag: bool, t: float) -> bool:  # noqa: ANN001
         x[X_BG + i] = 0.0
         x[X_BA + i] = 0.0
         x[X_DX + i] = 0.0
-    ekf_reset_cov(x, Pc, PRM, PRM[P_INIT_TILT], PRM[P_INIT_YAW], PRM[P_INIT_VEL], PRM[P_INIT_POS],
-                  PRM[P_INIT_HGT])
+    ekf_reset_cov(x, Pc, PRM, PRM[P_INIT_TILT], PRM[P_INIT_YAW] if has_mag > 0 else 1.0, PRM[P_INIT_VEL],
+                  PRM[P_INIT_POS], PRM[P_INIT_HGT])
     x[X_ALIGNED] = 1.0
     x[X_T_MAG] = t
     x[X_T_BARO] = t
@@ -1275,11 +1284,14 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                         ekf_fuse_mag(X[i], PC[i], PRM, row[1], row[2], row[3], row[0], R)
     _switch_sensor(AUX, CS, S_MAG, C_SEL_MAG, MB.shape[0], PRM[P_MAG_TOUT], t, EV, EQ)
     # ---- on-ground alignment
-    has_mag = MB.shape[0] > 0 and AUX[S_MAG, int(CS[C_SEL_MAG]), 0] >= 0.0
+    if MB.shape[0] == 0:
+        has_mag = -1
+    else:
+        has_mag = 1 if AUX[S_MAG, int(CS[C_SEL_MAG]), 0] >= 0.0 else 0
     for i in range(n_imu):
         if X[i, X_ALIGNED] < 0.5 and not armed:
             if ekf_align(X[i], PC[i], PRM, AUX[S_MAG, int(CS[C_SEL_MAG]), 1:4], has_mag, t):
-                emit(EV, EQ, t, EV_ALIGNED, 0, i, 0.0)
+                emit(EV, EQ, t, EV_ALIGNED, 0 if has_mag > 0 else 1, i, 0.0)
     # ---- barometers
     sel_baro = int(CS[C_SEL_BARO])
     gh = CS[C_GNSS_H] if (t - CS[C_GNSS_H_T]) * 1e-9 < 1.0 else math.nan
@@ -1315,13 +1327,20 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                     if X[i, X_ALIGNED] > 0.5:
                         ekf_fuse_gnss(X[i], PC[i], PRM, row, W[16:19], row[0], EV, EQ, i)
     _switch_sensor(AUX, CS, S_GNSS, C_SEL_GNSS, GB.shape[0], PRM[P_GPS_TOUT], t, EV, EQ)
-    # ---- fake position before the first fix (EKF2's no-aiding mode), numerics, status
+    # ---- fake position without horizontal aiding (EKF2's no-aiding mode): before the first fix at the
+    # alignment point, after a GNSS loss at the last accepted position with a large noise (as if at
+    # 5 Hz), which bounds the tilt and velocity drift; then numerics, status
     for i in range(n_imu):
         x = X[i]
-        if x[X_ALIGNED] > 0.5 and x[X_GPS_ORIGIN] < 0.5:
-            rf = PRM[P_FAKE_POS_N] ** 2
-            ekf_fuse(x, PC[i], 6, -x[X_P], rf)
-            ekf_fuse(x, PC[i], 7, -x[X_P + 1], rf)
+        if x[X_ALIGNED] > 0.5 and (x[X_GPS_ORIGIN] < 0.5 or int(x[X_FLAGS]) & F_GPS_TIMEOUT):
+            if x[X_GPS_ORIGIN] < 0.5:
+                rf = PRM[P_FAKE_POS_N] ** 2
+                fn, fe = 0.0, 0.0
+            else:
+                rf = PRM[P_NOAID_N] ** 2 / (5.0 * PRM[P_DT])
+                fn, fe = x[X_LAST_PN], x[X_LAST_PE]
+            ekf_fuse(x, PC[i], 6, fn - x[X_P], rf)
+            ekf_fuse(x, PC[i], 7, fe - x[X_P + 1], rf)
             ekf_inject(x, PRM)
         if x[X_ALIGNED] > 0.5 and not ekf_check_numerics(x, PC[i]):
             x[X_FLAGS] = int(x[X_FLAGS]) | F_NUMERICAL
@@ -1342,12 +1361,17 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
         if X[i, X_COMB] < X[best, X_COMB]:
             best = i
     if best != sel:
-        hard = X[sel, X_COMB] >= 1e8
+        # a failed instance, or an IMU the others outvote (the flag has its own time filter), goes at once
+        hard = X[sel, X_COMB] >= 1e8 or ((int(X[sel, X_FLAGS]) & F_IMU_INCONS) != 0
+                                         and (int(X[best, X_FLAGS]) & F_IMU_INCONS) == 0)
         if hard or X[sel, X_COMB] - X[best, X_COMB] > PRM[P_SEL_MARGIN]:
             if CS[C_SEL_T0] < 0.0:
                 CS[C_SEL_T0] = t
             if hard or (t - CS[C_SEL_T0]) * 1e-9 >= PRM[P_SEL_T]:
-                reason = 0 if hard else (2 if int(X[sel, X_FLAGS]) & F_IMU_INCONS else 1)
+                if int(X[sel, X_FLAGS]) & F_IMU_INCONS:
+                    reason = 2
+                else:
+                    reason = 0 if X[sel, X_COMB] >= 1e8 else 1
                 emit(EV, EQ, t, EV_IMU_FAILOVER, reason, best, float(sel))
                 CS[C_SEL] = best
                 sel = best
@@ -1486,10 +1510,17 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     controller(PRM, ROT, MIX, CS, xs, t, dtc, xy_mode, z_mode, U, R)
     if landing:
         vh = math.sqrt(xs[X_V] ** 2 + xs[X_V + 1] ** 2)
-        low = CS[C_THR] < 0.75 * PRM[P_MASS] * PRM[P_G]
-        if z_mode == 2:
-            low = True
-        if low and abs(xs[X_V + 2]) < 0.3 and (vh < 0.5 or z_mode == 2):
+        weight = PRM[P_MASS] * PRM[P_G]
+        low = CS[C_THR] < 0.75 * weight or z_mode == 2
+        # horizontal speed counts only while it is observed (GNSS); without it the estimate drifts
+        moving = abs(xs[X_V + 2]) >= 0.3 or (vh >= 0.5 and z_mode != 2 and (sol & SOL_VEL_H) != 0)
+        # PX4's "maybe landed": the descent controller has wound the thrust down to near its minimum and
+        # the body does not rotate, whatever the velocity estimate says
+        rate2 = 0.0
+        for k in range(3):
+            rate2 += (xs[X_GMEAN + k] - xs[X_BG + k]) ** 2
+        maybe = z_mode == 1 and CS[C_THR] < 0.3 * weight and rate2 < 0.35 ** 2
+        if (low and not moving) or maybe:
             if CS[C_T_LAND0] < 0.0:
                 CS[C_T_LAND0] = t
             elif (t - CS[C_T_LAND0]) * 1e-9 >= PRM[P_LAND_T]:
@@ -1539,6 +1570,29 @@ def push_rows(B, q, rows) -> int:  # noqa: ANN001
         j = q[0] % cap
         for c in range(k):
             B[j, c] = rows[r, c]
+        q[0] += 1
+        acc += 1
+    return acc
+
+
+@njit(cache=True)
+def push_imu_block(B, q, t, g, a) -> int:  # noqa: ANN001
+    """``push_rows`` for IMU samples given as ``t (n,)``, ``g (n, 3)``, ``a (n, 3)`` (no row array built)."""
+    cap = B.shape[0]
+    acc = 0
+    for r in range(t.shape[0]):
+        tr = float(t[r])
+        if q[0] > 0 and tr < B[(q[0] - 1) % cap, 0]:
+            q[2] += 1
+            continue
+        if q[0] - q[1] >= cap:
+            q[1] += 1
+            q[2] += 1
+        j = q[0] % cap
+        B[j, 0] = tr
+        for c in range(3):
+            B[j, 1 + c] = g[r, c]
+            B[j, 4 + c] = a[r, c]
         q[0] += 1
         acc += 1
     return acc
