@@ -48,9 +48,8 @@ def compiled_models(tmp_path_factory):
     import dataclasses
 
     from hil_campaigns.campaign import load_campaign
-    from hil_campaigns.runner import run_campaign
-
     from hil_campaigns.dut_spec import DutSpec
+    from hil_campaigns.runner import run_campaign
 
     campaign = dataclasses.replace(load_campaign("default"), duration_s=0.1, dut=DutSpec(name="none"))
     run_campaign(campaign, tmp_path_factory.mktemp("warmup"))
