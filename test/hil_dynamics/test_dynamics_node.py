@@ -166,9 +166,8 @@ def test_realtime_mode_is_paced_by_the_wall_clock(make_graph) -> None:
     assert len(g.clock) == 0  # no /clock outside lockstep
 
 
-def test_bad_parameters_are_refused_with_a_named_error() -> None:
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=next(_DOMAINS))
+def test_bad_parameters_are_refused_with_a_named_error(ros_context) -> None:
+    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
     try:
         with pytest.raises(DynamicsError, match="mode"):
             DynamicsNode(context=ctx, parameter_overrides=[Parameter("mode", value="fast")])

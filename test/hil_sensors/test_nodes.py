@@ -166,9 +166,8 @@ def test_each_node_publishes_the_right_types_frames_stamps_and_units(graph):
     assert st[0].satellites_used > 4 and st[0].fix_type == GnssStatus.FIX_3D
 
 
-def test_a_chip_of_the_wrong_kind_is_refused():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+def test_a_chip_of_the_wrong_kind_is_refused(ros_context):
+    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
     try:
         with pytest.raises(SensorError, match="is a 'baro' chip, this node needs kind 'imu'"):
             ImuNode(context=ctx, parameter_overrides=[Parameter("chip", value="ms5611")])
@@ -225,9 +224,8 @@ def test_a_partial_batch_is_published_when_the_truth_stream_goes_quiet_with_the_
     assert accel(batched) == accel(one)  # batching changes when samples go out, never their numbers
 
 
-def test_a_bad_batch_flush_is_refused_naming_the_parameter():
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+def test_a_bad_batch_flush_is_refused_naming_the_parameter(ros_context):
+    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
     try:
         with pytest.raises(SensorError, match="batch_flush_s"):
             ImuNode(context=ctx, parameter_overrides=[Parameter("batch_flush_s", value=0.0)])
