@@ -19,5 +19,7 @@ setup(
         'multirotor control with a control-allocation mixer, mission executor and failsafes.'
     ),
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={'console_scripts': [
+        'autopilot_node = hil_autopilot.nodes.autopilot_node:main',
+    ]},
 )

@@ -20,7 +20,7 @@ from hil_dynamics.models.sim import Simulator
 from hil_dynamics.models.state import TruthBatch
 from hil_sensors.models.baro import BaroModel
 from hil_sensors.models.config import load_chip
-from hil_sensors.models.gnss import make_gnss_receiver
+from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.models.mag import MagModel
 
