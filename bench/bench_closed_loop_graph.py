@@ -17,9 +17,9 @@ import io
 import json
 import os
 import sys
+import tempfile
 import threading
 import time
-from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -44,8 +44,6 @@ def main() -> int:
     specs = load_launch_file(ROOT / "config" / "launch" / "closed_loop.yaml")
     if args.no_recorder:
         specs = [s for s in specs if s.executable != "recorder"]
-        specs = [replace(s, parameters={**s.parameters, "wait_for_subscribers": 4}) if s.name == "dynamics" else s
-                 for s in specs]
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=args.domain)
     node = rclpy.create_node("bench_monitor", context=ctx)
@@ -63,7 +61,13 @@ def main() -> int:
     th = threading.Thread(target=spin, daemon=True)
     th.start()
     out = io.StringIO()
-    run_graph(specs, duration_s=args.wall, out=out)
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory(prefix="bench-closed-loop-") as tmp:  # the recorder's bag goes here
+        os.chdir(tmp)
+        try:
+            run_graph(specs, duration_s=args.wall, out=out)
+        finally:
+            os.chdir(here)
     stop.set()
     th.join(2.0)
     ex.shutdown()
@@ -72,7 +76,7 @@ def main() -> int:
     log = out.getvalue()
     timeouts = log.count("lockstep: no actuator command")
     if len(seen) < 2:
-        print(log[-3000:])
+        print(log[-6000:])
         print("no actuator commands seen: the graph did not fly", file=sys.stderr)
         return 1
     (w0, t0), (w1, t1) = seen[0], seen[-1]

@@ -17,7 +17,7 @@ nodes:
       mode: lockstep
       use_external_actuators: "true"
       lockstep_timeout_s: 1.0
-      wait_for_subscribers: 5       # imu0, mag0, baro0, gnss0, recorder
+      wait_for_subscribers: 4       # the sensor nodes (the recorder subscribes to what it has seen)
       rate_hz: 1000.0
       task: "type: hover\nalt_m: 10\n"
       seed: 1
