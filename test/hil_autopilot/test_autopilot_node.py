@@ -110,6 +110,10 @@ def test_a_bad_parameter_refuses_to_build_the_node(ros_context):
         AutopilotNode(context=ros_context, parameter_overrides=[Parameter("mission", value="- {kind: loop}")])
     with pytest.raises(AutopilotError, match="instance names must be unique"):
         AutopilotNode(context=ros_context, parameter_overrides=[Parameter("mags", value=["imu0"])])
+    with pytest.raises(AutopilotError, match=r"parameter 'imus': 4 instances .*; allowed 1 to 3"):
+        AutopilotNode(context=ros_context, parameter_overrides=[Parameter("imus", value=["a", "b", "c", "d"])])
+    with pytest.raises(AutopilotError, match=r"parameter 'params': no autopilot parameter file 'fixed_wing'"):
+        AutopilotNode(context=ros_context, parameter_overrides=[Parameter("params", value="fixed_wing")])
 
 
 # ---------------------------------------------------------------------- the node alone
@@ -353,6 +357,8 @@ def test_the_lockstep_graph_hovers_closed_loop_with_the_offline_loop_s_commands(
 def test_two_runs_of_the_graph_give_identical_actuator_streams(ros_context):
     a = run_graph(ros_context, 1.0)
     b = run_graph(ros_context, 1.0)
+    for g in (a, b):
+        assert g["timeouts"] == 0 and g["late"] == 0 and g["incomplete"] == 0 and g["skipped"] == 0
     ua = [(c.t_ns, tuple(c.controls), c.armed) for c in a["cmds"]]
     ub = [(c.t_ns, tuple(c.controls), c.armed) for c in b["cmds"]]
     assert len(ua) >= 1000 and ua == ub

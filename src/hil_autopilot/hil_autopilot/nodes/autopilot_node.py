@@ -263,6 +263,11 @@ class AutopilotNode(Node):
         all_names = [n for kind in KINDS for n in names[kind]]
         if len(set(all_names)) != len(all_names):
             raise AutopilotError(f"parameters imus/mags/baros/gnss: instance names must be unique, got {all_names}")
+        for kind, (lo, hi) in {"imu": (1, 3), "mag": (0, 2), "baro": (0, 2), "gnss": (0, 2)}.items():
+            pname = f"{kind}s" if kind != "gnss" else "gnss"
+            if not lo <= len(names[kind]) <= hi:
+                raise AutopilotError(f"parameter '{pname}': {len(names[kind])} instances {names[kind]}; allowed "
+                                     f"{lo} to {hi}")
         for n in all_names:
             if not n or not n.replace("_", "").isalnum():
                 raise AutopilotError(f"parameters imus/mags/baros/gnss: {n!r} is not a name of letters, digits, '_'")
