@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import io
 import json
+import math
 import os
 import sys
 import tempfile
@@ -35,6 +36,7 @@ def main() -> int:
     os.environ.setdefault("HIL_ROOT", str(ROOT))
 
     import rclpy
+    from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
 
     from hil_campaigns.launcher import load_launch_file, run_graph
@@ -50,6 +52,9 @@ def main() -> int:
     seen: list[tuple[float, int]] = []
     node.create_subscription(ActuatorCommand, "/hil/actuators",
                              lambda m: seen.append((time.monotonic(), int(m.t_ns))), QOS_COMMAND)
+    odom: list[tuple[float, float, float]] = []  # the true position (ENU) at 50 Hz: is it hovering?
+    node.create_subscription(Odometry, "/hil/odom", lambda m: odom.append(
+        (m.pose.pose.position.x, m.pose.pose.position.y, m.pose.pose.position.z)), QOS_COMMAND)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     stop = threading.Event()
@@ -89,9 +94,12 @@ def main() -> int:
           f"{(t1 - t0) * 1e-9:.2f} sim s in {w1 - w0:.1f} wall s after the first command; steady "
           f"{sim_s:.2f} sim s / {wall_s:.1f} wall s = {rtf:.3f}x real time ({len(seen)} commands, "
           f"{timeouts} lockstep timeout warnings)")
+    err = max((math.dist(p, (0.0, 0.0, 10.0)) for p in odom), default=math.nan)
+    print(f"hover: max distance of the true position from the 10 m set point {err:.2f} m over {len(odom)} odom "
+          f"samples")
     print("BENCH_JSON " + json.dumps({"bench": "closed_loop_graph", "rtf": round(rtf, 4),
                                       "recorder": not args.no_recorder, "commands": len(seen),
-                                      "timeout_warnings": timeouts, "cpus": os.cpu_count()}))
+                                      "timeout_warnings": timeouts, "hover_err_max_m": round(err, 3), "cpus": os.cpu_count()}))
     return 0
 
 
