@@ -121,11 +121,12 @@ class Script:
     """A scripted sensor set for a vehicle hovering still at 10 m above the autopilot's home, and a
     /clock; records what the autopilot publishes."""
 
-    def __init__(self, ctx: Any) -> None:
+    def __init__(self, ctx: Any, imus: tuple[str, ...] = ("imu0",)) -> None:
         self.node = rclpy.create_node("script", context=ctx)
         n, q = self.node, QOS_RELIABLE
+        self.imus = imus
+        self.pub_imu = {name: n.create_publisher(Imu, f"/hil/{name}/imu", q) for name in imus}
         self.pub = {
-            "imu": n.create_publisher(Imu, "/hil/imu0/imu", q),
             "mag": n.create_publisher(MagneticField, "/hil/mag0/mag", q),
             "pressure": n.create_publisher(FluidPressure, "/hil/baro0/pressure", q),
             "temp": n.create_publisher(Temperature, "/hil/baro0/temperature", q),
@@ -133,7 +134,7 @@ class Script:
             "vel": n.create_publisher(TwistWithCovarianceStamped, "/hil/gnss0/vel", q),
             "status": n.create_publisher(GnssStatus, "/hil/gnss0/status", q),
         }
-        self.label = {s: n.create_publisher(FaultLabel, f"/hil/{s}/label", q) for s in SEEDS}
+        self.label = {s: n.create_publisher(FaultLabel, f"/hil/{s}/label", q) for s in (*imus, "mag0", "baro0", "gnss0")}
         self.clock = n.create_publisher(Clock, "/clock", QOS_COMMAND)
         self.cmds: list[ActuatorCommand] = []
         self.est: list[Odometry] = []
@@ -152,14 +153,15 @@ class Script:
 
     def samples(self, t: int, *, imu_label: bool = True) -> None:
         """Every sensor sample of the default grids stamped ``t`` (data first, label last)."""
-        m = Imu()  # a still IMU with a little white noise (a constant one is flagged as stuck)
-        g, a = self.rng.normal(0.0, 0.003, 3), self.rng.normal(0.0, 0.03, 3)
-        m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(v) for v in g)
-        m.linear_acceleration.x, m.linear_acceleration.y = float(a[0]), float(a[1])
-        m.linear_acceleration.z = 9.806 + float(a[2])
-        self.pub["imu"].publish(self._stamped(m, t))
-        if imu_label:
-            self.imu_label(t)
+        for name in self.imus:
+            m = Imu()  # a still IMU with a little white noise (a constant one is flagged as stuck)
+            g, a = self.rng.normal(0.0, 0.003, 3), self.rng.normal(0.0, 0.03, 3)
+            m.angular_velocity.x, m.angular_velocity.y, m.angular_velocity.z = (float(v) for v in g)
+            m.linear_acceleration.x, m.linear_acceleration.y = float(a[0]), float(a[1])
+            m.linear_acceleration.z = 9.806 + float(a[2])
+            self.pub_imu[name].publish(self._stamped(m, t))
+            if imu_label or name != "imu0":
+                self.label[name].publish(self._stamped(FaultLabel(t_ns=t), t))
         if t % (20 * MS) == 0:  # mag 50 Hz: Zurich field, body aligned with NED, FLU [T]
             mm = MagneticField()
             mm.magnetic_field.x, mm.magnetic_field.y, mm.magnetic_field.z = 2.16e-5, -1.34e-6, -4.23e-5
@@ -234,6 +236,34 @@ def test_the_node_answers_each_step_once_only_after_the_samples_before_it(ros_co
     assert [o.x, o.y, o.z, o.w] == pytest.approx([0.0, 0.0, math.sqrt(0.5), math.sqrt(0.5)], abs=0.02)
     assert len(sc.status) == len(sc.est) and sc.status[-1].mode == "mission" and sc.status[-1].armed
     assert sc.events[0].kind == "armed"
+
+
+def test_two_imus_give_one_status_per_estimator_instance_each_status_period(ros_context):
+    ap = AutopilotNode(context=ros_context, parameter_overrides=[
+        Parameter("imus", value=["imu0", "imu1"]), Parameter("airborne_start", value=START),
+        Parameter("status_rate_hz", value=25.0)])
+    sc = Script(ros_context, imus=("imu0", "imu1"))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(ap)
+    ex.add_node(sc.node)
+    try:
+        assert spin_until(ex, lambda: sc.clock.get_subscription_count() >= 1 and
+                          sc.label["imu1"].get_subscription_count() >= 1, 10.0)
+        for k in range(201):
+            if k > 0:
+                sc.samples((k - 1) * MS)
+            sc.tick(k * MS)
+            assert spin_until(ex, lambda k=k: len(sc.cmds) > k, 5.0), f"step {k} not answered"
+        assert spin_until(ex, lambda: len(sc.status) >= 10, 2.0)
+    finally:
+        ex.shutdown()
+        for n in (ap, sc.node):
+            n.destroy_node()
+    assert ap.periods == 50 and ap.late_samples == 0 and ap.incomplete_steps == 0
+    # 25 Hz of 250 Hz: every 10th period, instances 0 and 1, the same selected instance in both
+    assert [m.instance for m in sc.status] == [0, 1] * 5
+    assert [m.t_ns for m in sc.status[::2]] == [(4 + 40 * j) * MS for j in range(5)]
+    assert all(m.selected == sc.status[0].selected for m in sc.status)
 
 
 # ---------------------------------------------------------------------- the lockstep graph
