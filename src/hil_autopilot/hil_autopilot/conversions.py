@@ -35,6 +35,11 @@ __all__ = [
 GAUSS_PER_TESLA = 1.0e4
 
 
+def _f32(x: float) -> float:
+    """A float32 message field's value as it arrives (rounding an arrived value changes nothing)."""
+    return float(np.float32(x))
+
+
 def stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
@@ -80,7 +85,8 @@ def gnss_from_msgs(fix: Any | None, vel: Any | None, status: Any) -> dict[str, A
         vel_ned = (math.nan, math.nan, math.nan)
     return {"t_ns": stamp_ns(fix.header), "fix_type": fix_type, "lat_deg": float(fix.latitude),
             "lon_deg": float(fix.longitude), "alt_m": float(fix.altitude), "vel_ned_mps": vel_ned,
-            "eph_m": float(status.h_acc_m), "epv_m": float(status.v_acc_m), "sacc_mps": float(status.s_acc_mps),
+            # float32 on the wire: rounded here too, so a message built in-process gives the same numbers
+            "eph_m": _f32(status.h_acc_m), "epv_m": _f32(status.v_acc_m), "sacc_mps": _f32(status.s_acc_mps),
             "num_sats": int(status.satellites_used)}
 
 

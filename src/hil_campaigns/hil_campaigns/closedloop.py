@@ -80,7 +80,8 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
     first = sim.state_row()
     if not sim.task.start.on_ground:
         dut.airborne_start(0, first.pos_ned_m[0], first.vel_ned_mps[0], first.quat_wxyz[0])
-    u: NDArray[np.float64] = sim.controls if not sim.task.start.on_ground else np.zeros(sim.airframe.n_act)
+    u0 = sim.controls if not sim.task.start.on_ground else np.zeros(sim.airframe.n_act)
+    u: NDArray[np.float64] = u0.astype(np.float32).astype(np.float64)  # float32 on the wire, as in the graph
     armed = True
     n_periods = int(round(duration_s * 1e9)) // dut.period_ns
     total_steps = int(round(duration_s * sim.rate_hz))
@@ -113,6 +114,8 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
                 seen[name].append(sample)
         if n == n_steps:
             u, armed = dut.update(t_end)
+            # what the dynamics applies: ActuatorCommand.controls is float32 on the wire (graph == offline)
+            u = u.astype(np.float32).astype(np.float64)
         if progress is not None and k % 250 == 0:
             progress("closed loop", t_end * 1e-9, duration_s)
     truth = TruthBatch._trusted(**{name: store[name][:done] for name in TRUTH_FIELDS})
