@@ -10,6 +10,13 @@ checksum stay untouched):
 * ``faults.md`` / ``faults.csv``: per fault its onset, duration, the samples labelled, the peak
   deviation faulted vs clean inside the window, and detection by a simple residual check with its
   delay;
+* for a closed-loop bag (``dut`` flew the vehicle; :mod:`hil_campaigns.report_dut`): the outcome class
+  and the stage times as the FIRST line printed and of ``run_summary.md`` / ``.csv`` (the run summary,
+  the estimate's errors against truth, the events), ``dut_estimate.png`` (estimated vs true attitude
+  and position), ``dut_status.png`` (innovations and test ratios per estimator instance, gate at 1),
+  ``dut_timeline.png`` (fault windows, DUT and physical events);
+* over a sweep directory (``index.parquet`` in it; :mod:`hil_campaigns.report_sweep`): the
+  sensitivity of the estimate's errors to each swept parameter, ``sensitivity.png`` / ``.md`` / ``.csv``;
 * with ``--compare BAG2 --topic T``: ``credibility.md`` / ``.csv``, the performance credibility index
   of FPGA paper eq. 28 per axis between a simulated trace (BAG) and a measured one (BAG2).
 
@@ -583,7 +590,8 @@ def _safe(name: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil report", description=__doc__.split("\n\n")[0])
-    ap.add_argument("bag", type=Path, help="rosbag2 directory written by hil run (or any bag with /hil topics)")
+    ap.add_argument("bag", type=Path, help="rosbag2 directory written by hil run (or any bag with /hil topics), "
+                    "or a sweep directory written by hil sweep (the sensitivity report)")
     ap.add_argument("--out", type=Path, default=None, help="output directory (default: <BAG>_report)")
     ap.add_argument("--compare", type=Path, default=None, metavar="BAG2",
                     help="measured/experimental bag for the credibility index (eq. 28)")
@@ -591,13 +599,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--topic2", default=None, help="topic in BAG2 (default: --topic)")
     ap.add_argument("--quantity", default=None, help="quantity on the topic: accel|gyro|mag|pressure|... "
                     "(default: the topic's main one)")
-    ap.add_argument("--t0", type=float, default=None, help="compare from this sim time [s]")
-    ap.add_argument("--t1", type=float, default=None, help="compare up to this sim time [s]")
+    ap.add_argument("--t0", type=float, default=None, help="compare (sweep: take the errors) from this sim time [s]")
+    ap.add_argument("--t1", type=float, default=None, help="compare (sweep: take the errors) up to this sim time [s]")
     ap.add_argument("--k", type=float, default=6.0, help="residual check band in clean-twin std (default 6)")
     ap.add_argument("--n-consec", type=int, default=1, help="out-of-band samples in a row for a detection (default 1)")
     ap.add_argument("--no-plots", action="store_true", help="tables only")
     args = ap.parse_args(list(argv) if argv is not None else None)
     try:
+        from hil_campaigns import report_sweep
+
+        if report_sweep.is_sweep_dir(args.bag):
+            rows_s, paths = report_sweep.sensitivity(args.bag, args.out, t0_s=args.t0, t1_s=args.t1,
+                                                     plots=not args.no_plots)
+            print(f"sensitivity of {args.bag}: {len({r.param for r in rows_s})} parameters, {len(rows_s)} levels; "
+                  "wrote " + ", ".join(str(p) for p in paths))
+            return 0
         run = load_run(args.bag)
         out = args.out or args.bag.with_name(args.bag.name + "_report")
         out.mkdir(parents=True, exist_ok=True)
@@ -605,6 +621,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise CampaignError(f"--k must be > 0 and --n-consec >= 1, got {args.k}, {args.n_consec}")
         rows = fault_rows(run, k=args.k, n_consec=args.n_consec)
         written = list(write_tables(rows, out, str(args.bag)))
+        first = _closed_loop(run, out, str(args.bag), written, plots=not args.no_plots)
         if not args.no_plots:
             for f in run.faults:
                 p = out / f"fig9_{_safe(f.fault_id)}.png"
@@ -618,9 +635,34 @@ def main(argv: Sequence[str] | None = None) -> int:
     except HilError as exc:
         print(f"hil report: {exc}", file=sys.stderr)
         return 2
+    if first:
+        print(first)
     print(f"report of {args.bag}: {len(rows)} faults, {sum(r.detected for r in rows)} detected; wrote "
           + ", ".join(str(p) for p in written))
     return 0
+
+
+def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], *, plots: bool) -> str:
+    """The closed-loop part (``hil_campaigns.report_dut``): the headline ('' for an open-loop bag), the run
+    summary tables and the DUT figures, appended to ``written``."""
+    from hil_campaigns import report_dut
+
+    summary = report_dut.run_summary(run)
+    dut = report_dut.load_dut(run)
+    if summary is None and dut is None:
+        return ""
+    errors = report_dut.estimate_errors(run, dut) if dut is not None else dict.fromkeys(report_dut.ERROR_KEYS, math.nan)
+    if summary is None:
+        summary = {"outcome": "unknown (no hil.run_summary in the bag metadata)"}
+    written += report_dut.write_summary_tables(summary, errors, out, title)
+    if plots and dut is not None:
+        plt = _plt()
+        for name, fn in (("dut_estimate.png", report_dut.plot_estimate), ("dut_status.png", report_dut.plot_status)):
+            if fn(run, dut, out / name, plt):
+                written.append(out / name)
+        if report_dut.plot_timeline(run, dut, summary, out / "dut_timeline.png", plt):
+            written.append(out / "dut_timeline.png")
+    return report_dut.headline(summary)
 
 
 def _compare(run: RunData, args: argparse.Namespace, out: Path) -> list[Path]:

@@ -1,7 +1,10 @@
 """The index of a sweep: one row per planned run in ``index.parquet`` and ``index.csv``.
 
 Fixed leading columns (:data:`INDEX_COLUMNS`), then ``p.<path>`` per parameter, then ``m.<metric>``
-per metric any run reported; each column made type-consistent so the tables load in any tool.
+per metric any run reported, then ``s.<key>`` per scalar of a closed-loop run's summary
+(``s.outcome``, ``s.detection_delay_s``, ``s.time_to_failsafe_s``, ... from the bag's
+``hil.run_summary``; empty for open-loop runs); each column made type-consistent so the tables load
+in any tool.
 """
 
 from __future__ import annotations
@@ -49,9 +52,15 @@ def _index_rows(plans: Sequence[RunPlan], manifests: Mapping[str, Mapping[str, A
         for k in m.get("metrics", {}):
             if k not in metric_names:
                 metric_names.append(k)
+    summary_names: list[str] = []
+    for m in manifests.values():
+        for k in m.get("run_summary") or {}:
+            if k not in summary_names:
+                summary_names.append(k)
     cols: dict[str, list[Any]] = {c: [] for c in INDEX_COLUMNS}
     cols.update({f"p.{p}": [] for p in paths})
     cols.update({f"m.{k}": [] for k in metric_names})
+    cols.update({f"s.{k}": [] for k in summary_names})
     for plan in plans:
         m = manifests.get(plan.run_id, {})
         row = {
@@ -69,9 +78,12 @@ def _index_rows(plans: Sequence[RunPlan], manifests: Mapping[str, Mapping[str, A
             cols[f"p.{p}"].append(plain(plan.params.get(p)))
         for k in metric_names:
             cols[f"m.{k}"].append(m.get("metrics", {}).get(k))
+        for k in summary_names:
+            cols[f"s.{k}"].append((m.get("run_summary") or {}).get(k))
     for key in list(cols):
         cols[key] = _column(cols[key])
-        if key in ("wall_s", "cpu_s", "sim_s") or key.startswith("m."):
+        if key in ("wall_s", "cpu_s", "sim_s") or key.startswith("m.") or (
+                key.startswith("s.") and all(v is None or isinstance(v, int | float) for v in cols[key])):
             cols[key] = [None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
                          for v in cols[key]]
     return cols
