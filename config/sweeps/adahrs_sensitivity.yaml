@@ -1,8 +1,8 @@
 # ADAHRS-style sensitivity (Brandl et al., sensitivity analysis by simulated noise and fault injection):
 # accelerometer noise std and accelerometer bias on imu0, one at a time (linked paths: noise levels with
 # no bias, then bias levels with no noise), 20 s closed-loop hover each: 7 runs.
-#   hil sweep config/sweeps/adahrs_sensitivity.yaml --out runs/adahrs_sensitivity
-#   hil report runs/adahrs_sensitivity        # -> runs/adahrs_sensitivity/report/sensitivity.png
+#   bin/hil sweep config/sweeps/adahrs_sensitivity.yaml      # into runs/sweeps/adahrs_sensitivity
+#   bin/hil report runs/sweeps/adahrs_sensitivity    # -> runs/sweeps/adahrs_sensitivity/report/sensitivity.png
 name: adahrs_sensitivity
 description: imu0 accel noise std 0..3 m/s^2 and x bias 0..2 m/s^2, one at a time, closed-loop hover
 base: ../campaigns/adahrs_sensitivity.yaml

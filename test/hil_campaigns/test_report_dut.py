@@ -72,8 +72,10 @@ def test_the_estimate_of_a_nominal_hover_is_close_to_truth(closed_loop_bag):
     # a frame mix-up (ENU vs NED, FLU vs FRD) shows as tens of degrees or metres
     assert e["att_rms_deg"] < 3.0 and e["heading_rms_deg"] < 10.0 and e["pos_rms_m"] < 2.0
     whole = estimate_errors(run, dut)
-    assert whole["att_max_deg"] == pytest.approx(json.loads(run.bag.custom_data["hil.run_summary"])
-                                                 ["max_est_att_err_deg"], rel=0.2, abs=1.0)
+    summary = json.loads(run.bag.custom_data["hil.run_summary"])
+    # the summary's figures over the same samples: the full rotation angle bounds the tilt part
+    assert whole["att_max_deg"] <= summary["max_est_att_err_deg"] + 1e-6
+    assert whole["pos_max_m"] == pytest.approx(summary["max_est_pos_err_m"], rel=0.05)
 
 
 def test_the_headline_says_never_for_stages_that_did_not_happen():

@@ -302,7 +302,8 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
         return False
     insts = sorted(dut.status)
     wins = _windows(run)
-    fig, axs = plt.subplots(len(_INNOV) + 1, len(insts), figsize=(6.5 * len(insts), 10), sharex=True, squeeze=False)
+    fig, axs = plt.subplots(len(_INNOV) + 1, len(insts), figsize=(max(10.0, 6.5 * len(insts)), 11), sharex=True,
+                            squeeze=False)
     for c, inst in enumerate(insts):
         st = dut.status[inst]
         for r, (name, labels, unit) in enumerate(_INNOV):
@@ -315,8 +316,11 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
             _shade(ax, wins)
             ax.grid(alpha=0.3)
         ax = axs[-1, c]
+        top = 1.0
         for name in _RATIOS:
             v = np.where(np.isfinite(st.fields[name]), st.fields[name], np.nan)
+            if np.isfinite(v).any():
+                top = max(top, float(np.nanmax(v)))
             ax.plot(st.t_s, np.clip(v, 1e-3, None), lw=0.9 if name != "combined_test_ratio" else 1.4,
                     label=name.replace("test_ratio_", "").replace("_test_ratio", ""))
         ax.axhline(1.0, color="k", ls="--", lw=1.0, label="gate (1)")
@@ -325,14 +329,16 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
             ax.plot(st.t_s[flagged], np.full(int(flagged.sum()), 1e-3), "|", color="tab:red", ms=8,
                     label="fault flags set")
         ax.set_yscale("log")
+        ax.set_ylim(5e-4, top * 300.0)  # head room for the legend above the curves
         ax.set_ylabel("test ratio [-]")
-        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.legend(loc="upper left", fontsize=7, ncol=7)
         _shade(ax, wins)
         ax.grid(alpha=0.3, which="both")
         ax.set_xlabel("sim time [s]")
-        sel = "selected" if np.any(st.selected == inst) else "not selected"
-        axs[0, c].set_title(f"estimator instance {inst} ({sel} at some time)")
-    fig.suptitle("DUT estimator status: innovations and test ratios (> 1: rejected), fault windows shaded")
+        share = float(np.mean(st.selected == inst)) if st.selected.size else 0.0
+        sel = "selected all run" if share == 1.0 else "never selected" if share == 0.0 else f"selected {share:.0%} of the run"
+        axs[0, c].set_title(f"estimator instance {inst} ({sel})")
+    fig.suptitle("DUT estimator status: innovations, test ratios (> 1: rejected); fault windows shaded")
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
