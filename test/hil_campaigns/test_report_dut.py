@@ -60,8 +60,9 @@ def test_a_closed_loop_report_names_the_outcome_first_and_writes_the_dut_figures
     with (out / "run_summary.csv").open() as fh:
         kv = {r[0]: r[1] for r in csv.reader(fh) if len(r) == 2}
     assert kv["outcome"] == summary["outcome"] and float(kv["first_fault_onset_s"]) == 5.0
-    for name in ("dut_estimate.png", "dut_status.png", "dut_timeline.png", "faults.md", "fig10_flight.png"):
+    for name in ("dut_estimate.png", "dut_status.png", "dut_timeline.png", "fig10_flight.png"):
         assert (out / name).stat().st_size > 10_000, name
+    assert "accel-bias-x" in (out / "faults.md").read_text()
 
 
 def test_the_estimate_of_a_nominal_hover_is_close_to_truth(closed_loop_bag):
