@@ -177,13 +177,14 @@ def plot_sensitivity(rows: Sequence[LevelRow], path: Path, title: str) -> bool:
                 if r.outcomes != "nominal" and q == 0:
                     ax.annotate(r.outcomes, (xi, y[list(x).index(xi)]), xytext=(3, 6), textcoords="offset points",
                                 fontsize=7, color="tab:gray")
-            ax.set_ylim(bottom=0)
+            top = np.nanmax([*hi, *[r.errors[k_max] for r in pr], 0.0])
+            ax.set_ylim(0.0, 1.12 * top if np.isfinite(top) and top > 0 else 1.0)
             ax.grid(alpha=0.3)
             if c == 0:
                 ax.set_ylabel(label)
             if q == 0:
                 ax.set_title(_label(p), fontsize=10)
-        axs[-1, c].set_xlabel(f"level ({p.rsplit('.', 1)[-1]})")
+        axs[-1, c].set_xlabel(f"level ({p.rsplit(']', 1)[-1].lstrip('.') or p})")
     axs[0, 0].legend(fontsize=7, loc="upper left")
     fig.suptitle(f"{title}: estimate error vs degradation level (one parameter at a time)")
     fig.tight_layout()
