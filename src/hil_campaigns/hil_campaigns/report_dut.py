@@ -254,6 +254,17 @@ def _shade(ax: Any, windows: list[tuple[str, float, float]]) -> None:
         ax.axvspan(a, b, color="tab:orange", alpha=0.18, lw=0)
 
 
+def _keep_truth_visible(ax: Any, truth: NDArray[np.float64], est: NDArray[np.float64], unit: str) -> None:
+    """When a diverged estimate would flatten the truth to a line, zoom on the truth and say how far off it went."""
+    lo, hi = float(np.nanmin(truth)), float(np.nanmax(truth))
+    span = max(hi - lo, 1.0)
+    elo, ehi = float(np.nanmin(est)), float(np.nanmax(est))
+    if (max(ehi, hi) - min(elo, lo)) > 8.0 * span:
+        ax.set_ylim(lo - 1.5 * span, hi + 1.5 * span)
+        ax.text(0.99, 0.04, f"estimate off scale: {elo:.4g} .. {ehi:.4g} {unit}", transform=ax.transAxes,
+                ha="right", va="bottom", fontsize=8, color="tab:red")
+
+
 def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
     """Estimated vs true roll, pitch, yaw [deg] and N, E, D [m], fault windows shaded."""
     if run.truth is None or not len(run.truth):
@@ -274,6 +285,7 @@ def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
             est_i = np.degrees(np.unwrap(np.radians(est_i)))
         ax.plot(tt, true_i, color="k", lw=1.0, label="truth")
         ax.plot(dut.t_s, est_i, color="tab:red", lw=0.9, ls="--", label="DUT estimate")
+        _keep_truth_visible(ax, true_i, est_i, "deg")
         ax.set_ylabel(f"{name} [deg]")
         _shade(ax, wins)
         ax.grid(alpha=0.3)
@@ -281,6 +293,7 @@ def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
         ax = axs[i, 1]
         ax.plot(tt, pos_true[:, i], color="k", lw=1.0, label="truth")
         ax.plot(dut.t_s, dut.pos_ned_m[:, i], color="tab:red", lw=0.9, ls="--", label="DUT estimate")
+        _keep_truth_visible(ax, pos_true[:, i], dut.pos_ned_m[:, i], "m")
         ax.set_ylabel(f"{name} [m]")
         _shade(ax, wins)
         ax.grid(alpha=0.3)
@@ -352,24 +365,30 @@ def plot_timeline(run: Any, dut: DutData, summary: dict[str, Any] | None, path: 
     if not wins and not dut.events and not phys:
         return False
     end_s = run.duration_ns * 1e-9
-    fig, ax = plt.subplots(figsize=(12, 3.8))
+    fig, ax = plt.subplots(figsize=(12, 4.6))
     for i, (fid, a, b) in enumerate(wins):
         y = 2.0 + 0.25 * (i % 3) - 0.25
         ax.plot([a, b], [y, y], lw=6, color="tab:orange", solid_capstyle="butt")
         ax.annotate(fid, (a, y), xytext=(2, 4), textcoords="offset points", fontsize=7)
     lanes = ((1.0, dut.events, "tab:blue"), (0.0, phys, "tab:red"))
+    tol = 0.04 * max(end_s, 1e-9)
     for y0, evs, color in lanes:
-        last_x = -math.inf
-        k = 0
+        # events closer than tol share one label (their kinds, one a line), labels alternate above/below
+        clusters: list[list[dict[str, Any]]] = []
         for e in sorted(evs, key=lambda e: float(e.get("t_s", 0.0))):
-            x = float(e.get("t_s", 0.0))
-            k = k + 1 if x - last_x < 0.03 * max(end_s, 1e-9) else 0  # stagger labels of close events
-            last_x = x
-            ax.plot([x], [y0], "o", color=color, ms=5)
-            ax.annotate(str(e.get("kind", "")), (x, y0), xytext=(3, 5 + 9 * (k % 3)), textcoords="offset points",
-                        fontsize=7, rotation=0)
+            if clusters and float(e.get("t_s", 0.0)) - float(clusters[-1][0].get("t_s", 0.0)) < tol:
+                clusters[-1].append(e)
+            else:
+                clusters.append([e])
+        for n, cl in enumerate(clusters):
+            xs = [float(e.get("t_s", 0.0)) for e in cl]
+            ax.plot(xs, [y0] * len(xs), "o", color=color, ms=5)
+            kinds = list(dict.fromkeys(str(e.get("kind", "")) for e in cl))
+            up = n % 2 == 0
+            ax.annotate("\n".join(kinds), (xs[0], y0), xytext=(3, 6 if up else -6), textcoords="offset points",
+                        fontsize=7, va="bottom" if up else "top")
     ax.set_yticks([0.0, 1.0, 2.0], ["physical", "DUT", "faults"])
-    ax.set_ylim(-0.6, 2.8)
+    ax.set_ylim(-0.9, 2.8)
     ax.set_xlim(0.0, end_s)
     ax.set_xlabel("sim time [s]")
     ax.grid(alpha=0.3, axis="x")
