@@ -14,6 +14,7 @@ from hil_campaigns.campaign import load_campaign, parse_campaign
 from hil_campaigns.report import load_run, main
 from hil_campaigns.report_dut import _enu_flu_to_ned_frd, estimate_errors, headline, load_dut, run_summary
 from hil_campaigns.runner import run_campaign
+from hil_campaigns.sweep.manifest import run_summary_of
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,6 +58,7 @@ def test_a_closed_loop_report_names_the_outcome_first_and_writes_the_dut_figures
     assert "time to failsafe" in first and "time to loss of control" in first
     md = (out / "run_summary.md").read_text().splitlines()
     assert md[0] == first
+    assert run_summary_of(closed_loop_bag)["outcome"] == summary["outcome"]  # what a sweep's index shows
     with (out / "run_summary.csv").open() as fh:
         kv = {r[0]: r[1] for r in csv.reader(fh) if len(r) == 2}
     assert kv["outcome"] == summary["outcome"] and float(kv["first_fault_onset_s"]) == 5.0
@@ -96,3 +98,4 @@ def test_an_open_loop_bag_still_reports_without_a_run_summary(tmp_path, capsys):
     assert (tmp_path / "rep" / "faults.md").is_file() and (tmp_path / "rep" / "fig10_flight.png").is_file()
     assert not (tmp_path / "rep" / "run_summary.md").exists()
     assert not (tmp_path / "rep" / "dut_estimate.png").exists()
+    assert run_summary_of(bag) is None

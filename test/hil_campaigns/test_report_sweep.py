@@ -104,3 +104,17 @@ def test_a_directory_without_an_index_is_refused(tmp_path):
 
     with pytest.raises(CampaignError, match="not a sweep directory"):
         sensitivity(tmp_path)
+
+
+def test_the_index_shows_the_run_summary_scalars_and_leaves_open_loop_rows_empty(tmp_path):
+    from hil_campaigns.sweep import RunPlan, write_index
+
+    plans = [RunPlan(i, f"r{i}", 0, 1, {"faults.0.magnitude": float(i)}, "x", "", 1) for i in range(2)]
+    manifests = {"r0": {"status": "ok", "run_summary": {"outcome": "crashed", "detection_delay_s": 0.25,
+                                                        "time_to_failsafe_s": None}},
+                 "r1": {"status": "ok"}}
+    write_index(tmp_path, plans, manifests)
+    rows = read_index(tmp_path)
+    assert [r["s.outcome"] for r in rows] == ["crashed", None]
+    assert [r["s.detection_delay_s"] for r in rows] == [0.25, None]
+    assert [r["s.time_to_failsafe_s"] for r in rows] == [None, None]
