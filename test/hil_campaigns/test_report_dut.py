@@ -26,6 +26,8 @@ dut: {{name: reference, twin: false}}
 faults:
   - {{fault_id: accel-bias-x, target: imu0, quantity: accel, axes: x, mode: bias, magnitude: 0.5,
      onset_s: 5.0, duration_s: 2.0}}
+  - {{fault_id: bus-open, target: imu0, layer: communication, mode: open, params: {{line: miso}}, onset_s: 7.5,
+     duration_s: 0.0}}
 """
 
 
@@ -50,7 +52,7 @@ def test_the_estimate_frames_invert_what_the_autopilot_publishes():
 def test_a_closed_loop_report_names_the_outcome_first_and_writes_the_dut_figures(closed_loop_bag, tmp_path, capsys):
     out = tmp_path / "rep"
     assert main([str(closed_loop_bag), "--out", str(out)]) == 0
-    first = capsys.readouterr().out.splitlines()[0]
+    first, second = capsys.readouterr().out.splitlines()[:2]
     summary = run_summary(load_run(closed_loop_bag))
     assert summary is not None
     assert first == headline(summary)
@@ -58,6 +60,9 @@ def test_a_closed_loop_report_names_the_outcome_first_and_writes_the_dut_figures
     assert "time to failsafe" in first and "time to loss of control" in first
     md = (out / "run_summary.md").read_text().splitlines()
     assert md[0] == first
+    # the bus fault never reaches the message-path DUT: the report says so instead of implying "no effect"
+    assert second.startswith("note: fault bus-open (communication layer, open): the DUT reads the sensor messages")
+    assert md[1] == "- " + second
     assert run_summary_of(closed_loop_bag)["outcome"] == summary["outcome"]  # what a sweep's index shows
     with (out / "run_summary.csv").open() as fh:
         kv = {r[0]: r[1] for r in csv.reader(fh) if len(r) == 2}
@@ -90,11 +95,11 @@ def test_the_headline_says_never_for_stages_that_did_not_happen():
 
 def test_an_open_loop_bag_still_reports_without_a_run_summary(tmp_path, capsys):
     c = parse_campaign(SHORT.replace("dut: {name: reference, twin: false}", "dut: none").replace("8.0", "3.0")
-                       .replace("onset_s: 5.0", "onset_s: 1.0"), source="open.yaml")
+                       .replace("onset_s: 5.0", "onset_s: 1.0").replace("onset_s: 7.5", "onset_s: 2.0"), source="open.yaml")
     bag = run_campaign(c, tmp_path / "out").bag_path
     assert main([str(bag), "--out", str(tmp_path / "rep")]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith(f"report of {bag}: 1 faults")
+    assert lines[0].startswith(f"report of {bag}: 2 faults")
     assert (tmp_path / "rep" / "faults.md").is_file() and (tmp_path / "rep" / "fig10_flight.png").is_file()
     assert not (tmp_path / "rep" / "run_summary.md").exists()
     assert not (tmp_path / "rep" / "dut_estimate.png").exists()

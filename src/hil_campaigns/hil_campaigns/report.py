@@ -621,7 +621,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise CampaignError(f"--k must be > 0 and --n-consec >= 1, got {args.k}, {args.n_consec}")
         rows = fault_rows(run, k=args.k, n_consec=args.n_consec)
         written = list(write_tables(rows, out, str(args.bag)))
-        first = _closed_loop(run, out, str(args.bag), written, plots=not args.no_plots)
+        first = _closed_loop(run, out, str(args.bag), written, rows, plots=not args.no_plots)
         if not args.no_plots:
             for f in run.faults:
                 p = out / f"fig9_{_safe(f.fault_id)}.png"
@@ -642,9 +642,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], *, plots: bool) -> str:
-    """The closed-loop part (``hil_campaigns.report_dut``): the headline ('' for an open-loop bag), the run
-    summary tables and the DUT figures, appended to ``written``."""
+def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows: Sequence[FaultRow], *,
+                 plots: bool) -> str:
+    """The closed-loop part (``hil_campaigns.report_dut``): the headline ('' for an open-loop bag) and the
+    notes on faults the DUT cannot see, the run summary tables and the DUT figures (appended to ``written``)."""
     from hil_campaigns import report_dut
 
     summary = report_dut.run_summary(run)
@@ -654,7 +655,13 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], *, pl
     errors = report_dut.estimate_errors(run, dut) if dut is not None else dict.fromkeys(report_dut.ERROR_KEYS, math.nan)
     if summary is None:
         summary = {"outcome": "unknown (no hil.run_summary in the bag metadata)"}
-    written += report_dut.write_summary_tables(summary, errors, out, title)
+    # the reference DUT reads the sensor messages (dut path: message): a bus or receiver fault that leaves
+    # them untouched (peak deviation 0) cannot change the flight until the chip-level DUT path exists
+    notes = [f"fault {r.fault_id} ({r.layer} layer, {r.mode}): the DUT reads the sensor messages (dut path: "
+             f"message) and they carry no trace of it (peak deviation 0 in its window); its effect on the "
+             f"flight needs the chip-level DUT path (dut path: chip, a separate issue)"
+             for r in rows if r.layer != "measurement" and r.peak_deviation == 0.0]
+    written += report_dut.write_summary_tables(summary, errors, out, title, notes)
     if plots and dut is not None:
         plt = _plt()
         for name, fn in (("dut_estimate.png", report_dut.plot_estimate), ("dut_status.png", report_dut.plot_status)):
@@ -662,7 +669,7 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], *, pl
                 written.append(out / name)
         if report_dut.plot_timeline(run, dut, summary, out / "dut_timeline.png", plt):
             written.append(out / "dut_timeline.png")
-    return report_dut.headline(summary)
+    return "\n".join([report_dut.headline(summary)] + [f"note: {n}" for n in notes])
 
 
 def _compare(run: RunData, args: argparse.Namespace, out: Path) -> list[Path]:

@@ -7,7 +7,9 @@ hil_msgs/EstimatorStatus), its decisions (/hil/dut/events) and the run summary
 this module writes:
 
 * the headline: the outcome class and the stage times (fault onset -> detection, -> failsafe, ->
-  loss of control), the first line ``hil report`` prints and the first line of ``run_summary.md``;
+  loss of control), the first line ``hil report`` prints and the first line of ``run_summary.md``,
+  then a note per bus / receiver fault that left the DUT's sensor messages untouched (the reference
+  DUT reads messages; such a fault needs the chip-level DUT path to act on the flight);
 * ``run_summary.md`` / ``.csv``: every scalar of the run summary, the estimate's errors against
   truth (:func:`estimate_errors`), then the physical and DUT events;
 * ``dut_estimate.png``: estimated vs true roll/pitch/yaw and N/E/D position with the fault windows;
@@ -25,6 +27,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -204,8 +207,8 @@ def _fmt(v: Any) -> str:
     return str(v)
 
 
-def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out: Path,
-                         title: str) -> tuple[Path, Path]:
+def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out: Path, title: str,
+                         notes: Sequence[str] = ()) -> tuple[Path, Path]:
     """``run_summary.md`` (headline first, then the scalars, the errors and the events) and ``run_summary.csv``
     (``key,value`` rows, then ``event,t_s,source,kind,reason/detail,instance,value`` rows)."""
     scalars = [(k, v) for k, v in summary.items() if k not in ("physical_events", "dut_events")]
@@ -223,7 +226,8 @@ def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out:
         for i, (src, e) in enumerate(events):
             w.writerow((i, _fmt(float(e.get("t_s", math.nan))), src, e.get("kind", ""),
                         e.get("reason", e.get("detail", "")), _fmt(e.get("instance", "")), _fmt(e.get("value"))))
-    lines = [headline(summary), "", f"# Run summary: {title}", "", "| key | value |", "|---|---|"]
+    lines = [headline(summary)] + [f"- note: {n}" for n in notes]
+    lines += ["", f"# Run summary: {title}", "", "| key | value |", "|---|---|"]
     lines += [f"| {k} | {_fmt(v)} |" for k, v in scalars]
     lines += ["", "est_*: the DUT's estimate against truth over the whole run: att = tilt (roll/pitch) error, "
               "heading = yaw error [deg]; pos / hpos / vpos = 3-D / horizontal / vertical position error [m].",
