@@ -7,7 +7,8 @@ physical events) next to its fault-free twin (same campaign and seed, no faults)
 - ``outcome``: ``crashed`` (a ground impact), ``lost-control`` (a flip or a geofence breach without
   impact), ``failsafe-landed`` (a DUT failsafe fired and the vehicle came down without impact),
   ``degraded`` (the mission went on but the vehicle strayed from the twin by more than
-  ``degraded_pos_m`` or ``degraded_att_deg``, or the estimator raised fault flags), ``nominal``;
+  ``degraded_pos_m`` or ``degraded_att_deg``, the estimate's attitude was off the truth by more than
+  ``degraded_att_deg``, or the estimator raised fault flags), ``nominal``;
 - ``detection_delay_s``: first fault onset -> first estimator fault flag (EKF flag / IMU failover);
 - ``time_to_failsafe_s``: first fault onset -> first failsafe decision of the DUT;
 - ``time_to_loss_of_control_s``: first fault onset -> first flip, geofence breach or impact;
@@ -110,7 +111,7 @@ def classify(flight: Any, twin: Any | None, faults: Sequence[FaultCase], *, degr
     elif failsafe is not None and landed:
         outcome = "failsafe-landed"
     elif ((pos_err is not None and pos_err > degraded_pos_m) or (att_err is not None and att_err > degraded_att_deg)
-          or detect is not None or failsafe is not None):
+          or est_att_err > degraded_att_deg or detect is not None or failsafe is not None):
         outcome = "degraded"
     else:
         outcome = "nominal"
