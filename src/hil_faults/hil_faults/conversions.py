@@ -96,9 +96,25 @@ def fault_set_msg(faults: Iterable[FaultCase], revision: int, t_ns: int, frame_i
     return m
 
 
-def faults_from_set(m: FaultSet) -> tuple[FaultCase, ...]:
-    """The FaultCases of a FaultSet (what a sensor node applies)."""
-    return tuple(fault_from_msg(f) for f in m.faults)
+def faults_from_set(m: FaultSet, dropped: list[tuple[str, str]] | None = None) -> tuple[FaultCase, ...]:
+    """The FaultCases of a FaultSet (what a sensor node applies).
+
+    A fault that slipped past validation with a field no consumer can convert (``range_problem``:
+    a time beyond MAX_TIME_S, a fault id over 255 bytes, ...) is left out, so one bad fault never
+    stops a node; ``dropped`` (when given) receives ``(fault_id, reason)`` of each one left out.
+    """
+    out: list[FaultCase] = []
+    for msg in m.faults:
+        try:
+            f = fault_from_msg(msg)
+            problem = f.range_problem()
+        except FaultError as exc:
+            problem, f = str(exc), None  # type: ignore[assignment]
+        if problem is None and f is not None:
+            out.append(f)
+        elif dropped is not None:
+            dropped.append((str(msg.fault_id)[:255], problem or "unreadable"))
+    return tuple(out)
 
 
 def event_code(name: str) -> int:

@@ -319,15 +319,15 @@ def param_range(layer: str, mode: str, key: str, quantity: str = "") -> tuple[fl
 def line_code(name: str | float | int) -> int:
     """The ``line`` param value of a bus line name (``miso`` -> 1); '' or 'all' -> 0."""
     if isinstance(name, int | float) and not isinstance(name, bool):
-        code = int(name)
+        code = int(name) if -1 <= name <= len(LINES) + 1 else -1  # also NaN, inf, 1e300: no int()
         if code != name or not 0 <= code <= len(LINES):
-            raise FaultError(f"field 'params.line': line code {name!r} out of range; allowed: "
+            raise FaultError(f"field 'params.line': line code {repr(name)[:40]} out of range; allowed: "
                              f"0..{len(LINES)} or one of all, {allowed(LINES)}", field="params.line")
         return code
     if name in ("", "all"):
         return 0
     if name not in LINES:
-        raise FaultError(f"field 'params.line': unknown bus line {name!r}; allowed: all, {allowed(LINES)}",
+        raise FaultError(f"field 'params.line': unknown bus line {repr(name)[:40]}; allowed: all, {allowed(LINES)}",
                          field="params.line")
     return LINES.index(str(name)) + 1
 

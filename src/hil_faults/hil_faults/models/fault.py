@@ -4,12 +4,22 @@ Same fields as the message, with ``params: Mapping[str, float]`` in place of the
 arrays. The instance is frozen and hashable; ``validate()`` checks it against the catalogue and
 raises ``FaultError`` naming the field and the allowed values. Window, intermittency and magnitude
 profile are in ``hil_faults.models.profile`` and exposed here as methods.
+
+Validation is by range, not only finiteness, so every consumer can convert what it accepts: times
+(``onset_s``, ``duration_s``, ``profile_time_s``, ``period_s``) lie in ``[0, MAX_TIME_S]``, a period
+is at least ``MIN_PERIOD_S`` (one sample at the highest physics rate, 100 kHz), ``rate_hz`` at most
+``MAX_RATE_HZ``; ``fault_id`` is at most ``MAX_ID_BYTES`` UTF-8 bytes (the FPGA link's limit) and
+the other strings at most ``MAX_NAME_BYTES``, none with control characters. A message that echoes
+a value shortens it (``shown``), so a 1 MB string never comes back as a 1 MB reason. The time
+properties (``onset_ns``, ``end_ns``) clamp whatever slipped through to ``NS_NEVER`` instead of
+raising, so a consumer of an unvalidated fault never dies on a conversion.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import re
 from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -19,11 +29,54 @@ from numpy.typing import ArrayLike, NDArray
 
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog, profile
+from hil_faults.models.profile import MAX_RATE_HZ, NS_NEVER, s_to_ns
 
-__all__ = ["AXIS_NAMES", "FaultCase", "Params", "axes_mask_from", "axes_names"]
+__all__ = [
+    "AXIS_NAMES",
+    "MAX_ID_BYTES",
+    "MAX_NAME_BYTES",
+    "MAX_RATE_HZ",
+    "MAX_TIME_S",
+    "MIN_PERIOD_S",
+    "NS_NEVER",
+    "FaultCase",
+    "Params",
+    "axes_mask_from",
+    "axes_names",
+    "s_to_ns",
+    "shown",
+    "string_problem",
+]
 
 AXIS_NAMES = ("x", "y", "z")
 _MAX_U64 = (1 << 64) - 1
+MAX_TIME_S = 1.0e7  # largest onset/duration/period/profile time [s] (115 days; 1e16 ns fits int64)
+MIN_PERIOD_S = 1.0e-5  # shortest periodic-intermittency period [s]: one sample at 100 kHz physics
+MAX_ID_BYTES = 255  # fault_id: the FPGA link's length byte
+MAX_NAME_BYTES = 64  # target, quantity, layer, mode, profile, intermittency, param keys
+MAX_PARAMS = 32  # entries of params (every mode has fewer)
+_AXES_HELP = "bits x=1 y=2 z=4, 0 = all axes"
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def shown(value: Any, limit: int = 60) -> str:
+    """``repr(value)`` shortened to about ``limit`` characters (``...`` marks the cut)."""
+    r = repr(value)
+    return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def string_problem(value: str, max_bytes: int) -> str | None:
+    """Why ``value`` is not an acceptable name (too long in UTF-8, control characters), else None."""
+    try:
+        n = len(value.encode("utf-8"))
+    except UnicodeEncodeError:
+        return "is not valid UTF-8 (lone surrogates)"
+    if n > max_bytes:
+        return f"{n} UTF-8 bytes; allowed: at most {max_bytes}"
+    m = _CONTROL.search(value)
+    if m is not None:
+        return f"contains the control character {m.group()!r} at {m.start()}; allowed: printable text"
+    return None
 
 
 class Params(Mapping[str, float]):
@@ -38,11 +91,19 @@ class Params(Mapping[str, float]):
         d: dict[str, float] = {}
         for k, v in pairs:
             if not isinstance(k, str):
-                raise FaultError(f"field 'params': keys must be strings, got {k!r}", field="params")
+                raise FaultError(f"field 'params': keys must be strings, got {shown(k)}", field="params")
+            problem = string_problem(k, MAX_NAME_BYTES)
+            if problem:
+                raise FaultError(f"field 'params': key {shown(k)} {problem}", field="params")
             if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-                raise FaultError(f"field 'params.{k}': value must be a number, got {v!r}",
+                raise FaultError(f"field 'params.{k}': value must be a number, got {shown(v)}",
                                  field=f"params.{k}")
-            d[k] = float(v)
+            try:
+                d[k] = float(v)
+            except OverflowError:  # a huge int
+                raise FaultError(f"field 'params.{k}': {shown(v)} out of range", field=f"params.{k}") from None
+            if len(d) > MAX_PARAMS:
+                raise FaultError(f"field 'params': more than {MAX_PARAMS} entries", field="params")
         object.__setattr__(self, "_items", tuple(sorted(d.items())))
         object.__setattr__(self, "_d", dict(self._items))
 
@@ -79,10 +140,11 @@ class Params(Mapping[str, float]):
 def axes_mask_from(axes: str | int | Iterable[str]) -> int:
     """axes_mask from 'x', 'xz', ['x', 'z'], 'all' or an int (bit0 x, bit1 y, bit2 z; 0 = all)."""
     if isinstance(axes, bool):
-        raise FaultError(f"field 'axes': expected x/y/z letters or a mask, got {axes!r}", field="axes")
+        raise FaultError(f"field 'axes': expected x/y/z letters or a mask, got {shown(axes)}", field="axes")
     if isinstance(axes, int):
-        if not 0 <= axes <= 7:
-            raise FaultError(f"field 'axes_mask': {axes} out of range; allowed: 0..7", field="axes_mask")
+        problem = axes_mask_problem(axes)
+        if problem:
+            raise FaultError(f"field 'axes_mask': {problem}", field="axes_mask")
         return axes
     letters = list(axes) if isinstance(axes, str) else [str(a) for a in axes]
     if isinstance(axes, str) and axes in ("", "all"):
@@ -90,9 +152,19 @@ def axes_mask_from(axes: str | int | Iterable[str]) -> int:
     mask = 0
     for a in letters:
         if a not in AXIS_NAMES:
-            raise FaultError(f"field 'axes': unknown axis {a!r}; allowed: x, y, z, all", field="axes")
+            raise FaultError(f"field 'axes': unknown axis {shown(a)}; allowed: x, y, z, all", field="axes")
         mask |= 1 << AXIS_NAMES.index(a)
     return mask
+
+
+def axes_mask_problem(mask: int) -> str | None:
+    """Why ``mask`` is not an axes mask (0..7), in words a ros2cli user understands, else None."""
+    if 0 <= mask <= 7:
+        return None
+    if 0 <= mask <= 255:
+        return (f"{mask} has bits outside {_AXES_HELP}; allowed: 0..7 (a uint8 field: values above 255 "
+                f"wrap, so {mask + 256} sent from ros2cli arrives as {mask})")
+    return f"{shown(mask)} out of range for a uint8 field (0..255); allowed: 0..7 ({_AXES_HELP})"
 
 
 def axes_names(mask: int) -> str:
@@ -102,6 +174,7 @@ def axes_names(mask: int) -> str:
 
 _STR_FIELDS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")
 _FLOAT_FIELDS = ("magnitude", "profile_time_s", "onset_s", "duration_s", "period_s", "duty", "rate_hz")
+_TIME_FIELDS = ("onset_s", "duration_s", "profile_time_s", "period_s")
 
 
 @dataclass(frozen=True)
@@ -139,7 +212,10 @@ class FaultCase:
         for f in _FLOAT_FIELDS:
             v = getattr(self, f)
             if isinstance(v, int | np.integer | np.floating) and not isinstance(v, bool):
-                object.__setattr__(self, f, float(v))
+                try:
+                    object.__setattr__(self, f, float(v))
+                except OverflowError:  # an int beyond float: refused by validate as not finite
+                    object.__setattr__(self, f, math.inf if v > 0 else -math.inf)
         for f in ("axes_mask", "seed"):
             v = getattr(self, f)
             if isinstance(v, np.integer):
@@ -160,15 +236,15 @@ class FaultCase:
     # -- time -------------------------------------------------------------------------------
     @property
     def onset_ns(self) -> int:
-        """Onset as integer sim nanoseconds."""
-        return int(round(self.onset_s * 1e9))
+        """Onset as integer sim nanoseconds (NS_NEVER for a time beyond range: never raises)."""
+        return s_to_ns(self.onset_s)
 
     @property
     def end_ns(self) -> int | None:
         """End of the window (exclusive) in sim ns; None for a permanent fault."""
         if self.duration_s == 0.0:
             return None
-        return self.onset_ns + int(round(self.duration_s * 1e9))
+        return min(self.onset_ns + s_to_ns(self.duration_s), NS_NEVER)
 
     def in_window(self, t_ns: ArrayLike) -> NDArray[np.bool_]:
         """onset <= t < end, ignoring intermittency. Shape (N,)."""
@@ -244,8 +320,23 @@ class FaultCase:
         return dataclasses.replace(self, **changes)
 
     # -- validation --------------------------------------------------------------------------
+    def range_problem(self) -> str | None:
+        """A cheap check for consumers of a fault set (no catalogue): why a field is outside what any
+        consumer can convert (id length, times, period, rate, duty, axes_mask), else None."""
+        if not isinstance(self.fault_id, str) or string_problem(self.fault_id, MAX_ID_BYTES):
+            return f"fault_id {shown(self.fault_id, 40)}: not text of at most {MAX_ID_BYTES} UTF-8 bytes"
+        for f in _TIME_FIELDS:
+            v = getattr(self, f)
+            if not (isinstance(v, float) and 0.0 <= v <= MAX_TIME_S):
+                return f"{f} {shown(v)} outside [0, {MAX_TIME_S:g}] s"
+        if not (0.0 <= self.duty <= 1.0 and 0.0 <= self.rate_hz <= MAX_RATE_HZ):
+            return f"duty {shown(self.duty)} or rate_hz {shown(self.rate_hz)} out of range"
+        if not (isinstance(self.axes_mask, int) and 0 <= self.axes_mask <= 7):
+            return f"axes_mask {shown(self.axes_mask)} out of range 0..7"
+        return None
+
     def _fail(self, fld: str, msg: str) -> FaultError:
-        who = f"fault {self.fault_id!r}" if self.fault_id else "fault"
+        who = f"fault {shown(self.fault_id)}" if self.fault_id and isinstance(self.fault_id, str) else "fault"
         return FaultError(f"{who} field '{fld}': {msg}", field=fld)
 
     def validate(self, *, targets: Mapping[str, str] | Iterable[str] | None = None,
@@ -257,23 +348,34 @@ class FaultCase:
         in the past is forbidden.
         """
         for f in _STR_FIELDS:
-            if not isinstance(getattr(self, f), str):
-                raise self._fail(f, f"must be a string, got {getattr(self, f)!r}")
+            v = getattr(self, f)
+            if not isinstance(v, str):
+                raise self._fail(f, f"must be a string, got {shown(v)}")
+            problem = string_problem(v, MAX_ID_BYTES if f == "fault_id" else MAX_NAME_BYTES)
+            if problem:
+                limit = " (the FPGA link's limit)" if f == "fault_id" and "bytes" in problem else ""
+                raise self._fail(f, f"{shown(v, 40)}: {problem}{limit}")
         for f in _FLOAT_FIELDS:
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-                raise self._fail(f, f"must be a number, got {v!r}")
+                raise self._fail(f, f"must be a number, got {shown(v)}")
             if not math.isfinite(v):
                 raise self._fail(f, f"must be finite, got {v!r}")
+        for f in _TIME_FIELDS:
+            v = getattr(self, f)
+            if v > MAX_TIME_S:
+                raise self._fail(f, f"{v:g} s out of range; allowed: [0, {MAX_TIME_S:g}] s")
         for f in ("axes_mask", "seed"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
-                raise self._fail(f, f"must be an integer, got {v!r}")
+                raise self._fail(f, f"must be an integer, got {shown(v)}")
         if not 0 <= self.seed <= _MAX_U64:
-            raise self._fail("seed", f"{self.seed} out of range; allowed: 0..2^64-1")
-        if not 0 <= self.axes_mask <= 7:
-            raise self._fail("axes_mask", f"{self.axes_mask} out of range; allowed: 0..7 (bit0 x, bit1 y, "
-                              "bit2 z; 0 = all)")
+            raise self._fail("seed", f"{shown(self.seed)} out of range; allowed: 0..2^64-1")
+        mask_problem = axes_mask_problem(int(self.axes_mask))
+        if mask_problem:
+            raise self._fail("axes_mask", mask_problem)
+        if len(self.params) > MAX_PARAMS:
+            raise self._fail("params", f"{len(self.params)} entries; allowed: at most {MAX_PARAMS}")
         # target and kind
         if not self.target:
             raise self._fail("target", "must name a sensor instance (e.g. imu0, gnss0)")
@@ -282,7 +384,7 @@ class FaultCase:
             known = dict(targets) if isinstance(targets, Mapping) else {
                 t: catalog.kind_of_target(t) for t in targets}
             if self.target not in known:
-                raise self._fail("target", f"unknown target {self.target!r}; allowed: "
+                raise self._fail("target", f"unknown target {shown(self.target)}; allowed: "
                                  f"{catalog.allowed(sorted(known)) or '(none known)'}")
             kind = known[self.target]
         else:
@@ -321,7 +423,7 @@ class FaultCase:
         # params
         for key, val in self.params.items():
             if key not in spec.params:
-                names = catalog.allowed(spec.params) if spec.params else "(none)"
+                names = catalog.allowed(spec.params) if spec.params else "(none)"  # keys are <= 64 bytes
                 raise self._fail(f"params.{key}", f"unknown parameter {key!r} for mode {self.mode!r}; "
                                  f"allowed: {names}")
             if not math.isfinite(val):
@@ -352,14 +454,22 @@ class FaultCase:
         if inter not in catalog.INTERMITTENCIES:
             raise self._fail("intermittency", f"unknown intermittency {self.intermittency!r}; allowed: "
                              f"{catalog.allowed(catalog.INTERMITTENCIES)}")
+        if self.period_s < 0.0:
+            raise self._fail("period_s", f"must be >= 0, got {self.period_s:g}")
+        if not 0.0 <= self.duty <= 1.0:
+            raise self._fail("duty", f"{self.duty:g} out of range; allowed: (0, 1] (0 = unset)")
+        if not 0.0 <= self.rate_hz <= MAX_RATE_HZ:
+            raise self._fail("rate_hz", f"{self.rate_hz:g} out of range; allowed: (0, {MAX_RATE_HZ:g}] 1/s "
+                             "(0 = unset)")
         if inter == "periodic":
-            if not self.period_s > 0.0:
-                raise self._fail("period_s", f"must be > 0 for periodic intermittency, got {self.period_s:g}")
+            if not self.period_s >= MIN_PERIOD_S:
+                raise self._fail("period_s", f"{self.period_s:g} s out of range for periodic intermittency; "
+                                 f"allowed: [{MIN_PERIOD_S:g}, {MAX_TIME_S:g}] s (at least one sample)")
             if not 0.0 < self.duty <= 1.0:
                 raise self._fail("duty", f"{self.duty:g} out of range; allowed: (0, 1]")
-        if inter == "random" and not 0.0 < self.rate_hz <= 1.0e4:
+        if inter == "random" and not 0.0 < self.rate_hz <= MAX_RATE_HZ:
             raise self._fail("rate_hz", f"{self.rate_hz:g} out of range for random intermittency; "
-                             "allowed: (0, 10000] 1/s")
+                             f"allowed: (0, {MAX_RATE_HZ:g}] 1/s")
         if spec.needs_intermittency and inter == "none":
             raise self._fail("intermittency", f"mode {self.mode!r} needs an intermittency; allowed: periodic, random")
         return self
@@ -395,8 +505,8 @@ class FaultCase:
                 kw["axes_mask"] = axes_mask_from(val)
                 continue
             if key not in names:
-                raise FaultError(f"field {key!r}: unknown fault field; allowed: axes, "
-                                 f"{catalog.allowed(sorted(names))}", field=str(key))
+                raise FaultError(f"field {shown(key)}: unknown fault field; allowed: axes, "
+                                 f"{catalog.allowed(sorted(names))}", field=str(key)[:64])
             if key == "params":
                 if val is None:
                     val = {}
@@ -410,15 +520,19 @@ class FaultCase:
                 if val is None:
                     val = ""
                 if not isinstance(val, str):
-                    raise FaultError(f"field {key!r}: must be a string, got {val!r}", field=key)
+                    raise FaultError(f"field {key!r}: must be a string, got {shown(val)}", field=key)
                 kw[key] = val
             elif key in _FLOAT_FIELDS:
                 if isinstance(val, bool) or not isinstance(val, int | float):
-                    raise FaultError(f"field {key!r}: must be a number, got {val!r}", field=key)
-                kw[key] = float(val)
+                    raise FaultError(f"field {key!r}: must be a number, got {shown(val)}", field=key)
+                try:
+                    kw[key] = float(val)
+                except OverflowError:
+                    raise FaultError(f"field {key!r}: {shown(val)} out of range; allowed: finite numbers",
+                                     field=key) from None
             else:  # axes_mask, seed
                 if isinstance(val, bool) or not isinstance(val, int):
-                    raise FaultError(f"field {key!r}: must be an integer, got {val!r}", field=key)
+                    raise FaultError(f"field {key!r}: must be an integer, got {shown(val)}", field=key)
                 kw[key] = val
         return cls(**kw)
 

@@ -68,9 +68,9 @@ def _strip(msg: str, fld: str) -> str:
 
 
 def fault_items(ctx: Ctx, items: Any, path: FieldPath, seed: int, targets: Mapping[str, str] | None,
-                duration_s: float | None) -> tuple[FaultCase, ...]:
+                duration_s: float | None, auto_ids: set[str] | None = None) -> tuple[FaultCase, ...]:
     """The validated faults of a YAML list at ``path``: ids and seeds filled in, ids unique, and with
-    ``duration_s`` every onset before the end."""
+    ``duration_s`` every onset before the end. ``auto_ids`` (when given) receives the ids filled in."""
     if items is None:
         return ()
     if not isinstance(items, list):
@@ -85,6 +85,8 @@ def fault_items(ctx: Ctx, items: Any, path: FieldPath, seed: int, targets: Mappi
             raise ctx.fail(p + _field_path(exc.field), _strip(str(exc), exc.field)) from None
         if not f.fault_id:
             f = f.with_id(f"f{i + 1}-{f.mode}")
+            if auto_ids is not None:
+                auto_ids.add(f.fault_id)
         if not isinstance(item, Mapping) or "seed" not in item:
             f = f.replace(seed=profile.stream_key(seed, "fault", i))
         try:
@@ -131,21 +133,23 @@ def _seed(ctx: Ctx, data: Mapping[str, Any], default: int) -> int:
 
 def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[str, str] | None = None,
                        base_dir: Path | str | None = None, seed: int = 0,
-                       roots: Sequence[Path] | None = None
+                       roots: Sequence[Path] | None = None, auto_ids: set[str] | None = None
                        ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None]:
     """The faults of YAML text and, when the text is campaign-shaped (has ``sensors``), its targets.
 
     A bare list or a ``{faults, seed}`` mapping is checked against ``targets`` (None = instance names
     read as <kind><n>). ``roots`` limits where ``base:`` files may be read from (None: anywhere).
+    ``auto_ids`` (when given) receives the ids derived for id-less faults (``f<n>-<mode>``).
     """
     doc = Doc(text, source, FaultError)
     fix_null_modes(doc)
     data = doc.data
     ctx = Ctx(doc.marks, source, FaultError)
     if isinstance(data, list):
-        return fault_items(ctx, data, (), seed, targets, None), None
+        return fault_items(ctx, data, (), seed, targets, None, auto_ids), None
     if isinstance(data, dict) and set(data) <= {"faults", "seed"}:
-        return fault_items(ctx, data.get("faults"), ("faults",), _seed(ctx, data, seed), targets, None), None
+        return (fault_items(ctx, data.get("faults"), ("faults",), _seed(ctx, data, seed), targets, None, auto_ids),
+                None)
     if not isinstance(data, dict):
         raise ctx.fail((), "must be a campaign mapping, a mapping with 'faults', or a list of faults")
     bdir = Path(base_dir) if base_dir is not None else None
@@ -161,7 +165,7 @@ def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[st
     dur = merged.get("duration_s")
     duration_s = float(dur) if isinstance(dur, int | float) and not isinstance(dur, bool) else None
     faults = fault_items(ctx, merged.get("faults"), ("faults",), _seed(ctx, merged, seed),
-                         found if found is not None else targets, duration_s)
+                         found if found is not None else targets, duration_s, auto_ids)
     return faults, found
 
 

@@ -32,7 +32,10 @@ if TYPE_CHECKING:
     from hil_faults.models.fault import FaultCase
 
 __all__ = [
+    "MAX_RATE_HZ",
+    "NS_NEVER",
     "RANDOM_BLOCK_NS",
+    "s_to_ns",
     "active_mask",
     "effective_value",
     "envelope",
@@ -53,6 +56,18 @@ _GOLDEN = _U64(0x9E3779B97F4A7C15)
 _M1 = _U64(0xBF58476D1CE4E5B9)
 _M2 = _U64(0x94D049BB133111EB)
 _MASK64 = (1 << 64) - 1
+
+
+MAX_RATE_HZ = 1.0e4  # largest random-intermittency switching rate [1/s] (FaultCase.validate refuses more)
+NS_NEVER = 1 << 62  # fault.NS_NEVER (fault imports this module)
+
+
+def s_to_ns(t_s: float) -> int:
+    """Seconds -> ns clamped to +-NS_NEVER (NaN and inf included): never an OverflowError."""
+    v = float(t_s) * 1e9
+    if not v == v:  # NaN
+        return NS_NEVER
+    return int(round(min(max(v, -float(NS_NEVER)), float(NS_NEVER))))
 
 
 def _as_t_ns(t_ns: ArrayLike) -> NDArray[np.int64]:
@@ -144,13 +159,24 @@ def _chunk_counts(seed: int, rate_hz: float, chunk: int) -> NDArray[np.int64]:
     return counts
 
 
-@lru_cache(maxsize=4096)
+_PREFIX: dict[tuple[int, float], list[int]] = {}  # (seed, rate) -> parity before chunk 0, 1, 2, ...
+_PREFIX_MAX_KEYS = 256
+
+
 def _chunk_prefix_parity(seed: int, rate_hz: float, chunk: int) -> int:
-    """Parity of all switches in chunks before ``chunk``."""
-    if chunk == 0:
-        return 0
-    return (_chunk_prefix_parity(seed, rate_hz, chunk - 1)
-            + int(_chunk_counts(seed, rate_hz, chunk - 1).sum())) & 1
+    """Parity of all switches in chunks before ``chunk`` (a loop, not recursion: any chunk index)."""
+    key = (seed, rate_hz)
+    pre = _PREFIX.get(key)
+    if pre is None:
+        if len(_PREFIX) >= _PREFIX_MAX_KEYS:
+            _PREFIX.clear()
+        pre = _PREFIX[key] = [0]
+    while len(pre) <= chunk:
+        c = len(pre) - 1
+        rng = np.random.default_rng([seed & _MASK64, 0x7E1E, c])  # the draw of _chunk_counts, uncached
+        n = int(rng.poisson(rate_hz * RANDOM_BLOCK_NS * 1e-9, _CHUNK_BLOCKS).sum())
+        pre.append((pre[-1] + n) & 1)
+    return pre[chunk]
 
 
 @lru_cache(maxsize=8192)
@@ -173,15 +199,17 @@ def intermittency_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
         return np.ones(t.shape, dtype=bool)
     dt = np.maximum(t - fault.onset_ns, 0)
     if kind == "periodic":
-        period_ns = max(int(round(fault.period_s * 1e9)), 1)
-        on_ns = int(round(fault.duty * period_ns))
+        period_ns = min(max(s_to_ns(fault.period_s), 1), NS_NEVER)  # clamped: never an int64 overflow
+        duty = fault.duty if 0.0 <= fault.duty <= 1.0 else (1.0 if fault.duty > 1.0 else 0.0)  # NaN: off
+        on_ns = int(round(duty * period_ns))
         return (dt % period_ns) < on_ns
     out = np.ones(t.shape, dtype=bool)
+    rate = fault.rate_hz if 0.0 <= fault.rate_hz <= MAX_RATE_HZ else 0.0  # out of range: no switching
     blocks = dt // RANDOM_BLOCK_NS
     offs = dt - blocks * RANDOM_BLOCK_NS
     for b in np.unique(blocks):
         sel = blocks == b
-        parity, switches = _block_switches(int(fault.seed), float(fault.rate_hz), int(b))
+        parity, switches = _block_switches(int(fault.seed), float(rate), int(b))
         n_before = np.searchsorted(switches, offs[sel], side="right")
         out[sel] = ((parity + n_before) & 1) == 0
     return out

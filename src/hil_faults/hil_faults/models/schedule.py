@@ -5,19 +5,34 @@ nothing). The transitions of a fault are found here once, for both users: fault_
 (:func:`tick_events`: what changed between two ticks) and the offline runner (:func:`fault_events`:
 every event of a whole run). Both take sim time as integer nanoseconds and refine an
 intermittency switch to the nanosecond with the one bisection, :func:`switch_time`.
+
+The timer scales with the number of faults by looking only at faults whose next transition is due:
+:func:`next_transition_ns` gives, for a fault and a time, the earliest time after it at which the
+fault's state can change (onset, end, the next periodic edge, the next random switch), and
+:class:`TickQueue` keeps the faults in a heap by that time (O(log n) per change, nothing per idle tick).
+
+Loading is idempotent: a loaded fault whose id is already scheduled with the same content is
+reported as scheduled and left alone (its events are not repeated), so loading one campaign twice
+is not an error; an id-less fault (``auto_ids``) whose derived id is taken by a different fault gets
+an id with a content hash (``f1-bias-3fa2c1``), so the same file loads to the same ids every time;
+a given id taken by a different fault is refused.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping, Sequence
+import hashlib
+import heapq
+import itertools
+from collections.abc import Container, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from hil_faults.errors import FaultError
-from hil_faults.models import catalog
-from hil_faults.models.fault import FaultCase
+from hil_faults.models import catalog, profile
+from hil_faults.models.fault import FaultCase, shown
 
-__all__ = ["FaultSchedule", "fault_events", "parse_targets", "switch_time", "tick_events"]
+__all__ = ["FaultSchedule", "TickQueue", "content_id", "fault_events", "next_transition_ns", "parse_targets",
+           "switch_time", "tick_events"]
 
 Event = tuple[int, str, str]
 """``(t_ns, event, detail)``: ``event`` one of armed, active, inactive."""
@@ -54,17 +69,24 @@ class FaultSchedule:
     def faults(self) -> tuple[FaultCase, ...]:
         return tuple(self._faults.values())
 
-    def _check(self, f: FaultCase, now_s: float, taken: set[str], targets: Mapping[str, str] | None) -> None:
+    def get(self, fault_id: str) -> FaultCase | None:
+        return self._faults.get(fault_id)
+
+    def __len__(self) -> int:
+        return len(self._faults)
+
+    def _check(self, f: FaultCase, now_s: float, taken: Container[str],
+               targets: Mapping[str, str] | None) -> None:
         if targets is None and f.target and catalog.kind_of_target(f.target) is None:
             raise FaultError(f"fault field 'target': unknown target {f.target!r}; allowed: names <kind><n> "
                              f"with kind in {catalog.allowed(catalog.SENSOR_KINDS)} (or set the targets "
                              "parameter)", field="target")
         f.validate(targets=targets, now_s=now_s if self.forbid_past_onset else None)
         if f.fault_id in taken:
-            raise FaultError(f"fault field 'fault_id': id {f.fault_id!r} is already scheduled; clear it first "
+            raise FaultError(f"fault field 'fault_id': id {shown(f.fault_id)} is already scheduled; clear it first "
                              "or leave fault_id empty for a new one", field="fault_id")
 
-    def _new_id(self, f: FaultCase, taken: set[str]) -> str:
+    def _new_id(self, f: FaultCase, taken: Container[str]) -> str:
         while True:
             fid = f"i{self._next}-{f.mode or 'fault'}"
             self._next += 1
@@ -75,38 +97,60 @@ class FaultSchedule:
         """Validate and add one fault; returns it with its id. FaultError changes nothing."""
         if relative_onset:
             f = f.replace(onset_s=f.onset_s + now_s)
-        taken = set(self._faults)
-        self._check(f, now_s, taken, self.targets)
+        self._check(f, now_s, self._faults, self.targets)
         if not f.fault_id:
-            f = f.with_id(self._new_id(f, taken))
+            f = f.with_id(self._new_id(f, self._faults))
         self._faults[f.fault_id] = f
         self.revision += 1
         return f
 
     def load(self, faults: Iterable[FaultCase], now_s: float, replace: bool,
-             targets: Mapping[str, str] | None = None) -> tuple[list[FaultCase], list[FaultCase]]:
-        """Add faults all or nothing: (added, removed). targets: extra known targets (a campaign's)."""
+             targets: Mapping[str, str] | None = None, auto_ids: Container[str] = ()
+             ) -> tuple[list[FaultCase], list[FaultCase], list[FaultCase]]:
+        """Add faults all or nothing: (added, removed, unchanged). targets: extra known targets (a
+        campaign's). A fault equal to the scheduled one of its id is ``unchanged`` (kept as it is, no
+        events), with or without ``replace``; ``replace`` removes the others. ``auto_ids`` are ids the
+        loader derived (id-less faults): taken by a different fault (without ``replace``), such an id
+        gets a content hash (:func:`content_id`) instead of being refused."""
         known = None if self.targets is None and targets is None else {**(self.targets or {}), **(targets or {})}
-        taken = set() if replace else set(self._faults)
+        blocked: Container[str] = () if replace else self._faults
+        taken: set[str] = set()
+        order: list[FaultCase] = []
         added: list[FaultCase] = []
+        unchanged: list[FaultCase] = []
         for i, f in enumerate(faults):
+            old = self._faults.get(f.fault_id) if f.fault_id and f.fault_id not in taken else None
+            if old is not None and old != f and not replace and f.fault_id in auto_ids:
+                f = f.with_id(content_id(f))
+                old = self._faults.get(f.fault_id) if f.fault_id not in taken else None
+            if old is not None and old == f:
+                taken.add(f.fault_id)
+                unchanged.append(f)
+                order.append(f)
+                continue
             try:
-                self._check(f, now_s, taken, known)
+                self._check(f, now_s, _Union(taken, blocked), known)
             except FaultError as exc:
-                raise FaultError(f"faults[{i}] ({f.fault_id or f.mode}): {exc}", field=exc.field) from None
+                label = shown(f.fault_id or f.mode, 40) if isinstance(f.fault_id, str) else "?"
+                raise FaultError(f"faults[{i}] ({label}): {exc}", field=exc.field) from None
             if not f.fault_id:
-                f = f.with_id(self._new_id(f, taken))
+                f = f.with_id(self._new_id(f, _Union(taken, self._faults)))
             taken.add(f.fault_id)
             added.append(f)
-        removed = list(self._faults.values()) if replace else []
+            order.append(f)
+        removed: list[FaultCase] = []
         if replace:
-            self._faults.clear()
+            keep = {f.fault_id for f in unchanged}
+            removed = [f for f in self._faults.values() if f.fault_id not in keep]
+            self._faults = {f.fault_id: f for f in order}
+        else:
+            for f in added:
+                self._faults[f.fault_id] = f
         if targets:
             self.targets = known
-        for f in added:
-            self._faults[f.fault_id] = f
-        self.revision += 1
-        return added, removed
+        if added or removed:
+            self.revision += 1
+        return added, removed, unchanged
 
     def clear(self, fault_id: str = "", all_faults: bool = False) -> list[FaultCase]:
         """Remove one fault or all; FaultError for an unknown id (nothing changes)."""
@@ -123,6 +167,110 @@ class FaultSchedule:
         if removed:
             self.revision += 1
         return removed
+
+
+class _Union:
+    """``in`` over two containers (the ids taken by this load and the scheduled ones), no copy."""
+
+    def __init__(self, a: Container[str], b: Container[str]) -> None:
+        self.a, self.b = a, b
+
+    def __contains__(self, key: object) -> bool:
+        return key in self.a or key in self.b
+
+
+def content_id(f: FaultCase) -> str:
+    """``<id>-<6 hex>``: the fault's id with a hash of its content (every field but the id)."""
+    body = repr(sorted((k, v) for k, v in f.to_dict(compact=False).items() if k != "fault_id"))
+    return f"{f.fault_id or f.mode}-{hashlib.sha1(body.encode()).hexdigest()[:6]}"
+
+
+_SCAN_BLOCKS = 64  # random intermittency: blocks searched for the next switch before a re-check
+
+
+def next_transition_ns(f: FaultCase, after_ns: int) -> int | None:
+    """The earliest time > ``after_ns`` at which ``f.state_at`` may differ from its state at
+    ``after_ns`` (onset, end, a periodic edge, a random switch, or a re-check time when none is
+    found nearby); None when it never changes again (expired, or permanent without intermittency).
+    Never later than the true transition, so a timer that waits for it misses nothing."""
+    onset, end = f.onset_ns, f.end_ns
+    if after_ns < onset:
+        return onset
+    if end is not None and after_ns >= end:
+        return None
+    nxt: int | None
+    inter = f.intermittency or "none"
+    dt = after_ns - onset
+    if inter == "periodic":
+        period = min(max(profile.s_to_ns(f.period_s), 1), profile.NS_NEVER)
+        duty = f.duty if 0.0 <= f.duty <= 1.0 else (1.0 if f.duty > 1.0 else 0.0)
+        on = int(round(duty * period))
+        if on <= 0 or on >= period:  # never or always on: no edges
+            nxt = None
+        else:
+            phase = dt % period
+            nxt = after_ns - phase + (on if phase < on else period)
+    elif inter == "random" and 0.0 < f.rate_hz <= profile.MAX_RATE_HZ:
+        block, off = divmod(dt, profile.RANDOM_BLOCK_NS)
+        nxt = onset + (block + _SCAN_BLOCKS) * profile.RANDOM_BLOCK_NS  # re-check if no switch is near
+        for b in range(block, block + _SCAN_BLOCKS):
+            _, switches = profile._block_switches(int(f.seed), float(f.rate_hz), int(b))
+            k = int(np.searchsorted(switches, off, side="right")) if b == block else 0
+            if k < len(switches):
+                nxt = onset + b * profile.RANDOM_BLOCK_NS + int(switches[k])
+                break
+    else:
+        nxt = None
+    if end is not None:
+        nxt = end if nxt is None else min(nxt, end)
+    return nxt
+
+
+class TickQueue:
+    """The faults by the time of their next transition (a heap with lazy deletion).
+
+    ``due(now)`` pops the ids whose transition is at or before ``now``; the caller evaluates them
+    and ``push``es them back with their next time. ``discard`` forgets a fault (cleared).
+    """
+
+    def __init__(self) -> None:
+        self._heap: list[tuple[int, int, str]] = []
+        self._when: dict[str, int] = {}
+        self._seq = itertools.count()
+
+    def __len__(self) -> int:
+        return len(self._when)
+
+    def push(self, fault_id: str, t_ns: int | None) -> None:
+        if t_ns is None:
+            self._when.pop(fault_id, None)
+            return
+        self._when[fault_id] = t_ns
+        heapq.heappush(self._heap, (t_ns, next(self._seq), fault_id))
+        if len(self._heap) > 4 * len(self._when) + 64:  # too many stale entries: rebuild
+            self._heap = [(t, next(self._seq), i) for i, t in self._when.items()]
+            heapq.heapify(self._heap)
+
+    def discard(self, fault_id: str) -> None:
+        self._when.pop(fault_id, None)
+
+    def clear(self) -> None:
+        self._heap.clear()
+        self._when.clear()
+
+    def next_ns(self) -> int | None:
+        while self._heap and self._when.get(self._heap[0][2]) != self._heap[0][0]:
+            heapq.heappop(self._heap)
+        return self._heap[0][0] if self._heap else None
+
+    def due(self, now_ns: int) -> list[str]:
+        out: list[str] = []
+        while self._heap and self._heap[0][0] <= now_ns:
+            t, _, fid = heapq.heappop(self._heap)
+            if self._when.get(fid) == t:
+                del self._when[fid]
+                out.append(fid)
+        return out
 
 
 def switch_time(f: FaultCase, lo_ns: int, hi_ns: int, new_active: bool) -> int:

@@ -15,6 +15,14 @@ FaultEvent, and leaves the schedule untouched. A timer on the node clock (sim ti
 ``t_ns`` is the exact transition time (onset, end, or the intermittency switch found by bisection:
 ``schedule.tick_events``, the search the offline runner uses too).
 Services sit in their own callback group so they never wait behind the timer.
+
+The timer looks only at the faults whose next transition is due (``schedule.TickQueue``, a heap by
+``next_transition_ns``): an idle injector with 5,000 faults costs one heap peek per tick. LoadCampaign
+(``path``, and ``base:`` inside a path or ``yaml_text``) reads only ``.yaml``/``.yml`` files inside the
+``campaign_roots`` directories; a path outside them is refused with one message whether or not it
+exists, and no refusal echoes a file's text. Every reason is at most ``MAX_REASON_CHARS``.
+A fault whose evaluation raises in the timer is logged, counted (``dropped``) and no longer ticked:
+the node never exits on a request it accepted.
 """
 
 from __future__ import annotations
@@ -29,19 +37,65 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from hil_common.config import MAX_TEXT_BYTES, inside_roots
 from hil_common.qos import QOS_EVENTS, QOS_LATCHED
 from hil_common.rosenv import run_node
-from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
+from hil_common.stamps import stamp_from_ns
+from hil_faults.conversions import event_msg, fault_from_msg, fault_to_msg
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
-from hil_faults.models.faultlist import load_fault_file, parse_fault_source
-from hil_faults.models.schedule import FaultSchedule, parse_targets, tick_events
+from hil_faults.models.fault import FaultCase, shown
+from hil_faults.models.faultlist import campaigns_dir, load_fault_file, parse_fault_source
+from hil_faults.models.schedule import (
+    FaultSchedule,
+    TickQueue,
+    next_transition_ns,
+    parse_targets,
+    tick_events,
+)
+from hil_msgs.msg import FaultCase as FaultCaseMsg
 from hil_msgs.msg import FaultEvent, FaultSet
 from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
 
-__all__ = ["FaultInjector", "FaultSchedule", "main", "parse_targets"]
+__all__ = ["MAX_REASON_CHARS", "FaultInjector", "FaultSchedule", "cap_reason", "main", "parse_targets",
+           "resolve_campaign_path"]
 
 TIME_BASES = ("sim", "start")
+MAX_REASON_CHARS = 200  # longest refusal reason / event detail / log line of a refusal
+YAML_SUFFIXES = (".yaml", ".yml")
+
+
+def cap_reason(text: str, limit: int = MAX_REASON_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, ending in ``...`` when cut."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
+    """The campaign file ``path`` names (absolute, or relative to / a library name in the first root),
+    checked to lie inside ``roots`` and to be a YAML file of at most MAX_TEXT_BYTES; FaultError
+    otherwise, with the same message for a path outside the roots whether or not it exists."""
+    problem = None if len(path) <= 4096 and "\x00" not in path else "not a usable path"
+    p = Path(path) if problem is None else Path()
+    if problem is None and not p.is_absolute() and roots:
+        p = roots[0] / p
+        if not p.suffix and not p.is_file():
+            p = p.with_name(p.name + ".yaml")
+    outside = f"field 'path': {shown(path, 80)} is not a campaign file inside the campaign directories " \
+              f"({', '.join(str(r) for r in roots) or 'none'}); allowed: .yaml files under them"
+    if problem is not None or not inside_roots(p, roots):
+        raise FaultError(outside, field="path")
+    if p.suffix.lower() not in YAML_SUFFIXES:
+        raise FaultError(f"field 'path': {shown(path, 80)} is not a YAML file; allowed: names ending in "
+                         f"{', '.join(YAML_SUFFIXES)}", field="path")
+    try:
+        if not p.is_file():
+            raise FaultError(f"field 'path': campaign file {shown(path, 80)} not found", field="path")
+        if p.stat().st_size > MAX_TEXT_BYTES:
+            raise FaultError(f"field 'path': {shown(path, 80)} is larger than {MAX_TEXT_BYTES} bytes",
+                             field="path")
+    except OSError as exc:
+        raise FaultError(f"field 'path': {shown(path, 80)}: {exc.strerror or 'unreadable'}", field="path") from None
+    return p
 
 
 class FaultInjector(Node):
@@ -67,6 +121,10 @@ class FaultInjector(Node):
             type=ParameterType.PARAMETER_DOUBLE, read_only=True,
             description="period of the event timer [s] (wall clock), (0, 1]",
             floating_point_range=[FloatingPointRange(from_value=0.001, to_value=1.0)]))
+        self.declare_parameter("campaign_roots", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            type=ParameterType.PARAMETER_STRING_ARRAY, read_only=True,
+            description="directories LoadCampaign (path and base:) may read campaign files from; "
+                        "unset/empty = the workspace's config/campaigns"))
         self.declare_parameter("frame_id", "", ParameterDescriptor(
             type=ParameterType.PARAMETER_STRING, description="header.frame_id of FaultSet and FaultEvent"))
         try:
@@ -77,6 +135,17 @@ class FaultInjector(Node):
         if self._time_base not in TIME_BASES:
             raise FaultError(f"parameter 'time_base': unknown {self._time_base!r}; allowed: "
                              f"{catalog.allowed(TIME_BASES)}", field="time_base")
+        try:
+            roots_value = self.get_parameter("campaign_roots").value or []
+        except ParameterUninitializedException:
+            roots_value = []
+        try:
+            self.campaign_roots = [Path(r).resolve() for r in roots_value] or [campaigns_dir().resolve()]
+        except FaultError:  # no workspace: LoadCampaign refuses every path (yaml_text without base: works)
+            self.campaign_roots = []
+        self.dropped = 0  # faults the timer could not evaluate (logged, no longer ticked)
+        self._queue = TickQueue()
+        self._msgs: dict[str, tuple[FaultCase, FaultCaseMsg]] = {}
         self.schedule = FaultSchedule(parse_targets(targets_value),
                                       bool(self.get_parameter("forbid_past_onset").value))
         self.add_on_set_parameters_callback(self._on_set)
@@ -96,8 +165,9 @@ class FaultInjector(Node):
         campaign = self.get_parameter("campaign").value
         if campaign:
             faults, targets, name = load_fault_file(campaign)
-            added, _ = self.schedule.load(faults, self.now_s(), replace=True, targets=targets)
+            added, _, _ = self.schedule.load(faults, self.now_s(), replace=True, targets=targets)
             for f in added:
+                self._armed(f)
                 self._event("armed", f, f"from campaign {name}")
             self.get_logger().info(f"campaign {name}: {len(added)} faults scheduled")
         self._publish_set()
@@ -129,42 +199,84 @@ class FaultInjector(Node):
 
     # -- publishing --------------------------------------------------------------------------
     def _publish_set(self) -> None:
-        frame = self.get_parameter("frame_id").value
-        self._set_pub.publish(fault_set_msg(self.schedule.faults, self.schedule.revision, self.now_ns(), frame))
+        msgs: list[FaultCaseMsg] = []
+        for f in self.schedule.faults:  # converted once per fault, not on every change of the set
+            cached = self._msgs.get(f.fault_id)
+            if cached is None or cached[0] is not f:
+                cached = self._msgs[f.fault_id] = (f, fault_to_msg(f))
+            msgs.append(cached[1])
+        if len(self._msgs) > len(msgs):
+            live = {m.fault_id for m in msgs}
+            self._msgs = {k: v for k, v in self._msgs.items() if k in live}
+        m = FaultSet()
+        m.header.stamp = stamp_from_ns(self.now_ns())
+        m.header.frame_id = self.get_parameter("frame_id").value
+        m.revision = int(self.schedule.revision) & 0xFFFFFFFF
+        m.faults = msgs
+        self._set_pub.publish(m)
 
     def _event(self, name: str, fault: Any, detail: str = "", t_ns: int | None = None,
                fault_id: str | None = None) -> None:
-        m = event_msg(name, self.now_ns() if t_ns is None else t_ns, fault, detail, fault_id)
+        m = event_msg(name, self.now_ns() if t_ns is None else t_ns, fault, cap_reason(detail), fault_id)
         m.header.frame_id = self.get_parameter("frame_id").value
         self._event_pub.publish(m)
 
+    def _armed(self, f: FaultCase) -> None:
+        """A new fault: state armed, evaluated at the next tick (its onset may already be past)."""
+        self._states[f.fault_id] = "armed"
+        self._queue.push(f.fault_id, self._last_tick_ns)
+
+    def _forget(self, f: FaultCase) -> None:
+        self._states.pop(f.fault_id, None)
+        self._queue.discard(f.fault_id)
+
     def _tick(self) -> None:
         now = self.now_ns()
-        for f in self.schedule.faults:
-            state, events = tick_events(f, self._states.get(f.fault_id, "armed"), self._last_tick_ns, now)
-            self._states[f.fault_id] = state
+        if now < self._last_tick_ns:  # sim time went back (a new run): every fault may have changed
+            due = [f.fault_id for f in self.schedule.faults]
+        else:
+            due = self._queue.due(now)
+        for fid in due:
+            f = self.schedule.get(fid)
+            if f is None:
+                continue
+            try:
+                state, events = tick_events(f, self._states.get(fid, "armed"), self._last_tick_ns, now)
+                nxt = next_transition_ns(f, now)
+            except Exception as exc:  # a value that slipped through validation: drop it from the timer
+                self.dropped += 1
+                self._queue.discard(fid)
+                self.get_logger().error(cap_reason(f"fault {shown(fid, 40)} no longer ticked "
+                                                   f"({self.dropped} so far): {type(exc).__name__}: {exc}"))
+                continue
+            self._states[fid] = state
             for t, name, detail in events:
                 self._event(name, f, detail, t)
+            self._queue.push(fid, nxt)
         self._last_tick_ns = now
 
     # -- services (never raise) --------------------------------------------------------------
     def _reject(self, detail: str, fault: Any = None, fault_id: str = "") -> None:
+        detail = cap_reason(detail)
         self.get_logger().warning(f"rejected: {detail}")
-        self._event("rejected", fault, detail, fault_id=fault_id)
+        try:
+            self._event("rejected", fault, detail, fault_id=cap_reason(fault_id, 255))
+        except Exception:  # noqa: BLE001 - a request field the event message cannot carry
+            self._event("rejected", None, detail, fault_id="")
 
     def _on_inject(self, req: InjectFault.Request, resp: InjectFault.Response) -> InjectFault.Response:
         try:
             f = self.schedule.inject(fault_from_msg(req.fault), self.now_s(), bool(req.relative_onset))
         except FaultError as exc:
-            resp.accepted, resp.reason = False, str(exc)
-            self._reject(str(exc), req.fault, req.fault.fault_id)
+            resp.accepted, resp.reason = False, cap_reason(str(exc))
+            self._reject(resp.reason, req.fault, req.fault.fault_id)
             return resp
         except Exception as exc:  # never into the executor
-            resp.accepted, resp.reason = False, f"internal error: {type(exc).__name__}: {exc}"
+            resp.accepted, resp.reason = False, cap_reason(f"internal error: {type(exc).__name__}: {exc}")
             self._reject(resp.reason, req.fault, req.fault.fault_id)
             return resp
         resp.accepted, resp.fault_id = True, f.fault_id
-        self._states[f.fault_id] = "armed"
+        self._armed(f)
         self._event("armed", f, "injected")
         self._publish_set()
         return resp
@@ -173,11 +285,11 @@ class FaultInjector(Node):
         try:
             removed = self.schedule.clear(req.fault_id, bool(req.all))
         except FaultError as exc:
-            resp.accepted, resp.cleared, resp.reason = False, 0, str(exc)
-            self._reject(str(exc), None, req.fault_id)
+            resp.accepted, resp.cleared, resp.reason = False, 0, cap_reason(str(exc))
+            self._reject(resp.reason, None, req.fault_id)
             return resp
         for f in removed:
-            self._states.pop(f.fault_id, None)
+            self._forget(f)
             self._event("cleared", f, "cleared by request")
         resp.accepted, resp.cleared = True, len(removed)
         if removed:
@@ -195,32 +307,42 @@ class FaultInjector(Node):
         try:
             if bool(req.path) == bool(req.yaml_text):
                 raise FaultError("field 'path'/'yaml_text': give exactly one of them", field="path")
+            auto_ids: set[str] = set()
             if req.path:
-                p = Path(req.path)
-                if not p.is_file():
-                    raise FaultError(f"field 'path': campaign file {req.path!r} not found", field="path")
-                faults, targets = parse_fault_source(p.read_text(), source=str(p), base_dir=p.parent,
-                                                     targets=self.schedule.targets)
+                p = resolve_campaign_path(req.path, self.campaign_roots)
+                try:
+                    text = p.read_text(encoding="utf-8")
+                except (OSError, UnicodeDecodeError) as exc:  # never the bytes themselves
+                    why = "not UTF-8 text" if isinstance(exc, UnicodeDecodeError) else (exc.strerror or "unreadable")
+                    raise FaultError(f"field 'path': {shown(req.path, 80)}: {why}", field="path") from None
+                faults, targets = parse_fault_source(text, source=p.name, base_dir=p.parent,
+                                                     targets=self.schedule.targets, roots=self.campaign_roots,
+                                                     auto_ids=auto_ids)
             else:
                 faults, targets = parse_fault_source(req.yaml_text, source="<yaml_text>",
-                                                     targets=self.schedule.targets)
-            added, removed = self.schedule.load(faults, self.now_s(), bool(req.replace), targets)
+                                                     targets=self.schedule.targets, roots=self.campaign_roots,
+                                                     auto_ids=auto_ids)
+            added, removed, unchanged = self.schedule.load(faults, self.now_s(), bool(req.replace), targets,
+                                                           auto_ids=auto_ids)
         except FaultError as exc:
-            resp.accepted, resp.reason = False, str(exc)
-            self._reject(str(exc))
+            resp.accepted, resp.reason = False, cap_reason(str(exc))
+            self._reject(resp.reason)
             return resp
         except Exception as exc:
-            resp.accepted, resp.reason = False, f"internal error: {type(exc).__name__}: {exc}"
+            resp.accepted, resp.reason = False, cap_reason(f"internal error: {type(exc).__name__}: {exc}")
             self._reject(resp.reason)
             return resp
         for f in removed:
-            self._states.pop(f.fault_id, None)
+            self._forget(f)
             self._event("cleared", f, "replaced by load_campaign")
         for f in added:
-            self._states[f.fault_id] = "armed"
+            self._armed(f)
             self._event("armed", f, "loaded")
-        resp.accepted, resp.fault_ids = True, [f.fault_id for f in added]
-        self._publish_set()
+        loaded = {f.fault_id for f in added + unchanged}  # unchanged: already scheduled as loaded
+        resp.accepted = True
+        resp.fault_ids = [f.fault_id for f in self.schedule.faults if f.fault_id in loaded]
+        if added or removed:
+            self._publish_set()
         return resp
 
 
