@@ -210,8 +210,9 @@ def test_load_campaign_from_path_and_text_all_or_nothing(h):
     assert not bad.accepted and "<yaml_text>:3: field 'faults[1].magnitude'" in bad.reason
     assert h.late_set().revision == before.revision
     assert [i for i, _ in h.listing()] == ["accel-bias-x", "gyro-noise", "baro-stuck"]
-    clash = h.call("load_campaign", LoadCampaign.Request(path=str(path)))
-    assert not clash.accepted and "already scheduled" in clash.reason
+    again = h.call("load_campaign", LoadCampaign.Request(path=str(path)))  # the same file again: idempotent
+    assert again.accepted and list(again.fault_ids) == ["accel-bias-x", "gyro-noise", "baro-stuck"]
+    assert h.late_set().revision == before.revision
     ok = h.call("load_campaign", LoadCampaign.Request(yaml_text=text.splitlines()[0] + "\n"
                                                        + text.splitlines()[1] + "\n", replace=True))
     assert ok.accepted and [i for i, _ in h.listing()] == ["f1-bias"]

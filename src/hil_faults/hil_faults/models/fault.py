@@ -55,7 +55,7 @@ MIN_PERIOD_S = 1.0e-5  # shortest periodic-intermittency period [s]: one sample 
 MAX_ID_BYTES = 255  # fault_id: the FPGA link's length byte
 MAX_NAME_BYTES = 64  # target, quantity, layer, mode, profile, intermittency, param keys
 MAX_PARAMS = 32  # entries of params (every mode has fewer)
-_AXES_HELP = "bits x=1 y=2 z=4, 0 = all axes"
+_AXES_HELP = "x=1 y=2 z=4, 0 = all axes"
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 
 
@@ -162,9 +162,9 @@ def axes_mask_problem(mask: int) -> str | None:
     if 0 <= mask <= 7:
         return None
     if 0 <= mask <= 255:
-        return (f"{mask} has bits outside {_AXES_HELP}; allowed: 0..7 (a uint8 field: values above 255 "
+        return (f"{mask} has bits outside {_AXES_HELP}: allowed 0..7 (a uint8 field: values above 255 "
                 f"wrap, so {mask + 256} sent from ros2cli arrives as {mask})")
-    return f"{shown(mask)} out of range for a uint8 field (0..255); allowed: 0..7 ({_AXES_HELP})"
+    return f"{shown(mask)} out of range for a uint8 field (0..255); allowed: 0..7 (bits {_AXES_HELP})"
 
 
 def axes_names(mask: int) -> str:

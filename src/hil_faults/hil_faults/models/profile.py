@@ -159,6 +159,7 @@ def _chunk_counts(seed: int, rate_hz: float, chunk: int) -> NDArray[np.int64]:
     return counts
 
 
+_LAST_BLOCK = 20_000_000  # random-schedule blocks evaluated (2 x 1e7 s); later times keep the last state
 _PREFIX: dict[tuple[int, float], list[int]] = {}  # (seed, rate) -> parity before chunk 0, 1, 2, ...
 _PREFIX_MAX_KEYS = 256
 
@@ -205,8 +206,14 @@ def intermittency_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
         return (dt % period_ns) < on_ns
     out = np.ones(t.shape, dtype=bool)
     rate = fault.rate_hz if 0.0 <= fault.rate_hz <= MAX_RATE_HZ else 0.0  # out of range: no switching
+    if rate == 0.0:
+        return out
     blocks = dt // RANDOM_BLOCK_NS
     offs = dt - blocks * RANDOM_BLOCK_NS
+    late = blocks > _LAST_BLOCK  # beyond twice the longest valid time: the schedule stops switching
+    if late.any():
+        blocks = np.where(late, _LAST_BLOCK, blocks)
+        offs = np.where(late, RANDOM_BLOCK_NS - 1, offs)
     for b in np.unique(blocks):
         sel = blocks == b
         parity, switches = _block_switches(int(fault.seed), float(rate), int(b))

@@ -212,6 +212,8 @@ def next_transition_ns(f: FaultCase, after_ns: int) -> int | None:
             nxt = after_ns - phase + (on if phase < on else period)
     elif inter == "random" and 0.0 < f.rate_hz <= profile.MAX_RATE_HZ:
         block, off = divmod(dt, profile.RANDOM_BLOCK_NS)
+        if block > profile._LAST_BLOCK:  # the schedule stopped switching (intermittency_mask)
+            return end if end is not None else None
         nxt = onset + (block + _SCAN_BLOCKS) * profile.RANDOM_BLOCK_NS  # re-check if no switch is near
         for b in range(block, block + _SCAN_BLOCKS):
             _, switches = profile._block_switches(int(f.seed), float(f.rate_hz), int(b))
