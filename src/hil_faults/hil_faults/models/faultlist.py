@@ -141,6 +141,18 @@ def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[st
     read as <kind><n>). ``roots`` limits where ``base:`` files may be read from (None: anywhere).
     ``auto_ids`` (when given) receives the ids derived for id-less faults (``f<n>-<mode>``).
     """
+    try:
+        return _parse_fault_source(text, source, targets, base_dir, seed, roots, auto_ids)
+    except FaultError:
+        raise
+    except (ValueError, RecursionError) as exc:  # PyYAML's constructors: a 5000-digit int, deep nesting
+        why = "a number too long to convert" if "digits" in str(exc) else type(exc).__name__
+        raise FaultError(f"{source}: not valid YAML: {why}") from None
+
+
+def _parse_fault_source(text: str, source: str, targets: Mapping[str, str] | None, base_dir: Path | str | None,
+                        seed: int, roots: Sequence[Path] | None, auto_ids: set[str] | None
+                        ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None]:
     doc = Doc(text, source, FaultError)
     fix_null_modes(doc)
     data = doc.data
@@ -156,6 +168,8 @@ def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[st
     merged, marks, _ = load_with_base(text, source, bdir, default_dir=campaigns_dir(), error=FaultError,
                                       roots=roots, on_doc=fix_null_modes)
     ctx = Ctx(marks, source, FaultError)
+    if "faults" not in merged and "sensors" not in merged:  # e.g. a text file that parses as one key:
+        raise ctx.fail((), "not a fault list or campaign: no 'faults' or 'sensors' key")  # its keys unsaid
     sensors = merged.get("sensors")
     found: dict[str, str] | None = None
     if sensors is not None:
