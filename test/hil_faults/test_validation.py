@@ -58,7 +58,7 @@ def test_out_of_range_fields_are_refused_naming_the_field(bad, field, text):
 def test_axes_mask_44_says_what_ros2cli_did_to_300():
     msg = str(refused(bias(axes_mask=44)))
     assert "a uint8 field: values above 255 wrap, so 300 sent from ros2cli arrives as 44" in msg
-    assert "allowed 0..7" in msg and "0 = all axes" in msg
+    assert "allowed: 0..7" in msg and "0 = all axes" in msg
 
 
 def test_largest_allowed_values_are_accepted_and_convert():

@@ -162,7 +162,7 @@ def axes_mask_problem(mask: int) -> str | None:
     if 0 <= mask <= 7:
         return None
     if 0 <= mask <= 255:
-        return (f"{mask} has bits outside {_AXES_HELP}: allowed 0..7 (a uint8 field: values above 255 "
+        return (f"{mask} has bits outside {_AXES_HELP}; allowed: 0..7 (a uint8 field: values above 255 "
                 f"wrap, so {mask + 256} sent from ros2cli arrives as {mask})")
     return f"{shown(mask)} out of range for a uint8 field (0..255); allowed: 0..7 (bits {_AXES_HELP})"
 
