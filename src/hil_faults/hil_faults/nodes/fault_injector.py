@@ -198,9 +198,10 @@ class FaultInjector(Node):
         return SetParametersResult(successful=True)
 
     # -- publishing --------------------------------------------------------------------------
-    def _publish_set(self) -> None:
+    def _fault_msgs(self) -> list[FaultCaseMsg]:
+        """The scheduled faults as messages, each converted once (not on every change or listing)."""
         msgs: list[FaultCaseMsg] = []
-        for f in self.schedule.faults:  # converted once per fault, not on every change of the set
+        for f in self.schedule.faults:
             cached = self._msgs.get(f.fault_id)
             if cached is None or cached[0] is not f:
                 cached = self._msgs[f.fault_id] = (f, fault_to_msg(f))
@@ -208,6 +209,10 @@ class FaultInjector(Node):
         if len(self._msgs) > len(msgs):
             live = {m.fault_id for m in msgs}
             self._msgs = {k: v for k, v in self._msgs.items() if k in live}
+        return msgs
+
+    def _publish_set(self) -> None:
+        msgs = self._fault_msgs()
         m = FaultSet()
         m.header.stamp = stamp_from_ns(self.now_ns())
         m.header.frame_id = self.get_parameter("frame_id").value
@@ -299,7 +304,7 @@ class FaultInjector(Node):
     def _on_list(self, req: ListFaults.Request, resp: ListFaults.Response) -> ListFaults.Response:
         now = self.now_ns()
         faults = self.schedule.faults
-        resp.faults = [fault_to_msg(f) for f in faults]
+        resp.faults = self._fault_msgs()
         resp.states = [f.state_at(now) for f in faults]
         return resp
 
