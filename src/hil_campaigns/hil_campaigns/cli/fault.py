@@ -11,8 +11,9 @@ A small rclpy client of the fault_injector services::
     hil fault load FILE [--replace] [--text]
 
 ``--at`` is the onset in campaign seconds (with ``--relative``: seconds from now), ``--for`` the
-duration (0 = permanent). Exit status: 0 accepted, 1 refused (the node's reason is printed),
-2 usage error or no fault_injector answering within ``--timeout``.
+duration (0 = permanent). Exit status: 0 accepted, 1 refused (``hil fault <cmd>: refused: <the
+node's reason>``), 2 usage error, unreadable file or no fault_injector answering within
+``--timeout``. Every error is one line on stderr.
 """
 
 from __future__ import annotations
@@ -100,6 +101,11 @@ def _describe(f: FaultCase, state: str) -> str:
             f"{f.mode:<13} {f.magnitude:<10g} {f.onset_s:>8g} s -> {end}" + (f"  {extra}" if extra else ""))
 
 
+def _flat(text: str) -> str:
+    """A reason on one line."""
+    return " ".join(text.split())
+
+
 def _call(node: Any, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
     import rclpy
 
@@ -126,7 +132,7 @@ def _run(args: argparse.Namespace, node: Any) -> int:
         req.relative_onset = bool(args.relative)
         r = _call(node, InjectFault, "/hil/faults/inject", req, args.timeout)
         if not r.accepted:
-            print(f"refused: {r.reason}", file=sys.stderr)
+            print(f"hil fault {args.cmd}: refused: {_flat(r.reason)}", file=sys.stderr)
             return 1
         print(r.fault_id)
         return 0
@@ -137,7 +143,7 @@ def _run(args: argparse.Namespace, node: Any) -> int:
         req = ClearFault.Request(fault_id=args.fault_id, all=bool(args.all))
         r = _call(node, ClearFault, "/hil/faults/clear", req, args.timeout)
         if not r.accepted:
-            print(f"refused: {r.reason}", file=sys.stderr)
+            print(f"hil fault {args.cmd}: refused: {_flat(r.reason)}", file=sys.stderr)
             return 1
         print(f"cleared {r.cleared}")
         return 0
@@ -155,12 +161,21 @@ def _run(args: argparse.Namespace, node: Any) -> int:
         return 2
     req = LoadCampaign.Request(replace=bool(args.replace))
     if args.text:
-        req.yaml_text = path.read_text()
+        try:
+            req.yaml_text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            print(f"hil fault load: {args.file}: not UTF-8 text", file=sys.stderr)
+            return 2
+        except OSError as exc:
+            print(f"hil fault load: {args.file}: {exc.strerror or exc}", file=sys.stderr)
+            return 2
     else:
         req.path = str(path.resolve())
     r = _call(node, LoadCampaign, "/hil/faults/load_campaign", req, args.timeout)
     if not r.accepted:
-        print(f"refused: {r.reason}", file=sys.stderr)
+        hint = ("; the node reads only its campaign_roots: send the file's text with --text"
+                if "inside the campaign directories" in r.reason and not args.text else "")
+        print(f"hil fault load: refused: {_flat(r.reason)}{hint}", file=sys.stderr)
         return 1
     print("\n".join(r.fault_ids) if r.fault_ids else "(no faults in the file)")
     return 0

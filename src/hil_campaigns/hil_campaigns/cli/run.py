@@ -4,7 +4,9 @@ The bag directory is ``<out>/<campaign name>`` (``--out`` defaults to ``runs/<na
 only the parent directory's name carries the wall clock, never the bag). Progress goes to stderr
 (one line rewritten in place on a terminal, a line per 10 % otherwise); the one-line summary (bag
 path, messages, sim s, wall s, faults) goes to stdout. Exit status 0 on success, 2 for a bad
-campaign or argument (the message names the file, line and field).
+campaign or argument (the message names the file, line and field), 1 for a file-system error
+(read-only or full disk, ...: ``hil run: <path>: <cause>``, and a bag begun there is said to be
+incomplete). Every error is one line on stderr; a traceback means a bug.
 """
 
 from __future__ import annotations
@@ -46,6 +48,24 @@ class _Progress:
             self.stream.flush()
 
 
+def one_line(text: str, limit: int = 2000) -> str:
+    """``text`` on one line (newlines joined with '; '), at most ``limit`` characters."""
+    flat = "; ".join(part.strip() for part in text.splitlines() if part.strip()) or text
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def os_error_line(exc: OSError, out: Path | None) -> str:
+    """``<path>: <cause> (errno NAME)`` of a file-system error; with ``out`` (the run had begun
+    writing there), that what is there is incomplete."""
+    import errno as errno_mod
+
+    path = exc.filename if exc.filename is not None else (str(out) if out is not None else "?")
+    name = errno_mod.errorcode.get(exc.errno or 0, "")
+    cause = (exc.strerror or one_line(str(exc))) + (f" ({name})" if name else "")
+    tail = f"; the output under {out} is incomplete" if out is not None else ""
+    return one_line(f"{path}: {cause}{tail}")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil run", description=__doc__.split("\n\n")[0])
     ap.add_argument("campaign", help="campaign file, or a name in config/campaigns (default, fpga_fig9_accel_x, "
@@ -62,6 +82,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     from hil_campaigns.campaign import load_campaign
     from hil_campaigns.runner import run_campaign
 
+    out: Path | None = None  # set once the run begins writing
     try:
         campaign = load_campaign(args.campaign, seed=args.seed)
         if args.duration is not None:
@@ -72,8 +93,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         result = run_campaign(campaign, out, mode=args.mode, storage=args.storage,
                               progress=_Progress(sys.stderr, args.quiet))
     except ValueError as exc:  # HilError (CampaignError, FaultError, DynamicsError, ...): bad input
-        print(f"hil run: {exc}", file=sys.stderr)
+        print(f"hil run: {one_line(str(exc))}", file=sys.stderr)
         return 2
+    except OSError as exc:  # read-only or full disk, a directory given as a file, ...
+        print(f"hil run: {os_error_line(exc, out)}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("hil run: interrupted; the bag was not finished", file=sys.stderr)
         return 130
