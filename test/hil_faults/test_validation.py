@@ -188,3 +188,34 @@ def test_tick_queue_pops_only_what_is_due_and_forgets_discarded():
     assert q.due(6 * MS) == ["f0", "f1", "f2", "f4", "f6"]
     assert q.next_ns() == 7 * MS and len(q) == 994
     assert q.due(10 * S)[-1] == "f5" and len(q) == 0
+
+
+# -- consumers of a fault set -------------------------------------------------------------------------
+def test_the_measurement_chain_survives_unvalidated_huge_values():
+    """issue 18 item 1: period_s 1e12 killed imu0 ('Python int too large to convert to C long')."""
+    from hil_faults.models.measurement import MeasurementFaults
+
+    bad = [bias(fault_id="p", onset_s=0.0, intermittency="periodic", period_s=1e12, duty=0.5),
+           bias(fault_id="o", onset_s=1e300), bias(fault_id="d", onset_s=0.0, duration_s=1e300),
+           bias(fault_id="r", onset_s=0.0, intermittency="random", rate_hz=1e300)]
+    m = MeasurementFaults(bad, "imu0", "accel", 3, 160.0)
+    t = np.arange(0, 50 * MS, MS, dtype=np.int64)
+    m.pre(t)
+    u, valid = m.post(t, np.zeros((len(t), 3)))
+    assert u.shape == (len(t), 3) and valid.all()
+    ids, active = m.labels(t)
+    assert dict(zip(ids, active.any(axis=1), strict=True))["o"] == False  # noqa: E712 - never opens
+
+
+def test_faults_from_set_leaves_out_what_no_consumer_can_convert():
+    pytest.importorskip("hil_msgs", reason="hil_msgs not importable (source scripts/env.sh)")
+    from hil_faults.conversions import fault_set_msg, faults_from_set
+
+    good = bias(fault_id="ok").validate()
+    slipped = [bias(fault_id="x" * 300), bias(fault_id="huge", onset_s=1e300),
+               bias(fault_id="per", intermittency="periodic", period_s=1e12, duty=0.5)]
+    dropped: list[tuple[str, str]] = []
+    got = faults_from_set(fault_set_msg([good, *slipped], 1, 0), dropped)
+    assert got == (good,)
+    assert [d[0] for d in dropped] == ["x" * 255, "huge", "per"]
+    assert "255 UTF-8 bytes" in dropped[0][1] and "onset_s" in dropped[1][1] and "period_s" in dropped[2][1]
