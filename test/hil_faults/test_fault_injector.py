@@ -271,3 +271,34 @@ def test_without_the_targets_parameter_any_kind_n_name_is_a_target():
         assert [i for i, _ in harness.listing()] == ["i1-bias"]
     finally:
         harness.close()
+
+
+def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
+    """2,000 armed faults and one periodic one: a tick evaluates the due fault only, and its events
+    still carry the exact edge times."""
+    import hil_faults.nodes.fault_injector as fi
+
+    lines = ["faults:"] + [f"  - {{target: imu0, mode: bias, magnitude: 0.1, onset_s: {100 + i}.0}}"
+                           for i in range(2000)]
+    lines.append("  - {target: imu0, mode: bias, magnitude: 0.1, onset_s: 2.0, duration_s: 3.0, "
+                 "fault_id: per, intermittency: periodic, period_s: 1.0, duty: 0.25}")
+    r = h.call("load_campaign", LoadCampaign.Request(yaml_text="\n".join(lines) + "\n"))
+    assert r.accepted and len(r.fault_ids) == 2001
+    evaluated: list[str] = []
+    real = fi.tick_events
+
+    def counting(f, *a):  # type: ignore[no-untyped-def]
+        evaluated.append(f.fault_id)
+        return real(f, *a)
+
+    monkeypatch.setattr(fi, "tick_events", counting)
+    h.set_time(1.5)
+    assert h.spin_until(lambda: len(evaluated) >= 2001)  # the first tick after a load sees every new fault
+    evaluated.clear()
+    for t in (1.6, 1.7, 2.1, 2.2, 2.3, 2.6, 3.05):
+        h.set_time(t)
+        h.spin_until(lambda: False, timeout=0.05)
+    assert set(evaluated) == {"per"} and len(evaluated) <= 6, evaluated
+    edges = [(e.t_ns, e.event) for e in h.events if e.fault_id == "per" and e.event in
+             (FaultEvent.ACTIVE, FaultEvent.INACTIVE)]
+    assert edges == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
