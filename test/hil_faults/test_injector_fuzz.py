@@ -21,11 +21,13 @@ try:
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
+    from hil_msgs.msg import FaultEvent
     from hil_msgs.srv import InjectFault, ListFaults, LoadCampaign
     HAVE_ROS = True
 except ImportError:  # pragma: no cover - depends on the environment
     HAVE_ROS = False
 if HAVE_ROS:
+    from hil_common.qos import QOS_EVENTS
     from hil_faults.conversions import fault_to_msg
     from hil_faults.nodes.fault_injector import MAX_REASON_CHARS, FaultInjector
 
@@ -211,10 +213,17 @@ def test_fuzzed_requests_never_stop_the_node_and_listing_equals_the_accepted(ros
 def test_reasons_are_capped_and_the_log_event_is_short(ros_context):
     n = Node(ros_context, [])
     try:
+        events: list[FaultEvent] = []
+        n.client.create_subscription(FaultEvent, "/hil/faults/events", events.append, QOS_EVENTS)
         m = fault_to_msg(FaultCase(target="imu0", mode="bias", onset_s=10.0))
         m.mode = "bias" + "z" * 1_000_000
         r = n.call("inject", InjectFault.Request(fault=m))
         assert not r.accepted and len(r.reason) <= MAX_REASON_CHARS and "field 'mode'" in r.reason
+        end = time.monotonic() + 5.0
+        while not events and time.monotonic() < end:
+            n.ex.spin_once(timeout_sec=0.02)
+        assert events and events[0].event == FaultEvent.REJECTED and len(events[0].fault.mode) == 255
+        assert len(events[0].detail) <= MAX_REASON_CHARS
         r = n.call("load", LoadCampaign.Request(
             yaml_text="faults:\n  - {target: imu0, mode: bias, onset_s: 9, quantity: '" + "k" * 1_000_000 + "'}\n"))
         assert not r.accepted and len(r.reason) <= MAX_REASON_CHARS and "field 'faults[0]" in r.reason

@@ -57,8 +57,8 @@ from hil_msgs.msg import FaultCase as FaultCaseMsg
 from hil_msgs.msg import FaultEvent, FaultSet
 from hil_msgs.srv import ClearFault, InjectFault, ListFaults, LoadCampaign
 
-__all__ = ["MAX_REASON_CHARS", "FaultInjector", "FaultSchedule", "cap_reason", "main", "parse_targets",
-           "resolve_campaign_path"]
+__all__ = ["MAX_REASON_CHARS", "FaultInjector", "FaultSchedule", "bounded_copy", "cap_reason", "main",
+           "parse_targets", "resolve_campaign_path"]
 
 TIME_BASES = ("sim", "start")
 MAX_REASON_CHARS = 200  # longest refusal reason / event detail / log line of a refusal
@@ -68,6 +68,25 @@ YAML_SUFFIXES = (".yaml", ".yml")
 def cap_reason(text: str, limit: int = MAX_REASON_CHARS) -> str:
     """``text`` cut to ``limit`` characters, ending in ``...`` when cut."""
     return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+_MSG_STRINGS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")
+
+
+def bounded_copy(m: FaultCaseMsg) -> FaultCaseMsg:
+    """A refused request's fault as the ``rejected`` event carries it: strings cut to 255 characters,
+    at most 32 params (a 1 MB field never travels on /hil/faults/events)."""
+    out = FaultCaseMsg()
+    for name in FaultCaseMsg.get_fields_and_field_types():
+        value = getattr(m, name)
+        if name in _MSG_STRINGS:
+            value = value[:255]
+        elif name == "param_keys":
+            value = [k[:64] for k in list(value)[:32]]
+        elif name == "param_values":
+            value = list(value)[:32]
+        setattr(out, name, value)
+    return out
 
 
 def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
@@ -263,6 +282,8 @@ class FaultInjector(Node):
     # -- services (never raise) --------------------------------------------------------------
     def _reject(self, detail: str, fault: Any = None, fault_id: str = "") -> None:
         detail = cap_reason(detail)
+        if isinstance(fault, FaultCaseMsg):
+            fault = bounded_copy(fault)
         self.get_logger().warning(f"rejected: {detail}")
         try:
             self._event("rejected", fault, detail, fault_id=cap_reason(fault_id, 255))
