@@ -164,7 +164,8 @@ def test_fuzzed_requests_never_stop_the_node_and_listing_equals_the_accepted(ros
             assert "not a campaign file inside the campaign directories" in r.reason
         assert missing.reason.replace("absen", "secre") == exists.reason  # same words: existence unsaid
         for path in ("/etc/shadow", "/etc/passwd", "/proc/self/environ", str(root / ".." / "outside" / "secret.yaml"),
-                     "../../../../../../etc/passwd", "x" * 1_000_000, "\x00/etc/passwd"):
+                     "../../../../../../etc/passwd", "x" * 1_000_000, "x" * 300, "y" * 300 + ".yaml",
+                     "\x00/etc/passwd"):
             check_refusal(n.call("load", LoadCampaign.Request(path=path)), "path")
         check_refusal(n.call("load", LoadCampaign.Request(path=str(root / "secret.txt"))), "path")
         for name in ("scalar.yaml", "shadowkeys.yaml", "binary.yaml"):

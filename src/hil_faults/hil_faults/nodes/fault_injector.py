@@ -89,6 +89,13 @@ def bounded_copy(m: FaultCaseMsg) -> FaultCaseMsg:
     return out
 
 
+def _is_file(p: Path) -> bool:
+    try:
+        return p.is_file()
+    except (OSError, ValueError):  # a name too long, ...
+        return False
+
+
 def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
     """The campaign file ``path`` names (absolute, or relative to / a library name in the first root),
     checked to lie inside ``roots`` and to be a YAML file of at most MAX_TEXT_BYTES; FaultError
@@ -97,7 +104,7 @@ def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
     p = Path(path) if problem is None else Path()
     if problem is None and not p.is_absolute() and roots:
         p = roots[0] / p
-        if not p.suffix and not p.is_file():
+        if not p.suffix and not _is_file(p):
             p = p.with_name(p.name + ".yaml")
     outside = f"field 'path': {shown(path, 80)} is not a campaign file inside the campaign directories " \
               f"({', '.join(str(r) for r in roots) or 'none'}); allowed: .yaml files under them"
@@ -107,7 +114,7 @@ def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
         raise FaultError(f"field 'path': {shown(path, 80)} is not a YAML file; allowed: names ending in "
                          f"{', '.join(YAML_SUFFIXES)}", field="path")
     try:
-        if not p.is_file():
+        if not _is_file(p):
             raise FaultError(f"field 'path': campaign file {shown(path, 80)} not found", field="path")
         if p.stat().st_size > MAX_TEXT_BYTES:
             raise FaultError(f"field 'path': {shown(path, 80)} is larger than {MAX_TEXT_BYTES} bytes",
