@@ -240,3 +240,66 @@ def test_a_node_without_roots_refuses_every_path(ros_context, tmp_path):
         assert not r.accepted and "not a campaign file inside the campaign directories" in r.reason
     finally:
         n.close()
+
+
+def test_the_injector_process_survives_the_fuzz(ros_context):
+    """The console node in its own process (as launched), 120 fuzzed requests from here: the process
+    is still running afterwards and lists exactly what it accepted."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    domain = ros_context.get_domain_id()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    log = tempfile.TemporaryFile()  # the node's log (a pipe could fill and block it)
+    proc = subprocess.Popen([sys.executable, "-m", "hil_faults.nodes.fault_injector", "--ros-args",
+                             "-p", "time_base:=start", "-p", "targets:=[imu0]"],
+                            env=env, stdout=subprocess.DEVNULL, stderr=log)
+    ctx = ros_context
+    client = rclpy.create_node("fuzz_proc_client", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(client)
+    try:
+        cli = {"inject": client.create_client(InjectFault, "/hil/faults/inject"),
+               "list": client.create_client(ListFaults, "/hil/faults/list"),
+               "load": client.create_client(LoadCampaign, "/hil/faults/load_campaign")}
+        assert cli["inject"].wait_for_service(timeout_sec=30.0), "fault_injector did not come up"
+
+        def call(name: str, req):  # type: ignore[no-untyped-def]
+            fut = cli[name].call_async(req)
+            end = time.monotonic() + 10.0
+            while not fut.done() and time.monotonic() < end:
+                ex.spin_once(timeout_sec=0.02)
+            assert fut.done(), f"{name}: no answer (process alive: {proc.poll() is None})"
+            return fut.result()
+
+        rng = np.random.default_rng(1800)
+        accepted: set[str] = set()
+        for _ in range(120):
+            req, bad = random_request(rng)
+            r = call("inject", req)
+            assert r.accepted == (bad is None), (bad, r.reason)
+            if r.accepted:
+                accepted.add(r.fault_id)
+        for text in (BOMB, "faults:\n  - {target: imu0, mode: bias, onset_s: 30, intermittency: periodic, "
+                     "period_s: 1.0e12, duty: 0.5}\n"):
+            assert not call("load", LoadCampaign.Request(yaml_text=text)).accepted
+        assert not call("load", LoadCampaign.Request(path="/etc/shadow")).accepted
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        if proc.poll() is not None:
+            log.seek(0)
+            pytest.fail("fault_injector exited: " + log.read().decode(errors="replace")[-2000:])
+        assert {m.fault_id for m in call("list", ListFaults.Request()).faults} == accepted
+    finally:
+        ex.shutdown()
+        client.destroy_node()
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=5)
+        log.close()
