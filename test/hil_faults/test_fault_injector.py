@@ -210,8 +210,9 @@ def test_load_campaign_from_path_and_text_all_or_nothing(h):
     assert not bad.accepted and "<yaml_text>:3: field 'faults[1].magnitude'" in bad.reason
     assert h.late_set().revision == before.revision
     assert [i for i, _ in h.listing()] == ["accel-bias-x", "gyro-noise", "baro-stuck"]
-    clash = h.call("load_campaign", LoadCampaign.Request(path=str(path)))
-    assert not clash.accepted and "already scheduled" in clash.reason
+    again = h.call("load_campaign", LoadCampaign.Request(path=str(path)))  # the same file again: idempotent
+    assert again.accepted and list(again.fault_ids) == ["accel-bias-x", "gyro-noise", "baro-stuck"]
+    assert h.late_set().revision == before.revision
     ok = h.call("load_campaign", LoadCampaign.Request(yaml_text=text.splitlines()[0] + "\n"
                                                        + text.splitlines()[1] + "\n", replace=True))
     assert ok.accepted and [i for i, _ in h.listing()] == ["f1-bias"]
@@ -270,3 +271,34 @@ def test_without_the_targets_parameter_any_kind_n_name_is_a_target():
         assert [i for i, _ in harness.listing()] == ["i1-bias"]
     finally:
         harness.close()
+
+
+def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
+    """2,000 armed faults and one periodic one: a tick evaluates the due fault only, and its events
+    still carry the exact edge times."""
+    import hil_faults.nodes.fault_injector as fi
+
+    lines = ["faults:"] + [f"  - {{target: imu0, mode: bias, magnitude: 0.1, onset_s: {100 + i}.0}}"
+                           for i in range(2000)]
+    lines.append("  - {target: imu0, mode: bias, magnitude: 0.1, onset_s: 2.0, duration_s: 3.0, "
+                 "fault_id: per, intermittency: periodic, period_s: 1.0, duty: 0.25}")
+    r = h.call("load_campaign", LoadCampaign.Request(yaml_text="\n".join(lines) + "\n"))
+    assert r.accepted and len(r.fault_ids) == 2001
+    evaluated: list[str] = []
+    real = fi.tick_events
+
+    def counting(f, *a):  # type: ignore[no-untyped-def]
+        evaluated.append(f.fault_id)
+        return real(f, *a)
+
+    monkeypatch.setattr(fi, "tick_events", counting)
+    h.set_time(1.5)
+    assert h.spin_until(lambda: len(evaluated) >= 2001)  # the first tick after a load sees every new fault
+    evaluated.clear()
+    for t in (1.6, 1.7, 2.1, 2.2, 2.3, 2.6, 3.05):
+        h.set_time(t)
+        h.spin_until(lambda: False, timeout=0.05)
+    assert set(evaluated) == {"per"} and len(evaluated) <= 6, evaluated
+    edges = [(e.t_ns, e.event) for e in h.events if e.fault_id == "per" and e.event in
+             (FaultEvent.ACTIVE, FaultEvent.INACTIVE)]
+    assert edges == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
