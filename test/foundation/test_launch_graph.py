@@ -32,7 +32,7 @@ def test_the_default_graph_runs_records_and_stops_cleanly(tmp_path):
     # spend the whole run compiling. A 0.2 s offline run calls every model once.
     warm = subprocess.run(
         [sys.executable, "-m", "hil_campaigns.cli", "run", str(ROOT / "config" / "campaigns" / "default.yaml"),
-         "--duration", "0.2", "--out", str(tmp_path / "warmup"), "--quiet"],
+         "--duration", "0.2", "--dut", "none", "--out", str(tmp_path / "warmup"), "--quiet"],
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)
     assert warm.returncode == 0, (warm.stdout + warm.stderr)[-3000:]
     out = subprocess.run(

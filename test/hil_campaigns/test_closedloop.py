@@ -104,11 +104,12 @@ def test_a_stuck_accelerometer_is_noticed_by_the_estimator_and_changes_the_fligh
     assert kinds & {"ekf_flag", "failsafe_estimator"}
 
 
-def test_a_small_accel_bias_is_absorbed_by_the_bias_state():
-    c = _campaign("{target: imu0, quantity: accel, axes: x, mode: bias, magnitude: 0.3, onset_s: 4.0, duration_s: 0.0}",
+def test_a_small_vertical_accel_bias_is_absorbed_by_the_bias_state():
+    # a vertical bias is observable in a hover (baro and GNSS height); a horizontal one trades against tilt
+    c = _campaign("{target: imu0, quantity: accel, axes: z, mode: bias, magnitude: 0.3, onset_s: 3.0, duration_s: 0.0}",
                   dut=DutSpec(twin=True))
     flight, summary = fly_campaign(c)
     assert summary.outcome in ("nominal", "degraded") and summary.time_to_loss_of_control_s is None
     assert summary.max_pos_err_vs_twin_m is not None and summary.max_pos_err_vs_twin_m < 3.0
-    bias = flight.log.est[-1].accel_bias_frd_mps2[0]
-    assert bias == pytest.approx(0.3, abs=0.15)  # the EKF learned the bias it was given
+    bias = flight.log.est[-1].accel_bias_frd_mps2[2]
+    assert bias == pytest.approx(0.3, abs=0.12)  # the EKF learned the bias it was given

@@ -76,6 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--storage", choices=("mcap", "sqlite3"), default="mcap", help="rosbag2 storage (default mcap)")
     ap.add_argument("--seed", type=int, default=None, help="override the campaign seed")
     ap.add_argument("--duration", type=float, default=None, metavar="S", help="override duration_s [s]")
+    ap.add_argument("--dut", choices=("reference", "none"), default=None,
+                    help="override the campaign's device under test: reference (the reference autopilot flies, "
+                         "closed loop) or none (the truth-state controller, open loop)")
     ap.add_argument("--quiet", action="store_true", help="no progress output")
     args = ap.parse_args(list(argv) if argv is not None else None)
 
@@ -89,6 +92,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not 0 < args.duration <= 86400:
                 raise CampaignError(f"--duration: {args.duration} outside (0, 86400] s")
             campaign = dataclasses.replace(campaign, duration_s=float(args.duration))
+        if args.dut is not None:
+            campaign = dataclasses.replace(campaign, dut=dataclasses.replace(campaign.dut, name=args.dut))
         out = args.out or Path("runs") / f"{campaign.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         result = run_campaign(campaign, out, mode=args.mode, storage=args.storage,
                               progress=_Progress(sys.stderr, args.quiet))
