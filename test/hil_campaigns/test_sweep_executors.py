@@ -65,6 +65,9 @@ def test_a_dask_local_cluster_sweep_equals_the_serial_one_run_for_run_on_loopbac
     body = kit.grid.replace("[0.1, 0.9]", "[0.1, 0.9, explode]")
     spec = load_sweep(kit.write(body))
     run_sweep(spec, tmp_path / "serial", SerialExecutor(), run_fn=kit.stand_in)
+    # sockets this test process held before (a DDS participant of an earlier in-process ROS test binds
+    # 0.0.0.0 by Fast DDS' design, issue 18): the check is about what Dask and the sweep open
+    before = set(loopback_only([os.getpid()]))
     with LocalCluster(host="127.0.0.1", dashboard_address=None, processes=True, n_workers=2,
                       threads_per_worker=1, silence_logs=40) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
@@ -73,7 +76,7 @@ def test_a_dask_local_cluster_sweep_equals_the_serial_one_run_for_run_on_loopbac
             try:
                 result = run_sweep(spec, tmp_path / f"dask-{transfer}", dask_ex, run_fn=kit.stand_in)
                 children = psutil.Process().children(recursive=True)
-                assert loopback_only([os.getpid()] + [c.pid for c in children]) == []
+                assert [b for b in loopback_only([os.getpid()] + [c.pid for c in children]) if b not in before] == []
             finally:
                 dask_ex.close()
             assert (result.ok, result.failed) == (6, 3)
