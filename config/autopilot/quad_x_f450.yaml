@@ -48,6 +48,7 @@ ekf:
   accel_noise_mps2: 0.35        # EKF2_ACC_NOISE
   gyro_bias_noise_radps2: 0.001 # EKF2_GYR_B_NOISE
   accel_bias_noise_mps3: 0.003  # EKF2_ACC_B_NOISE
+  bad_accel_noise_mps2: 4.9     # EKF2 BADACC_BIAS_PNOISE: accel noise while bad_accel_vertical
   gnss_pos_noise_m: 0.5         # EKF2_GPS_P_NOISE
   gnss_vel_noise_mps: 0.3       # EKF2_GPS_V_NOISE
   baro_noise_m: 3.5             # EKF2_BARO_NOISE

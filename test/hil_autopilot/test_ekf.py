@@ -66,7 +66,8 @@ def test_nominal_errors_against_truth(rig: Any, flight: dict[str, Any]) -> None:
     assert vel.max() < 0.6, vel.max()
     assert hor.max() < gnss_err + 1.0, (hor.max(), gnss_err)
     assert hgt.max() < 1.5, hgt.max()
-    health = C.F_IMU_TIMEOUT | C.F_IMU_STUCK | C.F_IMU_INCONS | C.F_GPS_TIMEOUT | C.F_BARO_TIMEOUT | C.F_NUMERICAL
+    health = (C.F_IMU_TIMEOUT | C.F_IMU_STUCK | C.F_IMU_INCONS | C.F_GPS_TIMEOUT | C.F_BARO_TIMEOUT | C.F_NUMERICAL
+              | C.F_BAD_ACC_VERT | C.F_MAG_FIELD)
     assert not np.any(lg["flags"][m] & health)
     assert np.mean((lg["flags"][m] & (C.F_REJ_POS | C.F_REJ_VEL | C.F_REJ_HGT)) != 0) < 0.02
     st = ap.status()

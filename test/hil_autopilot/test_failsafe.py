@@ -116,3 +116,20 @@ def test_impact_cuts_the_motors(rig: Any) -> None:
     t_ground = lg["t_s"][np.argmax(lg["true_pos"][:, 2] > -0.3)]
     assert abs(e.t_ns * 1e-9 - t_ground) < 0.1
     assert not ap.armed
+
+
+def test_accel_scale_fault_is_flagged_and_the_vehicle_lands_on_the_aiding(rig: Any) -> None:
+    def hook(i: int, t: np.ndarray, g: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        a[t >= ONSET_NS] *= 1.2  # 20 % scale error: "climbing" at 2 m/s^2 for the estimator
+        return g, a
+
+    ap, lg, ev = fly(rig, 18.0, imu_hook=hook)
+    flag = [e for e in ev if e.kind == "ekf_flag" and e.reason == "bad_accel_vertical"]
+    assert flag and 6.0 < flag[0].t_ns * 1e-9 < 9.0
+    fs = first(ev, "failsafe_estimator")
+    assert fs.t_ns >= flag[0].t_ns
+    assert "failsafe_motor_cut" not in [e.kind for e in ev]
+    assert ap.mode == "landed" and not ap.armed
+    t = lg["t_s"]
+    # with the accel distrusted the estimate follows baro + GNSS: height error stays within 1.5 m
+    assert np.abs(lg["est_pos"][t > 9.0, 2] - lg["true_pos"][t > 9.0, 2]).max() < 1.5

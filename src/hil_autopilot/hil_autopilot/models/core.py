@@ -43,10 +43,11 @@ from numba import njit
  P_GPS_TOUT, P_BARO_TOUT, P_MAG_TOUT, P_IMU_TOUT, P_ALIGN_T, P_GPS_MAXEPH, P_GPS_MINSAT, P_RESET_TOUT,
  P_BARO_OFF_TAU, P_INIT_TILT, P_INIT_YAW, P_INIT_VEL, P_INIT_POS, P_INIT_HGT, P_INIT_BG, P_INIT_BA,
  P_STUCK_T, P_CONS_GYR, P_CONS_ACC, P_CONS_T, P_FAKE_POS_N, P_NOAID_N, P_BG_LIM, P_BA_LIM, P_RATIO_TAU,
+ P_BADACC_N,
  P_LAT0, P_LON0, P_H0, P_RM, P_RN,
  P_FS_EST_ACT, P_FS_EST_RATIO, P_FS_EST_T, P_FS_GPS_ACT, P_FS_GPS_T, P_FS_TILT, P_FS_TILT_T,
  P_FS_IMPACT_MPS2, P_FS_IMPACT_V, P_FS_DESC_RATE, P_FS_DESC_THR, P_SEL_MARGIN, P_SEL_T,
- P_N) = range(109)
+ P_N) = range(110)
 
 # rotor rows (ROT)
 R_PX, R_PY, R_PZ, R_SPIN, R_KT, R_KQ, R_CR, R_WB, R_N = range(9)
@@ -114,7 +115,10 @@ X_DX = 76  # error-state accumulator (15)
 X_STUCK_A0 = 91  # since when the accel sample repeats exactly [ns] (X_STUCK_T0: the gyro)
 X_LAST_PN = 92  # last accepted GNSS position N, E [m] (the no-aiding fake position)
 X_LAST_PE = 93
+X_ZV = 94  # last GNSS vertical velocity innovation over its SD (EKF2's bad_acc_vertical check)
+X_T_BADACC = 95  # last bad_acc_vertical detection [ns]
 X_N = 96
+_BADACC_PROBATION_S = 10.0  # the flag holds this long after the last detection (EKF2 BADACC_PROBATION)
 
 # fault / innovation-check flags (X_FLAGS), PX4 estimator_status meaning
 F_REJ_VEL = 1
@@ -329,7 +333,9 @@ def ekf_predict(x, Pc, PRM, R, M) -> None:  # noqa: ANN001
             Pc[j, i] = v
     # the bias block (rows 9..14, cols 9..14) gets no G terms
     qa = (PRM[P_GYR_N] * dt) ** 2
-    qv = (PRM[P_ACC_N] * dt) ** 2
+    # while the vertical accel is known bad, its noise is raised (EKF2's BADACC_BIAS_PNOISE) so that the
+    # height and velocity aiding are trusted over the accel instead of being explained by a false tilt
+    qv = ((PRM[P_BADACC_N] if int(x[X_FLAGS]) & F_BAD_ACC_VERT else PRM[P_ACC_N]) * dt) ** 2
     qbg = (PRM[P_GYRB_N] * dt) ** 2
     qba = (PRM[P_ACCB_N] * dt) ** 2
     for i in range(3):
@@ -467,12 +473,16 @@ def ekf_fuse_gnss(x, Pc, PRM, g, ned, t: float, EV, EQ, inst: int) -> None:  # n
     rp = max(PRM[P_GPS_PN], g[G_EPH]) ** 2
     gv = PRM[P_GATE_VEL] ** 2
     gp = PRM[P_GATE_POS] ** 2
-    tr_v = 0.0
+    tr_v = 0.0  # horizontal velocity (one group) and vertical velocity are gated apart, so a vertical
+    tr_vd = 0.0  # inconsistency (an accel z fault) does not take the tilt-observing horizontal aiding away
     for i in range(3):
         inn = (x[X_V + i] + x[X_DX + 3 + i]) - g[G_VN + i]
         x[X_IN_VEL + i] = inn
         r = inn * inn / (gv * (Pc[3 + i, 3 + i] + rv))
-        if r > tr_v:
+        if i == 2:
+            tr_vd = r
+            x[X_ZV] = inn / math.sqrt(Pc[5, 5] + rv)
+        elif r > tr_v:
             tr_v = r
     tr_p = 0.0
     for i in range(2):
@@ -482,13 +492,17 @@ def ekf_fuse_gnss(x, Pc, PRM, g, ned, t: float, EV, EQ, inst: int) -> None:  # n
         if r > tr_p:
             tr_p = r
     dtf = PRM[P_DT] * 50.0  # ~5 Hz epochs
-    ekf_ratio_lp(x, PRM, X_TR_VEL, X_TR_VEL_LP, tr_v, dtf)
+    ekf_ratio_lp(x, PRM, X_TR_VEL, X_TR_VEL_LP, max(tr_v, tr_vd), dtf)
     ekf_ratio_lp(x, PRM, X_TR_POS, X_TR_POS_LP, tr_p, dtf)
     flags = int(x[X_FLAGS])
     if tr_v <= 1.0:
-        for i in range(3):
+        for i in range(2):
             ekf_fuse(x, Pc, 3 + i, g[G_VN + i] - x[X_V + i], rv)
         x[X_T_VEL_OK] = t
+    # with the vertical accel known bad the aiding is the witness: fuse it ungated
+    if tr_vd <= 1.0 or flags & F_BAD_ACC_VERT:
+        ekf_fuse(x, Pc, 5, g[G_VD] - x[X_V + 2], rv)
+    if tr_v <= 1.0 and tr_vd <= 1.0:
         flags &= ~F_REJ_VEL
     else:
         flags |= F_REJ_VEL
@@ -545,17 +559,19 @@ def ekf_fuse_baro(x, Pc, PRM, p_pa: float, t: float, gnss_h: float) -> None:  # 
     ekf_ratio_lp(x, PRM, X_TR_HGT, X_TR_HGT_LP, ratio, PRM[P_DT] * 2.5)
     x[X_T_BARO] = t
     flags = int(x[X_FLAGS])
-    if ratio <= 1.0:
+    if ratio <= 1.0 or flags & F_BAD_ACC_VERT:
         ekf_fuse(x, Pc, 8, z - x[X_P + 2], r)
         x[X_T_HGT_OK] = t
         flags &= ~F_REJ_HGT
     else:
         flags |= F_REJ_HGT
-    # vertical accel fault signature (EKF2 bad_acc_vertical): height and vertical velocity innovations
-    # both large and of one sign
-    if ratio > 1.0 and x[X_TR_VEL] > 1.0 and inn * x[X_IN_VEL + 2] > 0.0:
+    # vertical accel fault signature (EKF2's bad_acc_vertical): the normalised height and vertical
+    # velocity innovations of one sign, their product above 3 (EKF2's vertical innovation test limit)
+    prod = inn / math.sqrt(Pc[8, 8] + r) * x[X_ZV]
+    if prod > 3.0:
         flags |= F_BAD_ACC_VERT
-    elif ratio < 0.5:
+        x[X_T_BADACC] = t
+    elif (t - x[X_T_BADACC]) * 1e-9 > _BADACC_PROBATION_S:
         flags &= ~F_BAD_ACC_VERT
     x[X_FLAGS] = flags
     ekf_inject(x, PRM)

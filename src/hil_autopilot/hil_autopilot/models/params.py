@@ -110,6 +110,7 @@ class EkfParams:
     accel_noise_mps2: float = 0.35
     gyro_bias_noise_radps2: float = 0.001
     accel_bias_noise_mps3: float = 0.003
+    bad_accel_noise_mps2: float = 4.9
     gnss_pos_noise_m: float = 0.5
     gnss_vel_noise_mps: float = 0.3
     baro_noise_m: float = 3.5
@@ -391,6 +392,7 @@ def pack(p: Params) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[n
     P[C.P_ACC_N] = e.accel_noise_mps2
     P[C.P_GYRB_N] = e.gyro_bias_noise_radps2
     P[C.P_ACCB_N] = e.accel_bias_noise_mps3
+    P[C.P_BADACC_N] = e.bad_accel_noise_mps2
     P[C.P_GPS_PN] = e.gnss_pos_noise_m
     P[C.P_GPS_VN] = e.gnss_vel_noise_mps
     P[C.P_BARO_N] = e.baro_noise_m
