@@ -98,3 +98,25 @@ def test_ground_alignment_waits_for_the_magnetometer_unless_there_is_none() -> N
             assert abs(ap.estimate().euler_rpy_rad[2]) < 0.01
             assert ap.estimate().cov_diag[2] > 0.9  # yaw unknown: 1 rad SD
         assert not ap.armed  # no GNSS fix: no auto-arm
+
+
+@pytest.mark.slow
+def test_a_compiled_loop_can_call_the_step() -> None:
+    """The core is a plain njit function on arrays: another numba function (a compiled closed loop) calls it."""
+    from numba import njit
+
+    @njit
+    def loop(n, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, EQ, U, R, M, W):  # noqa: ANN001, ANN202
+        out = np.empty((n, U.shape[0]))
+        for k in range(n):
+            C.step((k + 1) * 4_000_000, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, EQ, U, R, M, W)
+            out[k] = U
+        return out
+
+    a, b = ReferenceAutopilot("quad_x_f450", HOLD), ReferenceAutopilot("quad_x_f450", HOLD)
+    for ap in (a, b):
+        ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [1, 0, 0, 0])
+        ap.push_imu(0, np.arange(1, 41) * 1_000_000, np.tile([0.01, -0.02, 0.0], (40, 1)), np.tile(A, (40, 1)))
+    got = loop(10, *b.arrays)
+    want = np.array([np.r_[a.update((k + 1) * 4_000_000), 1.0] for k in range(10)])
+    assert np.array_equal(got, want)
