@@ -134,8 +134,10 @@ def test_stuck_or_null_accel_raises_fault_flags(rig: Any, flight: dict[str, Any]
     assert not np.any(flags[(t > 2.0) & (t < 20.0)] & C.F_IMU_STUCK)
     first = t[np.argmax((flags & C.F_IMU_STUCK) != 0)]
     assert 20.0 < first < 20.2, first
-    if kind == "null":  # dead reckoning on zero specific force (free fall): the velocity gate rejects
-        assert np.any(flags[t > 20.5] & C.F_REJ_VEL)
+    # the instance stops fusing aiding through a dead accel (it would be explained by a false tilt): no
+    # position is fused any more, so the GNSS timeout follows 2 s later
+    assert not np.any(flags[(t > 2.0) & (t < 20.0)] & C.F_GPS_TIMEOUT)
+    assert 21.9 < t[np.argmax((flags & C.F_GPS_TIMEOUT) != 0)] < 22.3
 
 
 def test_sensor_timeouts(rig: Any, flight: dict[str, Any]) -> None:

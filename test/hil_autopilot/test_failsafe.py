@@ -54,14 +54,17 @@ def test_null_accel_triggers_the_estimator_failsafe(rig: Any) -> None:
         a[t >= ONSET_NS] = 0.0
         return g, a
 
-    ap, lg, ev = fly(rig, 9.0, imu_hook=hook)
+    ap, lg, ev = fly(rig, 20.0, imu_hook=hook)
     e = first(ev, "failsafe_estimator")
     assert 6.1 <= e.t_ns * 1e-9 < 6.2 and e.reason == "IMU data stuck"
     t = lg["t_s"]
-    assert set(lg["mode"][t > 6.2]) == {"descend"}
+    assert set(lg["mode"][(t > 6.2) & (t < 14.0)]) == {"descend"}
     tilt = np.degrees(np.arccos(np.clip(1 - 2 * (lg["true_q"][:, 1] ** 2 + lg["true_q"][:, 2] ** 2), -1, 1)))
-    assert tilt[t > 6.2].max() < 10.0  # level on the gyro alone, fixed thrust below the weight
-    assert lg["true_pos"][-1, 2] > lg["true_pos"][t > 6.2][0, 2] + 0.5  # and going down
+    assert tilt[(t > 6.2) & (t < 14.0)].max() < 10.0  # level on the gyro alone (no aiding through a dead accel)
+    vz = lg["true_vel"][(t > 8.0) & (t < 13.0), 2]
+    assert 0.5 < vz.mean() < 1.6 and vz.max() < 2.5  # descending near descend_rate_mps on the baro's climb rate
+    assert "failsafe_motor_cut" not in [x.kind for x in ev]
+    assert ap.mode == "landed" and lg["true_pos"][-1, 2] > -0.2
 
 
 def test_accel_offset_trips_the_test_ratios(rig: Any) -> None:

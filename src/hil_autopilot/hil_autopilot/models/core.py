@@ -162,7 +162,7 @@ MODE_WAIT, MODE_MISSION, MODE_LAND, MODE_DESCEND, MODE_ALTHOLD, MODE_CUT, MODE_L
  C_RPREV, C_RPREV1, C_RPREV2, C_DR, C_DR1, C_DR2, C_THR, C_T_LAST, C_T_LAND0,
  C_FS_EST_T0, C_FS_GPS_T0, C_FS_TILT_T0, C_SEL_MAG, C_SEL_BARO, C_SEL_GNSS, C_TKO_Z, C_STARTED,
  C_SEL_T0, C_RSP, C_RSP1, C_RSP2, C_QSP, C_QSP1, C_QSP2, C_QSP3, C_FS_CAUSE, C_LAST_FLAGS, C_IMPACT_N,
- C_GNSS_H, C_GNSS_H_T, C_N) = range(64)
+ C_GNSS_H, C_GNSS_H_T, C_BARO_H, C_BARO_VZ, C_BARO_T, C_N) = range(67)
 
 # events (EV kind); the reason codes are per kind (texts in hil_autopilot.models.events)
 EV_ARMED, EV_DISARMED, EV_ALIGNED, EV_GPS_AID, EV_EKF_FLAG, EV_EKF_RESET, EV_IMU_FAILOVER, \
@@ -981,6 +981,9 @@ def attitude_control(PRM, q, qd, out) -> None:  # noqa: ANN001
     out[2] = 2.0 * sgn * ez * PRM[P_ATT_P2] / max(yw, 1e-3)
 
 
+_BARO_ALPHA = 0.05  # alpha-beta tracker of the baro height, per sample (~100 Hz), critically damped
+_BARO_BETA = 0.0013  # alpha^2 / (2 - alpha)
+_BARO_DESC_GAIN = 1.5  # descent-rate loop on the tracker [1/s] (its lag allows no more)
 _IV_LIM_XY = 3.0  # velocity integrator authority [m/s^2]
 _IV_LIM_Z = 5.0
 
@@ -1050,9 +1053,15 @@ def controller(PRM, ROT, MIX, CS, xs, t: float, dtc: float, xy_mode: int, z_mode
     fy = m * acc[1]
     fz = m * fzd
     if z_mode == 2:
+        # level, thrust from the baro's climb rate when it is fresh (a P loop on the descent rate), else
+        # a fixed fraction of the weight
         fx = 0.0
         fy = 0.0
-        fz = -PRM[P_FS_DESC_THR] * m * g
+        if CS[C_BARO_T] > 0.0 and (t - CS[C_BARO_T]) * 1e-9 < 0.5:
+            az = _BARO_DESC_GAIN * (PRM[P_FS_DESC_RATE] - CS[C_BARO_VZ])
+            fz = -m * clip(g - az, 0.5 * g, 1.3 * g)
+        else:
+            fz = -PRM[P_FS_DESC_THR] * m * g
     fnorm = math.sqrt(fx * fx + fy * fy + fz * fz)
     zbx, zby, zbz = -fx / fnorm, -fy / fnorm, -fz / fnorm
     # collective thrust along the current body z axis
@@ -1321,8 +1330,23 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                 continue
             AUX[S_BARO, bi, 0] = row[0]
             if bi == sel_baro:
+                # the baro's own height and descent rate (an alpha-beta tracker: the 0.01 mbar LSB is 8 cm),
+                # for the fixed-attitude descent without a trusted vertical estimate
+                h = baro_height_m(row[1])
+                dtb = (row[0] - CS[C_BARO_T]) * 1e-9
+                if CS[C_BARO_T] > 0.0 and 0.0 < dtb < 0.5:
+                    hp = CS[C_BARO_H] - CS[C_BARO_VZ] * dtb
+                    res = h - hp
+                    CS[C_BARO_H] = hp + _BARO_ALPHA * res
+                    CS[C_BARO_VZ] -= _BARO_BETA * res / dtb
+                else:
+                    CS[C_BARO_H] = h
+                    CS[C_BARO_VZ] = 0.0
+                CS[C_BARO_T] = row[0]
                 for i in range(n_imu):
-                    if X[i, X_ALIGNED] > 0.5:
+                    # an instance whose IMU data is stuck only propagates (gyro attitude): aiding fused
+                    # through a dead accel would be explained by a false tilt
+                    if X[i, X_ALIGNED] > 0.5 and not int(X[i, X_FLAGS]) & F_IMU_STUCK:
                         ekf_fuse_baro(X[i], PC[i], PRM, row[1], row[0], gh)
     _switch_sensor(AUX, CS, S_BARO, C_SEL_BARO, BB.shape[0], PRM[P_BARO_TOUT], t, EV, EQ)
     # ---- GNSS
@@ -1340,7 +1364,7 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
                 CS[C_GNSS_H] = row[G_ALT] - PRM[P_H0]
                 CS[C_GNSS_H_T] = row[0]
                 for i in range(n_imu):
-                    if X[i, X_ALIGNED] > 0.5:
+                    if X[i, X_ALIGNED] > 0.5 and not int(X[i, X_FLAGS]) & F_IMU_STUCK:
                         ekf_fuse_gnss(X[i], PC[i], PRM, row, W[16:19], row[0], EV, EQ, i)
     _switch_sensor(AUX, CS, S_GNSS, C_SEL_GNSS, GB.shape[0], PRM[P_GPS_TOUT], t, EV, EQ)
     # ---- fake position without horizontal aiding (EKF2's no-aiding mode): before the first fix at the
@@ -1348,7 +1372,8 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     # 5 Hz), which bounds the tilt and velocity drift; then numerics, status
     for i in range(n_imu):
         x = X[i]
-        if x[X_ALIGNED] > 0.5 and (x[X_GPS_ORIGIN] < 0.5 or int(x[X_FLAGS]) & F_GPS_TIMEOUT):
+        if x[X_ALIGNED] > 0.5 and (x[X_GPS_ORIGIN] < 0.5 or int(x[X_FLAGS]) & F_GPS_TIMEOUT) \
+                and not int(x[X_FLAGS]) & F_IMU_STUCK:
             if x[X_GPS_ORIGIN] < 0.5:
                 rf = PRM[P_FAKE_POS_N] ** 2
                 fn, fe = 0.0, 0.0
@@ -1529,7 +1554,8 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
         weight = PRM[P_MASS] * PRM[P_G]
         low = CS[C_THR] < 0.75 * weight or z_mode == 2
         # horizontal speed counts only while it is observed (GNSS); without it the estimate drifts
-        moving = abs(xs[X_V + 2]) >= 0.3 or (vh >= 0.5 and z_mode != 2 and (sol & SOL_VEL_H) != 0)
+        vz = CS[C_BARO_VZ] if z_mode == 2 else xs[X_V + 2]  # the fixed-attitude descent has only the baro
+        moving = abs(vz) >= 0.3 or (vh >= 0.5 and z_mode != 2 and (sol & SOL_VEL_H) != 0)
         # PX4's "maybe landed": the descent controller has wound the thrust down to near its minimum and
         # the body does not rotate, whatever the velocity estimate says
         rate2 = 0.0
