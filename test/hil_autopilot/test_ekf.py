@@ -66,7 +66,8 @@ def test_nominal_errors_against_truth(rig: Any, flight: dict[str, Any]) -> None:
     assert vel.max() < 0.6, vel.max()
     assert hor.max() < gnss_err + 1.0, (hor.max(), gnss_err)
     assert hgt.max() < 1.5, hgt.max()
-    health = C.F_IMU_TIMEOUT | C.F_IMU_STUCK | C.F_IMU_INCONS | C.F_GPS_TIMEOUT | C.F_BARO_TIMEOUT | C.F_NUMERICAL
+    health = (C.F_IMU_TIMEOUT | C.F_IMU_STUCK | C.F_IMU_INCONS | C.F_GPS_TIMEOUT | C.F_BARO_TIMEOUT | C.F_NUMERICAL
+              | C.F_BAD_ACC_VERT | C.F_MAG_FIELD)
     assert not np.any(lg["flags"][m] & health)
     assert np.mean((lg["flags"][m] & (C.F_REJ_POS | C.F_REJ_VEL | C.F_REJ_HGT)) != 0) < 0.02
     st = ap.status()
@@ -133,8 +134,10 @@ def test_stuck_or_null_accel_raises_fault_flags(rig: Any, flight: dict[str, Any]
     assert not np.any(flags[(t > 2.0) & (t < 20.0)] & C.F_IMU_STUCK)
     first = t[np.argmax((flags & C.F_IMU_STUCK) != 0)]
     assert 20.0 < first < 20.2, first
-    if kind == "null":  # dead reckoning on zero specific force (free fall): the velocity gate rejects
-        assert np.any(flags[t > 20.5] & C.F_REJ_VEL)
+    # the instance stops fusing aiding through a dead accel (it would be explained by a false tilt): no
+    # position is fused any more, so the GNSS timeout follows 2 s later
+    assert not np.any(flags[(t > 2.0) & (t < 20.0)] & C.F_GPS_TIMEOUT)
+    assert 21.9 < t[np.argmax((flags & C.F_GPS_TIMEOUT) != 0)] < 22.3
 
 
 def test_sensor_timeouts(rig: Any, flight: dict[str, Any]) -> None:
