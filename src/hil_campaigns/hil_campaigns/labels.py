@@ -6,6 +6,9 @@ active faults of one sample in that row order, so its layout depends only on the
 faults: samples are grouped by their active set (a few distinct sets per run), and each group is
 encoded at once with one :class:`hil_campaigns.bag.CdrLayout`. Decoding does the reverse with one
 layout per distinct message size and content, so a whole label topic becomes an ``(F, N)`` matrix.
+The groups of one call interleave in time; they are written under ``BagWriter.grouped`` (no flush
+between them) and the MCAP storage merges them into log-time order within a chunk, so the topic's
+log times are non-decreasing through the file (strict readers require it).
 """
 
 from __future__ import annotations
@@ -118,8 +121,9 @@ def write_labels(bag: BagWriter, topic: str, t_ns: ArrayLike, fault_ids: Sequenc
     t = np.asarray(t_ns, dtype=np.int64).reshape(-1)
     act = np.asarray(active, dtype=bool).reshape(len(fault_ids), t.shape[0])
     bag.add_topic(topic, LABEL_TYPE)
-    for idx, layout, vals in _label_groups(t, fault_ids, modes, act, target, quantity, frame_id, bag.store):
-        bag.write_fields(topic, t[idx], layout, vals)
+    with bag.grouped():  # the groups interleave in time: one flush orders them (per-topic log-time order)
+        for idx, layout, vals in _label_groups(t, fault_ids, modes, act, target, quantity, frame_id, bag.store):
+            bag.write_fields(topic, t[idx], layout, vals)
     return int(t.shape[0])
 
 

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_campaigns.bag import BagData, read_bag
+from hil_campaigns.bag.writer import incomplete_mark
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import LabelTable, read_labels
 from hil_common.errors import HilError
@@ -599,6 +600,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = ap.parse_args(list(argv) if argv is not None else None)
     try:
         run = load_run(args.bag)
+        mark = incomplete_mark(run.bag.custom_data)
+        if mark is not None:  # first line of the report: results past the time reached mean nothing
+            print(f"INCOMPLETE bag: the run stopped at t = {mark.get('t_reached_s')} s ({mark.get('reason')}); "
+                  "faults after that time were not run")
         out = args.out or args.bag.with_name(args.bag.name + "_report")
         out.mkdir(parents=True, exist_ok=True)
         if args.n_consec < 1 or not args.k > 0:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,7 +34,8 @@ try:  # Python 3.14 has it in the standard library; rosbags depends on the backp
 except ImportError:  # pragma: no cover - depends on the interpreter
     from backports import zstd  # type: ignore[no-redef]
 
-__all__ = ["MSG_HDR_DTYPE", "McapStorage", "McapUnsupported", "read_mcap_messages"]
+__all__ = ["MSG_HDR_DTYPE", "McapScan", "McapStorage", "McapUnsupported", "finish_scanned", "read_mcap_messages",
+           "scan_mcap", "topic_order_violations"]
 
 def _u16(v: int) -> bytes:
     return struct.pack("<H", v)
@@ -67,6 +69,35 @@ _INDEX_DTYPE = np.dtype([("t", "<u8"), ("off", "<u8")])
 
 
 @dataclass
+class _Records:
+    """Complete message records of one channel in log-time order: ``blob`` and their ``offs`` in it."""
+
+    blob: bytes
+    offs: NDArray[np.uint64]
+
+
+def _merged(parts: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]]
+            ) -> tuple[int, NDArray[np.int64], _Records]:
+    """Several parts of one channel whose log times interleave (e.g. the label groups of a segment: one
+    block per active set) as one part of records in log-time order (stable: equal times keep part order)."""
+    recs: list[bytes | memoryview] = []
+    for cid, t, payload in parts:
+        if isinstance(payload, np.ndarray):
+            flat = memoryview(np.ascontiguousarray(payload)).cast("B")
+            size = payload.shape[1]
+            recs.extend(flat[i * size:(i + 1) * size] for i in range(payload.shape[0]))
+        else:
+            recs.extend(struct.pack("<BQHIQQ", 0x05, 22 + len(d), cid, 0, ti, ti) + d
+                        for ti, d in zip(t.tolist(), payload, strict=True))
+    t_all = np.concatenate([p[1] for p in parts])
+    order = np.argsort(t_all, kind="stable")
+    lens = np.fromiter((len(recs[i]) for i in order), dtype=np.uint64, count=order.size)
+    offs = np.zeros(order.size, dtype=np.uint64)
+    np.cumsum(lens[:-1], out=offs[1:])
+    return parts[0][0], t_all[order], _Records(b"".join(recs[i] for i in order), offs)
+
+
+@dataclass
 class _Pending:
     """Messages of one channel waiting for a chunk: fixed blocks and single messages."""
 
@@ -81,6 +112,16 @@ class McapStorage:
     Implements the rosbags storage-writer protocol (``add_msgtype``, ``add_connection``, ``write``,
     ``close``, ``abort``) plus :meth:`write_block`. Messages are buffered and written as chunks of
     about ``chunk_bytes`` (cut by time window); chunks carry a CRC32 and optional zstd compression.
+    Within a chunk the records of each channel are in log-time order (several blocks of one channel
+    are merged), and chunks of one flush are cut by time, so every channel's log times are
+    non-decreasing through the file as long as each flush's messages are not older than the previous
+    flush's on the same channel.
+
+    Pending messages are written when they reach ``flush_bytes``, and, with ``flush_period_s`` set
+    (a live recorder), when ``flush_period_s`` of wall time (``time.monotonic``) has passed since the
+    last flush: on the next write, or from :meth:`flush_due` called by a timer. Each flush ends with
+    the file object flushed to the OS, so a process killed with SIGKILL loses at most the messages of
+    the last period (or ``flush_bytes``); :func:`repair_mcap` makes such a file whole again.
     """
 
     CHUNK_BYTES = 4 << 20
@@ -92,6 +133,10 @@ class McapStorage:
         self.compression = "zstd" if compression == CompressionMode.STORAGE else ""
         self.chunk_bytes = self.CHUNK_BYTES
         self.flush_bytes = self.FLUSH_BYTES
+        self.flush_period_s: float | None = None
+        self.hold = 0  # > 0: no flush by size or period (a writer's group of blocks of one channel)
+        self._last_flush = time.monotonic()
+        self.metadata_index: list[bytes] = []  # metadata index bodies of the data section's metadata records
         self.bio.write(b"\x89MCAP0\r\n")
         self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
         self.schemas: list[bytes] = []  # schema record bodies
@@ -126,7 +171,7 @@ class McapStorage:
         pend.singles_t.append(int(timestamp))
         pend.singles.append(bytes(data))
         self.pending_bytes += _MSG_HEADER + len(data)
-        if self.pending_bytes >= self.flush_bytes:
+        if not self.hold and (self.pending_bytes >= self.flush_bytes or self._period_over()):
             self.flush()
 
     def write_block(self, cid: int, t_ns: NDArray[np.int64], payload: NDArray[np.uint8]) -> None:
@@ -151,12 +196,34 @@ class McapStorage:
         rec["\0pub"] = t_ns
         self.pending[cid].blocks.append((t_ns, rows))
         self.pending_bytes += rows.nbytes
-        if self.pending_bytes >= self.flush_bytes:
+        if not self.hold and (self.pending_bytes >= self.flush_bytes or self._period_over()):
             self.flush()
+
+    def _period_over(self) -> bool:
+        return self.flush_period_s is not None and time.monotonic() - self._last_flush >= self.flush_period_s
+
+    def flush_due(self) -> bool:
+        """Flush when ``flush_period_s`` has passed since the last flush; True when it did."""
+        if self.pending_bytes and not self.hold and self._period_over():
+            self.flush()
+            return True
+        return False
+
+    def write_metadata(self, name: str, values: dict[str, str]) -> None:
+        """An MCAP metadata record ``name`` in the data section now (outside chunks; pending messages are
+        flushed first so the record stays between chunks), indexed in the summary."""
+        self.flush()
+        start = self.bio.tell()
+        entries = b"".join(_str(k) + _str(v) for k, v in values.items())
+        self.bio.write(_record(0x0C, _str(name) + _u32(len(entries)) + entries))
+        self.metadata_index.append(_u64(start) + _u64(self.bio.tell() - start) + _str(name))
+        self.bio.flush()
 
     # cutting pending messages into chunks
     def flush(self) -> None:
-        """Write everything pending as chunks of about ``chunk_bytes`` each, cut by time."""
+        """Write everything pending as chunks of about ``chunk_bytes`` each, cut by time, and hand the
+        bytes to the OS (``flush`` of the file object)."""
+        self._last_flush = time.monotonic()
         if not self.pending_bytes:
             return
         groups: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]] = []
@@ -186,14 +253,29 @@ class McapStorage:
                 self._write_chunk(parts)
         self.pending.clear()
         self.pending_bytes = 0
+        self.bio.flush()
 
     def _write_chunk(self, parts: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]]) -> None:
+        by_cid: dict[int, list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]]] = defaultdict(list)
+        for part in parts:
+            by_cid[part[0]].append(part)
+        ordered: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes] | _Records]] = []
+        for group in by_cid.values():  # a channel's records in log-time order (strict readers check it)
+            t_all = np.concatenate([p[1] for p in group]) if len(group) > 1 else group[0][1]
+            if len(group) > 1 and bool(np.any(t_all[1:] < t_all[:-1])):
+                ordered.append(_merged(group))
+            else:
+                ordered.extend(group)
         blobs: list[bytes | NDArray[np.uint8]] = []
         index: dict[int, list[tuple[NDArray[np.int64], NDArray[np.uint64]]]] = defaultdict(list)
         pos = 0
-        for cid, t, payload in parts:
+        for cid, t, payload in ordered:
             n = t.shape[0]
-            if isinstance(payload, np.ndarray):  # record rows, headers filled
+            if isinstance(payload, _Records):  # complete records, merged in log-time order
+                blobs.append(payload.blob)
+                offsets = pos + payload.offs
+                pos += len(payload.blob)
+            elif isinstance(payload, np.ndarray):  # record rows, headers filled
                 rec_size = payload.shape[1]
                 blobs.append(payload)
                 offsets = pos + np.arange(n, dtype=np.uint64) * np.uint64(rec_size)
@@ -267,12 +349,14 @@ class McapStorage:
         for body in self.chunk_index:
             bio.write(_record(0x08, body))
         meta_index_start = bio.tell()
+        for body in self.metadata_index:
+            bio.write(_record(0x0D, body))
         bio.write(_record(0x0D, _u64(meta_start) + _u64(meta_end - meta_start) + _str("rosbag2")))
         stats_start = bio.tell()
         counts = b"".join(_u16(c) + _u64(n) for c, n in sorted(self.counts.items()))
         total = sum(self.counts.values())
         bio.write(_record(0x0B, _u64(total) + _u16(len(self.schemas)) + _u32(len(self.channels))
-                          + _u32(0) + _u32(1) + _u32(len(self.chunk_index))
+                          + _u32(0) + _u32(1 + len(self.metadata_index)) + _u32(len(self.chunk_index))
                           + _u64(self.t_min if total else 0) + _u64(self.t_max if total else 0)
                           + _u32(len(counts)) + counts))
         offsets_start = bio.tell()
@@ -367,3 +451,243 @@ def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, s
                 raws[topic].append(bytes(records[pos + 31:pos + 9 + length]))
             pos += 9 + length
     return types, times, raws
+
+
+@dataclass
+class McapScan:
+    """What :func:`scan_mcap` found in a file, record by record (the state to finish it)."""
+
+    schemas: dict[int, tuple[str, bytes]]  # id -> (name, record body)
+    channels: dict[int, tuple[str, int, str, bytes]]  # id -> (topic, schema id, offered_qos_profiles, body)
+    chunk_index: list[bytes]
+    counts: dict[int, int]
+    t_min: int
+    t_max: int
+    metadata: dict[str, dict[str, str]]
+    metadata_index: list[bytes]
+    good_end: int  # the file is whole up to here
+    tail_index: bytes  # message index records to append at good_end for the last chunk (its own were cut)
+    tail_chunk: bytes  # its chunk index body without the index length (added when written)
+    finished: bool  # data end, summary and footer present
+    size: int
+
+
+def _has_footer(buf: bytes) -> bool:
+    return len(buf) >= 45 and buf[-8:] == b"\x89MCAP0\r\n" and buf[len(buf) - 37] == 0x02
+
+
+def _map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
+    (n,) = struct.unpack_from("<I", buf, pos)
+    end, pos, out = pos + 4 + n, pos + 4, {}
+    while pos < end:
+        (kl,) = struct.unpack_from("<I", buf, pos)
+        key = buf[pos + 4:pos + 4 + kl].decode()
+        pos += 4 + kl
+        (vl,) = struct.unpack_from("<I", buf, pos)
+        out[key] = buf[pos + 4:pos + 4 + vl].decode()
+        pos += 4 + vl
+    return out, end
+
+
+def scan_mcap(file: Path) -> McapScan:
+    """Scan an MCAP file record by record (no summary needed): schemas, channels, complete chunks
+    (CRC checked) with their message counts and times. Stops at the first record that is cut off or
+    not valid (a process killed while writing); ``good_end`` is where the whole part ends."""
+    buf = file.read_bytes()
+    if buf[:8] != b"\x89MCAP0\r\n":
+        raise McapUnsupported(f"{file}: not an MCAP file (no magic)")
+    scan = McapScan({}, {}, [], {}, 2**64 - 1, 0, {}, [], 8, b"", b"", False, len(buf))
+    pos, size = 8, len(buf)
+    while pos + 9 <= size:
+        op = buf[pos]
+        (length,) = struct.unpack_from("<Q", buf, pos + 1)
+        body, end = pos + 9, pos + 9 + length
+        if end > size or op == 0x00:
+            break
+        if op == 0x0F:  # data end: the summary follows, written at close
+            scan.finished = _has_footer(buf)
+            break
+        if op == 0x03:
+            (sid,) = struct.unpack_from("<H", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 2)
+            scan.schemas[sid] = (buf[body + 6:body + 6 + n].decode(), buf[body:end])
+        elif op == 0x04:
+            cid, sid = struct.unpack_from("<HH", buf, body)
+            (n,) = struct.unpack_from("<I", buf, body + 4)
+            topic = buf[body + 8:body + 8 + n].decode()
+            p = body + 8 + n
+            (n2,) = struct.unpack_from("<I", buf, p)
+            meta, _ = _map(buf, p + 4 + n2)
+            scan.channels[cid] = (topic, sid, meta.get("offered_qos_profiles", ""), buf[body:end])
+            scan.counts.setdefault(cid, 0)
+        elif op == 0x0C:
+            (n,) = struct.unpack_from("<I", buf, body)
+            name = buf[body + 4:body + 4 + n].decode()
+            if name == "rosbag2":  # the closing metadata record (written at close): rewritten on repair
+                scan.finished = _has_footer(buf)
+                break
+            scan.metadata[name], _ = _map(buf, body + 4 + n)
+            scan.metadata_index.append(_u64(pos) + _u64(end - pos) + _str(name))
+        elif op == 0x06:
+            got = _scan_chunk(buf, pos, end)
+            if got is None:
+                break
+            entries, t_start, t_end, tail_fields = got
+            index_records = b"".join(
+                _record(0x07, _u16(cid) + _u32(16 * len(e)) + np.asarray(e, dtype=_INDEX_DTYPE).tobytes())
+                for cid, e in sorted(entries.items()))
+            nxt, offsets = end, []
+            for cid in sorted(entries):  # the chunk's own message indexes, complete or not
+                if nxt + 9 > size or buf[nxt] != 0x07:
+                    break
+                (ilen,) = struct.unpack_from("<Q", buf, nxt + 1)
+                if nxt + 9 + ilen > size:
+                    break
+                offsets.append((cid, nxt))
+                nxt += 9 + ilen
+            for cid, e in entries.items():
+                scan.counts[cid] = scan.counts.get(cid, 0) + len(e)
+            scan.t_min, scan.t_max = min(scan.t_min, t_start), max(scan.t_max, t_end)
+            head = _u64(t_start) + _u64(t_end) + _u64(pos) + _u64(end - pos)
+            if len(offsets) == len(entries):
+                omap = b"".join(_u16(c) + _u64(o) for c, o in offsets)
+                scan.chunk_index.append(head + _u32(len(omap)) + omap + _u64(nxt - end) + tail_fields)
+                scan.good_end, pos = nxt, nxt
+                continue
+            # the indexes were cut: the file ends after this chunk, whose indexes are written anew
+            scan.good_end = end
+            scan.tail_index = index_records
+            omap = b""
+            at = end
+            for cid, e in sorted(entries.items()):
+                omap += _u16(cid) + _u64(at)
+                at += 9 + 6 + 16 * len(e)
+            scan.tail_chunk = head + _u32(len(omap)) + omap + tail_fields
+            break
+        elif op not in (0x01, 0x07, 0x0D):  # unexpected in a data section this project writes
+            break
+        pos = end
+        scan.good_end = pos
+    return scan
+
+
+def _scan_chunk(buf: bytes, pos: int, end: int) -> tuple[dict[int, list[tuple[int, int]]], int, int, bytes] | None:
+    """The (log time, offset) entries per channel of a complete chunk, its times and the chunk index's
+    trailing fields (compression, stored and record sizes); None when the chunk is damaged."""
+    body = pos + 9
+    t_start, t_end, usize, crc = struct.unpack_from("<QQQI", buf, body)
+    (clen,) = struct.unpack_from("<I", buf, body + 28)
+    comp = buf[body + 32:body + 32 + clen].decode()
+    (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
+    rec0 = body + 40 + clen
+    if rec0 + stored != end:
+        return None
+    try:
+        if comp == "":
+            records = buf[rec0:rec0 + stored]
+        elif comp == "zstd":
+            records = zstd.decompress(buf[rec0:rec0 + stored])
+        else:
+            return None
+    except Exception:  # a damaged compressed block: the chunk is lost
+        return None
+    if len(records) != usize or (crc and _crc32(records) != crc):
+        return None
+    entries: dict[int, list[tuple[int, int]]] = defaultdict(list)
+    p = 0
+    while p + 9 <= len(records):
+        op = records[p]
+        (length,) = struct.unpack_from("<Q", records, p + 1)
+        if op == 0x05:
+            cid, _seq, log_time = struct.unpack_from("<HIQ", records, p + 9)
+            entries[cid].append((log_time, p))
+        p += 9 + length
+    if p != len(records) or not entries:
+        return None
+    for e in entries.values():
+        e.sort(key=lambda x: x[0])
+    return entries, t_start, t_end, _str(comp) + _u64(stored) + _u64(usize)
+
+
+def finish_scanned(file: Path, scan: McapScan, metadata: str, version: int = 9) -> None:
+    """Finish a scanned file in place: cut it at ``scan.good_end``, add the last chunk's message
+    indexes if they were cut, then the closing metadata, data end, summary and footer."""
+    st = McapStorage.__new__(McapStorage)
+    st.path = file
+    st.bio = file.open("r+b")
+    st.bio.seek(scan.good_end)
+    st.bio.truncate()
+    if scan.tail_index:
+        st.bio.write(scan.tail_index)
+        scan.chunk_index.append(_insert_index_len(scan.tail_chunk, len(scan.tail_index)))
+        scan.tail_index = b""
+    st.compression = ""
+    st.schemas = [body for _, (_, body) in sorted(scan.schemas.items())]
+    st.schema_ids = {name: sid for sid, (name, _) in scan.schemas.items()}
+    st.channels = [ch[3] for _, ch in sorted(scan.channels.items())]
+    st.pending = defaultdict(_Pending)
+    st.pending_bytes = 0
+    st.chunk_index = scan.chunk_index
+    st.counts = dict(scan.counts)
+    st.t_min, st.t_max = scan.t_min, scan.t_max
+    st.metadata_index = list(scan.metadata_index)
+    st.flush_period_s = None
+    st.hold = 0
+    st._last_flush = time.monotonic()
+    st.close(version, metadata)
+
+
+def _insert_index_len(chunk_index_body: bytes, index_len: int) -> bytes:
+    """Put the message index length into a chunk index body built without it (after the offsets map)."""
+    (n,) = struct.unpack_from("<I", chunk_index_body, 32)
+    cut = 36 + n
+    return chunk_index_body[:cut] + _u64(index_len) + chunk_index_body[cut:]
+
+
+def topic_order_violations(file: Path) -> dict[str, tuple[int, int, int]]:
+    """Channels whose message log times decrease somewhere in file order (the records of every chunk in
+    sequence): topic -> (how many messages, the first offender's predecessor time, its time)."""
+    buf = file.read_bytes()
+    if buf[:8] != b"\x89MCAP0\r\n":
+        raise McapUnsupported(f"{file}: not an MCAP file (no magic)")
+    topics: dict[int, str] = {}
+    last: dict[int, int] = {}
+    bad: dict[str, tuple[int, int, int]] = {}
+
+    def visit(cid: int, log_time: int) -> None:
+        prev = last.get(cid)
+        if prev is not None and log_time < prev:
+            topic = topics.get(cid, str(cid))
+            n, p0, t0 = bad.get(topic, (0, prev, log_time))
+            bad[topic] = (n + 1, p0, t0)
+        last[cid] = log_time
+
+    pos, size = 8, len(buf)
+    while pos + 9 <= size:
+        op = buf[pos]
+        (length,) = struct.unpack_from("<Q", buf, pos + 1)
+        body, end = pos + 9, pos + 9 + length
+        if end > size or op == 0x0F:
+            break
+        if op == 0x04:
+            cid = struct.unpack_from("<H", buf, body)[0]
+            (n,) = struct.unpack_from("<I", buf, body + 4)
+            topics[cid] = buf[body + 8:body + 8 + n].decode()
+        elif op == 0x05:
+            cid, _seq, log_time = struct.unpack_from("<HIQ", buf, body)
+            visit(cid, log_time)
+        elif op == 0x06:
+            (clen,) = struct.unpack_from("<I", buf, body + 28)
+            comp = buf[body + 32:body + 32 + clen].decode()
+            (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
+            raw = buf[body + 40 + clen:body + 40 + clen + stored]
+            records = zstd.decompress(raw) if comp == "zstd" else raw
+            p = 0
+            while p + 9 <= len(records):
+                (rlen,) = struct.unpack_from("<Q", records, p + 1)
+                if records[p] == 0x05:
+                    cid, _seq, log_time = struct.unpack_from("<HIQ", records, p + 9)
+                    visit(cid, log_time)
+                p += 9 + rlen
+        pos = end
+    return bad

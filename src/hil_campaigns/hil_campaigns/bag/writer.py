@@ -4,15 +4,29 @@ MCAP goes through :class:`~hil_campaigns.bag.storage_mcap.McapStorage`, this mod
 ``metadata.yaml`` (rosbag2 bag format 9) itself; sqlite3 goes through rosbags' own ``Writer``, one
 row per message. The message definitions and RIHS01 type hashes come from the typestore, once per
 process and type.
+
+The counts and times of ``metadata.yaml`` are those of the chunks in the file (the storage's, after
+the last flush), so they equal the file's whatever interrupted the writer between a message and its
+count; closing holds SIGINT/SIGTERM off until the bag is whole. A live writer (``flush_period_s``)
+also puts the custom data known at open into the file at once (an MCAP metadata record
+``hil.custom_data``), so :func:`repair_bag` can restore it in a bag whose writer was killed.
+A run that stops early calls :meth:`BagWriter.mark_incomplete` (``custom_data['hil.incomplete']``,
+JSON with the reason and the time reached); :func:`incomplete_mark` reads it back.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import json
+import signal
+import threading
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import (
     Connection,
@@ -29,13 +43,21 @@ from rosbags.typesys.store import Typestore
 from hil_campaigns.bag.cdr import CdrLayout
 from hil_campaigns.bag.metadata import dump_yaml, qos_text
 from hil_campaigns.bag.qos import QOS_RELIABLE
-from hil_campaigns.bag.storage_mcap import MSG_HDR_DTYPE, McapStorage
+from hil_campaigns.bag.storage_mcap import (
+    MSG_HDR_DTYPE,
+    McapStorage,
+    McapUnsupported,
+    finish_scanned,
+    scan_mcap,
+)
 from hil_campaigns.bag.types import typestore as default_typestore
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["STORAGES", "BagWriter"]
+__all__ = ["INCOMPLETE_KEY", "STORAGES", "BagWriter", "RepairResult", "incomplete_mark", "repair_bag", "signals_held"]
 
 STORAGES = ("mcap", "sqlite3")
+INCOMPLETE_KEY = "hil.incomplete"
+EARLY_METADATA = "hil.custom_data"  # the MCAP metadata record of a live writer's custom data at open
 
 _TYPE_META: dict[tuple[int, str], tuple[Typestore, str, str]] = {}
 
@@ -68,7 +90,8 @@ class BagWriter:
 
     def __init__(self, path: str | Path, *, storage: str = "mcap", store: Typestore | None = None,
                  custom_data: Mapping[str, str] | None = None, compression: str | None = None,
-                 chunk_bytes: int | None = None) -> None:
+                 chunk_bytes: int | None = None, flush_period_s: float | None = None,
+                 flush_bytes: int | None = None) -> None:
         if storage not in STORAGES:
             raise CampaignError(f"storage: {storage!r} is not one of {', '.join(STORAGES)}")
         if compression not in (None, "zstd"):
@@ -83,6 +106,12 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
         self._chunk_bytes = chunk_bytes
+        if flush_period_s is not None and not 0.01 <= flush_period_s <= 3600:
+            raise CampaignError(f"flush_period_s: {flush_period_s} outside 0.01..3600 s")
+        if flush_bytes is not None and not 4096 <= flush_bytes <= 1 << 30:
+            raise CampaignError(f"flush_bytes: {flush_bytes} outside 4096..{1 << 30}")
+        self._flush_period_s = flush_period_s
+        self._flush_bytes = flush_bytes
         self._conns: dict[str, Connection] = {}
         self._mcap: McapStorage | None = None
         self._sqlite: Writer | None = None
@@ -107,6 +136,11 @@ class BagWriter:
             self._mcap = McapStorage(self.path, mode)
             if self._chunk_bytes:
                 self._mcap.chunk_bytes = int(self._chunk_bytes)
+            if self._flush_bytes:
+                self._mcap.flush_bytes = int(self._flush_bytes)
+            if self._flush_period_s is not None:
+                self._mcap.flush_period_s = float(self._flush_period_s)
+                self._mcap.write_metadata(EARLY_METADATA, dict(self._custom))
         else:
             self._sqlite = Writer(self.path, version=self.VERSION, storage_plugin=StoragePlugin.SQLITE3)
             if self.compression:
@@ -231,49 +265,69 @@ class BagWriter:
         if self._open and self._mcap is not None:
             self._mcap.flush()
 
+    def file_counts(self) -> dict[str, int]:
+        """Flush, then the messages per topic in the file (what metadata.yaml will count); updates
+        ``counts`` to them (they differ only if a signal cut a write short of its count)."""
+        if self._open and self._mcap is not None:
+            self._mcap.flush()
+            for c in self._conns.values():
+                self.counts[c.topic] = self._mcap.counts.get(c.id, 0)
+        return dict(self.counts)
+
+    @contextmanager
+    def grouped(self) -> Iterator[None]:
+        """Write several blocks of one topic whose times interleave (one per layout, e.g. label groups)
+        with no flush between them, so the flush that writes them orders them by log time."""
+        if self._mcap is None:
+            yield
+            return
+        self._mcap.hold += 1
+        try:
+            yield
+        finally:
+            self._mcap.hold -= 1
+
+    def flush_due(self) -> bool:
+        """Flush if ``flush_period_s`` of wall time has passed since the last flush (a live writer's
+        timer calls this, so a quiet topic's last messages reach the file too); True when it did."""
+        return bool(self._open and self._mcap is not None and self._mcap.flush_due())
+
+    def mark_incomplete(self, reason: str, t_reached_ns: int | None = None) -> None:
+        """Mark the bag as not finished: ``custom_data['hil.incomplete']`` = JSON ``{reason,
+        t_reached_ns, t_reached_s}`` (the time reached: sim time of a run, last log time by default)."""
+        t = int(t_reached_ns) if t_reached_ns is not None else (self._t_max if sum(self.counts.values()) else 0)
+        self.set_custom_data(INCOMPLETE_KEY, json.dumps(
+            {"reason": str(reason), "t_reached_ns": t, "t_reached_s": round(t * 1e-9, 9)}, sort_keys=True))
+
     def _info(self) -> dict[str, Any]:
-        total = sum(self.counts.values())
-        start = self._t_min if total else 0
-        duration = max(0, self._t_max - self._t_min) if total else 0
-        name = f"{self.path.name}.mcap"
-        return {
-            "version": self.VERSION,
-            "storage_identifier": "mcap",
-            "duration": {"nanoseconds": duration},
-            "starting_time": {"nanoseconds_since_epoch": start},
-            "message_count": total,
-            "topics_with_message_count": [
-                {"topic_metadata": {"name": c.topic, "type": c.msgtype, "serialization_format": "cdr",
-                                    "offered_qos_profiles": dump_qos_v9(list(c.ext.offered_qos_profiles)),  # type: ignore[union-attr]
-                                    "type_description_hash": c.digest},
-                 "message_count": self.counts[c.topic]}
-                for c in self._conns.values()
-            ],
-            "compression_format": "",
-            "compression_mode": "",
-            "relative_file_paths": [name],
-            "files": [{"path": name, "starting_time": {"nanoseconds_since_epoch": start},
-                       "duration": {"nanoseconds": duration}, "message_count": total}],
-            "custom_data": dict(self._custom) or None,
-            "ros_distro": "jazzy",
-        }
+        """The metadata of the MCAP file as written so far (call after a flush: the chunks' counts)."""
+        assert self._mcap is not None
+        st = self._mcap
+        topics = [(c.topic, c.msgtype, dump_qos_v9(list(c.ext.offered_qos_profiles)), c.digest,  # type: ignore[union-attr]
+                   st.counts.get(c.id, 0)) for c in self._conns.values()]
+        return _bag_info(self.path.name, topics, st.t_min, st.t_max, self._custom)
 
     def close(self) -> None:
-        """Finish the bag: chunks, index, summary, ``metadata.yaml``."""
+        """Finish the bag: chunks, index, summary, ``metadata.yaml`` (SIGINT/SIGTERM held off meanwhile)."""
         if not self._open:
             return
-        self._open = False
-        if self._mcap is not None:
-            info = self._info()
-            self._mcap.close(self.VERSION, dump_yaml(info).strip())
-            tmp = self.path / "metadata.yaml.tmp"
-            tmp.write_text(dump_yaml({"rosbag2_bagfile_information": info}), encoding="utf-8")
-            tmp.replace(self.path / "metadata.yaml")
-        else:
-            assert self._sqlite is not None
-            for key, value in self._custom.items():
-                self._sqlite.set_custom_data(key, value)
-            self._sqlite.close()
+        with signals_held():
+            self._open = False
+            if self._mcap is not None:
+                self._mcap.flush()  # from here on the storage's counts are the file's
+                for c in self._conns.values():
+                    self.counts[c.topic] = self._mcap.counts.get(c.id, 0)
+                info = self._info()
+                self._mcap.close(self.VERSION, dump_yaml(info).strip())
+                _write_metadata_yaml(self.path, info)
+            else:
+                self._close_sqlite()
+
+    def _close_sqlite(self) -> None:
+        assert self._sqlite is not None
+        for key, value in self._custom.items():
+            self._sqlite.set_custom_data(key, value)
+        self._sqlite.close()
 
     def abort(self) -> None:
         """Close without metadata (the bag is incomplete)."""
@@ -283,3 +337,130 @@ class BagWriter:
                 self._mcap.abort()
             elif self._sqlite is not None:
                 self._sqlite.abort()
+
+
+@contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT/SIGTERM off (pthread_sigmask) while a bag is finished, so a second Ctrl-C cannot cut
+    the summary or metadata.yaml short; they are delivered afterwards. A no-op off the main thread."""
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _bag_info(name: str, topics: Sequence[tuple[str, str, Any, str, int]], t_min: int, t_max: int,
+              custom: Mapping[str, str]) -> dict[str, Any]:
+    """rosbag2 bag format 9 metadata of one MCAP file; ``topics``: (name, type, offered QoS (the
+    metadata.yaml list), type hash, message count) each."""
+    total = sum(t[4] for t in topics)
+    start = t_min if total else 0
+    duration = max(0, t_max - t_min) if total else 0
+    file = f"{name}.mcap"
+    return {
+        "version": BagWriter.VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": total,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": topic, "type": msgtype, "serialization_format": "cdr",
+                                "offered_qos_profiles": qos, "type_description_hash": digest},
+             "message_count": count}
+            for topic, msgtype, qos, digest, count in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [file],
+        "files": [{"path": file, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": duration}, "message_count": total}],
+        "custom_data": dict(custom) or None,
+        "ros_distro": "jazzy",
+    }
+
+
+def _write_metadata_yaml(path: Path, info: Mapping[str, Any]) -> None:
+    tmp = path / "metadata.yaml.tmp"
+    tmp.write_text(dump_yaml({"rosbag2_bagfile_information": dict(info)}), encoding="utf-8")
+    tmp.replace(path / "metadata.yaml")
+
+
+def incomplete_mark(custom_data: Mapping[str, str]) -> dict[str, Any] | None:
+    """The ``hil.incomplete`` mark of a bag's custom data (reason, t_reached_ns, t_reached_s), or None."""
+    text = custom_data.get(INCOMPLETE_KEY)
+    if text is None:
+        return None
+    try:
+        mark = json.loads(text)
+    except ValueError:
+        return {"reason": str(text), "t_reached_ns": None, "t_reached_s": None}
+    return mark if isinstance(mark, dict) else {"reason": str(mark), "t_reached_ns": None, "t_reached_s": None}
+
+
+@dataclass(frozen=True)
+class RepairResult:
+    """What :func:`repair_bag` did: ``repaired`` False when the bag was whole already."""
+
+    path: Path
+    repaired: bool
+    messages: int
+    counts: dict[str, int]
+    cut_bytes: int  # bytes after the last whole record, dropped
+    t_reached_ns: int
+
+
+def repair_bag(path: str | Path, store: Typestore | None = None) -> RepairResult:
+    """Make a bag whose writer died (SIGKILL, power, full disk) whole again, in place.
+
+    The MCAP file is scanned record by record: every complete chunk (CRC checked) is kept, a cut-off
+    tail is dropped, and the summary (schemas, channels, chunk indexes, statistics), the closing
+    ``rosbag2`` metadata record and ``metadata.yaml`` are written from what the file holds. The
+    custom data written at open (a live writer's ``hil.custom_data`` record) is restored and the bag
+    is marked incomplete (``hil.incomplete``: the last log time, reason ``repaired``). A whole bag
+    (footer present and metadata.yaml there) is left as it is.
+    """
+    bag = Path(path)
+    files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
+    if not files:
+        raise CampaignError(f"bag: {bag} is not a directory holding an .mcap file")
+    if len(files) > 1:
+        raise CampaignError(f"bag: {bag} holds {len(files)} .mcap files; repair handles one")
+    file = files[0]
+    try:
+        scan = scan_mcap(file)
+    except McapUnsupported as exc:
+        raise CampaignError(f"bag: {exc}") from None
+    topic_of = {cid: ch[0] for cid, ch in scan.channels.items()}
+    if scan.finished and (bag / "metadata.yaml").is_file():
+        counts = {topic_of[c]: n for c, n in scan.counts.items() if c in topic_of}
+        return RepairResult(bag, False, sum(counts.values()), counts, 0, scan.t_max if scan.counts else 0)
+    store = store or default_typestore()
+    custom = dict(scan.metadata.get(EARLY_METADATA, {}))
+    total = sum(scan.counts.values())
+    t_reached = scan.t_max if total else 0
+    cut = scan.size - scan.good_end
+    custom[INCOMPLETE_KEY] = json.dumps({
+        "reason": f"repaired: the writer stopped without closing the bag ({cut} bytes after the last whole "
+                  "chunk dropped)", "t_reached_ns": t_reached, "t_reached_s": round(t_reached * 1e-9, 9)},
+        sort_keys=True)
+    topics = []
+    for cid, (topic, sid, qos, _) in sorted(scan.channels.items()):
+        msgtype = scan.schemas.get(sid, ("", b""))[0]
+        digest = ""
+        if msgtype in store.fielddefs:
+            digest = _type_meta(store, msgtype)[1]
+        qos_list = yaml.safe_load(qos) if qos else []
+        topics.append((topic, msgtype, qos_list or [], digest, scan.counts.get(cid, 0)))
+    info = _bag_info(bag.name if file.stem == bag.name else file.stem, topics, scan.t_min, scan.t_max, custom)
+    if file.stem != bag.name:
+        info["relative_file_paths"] = [file.name]
+        info["files"][0]["path"] = file.name
+    finish_scanned(file, scan, dump_yaml(info).strip(), BagWriter.VERSION)
+    _write_metadata_yaml(bag, info)
+    counts = {t[0]: t[4] for t in topics}
+    return RepairResult(bag, True, total, counts, cut, t_reached)

@@ -42,6 +42,11 @@ def _sweep() -> Main:
     return sweep.main
 
 
+def _bag() -> Main:
+    from hil_campaigns.cli import bag
+    return bag.main
+
+
 def _fit_noise() -> Main:
     from hil_sensors.tools import fit_noise
     return fit_noise.main
@@ -64,6 +69,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "fault": (_fault, "inject / clear / list faults, load a campaign into a running graph"),
     "launch": (_launch, "start the node graph, each node its own process (Ctrl-C stops it)"),
     "sweep": (_sweep, "expand a sweep file into many labelled runs (process pool or Dask)"),
+    "bag": (_bag, "repair a bag whose recorder was killed; check a bag's per-topic time order"),
     "fit-noise": (_fit_noise, "fit the AR background-noise model (Burg) from a static log"),
     "gnss-ins": (_gnss_ins, "loosely coupled GNSS/INS analysis of a bag (ADAHRS Table 5)"),
     "soft-fpga": (_soft_fpga, "the software FPGA: chip emulators behind the UDP link"),

@@ -75,7 +75,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"hil run: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("hil run: interrupted; the bag was not finished", file=sys.stderr)
+        print("hil run: interrupted; an offline bag is left without metadata, a --mode ros bag is closed and "
+              "marked incomplete (hil.incomplete; `hil report` says so first)", file=sys.stderr)
         return 130
     print(result.summary())
     return 0

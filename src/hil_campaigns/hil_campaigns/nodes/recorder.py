@@ -13,6 +13,17 @@ rosbag2 does; sim time with ``use_sim_time``) or its ``header.stamp`` (``header`
 whose first field is a ``std_msgs/Header``. ``~/counts`` (std_msgs/String, JSON, latched)
 reports the counts every ``status_period_s``; they also go into the bag's custom metadata
 (``hil.recorder.counts``) and the log when the bag is closed (destroy_node, SIGINT, SIGTERM).
+
+Loss on a crash is bounded: the bag writer writes a chunk at least every ``flush_period_s`` of
+wall time (on the next message, or from a timer when the topics are quiet) or every ``flush_mb``,
+and hands it to the OS, so a recorder killed with SIGKILL loses at most that; ``hil bag repair``
+then writes the summary and metadata.yaml from the chunks in the file. At close the counts (in the
+log, ``~/counts`` and ``hil.recorder.counts``) are the file's, so metadata.yaml and the MCAP agree
+whichever signal stopped the node. Each topic's log times are non-decreasing in the bag: a message
+stamped earlier than the previous one on its topic (``stamp_source: header``) is written at the
+previous log time and counted (``hil.recorder.clamped``). With ``end_s`` > 0 (node clock, sim time
+with ``use_sim_time``) a recorder stopped before that time marks the bag incomplete
+(``hil.incomplete``: the time reached and the reason), which ``hil report`` states first.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ from std_msgs.msg import String
 
 from hil_campaigns.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, canonical_cdr
 from hil_campaigns.bag.types import ensure_type, typestore
+from hil_campaigns.bag.writer import signals_held
 from hil_campaigns.errors import CampaignError
 from hil_common.rosenv import run_node
 
@@ -69,9 +81,15 @@ class Recorder(Node):
         output = p["output"] or str(Path("runs") / time.strftime("rec_%Y%m%d_%H%M%S"))
         self.store = typestore()
         self.bag = BagWriter(output, storage=p["storage"], store=self.store, custom_data=custom_data,
-                             compression=None if p["compression"] == "none" else p["compression"]).open()
+                             compression=None if p["compression"] == "none" else p["compression"],
+                             flush_period_s=float(p["flush_period_s"]),
+                             flush_bytes=int(round(float(p["flush_mb"]) * (1 << 20)))).open()
         self.path = self.bag.path
         self.counts: dict[str, int] = {}
+        self.clamped: dict[str, int] = {}  # messages stamped before the previous one of their topic
+        self._last_t: dict[str, int] = {}
+        self._end_ns = int(round(float(p["end_s"]) * 1e9))
+        self._incomplete: tuple[str, int | None] | None = None
         self._subs: dict[str, Any] = {}
         self._header_first: dict[str, bool] = {}
         self._closed = False
@@ -86,6 +104,7 @@ class Recorder(Node):
         self.create_timer(p["discovery_period_s"], self._discover)
         if p["status_period_s"] > 0:
             self.create_timer(p["status_period_s"], self.publish_counts)
+        self.create_timer(min(0.25, float(p["flush_period_s"]) / 2), self._flush_due)
         self.get_logger().info(f"recording to {self.path} ({p['storage']})")
 
     # ------------------------------------------------------------------ parameters
@@ -108,10 +127,17 @@ class Recorder(Node):
         self.declare_parameter("stamp_source", "receive", desc(
             "bag log time: receive (node clock, sim time with use_sim_time) | header (header.stamp)"))
         self.declare_parameter("canonical", True, desc("zero the CDR alignment padding before writing"))
+        self.declare_parameter("flush_period_s", 1.0, desc(
+            "a chunk is written at least this often [s of wall time], 0.05..60: what SIGKILL can lose"))
+        self.declare_parameter("flush_mb", 4.0, desc("a chunk is written when this much is buffered [MiB], 0.01..1024"))
+        self.declare_parameter("end_s", 0.0, desc(
+            "time [s, node clock] at which the recording is complete; stopped before it, the bag is marked "
+            "incomplete; 0 = no configured end, 0..1e9"))
 
     def _params(self) -> dict[str, Any]:
         names = ("output", "storage", "compression", "topics", "exclude", "types", "latched", "qos_depth",
-                 "discovery_period_s", "status_period_s", "stamp_source", "canonical")
+                 "discovery_period_s", "status_period_s", "stamp_source", "canonical", "flush_period_s",
+                 "flush_mb", "end_s")
         out = {n: self.get_parameter(n).value for n in names}
         for key in ("topics", "exclude", "types", "latched"):
             out[key] = [v for v in (out[key] or []) if v]
@@ -127,6 +153,9 @@ class Recorder(Node):
             "qos_depth": lambda: 1 <= v <= 100_000 or f"qos_depth: {v} outside 1..100000",
             "discovery_period_s": lambda: 0.01 <= v <= 60 or f"discovery_period_s: {v} outside 0.01..60 s",
             "status_period_s": lambda: 0 <= v <= 3600 or f"status_period_s: {v} outside 0..3600 s",
+            "flush_period_s": lambda: 0.05 <= v <= 60 or f"flush_period_s: {v} outside 0.05..60 s",
+            "flush_mb": lambda: 0.01 <= v <= 1024 or f"flush_mb: {v} outside 0.01..1024 MiB",
+            "end_s": lambda: 0 <= v <= 1e9 or f"end_s: {v} outside 0..1e9 s",
             "types": lambda: all(not e or ("=" in e and e.count("/") >= 3) for e in v)
             or f"types: entries must read 'topic=pkg/msg/Type', got {list(v)}",
         }
@@ -188,6 +217,11 @@ class Recorder(Node):
             t_ns = max(0, sec * 1_000_000_000 + nsec)
         else:
             t_ns = self.get_clock().now().nanoseconds
+        last = self._last_t.get(topic, 0)
+        if t_ns < last:  # strict readers want each topic's log times non-decreasing
+            t_ns = last
+            self.clamped[topic] = self.clamped.get(topic, 0) + 1
+        self._last_t[topic] = t_ns
         try:
             data = canonical_cdr(raw, msgtype, self.store) if canonical else raw
         except Exception as exc:  # a malformed message is counted by its absence and logged, never raised
@@ -218,16 +252,46 @@ class Recorder(Node):
         if not self._closed:
             self._status_pub.publish(String(data=self.counts_json()))
 
+    def _flush_due(self) -> None:
+        if not self._closed:
+            self.bag.flush_due()
+
+    def mark_incomplete(self, reason: str, t_reached_ns: int | None = None) -> None:
+        """Close the bag marked incomplete (``hil.incomplete``): ``reason`` and the time reached
+        (default: the node clock now)."""
+        self._incomplete = (reason, t_reached_ns)
+
     def close(self) -> dict[str, int]:
-        """Finish the bag (metadata, index) and return the counts; safe to call twice."""
+        """Finish the bag (metadata, index) and return the counts (the file's); safe to call twice."""
         if not self._closed:
             self._closed = True
-            self.bag.set_custom_data("hil.recorder.counts", self.counts_json())
-            self.bag.close()
+            with signals_held():
+                self.counts.update(self.bag.file_counts())
+                self.bag.set_custom_data("hil.recorder.counts", self.counts_json())
+                if self.clamped:
+                    self.bag.set_custom_data("hil.recorder.clamped", json.dumps(self.clamped, sort_keys=True))
+                now_ns = self._now_ns()
+                if self._incomplete is None and self._end_ns and now_ns < self._end_ns:
+                    self._incomplete = (f"the recorder stopped at {now_ns * 1e-9:.3f} s, before its configured "
+                                        f"end_s {self._end_ns * 1e-9:.3f} s", now_ns)
+                if self._incomplete is not None:
+                    reason, t_reached = self._incomplete
+                    self.bag.mark_incomplete(reason, now_ns if t_reached is None else t_reached)
+                self.bag.close()
             total = sum(self.counts.values())
             per_topic = ", ".join(f"{t}: {n}" for t, n in sorted(self.counts.items()))
-            self.get_logger().info(f"bag {self.path} closed: {total} messages ({per_topic})")
+            note = "" if self._incomplete is None else f"; marked incomplete: {self._incomplete[0]}"
+            try:
+                self.get_logger().info(f"bag {self.path} closed: {total} messages ({per_topic}){note}")
+            except Exception:  # noqa: BLE001 - the logger after rclpy's shutdown: the bag is closed, say it plainly
+                print(f"bag {self.path} closed: {total} messages ({per_topic}){note}", file=sys.stderr)
         return dict(self.counts)
+
+    def _now_ns(self) -> int:
+        try:
+            return int(self.get_clock().now().nanoseconds)
+        except Exception:  # noqa: BLE001 - a clock of a context already shut down
+            return max(self._last_t.values(), default=0)
 
     def destroy_node(self) -> None:
         self.close()

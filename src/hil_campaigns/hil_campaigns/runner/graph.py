@@ -2,7 +2,8 @@
 
 One SingleThreadedExecutor on a context of its own (``domain_id``), paced so nothing is dropped:
 the bag holds the offline run's topics, and the payloads equal the offline run's
-(test/hil_campaigns/test_runner_ros.py).
+(test/hil_campaigns/test_runner_ros.py). A run that stops early (Ctrl-C, SIGTERM, a stall, an
+error) still closes the bag, marked incomplete (``hil.incomplete``: the sim time reached, the reason).
 """
 
 from __future__ import annotations
@@ -114,6 +115,7 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
     nodes: list[Any] = []
     executor = SingleThreadedExecutor(context=context)
     recorder = None
+    dyn = None
     try:
         with clock("ros setup"):
             # no parameter services: 6 services per node would be in every wait set of the executor
@@ -209,11 +211,32 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
         with clock("bag write"):
             recorder.close()
         return recorder.bag
+    except BaseException as exc:
+        if recorder is None:
+            raise
+        t_ns = int(dyn.sim.t_ns) if dyn is not None else 0
+        reason = _stop_reason(exc, context)
+        recorder.mark_incomplete(f"{reason} at t = {t_ns * 1e-9:.3f} s of {c.duration_s:g} s", t_ns)
+        if isinstance(exc, KeyboardInterrupt | CampaignError):
+            raise
+        raise CampaignError(f"mode 'ros': {reason} at t = {t_ns * 1e-9:.3f} s of {c.duration_s:g} s; the bag "
+                            f"{bag_path} is marked incomplete") from exc
     finally:
         executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def _stop_reason(exc: BaseException, context: Any) -> str:
+    """Why a ROS-mode run stopped early, in a few words for the bag's ``hil.incomplete`` mark."""
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted (SIGINT)"
+    if not context.ok():  # rclpy's signal handler shut the context down (SIGTERM) or something else did
+        return f"the ROS context was shut down (SIGTERM?; {type(exc).__name__})"
+    if isinstance(exc, CampaignError):
+        return f"stopped: {exc}"
+    return f"failed: {type(exc).__name__}: {exc}"
 
 
 _MAX_LAG = 30  # messages in flight per topic before the dynamics are held (subscriptions keep 100)
