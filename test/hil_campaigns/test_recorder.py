@@ -152,3 +152,116 @@ def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(context, tmp_pa
     data = read_bag(tmp_path / "bag")
     assert len(data[topic]) == 200
     assert json.loads(data.custom_data["hil.recorder.counts"])["topics"] == {topic: 200}
+
+
+def _start_recorder(context, tmp_path, topic: str, tag: str, *extra: str) -> subprocess.Popen:
+    src = [str(ROOT / "src" / p) for p in ("hil_common", "hil_faults", "hil_campaigns")]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(context.get_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               PYTHONPATH=os.pathsep.join([*src, os.environ.get("PYTHONPATH", "")]))
+    return subprocess.Popen(
+        [sys.executable, "-m", "hil_campaigns.nodes.recorder", "--ros-args", "-r", f"__node:=rec{os.getpid()}_{tag}",
+         "-p", f"output:={tmp_path / 'bag'}", "-p", f"topics:=[{topic}]", "-p", "stamp_source:=header", *extra],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _publish_for(ex, pub, seconds: float, period_s: float = 0.002) -> list[float]:
+    """Publish _imu(i) every ``period_s`` for ``seconds`` of wall time; the monotonic time of each."""
+    sent: list[float] = []
+    t_end = time.monotonic() + seconds
+    while time.monotonic() < t_end:
+        pub.publish(_imu(len(sent)))
+        sent.append(time.monotonic())
+        ex.spin_once(timeout_sec=period_s)
+    return sent
+
+
+def test_a_killed_recorder_loses_at_most_the_flush_period(context, tmp_path):
+    from hil_campaigns.bag.writer import repair_bag
+    from hil_campaigns.cli.bag import check_bag
+
+    topic = f"{PREFIX}/kill/imu"
+    proc = _start_recorder(context, tmp_path, topic, "kill", "-p", "flush_period_s:=1.0")
+    node = rclpy.create_node("rec_kill_pub", context=context)
+    pub = node.create_publisher(Imu, topic, RELIABLE)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        sent = _publish_for(ex, pub, 4.0)
+        t_kill = time.monotonic()
+        proc.kill()  # SIGKILL: no handler, no close
+        proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+    bag = tmp_path / "bag"
+    assert not (bag / "metadata.yaml").exists()
+    res = repair_bag(bag)
+    data = read_bag(bag)
+    got = data[topic].t_ns
+    n = len(got)
+    np.testing.assert_array_equal(got, [i * 1_000_000 + 7 for i in range(n)])  # a prefix, nothing in between
+    # everything published more than the flush period (1 s) before the kill is in the bag; 0.5 s slack for
+    # delivery on a loaded machine (the timer flushes at least every 0.25 s when nothing arrives)
+    must = sum(1 for t in sent if t < t_kill - 1.0 - 0.5)
+    assert n >= must, (n, must, len(sent))
+    assert res.messages == n and check_bag(bag) == []
+    assert "repaired" in data.custom_data["hil.incomplete"]
+    print(f"SIGKILL after {len(sent)} published in 4 s: {n} kept, {len(sent) - n} lost")
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(context, tmp_path, sig):
+    from hil_campaigns.cli.bag import check_bag
+
+    topic = f"{PREFIX}/busy/imu"
+    proc = _start_recorder(context, tmp_path, topic, f"busy{int(sig)}")
+    node = rclpy.create_node("rec_busy_pub", context=context)
+    pub = node.create_publisher(Imu, topic, RELIABLE)
+    ex = SingleThreadedExecutor(context=context)
+    ex.add_node(node)
+    try:
+        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        _publish_for(ex, pub, 1.5, period_s=0.0005)
+        proc.send_signal(sig)  # while messages are still arriving
+        _publish_for(ex, pub, 0.3, period_s=0.0005)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        ex.shutdown()
+        node.destroy_node()
+    assert proc.returncode == 0, out
+    bag = tmp_path / "bag"
+    assert check_bag(bag) == []  # metadata.yaml per-topic counts = the MCAP's, per-topic order kept
+    data = read_bag(bag)
+    n = len(data[topic])
+    assert n > 100
+    assert json.loads(data.custom_data["hil.recorder.counts"])["topics"] == {topic: n}
+    assert f"closed: {n} messages" in out
+    assert "hil.incomplete" not in data.custom_data  # no configured end: a plain stop is not incomplete
+
+
+def test_a_recorder_stopped_before_its_end_marks_the_bag_incomplete(context, tmp_path):
+    from hil_campaigns.bag.writer import incomplete_mark
+
+    def make(name: str, end_s: float, sim: bool) -> Recorder:
+        return Recorder(context=context, node_name=name, parameter_overrides=[
+            rclpy.parameter.Parameter("output", value=str(tmp_path / name)),
+            rclpy.parameter.Parameter("topics", value=[f"{PREFIX}/none/*"]),
+            rclpy.parameter.Parameter("use_sim_time", value=sim),
+            rclpy.parameter.Parameter("end_s", value=end_s)])
+
+    early = make("early", 5.0, True)  # sim time, no /clock yet: stopped at 0 s of 5
+    early.close()
+    early.destroy_node()
+    done = make("done", 1.0, False)  # system time is long past 1 s
+    done.close()
+    done.destroy_node()
+    mark = incomplete_mark(read_bag(tmp_path / "early").custom_data)
+    assert mark is not None and "before its configured end_s 5.000 s" in mark["reason"] and mark["t_reached_ns"] == 0
+    assert incomplete_mark(read_bag(tmp_path / "done").custom_data) is None
