@@ -8,6 +8,8 @@ error) still closes the bag, marked incomplete (``hil.incomplete``: the sim time
 
 from __future__ import annotations
 
+import signal
+import threading
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -112,6 +114,9 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
 
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
+    # rclpy's own SIGTERM handler only shuts its default context down: this run would go on to its end
+    old_term = signal.signal(signal.SIGTERM, _raise_terminated) \
+        if threading.current_thread() is threading.main_thread() else None
     nodes: list[Any] = []
     executor = SingleThreadedExecutor(context=context)
     recorder = None
@@ -222,16 +227,28 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
         raise CampaignError(f"mode 'ros': {reason} at t = {t_ns * 1e-9:.3f} s of {c.duration_s:g} s; the bag "
                             f"{bag_path} is marked incomplete") from exc
     finally:
+        if old_term is not None:
+            signal.signal(signal.SIGTERM, old_term)
         executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown(context=context)
 
 
+class _Terminated(BaseException):
+    """SIGTERM during a ROS-mode run (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
+
+
+def _raise_terminated(signum: int, frame: Any) -> None:
+    raise _Terminated()
+
+
 def _stop_reason(exc: BaseException, context: Any) -> str:
     """Why a ROS-mode run stopped early, in a few words for the bag's ``hil.incomplete`` mark."""
     if isinstance(exc, KeyboardInterrupt):
         return "interrupted (SIGINT)"
+    if isinstance(exc, _Terminated):
+        return "terminated (SIGTERM)"
     if not context.ok():  # rclpy's signal handler shut the context down (SIGTERM) or something else did
         return f"the ROS context was shut down (SIGTERM?; {type(exc).__name__})"
     if isinstance(exc, CampaignError):
