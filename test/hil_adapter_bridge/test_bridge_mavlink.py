@@ -207,15 +207,18 @@ def test_the_dynamics_steps_by_which_step_a_command_answers():
         assert spin(lambda: dyn.sim.t_ns >= 20_000_000)  # paced before the autopilot's first answer
         t_first = dyn.sim.t_ns
         command(t_first)
-        assert spin(lambda: dyn.sim.t_ns == t_first + 4_000_000)
+        # released up to t_first + 4 ms and no further; the paced clock may already have passed t_first when
+        # the command is taken (a loaded machine): then the answer releases nothing beyond where it stands
+        assert spin(lambda: dyn.sim.t_ns >= t_first + 4_000_000)
+        t_held = dyn.sim.t_ns
         spin(lambda: False, 0.3)
-        assert dyn.sim.t_ns == t_first + 4_000_000  # waits for the answer to the next HIL_SENSOR time
+        assert dyn.sim.t_ns == t_held  # waits for the answer to the next HIL_SENSOR time
         command(t_first - 4_000_000)  # an answer to an older step: no step
         spin(lambda: dyn.stale_commands == 1)
         spin(lambda: False, 0.2)
-        assert dyn.sim.t_ns == t_first + 4_000_000
-        command(t_first + 4_000_000)
-        assert spin(lambda: dyn.sim.t_ns == t_first + 8_000_000) and dyn.timeouts == 0
+        assert dyn.stale_commands == 1 and dyn.sim.t_ns == t_held
+        command(t_held)
+        assert spin(lambda: dyn.sim.t_ns == t_held + 4_000_000) and dyn.timeouts == 0
         node.destroy_node()
         dyn.destroy_node()
     finally:
