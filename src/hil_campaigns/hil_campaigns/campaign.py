@@ -39,7 +39,13 @@ from hil_dynamics.models.sim import WindModel
 from hil_dynamics.models.tasks import compile_task
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase
-from hil_faults.models.faultlist import campaigns_dir, fault_items, fix_null_modes, sensor_kind
+from hil_faults.models.faultlist import (
+    campaigns_dir,
+    fault_items,
+    fix_null_modes,
+    read_campaign_file,
+    sensor_kind,
+)
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import find_chip_file, load_sensor_config
 
@@ -318,15 +324,5 @@ _CHIP_KINDS: dict[tuple[str, int], str] = {}  # (chip file, mtime) -> kind: a ch
 
 def load_campaign(path: str | Path, *, seed: int | None = None) -> Campaign:
     """Load a campaign file: a path, or a name in config/campaigns (``default``, ``modes/imu0_bias``)."""
-    p = Path(path)
-    if not p.is_file():
-        alt = campaigns_dir() / (str(path) if str(path).endswith(".yaml") else f"{path}.yaml")
-        if not p.suffix and alt.is_file():
-            p = alt
-        else:
-            raise CampaignError(f"campaign file {str(path)!r} not found", field="path")
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise CampaignError(f"campaign file {str(p)!r}: {exc.strerror}", field="path") from None
+    p, text = read_campaign_file(path, CampaignError)
     return parse_campaign(text, source=str(p), base_dir=p.parent, seed=seed)

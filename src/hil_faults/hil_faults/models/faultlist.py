@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from hil_common.config import Ctx, Doc, FieldPath, config_dir, load_with_base
+from hil_common.errors import HilError
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog, profile
 from hil_faults.models.fault import FaultCase
@@ -29,6 +30,7 @@ __all__ = [
     "fault_items",
     "fix_null_modes",
     "load_fault_file",
+    "read_campaign_file",
     "parse_fault_source",
     "parse_faults",
     "sensor_kind",
@@ -189,21 +191,27 @@ def parse_faults(text: str, *, source: str = "<text>", targets: Mapping[str, str
     return parse_fault_source(text, source=source, targets=targets, base_dir=base_dir, seed=seed)[0]
 
 
-def load_fault_file(path: str | Path, roots: Sequence[Path] | None = None
-                    ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None, str]:
-    """The faults, targets and name of a fault or campaign file: a path, or a name in config/campaigns
-    (``default``, ``modes/imu0_bias``). The name is the file's ``name`` key, else its stem."""
+def read_campaign_file(path: str | Path, error: type[HilError] = FaultError) -> tuple[Path, str]:
+    """The path and text of a campaign (or fault list) file: a path, or a name in config/campaigns
+    (``default``, ``modes/imu0_bias``); a missing or unreadable file raises ``error`` naming it."""
     p = Path(path)
     if not p.is_file():
         alt = campaigns_dir() / (str(path) if str(path).endswith(".yaml") else f"{path}.yaml")
         if not p.suffix and alt.is_file():
             p = alt
         else:
-            raise FaultError(f"campaign file {str(path)!r} not found", field="path")
+            raise error(f"campaign file {str(path)!r} not found", field="path")
     try:
-        text = p.read_text()
+        return p, p.read_text()
     except (OSError, UnicodeDecodeError) as exc:
-        raise FaultError(f"campaign file {str(p)!r}: {getattr(exc, 'strerror', None) or exc}", field="path") from None
+        raise error(f"campaign file {str(p)!r}: {getattr(exc, 'strerror', None) or exc}", field="path") from None
+
+
+def load_fault_file(path: str | Path, roots: Sequence[Path] | None = None
+                    ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None, str]:
+    """The faults, targets and name of a fault or campaign file: a path, or a name in config/campaigns
+    (``default``, ``modes/imu0_bias``). The name is the file's ``name`` key, else its stem."""
+    p, text = read_campaign_file(path)
     faults, targets = parse_fault_source(text, source=str(p), base_dir=p.parent, roots=roots)
     doc = Doc(text, str(p), FaultError)
     name = doc.data.get("name") if isinstance(doc.data, dict) else None
