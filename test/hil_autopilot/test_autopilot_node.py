@@ -16,6 +16,7 @@ SingleThreadedExecutor and bounded waits (spin until a condition or a deadline).
 from __future__ import annotations
 
 import math
+import textwrap
 import time
 from collections.abc import Callable
 from typing import Any
@@ -353,12 +354,45 @@ def offline_commands(duration_s: float, trim: list[float]) -> np.ndarray:
                 ap.push_baro(0, s.t_ns, s.pressure_pa_faulted, s.temp_degc_faulted)
             elif name == "gnss0":
                 # through the wire as the node gets them (GnssStatus accuracies are float32)
-                fix, _, vel, st = (wire(m) for m in gnss_msgs(s, 0, name))
+                fix, _, vel, st = (wire(m) for m in gnss_msgs(s, name)[0])
                 ep = gnss_from_msgs(fix, vel, st)
                 if ep is not None:
                     ap.push_gnss(0, **ep)
         rows = rows[-300:] + [sim.step(u, armed=armed)]
     return np.array(out)
+
+
+def runner_commands(duration_s: float) -> np.ndarray:
+    """The commands per physics step of the offline runner's closed loop (hil_campaigns.closedloop.fly) on
+    the graph's campaign: the same vehicle, task, home, epoch, chips and the sensor nodes' seeds."""
+    from hil_campaigns.campaign import parse_campaign
+    from hil_campaigns.closedloop import fly
+    from hil_campaigns.runner.models import sensor_model, sim_kwargs
+
+    c = parse_campaign(textwrap.dedent(f"""\
+        name: graph_twin
+        seed: 1
+        duration_s: {duration_s}
+        start_epoch: "2026-01-01T00:00:00Z"
+        vehicle: quad_x_f450
+        task: {{type: hover, alt_m: 10}}
+        sensors: {{imu0: {{chip: icm20689}}, mag0: {{chip: ist8310}}, baro0: {{chip: ms5611}},
+                  gnss0: {{chip: ublox_m8n}}}}
+        dut: {{twin: false}}
+        """))
+
+    def factory(name: str):  # noqa: ANN202
+        model = sensor_model(name, c.sensors[name], c.faults, None)
+        return model, np.random.default_rng(SEEDS[name]), int(round(1e9 / float(model.rate_hz)))
+
+    flight = fly(c, c.dut, sim_kwargs(c), factory)
+    cmds = np.array(flight.log.cmd_controls).astype(np.float32)  # as ActuatorCommand carries them
+    n = int(round(duration_s * 1000))
+    out = np.empty((n, cmds.shape[1]))
+    out[:4] = Simulator("quad_x_f450", TASK, rate_hz=1000.0, seed=1).controls.astype(np.float32)
+    for j in range(1, n // 4):  # the command of the period ending at 4j ms applies from step 4j on
+        out[4 * j:4 * j + 4] = cmds[j - 1]
+    return out
 
 
 def test_the_lockstep_graph_hovers_closed_loop_with_the_offline_loop_s_commands(ros_context):
@@ -375,6 +409,10 @@ def test_the_lockstep_graph_hovers_closed_loop_with_the_offline_loop_s_commands(
     assert u_graph.shape == u_off.shape
     first = np.flatnonzero(np.any(u_graph != u_off, axis=1))
     assert first.size == 0, f"graph and offline commands differ from step {first[0]}"
+    # and what `hil run` flies offline (hil_campaigns.closedloop.fly, the runner's loop) is the same flight
+    u_run = runner_commands(3.0)
+    first = np.flatnonzero(np.any(u_graph != u_run, axis=1))
+    assert first.size == 0, f"graph and hil run's closed loop differ from step {first[0]}"
     # measured: 1.37 m after 3 s, 0.23 m in height (the offline loop flies the same: the DUT holds its
     # estimate, which the GNSS error moves); the tilt stays small
     assert len(pos) >= 140 and float(err.max()) < 2.0, f"hover error {err.max():.3f} m"
