@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -53,7 +54,6 @@ from hil_faults.models.fault import FaultCase
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-DOMAIN = 201 + os.getpid() % 30
 ROOT = Path(__file__).resolve().parents[2]
 GYRO = np.array([0.2, -0.1, 0.05])
 ACCEL = np.array([0.3, 0.1, -9.7])
@@ -77,8 +77,7 @@ def start_soft_fpga() -> tuple[subprocess.Popen, dict]:
 
 class Graph:
     def __init__(self, link_port: int) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.ctx = new_context()  # a private domain (test/ros_helpers.py)
         self.bridge = BridgeNode(context=self.ctx, parameter_overrides=[
             Parameter("fpga_enabled", value=True), Parameter("fpga_port", value=link_port),
             Parameter("local_port", value=0), Parameter("fpga_time_rate", value=0.0),

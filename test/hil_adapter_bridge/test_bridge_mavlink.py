@@ -12,11 +12,11 @@ Launch-free: own rclpy context on a private domain, all nodes on one SingleThrea
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -44,7 +44,6 @@ from hil_sensors.models.config import find_chip_file
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-DOMAIN = 201 + (os.getpid() + 11) % 30
 STEPS = 600
 THROTTLE = 0.9
 
@@ -56,8 +55,7 @@ def run(tmp_path_factory):
                                                            "acquisition_time: {value: 0.0")
     chip = tmp_path_factory.mktemp("chips") / "m8n_hot.yaml"
     chip.write_text(text)
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ctx = new_context()  # a private domain (test/ros_helpers.py)
     nodes = []
     px = None
     try:
@@ -178,8 +176,7 @@ def test_the_dynamics_moves_with_the_autopilots_commands(run):
 def test_the_dynamics_steps_by_which_step_a_command_answers():
     """1 kHz physics, lockstep_period 4 ms: before the first command it runs paced; a command stamped
     T lets it run to T + 4 ms and no further; a command for an older step releases nothing."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN - 60)
+    ctx = new_context()  # a private domain (test/ros_helpers.py)
     try:
         dyn = DynamicsNode(context=ctx, parameter_overrides=[
             Parameter("mode", value="lockstep"), Parameter("use_external_actuators", value="true"),

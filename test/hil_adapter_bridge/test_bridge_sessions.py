@@ -8,13 +8,13 @@ Launch-free: own rclpy context on a private domain; the soft FPGA runs in its ow
 
 from __future__ import annotations
 
-import os
 import socket
 import struct
 import time
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -35,7 +35,6 @@ from hil_adapter_bridge.soft_fpga import SoftFpga
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-DOMAIN = 171 + os.getpid() % 30
 N_CAPTURES = 40
 
 
@@ -43,8 +42,7 @@ N_CAPTURES = 40
 def graph():
     fpga = SoftFpga(link=("127.0.0.1", 0), bus_address=("127.0.0.1", 0), pwm_address=("127.0.0.1", 0),
                     gps_pty=False).start()
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ctx = new_context()  # a private domain (test/ros_helpers.py)
     bridge = BridgeNode(context=ctx, parameter_overrides=[
         Parameter("fpga_enabled", value=True), Parameter("fpga_port", value=fpga.endpoint.address[1]),
         Parameter("local_port", value=0), Parameter("fpga_time_rate", value=0.0),

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -44,7 +45,6 @@ pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
 ROOT = Path(__file__).resolve().parents[2]
-DOMAIN = 171 + (os.getpid() + 5) % 30
 HOVER_ALT_M = 3.0
 WAYPOINTS = [(5.0, 0.0, 3.0), (5.0, 4.0, 4.0), (0.0, 0.0, 3.0)]
 WALL_BUDGET_S = float(os.environ.get("HIL_TEST_BUDGET_S", "400"))
@@ -58,8 +58,7 @@ def params(d: dict) -> list:
 def flight():
     doc = load_preset(ROOT / "config" / "launch" / "default.yaml")
     by_name = {n["name"]: dict(n.get("parameters") or {}) for n in doc["nodes"]}
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ctx = new_context()  # a private domain (test/ros_helpers.py)
     nodes, px = [], None
     switch = sys.getswitchinterval()
     sys.setswitchinterval(2e-4)  # the stand-in and the bridge's I/O thread share the GIL with the executor

@@ -7,12 +7,12 @@ SingleThreadedExecutor; bounded waits (spin until a condition or a deadline).
 
 from __future__ import annotations
 
-import os
 import time
 from typing import Any
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -45,13 +45,11 @@ from hil_dynamics.models.state import TRUTH_FIELDS
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-_DOMAINS = iter(range(100 + (os.getpid() * 7) % 90, 232))
 
 
 class Graph:
     def __init__(self, **params: Any) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=next(_DOMAINS))  # a fresh domain per graph: no crosstalk
+        self.ctx = new_context()  # a private domain (test/ros_helpers.py)
         overrides = [Parameter(k, value=v) for k, v in params.items()]
         self.node = DynamicsNode(context=self.ctx, parameter_overrides=overrides)
         self.test = rclpy.create_node("dynamics_test", context=self.ctx)

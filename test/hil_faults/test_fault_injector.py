@@ -7,11 +7,11 @@ SingleThreadedExecutor, sim time driven by publishing /clock, bounded waits.
 from __future__ import annotations
 
 import math
-import os
 import threading
 import time
 
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -36,7 +36,6 @@ from hil_faults.models.faultlist import campaigns_dir
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-DOMAIN = 100 + os.getpid() % 100  # private domain: no other developer's graph or /clock in our tests
 S = 1_000_000_000
 
 
@@ -49,8 +48,7 @@ def bias(**kw: object) -> FaultCase:
 
 class Harness:
     def __init__(self, params: list[Parameter] | None = None, targets: list[str] | None = None) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.ctx = new_context()  # a private domain (test/ros_helpers.py)
         overrides = [Parameter("use_sim_time", value=True)]
         if targets is None:
             overrides.append(Parameter("targets", value=["imu0", "gnss0"]))
@@ -232,7 +230,7 @@ def test_campaign_parameter_schedules_its_faults_at_start():
 def test_fault_cli_inject_list_clear_load(h, monkeypatch, capsys):
     from hil_campaigns.cli import fault as fault_cli
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(h.ctx.get_domain_id()))  # the harness's private domain
     stop = threading.Event()
 
     def spin() -> None:

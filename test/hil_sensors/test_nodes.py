@@ -7,11 +7,11 @@ FaultSet; bounded waits (spin until a condition or a deadline).
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
 import pytest
+from ros_helpers import new_context
 
 try:
     import rclpy
@@ -42,13 +42,11 @@ from hil_sensors.models.synthetic import static_truth
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-DOMAIN = 100 + (os.getpid() + 37) % 100
 
 
 class Graph:
     def __init__(self, gnss_chip: str, seconds: float = 0.3) -> None:
-        self.ctx = rclpy.Context()
-        rclpy.init(context=self.ctx, domain_id=DOMAIN)
+        self.ctx = new_context()  # a private domain (test/ros_helpers.py)
         seed = [Parameter("seed", value=3)]
         self.nodes = [cls(context=self.ctx, parameter_overrides=seed) for cls in (ImuNode, MagNode, BaroNode)]
         self.nodes.append(GnssNode(context=self.ctx, parameter_overrides=seed + [Parameter("chip", value=gnss_chip)]))
@@ -179,8 +177,7 @@ def test_a_chip_of_the_wrong_kind_is_refused(ros_context):
 
 def _imu_run(batch_size: int, n_truth: int) -> list:
     """One ImuNode (seed 3) fed n_truth truth samples, then a quiet stream; the imu_clean it published."""
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    ctx = new_context()  # a private domain (test/ros_helpers.py)
     try:
         node = ImuNode(context=ctx, parameter_overrides=[Parameter("seed", value=3),
                                                          Parameter("batch_size", value=batch_size)])
