@@ -66,9 +66,22 @@ def spin(node: object) -> None:
         rclpy.spin(node)  # type: ignore[arg-type]
     except Exception as exc:
         if (type(exc).__name__ == "RCLError" or isinstance(exc, RuntimeError)) \
-                and not node.context.ok():  # type: ignore[attr-defined]
+                and _shutting_down(node):
             raise ExternalShutdownException() from None
         raise
+
+
+def _shutting_down(node: Any, grace_s: float = 0.5) -> bool:
+    """Whether the node's context is (about to be) shut down: the signal handler invalidates it a moment
+    after a racing ``take_message`` already failed, so a still-valid context gets ``grace_s`` to go."""
+    import time
+
+    deadline = time.monotonic() + grace_s
+    while node.context.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.01)
+    return True
 
 
 def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None, *,
