@@ -16,6 +16,7 @@ nodes:
       vehicle: quad_x_f450
       mode: lockstep
       use_external_actuators: "true"
+      lockstep_start: wait          # no step before the autopilot answers t = 0 (a deterministic start)
       lockstep_timeout_s: 1.0
       wait_for_subscribers: 4       # the sensor nodes (the recorder subscribes to what it has seen)
       rate_hz: 1000.0

@@ -274,6 +274,7 @@ def run_graph(ctx: Any, duration_s: float, wall_s: float = 240.0) -> dict[str, A
     start = START[:-1] + f", controls: {trim}}}"
     dyn = DynamicsNode(context=ctx, parameter_overrides=[
         Parameter("mode", value="lockstep"), Parameter("use_external_actuators", value="true"),
+        Parameter("lockstep_start", value="wait"),
         Parameter("task", value="type: hover\nalt_m: 10\n"), Parameter("seed", value=1),
         Parameter("lockstep_timeout_s", value=30.0), Parameter("wait_for_subscribers", value=4),
         Parameter("duration_s", value=duration_s), Parameter("odom_rate_hz", value=50.0)])

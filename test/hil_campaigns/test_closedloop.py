@@ -72,7 +72,7 @@ def test_a_nominal_hover_holds_position_on_the_estimated_state(nominal):
 def test_the_dut_saw_exactly_the_samples_the_recording_pass_measures(nominal):
     c, flight = nominal
     make = sensor_factory(c)
-    for name in ("imu0", "mag0", "baro0"):
+    for name in ("imu0", "mag0", "baro0", "gnss0"):
         model, rng, period = make(name)
         seen = flight.seen[name]
         t = np.concatenate([s.t_ns for s in seen])
@@ -82,9 +82,13 @@ def test_the_dut_saw_exactly_the_samples_the_recording_pass_measures(nominal):
             np.testing.assert_array_equal(got, again.faulted.accel_frd_mps2)
         elif name == "mag0":
             np.testing.assert_array_equal(np.concatenate([s.faulted for s in seen]), again.faulted)
-        else:
+        elif name == "baro0":
             np.testing.assert_array_equal(np.concatenate([s.pressure_pa_faulted for s in seen]),
                                           again.pressure_pa_faulted)
+        else:  # the receiver looks back (its latency): the loop must give it the same truth as the recording
+            for field in ("lat_deg", "alt_m", "vel_ned_mps", "h_acc_m"):
+                np.testing.assert_array_equal(np.concatenate([getattr(s.faulted, field) for s in seen]),
+                                              getattr(again.faulted, field))
 
 
 def test_a_flight_is_deterministic(nominal):

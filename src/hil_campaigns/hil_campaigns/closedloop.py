@@ -40,6 +40,8 @@ from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
 
 __all__ = ["ClosedLoopFlight", "fly", "write_dut_topics"]
 
+LOOKBACK_S = 2.0  # truth the sensor models may read before a sample (the runner's recording margin)
+
 SensorFactory = Callable[[str], tuple[Any, np.random.Generator, int]]
 """``factory(instance) -> (model, generator, period_ns)``: a fresh sensor model as the runner builds it."""
 
@@ -91,6 +93,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
     seen: dict[str, list[Any]] = {n: [] for n in c.sensors} if keep_samples else {}
     next_t = {n: 0 for n in c.sensors}
     done = 0
+    lookback = int(round(LOOKBACK_S * sim.rate_hz)) + 1
     for k in range(n_periods + 1):
         n = min(n_steps, total_steps - done)
         if n <= 0:
@@ -98,7 +101,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
         part = sim.run_commanded(n, u, armed=armed)
         for name in TRUTH_FIELDS:
             store[name][done:done + n] = getattr(part, name)
-        lo = max(done - 1, 0)  # the previous period's last row: the models interpolate from their last sample
+        lo = max(done - lookback, 0)  # the models look back (the GNSS receiver's latency): as the recording pass
         done += n
         window = TruthBatch._trusted(**{name: store[name][lo:done] for name in TRUTH_FIELDS})
         t_end = k * dut.period_ns + n * phys_ns  # this period's samples: the grid points before t_end

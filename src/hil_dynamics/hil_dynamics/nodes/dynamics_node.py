@@ -144,6 +144,10 @@ class DynamicsNode(Node):
             description="lockstep with an external autopilot: how far [s] of sim time the dynamics runs past the "
                         "step the newest command answers (PX4: its HIL_SENSOR period 0.004); 0 = one physics step",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1.0)], **ro))
+        self.declare_parameter("lockstep_start", "paced", ParameterDescriptor(
+            description="lockstep with an external autopilot, before its first command: 'paced' (PX4 / gazebo-"
+                        "classic: run paced on the ground, disarmed) or 'wait' (take no step until the first "
+                        "command answers t = 0: a deterministic start for a DUT that answers every step)", **ro))
         self.declare_parameter("wait_for_subscribers", 0, ParameterDescriptor(
             description="do not start stepping before /hil/truth has this many subscriptions (0 = start at once)",
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)], **ro))
@@ -181,6 +185,10 @@ class DynamicsNode(Node):
         dt_ns = int(round(1e9 / self.sim.rate_hz))
         self.lockstep_lead_ns = max(int(round(float(p("lockstep_period_s")) * 1e9)), dt_ns)
         self.stale_commands = 0
+        start = str(p("lockstep_start"))
+        if start not in ("paced", "wait"):
+            raise DynamicsError(f"parameter 'lockstep_start': {start!r} not allowed; allowed: paced, wait")
+        self.paced_start = start == "paced"
         self.odom_rate_hz = float(p("odom_rate_hz"))
         self.max_lag_s = float(p("max_lag_s"))
         self.max_speed_factor = float(p("max_speed_factor"))
@@ -305,7 +313,7 @@ class DynamicsNode(Node):
             self._waiting_since = now
             if self.external:
                 self._publish_current()  # t = 0: what the autopilot sees first
-        if self.mode == "lockstep" and self.external and self._t_answered_ns is None:
+        if self.mode == "lockstep" and self.external and self._t_answered_ns is None and self.paced_start:
             self._paced(now)  # before the autopilot's first answer: paced, zero controls, disarmed
             return
         if self.mode == "lockstep" and self.external:
