@@ -126,3 +126,20 @@ def test_the_credibility_index_of_table_2_inputs(tmp_path):
     assert eta[:3] == pytest.approx([0.9026, 0.9346, 0.9265], abs=2e-4)  # the paper: 90.26, 93.46, 92.65 %
     assert eta[3] == pytest.approx(0.921, abs=1e-3)  # the mean, the paper: 92.1251 %
     assert "mean eta" in (tmp_path / "rep" / "credibility.md").read_text()
+
+
+def test_a_truncated_bag_ends_in_one_line_naming_it(tmp_path, capsys):
+    import shutil
+
+    from hil_campaigns.report import main
+
+    src = tmp_path / "bag"
+    src.mkdir()
+    mcap = src / "bag.mcap"
+    mcap.write_bytes(b"\x89MCAP0\r\n" + b"\x00" * 64)  # a header and nothing else: no end magic
+    (src / "metadata.yaml").write_text("rosbag2_bagfile_information:\n  version: 9\n  storage_identifier: mcap\n"
+                                       "  relative_file_paths: [bag.mcap]\n  topics_with_message_count: []\n")
+    assert main([str(src), "--no-plots", "--out", str(tmp_path / "rep")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(f"hil report: {src}") and "hil bag repair" in err[0]
+    shutil.rmtree(src)
