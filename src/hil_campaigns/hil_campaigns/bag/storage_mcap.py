@@ -168,8 +168,9 @@ class McapStorage:
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
         pend = self.pending[connection.id]
-        pend.singles_t.append(int(timestamp))
-        pend.singles.append(bytes(data))
+        t, payload = int(timestamp), bytes(data)  # both made first: a signal between the two appends below
+        pend.singles_t.append(t)                  # would leave the lists unequal (flush drops such a tail)
+        pend.singles.append(payload)
         self.pending_bytes += _MSG_HEADER + len(data)
         if not self.hold and (self.pending_bytes >= self.flush_bytes or self._period_over()):
             self.flush()
@@ -234,6 +235,8 @@ class McapStorage:
                     t, payload = t[order], payload[order]
                 groups.append((cid, t, payload))
             if pend.singles:
+                n = min(len(pend.singles_t), len(pend.singles))  # a message half-appended when a signal hit
+                del pend.singles_t[n:], pend.singles[n:]
                 t = np.asarray(pend.singles_t, dtype=np.int64)
                 if t.size > 1 and bool(np.any(t[1:] < t[:-1])):
                     order = np.argsort(t, kind="stable")
