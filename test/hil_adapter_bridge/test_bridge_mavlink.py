@@ -142,8 +142,9 @@ def test_hil_sensor_carries_px4_units_frames_and_complete_field_groups(run):
     mag = [m for m in hs if m.fields_updated & px4.FIELDS_MAG == px4.FIELDS_MAG]
     baro = [m for m in hs if m.fields_updated & px4.FIELDS_BARO == px4.FIELDS_BARO]
     sim_s = (hs[-1].time_usec - hs[0].time_usec) / 1e6
-    # mag driver 50 Hz; baro driver 100 Hz cycles of which 3 in 4 give a pressure (at most 75 Hz)
-    assert sim_s * 50 - 6 <= len(mag) <= sim_s * 50 + 2 and sim_s * 50 <= len(baro) <= sim_s * 75 + 2
+    # mag driver 50 Hz (its first samples come once the driver has configured the chip: up to ~0.2 s, 10
+    # samples, at the start of this short run); baro driver 100 Hz cycles of which 3 in 4 give a pressure
+    assert sim_s * 50 - 10 <= len(mag) <= sim_s * 50 + 2 and sim_s * 50 <= len(baro) <= sim_s * 75 + 2
     field_gauss = np.linalg.norm([mag[-1].xmag, mag[-1].ymag, mag[-1].zmag])
     assert 0.2 < field_gauss < 0.7  # the Earth's field in gauss, not tesla
     assert 850.0 < baro[-1].abs_pressure < 1100.0  # hPa

@@ -140,7 +140,9 @@ def test_lockstep_with_an_external_autopilot_waits_for_each_command(make_graph) 
 
 
 def test_a_command_with_the_wrong_channel_count_is_rejected_and_counted(make_graph) -> None:
-    g = make_graph(mode="lockstep", use_external_actuators="true", lockstep_timeout_s=30.0, wait_for_subscribers=1)
+    # lockstep_start 'wait': no step before the first valid command, so a rejected one must release none
+    g = make_graph(mode="lockstep", use_external_actuators="true", lockstep_timeout_s=30.0, wait_for_subscribers=1,
+                   lockstep_start="wait")
     assert g.spin_until(lambda: len(g.truth) >= 1)
     g.cmd.publish(ActuatorCommand(controls=[0.5, 0.5], armed=True, source=ActuatorCommand.SOURCE_EXTERNAL))
     assert g.spin_until(lambda: g.node.rejected_commands == 1)
