@@ -26,7 +26,9 @@ __all__ = [
     "flu_to_frd",
     "gnss_from_msgs",
     "imu_from_msg",
+    "imu_inputs",
     "mag_from_msg",
+    "mag_inputs",
     "ned_to_enu",
     "odometry_fields",
     "stamp_ns",
@@ -44,9 +46,12 @@ def stamp_ns(header: Any) -> int:
     return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
-def flu_to_frd(x: float, y: float, z: float) -> tuple[float, float, float]:
-    """A body vector from REP-103 FLU to FRD (x forward, y right, z down)."""
-    return x, -y, -z
+_FLU_FRD = np.array([1.0, -1.0, -1.0])  # FLU <-> FRD: y and z change sign (exact in floating point)
+
+
+def flu_to_frd(v: Any) -> NDArray[np.float64]:
+    """Body vectors ``(3,)`` or ``(N, 3)`` from REP-103 FLU to FRD (x forward, y right, z down)."""
+    return np.asarray(v, dtype=float) * _FLU_FRD
 
 
 def ned_to_enu(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -54,17 +59,27 @@ def ned_to_enu(v: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.array([v[1], v[0], -v[2]])
 
 
-def imu_from_msg(msg: Any) -> tuple[int, tuple[float, float, float], tuple[float, float, float]]:
+def imu_inputs(gyro_flu_radps: Any, accel_flu_mps2: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``(gyro_frd_radps, accel_frd_mps2)`` of sensor_msgs/Imu field values ``(3,)`` or ``(N, 3)`` (NaN: not
+    delivered): what the node takes from each message and the offline runner from the message columns."""
+    return flu_to_frd(gyro_flu_radps), flu_to_frd(accel_flu_mps2)
+
+
+def mag_inputs(mag_flu_t: Any) -> NDArray[np.float64]:
+    """``mag_frd_gauss`` of sensor_msgs/MagneticField values [T, FLU], ``(3,)`` or ``(N, 3)``."""
+    return flu_to_frd(mag_flu_t) * GAUSS_PER_TESLA
+
+
+def imu_from_msg(msg: Any) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
     """``(t_ns, gyro_frd_radps, accel_frd_mps2)`` of a sensor_msgs/Imu (NaN parts: not delivered)."""
     w, a = msg.angular_velocity, msg.linear_acceleration
-    return stamp_ns(msg.header), flu_to_frd(w.x, w.y, w.z), flu_to_frd(a.x, a.y, a.z)
+    return (stamp_ns(msg.header), *imu_inputs([w.x, w.y, w.z], [a.x, a.y, a.z]))
 
 
-def mag_from_msg(msg: Any) -> tuple[int, tuple[float, float, float]]:
+def mag_from_msg(msg: Any) -> tuple[int, NDArray[np.float64]]:
     """``(t_ns, mag_frd_gauss)`` of a sensor_msgs/MagneticField [T, FLU]."""
     m = msg.magnetic_field
-    x, y, z = flu_to_frd(m.x, m.y, m.z)
-    return stamp_ns(msg.header), (x * GAUSS_PER_TESLA, y * GAUSS_PER_TESLA, z * GAUSS_PER_TESLA)
+    return stamp_ns(msg.header), mag_inputs([m.x, m.y, m.z])
 
 
 def baro_from_msg(pressure: Any, temp_degc: float) -> tuple[int, float, float]:

@@ -30,7 +30,7 @@ from typing import Any
 
 import yaml
 
-from hil_campaigns.dut_spec import DutSpec, default_dut, params_file
+from hil_campaigns.dut_spec import DutSpec, default_dut
 from hil_campaigns.errors import CampaignError
 from hil_common.config import Ctx, FieldPath, Fields, YamlLoader, config_dir, load_with_base
 from hil_dynamics.errors import DynamicsError
@@ -237,15 +237,7 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
         text = (f"# {source} resolved with its base file(s); parse this text to replay the campaign\n"
                 + yaml.safe_dump({k: v for k, v in data.items() if k != "base"}, sort_keys=False))
     if "dut" in data:
-        try:
-            dut = DutSpec.from_mapping(data["dut"])
-        except CampaignError as exc:
-            raise ctx.fail(tuple(exc.field.split(".")), str(exc).split("': ", 1)[-1]) from None
-        if dut.closed_loop:
-            try:
-                params_file(dut, vehicle)
-            except CampaignError as exc:
-                raise ctx.fail(("dut", "params"), str(exc).split("': ", 1)[-1]) from None
+        dut = DutSpec.from_mapping(data["dut"], ctx, vehicle)
     else:
         dut = default_dut(vehicle)
     return Campaign(name=name, description=description, seed=seed, duration_s=duration_s,

@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_autopilot.conversions import odometry_fields
-from hil_campaigns.bag import BagWriter, blank
+from hil_campaigns.bag import BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign
 from hil_campaigns.dut import DutLog, DutSpec, ReferenceDut
 from hil_campaigns.errors import CampaignError
@@ -53,7 +53,6 @@ class ClosedLoopFlight:
     truth: TruthBatch
     log: DutLog
     events: list[FlightEvent]
-    period_ns: int
     seen: dict[str, list[Any]] = field(default_factory=dict)  # samples given to the DUT (keep_samples)
 
 
@@ -122,16 +121,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
         if progress is not None and k % 250 == 0:
             progress("closed loop", t_end * 1e-9, duration_s)
     truth = TruthBatch._trusted(**{name: store[name][:done] for name in TRUTH_FIELDS})
-    return ClosedLoopFlight(truth, dut.log, flight_events(truth, limits), dut.period_ns, seen)
-
-
-def _stamp(t_ns: int, store: Any) -> Any:
-    t = max(int(t_ns), 0)
-    return blank("builtin_interfaces/msg/Time", store, sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
-
-
-def _header(t_ns: int, frame_id: str, store: Any) -> Any:
-    return blank("std_msgs/msg/Header", store, stamp=_stamp(t_ns, store), frame_id=frame_id)
+    return ClosedLoopFlight(truth, dut.log, flight_events(truth, limits), seen)
 
 
 def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
@@ -146,7 +136,7 @@ def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
     bag.add_topic("/hil/dut/events", "hil_msgs/msg/AutopilotEvent")
     for t, u, armed in zip(log.cmd_t_ns, log.cmd_controls, log.cmd_armed, strict=True):
         bag.write("/hil/actuators", t, blank(
-            "hil_msgs/msg/ActuatorCommand", s, header=_header(t, "", s), t_ns=np.uint64(t),
+            "hil_msgs/msg/ActuatorCommand", s, header=header_msg(t, "", s), t_ns=np.uint64(t),
             controls=np.asarray(u, dtype=np.float32), source=3, armed=bool(armed), lockstep=False))
     for e in log.est:
         pos, vel, q = odometry_fields(e.pos_ned_m, e.vel_ned_mps, e.quat_wxyz)
@@ -155,11 +145,11 @@ def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
             orientation=blank("geometry_msgs/msg/Quaternion", s, x=q[0], y=q[1], z=q[2], w=q[3])))
         twist = blank("geometry_msgs/msg/TwistWithCovariance", s, twist=blank(
             "geometry_msgs/msg/Twist", s, linear=blank("geometry_msgs/msg/Vector3", s, x=vel[0], y=vel[1], z=vel[2])))
-        bag.write("/hil/dut/estimate", e.t_ns, blank("nav_msgs/msg/Odometry", s, header=_header(e.t_ns, "map", s),
+        bag.write("/hil/dut/estimate", e.t_ns, blank("nav_msgs/msg/Odometry", s, header=header_msg(e.t_ns, "map", s),
                                                      child_frame_id="base_link", pose=pose, twist=twist))
     for st in log.status:
         bag.write("/hil/dut/status", st.t_ns, blank(
-            "hil_msgs/msg/EstimatorStatus", s, header=_header(st.t_ns, "", s), t_ns=np.uint64(st.t_ns),
+            "hil_msgs/msg/EstimatorStatus", s, header=header_msg(st.t_ns, "", s), t_ns=np.uint64(st.t_ns),
             instance=int(st.instance), selected=int(st.selected),
             innov_vel_ned_mps=np.asarray(st.innov_vel_ned_mps, dtype=np.float32),
             innov_pos_ne_m=np.asarray(st.innov_pos_ne_m, dtype=np.float32), innov_hgt_m=float(st.innov_hgt_m),
@@ -173,5 +163,5 @@ def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
             mode=st.mode, armed=bool(st.armed)))
     for ev in log.events:
         bag.write("/hil/dut/events", ev.t_ns, blank(
-            "hil_msgs/msg/AutopilotEvent", s, header=_header(ev.t_ns, "", s), t_ns=np.uint64(ev.t_ns), kind=ev.kind,
+            "hil_msgs/msg/AutopilotEvent", s, header=header_msg(ev.t_ns, "", s), t_ns=np.uint64(ev.t_ns), kind=ev.kind,
             reason=ev.reason, instance=int(ev.instance), value=float(ev.value)))

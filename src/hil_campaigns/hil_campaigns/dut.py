@@ -10,18 +10,16 @@ A campaign's ``dut`` key picks it:
   not depend on the faults; for data generation).
 
 The schema is ``hil_campaigns.dut_spec.DutSpec``.
-``ReferenceDut`` adapts the reference autopilot to the runner: it gets each sensor model's sample
-batch exactly as the nodes would publish it (only the samples a node publishes; FRD is what the
-autopilot node gets back from the REP-103 messages: the FLU <-> FRD flips are exact, tesla -> gauss
-is the same product in both paths; the GNSS epoch is built from the very NavSatFix/Twist/GnssStatus
-messages the GNSS node publishes, through the autopilot's own message conversion), and it converts
-the campaign's flight task (hil_dynamics' leg table) into the autopilot's mission items, as a
+``ReferenceDut`` adapts the reference autopilot to the runner. It gets each sensor model's sample
+batch as the nodes would publish it: hil_sensors' message columns say which samples are published
+and with which REP-103 values, and hil_autopilot.conversions turns them into the core's inputs as
+its node does (the GNSS epoch is built from the very NavSatFix/Twist/GnssStatus messages the GNSS
+node publishes). It converts the campaign's flight task (hil_dynamics' leg table) into the autopilot's mission items, as a
 ground station uploads a mission.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from types import MappingProxyType
@@ -30,15 +28,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_autopilot.conversions import GAUSS_PER_TESLA, gnss_from_msgs
+from hil_autopilot.conversions import gnss_from_msgs, imu_inputs, mag_inputs
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem
 from hil_autopilot.models.params import load_params
-from hil_campaigns.dut_spec import DutSpec, params_file
+from hil_campaigns.dut_spec import DutSpec, require_params_file
 from hil_campaigns.errors import CampaignError
 from hil_dynamics.models import core as dyn
 from hil_dynamics.models.tasks import CompiledTask
-from hil_sensors.conversions import gnss_msgs
+from hil_sensors.conversions import baro_columns, gnss_msgs, imu_columns, mag_columns
 
 __all__ = ["DutLog", "ReferenceDut", "mission_from_task"]
 
@@ -83,7 +81,7 @@ class ReferenceDut:
     def __init__(self, spec: DutSpec, vehicle: str | Mapping[str, Any], task: CompiledTask,
                  sensors: Mapping[str, str]) -> None:
         self.spec = spec
-        self.params = load_params(params_file(spec, vehicle))
+        self.params = load_params(require_params_file(spec, vehicle))
         self.index: dict[str, int] = {}
         counts = {"imu": 0, "mag": 0, "baro": 0, "gnss": 0}
         for name, kind in sensors.items():
@@ -106,23 +104,24 @@ class ReferenceDut:
 
     # ------------------------------------------------------------------ sensor samples in
     def push(self, name: str, sample: Any, frame_id: str) -> None:
-        """One sensor model's sample batch, reduced to what the node publishes."""
+        """One sensor model's sample batch as its node publishes it (hil_sensors' message columns: which
+        samples, which values), through the autopilot's own message conversions."""
         kind, i = self.kinds[name], self.index[name]
         if kind == "imu":
-            a_ok, g_ok = sample.accel_valid, sample.gyro_valid
-            ok = a_ok | g_ok
-            if ok.any():
-                g = np.where(g_ok[:, None], sample.faulted.gyro_frd_radps, math.nan)[ok]
-                a = np.where(a_ok[:, None], sample.faulted.accel_frd_mps2, math.nan)[ok]
-                self.ap.push_imu(i, sample.t_ns[ok], g, a)
+            imu, _ = imu_columns(sample, 0.0, 0.0)
+            if len(imu):
+                gyro, accel = imu_inputs(imu.fields["angular_velocity"], imu.fields["linear_acceleration"])
+                self.ap.push_imu(i, imu.t_ns, gyro, accel)
         elif kind == "mag":
-            ok = sample.valid
-            if ok.any():
-                self.ap.push_mag(i, sample.t_ns[ok], sample.faulted[ok] * GAUSS_PER_TESLA)
+            mag, _ = mag_columns(sample, 0.0)
+            if len(mag):
+                self.ap.push_mag(i, mag.t_ns, mag_inputs(mag.fields["magnetic_field"]))
         elif kind == "baro":
-            ok = sample.valid
-            if ok.any():
-                self.ap.push_baro(i, sample.t_ns[ok], sample.pressure_pa_faulted[ok], sample.temp_degc_faulted[ok])
+            p, _, temp = baro_columns(sample, 0.0, 0.0)
+            if len(p):  # each pressure with its own sample's temperature message (NaN when none came)
+                temp_of = np.full(len(sample), np.nan)
+                temp_of[temp.rows] = temp.fields["temperature"]
+                self.ap.push_baro(i, p.t_ns, p.fields["fluid_pressure"], temp_of[p.rows])
         elif kind == "gnss":
             for fix, _, vel, status in gnss_msgs(sample, frame_id):
                 epoch = gnss_from_msgs(fix, vel, status)

@@ -15,9 +15,10 @@ from pathlib import Path
 from typing import Any
 
 from hil_campaigns.errors import CampaignError
-from hil_common.config import allowed, config_dir
+from hil_common.config import Ctx, allowed, config_dir
+from hil_common.errors import HilError
 
-__all__ = ["DUT_NAMES", "DUT_PATHS", "DutSpec", "default_dut", "params_file"]
+__all__ = ["DUT_NAMES", "DUT_PATHS", "DutSpec", "default_dut", "params_file", "require_params_file"]
 
 DUT_NAMES = ("reference", "none")
 DUT_PATHS = ("message", "chip")
@@ -39,63 +40,78 @@ class DutSpec:
         return self.name != "none"
 
     @classmethod
-    def from_mapping(cls, value: Any) -> DutSpec:
-        """``dut: reference | none`` or ``dut: {name, path, params, status_rate_hz}``."""
+    def from_mapping(cls, value: Any, ctx: Ctx | None = None, vehicle: str | Mapping[str, Any] | None = None
+                     ) -> DutSpec:
+        """``dut: reference | none`` or ``dut: {name, path, params, status_rate_hz, twin}``. Errors go through
+        ``ctx`` (a campaign file's: they name its line) as ``CampaignError``s naming the field; with
+        ``vehicle``, a closed-loop DUT's parameter file must exist."""
+        c = ctx or Ctx({}, "dut", CampaignError)
+
+        def fail(key: str | None, msg: str) -> HilError:
+            return c.fail(("dut",) if key is None else ("dut", key), msg)
+
         if value is None:
             return cls()
         if isinstance(value, str):
             value = {"name": value}
         if not isinstance(value, Mapping):
-            raise CampaignError(f"field 'dut': must be a DUT name ({allowed(DUT_NAMES)}) or a mapping of "
-                                f"{allowed(_KEYS)}", field="dut")
+            raise fail(None, f"must be a DUT name ({allowed(DUT_NAMES)}) or a mapping of {allowed(_KEYS)}")
         for k in value:
             if k not in _KEYS:
-                raise CampaignError(f"field 'dut.{k}': unknown key {k!r}; allowed: {allowed(_KEYS)}", field=f"dut.{k}")
+                raise fail(str(k), f"unknown key {k!r}; allowed: {allowed(_KEYS)}")
         name = value.get("name", "reference")
         if name not in DUT_NAMES:
-            raise CampaignError(f"field 'dut.name': unknown DUT {name!r}; allowed: {allowed(DUT_NAMES)}",
-                                field="dut.name")
+            raise fail("name", f"unknown DUT {name!r}; allowed: {allowed(DUT_NAMES)}")
         path = value.get("path", "message")
         if path not in DUT_PATHS:
-            raise CampaignError(f"field 'dut.path': unknown path {path!r}; allowed: {allowed(DUT_PATHS)}",
-                                field="dut.path")
+            raise fail("path", f"unknown path {path!r}; allowed: {allowed(DUT_PATHS)}")
         if path == "chip":
-            raise CampaignError("field 'dut.path': 'chip' (drivers over the emulated buses) is not built yet; "
-                                "allowed now: message", field="dut.path")
+            raise fail("path", "'chip' (drivers over the emulated buses) is not built yet; allowed now: message")
         params = value.get("params")
         if params is not None and (not isinstance(params, str) or not params):
-            raise CampaignError("field 'dut.params': must be a parameter file name or path", field="dut.params")
+            raise fail("params", "must be a parameter file name or path")
         rate = value.get("status_rate_hz", 50.0)
         if isinstance(rate, bool) or not isinstance(rate, int | float) or not 0.1 <= rate <= 1000.0:
-            raise CampaignError(f"field 'dut.status_rate_hz': {rate!r} out of range; allowed: [0.1, 1000] Hz",
-                                field="dut.status_rate_hz")
+            raise fail("status_rate_hz", f"{rate!r} out of range; allowed: [0.1, 1000] Hz")
         twin = value.get("twin", True)
         if not isinstance(twin, bool):
-            raise CampaignError(f"field 'dut.twin': must be true or false, got {twin!r}", field="dut.twin")
-        return cls(str(name), str(path), params, float(rate), twin)
+            raise fail("twin", f"must be true or false, got {twin!r}")
+        spec = cls(str(name), str(path), params, float(rate), twin)
+        if vehicle is not None and spec.closed_loop:
+            require_params_file(spec, vehicle, c)
+        return spec
 
 
-def params_file(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> Path:
-    """The autopilot parameter file of ``spec`` for ``vehicle`` (config/autopilot/<name>.yaml)."""
+def _params_dir() -> Path | None:
+    cfg = config_dir()
+    return cfg / "autopilot" if cfg is not None else None
+
+
+def params_file(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> Path | None:
+    """The autopilot parameter file of ``spec`` for ``vehicle``: ``spec.params`` as a .yaml path, else
+    config/autopilot/<params or vehicle name>.yaml; None when there is none."""
     name = spec.params or (vehicle if isinstance(vehicle, str) else str(vehicle.get("name", "")))
     p = Path(name)
     if p.suffix == ".yaml" and p.is_file():
         return p
-    cfg = config_dir()
-    cand = (cfg / "autopilot" / f"{name}.yaml") if cfg is not None else None
-    if cand is None or not cand.is_file():
-        names = sorted(q.stem for q in (cfg / "autopilot").glob("*.yaml")) if cfg is not None else []
-        raise CampaignError(f"field 'dut.params': no autopilot parameter file {name!r}; allowed: {allowed(names)} "
-                            f"(config/autopilot) or a .yaml path", field="dut.params")
-    return cand
+    d = _params_dir()
+    cand = d / f"{name}.yaml" if d is not None else None
+    return cand if cand is not None and cand.is_file() else None
 
 
+def require_params_file(spec: DutSpec, vehicle: str | Mapping[str, Any], ctx: Ctx | None = None) -> Path:
+    """``params_file``, or a ``CampaignError`` (through ``ctx``) naming ``dut.params`` and the files there are."""
+    found = params_file(spec, vehicle)
+    if found is None:
+        d = _params_dir()
+        names = sorted(q.stem for q in d.glob("*.yaml")) if d is not None else []
+        name = spec.params or (vehicle if isinstance(vehicle, str) else vehicle.get("name", ""))
+        raise (ctx or Ctx({}, "dut", CampaignError)).fail(
+            ("dut", "params"), f"no autopilot parameter file {name!r}; allowed: {allowed(names)} (config/autopilot) "
+                               "or a .yaml path")
+    return found
 
 
 def default_dut(vehicle: str | Mapping[str, Any]) -> DutSpec:
     """``reference`` when config/autopilot has the vehicle's parameter file, else ``none``."""
-    try:
-        params_file(DutSpec(), vehicle)
-    except CampaignError:
-        return DutSpec(name="none")
-    return DutSpec()
+    return DutSpec() if params_file(DutSpec(), vehicle) is not None else DutSpec(name="none")

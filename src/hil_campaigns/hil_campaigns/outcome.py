@@ -30,7 +30,6 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_dynamics.models.outcome import tilt_deg
 from hil_faults.models.fault import FaultCase
 
 __all__ = ["OUTCOMES", "RunSummary", "classify", "quat_angle_deg"]
@@ -127,7 +126,3 @@ def classify(flight: Any, twin: Any | None, faults: Sequence[FaultCase], *, degr
         dut_events=[{"t_s": e.t_ns * 1e-9, "kind": e.kind, "reason": e.reason, "instance": e.instance,
                      "value": e.value if math.isfinite(e.value) else None} for e in dut_ev])
 
-
-def max_tilt_deg(flight: Any) -> float:
-    """The largest tilt of the flight [deg]."""
-    return float(np.max(tilt_deg(flight.truth.quat_wxyz)))

@@ -23,7 +23,15 @@ This module only re-exports the public names.
 
 from __future__ import annotations
 
-from hil_campaigns.bag.cdr import CdrLayout, blank, canonical_cdr, layout_of, stamp_fields
+from hil_campaigns.bag.cdr import (
+    CdrLayout,
+    blank,
+    canonical_cdr,
+    header_msg,
+    layout_of,
+    stamp_fields,
+    stamp_msg,
+)
 from hil_campaigns.bag.metadata import bag_custom_data
 from hil_campaigns.bag.qos import QOS_LATCHED, QOS_RELIABLE, QOS_SENSOR
 from hil_campaigns.bag.reader import BagData, TopicData, read_bag
@@ -42,8 +50,10 @@ __all__ = [
     "TopicData",
     "bag_custom_data",
     "blank",
+    "header_msg",
     "canonical_cdr",
     "layout_of",
     "read_bag",
     "stamp_fields",
+    "stamp_msg",
 ]

@@ -27,7 +27,7 @@ from rosbags.typesys.store import Typestore
 from hil_campaigns.bag.types import typestore as default_typestore
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["CDR_HEADER", "CdrLayout", "blank", "canonical_cdr", "layout_of", "stamp_fields"]
+__all__ = ["CDR_HEADER", "CdrLayout", "blank", "canonical_cdr", "header_msg", "layout_of", "stamp_fields", "stamp_msg"]
 
 CDR_HEADER = b"\x00\x01\x00\x00"  # XCDR1, little endian, no options
 
@@ -323,6 +323,17 @@ def canonical_cdr(raw: bytes | memoryview, msgtype: str, store: Typestore | None
         if len(known) < _CANON_PER_SIZE:
             known.append(CdrLayout(store, msgtype, msg))
     return out
+
+
+def stamp_msg(t_ns: int, store: Typestore | None = None) -> Any:
+    """``builtin_interfaces/Time`` of ``t_ns`` (a typestore message; negative times clamp to 0)."""
+    t = max(int(t_ns), 0)
+    return blank("builtin_interfaces/msg/Time", store, sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
+
+
+def header_msg(t_ns: int, frame_id: str = "", store: Typestore | None = None) -> Any:
+    """``std_msgs/Header`` stamped ``t_ns`` with ``frame_id``."""
+    return blank("std_msgs/msg/Header", store, stamp=stamp_msg(t_ns, store), frame_id=frame_id)
 
 
 def stamp_fields(t_ns: ArrayLike, prefix: str = "header.stamp") -> dict[str, NDArray[Any]]:

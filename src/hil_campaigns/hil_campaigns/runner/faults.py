@@ -11,13 +11,13 @@ from typing import Any
 
 import numpy as np
 
-from hil_campaigns.bag import QOS_LATCHED, BagWriter, blank
+from hil_campaigns.bag import QOS_LATCHED, BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign
 from hil_faults.conversions import EVENTS
 from hil_faults.models.fault import FaultCase
 from hil_faults.models.schedule import fault_events
 
-__all__ = ["fault_events", "stamp_msg", "write_faults"]
+__all__ = ["fault_events", "write_faults"]
 
 
 def fault_msg(f: FaultCase) -> Any:
@@ -30,12 +30,6 @@ def fault_msg(f: FaultCase) -> Any:
                  duty=float(f.duty), rate_hz=float(f.rate_hz), seed=int(f.seed))
 
 
-def stamp_msg(t_ns: int, store: Any = None) -> Any:
-    """``builtin_interfaces/Time`` of ``t_ns`` (a typestore message; negative times clamp to 0)."""
-    t = max(int(t_ns), 0)
-    return blank("builtin_interfaces/msg/Time", store, sec=t // 1_000_000_000, nanosec=t % 1_000_000_000)
-
-
 def write_faults(bag: BagWriter, c: Campaign, end_ns: int) -> None:
     """The FaultSet and the FaultEvents of a run of ``c`` that ends at ``end_ns``."""
     bag.add_topic("/hil/faults/set", "hil_msgs/msg/FaultSet", qos=QOS_LATCHED)
@@ -45,7 +39,7 @@ def write_faults(bag: BagWriter, c: Campaign, end_ns: int) -> None:
     def write_events(which: list[tuple[int, str, FaultCase, str]]) -> None:
         for t, name, f, detail in which:
             bag.write("/hil/faults/events", t, blank(
-                "hil_msgs/msg/FaultEvent", header=blank("std_msgs/msg/Header", stamp=stamp_msg(t)), t_ns=t,
+                "hil_msgs/msg/FaultEvent", header=header_msg(t), t_ns=t,
                 event=EVENTS[name], fault_id=f.fault_id, detail=detail, fault=fault_msg(f)))
 
     write_events([e for e in events if e[1] == "armed"])  # the injector arms the faults, then publishes the set

@@ -33,8 +33,8 @@ from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.models.mag import MagModel
 
-__all__ = ["TruthCache", "custom_data", "load", "safe_name", "sensor_model", "sensor_seed", "sim_kwargs",
-           "truth_cache"]
+__all__ = ["TruthCache", "custom_data", "load", "safe_name", "sensor_model", "sensor_seed", "sensor_with_stream",
+           "sim_kwargs", "truth_cache"]
 
 
 def load(campaign: Campaign | str | Path) -> Campaign:
@@ -187,3 +187,10 @@ def sensor_model(name: str, spec: SensorSpec, faults: Sequence[FaultCase],
     if spec.kind == "gnss":
         return make_gnss_receiver(cfg, name, faults, start_epoch_utc=start_epoch_utc)
     raise CampaignError(f"sensors.{name}.kind: {spec.kind!r}; allowed: {catalog.allowed(catalog.SENSOR_KINDS)}")
+
+
+def sensor_with_stream(name: str, spec: SensorSpec, faults: Sequence[FaultCase], seed: int,
+                       start_epoch_utc: str | None = None) -> tuple[Any, np.random.Generator]:
+    """Sensor ``name``'s model and its generator (seed ``sensor_seed``) for a run: every pass of a run
+    (recording, closed loop) builds its sensors here, so they draw the same numbers."""
+    return sensor_model(name, spec, faults, start_epoch_utc), np.random.default_rng(sensor_seed(seed, name))

@@ -17,13 +17,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_campaigns.bag import BagWriter, blank
+from hil_campaigns.bag import BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign, SensorSpec
 from hil_campaigns.closedloop import ClosedLoopFlight, fly, write_dut_topics
 from hil_campaigns.outcome import RunSummary, classify
-from hil_campaigns.runner.faults import stamp_msg, write_faults
+from hil_campaigns.runner.faults import write_faults
 from hil_campaigns.runner.messages import SensorTopics, layout
-from hil_campaigns.runner.models import custom_data, sensor_model, sensor_seed, sim_kwargs, truth_cache
+from hil_campaigns.runner.models import custom_data, sensor_with_stream, sim_kwargs, truth_cache
 from hil_campaigns.runner.result import Progress, StageClock
 from hil_dynamics.models.state import TruthBatch
 from hil_faults.models.fault import FaultCase
@@ -46,8 +46,7 @@ class SensorWriter:
     def __init__(self, name: str, spec: SensorSpec, faults: Sequence[FaultCase], seed: int, bag: BagWriter,
                  temperature_decimation: int = 10, start_epoch_utc: str | None = None) -> None:
         self.name, self.kind = name, spec.kind
-        self.model = sensor_model(name, spec, faults, start_epoch_utc)
-        self.rng = np.random.default_rng(sensor_seed(seed, name))
+        self.model, self.rng = sensor_with_stream(name, spec, faults, seed, start_epoch_utc)
         self.rate_hz = float(self.model.rate_hz)
         self.period_ns = int(round(1e9 / self.rate_hz))
         self.bag = bag
@@ -75,7 +74,7 @@ def write_frames(bag: BagWriter, frames: Any) -> None:
     for f in frames:
         t = int(f.t_ns)
         bag.write("/hil/bridge/raw", t, blank(
-            "hil_msgs/msg/RawFrame", s, header=blank("std_msgs/msg/Header", s, stamp=stamp_msg(t)), t_ns=t,
+            "hil_msgs/msg/RawFrame", s, header=header_msg(t, "", s), t_ns=t,
             chip=str(f.chip), instance=int(f.instance), bus=str(f.bus), direction=int(f.direction),
             sequence=int(f.sequence), data=np.frombuffer(bytes(f.data), np.uint8),
             clean_data=np.frombuffer(bytes(f.clean_data), np.uint8),
@@ -83,10 +82,10 @@ def write_frames(bag: BagWriter, frames: Any) -> None:
 
 
 def sensor_factory(c: Campaign) -> Callable[[str], tuple[Any, np.random.Generator, int]]:
-    """Fresh sensor models with the run's generators, as the recording pass builds them."""
+    """Fresh sensor models with the run's generators, as the recording pass builds them (``SensorWriter``)."""
     def make(name: str) -> tuple[Any, np.random.Generator, int]:
-        model = sensor_model(name, c.sensors[name], c.faults, c.start_epoch or None)
-        return model, np.random.default_rng(sensor_seed(c.seed, name)), int(round(1e9 / float(model.rate_hz)))
+        model, rng = sensor_with_stream(name, c.sensors[name], c.faults, c.seed, c.start_epoch or None)
+        return model, rng, int(round(1e9 / float(model.rate_hz)))
     return make
 
 
