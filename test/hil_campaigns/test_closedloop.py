@@ -49,7 +49,7 @@ def test_the_dut_is_the_default_for_the_quad_and_none_is_open_loop():
         parse_campaign(HOVER.replace("dut: {twin: false}", "dut: px5"))
     with pytest.raises(CampaignError, match=r"field 'dut.path': 'chip'"):
         parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {path: chip}"))
-    with pytest.raises(CampaignError, match=r"^<text>:12: field 'dut.params': no autopilot parameter file 'nope'; "
+    with pytest.raises(CampaignError, match=r"^<text>:11: field 'dut.params': no autopilot parameter file 'nope'; "
                                             r"allowed: hexa_x, quad_x_f450"):
         parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {params: nope}"))
     boat = HOVER.replace("vehicle: quad_x_f450", "vehicle: boat").replace("task: {type: hover, alt_m: 8.0}",
