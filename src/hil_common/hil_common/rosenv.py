@@ -110,9 +110,6 @@ def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None, *,
         name = node.get_name() if node is not None else getattr(factory, "__name__", "node")
         print(f"{name}: {exc}", file=sys.stderr)
         status = 2
-    except RuntimeError:  # rclpy's RCLError: a publish racing the shutdown is not a failure
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             if on_exit is not None:
