@@ -207,8 +207,14 @@ def check_stream(drv: Px4UbxDriver, baud: int, rawx_acked: bool) -> None:
     assert 6_366_000 < r < 6_368_000
     ls = next(m for _, m in after if m.identity == "NAV-TIMELS")
     assert ls.currLs == 18 and ls.validCurrLs == 1
-    eoe = [i for i, n in enumerate(names) if n == "NAV-EOE"]
-    assert eoe and all(names[i - 1] != "NAV-PVT" or True for i in eoe)
+    # each epoch: its NAV-PVT before its NAV-EOE, and no NAV-* of that epoch after the EOE
+    nav = [m for m in (UBXReader.parse(f) for _, f in drv.frames) if m.identity.startswith("NAV-")]
+    eoe = [i for i, m in enumerate(nav) if m.identity == "NAV-EOE"]
+    assert len(eoe) >= len(pvt), names
+    for i in eoe:
+        same = [j for j, m in enumerate(nav) if m.iTOW == nav[i].iTOW]
+        assert any(nav[j].identity == "NAV-PVT" for j in same if j < i), (nav[i].iTOW, names)
+        assert max(same) == i, (nav[i].iTOW, names)
 
 
 def test_px4_configures_the_m8n_directly_on_its_pty():
