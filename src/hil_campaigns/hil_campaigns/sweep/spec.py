@@ -24,6 +24,7 @@ import yaml
 
 from hil_campaigns.campaign import load_campaign
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.runner.models import plain
 from hil_campaigns.sweep.paths import location
 from hil_common.config import Doc, YamlLoader
 from hil_common.errors import HilError
@@ -239,14 +240,6 @@ def _parse_param(key: Any, value: Any, strategy: str, source: str, lines: dict[t
     return Param(paths=paths, kind=kind, args=tuple(args), line=line or 0, round_digits=round_digits)
 
 
-def _thaw(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {k: _thaw(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_thaw(v) for v in value]
-    return value
-
-
 def _base_document(path: Path, source: str, line: int | None) -> dict[str, Any]:
     """The base campaign as one self-contained document: validated by the campaign loader, with its
     own ``base:`` inheritance already merged (so the expanded file replays from any directory)."""
@@ -254,7 +247,7 @@ def _base_document(path: Path, source: str, line: int | None) -> dict[str, Any]:
         campaign = load_campaign(path)
     except HilError as exc:
         raise _err(source, line, "base", f"the base campaign is invalid: {exc}") from None
-    return _thaw(campaign.data)
+    return plain(campaign.data)
 
 
 def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathLike[str] | None = None) -> SweepSpec:
