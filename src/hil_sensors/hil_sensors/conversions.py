@@ -416,11 +416,6 @@ class ImuMessages:
             yield imu, cl, batch, lab
 
 
-def messages(cls: type, cols: Columns, frame_id: str) -> list[Any]:
-    """Every message of ``cols`` as a new ``cls`` message."""
-    return [fill(cls(), cols, i, frame_id) for i in range(len(cols))]
-
-
 def label_msg(labels: Labels, k: int, t_ns: int, target: str, quantity: str, frame_id: str) -> FaultLabel:
     """``hil_msgs/FaultLabel`` of sample ``k`` (the faults acting on it, empty = healthy)."""
     ids, modes = labels.at(k)
@@ -464,10 +459,3 @@ def gnss_msgs(sample: GnssSample, frame_id: str
              fill(NavSatFix(), clean, k, frame_id),
              None if i_vel[k] is None else fill(TwistWithCovarianceStamped(), vel, i_vel[k], frame_id),
              fill(GnssStatus(), status, k, frame_id)) for k in range(n)]
-
-
-def temperature_msgs(cols: Columns, frame_id: str) -> list[Temperature]:
-    """The sensor_msgs/Temperature messages of temperature columns."""
-    return messages(Temperature, cols, frame_id)
-
-
