@@ -48,6 +48,7 @@ __all__ = [
     "Ragged",
     "baro_columns",
     "baro_msgs",
+    "by_sample",
     "diag9",
     "fill",
     "gnss_columns",

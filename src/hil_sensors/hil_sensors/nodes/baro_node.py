@@ -14,7 +14,7 @@ from typing import Any
 from sensor_msgs.msg import FluidPressure, Temperature
 
 from hil_msgs.msg import FaultLabel
-from hil_sensors.conversions import LABEL_QUANTITY, baro_msgs, label_msg
+from hil_sensors.conversions import baro_msgs
 from hil_sensors.models.baro import BaroModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -48,8 +48,7 @@ class BaroNode(SensorNode):
             self.pub_clean.publish(clean)
             if temp is not None:
                 self.pub_temp.publish(temp)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
-                                             LABEL_QUANTITY[self.KIND], self.instance))
+            self.pub_label.publish(self.label_of(sample, k))
 
 
 def main() -> None:

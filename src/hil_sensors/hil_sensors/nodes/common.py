@@ -36,7 +36,8 @@ from hil_common.qos import QOS_LATCHED, QOS_NAMES, QOS_RELIABLE, QOS_SENSOR_DATA
 from hil_common.qos import qos_named as _qos_named
 from hil_dynamics.conversions import truth_from_msgs
 from hil_faults.conversions import faults_from_set
-from hil_msgs.msg import FaultSet, VehicleState
+from hil_msgs.msg import FaultLabel, FaultSet, VehicleState
+from hil_sensors.conversions import LABEL_QUANTITY, label_msg
 from hil_sensors.errors import SensorError
 from hil_sensors.models.config import SensorConfig, load_chip
 
@@ -148,6 +149,11 @@ class SensorNode(Node):
 
     def publish_samples(self, sample: Any) -> None:
         raise NotImplementedError
+
+    def label_of(self, sample: Any, k: int) -> FaultLabel:
+        """The ``hil_msgs/FaultLabel`` of sample ``k`` of ``sample`` (target and frame id: the instance)."""
+        return label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance, LABEL_QUANTITY[self.KIND],
+                         self.instance)
 
     # ------------------------------------------------------------------ callbacks
     def _on_faults(self, msg: FaultSet) -> None:

@@ -17,7 +17,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import NavSatFix
 
 from hil_msgs.msg import FaultLabel, GnssStatus
-from hil_sensors.conversions import LABEL_QUANTITY, gnss_msgs, label_msg
+from hil_sensors.conversions import gnss_msgs
 from hil_sensors.models.gnss_receivers import make_gnss_receiver
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -57,8 +57,7 @@ class GnssNode(SensorNode):
                 self.pub_vel.publish(vel)
             self.pub_clean.publish(clean)
             self.pub_status.publish(status)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
-                                             LABEL_QUANTITY[self.KIND], self.instance))
+            self.pub_label.publish(self.label_of(sample, k))
 
 
 def main() -> None:

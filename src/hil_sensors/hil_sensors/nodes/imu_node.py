@@ -17,7 +17,7 @@ from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from sensor_msgs.msg import Imu, Temperature
 
 from hil_msgs.msg import FaultLabel, ImuBatch
-from hil_sensors.conversions import ImuMessages, fill, imu_temperature_columns
+from hil_sensors.conversions import ImuMessages, by_sample, fill, imu_temperature_columns
 from hil_sensors.models.imu import ImuModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -52,13 +52,13 @@ class ImuNode(SensorNode):
 
     def publish_samples(self, sample: Any) -> None:
         temps = imu_temperature_columns(sample, self.model.period_ns, self.temp_every, self.temp_var)
-        temp_of = dict(zip(temps.rows.tolist(), range(len(temps)), strict=True))
+        temp_of = by_sample(temps, len(sample))
         for k, (imu, clean, batch, label) in enumerate(self._msgs.messages(sample)):
             if imu is not None:
                 self.pub_imu.publish(imu)
                 self.pub_batch.publish(batch)
             self.pub_clean.publish(clean)
-            j = temp_of.get(k)
+            j = temp_of[k]
             if j is not None:
                 self.pub_temp.publish(fill(Temperature(), temps, j, self.instance))
             self.pub_label.publish(label)

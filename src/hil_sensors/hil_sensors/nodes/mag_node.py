@@ -12,7 +12,7 @@ from typing import Any
 from sensor_msgs.msg import MagneticField
 
 from hil_msgs.msg import FaultLabel
-from hil_sensors.conversions import LABEL_QUANTITY, label_msg, mag_msgs
+from hil_sensors.conversions import mag_msgs
 from hil_sensors.models.mag import MagModel
 from hil_sensors.nodes.common import SensorNode, run_node
 
@@ -42,8 +42,7 @@ class MagNode(SensorNode):
             if msg is not None:
                 self.pub_mag.publish(msg)
             self.pub_clean.publish(clean)
-            self.pub_label.publish(label_msg(sample.labels, k, int(sample.t_ns[k]), self.instance,
-                                             LABEL_QUANTITY[self.KIND], self.instance))
+            self.pub_label.publish(self.label_of(sample, k))
 
 
 def main() -> None:
