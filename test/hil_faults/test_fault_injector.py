@@ -293,10 +293,20 @@ def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
     h.set_time(1.5)
     assert h.spin_until(lambda: len(evaluated) >= 2001)  # the first tick after a load sees every new fault
     evaluated.clear()
+    listed: list[int] = []  # reads of the whole fault list (a tick must not walk all 2,001 faults)
+    all_faults = fi.FaultSchedule.faults
+
+    def counted(self):  # type: ignore[no-untyped-def]
+        listed.append(len(self))
+        return all_faults.fget(self)  # type: ignore[attr-defined]
+
+    monkeypatch.setattr(fi.FaultSchedule, "faults", property(counted))
     for t in (1.6, 1.7, 2.1, 2.2, 2.3, 2.6, 3.05):
         h.set_time(t)
         h.spin_until(lambda: False, timeout=0.05)
     assert set(evaluated) == {"per"} and len(evaluated) <= 6, evaluated
+    assert listed == [], "a tick read the whole fault list"
+    monkeypatch.setattr(fi.FaultSchedule, "faults", all_faults)
     edges = [(e.t_ns, e.event) for e in h.events if e.fault_id == "per" and e.event in
              (FaultEvent.ACTIVE, FaultEvent.INACTIVE)]
     assert edges == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]

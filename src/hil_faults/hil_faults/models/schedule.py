@@ -62,6 +62,8 @@ class FaultSchedule:
         self.targets = dict(targets) if targets else None
         self.forbid_past_onset = forbid_past_onset
         self._faults: dict[str, FaultCase] = {}
+        self._pos: dict[str, int] = {}  # fault id -> insertion index (ascending in schedule order)
+        self._pos_next = 0
         self._next = 1
         self.revision = 0
 
@@ -71,6 +73,15 @@ class FaultSchedule:
 
     def get(self, fault_id: str) -> FaultCase | None:
         return self._faults.get(fault_id)
+
+    def position(self, fault_id: str) -> int:
+        """A sort key of a scheduled fault that follows the order of ``faults`` (O(1)); 0 when unknown."""
+        return self._pos.get(fault_id, 0)
+
+    def _put(self, f: FaultCase) -> None:
+        self._faults[f.fault_id] = f
+        self._pos[f.fault_id] = self._pos_next
+        self._pos_next += 1
 
     def __len__(self) -> int:
         return len(self._faults)
@@ -100,7 +111,7 @@ class FaultSchedule:
         self._check(f, now_s, self._faults, self.targets)
         if not f.fault_id:
             f = f.with_id(self._new_id(f, self._faults))
-        self._faults[f.fault_id] = f
+        self._put(f)
         self.revision += 1
         return f
 
@@ -142,10 +153,12 @@ class FaultSchedule:
         if replace:
             keep = {f.fault_id for f in unchanged}
             removed = [f for f in self._faults.values() if f.fault_id not in keep]
-            self._faults = {f.fault_id: f for f in order}
+            self._faults, self._pos = {}, {}
+            for f in order:
+                self._put(f)
         else:
             for f in added:
-                self._faults[f.fault_id] = f
+                self._put(f)
         if targets:
             self.targets = known
         if added or removed:
@@ -157,6 +170,7 @@ class FaultSchedule:
         if all_faults:
             removed = list(self._faults.values())
             self._faults.clear()
+            self._pos.clear()
         else:
             if not fault_id:
                 raise FaultError("field 'fault_id': give a fault id or set all=true", field="fault_id")
@@ -164,6 +178,7 @@ class FaultSchedule:
                 raise FaultError(f"field 'fault_id': unknown fault id {fault_id!r}; allowed: "
                                  f"{catalog.allowed(self._faults) or '(no faults scheduled)'}", field="fault_id")
             removed = [self._faults.pop(fault_id)]
+            del self._pos[fault_id]
         if removed:
             self.revision += 1
         return removed

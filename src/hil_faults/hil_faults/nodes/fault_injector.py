@@ -267,7 +267,6 @@ class FaultInjector(Node):
             due = [f.fault_id for f in self.schedule.faults]
         else:
             due = self._queue.due(now)
-        order = {f.fault_id: i for i, f in enumerate(self.schedule.faults)}
         pending: list[tuple[int, int, str, FaultCase, str]] = []
         for fid in due:
             f = self.schedule.get(fid)
@@ -283,7 +282,9 @@ class FaultInjector(Node):
                                                    f"({self.dropped} so far): {type(exc).__name__}: {exc}"))
                 continue
             self._states[fid] = state
-            pending.extend((t, order.get(fid, 0), name, f, detail) for t, name, detail in events)
+            if events:
+                pos = self.schedule.position(fid)  # O(1): an idle tick touches no other fault
+                pending.extend((t, pos, name, f, detail) for t, name, detail in events)
             self._queue.push(fid, nxt)
         # events of one tick in time order, ties in schedule order (as hil_faults.models.schedule.fault_events)
         for t, _, name, f, detail in sorted(pending, key=lambda e: (e[0], e[1])):
