@@ -301,12 +301,18 @@ def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
         return all_faults.fget(self)  # type: ignore[attr-defined]
 
     monkeypatch.setattr(fi.FaultSchedule, "faults", property(counted))
-    for t in (1.6, 1.7, 2.1, 2.2, 2.3, 2.6, 3.05):
+
+    def edges() -> list[tuple[int, int]]:
+        return [(e.t_ns, e.event) for e in h.events if e.fault_id == "per" and e.event in
+                (FaultEvent.ACTIVE, FaultEvent.INACTIVE)]
+
+    for t, n_edges in ((1.6, 0), (1.7, 0), (2.1, 1), (2.2, 1), (2.3, 2), (2.6, 2), (3.05, 3)):
         h.set_time(t)
-        h.spin_until(lambda: False, timeout=0.05)
+        t_ns = int(round(t * S))
+        assert h.spin_until(lambda t_ns=t_ns: h.node._last_tick_ns == t_ns), f"no tick at {t} s"
+        assert h.spin_until(lambda n=n_edges: len(edges()) >= n), (t, edges())
+        assert len(edges()) == n_edges, (t, edges())
     assert set(evaluated) == {"per"} and len(evaluated) <= 6, evaluated
     assert listed == [], "a tick read the whole fault list"
     monkeypatch.setattr(fi.FaultSchedule, "faults", all_faults)
-    edges = [(e.t_ns, e.event) for e in h.events if e.fault_id == "per" and e.event in
-             (FaultEvent.ACTIVE, FaultEvent.INACTIVE)]
-    assert edges == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
+    assert edges() == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
