@@ -90,10 +90,15 @@ def test_mission_and_airborne_start_parse_and_bad_fields_are_named():
     with pytest.raises(AutopilotError, match=r"'mission': mission\[0\]: a goto needs pos_ned_m"):
         load_mission("- {kind: goto, pos_ned_m: [5, null, -10]}")
     assert load_mission("") == []
-    with pytest.raises(AutopilotError, match=r"'mission\[0\]\.speed': unknown field; allowed"):
+    with pytest.raises(AutopilotError, match=r"^parameter 'mission':1: field 'mission\[0\]\.speed': unknown key 'speed'; "
+                                             r"allowed"):
         load_mission("- {kind: hold, speed: 3}")
     with pytest.raises(AutopilotError, match=r"'mission\[0\]\.pos_ned_m': must be a list of 3"):
         load_mission("- {kind: hold, pos_ned_m: [1, 2]}")
+    with pytest.raises(AutopilotError, match=r"^parameter 'mission':3: field 'mission\[1\]\.duration_s': must be a "
+                                             r"number, got 'x'"):
+        load_mission("mission:\n  - {kind: hold}\n  - {kind: hold, duration_s: x}\n")
+    assert load_mission("- {kind: hold, duration_s: 1e-3}")[0].duration_s == 0.001
     st = load_airborne_start(START, 4)
     assert st is not None and st.pos_ned_m == (0.0, 0.0, -10.0) and st.controls is None
     assert load_airborne_start("", 4) is None

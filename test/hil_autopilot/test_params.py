@@ -11,6 +11,7 @@ from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models import core as C
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import config_dir, effectiveness_matrix, load_params, pack
+from hil_common.errors import HilError
 
 
 @pytest.mark.parametrize(("vehicle", "n"), [("quad_x_f450", 4), ("hexa_x", 6)])
@@ -29,7 +30,24 @@ def test_shipped_files_load_with_their_rotor_count(vehicle: str, n: int) -> None
 def test_unknown_key_names_the_key_and_the_allowed_ones(tmp_path) -> None:  # noqa: ANN001
     f = tmp_path / "bad.yaml"
     f.write_text((config_dir() / "quad_x_f450.yaml").read_text().replace("pos_p:", "pos_gain:"))
-    with pytest.raises(AutopilotError, match=r"bad.yaml: control: unknown keys \['pos_gain'\]; allowed .*pos_p"):
+    line = 1 + next(i for i, t in enumerate((config_dir() / "quad_x_f450.yaml").read_text().splitlines())
+                    if t.startswith("  pos_p:"))
+    with pytest.raises(AutopilotError, match=rf"bad.yaml:{line}: field 'control.pos_gain': unknown key 'pos_gain'; "
+                                             r"allowed: .*pos_p") as exc:
+        load_params(f)
+    assert isinstance(exc.value, HilError) and exc.value.field == "control.pos_gain"
+
+
+def test_numbers_are_read_as_yaml_1_2_writes_them_and_a_bad_one_names_its_line(tmp_path) -> None:  # noqa: ANN001
+    text = (config_dir() / "quad_x_f450.yaml").read_text()
+    assert "gyro_bias_noise_radps2: 0.001 " in text
+    f = tmp_path / "sci.yaml"
+    f.write_text(text.replace("gyro_bias_noise_radps2: 0.001 ", "gyro_bias_noise_radps2: 1e-3 "))
+    assert load_params(f).ekf.gyro_bias_noise_radps2 == 0.001  # YAML 1.1 would read the string '1e-3'
+    line = 1 + next(i for i, t in enumerate(text.splitlines()) if t.lstrip().startswith("gyro_bias_noise_radps2:"))
+    f.write_text(text.replace("gyro_bias_noise_radps2: 0.001 ", "gyro_bias_noise_radps2: fast "))
+    with pytest.raises(AutopilotError, match=rf"sci.yaml:{line}: field 'ekf.gyro_bias_noise_radps2': must be a "
+                                             r"number, got 'fast'"):
         load_params(f)
 
 
@@ -40,12 +58,12 @@ def test_bad_choice_and_range_are_named() -> None:
                                                      "omega_b_radps": 300, "k_torque_nm_per_radps2": 1e-7}
                                                     for a, s in ((0.8, "ccw"), (3.9, "ccw"), (-0.8, "cw"), (2.4, "cw"))]}}
     assert load_params(base).n_act == 4
-    with pytest.raises(AutopilotError, match=r"failsafe.gnss_loss_action: 'rtl' not allowed; allowed \['none', "
-                                             r"'altitude_hold', 'land'\]"):
+    with pytest.raises(AutopilotError, match=r"<mapping>: field 'failsafe.gnss_loss_action': unknown value 'rtl'; "
+                                             r"allowed: none, altitude_hold, land$"):
         load_params({**base, "failsafe": {"gnss_loss_action": "rtl"}})
-    with pytest.raises(AutopilotError, match=r"control.tilt_max_deg: 95 outside \[5, 89\]"):
+    with pytest.raises(AutopilotError, match=r"field 'control.tilt_max_deg': 95 out of range; allowed: \[5, 89\]"):
         load_params({**base, "control": {"tilt_max_deg": 95}})
-    with pytest.raises(AutopilotError, match=r"rotors\[1\].spin: 'left' not allowed"):
+    with pytest.raises(AutopilotError, match=r"field 'airframe.rotors\[1\].spin': unknown value 'left'; allowed: ccw, cw"):
         bad = {**base, "airframe": {**base["airframe"], "rotors": [dict(r) for r in base["airframe"]["rotors"]]}}
         bad["airframe"]["rotors"][1]["spin"] = "left"
         load_params(bad)

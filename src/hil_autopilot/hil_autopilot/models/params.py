@@ -3,8 +3,9 @@
 The file is the DUT's own copy of what a PX4 airframe file and parameter set would say: airframe
 (mass, inertia, rotor geometry and the motor thrust curve ``omega = c_r u + omega_b``,
 ``thrust = k_T omega^2``), control gains and limits, EKF noises and gates, failsafe settings and
-the home position. ``load_params`` is the one loader: unknown keys, wrong types and values out of
-range raise ``AutopilotError`` naming the file, the key and the allowed values. ``pack`` turns a
+the home position. ``load_params`` is the one loader (hil_common.config's YAML 1.2 reader and
+field readers): unknown keys, wrong types and values out of range raise ``AutopilotError`` naming
+``file:line``, the field and the allowed values. ``pack`` turns a
 ``Params`` into the arrays of ``hil_autopilot.models.core`` (PRM, ROT, MIX).
 """
 
@@ -18,11 +19,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 
 from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models import core as C
+from hil_common.config import Ctx, Doc, Fields, allowed
 
 __all__ = [
     "AirframeParams",
@@ -188,7 +189,7 @@ class Params:
             raise AutopilotError(f"section: {section!r}; allowed {list(_SECTIONS)}")
         cur = dataclasses.asdict(getattr(self, section))
         cur.update(changes)
-        new = _section(cur, section, self.source)
+        new = _section(Fields(Ctx({}, self.source, AutopilotError), cur, (section,)), section)
         return dataclasses.replace(self, **{section: new})
 
 
@@ -208,101 +209,62 @@ _ROTOR_KEYS = ("name", "pos_frd_m", "spin", "k_thrust_n_per_radps2", "k_torque_n
                "omega_b_radps")
 
 
-def _num(v: Any, where: str, lo: float, hi: float) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise AutopilotError(f"{where}: {v!r} is not a finite number (allowed [{lo:g}, {hi:g}])")
-    if not lo <= v <= hi:
-        raise AutopilotError(f"{where}: {v!r} outside [{lo:g}, {hi:g}]")
-    return float(v)
-
-
-def _section(data: Any, name: str, where: str) -> Any:
+def _section(f: Fields, name: str) -> Any:
+    """The dataclass of section ``name`` from the mapping of ``f`` (absent keys: the defaults)."""
     cls = _SECTIONS[name]
-    if data is None:
-        return cls()
-    if not isinstance(data, Mapping):
-        raise AutopilotError(f"{where}: {name}: must be a mapping")
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = sorted(k for k in data if k not in fields)
-    if unknown:
-        raise AutopilotError(f"{where}: {name}: unknown keys {unknown}; allowed {sorted(fields)}")
+    fs = dataclasses.fields(cls)
+    f.only([x.name for x in fs])
     out: dict[str, Any] = {}
-    for key, v in data.items():
-        f = fields[key]
-        w = f"{where}: {name}.{key}"
-        default = f.default
+    for x in fs:
+        key, default = x.name, x.default
         lo, hi = _RANGES.get(key, (0.0, 1e6))
         if key in _CHOICES:
-            if v not in _CHOICES[key]:
-                raise AutopilotError(f"{w}: {v!r} not allowed; allowed {list(_CHOICES[key])}")
-            out[key] = v
+            out[key] = f.choice(key, default, _CHOICES[key])
         elif isinstance(default, bool):
-            if not isinstance(v, bool):
-                raise AutopilotError(f"{w}: {v!r} must be true or false")
-            out[key] = v
+            out[key] = f.bool(key, default)
         elif isinstance(default, tuple):
-            if not isinstance(v, (list, tuple)) or len(v) != len(default):
-                raise AutopilotError(f"{w}: must be a list of {len(default)} numbers, got {v!r}")
-            out[key] = tuple(_num(e, w, lo, hi) for e in v)
+            out[key] = f.vec(key, len(default), default, lo=lo, hi=hi)
         elif isinstance(default, int):
-            out[key] = int(_num(v, w, lo, hi))
+            out[key] = f.int(key, default, lo=int(lo), hi=int(hi))
         else:
-            out[key] = _num(v, w, lo, hi)
+            out[key] = f.num(key, default, lo=lo, hi=hi)
     return cls(**out)
 
 
-def _airframe(data: Any, where: str) -> AirframeParams:
-    if not isinstance(data, Mapping):
-        raise AutopilotError(f"{where}: airframe: required, a mapping with mass_kg, inertia_kgm2, "
-                             f"hover_throttle, rotors")
-    allowed = ("mass_kg", "inertia_kgm2", "hover_throttle", "rotors")
-    unknown = sorted(k for k in data if k not in allowed)
-    if unknown:
-        raise AutopilotError(f"{where}: airframe: unknown keys {unknown}; allowed {list(allowed)}")
-    for k in allowed:
-        if k not in data:
-            raise AutopilotError(f"{where}: airframe.{k}: required")
-    mass = _num(data["mass_kg"], f"{where}: airframe.mass_kg", 0.01, 1000.0)
-    inertia = data["inertia_kgm2"]
-    if not isinstance(inertia, (list, tuple)) or len(inertia) != 3:
-        raise AutopilotError(f"{where}: airframe.inertia_kgm2: must be [Jxx, Jyy, Jzz] in kg m^2")
-    j = tuple(_num(e, f"{where}: airframe.inertia_kgm2", 1e-6, 1e3) for e in inertia)
-    hover = _num(data["hover_throttle"], f"{where}: airframe.hover_throttle", 0.05, 0.95)
-    items = data["rotors"]
-    if not isinstance(items, list) or len(items) < 4:
-        raise AutopilotError(f"{where}: airframe.rotors: a list of at least 4 rotors (multirotors only)")
+_AIRFRAME_KEYS = ("mass_kg", "inertia_kgm2", "hover_throttle", "rotors")
+
+
+def _airframe(top: Fields) -> AirframeParams:
+    if not top.has("airframe"):
+        raise top.fail("airframe", f"required, a mapping with {allowed(_AIRFRAME_KEYS)}")
+    af = top.sub("airframe", _AIRFRAME_KEYS)
+    mass = af.num("mass_kg", None, lo=0.01, hi=1000.0)
+    j = af.vec("inertia_kgm2", 3, None, lo=1e-6, hi=1e3)
+    hover = af.num("hover_throttle", None, lo=0.05, hi=0.95)
+    items = af.seq("rotors", None, what="rotors (multirotors only)", min_len=4)
     rotors = []
     for i, r in enumerate(items):
-        w = f"{where}: airframe.rotors[{i}]"
-        if not isinstance(r, Mapping):
-            raise AutopilotError(f"{w}: must be a mapping with keys {list(_ROTOR_KEYS)}")
-        unknown = sorted(k for k in r if k not in _ROTOR_KEYS)
-        if unknown:
-            raise AutopilotError(f"{w}: unknown keys {unknown}; allowed {list(_ROTOR_KEYS)}")
-        pos = r.get("pos_frd_m")
-        if not isinstance(pos, (list, tuple)) or len(pos) != 3:
-            raise AutopilotError(f"{w}.pos_frd_m: required, [x, y, z] in m (FRD)")
-        spin = r.get("spin")
-        if spin not in ("ccw", "cw"):
-            raise AutopilotError(f"{w}.spin: {spin!r} not allowed; allowed ['ccw', 'cw']")
-        for k in ("k_thrust_n_per_radps2", "c_r_radps", "omega_b_radps"):
-            if k not in r:
-                raise AutopilotError(f"{w}.{k}: required")
+        rf = Fields.at(af.ctx, r, af.path + ("rotors", i), _ROTOR_KEYS)
+        rf.str("name", "")
         rotors.append(Rotor(
-            tuple(_num(e, f"{w}.pos_frd_m", -10.0, 10.0) for e in pos),  # type: ignore[arg-type]
-            spin,
-            _num(r["k_thrust_n_per_radps2"], f"{w}.k_thrust_n_per_radps2", 1e-9, 10.0),
-            _num(r.get("k_torque_nm_per_radps2", 0.0), f"{w}.k_torque_nm_per_radps2", 0.0, 10.0),
-            _num(r["c_r_radps"], f"{w}.c_r_radps", 1.0, 1e5),
-            _num(r["omega_b_radps"], f"{w}.omega_b_radps", 0.0, 1e5),
+            rf.vec("pos_frd_m", 3, None, lo=-10.0, hi=10.0),  # type: ignore[arg-type]
+            rf.choice("spin", None, ("ccw", "cw")),
+            rf.num("k_thrust_n_per_radps2", None, lo=1e-9, hi=10.0),
+            rf.num("k_torque_nm_per_radps2", 0.0, lo=0.0, hi=10.0),
+            rf.num("c_r_radps", None, lo=1.0, hi=1e5),
+            rf.num("omega_b_radps", None, lo=0.0, hi=1e5),
         ))
     return AirframeParams(mass, j, hover, tuple(rotors))  # type: ignore[arg-type]
 
 
 def load_params(source: str | Path | Mapping[str, Any]) -> Params:
-    """Parameters from a vehicle name (``config/autopilot/<name>.yaml``), a file path or a mapping."""
-    where = "<mapping>"
+    """Parameters from a vehicle name (``config/autopilot/<name>.yaml``), a file path or a mapping.
+
+    Files are read by hil_common.config (YAML 1.2 scalars: ``1e-3`` is a number); errors are
+    ``AutopilotError`` naming ``file:line``, the field and the allowed values."""
     if isinstance(source, Mapping):
+        where = "<mapping>"
+        ctx = Ctx({}, where, AutopilotError)
         data: Any = source
     else:
         path = Path(source)
@@ -313,22 +275,23 @@ def load_params(source: str | Path | Mapping[str, Any]) -> Params:
             names = sorted(p.stem for p in config_dir().glob("*.yaml"))
             raise AutopilotError(f"params: {source!r} is neither a file nor a vehicle; vehicles: {names}")
         try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise AutopilotError(f"{where}: not valid YAML: {exc}") from None
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise AutopilotError(f"{where}: {getattr(exc, 'strerror', None) or exc}") from None
+        doc = Doc(text, where, AutopilotError)
+        ctx = Ctx(doc.marks, where, AutopilotError)
+        data = doc.data
     if not isinstance(data, Mapping):
-        raise AutopilotError(f"{where}: must be a mapping with keys {list(_TOP_KEYS)}")
-    unknown = sorted(k for k in data if k not in _TOP_KEYS)
-    if unknown:
-        raise AutopilotError(f"{where}: unknown keys {unknown}; allowed {list(_TOP_KEYS)}")
-    vehicle = data.get("vehicle")
-    if not isinstance(vehicle, str) or not vehicle:
-        raise AutopilotError(f"{where}: vehicle: required, the airframe name")
-    return Params(vehicle=vehicle, airframe=_airframe(data.get("airframe"), where),
-                  home=_section(data.get("home"), "home", where),
-                  control=_section(data.get("control"), "control", where),
-                  ekf=_section(data.get("ekf"), "ekf", where),
-                  failsafe=_section(data.get("failsafe"), "failsafe", where), source=where)
+        raise ctx.fail((), f"must be a mapping with keys {allowed(_TOP_KEYS)}")
+    top = Fields(ctx, data).only(_TOP_KEYS)
+    vehicle = top.str("vehicle", None)
+    if not vehicle:
+        raise top.fail("vehicle", "required, the airframe name")
+    top.str("description", "")
+    return Params(vehicle=vehicle, airframe=_airframe(top),
+                  home=_section(top.sub("home"), "home"), control=_section(top.sub("control"), "control"),
+                  ekf=_section(top.sub("ekf"), "ekf"), failsafe=_section(top.sub("failsafe"), "failsafe"),
+                  source=where)
 
 
 def effectiveness_matrix(af: AirframeParams) -> NDArray[np.float64]:

@@ -44,7 +44,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from geometry_msgs.msg import TwistWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
@@ -65,7 +64,7 @@ from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import Params, load_params
-from hil_common.config import config_dir
+from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
 from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
 from hil_common.rosenv import run_node
 from hil_common.stamps import stamp_from_ns
@@ -76,23 +75,32 @@ __all__ = ["AutopilotNode", "load_airborne_start", "load_mission", "main", "reso
 KINDS = ("imu", "mag", "baro", "gnss")
 DEFAULT_RATES_HZ = {"imu": 1000.0, "mag": 50.0, "baro": 100.0, "gnss": 5.0}  # the default chips' grids
 _ITEM_FIELDS = tuple(f.name for f in fields(MissionItem))
+_ITEM_DEFAULTS = {f.name: f.default for f in fields(MissionItem) if f.name not in ("kind", "pos_ned_m")}
 
 
 # ---------------------------------------------------------------------- parameter parsing (pure)
-def _yaml_value(value: str, name: str) -> Any:
-    """A parameter holding YAML text or the path of a .yaml file ('' = None)."""
+def _yaml_value(value: str, name: str) -> tuple[Any, Ctx] | None:
+    """A parameter holding YAML text or the path of a .yaml file ('' = None): the data and the
+    ``Ctx`` whose errors name ``file:line`` (or ``parameter 'name':line``) and the field under ``name``."""
     if not value.strip():
         return None
-    text = value
+    text, source = value, f"parameter '{name}'"
     if "\n" not in value and Path(value).suffix in (".yaml", ".yml"):
         p = Path(value)
         if not p.is_file():
             raise AutopilotError(f"parameter '{name}': file {value!r} not found")
-        text = p.read_text()
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise AutopilotError(f"parameter '{name}': not valid YAML: {exc}") from None
+        try:
+            text = p.read_text()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise AutopilotError(f"parameter '{name}': {value}: {getattr(exc, 'strerror', None) or exc}") from None
+        source = str(p)
+    doc = Doc(text, source, AutopilotError)
+    data, marks = doc.data, doc.marks
+    if isinstance(data, Mapping) and set(data) == {name}:  # {mission: [...]}: the paths already say it
+        data = data[name]
+    else:
+        marks = {(name,) + k: v for k, v in marks.items()}
+    return data, Ctx(marks, source, AutopilotError)
 
 
 def resolve_params(name: str) -> Path:
@@ -111,54 +119,37 @@ def resolve_params(name: str) -> Path:
     return cand
 
 
-def _vec(value: Any, n: int, where: str) -> tuple[float, ...]:
-    if not isinstance(value, (list, tuple)) or len(value) != n:
-        raise AutopilotError(f"{where}: must be a list of {n} numbers (null = NaN), got {value!r}")
-    out = []
-    for v in value:
-        if v is None:
-            out.append(math.nan)
-        elif isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise AutopilotError(f"{where}: must be a list of {n} numbers (null = NaN), got {value!r}")
-        else:
-            out.append(float(v))
-    return tuple(out)
+def _vec_nan(f: Fields, key: str, n: int) -> tuple[float, ...]:
+    """A list of ``n`` finite numbers at ``key``, null = NaN (keep the current value)."""
+    v = f.d[key]
+    if not isinstance(v, list) or len(v) != n:
+        raise f.fail(key, f"must be a list of {n} numbers (null = NaN), got {v!r}")
+    items = Fields(f.ctx, {}, f.path + (key,))
+    return tuple(math.nan if x is None else items.number(i, x) for i, x in enumerate(v))
 
 
 def load_mission(value: str) -> list[MissionItem]:
     """Mission items from YAML text or a .yaml file: a list of ``{kind, pos_ned_m, speed_mps, ...}``
     (the MissionItem fields; NED metres about home) or ``{mission: [...]}``; '' = no mission."""
-    doc = _yaml_value(value, "mission")
-    if doc is None:
+    got = _yaml_value(value, "mission")
+    if got is None or got[0] is None:
         return []
-    if isinstance(doc, Mapping) and set(doc) == {"mission"}:
-        doc = doc["mission"]
+    doc, ctx = got
     if not isinstance(doc, list):
-        raise AutopilotError("parameter 'mission': must be a list of mission items (or {mission: [...]})")
+        raise ctx.fail(("mission",), "must be a list of mission items (or {mission: [...]})")
     items = []
     for i, it in enumerate(doc):
-        where = f"parameter 'mission[{i}]"
-        if not isinstance(it, Mapping) or "kind" not in it:
-            raise AutopilotError(f"{where}': must be a mapping with 'kind' and fields of {list(_ITEM_FIELDS)}")
-        kw: dict[str, Any] = {}
-        for k, v in it.items():
-            if k not in _ITEM_FIELDS:
-                raise AutopilotError(f"{where}.{k}': unknown field; allowed: {list(_ITEM_FIELDS)}")
-            if k == "pos_ned_m":
-                kw[k] = _vec(v, 3, f"{where}.pos_ned_m'")
-            elif k == "kind":
-                kw[k] = str(v)
-            elif v is None and k == "yaw_rad":
-                kw[k] = math.nan
-            elif isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise AutopilotError(f"{where}.{k}': must be a number, got {v!r}")
-            else:
-                kw[k] = float(v)
+        f = Fields.at(ctx, it, ("mission", i), _ITEM_FIELDS)
+        kw: dict[str, Any] = {"kind": f.str("kind", None)}
+        if f.has("pos_ned_m"):
+            kw["pos_ned_m"] = _vec_nan(f, "pos_ned_m", 3)
+        for k, default in _ITEM_DEFAULTS.items():
+            kw[k] = f.num(k, default)  # yaw_rad: absent or null = NaN (keep the heading)
         items.append(MissionItem(**kw))
     try:
         compile_mission(items)
     except AutopilotError as exc:
-        raise AutopilotError(f"parameter 'mission': {exc}") from None
+        raise AutopilotError(f"{ctx.source}: {exc}") from None
     return items
 
 
@@ -172,25 +163,21 @@ class AirborneStart:
 
 def load_airborne_start(value: str, n_act: int) -> AirborneStart | None:
     """``{pos_ned_m, vel_ned_mps, quat_wxyz, controls}`` from YAML text or a file; '' = ground start."""
-    doc = _yaml_value(value, "airborne_start")
-    if doc is None:
+    got = _yaml_value(value, "airborne_start")
+    if got is None or got[0] is None:
         return None
+    doc, ctx = got
     keys = ("pos_ned_m", "vel_ned_mps", "quat_wxyz", "controls")
     if not isinstance(doc, Mapping) or "pos_ned_m" not in doc:
-        raise AutopilotError(f"parameter 'airborne_start': must be a mapping with pos_ned_m and optional "
-                             f"{list(keys[1:])}, or '' (ground start)")
-    for k in doc:
-        if k not in keys:
-            raise AutopilotError(f"parameter 'airborne_start.{k}': unknown key; allowed: {list(keys)}")
+        raise ctx.fail(("airborne_start",), f"must be a mapping with pos_ned_m and optional "
+                       f"{allowed(keys[1:])}, or '' (ground start)")
+    f = Fields(ctx, doc, ("airborne_start",)).only(keys)
     kw: dict[str, Any] = {}
-    for k, n in (("pos_ned_m", 3), ("vel_ned_mps", 3), ("quat_wxyz", 4), ("controls", n_act)):
-        if k in doc:
-            v = _vec(doc[k], n, f"parameter 'airborne_start.{k}'")
-            if not all(math.isfinite(x) for x in v):
-                raise AutopilotError(f"parameter 'airborne_start.{k}': must be finite, got {doc[k]!r}")
-            kw[k] = v
-    if "controls" in kw and not all(-1.0 <= x <= 1.0 for x in kw["controls"]):
-        raise AutopilotError(f"parameter 'airborne_start.controls': within [-1, 1], got {list(kw['controls'])}")
+    for k, n in (("pos_ned_m", 3), ("vel_ned_mps", 3), ("quat_wxyz", 4)):
+        if f.has(k):
+            kw[k] = f.vec(k, n, None)
+    if f.has("controls"):
+        kw["controls"] = f.vec("controls", n_act, None, lo=-1.0, hi=1.0)
     return AirborneStart(**kw)
 
 
