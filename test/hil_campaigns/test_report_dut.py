@@ -81,9 +81,10 @@ def test_the_estimate_of_a_nominal_hover_is_close_to_truth(closed_loop_bag):
     assert e["att_rms_deg"] < 3.0 and e["heading_rms_deg"] < 10.0 and e["pos_rms_m"] < 2.0
     whole = estimate_errors(run, dut)
     summary = json.loads(run.bag.custom_data["hil.run_summary"])
-    # the summary's figures over the same samples: the full rotation angle bounds the tilt part
-    assert whole["att_max_deg"] <= summary["max_est_att_err_deg"] + 1e-6
-    assert whole["pos_max_m"] == pytest.approx(summary["max_est_pos_err_m"], rel=0.05)
+    # one definition (outcome.estimate_error_series): the report's maxima over the whole run are the summary's
+    # (the estimate went through the bag's ENU/FLU Odometry and back: rounding only)
+    assert whole["att_max_deg"] == pytest.approx(summary["max_est_att_err_deg"], rel=1e-9, abs=1e-6)
+    assert whole["pos_max_m"] == pytest.approx(summary["max_est_pos_err_m"], rel=1e-9, abs=1e-9)
 
 
 def test_the_headline_says_never_for_stages_that_did_not_happen():

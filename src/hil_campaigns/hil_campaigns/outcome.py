@@ -14,7 +14,8 @@ physical events) next to its fault-free twin (same campaign and seed, no faults)
 - ``time_to_loss_of_control_s``: first fault onset -> first flip, geofence breach or impact;
 - ``max_pos_err_vs_twin_m`` / ``max_att_err_vs_twin_deg``: the largest distance / attitude angle
   between the flight and its twin at the same sim times;
-- ``max_est_pos_err_m`` / ``max_est_att_err_deg``: the DUT's estimate against the truth.
+- ``max_est_pos_err_m`` / ``max_est_att_err_deg``: the DUT's estimate against the truth
+  (:func:`estimate_error_series`, the one definition ``hil report`` uses too).
 
 Times are sim seconds (None when the stage never happened). Pure: numpy only.
 """
@@ -30,9 +31,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_dynamics.models.frames import quat_to_euler
 from hil_faults.models.fault import FaultCase
 
-__all__ = ["OUTCOMES", "RunSummary", "classify", "quat_angle_deg"]
+__all__ = ["OUTCOMES", "RunSummary", "classify", "estimate_error_series", "quat_angle_deg"]
 
 OUTCOMES = ("nominal", "degraded", "failsafe-landed", "lost-control", "crashed")
 _FAILSAFE_KINDS = ("failsafe_estimator", "failsafe_gnss_loss", "failsafe_motor_cut")
@@ -68,6 +70,29 @@ def quat_angle_deg(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[
     return np.asarray(np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0))))
 
 
+def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArray[np.float64],
+                          truth_quat_wxyz: NDArray[np.float64], est_t_ns: NDArray[np.int64],
+                          est_pos_ned_m: NDArray[np.float64], est_quat_wxyz: NDArray[np.float64]
+                          ) -> dict[str, NDArray[np.float64]]:
+    """The errors of an estimate against truth, per estimate sample ``(M,)``.
+
+    Truth ``t_ns (N,)`` (sorted), ``pos_ned_m (N, 3)``, ``quat_wxyz (N, 4)`` (body FRD -> NED); the
+    estimate the same with ``M`` samples. Each estimate sample is compared with the truth sample at
+    or after its time (the last one past the end). Keys: ``att_deg`` (the rotation angle between
+    the estimated and the true attitude, :func:`quat_angle_deg`), ``heading_deg`` (|wrapped yaw
+    difference|), ``pos_m`` (3-D distance), ``hpos_m`` / ``vpos_m`` (its horizontal / vertical part).
+    """
+    tt = np.asarray(truth_t_ns, dtype=np.int64)
+    idx = np.clip(np.searchsorted(tt, np.asarray(est_t_ns, dtype=np.int64)), 0, len(tt) - 1)
+    q_true = np.asarray(truth_quat_wxyz, dtype=np.float64)[idx]
+    q_est = np.asarray(est_quat_wxyz, dtype=np.float64)
+    d = np.asarray(est_pos_ned_m, dtype=np.float64) - np.asarray(truth_pos_ned_m, dtype=np.float64)[idx]
+    dyaw = quat_to_euler(q_est)[:, 2] - quat_to_euler(q_true)[:, 2]
+    return {"att_deg": quat_angle_deg(q_est, q_true),
+            "heading_deg": np.abs(np.degrees(np.angle(np.exp(1j * dyaw)))),
+            "pos_m": np.linalg.norm(d, axis=1), "hpos_m": np.linalg.norm(d[:, :2], axis=1), "vpos_m": np.abs(d[:, 2])}
+
+
 def _rel(t_ns: int | None, t0_s: float | None) -> float | None:
     if t_ns is None or t0_s is None:
         return None
@@ -95,11 +120,11 @@ def classify(flight: Any, twin: Any | None, faults: Sequence[FaultCase], *, degr
         att_err = float(np.max(quat_angle_deg(truth.quat_wxyz[:n], twin.truth.quat_wxyz[:n])))
     est_t = np.array([e.t_ns for e in flight.log.est], dtype=np.int64)
     if est_t.size:
-        idx = np.clip(np.searchsorted(truth.t_ns, est_t), 0, len(truth) - 1)
-        est_pos = np.array([e.pos_ned_m for e in flight.log.est])
-        est_q = np.array([e.quat_wxyz for e in flight.log.est])
-        est_pos_err = float(np.max(np.linalg.norm(est_pos - truth.pos_ned_m[idx], axis=1)))
-        est_att_err = float(np.max(quat_angle_deg(est_q, truth.quat_wxyz[idx])))
+        err = estimate_error_series(truth.t_ns, truth.pos_ned_m, truth.quat_wxyz, est_t,
+                                    np.array([e.pos_ned_m for e in flight.log.est]),
+                                    np.array([e.quat_wxyz for e in flight.log.est]))
+        est_pos_err = float(np.max(err["pos_m"]))
+        est_att_err = float(np.max(err["att_deg"]))
     else:
         est_pos_err = est_att_err = math.nan
     landed = any(e.kind == "touchdown" for e in phys) or any(e.kind == "landed" for e in dut_ev)

@@ -18,8 +18,10 @@ this module writes:
 
 Frames: the bag's ENU/FLU estimate is turned back to NED/FRD here (the inverse of
 ``hil_autopilot.conversions.odometry_fields``), so it compares with ``/hil/truth`` (NED/FRD).
-Errors: attitude = tilt error (angle between the estimated and the true body z axis, i.e. roll and
-pitch), heading = wrapped yaw difference, position = distance (and its horizontal / vertical parts).
+Errors: :func:`hil_campaigns.outcome.estimate_error_series`, the definition of the run summary's
+``max_est_*`` too: attitude = the rotation angle between the estimated and the true attitude, heading =
+wrapped yaw difference, position = distance (and its horizontal / vertical parts), each estimate sample
+against the truth sample at or after it.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_campaigns.outcome import estimate_error_series
 from hil_dynamics.models.frames import Q_ENU_NED, Q_FLU_FRD, quat_conj, quat_mul, quat_to_euler
 
 __all__ = ["DutData", "ERROR_KEYS", "StatusTrace", "estimate_errors", "headline", "load_dut", "plot_estimate",
@@ -133,30 +136,11 @@ def load_dut(run: Any) -> DutData | None:
     return dut
 
 
-def _truth_pose(run: Any, t_ns: NDArray[np.int64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """True NED position (interpolated) and attitude (nearest sample at or after) at ``t_ns``."""
-    tt = run.truth["t_ns"].astype(np.int64)
-    pos = np.asarray(run.truth["pos_ned_m"], dtype=np.float64)
-    p = np.stack([np.interp(t_ns.astype(np.float64), tt.astype(np.float64), pos[:, i]) for i in range(3)], axis=1)
-    idx = np.clip(np.searchsorted(tt, t_ns), 0, len(tt) - 1)
-    return p, np.asarray(run.truth["quat_wxyz"], dtype=np.float64)[idx]
-
-
-def _body_z_ned(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    w, x, y, z = (q[:, i] for i in range(4))
-    return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
-
-
 def error_series(run: Any, dut: DutData) -> dict[str, NDArray[np.float64]]:
-    """Per estimate sample: ``att_deg`` (tilt), ``heading_deg`` (|yaw difference|), ``pos_m``, ``hpos_m``, ``vpos_m``."""
-    p_true, q_true = _truth_pose(run, dut.t_ns)
-    za, zb = _body_z_ned(dut.quat_wxyz), _body_z_ned(q_true)
-    cos = np.sum(za * zb, axis=1) / (np.linalg.norm(za, axis=1) * np.linalg.norm(zb, axis=1))
-    dyaw = quat_to_euler(dut.quat_wxyz)[:, 2] - quat_to_euler(q_true)[:, 2]
-    d = dut.pos_ned_m - p_true
-    return {"att_deg": np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))),
-            "heading_deg": np.abs(np.degrees(np.angle(np.exp(1j * dyaw)))),
-            "pos_m": np.linalg.norm(d, axis=1), "hpos_m": np.linalg.norm(d[:, :2], axis=1), "vpos_m": np.abs(d[:, 2])}
+    """Per estimate sample: ``att_deg``, ``heading_deg``, ``pos_m``, ``hpos_m``, ``vpos_m``
+    (:func:`hil_campaigns.outcome.estimate_error_series`, the run summary's definition)."""
+    return estimate_error_series(run.truth["t_ns"], run.truth["pos_ned_m"], run.truth["quat_wxyz"],
+                                 dut.t_ns, dut.pos_ned_m, dut.quat_wxyz)
 
 
 def estimate_errors(run: Any, dut: DutData, t0_s: float | None = None, t1_s: float | None = None) -> dict[str, float]:
@@ -229,8 +213,9 @@ def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out:
     lines = [headline(summary)] + [f"- note: {n}" for n in notes]
     lines += ["", f"# Run summary: {title}", "", "| key | value |", "|---|---|"]
     lines += [f"| {k} | {_fmt(v)} |" for k, v in scalars]
-    lines += ["", "est_*: the DUT's estimate against truth over the whole run: att = tilt (roll/pitch) error, "
-              "heading = yaw error [deg]; pos / hpos / vpos = 3-D / horizontal / vertical position error [m].",
+    lines += ["", "est_*: the DUT's estimate against truth over the whole run: att = attitude error (rotation "
+              "angle, as max_est_att_err_deg), heading = yaw error [deg]; pos / hpos / vpos = 3-D / horizontal / "
+              "vertical position error [m].",
               "", "## Events", "", "| t [s] | source | kind | reason / detail | instance | value |",
               "|---|---|---|---|---|---|"]
     lines += [f"| {_fmt(float(e.get('t_s', math.nan)))} | {src} | {e.get('kind', '')} | "
