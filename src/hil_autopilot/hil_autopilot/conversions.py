@@ -20,6 +20,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_common.stamps import stamp_to_ns
+
 __all__ = [
     "GAUSS_PER_TESLA",
     "baro_from_msg",
@@ -31,7 +33,6 @@ __all__ = [
     "mag_inputs",
     "ned_to_enu",
     "odometry_fields",
-    "stamp_ns",
 ]
 
 GAUSS_PER_TESLA = 1.0e4
@@ -40,10 +41,6 @@ GAUSS_PER_TESLA = 1.0e4
 def _f32(x: float) -> float:
     """A float32 message field's value as it arrives (rounding an arrived value changes nothing)."""
     return float(np.float32(x))
-
-
-def stamp_ns(header: Any) -> int:
-    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
 _FLU_FRD = np.array([1.0, -1.0, -1.0])  # FLU <-> FRD: y and z change sign (exact in floating point)
@@ -73,18 +70,18 @@ def mag_inputs(mag_flu_t: Any) -> NDArray[np.float64]:
 def imu_from_msg(msg: Any) -> tuple[int, NDArray[np.float64], NDArray[np.float64]]:
     """``(t_ns, gyro_frd_radps, accel_frd_mps2)`` of a sensor_msgs/Imu (NaN parts: not delivered)."""
     w, a = msg.angular_velocity, msg.linear_acceleration
-    return (stamp_ns(msg.header), *imu_inputs([w.x, w.y, w.z], [a.x, a.y, a.z]))
+    return (stamp_to_ns(msg.header.stamp), *imu_inputs([w.x, w.y, w.z], [a.x, a.y, a.z]))
 
 
 def mag_from_msg(msg: Any) -> tuple[int, NDArray[np.float64]]:
     """``(t_ns, mag_frd_gauss)`` of a sensor_msgs/MagneticField [T, FLU]."""
     m = msg.magnetic_field
-    return stamp_ns(msg.header), mag_inputs([m.x, m.y, m.z])
+    return stamp_to_ns(msg.header.stamp), mag_inputs([m.x, m.y, m.z])
 
 
 def baro_from_msg(pressure: Any, temp_degc: float) -> tuple[int, float, float]:
     """``(t_ns, pressure_pa, temp_degc)`` of a sensor_msgs/FluidPressure and the last temperature."""
-    return stamp_ns(pressure.header), float(pressure.fluid_pressure), float(temp_degc)
+    return stamp_to_ns(pressure.header.stamp), float(pressure.fluid_pressure), float(temp_degc)
 
 
 def gnss_from_msgs(fix: Any | None, vel: Any | None, status: Any) -> dict[str, Any] | None:
@@ -98,7 +95,7 @@ def gnss_from_msgs(fix: Any | None, vel: Any | None, status: Any) -> dict[str, A
         vel_ned = (float(v.y), float(v.x), -float(v.z))
     else:
         vel_ned = (math.nan, math.nan, math.nan)
-    return {"t_ns": stamp_ns(fix.header), "fix_type": fix_type, "lat_deg": float(fix.latitude),
+    return {"t_ns": stamp_to_ns(fix.header.stamp), "fix_type": fix_type, "lat_deg": float(fix.latitude),
             "lon_deg": float(fix.longitude), "alt_m": float(fix.altitude), "vel_ned_mps": vel_ned,
             # float32 on the wire: rounded here too, so a message built in-process gives the same numbers
             "eph_m": _f32(status.h_acc_m), "epv_m": _f32(status.v_acc_m), "sacc_mps": _f32(status.s_acc_mps),

@@ -58,7 +58,6 @@ from hil_autopilot.conversions import (
     imu_from_msg,
     mag_from_msg,
     odometry_fields,
-    stamp_ns,
 )
 from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models.autopilot import ReferenceAutopilot
@@ -67,7 +66,7 @@ from hil_autopilot.models.params import Params, load_params
 from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
 from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
 from hil_common.rosenv import run_node
-from hil_common.stamps import stamp_from_ns
+from hil_common.stamps import stamp_from_ns, stamp_to_ns
 from hil_msgs.msg import ActuatorCommand, AutopilotEvent, EstimatorStatus, FaultLabel, GnssStatus
 
 __all__ = ["AutopilotNode", "load_airborne_start", "load_mission", "main", "resolve_params"]
@@ -319,7 +318,7 @@ class AutopilotNode(Node):
 
     # ------------------------------------------------------------------ sensor input
     def _part(self, s: _Input, part: str, msg: Any) -> None:
-        t = stamp_ns(msg.header)
+        t = stamp_to_ns(msg.header.stamp)
         if t <= s.last_ns:  # its label is already in: the sample was closed without it
             self.late_samples += 1
             self.get_logger().warning(f"{s.name} {part} stamped {t} ns arrived after its label: dropped "
@@ -328,7 +327,7 @@ class AutopilotNode(Node):
         s.parts.setdefault(t, {})[part] = msg
 
     def _on_label(self, s: _Input, msg: FaultLabel) -> None:
-        t = stamp_ns(msg.header)
+        t = stamp_to_ns(msg.header.stamp)
         if t <= s.last_ns:
             return
         if t % s.period_ns and not s.grid_warned:
@@ -395,7 +394,7 @@ class AutopilotNode(Node):
 
     # ------------------------------------------------------------------ lockstep
     def _on_clock(self, msg: ClockMsg) -> None:
-        t = int(msg.clock.sec) * 1_000_000_000 + int(msg.clock.nanosec)
+        t = stamp_to_ns(msg.clock)
         if t <= self._answered or t == self._pending:
             return
         if self._pending is not None:
