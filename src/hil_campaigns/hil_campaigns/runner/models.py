@@ -65,11 +65,14 @@ def custom_data(c: Campaign, mode: str) -> dict[str, str]:
 
 
 def plain(x: Any) -> Any:
-    """``x`` with every Mapping a dict and every tuple a list (YAML- and JSON-dumpable)."""
+    """``x`` with every Mapping a dict, every tuple a list and every numpy scalar a Python one (YAML- and
+    JSON-dumpable); the campaign runner's and the sweeps' one thawing rule."""
     if isinstance(x, Mapping):
         return {k: plain(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
         return [plain(v) for v in x]
+    if isinstance(x, np.generic):
+        return x.item()
     return x
 
 

@@ -43,19 +43,6 @@ _TOP_KEYS = ("name", "description", "base", "seed", "strategy", "samples", "repl
              "seed_path", "seed_policy", "mode", "report", "parameters")
 
 
-def plain(value: Any) -> Any:
-    """numpy scalars and tuples to plain YAML/JSON-safe Python values."""
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, tuple):
-        return [plain(v) for v in value]
-    if isinstance(value, list):
-        return [plain(v) for v in value]
-    if isinstance(value, Mapping):
-        return {k: plain(v) for k, v in value.items()}
-    return value
-
-
 @dataclass(frozen=True)
 class Param:
     """One sweep axis: one path (or several linked paths) and how its values are produced.
