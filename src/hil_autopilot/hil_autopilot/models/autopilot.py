@@ -76,7 +76,6 @@ class EstimatorStatus:
     combined_test_ratio: float
     mode: str
     armed: bool
-    gnss_resets: int
 
     @property
     def fault_names(self) -> list[str]:
@@ -279,7 +278,7 @@ class ReferenceAutopilot:
             x[C.X_IN_POS : C.X_IN_POS + 2].copy(), float(x[C.X_IN_HGT]), float(x[C.X_IN_HDG]),
             float(x[C.X_TR_VEL]), float(x[C.X_TR_POS]), float(x[C.X_TR_HGT]), float(x[C.X_TR_HDG]),
             int(x[C.X_FLAGS]), int(x[C.X_CTRL]), int(x[C.X_SOL]), float(x[C.X_CONS_G]), float(x[C.X_CONS_A]),
-            float(x[C.X_COMB]), self.mode, self.armed, int(x[C.X_NRESET]))
+            float(x[C.X_COMB]), self.mode, self.armed)
 
     @property
     def dropped_samples(self) -> dict[str, list[int]]:
