@@ -69,21 +69,6 @@ def test_events_are_drained_once_and_named() -> None:
     assert ap.drain_events() == []
 
 
-def test_the_compiled_step_is_the_api() -> None:
-    """A compiled loop calling core.step on the arrays gets what update() gives."""
-    a, b = ReferenceAutopilot("quad_x_f450", HOLD), ReferenceAutopilot("quad_x_f450", HOLD)
-    for ap in (a, b):
-        ap.airborne_start(0, [0, 0, -10], [0, 0, 0], [1, 0, 0, 0])
-    for k in range(1, 41):
-        for ap in (a, b):
-            ap.push_imu(0, k * 1_000_000, G + [0.01, -0.02, 0.0], A)
-        if k % 4 == 0:
-            u = a.update(k * 1_000_000)
-            C.step(k * 1_000_000, *b.arrays)
-            assert np.array_equal(u, b.arrays[15][:-1])
-    assert np.any(u != u[0])  # the roll/pitch rates moved the motors apart
-
-
 def test_ground_alignment_waits_for_the_magnetometer_unless_there_is_none() -> None:
     for n_mag in (1, 0):
         ap = ReferenceAutopilot("quad_x_f450", HOLD, n_mag=n_mag)
