@@ -287,8 +287,11 @@ def run_graph(ctx: Any, duration_s: float, wall_s: float = 240.0) -> dict[str, A
                                                      Parameter("chip", value=CHIPS[name]),
                                                      Parameter("seed", value=SEEDS[name])])
                for cls, name in ((ImuNode, "imu0"), (MagNode, "mag0"), (BaroNode, "baro0"), (GnssNode, "gnss0"))]
+    # the watchdog at its maximum: a slow machine must not answer a step before its samples (the
+    # tests assert incomplete == 0, which a 2 s wall timeout would make depend on the machine's load)
     ap = AutopilotNode(context=ctx, parameter_overrides=[
-        Parameter("airborne_start", value=start), Parameter("mission", value=HOVER_MISSION)])
+        Parameter("airborne_start", value=start), Parameter("mission", value=HOVER_MISSION),
+        Parameter("sample_timeout_s", value=60.0)])
     probe = rclpy.create_node("probe", context=ctx)
     cmds: list[ActuatorCommand] = []
     odom: list[Odometry] = []
