@@ -59,6 +59,10 @@ def test_fault_set_and_event_messages_carry_sim_stamps():
     s = fault_set_msg([F, F.with_id("b")], revision=7, t_ns=12_345_678_901)
     assert s.revision == 7 and (s.header.stamp.sec, s.header.stamp.nanosec) == (12, 345_678_901)
     assert [f.fault_id for f in faults_from_set(s)] == ["a", "b"]
+    cached = fault_to_msg(F)  # the injector passes its converted-once messages: carried as they are
+    s = fault_set_msg([cached, F.with_id("b")], revision=2**32 + 3, t_ns=0, frame_id="map")
+    assert s.faults[0] is cached and s.faults[1] == fault_to_msg(F.with_id("b"))
+    assert s.revision == 3 and s.header.frame_id == "map"
     e = event_msg("active", 10_000_000_000, F, "window open")
     assert e.event == FaultEvent.ACTIVE and e.t_ns == 10_000_000_000 and e.fault_id == "a"
     assert event_name(e.event) == "active" and e.fault.mode == "spike"

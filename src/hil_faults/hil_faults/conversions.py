@@ -39,8 +39,6 @@ EVENTS: dict[str, int] = {
 _EVENT_NAMES = {v: k for k, v in EVENTS.items()}
 
 
-
-
 def fault_to_msg(f: FaultCase) -> FaultCaseMsg:
     """FaultCase -> hil_msgs/FaultCase (f is expected to be validated)."""
     m = FaultCaseMsg()
@@ -86,13 +84,15 @@ def fault_from_msg(m: FaultCaseMsg) -> FaultCase:
         duty=float(m.duty), rate_hz=float(m.rate_hz), seed=int(m.seed))
 
 
-def fault_set_msg(faults: Iterable[FaultCase], revision: int, t_ns: int, frame_id: str = "") -> FaultSet:
-    """hil_msgs/FaultSet of all faults, stamped with sim time t_ns."""
+def fault_set_msg(faults: Iterable[FaultCase | FaultCaseMsg], revision: int, t_ns: int,
+                  frame_id: str = "") -> FaultSet:
+    """hil_msgs/FaultSet of all faults, stamped with sim time t_ns; ``revision`` wraps to uint32.
+    A fault given as a message (fault_injector's converted-once cache) is taken as it is."""
     m = FaultSet()
     m.header.stamp = stamp_from_ns(t_ns)
     m.header.frame_id = frame_id
     m.revision = int(revision) & 0xFFFFFFFF
-    m.faults = [fault_to_msg(f) for f in faults]
+    m.faults = [f if isinstance(f, FaultCaseMsg) else fault_to_msg(f) for f in faults]
     return m
 
 

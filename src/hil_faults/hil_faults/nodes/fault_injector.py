@@ -40,8 +40,7 @@ from rclpy.parameter import Parameter
 from hil_common.config import MAX_TEXT_BYTES, inside_roots
 from hil_common.qos import QOS_EVENTS, QOS_LATCHED
 from hil_common.rosenv import run_node
-from hil_common.stamps import stamp_from_ns
-from hil_faults.conversions import event_msg, fault_from_msg, fault_to_msg
+from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase, shown
@@ -238,13 +237,8 @@ class FaultInjector(Node):
         return msgs
 
     def _publish_set(self) -> None:
-        msgs = self._fault_msgs()
-        m = FaultSet()
-        m.header.stamp = stamp_from_ns(self.now_ns())
-        m.header.frame_id = self.get_parameter("frame_id").value
-        m.revision = int(self.schedule.revision) & 0xFFFFFFFF
-        m.faults = msgs
-        self._set_pub.publish(m)
+        self._set_pub.publish(fault_set_msg(self._fault_msgs(), self.schedule.revision, self.now_ns(),
+                                            self.get_parameter("frame_id").value))
 
     def _event(self, name: str, fault: Any, detail: str = "", t_ns: int | None = None,
                fault_id: str | None = None) -> None:
