@@ -380,8 +380,11 @@ def test_dll_jitter_follows_the_early_late_formula():
     ({"errors": {"orbit": {"sigma_rac_m": [1, -2, 3]}}}, r"'constellation\.errors\.orbit\.sigma_rac_m\[1\]': -2 out of range"),
     ({"use_unhealthy": "yes"}, "'constellation.use_unhealthy': must be true or false, got 'yes'"),
     ({"mask_deg": [[10, 5], [5, 5]]}, "field 'constellation.mask_deg': mask.azimuth_deg"),
-    ({"start_epoch": "2018-03-30T00:00:00"}, r"allowed within \+-5 days"),
-    ({"start_epoch": "yesterday"}, "field 'constellation.start_epoch': 'yesterday' is not a date"),
+    ({"start_epoch": "2018-03-30T00:00:00"}, r"^chip\.yaml: field 'constellation\.start_epoch': \+4\d\.\d\d days from "
+                                             r"the almanac reference epoch; allowed within \+-5 days"),
+    ({"start_epoch": "yesterday"}, r"^chip\.yaml: field 'constellation\.start_epoch': 'yesterday' is not a date; use"),
+    ({"almanac": {"reference_epoch": "2018-02-30T00:00:00"}},
+     r"^chip\.yaml: field 'constellation\.almanac\.reference_epoch': '2018-02-30T00:00:00': day is out of range"),
     ({"almanac": {"file": "nope.yuma"}}, "field 'constellation.almanac.file': 'nope.yuma' not found"),
     ({"weighting": {"sigma_rr_mps": {"value": 1.0, "unit": "cm/s"}}}, "'constellation.weighting.sigma_rr_mps.unit': unit 'cm/s'; this key takes 'm/s'"),
 ])
@@ -425,3 +428,16 @@ def test_a_bad_constellation_block_names_the_line_in_the_chip_file_or_the_gnss_f
     own.write_text("filter: ekf\nmask_deg: 5.0\nuse_unhealthy: 1\n")
     with pytest.raises(SensorError, match=r"own\.yaml:3: field 'constellation\.use_unhealthy': must be true or false"):
         load_constellation_config(own)
+    wrapped = tmp_path / "wrapped.yaml"  # a file of its own holding a constellation: block
+    wrapped.write_text("constellation:\n  filter: ekf\n  start_epoch: yesterday\n")
+    with pytest.raises(SensorError, match=r"wrapped\.yaml:3: field 'constellation\.start_epoch': 'yesterday' is not"):
+        load_constellation_config(wrapped)
+
+
+def test_a_bad_start_epoch_outside_a_file_names_the_parameter():
+    cfg = parse_constellation_config({})
+    with pytest.raises(SensorError, match=r"^start_epoch: 'noon' is not a date") as bad_date:
+        cfg.with_start_epoch("noon")
+    assert bad_date.value.field == "start_epoch"
+    with pytest.raises(SensorError, match=r"^start_epoch: \+30\.\d\d days from the almanac reference epoch"):
+        cfg.with_start_epoch(cfg.start_epoch_gps_s + 30 * 86400.0)

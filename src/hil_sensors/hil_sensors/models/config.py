@@ -43,6 +43,7 @@ __all__ = [
     "SensorConfig",
     "TemperatureConfig",
     "chip_search_path",
+    "field_path",
     "find_chip_file",
     "ideal_config",
     "load_chip",
@@ -88,9 +89,16 @@ def _units(template: str, su: str | None = None) -> dict[str, float]:
     raise AssertionError(template)
 
 
-def _path(key: str) -> FieldPath:
-    """``('gyro', 'noise_density', 'unit')`` of ``'gyro.noise_density.unit'`` (chip keys hold no dots)."""
-    return tuple(key.split(".")) if key else ()
+def field_path(key: str) -> FieldPath:
+    """``('errors', 'orbit', 'sigma_rac_m', 0)`` of ``'errors.orbit.sigma_rac_m[0]'``: the inverse of
+    ``hil_common.config.fmt_path`` (keys hold no dots or brackets; ``''`` is the document, ``()``)."""
+    out: list[str | int] = []
+    for part in key.split(".") if key else ():
+        name, _, idx = part.partition("[")
+        out.append(name)
+        if idx:
+            out.append(int(idx.rstrip("]")))
+    return tuple(out)
 
 
 class _Reader:
@@ -103,14 +111,14 @@ class _Reader:
         self.sources: dict[str, str] = {}
 
     def fail(self, key: str, msg: str) -> SensorError:
-        return cast(SensorError, self.ctx.fail(_path(key), msg))
+        return cast(SensorError, self.ctx.fail(field_path(key), msg))
 
     def mapping(self, node: Any, key: str, allowed: tuple[str, ...]) -> dict[str, Any]:
-        return dict(Fields.at(self.ctx, node, _path(key), allowed).d)
+        return dict(Fields.at(self.ctx, node, field_path(key), allowed).d)
 
     def text(self, node: Mapping[str, Any], name: str, key: str, allowed: tuple[str, ...] | None = None,
              default: str | None = None) -> str:
-        f = Fields(self.ctx, node, _path(key)[:-1])
+        f = Fields(self.ctx, node, field_path(key)[:-1])
         return f.choice(name, default, allowed) if allowed is not None else f.str(name, default)
 
     def number(
@@ -373,7 +381,8 @@ class GnssConfig:
     alt_lsb_m: float
     vel_lsb_mps: float
     constellation: Mapping[str, Any] = field(default_factory=dict, compare=False)
-    # (file, line) of each value of the constellation block by path inside it, for its errors
+    # (file, line) of each value of the constellation block by its path in the chip file
+    # (('constellation', 'errors', ...)), for the errors of that block's reader
     constellation_marks: Mapping[FieldPath, tuple[str, int]] = field(default_factory=dict, compare=False,
                                                                       repr=False)
     description: str = ""
@@ -632,7 +641,7 @@ def parse_sensor_config(data: Any, path: str = "<memory>",
         alt_lsb_m=r.number(top, "alt_lsb", "alt_lsb", "m", default=0.0, lo=0),
         vel_lsb_mps=r.number(top, "vel_lsb", "vel_lsb", "m/s", default=0.0, lo=0),
         constellation=dict(const),
-        constellation_marks={p[1:]: m for p, m in marks.items() if p[:1] == ("constellation",)},
+        constellation_marks={p: m for p, m in marks.items() if p[:1] == ("constellation",)},
         sources=r.sources,
     )
     if cfg_g.satellites_used > cfg_g.satellites_visible:

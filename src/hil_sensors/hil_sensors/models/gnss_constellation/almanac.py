@@ -14,6 +14,7 @@ config/gnss/README.md). So the loaders take the week explicitly (``toa_week``) o
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 
@@ -21,7 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_sensors.errors import SensorError
-from hil_sensors.models.gnss_constellation.timebase import SECONDS_PER_WEEK
+from hil_sensors.models.gnss_constellation.timebase import SECONDS_PER_WEEK, field_error
 
 __all__ = ["Almanac", "format_sem", "load_almanac", "parse_sem", "parse_yuma", "resolve_week"]
 
@@ -122,12 +123,14 @@ class Almanac:
         idx = np.array([int(np.flatnonzero(self.prn == p)[0]) for p in want], dtype=np.intp)
         return Almanac(**{f.name: getattr(self, f.name)[idx] for f in fields(self)})
 
-    def check_age(self, t_gps_s: float, max_age_days: float, field: str = "start_epoch") -> float:
-        """Age of the almanac at ``t_gps_s`` in days (signed); raises beyond ``max_age_days``."""
+    def check_age(self, t_gps_s: float, max_age_days: float, field: str = "start_epoch",
+                  fail: Callable[[str], Exception] | None = None) -> float:
+        """Age of the almanac at ``t_gps_s`` in days (signed); beyond ``max_age_days`` raises
+        ``fail(reason)``, by default a :class:`SensorError` ``'<field>: <reason>'``."""
         age_d = float((t_gps_s - float(np.median(self.ref_gps_s))) / 86400.0)
         if abs(age_d) > max_age_days:
-            raise SensorError(
-                f"{field}: {age_d:+.2f} days from the almanac reference epoch; allowed within "
+            raise (fail or field_error(field))(
+                f"{age_d:+.2f} days from the almanac reference epoch; allowed within "
                 f"+-{max_age_days:g} days (a wrong toa week shows up here as about 7 days)"
             )
         return age_d

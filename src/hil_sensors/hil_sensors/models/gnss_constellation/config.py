@@ -19,13 +19,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, cast
 
 from hil_common.config import Ctx, Doc, FieldPath, Fields
 from hil_sensors.errors import SensorError
+from hil_sensors.models.config import field_path
 from hil_sensors.models.gnss_constellation.almanac import Almanac, load_almanac
 from hil_sensors.models.gnss_constellation.atmosphere import KLOBUCHAR_DEFAULT_ALPHA, KLOBUCHAR_DEFAULT_BETA
 from hil_sensors.models.gnss_constellation.geometry import ElevationMask
@@ -190,14 +191,9 @@ def _replace(obj: Any, **changes: Any) -> Any:
 
 
 def _path(key: str) -> FieldPath:
-    """``('constellation', 'errors', 'orbit', 'sigma_rac_m', 0)`` of ``'errors.orbit.sigma_rac_m[0]'``."""
-    out: list[str | int] = ["constellation"]
-    for part in key.split(".") if key else ():
-        name, _, idx = part.partition("[")
-        out.append(name)
-        if idx:
-            out.append(int(idx.rstrip("]")))
-    return tuple(out)
+    """``('constellation', 'errors', 'orbit', 'sigma_rac_m', 0)`` of ``'errors.orbit.sigma_rac_m[0]'``
+    (a key of the block: its path in a chip file)."""
+    return ("constellation", *field_path(key))
 
 
 class _Reader:
@@ -211,10 +207,9 @@ class _Reader:
     def fail(self, key: str, msg: str) -> SensorError:
         return cast(SensorError, self.ctx.fail(_path(key), msg))
 
-    def refail(self, key: str, exc: SensorError, prefix: str) -> SensorError:
-        """``exc`` (whose message starts ``prefix: ``) again, at ``key`` of this block."""
-        msg = str(exc)
-        return self.fail(key, msg[len(prefix) + 2:] if msg.startswith(prefix + ": ") else msg)
+    def failer(self, key: str) -> Callable[[str], SensorError]:
+        """``fail`` at ``key``, for a check that builds its own error (``gps_seconds``, ``check_age``)."""
+        return lambda msg: self.fail(key, msg)
 
     def mapping(self, data: Any, key: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
         return Fields.at(self.ctx, data, _path(key), allowed).d
@@ -278,19 +273,17 @@ def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: st
     """Parse the ``constellation`` mapping (None or ``{}`` gives every default).
 
     ``base_dir``: where a relative almanac path is looked up first; ``start_epoch`` overrides the
-    file's (the campaign parameter); ``marks``: (file, line) of the block's values by path inside
-    the block (``GnssConfig.constellation_marks``), so errors name the line.
+    file's (the campaign parameter); ``marks``: (file, line) of the block's values by their path in
+    a chip file, ``('constellation', ...)`` (``GnssConfig.constellation_marks``), so errors name the line.
     """
-    r = _Reader(Ctx({("constellation",) + p: m for p, m in (marks or {}).items()}, source, SensorError))
+    r = _Reader(Ctx(marks or {}, source, SensorError))
     top = r.mapping(data or {}, "", _TOP)
     # --- epoch and almanac
     epoch_raw = start_epoch if start_epoch is not None else top.get("start_epoch", "2018-02-10T20:00:00")
     if isinstance(epoch_raw, bool) or not isinstance(epoch_raw, str | int | float):
         raise r.fail("start_epoch", f"expected a GPS-time string 'YYYY-MM-DDTHH:MM:SS', got {epoch_raw!r}")
-    try:
-        t0 = float(epoch_raw) if isinstance(epoch_raw, int | float) else gps_seconds(epoch_raw, "start_epoch")
-    except SensorError as exc:
-        raise r.refail("start_epoch", exc, "start_epoch") from None
+    t0 = float(epoch_raw) if isinstance(epoch_raw, int | float) else gps_seconds(
+        epoch_raw, fail=r.failer("start_epoch"))
     alm_d = r.mapping(top.get("almanac"), "almanac",
                       ("file", "format", "reference_epoch", "toa_week", "max_age_days", "source"))
     alm_file = r.text(alm_d, "file", "almanac.file", DEFAULT_ALMANAC)
@@ -311,10 +304,7 @@ def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: st
         toa_week = int(tw)
     alm = load_almanac(path, fmt=fmt, toa_week=toa_week, near_gps_s=t0)
     if "reference_epoch" in alm_d:
-        try:
-            ref = gps_seconds(str(alm_d["reference_epoch"]), "almanac.reference_epoch")
-        except SensorError as exc:
-            raise r.refail("almanac.reference_epoch", exc, "almanac.reference_epoch") from None
+        ref = gps_seconds(str(alm_d["reference_epoch"]), fail=r.failer("almanac.reference_epoch"))
         week_f = (ref - float(alm.toa_s[0])) / SECONDS_PER_WEEK
         if abs(week_f - round(week_f)) > 1e-9:
             raise r.fail("almanac.reference_epoch",
@@ -324,10 +314,7 @@ def parse_constellation_config(data: Any, source: str = "<memory>", base_dir: st
             raise r.fail("almanac.reference_epoch", f"implies toa week {week}, but toa_week says {toa_week}")
         alm = alm.with_toa_week(week)
     max_age = r.number(alm_d, "max_age_days", "almanac.max_age_days", 5.0, lo=0.0, lo_open=True)
-    try:
-        alm.check_age(t0, max_age)
-    except SensorError as exc:
-        raise r.refail("start_epoch", exc, "start_epoch") from None
+    alm.check_age(t0, max_age, fail=r.failer("start_epoch"))
     # --- receiver
     filt = r.text(top, "filter", "filter", "ekf", FILTERS)
     try:
@@ -447,9 +434,10 @@ def load_constellation_config(path: str | Path, start_epoch: str | float | None 
     except (OSError, UnicodeDecodeError) as exc:
         raise SensorError(f"{p}: {getattr(exc, 'strerror', None) or exc}") from None
     doc = Doc(text, str(p), SensorError)
-    data, marks = doc.data, dict(doc.marks)
+    data, marks = doc.data, doc.marks
     if isinstance(data, Mapping) and "constellation" in data:
         data = data["constellation"]
-        marks = {k[1:]: v for k, v in marks.items() if k[:1] == ("constellation",)}
+    else:  # the block's keys at the top level: its values sit where a chip file has constellation.*
+        marks = {("constellation", *k): v for k, v in marks.items()}
     return parse_constellation_config(data, source=str(p), base_dir=p.parent, start_epoch=start_epoch,
                                       marks=marks)

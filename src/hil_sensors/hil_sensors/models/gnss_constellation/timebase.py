@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import datetime as _dt
 import re
+from collections.abc import Callable
 
 from hil_sensors.errors import SensorError
 
@@ -24,6 +25,7 @@ __all__ = [
     "MU_M3PS2",
     "OMEGA_E_RADPS",
     "SECONDS_PER_WEEK",
+    "field_error",
     "gps_seconds",
     "gps_minus_utc_s",
     "gps_seconds_to_datetime",
@@ -53,37 +55,43 @@ def gps_minus_utc_s(utc: _dt.datetime) -> int:
     return sum(1 for d in _LEAP_DATES if utc >= d)
 
 
-def gps_seconds(epoch: str | _dt.datetime, field: str = "start_epoch") -> float:
+def field_error(field: str) -> Callable[[str], Exception]:
+    """The default ``fail`` of :func:`gps_seconds` and ``Almanac.check_age``: ``SensorError('<field>: <reason>')``."""
+    return lambda reason: SensorError(f"{field}: {reason}", field=field)
+
+
+def gps_seconds(epoch: str | _dt.datetime, field: str = "start_epoch",
+                fail: Callable[[str], Exception] | None = None) -> float:
     """Seconds since the GPS epoch of a date, ``'2018-02-10T20:00:00'`` or a naive datetime.
 
     Without a zone (or followed by ``GPS``) the time is GPS time; ``Z``, ``UTC`` or ``+00:00`` mark
-    UTC, converted with the leap seconds. ``field`` names the parameter in the error message.
+    UTC, converted with the leap seconds. A bad date raises ``fail(reason)``; by default a
+    :class:`SensorError` ``'<field>: <reason>'`` (``field`` names the parameter).
     """
+    bad = fail or field_error(field)
     utc = False
     if isinstance(epoch, _dt.datetime):
         if epoch.tzinfo is not None:
             if epoch.utcoffset() != _dt.timedelta(0):
-                raise SensorError(f"{field}: only UTC-aware or naive (GPS time) datetimes, got {epoch!r}")
+                raise bad(f"only UTC-aware or naive (GPS time) datetimes, got {epoch!r}")
             utc = True
             epoch = epoch.replace(tzinfo=None)
         moment = epoch
     else:
         m = _ISO.match(str(epoch))
         if m is None:
-            raise SensorError(
-                f"{field}: {epoch!r} is not a date; use 'YYYY-MM-DDTHH:MM:SS[.fff]' (GPS time) or with a "
-                "trailing 'Z' (UTC)"
-            )
+            raise bad(f"{epoch!r} is not a date; use 'YYYY-MM-DDTHH:MM:SS[.fff]' (GPS time) or with a "
+                      "trailing 'Z' (UTC)")
         y, mo, d, hh, mm, ss, frac, zone = m.groups()
         utc = zone is not None and zone != "GPS"
         try:
             moment = _dt.datetime(int(y), int(mo), int(d), int(hh or 0), int(mm or 0), int(ss or 0))
         except ValueError as exc:
-            raise SensorError(f"{field}: {epoch!r}: {exc}") from None
+            raise bad(f"{epoch!r}: {exc}") from None
         if frac:
             moment += _dt.timedelta(seconds=float(frac))
     if moment < GPS_EPOCH:
-        raise SensorError(f"{field}: {epoch!r} is before the GPS epoch 1980-01-06")
+        raise bad(f"{epoch!r} is before the GPS epoch 1980-01-06")
     delta = moment - GPS_EPOCH
     if utc:
         delta += _dt.timedelta(seconds=gps_minus_utc_s(moment))
