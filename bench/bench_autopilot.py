@@ -8,11 +8,9 @@ directly (what a compiled loop pays, minus the dispatch), and ``push_imu`` of on
 samples per IMU (what a closed loop pushing period by period adds). Median and p99 over the run, after a
 warm-up (the numba cache is filled by the first run).
 
-``--quality`` also flies the closed loop of the tests (test/hil_autopilot/conftest.py: Simulator at
-1 kHz + sensor models + DUT every 4 ms, seed 7) and prints the README's quality figures: hover 20 s
-(position error of the vehicle, attitude error of the estimate) and a 3-waypoint mission (distance to
-the planned track). Usage:
-    .venv/bin/python bench/bench_autopilot.py [--seconds S] [--quality]
+The closed loop's quality (hover and waypoint errors) is measured by ``bench/closed_loop_quality.py``.
+Usage:
+    .venv/bin/python bench/bench_autopilot.py [--seconds S]
 """
 
 from __future__ import annotations
@@ -26,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "src" / p) for p in ("hil_autopilot", "hil_dynamics", "hil_sensors", "hil_faults")]
+sys.path[:0] = [str(ROOT / "src" / p) for p in ("hil_common", "hil_autopilot", "hil_dynamics", "hil_sensors", "hil_faults")]
 
 from hil_autopilot.models import core as C  # noqa: E402
 from hil_autopilot.models.autopilot import ReferenceAutopilot  # noqa: E402
@@ -34,7 +32,7 @@ from hil_autopilot.models.mission import MissionItem  # noqa: E402
 from hil_dynamics.models.sim import simulate  # noqa: E402
 from hil_sensors.models.baro import BaroModel  # noqa: E402
 from hil_sensors.models.config import load_chip  # noqa: E402
-from hil_sensors.models.gnss import make_gnss_receiver  # noqa: E402
+from hil_sensors.models.gnss_receivers import make_gnss_receiver  # noqa: E402
 from hil_sensors.models.imu import ImuModel  # noqa: E402
 from hil_sensors.models.mag import MagModel  # noqa: E402
 
@@ -110,46 +108,9 @@ def bench(n_imu: int, seconds: float) -> dict[str, tuple[float, float]]:
     return out
 
 
-def quality() -> None:
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location("ap_rig", ROOT / "test" / "hil_autopilot" / "conftest.py")
-    assert spec and spec.loader
-    rig = importlib.util.module_from_spec(spec)
-    sys.modules["ap_rig"] = rig  # dataclasses look their module up
-    spec.loader.exec_module(rig)
-    ap = ReferenceAutopilot("quad_x_f450", [MissionItem("hold", (0.0, 0.0, -10.0))])
-    lg = rig.ClosedLoop("quad_x_f450", {"type": "hover", "alt_m": 10.0}, ap).run(20.0).arrays()
-    err = lg["true_pos"] - np.array([0.0, 0.0, -10.0])
-    h = np.hypot(err[:, 0], err[:, 1])
-    att = rig.quat_angle_deg(lg["est_q"], lg["true_q"])
-    tilt = rig.tilt_err_deg(lg["est_q"], lg["true_q"])
-    print(f"hover 20 s: horizontal error rms {np.sqrt(np.mean(h**2)):.2f} m max {h.max():.2f} m; vertical rms "
-          f"{np.sqrt(np.mean(err[:, 2]**2)):.2f} m max {np.abs(err[:, 2]).max():.2f} m")
-    print(f"            estimate attitude error rms {np.sqrt(np.mean(att**2)):.2f} deg max {att.max():.2f} deg "
-          f"(tilt rms {np.sqrt(np.mean(tilt**2)):.2f} max {tilt.max():.2f} deg)")
-    est = np.linalg.norm(lg["est_pos"] - lg["true_pos"], axis=1)
-    print(f"            estimate position error rms {np.sqrt(np.mean(est**2)):.2f} m max {est.max():.2f} m")
-    wps = [(20.0, 0.0, -10.0), (20.0, 20.0, -12.0), (0.0, 0.0, -10.0)]
-    mission = [MissionItem("goto", w, speed_mps=4.0, acceptance_m=1.0) for w in wps] + [MissionItem("hold", wps[-1])]
-    ap = ReferenceAutopilot("quad_x_f450", mission)
-    lg = rig.ClosedLoop("quad_x_f450", {"type": "hover", "alt_m": 10.0}, ap).run(30.0).arrays()
-    pts = np.array([(0.0, 0.0, -10.0), *wps])
-    p = lg["true_pos"]
-    d = np.full(p.shape[0], np.inf)
-    for a, b in zip(pts[:-1], pts[1:], strict=True):
-        ab = b - a
-        sc = np.clip(((p - a) @ ab) / (ab @ ab), 0.0, 1.0)
-        d = np.minimum(d, np.linalg.norm(p - (a + sc[:, None] * ab), axis=1))
-    items = [e for e in ap.drain_events() if e.kind == "mission_item"]
-    print(f"waypoints (4 m/s, 3 legs, 68 m): distance to the planned track rms {np.sqrt(np.mean(d**2)):.2f} m "
-          f"max {d.max():.2f} m; last waypoint reached at {items[-1].t_ns * 1e-9:.1f} s")
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--seconds", type=float, default=20.0)
-    ap.add_argument("--quality", action="store_true")
     args = ap.parse_args()
     print(f"machine: {platform.processor() or platform.machine()}, python {platform.python_version()}")
     bench(1, 2.0)  # warm-up / compile
@@ -157,8 +118,6 @@ def main() -> None:
         res = bench(n_imu, args.seconds)
         for name, (med, p99) in res.items():
             print(f"{n_imu} IMU  {name:18s} median {med:7.2f} us   p99 {p99:7.2f} us   per 4 ms period")
-    if args.quality:
-        quality()
 
 
 if __name__ == "__main__":
