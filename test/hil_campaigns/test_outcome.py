@@ -22,4 +22,5 @@ def test_each_estimate_sample_meets_the_truth_sample_at_or_after_it_and_the_erro
     assert e["hpos_m"] == pytest.approx([3.0, 0.0, 0.0])
     assert e["vpos_m"] == pytest.approx([4.0, 0.0, 2.0])
     assert e["att_deg"] == pytest.approx([170.0, 10.0, 170.0])  # rotation angle, sign-insensitive
+    assert e["tilt_deg"] == pytest.approx([0.0, 10.0, 0.0], abs=1e-6)  # the roll/pitch part only
     assert e["heading_deg"] == pytest.approx([170.0, 0.0, 170.0])  # yaw difference wrapped to +-180

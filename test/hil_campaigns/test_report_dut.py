@@ -78,7 +78,7 @@ def test_the_estimate_of_a_nominal_hover_is_close_to_truth(closed_loop_bag):
     assert dut is not None and len(dut.t_ns) > 100 and dut.status
     e = estimate_errors(run, dut, t0_s=2.0, t1_s=5.0)  # settled, before the fault
     # a frame mix-up (ENU vs NED, FLU vs FRD) shows as tens of degrees or metres
-    assert e["att_rms_deg"] < 3.0 and e["heading_rms_deg"] < 10.0 and e["pos_rms_m"] < 2.0
+    assert e["att_rms_deg"] < 3.0 and e["tilt_rms_deg"] < 3.0 and e["heading_rms_deg"] < 10.0 and e["pos_rms_m"] < 2.0
     whole = estimate_errors(run, dut)
     summary = json.loads(run.bag.custom_data["hil.run_summary"])
     # one definition (outcome.estimate_error_series): the report's maxima over the whole run are the summary's

@@ -74,7 +74,7 @@ def test_a_tiny_closed_loop_sweep_gives_errors_that_grow_with_the_noise_level(tm
     low, high = rows
     # accel noise reaches the tilt directly; in 4 s right after take-off the heading is still converging
     # either way and the position error is the GNSS's own, so those are only checked to be there
-    for key in ("att_rms_deg", "att_max_deg"):
+    for key in ("tilt_rms_deg", "tilt_max_deg"):
         assert high.errors[key] > 1.2 * low.errors[key], key
     assert all(math.isfinite(r.errors[k]) for r in rows for k in ("heading_rms_deg", "pos_rms_m"))
     assert (out / "report" / "sensitivity.png").stat().st_size > 10_000

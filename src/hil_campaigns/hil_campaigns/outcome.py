@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_dynamics.models.frames import quat_to_euler
+from hil_dynamics.models.frames import quat_rotate, quat_to_euler
 from hil_faults.models.fault import FaultCase
 
 __all__ = ["OUTCOMES", "RunSummary", "classify", "estimate_error_series", "quat_angle_deg"]
@@ -79,7 +79,8 @@ def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArra
     Truth ``t_ns (N,)`` (sorted), ``pos_ned_m (N, 3)``, ``quat_wxyz (N, 4)`` (body FRD -> NED); the
     estimate the same with ``M`` samples. Each estimate sample is compared with the truth sample at
     or after its time (the last one past the end). Keys: ``att_deg`` (the rotation angle between
-    the estimated and the true attitude, :func:`quat_angle_deg`), ``heading_deg`` (|wrapped yaw
+    the estimated and the true attitude, :func:`quat_angle_deg`), ``tilt_deg`` (the angle between the
+    estimated and the true body z axis: the roll/pitch part), ``heading_deg`` (|wrapped yaw
     difference|), ``pos_m`` (3-D distance), ``hpos_m`` / ``vpos_m`` (its horizontal / vertical part).
     """
     tt = np.asarray(truth_t_ns, dtype=np.int64)
@@ -88,7 +89,10 @@ def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArra
     q_est = np.asarray(est_quat_wxyz, dtype=np.float64)
     d = np.asarray(est_pos_ned_m, dtype=np.float64) - np.asarray(truth_pos_ned_m, dtype=np.float64)[idx]
     dyaw = quat_to_euler(q_est)[:, 2] - quat_to_euler(q_true)[:, 2]
-    return {"att_deg": quat_angle_deg(q_est, q_true),
+    z_frd = np.array([0.0, 0.0, 1.0])
+    za, zb = quat_rotate(q_est, z_frd), quat_rotate(q_true, z_frd)
+    cos = np.sum(za * zb, axis=1) / (np.linalg.norm(za, axis=1) * np.linalg.norm(zb, axis=1))
+    return {"att_deg": quat_angle_deg(q_est, q_true), "tilt_deg": np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))),
             "heading_deg": np.abs(np.degrees(np.angle(np.exp(1j * dyaw)))),
             "pos_m": np.linalg.norm(d, axis=1), "hpos_m": np.linalg.norm(d[:, :2], axis=1), "vpos_m": np.abs(d[:, 2])}
 

@@ -19,8 +19,8 @@ this module writes:
 Frames: the bag's ENU/FLU estimate is turned back to NED/FRD here (the inverse of
 ``hil_autopilot.conversions.odometry_fields``), so it compares with ``/hil/truth`` (NED/FRD).
 Errors: :func:`hil_campaigns.outcome.estimate_error_series`, the definition of the run summary's
-``max_est_*`` too: attitude = the rotation angle between the estimated and the true attitude, heading =
-wrapped yaw difference, position = distance (and its horizontal / vertical parts), each estimate sample
+``max_est_*`` too: attitude = the rotation angle between the estimated and the true attitude, tilt = the
+angle between their body z axes (roll/pitch), heading = wrapped yaw difference, position = distance (and its horizontal / vertical parts), each estimate sample
 against the truth sample at or after it.
 """
 
@@ -43,9 +43,9 @@ from hil_dynamics.models.frames import Q_ENU_NED, Q_FLU_FRD, quat_conj, quat_mul
 __all__ = ["DutData", "ERROR_KEYS", "StatusTrace", "estimate_errors", "headline", "load_dut", "plot_estimate",
            "plot_status", "plot_timeline", "run_summary", "write_summary_tables"]
 
-# what estimate_errors returns (RMS and max over the window) [deg, deg, deg, m, m, m]
-ERROR_KEYS = ("att_rms_deg", "att_max_deg", "heading_rms_deg", "heading_max_deg", "pos_rms_m", "pos_max_m",
-              "hpos_rms_m", "vpos_rms_m")
+# what estimate_errors returns (RMS and max over the window) [deg, deg, deg, deg, m, m, m]
+ERROR_KEYS = ("att_rms_deg", "att_max_deg", "tilt_rms_deg", "tilt_max_deg", "heading_rms_deg", "heading_max_deg",
+              "pos_rms_m", "pos_max_m", "hpos_rms_m", "vpos_rms_m")
 
 _INNOV = (("innov_vel_ned_mps", ("vel N", "vel E", "vel D"), "m/s"), ("innov_pos_ne_m", ("pos N", "pos E"), "m"),
           ("innov_hgt_m", ("hgt",), "m"), ("innov_heading_rad", ("heading",), "rad"))
@@ -137,7 +137,7 @@ def load_dut(run: Any) -> DutData | None:
 
 
 def error_series(run: Any, dut: DutData) -> dict[str, NDArray[np.float64]]:
-    """Per estimate sample: ``att_deg``, ``heading_deg``, ``pos_m``, ``hpos_m``, ``vpos_m``
+    """Per estimate sample: ``att_deg``, ``tilt_deg``, ``heading_deg``, ``pos_m``, ``hpos_m``, ``vpos_m``
     (:func:`hil_campaigns.outcome.estimate_error_series`, the run summary's definition)."""
     return estimate_error_series(run.truth["t_ns"], run.truth["pos_ned_m"], run.truth["quat_wxyz"],
                                  dut.t_ns, dut.pos_ned_m, dut.quat_wxyz)
@@ -161,6 +161,7 @@ def estimate_errors(run: Any, dut: DutData, t0_s: float | None = None, t1_s: flo
         return float(np.sqrt(np.mean(v * v)))
 
     return {"att_rms_deg": rms(e["att_deg"]), "att_max_deg": float(e["att_deg"].max()),
+            "tilt_rms_deg": rms(e["tilt_deg"]), "tilt_max_deg": float(e["tilt_deg"].max()),
             "heading_rms_deg": rms(e["heading_deg"]), "heading_max_deg": float(e["heading_deg"].max()),
             "pos_rms_m": rms(e["pos_m"]), "pos_max_m": float(e["pos_m"].max()),
             "hpos_rms_m": rms(e["hpos_m"]), "vpos_rms_m": rms(e["vpos_m"])}
@@ -214,8 +215,8 @@ def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out:
     lines += ["", f"# Run summary: {title}", "", "| key | value |", "|---|---|"]
     lines += [f"| {k} | {_fmt(v)} |" for k, v in scalars]
     lines += ["", "est_*: the DUT's estimate against truth over the whole run: att = attitude error (rotation "
-              "angle, as max_est_att_err_deg), heading = yaw error [deg]; pos / hpos / vpos = 3-D / horizontal / "
-              "vertical position error [m].",
+              "angle, as max_est_att_err_deg), tilt = roll/pitch error, heading = yaw error [deg]; pos / hpos / vpos "
+              "= 3-D / horizontal / vertical position error [m].",
               "", "## Events", "", "| t [s] | source | kind | reason / detail | instance | value |",
               "|---|---|---|---|---|---|"]
     lines += [f"| {_fmt(float(e.get('t_s', math.nan)))} | {src} | {e.get('kind', '')} | "

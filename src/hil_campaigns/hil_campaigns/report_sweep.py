@@ -6,7 +6,7 @@ fly each level closed loop and compare the estimator's attitude, heading and pos
 
 Input: a sweep directory written by ``hil sweep`` (``index.parquet`` plus ``runs/<id>/``) over
 closed-loop campaigns. For every finished run the estimate's errors against truth
-(:func:`hil_campaigns.report_dut.estimate_errors`: attitude rotation angle, yaw = heading, 3-D position;
+(:func:`hil_campaigns.report_dut.estimate_errors`: tilt = roll/pitch, yaw = heading, 3-D position;
 RMS and max) are taken over the window ``t0 .. t1`` (default: the run's first fault onset to its end,
 so the take-off and the alignment before the degradation do not count).
 
@@ -38,7 +38,7 @@ __all__ = ["LevelRow", "QUANTITIES", "is_sweep_dir", "plot_sensitivity", "run_er
            "sensitivity_rows", "write_sensitivity"]
 
 # (error key of the RMS curve, error key of the max, panel label)
-QUANTITIES = (("att_rms_deg", "att_max_deg", "attitude error [deg]"),
+QUANTITIES = (("tilt_rms_deg", "tilt_max_deg", "attitude (tilt) error [deg]"),
               ("heading_rms_deg", "heading_max_deg", "heading error [deg]"),
               ("pos_rms_m", "pos_max_m", "position error [m]"))
 
@@ -142,8 +142,8 @@ def write_sensitivity(rows: Sequence[LevelRow], notes: Sequence[str], out: Path,
     if not rows:
         lines.append("(no parameter with 2 or more levels at the reference levels of the others)")
     lines += ["", "Errors of the DUT's estimate against truth from the first fault onset to the end of each run "
-              "(or --t0/--t1): att = attitude (rotation angle), heading = yaw, pos = 3-D position, hpos / vpos its "
-              "horizontal / vertical part; mean over the replicates of a level. A parameter's curve holds the "
+              "(or --t0/--t1): att = attitude (rotation angle), tilt = its roll/pitch part, heading = yaw, "
+              "pos = 3-D position, hpos / vpos its horizontal / vertical part; mean over the replicates of a level. A parameter's curve holds the "
               "runs with every other swept parameter at its smallest value."]
     lines += [f"- note: {n}" for n in notes]
     md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
