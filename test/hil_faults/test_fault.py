@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from hil_faults.errors import FaultError
-from hil_faults.models.fault import FaultCase, Params, axes_mask_from, axes_names
+from hil_faults.models.fault import FaultCase, Params, axes_mask_from, axes_names, cut, shown
 
 MSG_FIELDS = ["fault_id", "target", "quantity", "axes_mask", "layer", "mode", "magnitude", "params",
               "profile", "profile_time_s", "onset_s", "duration_s", "intermittency", "period_s", "duty",
@@ -136,3 +136,8 @@ def test_the_cached_hash_is_not_pickled_because_string_hashes_differ_between_pro
     assert "_hash" in f.__dict__ and "_hash" not in f.__getstate__()
     g = pickle.loads(pickle.dumps(f))
     assert "_hash" not in g.__dict__ and g == f and {f: 1}[g] == 1
+
+
+def test_cut_and_shown_mark_a_cut_with_dots_within_the_limit():
+    assert cut("abcdef", 6) == "abcdef" and cut("abcdefg", 6) == "abc..."
+    assert shown("x" * 100, 10) == "'xxxxxx..." and shown(1.5) == "1.5"

@@ -28,9 +28,9 @@ if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, n
     from hil_common.qos import QOS_EVENTS
     from hil_common.qos import QOS_LATCHED as QOS_FAULT_SET
     from hil_faults.conversions import fault_to_msg
-    from hil_faults.nodes.fault_injector import FaultInjector
+    from hil_faults.nodes.fault_injector import FaultInjector, bounded_copy, cap_reason
 
-from hil_faults.models.fault import FaultCase
+from hil_faults.models.fault import MAX_ID_BYTES, MAX_NAME_BYTES, MAX_PARAMS, STR_FIELDS, FaultCase
 from hil_faults.models.faultlist import campaigns_dir
 
 pytestmark = [pytest.mark.ros,
@@ -316,3 +316,16 @@ def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
     assert listed == [], "a tick read the whole fault list"
     monkeypatch.setattr(fi.FaultSchedule, "faults", all_faults)
     assert edges() == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
+
+
+def test_a_refused_fault_travels_cut_to_the_fault_limits_and_reasons_end_in_dots():
+    m = fault_to_msg(bias())
+    for name in STR_FIELDS:
+        setattr(m, name, name[0] * 100_000)
+    m.param_keys, m.param_values = [f"{i:03d}" + "k" * 1000 for i in range(40)], [float(i) for i in range(40)]
+    c = bounded_copy(m)
+    assert all(getattr(c, name) == name[0] * MAX_ID_BYTES for name in STR_FIELDS)
+    assert c.param_keys == [f"{i:03d}" + "k" * (MAX_NAME_BYTES - 3) for i in range(MAX_PARAMS)]
+    assert list(c.param_values) == [float(i) for i in range(MAX_PARAMS)]
+    assert (c.magnitude, c.onset_s, c.axes_mask) == (m.magnitude, m.onset_s, m.axes_mask)
+    assert cap_reason("x" * 300) == "x" * 197 + "..." and cap_reason("short") == "short"

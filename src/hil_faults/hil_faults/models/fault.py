@@ -35,14 +35,17 @@ __all__ = [
     "AXIS_NAMES",
     "MAX_ID_BYTES",
     "MAX_NAME_BYTES",
+    "MAX_PARAMS",
     "MAX_RATE_HZ",
     "MAX_TIME_S",
     "MIN_PERIOD_S",
     "NS_NEVER",
+    "STR_FIELDS",
     "FaultCase",
     "Params",
     "axes_mask_from",
     "axes_names",
+    "cut",
     "s_to_ns",
     "shown",
     "string_problem",
@@ -59,10 +62,14 @@ _AXES_HELP = "x=1 y=2 z=4, 0 = all axes"
 _CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
 
 
+def cut(text: str, limit: int) -> str:
+    """``text`` cut to ``limit`` characters, ending in ``...`` when cut."""
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
 def shown(value: Any, limit: int = 60) -> str:
-    """``repr(value)`` shortened to about ``limit`` characters (``...`` marks the cut)."""
-    r = repr(value)
-    return r if len(r) <= limit else r[: limit - 3] + "..."
+    """``repr(value)`` shortened to ``limit`` characters (``...`` marks the cut)."""
+    return cut(repr(value), limit)
 
 
 def string_problem(value: str, max_bytes: int) -> str | None:
@@ -172,7 +179,7 @@ def axes_names(mask: int) -> str:
     return "all" if mask == 0 else "".join(a for i, a in enumerate(AXIS_NAMES) if mask >> i & 1)
 
 
-_STR_FIELDS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")
+STR_FIELDS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")  # the text fields
 _FLOAT_FIELDS = ("magnitude", "profile_time_s", "onset_s", "duration_s", "period_s", "duty", "rate_hz")
 _TIME_FIELDS = ("onset_s", "duration_s", "profile_time_s", "period_s")
 
@@ -347,7 +354,7 @@ class FaultCase:
         from the name); None skips the target check. now_s: the current sim time when an onset
         in the past is forbidden.
         """
-        for f in _STR_FIELDS:
+        for f in STR_FIELDS:
             v = getattr(self, f)
             if not isinstance(v, str):
                 raise self._fail(f, f"must be a string, got {shown(v)}")
@@ -516,7 +523,7 @@ class FaultCase:
                 if "line" in p and isinstance(p["line"], str):
                     p["line"] = float(catalog.line_code(p["line"]))
                 kw["params"] = Params(p)
-            elif key in _STR_FIELDS:
+            elif key in STR_FIELDS:
                 if val is None:
                     val = ""
                 if not isinstance(val, str):

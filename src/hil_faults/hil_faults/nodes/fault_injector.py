@@ -43,7 +43,15 @@ from hil_common.rosenv import run_node
 from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog
-from hil_faults.models.fault import FaultCase, shown
+from hil_faults.models.fault import (
+    MAX_ID_BYTES,
+    MAX_NAME_BYTES,
+    MAX_PARAMS,
+    STR_FIELDS,
+    FaultCase,
+    cut,
+    shown,
+)
 from hil_faults.models.faultlist import campaigns_dir, load_fault_file, parse_fault_source
 from hil_faults.models.schedule import (
     FaultSchedule,
@@ -66,24 +74,22 @@ YAML_SUFFIXES = (".yaml", ".yml")
 
 def cap_reason(text: str, limit: int = MAX_REASON_CHARS) -> str:
     """``text`` cut to ``limit`` characters, ending in ``...`` when cut."""
-    return text if len(text) <= limit else text[: limit - 3] + "..."
-
-
-_MSG_STRINGS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")
+    return cut(text, limit)
 
 
 def bounded_copy(m: FaultCaseMsg) -> FaultCaseMsg:
-    """A refused request's fault as the ``rejected`` event carries it: strings cut to 255 characters,
-    at most 32 params (a 1 MB field never travels on /hil/faults/events)."""
+    """A refused request's fault as the ``rejected`` event carries it: every string cut to
+    MAX_ID_BYTES characters (the longest a valid fault holds), param keys to MAX_NAME_BYTES, at most
+    MAX_PARAMS params (a 1 MB field never travels on /hil/faults/events). Cuts are plain prefixes."""
     out = FaultCaseMsg()
     for name in FaultCaseMsg.get_fields_and_field_types():
         value = getattr(m, name)
-        if name in _MSG_STRINGS:
-            value = value[:255]
+        if name in STR_FIELDS:
+            value = value[:MAX_ID_BYTES]
         elif name == "param_keys":
-            value = [k[:64] for k in list(value)[:32]]
+            value = [k[:MAX_NAME_BYTES] for k in list(value)[:MAX_PARAMS]]
         elif name == "param_values":
-            value = list(value)[:32]
+            value = list(value)[:MAX_PARAMS]
         setattr(out, name, value)
     return out
 
@@ -292,7 +298,7 @@ class FaultInjector(Node):
             fault = bounded_copy(fault)
         self.get_logger().warning(f"rejected: {detail}")
         try:
-            self._event("rejected", fault, detail, fault_id=cap_reason(fault_id, 255))
+            self._event("rejected", fault, detail, fault_id=cap_reason(fault_id, MAX_ID_BYTES))
         except Exception:  # noqa: BLE001 - a request field the event message cannot carry
             self._event("rejected", None, detail, fault_id="")
 
