@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_dynamics.errors import DynamicsError
+from hil_dynamics.models.frames import quat_normalize, quat_to_dcm
 from hil_dynamics.models.state import TruthBatch
 
 __all__ = ["FlightEvent", "FlightLimits", "flight_events", "tilt_deg"]
@@ -62,12 +63,10 @@ class FlightEvent:
 
 
 def tilt_deg(quat_wxyz: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Angle between body down and world down [deg] of quaternions ``(N, 4)`` (FRD -> NED)."""
-    q = np.asarray(quat_wxyz, dtype=float)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    n = w * w + x * x + y * y + z * z
+    """Angle between body down and world down [deg] of quaternions ``(N, 4)`` (FRD -> NED, any
+    non-zero norm)."""
     # R[2, 2] of the FRD->NED rotation: the world-down component of body down
-    c = (w * w - x * x - y * y + z * z) / np.where(n > 0, n, 1.0)
+    c = quat_to_dcm(quat_normalize(quat_wxyz))[:, 2, 2]
     return np.asarray(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
