@@ -49,6 +49,7 @@ from hil_campaigns.bag.writer import incomplete_mark
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import LabelTable, read_labels
 from hil_common.errors import HilError
+from hil_dynamics.models.frames import enu_to_ned, frd_to_flu, quat_to_dcm
 from hil_faults.models import catalog
 
 __all__ = [
@@ -180,8 +181,7 @@ def trace(run: RunData, target: str, quantity: str, *, clean: bool = False) -> T
         home = run.home_lla or (float(tab["latitude"][0]), float(tab["longitude"][0]), float(tab["altitude"][0]))
         values = _lla_to_ned(tab["latitude"], tab["longitude"], tab["altitude"], home)
     elif quantity == "velocity":
-        enu = np.stack([tab[f"{prefix}.{a}"] for a in "xyz"], axis=1)
-        values = np.stack([enu[:, 1], enu[:, 0], -enu[:, 2]], axis=1)
+        values = enu_to_ned(np.stack([tab[f"{prefix}.{a}"] for a in "xyz"], axis=1))
     elif len(axes) == 3:
         values = np.stack([tab[f"{prefix}.{a}"] for a in "xyz"], axis=1)
     else:
@@ -191,18 +191,7 @@ def trace(run: RunData, target: str, quantity: str, *, clean: bool = False) -> T
 
 def _quat_rotate_inv(q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rotate NED vectors ``v (N,3)`` into body axes with ``q (N,4)`` wxyz (body -> NED)."""
-    w, x, y, z = (q[:, i] for i in range(4))
-    r = np.empty((q.shape[0], 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return np.einsum("nji,nj->ni", r, v)
+    return np.einsum("nji,nj->ni", quat_to_dcm(q), v)
 
 
 def _truth_at(run: RunData, name: str, t_ns: NDArray[np.int64]) -> NDArray[np.float64]:
@@ -215,21 +204,18 @@ def _truth_at(run: RunData, name: str, t_ns: NDArray[np.int64]) -> NDArray[np.fl
     return np.stack([np.interp(tq, tt, col[:, i]) for i in range(col.shape[1])], axis=1)
 
 
-_FRD_TO_FLU = np.array([1.0, -1.0, -1.0])
-
-
 def predicted(run: RunData, quantity: str, t_ns: NDArray[np.int64]) -> NDArray[np.float64] | None:
     """What truth predicts for ``quantity`` at ``t_ns`` in the trace's axes; None without truth/model."""
     if run.truth is None or not len(run.truth):
         return None
     if quantity == "accel":
-        return _truth_at(run, "specific_force_frd_mps2", t_ns) * _FRD_TO_FLU
+        return frd_to_flu(_truth_at(run, "specific_force_frd_mps2", t_ns))
     if quantity == "gyro":
-        return _truth_at(run, "omega_frd_radps", t_ns) * _FRD_TO_FLU
+        return frd_to_flu(_truth_at(run, "omega_frd_radps", t_ns))
     if quantity == "mag":
         q = _truth_at(run, "quat_wxyz", t_ns)
         q /= np.linalg.norm(q, axis=1, keepdims=True)
-        return _quat_rotate_inv(q, _truth_at(run, "mag_field_ned_t", t_ns)) * _FRD_TO_FLU
+        return frd_to_flu(_quat_rotate_inv(q, _truth_at(run, "mag_field_ned_t", t_ns)))
     if quantity == "pressure":
         return _truth_at(run, "ambient_pressure_pa", t_ns).reshape(-1, 1)
     if quantity == "position":

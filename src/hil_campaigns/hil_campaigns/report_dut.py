@@ -38,7 +38,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_campaigns.outcome import estimate_error_series
-from hil_dynamics.models.frames import Q_ENU_NED, Q_FLU_FRD, quat_conj, quat_mul, quat_to_euler
+from hil_dynamics.models.frames import (
+    Q_ENU_NED,
+    Q_FLU_FRD,
+    enu_to_ned,
+    quat_conj,
+    quat_mul,
+    quat_normalize,
+    quat_to_euler,
+)
 
 __all__ = ["DutData", "ERROR_KEYS", "StatusTrace", "estimate_errors", "headline", "load_dut", "plot_estimate",
            "plot_status", "plot_timeline", "run_summary", "write_summary_tables"]
@@ -99,11 +107,10 @@ def _stamps(table: NDArray[np.void]) -> NDArray[np.int64]:
 
 
 def _enu_flu_to_ned_frd(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``q_ned_frd = Q_ENU_NED^-1 * q_enu_flu * Q_FLU_FRD`` (wxyz), w >= 0."""
+    """``q_ned_frd = Q_ENU_NED^-1 * q_enu_flu * Q_FLU_FRD`` (wxyz), w >= 0: the inverse of
+    ``frames.quat_ned_frd_to_enu_flu``, composed from the frames functions (frames has no inverse)."""
     q = np.stack([q_xyzw[:, 3], q_xyzw[:, 0], q_xyzw[:, 1], q_xyzw[:, 2]], axis=1)
-    out = quat_mul(quat_conj(Q_ENU_NED), quat_mul(q, Q_FLU_FRD))
-    out /= np.linalg.norm(out, axis=1, keepdims=True)
-    return np.where(out[:, :1] < 0, -out, out)
+    return quat_normalize(quat_mul(quat_conj(Q_ENU_NED), quat_mul(q, Q_FLU_FRD)))
 
 
 def load_dut(run: Any) -> DutData | None:
@@ -114,7 +121,7 @@ def load_dut(run: Any) -> DutData | None:
     t = _stamps(est)
     p = np.stack([est[f"pose.pose.position.{a}"] for a in "xyz"], axis=1).astype(np.float64)
     q = np.stack([est[f"pose.pose.orientation.{a}"] for a in "xyzw"], axis=1).astype(np.float64)
-    dut = DutData(t, np.stack([p[:, 1], p[:, 0], -p[:, 2]], axis=1), _enu_flu_to_ned_frd(q))
+    dut = DutData(t, enu_to_ned(p), _enu_flu_to_ned_frd(q))
     if "/hil/dut/status" in run.bag.topics:
         rows: dict[int, list[Any]] = {}
         for m in run.bag["/hil/dut/status"].messages():
