@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hil_faults.errors import FaultError
-from hil_faults.models.fault import MAX_TIME_S, FaultCase, axes_mask_from
+from hil_faults.models.fault import MAX_RATE_HZ, MAX_TIME_S, FaultCase, axes_mask_from
 from hil_faults.models.faultlist import parse_fault_source
 from hil_faults.models.schedule import FaultSchedule, TickQueue, content_id, next_transition_ns
 
@@ -86,6 +86,18 @@ def test_unvalidated_huge_values_never_raise_in_consumers():
         next_transition_ns(f, 2 * S)
         assert f.range_problem() is not None
     assert not bias(onset_s=1e300).active([10**18])[0]
+
+
+@pytest.mark.parametrize("field, lo, hi", [("onset_s", 0.0, MAX_TIME_S), ("duration_s", 0.0, MAX_TIME_S),
+                                           ("profile_time_s", 0.0, MAX_TIME_S), ("period_s", 0.0, MAX_TIME_S),
+                                           ("duty", 0.0, 1.0), ("rate_hz", 0.0, MAX_RATE_HZ)])
+def test_range_problem_and_validate_agree_on_every_range_bound(field, lo, hi):
+    for v in (lo, hi):
+        assert bias(**{field: v}).range_problem() is None
+    for v in (math.nextafter(lo, -math.inf), math.nextafter(hi, math.inf), math.nan):
+        f = bias(**{field: v})
+        assert f.range_problem() is not None and field in f.range_problem()  # type: ignore[operator]
+        assert refused(f).field == field
 
 
 def test_random_intermittency_far_from_the_onset_does_not_recurse():

@@ -182,6 +182,11 @@ def axes_names(mask: int) -> str:
 STR_FIELDS = ("fault_id", "target", "quantity", "layer", "mode", "profile", "intermittency")  # the text fields
 _FLOAT_FIELDS = ("magnitude", "profile_time_s", "onset_s", "duration_s", "period_s", "duty", "rate_hz")
 _TIME_FIELDS = ("onset_s", "duration_s", "profile_time_s", "period_s")
+_RANGES: dict[str, tuple[float, float, str]] = {  # field -> (lo, hi, unit): read by validate and range_problem
+    **{f: (0.0, MAX_TIME_S, "s") for f in _TIME_FIELDS},
+    "duty": (0.0, 1.0, ""),
+    "rate_hz": (0.0, MAX_RATE_HZ, "1/s"),
+}
 
 
 @dataclass(frozen=True)
@@ -332,13 +337,11 @@ class FaultCase:
         consumer can convert (id length, times, period, rate, duty, axes_mask), else None."""
         if not isinstance(self.fault_id, str) or string_problem(self.fault_id, MAX_ID_BYTES):
             return f"fault_id {shown(self.fault_id, 40)}: not text of at most {MAX_ID_BYTES} UTF-8 bytes"
-        for f in _TIME_FIELDS:
+        for f, (lo, hi, unit) in _RANGES.items():
             v = getattr(self, f)
-            if not (isinstance(v, float) and 0.0 <= v <= MAX_TIME_S):
-                return f"{f} {shown(v)} outside [0, {MAX_TIME_S:g}] s"
-        if not (0.0 <= self.duty <= 1.0 and 0.0 <= self.rate_hz <= MAX_RATE_HZ):
-            return f"duty {shown(self.duty)} or rate_hz {shown(self.rate_hz)} out of range"
-        if not (isinstance(self.axes_mask, int) and 0 <= self.axes_mask <= 7):
+            if not (isinstance(v, float) and lo <= v <= hi):
+                return f"{f} {shown(v)} outside [{lo:g}, {hi:g}]{' ' + unit if unit else ''}"
+        if not isinstance(self.axes_mask, int) or axes_mask_problem(self.axes_mask) is not None:
             return f"axes_mask {shown(self.axes_mask)} out of range 0..7"
         return None
 
@@ -370,8 +373,8 @@ class FaultCase:
                 raise self._fail(f, f"must be finite, got {v!r}")
         for f in _TIME_FIELDS:
             v = getattr(self, f)
-            if v > MAX_TIME_S:
-                raise self._fail(f, f"{v:g} s out of range; allowed: [0, {MAX_TIME_S:g}] s")
+            if v > _RANGES[f][1]:
+                raise self._fail(f, f"{v:g} s out of range; allowed: [0, {_RANGES[f][1]:g}] s")
         for f in ("axes_mask", "seed"):
             v = getattr(self, f)
             if isinstance(v, bool) or not isinstance(v, int | np.integer):
@@ -381,8 +384,6 @@ class FaultCase:
         mask_problem = axes_mask_problem(int(self.axes_mask))
         if mask_problem:
             raise self._fail("axes_mask", mask_problem)
-        if len(self.params) > MAX_PARAMS:
-            raise self._fail("params", f"{len(self.params)} entries; allowed: at most {MAX_PARAMS}")
         # target and kind
         if not self.target:
             raise self._fail("target", "must name a sensor instance (e.g. imu0, gnss0)")
@@ -447,26 +448,28 @@ class FaultCase:
         if prof != "step" and not self.profile_time_s > 0.0:
             raise self._fail("profile_time_s", f"must be > 0 for profile {prof!r} (ramp rise time or sine "
                              f"period [s]), got {self.profile_time_s:g}")
-        if self.profile_time_s < 0.0:
+        if self.profile_time_s < _RANGES["profile_time_s"][0]:
             raise self._fail("profile_time_s", f"must be >= 0, got {self.profile_time_s:g}")
         # window
-        if self.onset_s < 0.0:
+        if self.onset_s < _RANGES["onset_s"][0]:
             raise self._fail("onset_s", f"must be >= 0 (sim time since campaign start), got {self.onset_s:g}")
         if now_s is not None and self.onset_s < now_s:
             raise self._fail("onset_s", f"{self.onset_s:g} s is in the past (now {now_s:g} s); allowed: >= now")
-        if self.duration_s < 0.0:
+        if self.duration_s < _RANGES["duration_s"][0]:
             raise self._fail("duration_s", f"must be >= 0 (0 = permanent), got {self.duration_s:g}")
         # intermittency
         inter = self.intermittency or "none"
         if inter not in catalog.INTERMITTENCIES:
             raise self._fail("intermittency", f"unknown intermittency {self.intermittency!r}; allowed: "
                              f"{catalog.allowed(catalog.INTERMITTENCIES)}")
-        if self.period_s < 0.0:
+        if self.period_s < _RANGES["period_s"][0]:
             raise self._fail("period_s", f"must be >= 0, got {self.period_s:g}")
-        if not 0.0 <= self.duty <= 1.0:
-            raise self._fail("duty", f"{self.duty:g} out of range; allowed: (0, 1] (0 = unset)")
-        if not 0.0 <= self.rate_hz <= MAX_RATE_HZ:
-            raise self._fail("rate_hz", f"{self.rate_hz:g} out of range; allowed: (0, {MAX_RATE_HZ:g}] 1/s "
+        lo, hi, _ = _RANGES["duty"]
+        if not lo <= self.duty <= hi:
+            raise self._fail("duty", f"{self.duty:g} out of range; allowed: ({lo:g}, {hi:g}] (0 = unset)")
+        lo, hi, unit = _RANGES["rate_hz"]
+        if not lo <= self.rate_hz <= hi:
+            raise self._fail("rate_hz", f"{self.rate_hz:g} out of range; allowed: ({lo:g}, {hi:g}] {unit} "
                              "(0 = unset)")
         if inter == "periodic":
             if not self.period_s >= MIN_PERIOD_S:
