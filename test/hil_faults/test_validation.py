@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from hil_faults.errors import FaultError
+from hil_faults.models import profile
 from hil_faults.models.fault import MAX_RATE_HZ, MAX_TIME_S, FaultCase, axes_mask_from
 from hil_faults.models.faultlist import parse_fault_source
 from hil_faults.models.schedule import FaultSchedule, TickQueue, content_id, next_transition_ns
@@ -101,9 +102,16 @@ def test_range_problem_and_validate_agree_on_every_range_bound(field, lo, hi):
 
 
 def test_random_intermittency_far_from_the_onset_does_not_recurse():
-    """The switch parity before block 10^7 (the documented maximum) is a loop, not a 40,000-deep recursion."""
+    """The switch parity before block 10^7 (the documented maximum) is a loop, not a 40,000-deep recursion,
+    and it is the parity of every switch drawn since the onset (counted here straight from the draws)."""
     f = bias(onset_s=0.0, duration_s=0.0, intermittency="random", rate_hz=0.5, seed=3).validate()
-    assert f.state_at(int(MAX_TIME_S) * S - 1) in ("active", "inactive")
+    t = int(MAX_TIME_S) * S - 1  # the last ns of block 10^7 - 1: every switch of blocks 0 .. 10^7 - 1 is before it
+    chunks, rest = divmod(int(MAX_TIME_S), profile._CHUNK_BLOCKS)
+    n = 0
+    for c in range(chunks + 1):  # per chunk of blocks the Poisson switch counts (the module docstring's rule)
+        counts = np.random.default_rng([3, 0x7E1E, c]).poisson(0.5, profile._CHUNK_BLOCKS)
+        n += int(counts[:rest].sum() if c == chunks else counts.sum())
+    assert f.state_at(t) == ("active" if n % 2 == 0 else "inactive") == "active"
 
 
 def test_from_dict_refuses_a_huge_integer_with_the_field():
