@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from hil_autopilot.models.autopilot import ReferenceAutopilot
+from hil_common.frames import quat_to_yaw
 from hil_dynamics.models.sim import Simulator
 from hil_dynamics.models.state import TruthBatch
 from hil_sensors.models.baro import BaroModel
@@ -109,8 +110,7 @@ def tilt_err_deg(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
 
 
 def yaw_of(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = q.T
-    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return quat_to_yaw(q)
 
 
 class ClosedLoop:

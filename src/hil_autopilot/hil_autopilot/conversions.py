@@ -3,8 +3,8 @@
 This is the one place where the device under test meets ROS messages, as a real autopilot's ROS
 bridge (PX4's uXRCE-DDS client, a companion computer) would be. Inputs are REP-103 (FLU body, ENU
 world, tesla, Pa, degrees) and are turned into what the autopilot's core takes (FRD body, NED world,
-gauss); outputs go back the other way. The flips FLU <-> FRD and ENU <-> NED are sign changes and
-swaps, exact in floating point.
+gauss); outputs go back the other way. The flips FLU <-> FRD and ENU <-> NED (sign changes and swaps, exact
+in floating point) and the attitude conversion are hil_common.frames', as the platform's.
 
 ``gnss_from_msgs`` builds one GNSS epoch from the NavSatFix, the velocity TwistWithCovarianceStamped
 (absent without a fix) and the hil_msgs/GnssStatus of one solution, as a u-blox driver reports it:
@@ -20,18 +20,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from hil_common.frames import flu_to_frd, ned_to_enu, quat_ned_frd_to_enu_flu
 from hil_common.stamps import stamp_to_ns
 
 __all__ = [
     "GAUSS_PER_TESLA",
     "baro_from_msg",
-    "flu_to_frd",
     "gnss_from_msgs",
     "imu_from_msg",
     "imu_inputs",
     "mag_from_msg",
     "mag_inputs",
-    "ned_to_enu",
     "odometry_fields",
 ]
 
@@ -41,19 +40,6 @@ GAUSS_PER_TESLA = 1.0e4
 def _f32(x: float) -> float:
     """A float32 message field's value as it arrives (rounding an arrived value changes nothing)."""
     return float(np.float32(x))
-
-
-_FLU_FRD = np.array([1.0, -1.0, -1.0])  # FLU <-> FRD: y and z change sign (exact in floating point)
-
-
-def flu_to_frd(v: Any) -> NDArray[np.float64]:
-    """Body vectors ``(3,)`` or ``(N, 3)`` from REP-103 FLU to FRD (x forward, y right, z down)."""
-    return np.asarray(v, dtype=float) * _FLU_FRD
-
-
-def ned_to_enu(v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """A world vector from NED to ENU."""
-    return np.array([v[1], v[0], -v[2]])
 
 
 def imu_inputs(gyro_flu_radps: Any, accel_flu_mps2: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -106,13 +92,6 @@ def odometry_fields(pos_ned_m: NDArray[np.float64], vel_ned_mps: NDArray[np.floa
                     quat_wxyz: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                              NDArray[np.float64]]:
     """(position ENU, velocity ENU, quaternion xyzw FLU->ENU) of an NED/FRD estimate (nav_msgs/Odometry
-    as REP-103 wants it: pose in the map frame ENU, orientation of base_link FLU)."""
-    w, x, y, z = (float(c) for c in quat_wxyz)
-    # q_enu_flu = q_enu_ned * q_ned_frd * q_frd_flu; q_enu_ned = (0, s, s, 0), q_frd_flu = (0, 1, 0, 0)
-    s = math.sqrt(0.5)
-    # q_enu_ned * q (Hamilton product)
-    aw, ax, ay, az = -s * (x + y), s * (w + z), s * (w - z), s * (y - x)
-    # (...) * q_frd_flu (rotation of pi about x)
-    qw, qx, qy, qz = -ax, aw, az, -ay
-    sign = -1.0 if qw < 0.0 else 1.0  # the same rotation; w >= 0 as the platform writes it
-    return ned_to_enu(pos_ned_m), ned_to_enu(vel_ned_mps), sign * np.array([qx, qy, qz, qw])
+    as REP-103 wants it: pose in the map frame ENU, orientation of base_link FLU; w >= 0)."""
+    w, x, y, z = quat_ned_frd_to_enu_flu(quat_wxyz)
+    return ned_to_enu(pos_ned_m), ned_to_enu(vel_ned_mps), np.array([x, y, z, w])

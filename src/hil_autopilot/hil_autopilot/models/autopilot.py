@@ -25,6 +25,7 @@ from hil_autopilot.models import core as C
 from hil_autopilot.models.events import MODE_NAMES, Event, flag_names
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import Params, load_params, pack
+from hil_common.frames import quat_to_euler, quat_to_yaw
 
 __all__ = ["Estimate", "EstimatorStatus", "ReferenceAutopilot"]
 
@@ -46,11 +47,8 @@ class Estimate:
 
     @property
     def euler_rpy_rad(self) -> NDArray[np.float64]:
-        w, x, y, z = self.quat_wxyz
-        roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-        pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-        yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-        return np.array([roll, pitch, yaw])
+        """ZYX Euler angles ``[roll, pitch, yaw]`` [rad] (hil_common.frames.quat_to_euler)."""
+        return quat_to_euler(self.quat_wxyz)
 
 
 @dataclass(frozen=True, eq=False)
@@ -254,7 +252,7 @@ class ReferenceAutopilot:
         cs[C.C_MODE] = C.MODE_MISSION
         cs[C.C_MIS_IDX] = 0.0
         cs[C.C_MIS_T0] = -1.0
-        cs[C.C_YAW_SP] = math.atan2(2.0 * (q[0] * q[3] + q[1] * q[2]), 1.0 - 2.0 * (q[2] ** 2 + q[3] ** 2))
+        cs[C.C_YAW_SP] = float(quat_to_yaw(q))
         cs[C.C_PSP : C.C_PSP + 3] = pos
         cs[C.C_VPREV : C.C_VPREV + 3] = vel
         cs[C.C_LAST_FLAGS] = 0.0

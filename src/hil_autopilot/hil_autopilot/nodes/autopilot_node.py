@@ -64,6 +64,7 @@ from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import Params, load_params
 from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
+from hil_common.frames import quat_to_dcm
 from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
 from hil_common.rosenv import run_node
 from hil_common.stamps import stamp_from_ns, stamp_to_ns
@@ -471,7 +472,8 @@ class AutopilotNode(Node):
         pp, o = m.pose.pose.position, m.pose.pose.orientation
         pp.x, pp.y, pp.z = float(pos[0]), float(pos[1]), float(pos[2])
         o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-        v_flu = _rotate_inverse(q, vel)  # nav_msgs: twist in the child frame (base_link FLU)
+        # nav_msgs: twist in the child frame (base_link FLU): R(q_enu_flu)^T v_enu
+        v_flu = quat_to_dcm([q[3], q[0], q[1], q[2]]).T @ vel
         lin = m.twist.twist.linear
         lin.x, lin.y, lin.z = float(v_flu[0]), float(v_flu[1]), float(v_flu[2])
         c = e.cov_diag  # dtheta_ned, dv_ned, dp_ned, ...: NED -> ENU swaps north and east, keeps the sign of var
@@ -524,15 +526,6 @@ class AutopilotNode(Node):
             m.value = float(ev.value)
             self.pub_events.publish(m)
             self.events_published += 1
-
-
-def _rotate_inverse(q_xyzw: Any, v: Any) -> Any:
-    """``v`` (world) in the body frame of the unit quaternion ``q_xyzw`` (body -> world)."""
-    x, y, z, w = (float(c) for c in q_xyzw)
-    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-    return r.T @ np.asarray(v, dtype=float)
 
 
 def _report(node: Any) -> None:
