@@ -381,10 +381,15 @@ _COLUMNS = ("fault_id", "target", "quantity", "layer", "mode", "axes", "magnitud
 
 
 def _fmt(v: Any) -> str:
+    """A table cell: '' for None and NaN, yes/no, 6 significant digits, lists in brackets."""
+    if v is None:
+        return ""
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):
         return "" if math.isnan(v) else f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return str(v)
 
 

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from hil_campaigns.outcome import estimate_error_series
+from hil_campaigns.report import _fmt, _shade, _stamps, _window_ns
 from hil_dynamics.models.frames import (
     Q_ENU_NED,
     Q_FLU_FRD,
@@ -100,10 +101,6 @@ def run_summary(run: Any) -> dict[str, Any] | None:
     except ValueError:
         return None
     return data if isinstance(data, dict) else None
-
-
-def _stamps(table: NDArray[np.void]) -> NDArray[np.int64]:
-    return table["header.stamp.sec"].astype(np.int64) * 1_000_000_000 + table["header.stamp.nanosec"].astype(np.int64)
 
 
 def _enu_flu_to_ned_frd(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -187,18 +184,6 @@ def headline(summary: dict[str, Any]) -> str:
             f"{_t(summary.get('time_to_loss_of_control_s'))}{tail}")
 
 
-def _fmt(v: Any) -> str:
-    if v is None:
-        return ""
-    if isinstance(v, bool):
-        return "yes" if v else "no"
-    if isinstance(v, float):
-        return "" if math.isnan(v) else f"{v:.6g}"
-    if isinstance(v, list):
-        return "[" + ", ".join(_fmt(x) for x in v) + "]"
-    return str(v)
-
-
 def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out: Path, title: str,
                          notes: Sequence[str] = ()) -> tuple[Path, Path]:
     """``run_summary.md`` (headline first, then the scalars, the errors and the events) and ``run_summary.csv``
@@ -236,19 +221,10 @@ def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out:
 
 
 # ====================================================================== plots
-def _windows(run: Any) -> list[tuple[str, float, float]]:
-    end_s = run.duration_ns * 1e-9
-    out = []
+def _shade_faults(ax: Any, run: Any) -> None:
+    end_ns = run.duration_ns
     for f in run.faults:
-        a = float(f.onset_s)
-        b = a + float(f.duration_s) if float(f.duration_s) > 0 else end_s
-        out.append((str(f.fault_id), a, min(b, end_s)))
-    return out
-
-
-def _shade(ax: Any, windows: list[tuple[str, float, float]]) -> None:
-    for _, a, b in windows:
-        ax.axvspan(a, b, color="tab:orange", alpha=0.18, lw=0)
+        _shade(ax, f, end_ns)
 
 
 def _keep_truth_visible(ax: Any, truth: NDArray[np.float64], est: NDArray[np.float64], unit: str) -> None:
@@ -272,7 +248,6 @@ def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
     pos_true = np.asarray(run.truth["pos_ned_m"], dtype=np.float64)[::stride]
     tt = tt[::stride]
     rpy_est = np.degrees(quat_to_euler(dut.quat_wxyz))
-    wins = _windows(run)
     fig, axs = plt.subplots(3, 2, figsize=(12, 7.5), sharex=True)
     for i, name in enumerate(("roll", "pitch", "yaw")):
         ax = axs[i, 0]
@@ -284,7 +259,7 @@ def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
         ax.plot(dut.t_s, est_i, color="tab:red", lw=0.9, ls="--", label="DUT estimate")
         _keep_truth_visible(ax, true_i, est_i, "deg")
         ax.set_ylabel(f"{name} [deg]")
-        _shade(ax, wins)
+        _shade_faults(ax, run)
         ax.grid(alpha=0.3)
     for i, name in enumerate(("N", "E", "D")):
         ax = axs[i, 1]
@@ -292,7 +267,7 @@ def plot_estimate(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
         ax.plot(dut.t_s, dut.pos_ned_m[:, i], color="tab:red", lw=0.9, ls="--", label="DUT estimate")
         _keep_truth_visible(ax, pos_true[:, i], dut.pos_ned_m[:, i], "m")
         ax.set_ylabel(f"{name} [m]")
-        _shade(ax, wins)
+        _shade_faults(ax, run)
         ax.grid(alpha=0.3)
     axs[0, 0].legend(loc="best", fontsize=8)
     axs[0, 0].set_title("attitude (Euler ZYX, body FRD -> NED)")
@@ -311,7 +286,6 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
     if not dut.status:
         return False
     insts = sorted(dut.status)
-    wins = _windows(run)
     fig, axs = plt.subplots(len(_INNOV) + 1, len(insts), figsize=(max(10.0, 6.5 * len(insts)), 11), sharex=True,
                             squeeze=False)
     for c, inst in enumerate(insts):
@@ -323,7 +297,7 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
                 ax.plot(st.t_s, v[:, k], lw=0.8, label=lab)
             ax.set_ylabel(f"innovation [{unit}]")
             ax.legend(loc="upper left", fontsize=7, ncol=len(labels))
-            _shade(ax, wins)
+            _shade_faults(ax, run)
             ax.grid(alpha=0.3)
         ax = axs[-1, c]
         top = 1.0
@@ -342,7 +316,7 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
         ax.set_ylim(5e-4, top * 300.0)  # head room for the legend above the curves
         ax.set_ylabel("test ratio [-]")
         ax.legend(loc="upper left", fontsize=7, ncol=7)
-        _shade(ax, wins)
+        _shade_faults(ax, run)
         ax.grid(alpha=0.3, which="both")
         ax.set_xlabel("sim time [s]")
         share = float(np.mean(st.selected == inst)) if st.selected.size else 0.0
@@ -357,11 +331,15 @@ def plot_status(run: Any, dut: DutData, path: Path, plt: Any) -> bool:
 
 def plot_timeline(run: Any, dut: DutData, summary: dict[str, Any] | None, path: Path, plt: Any) -> bool:
     """Fault windows, DUT events and physical events as three lanes of one time line."""
-    wins = _windows(run)
+    end_ns = run.duration_ns
+    end_s = end_ns * 1e-9
+    wins: list[tuple[str, float, float]] = []
+    for f in run.faults:
+        a_ns, b_ns = _window_ns(f, end_ns)
+        wins.append((str(f.fault_id), a_ns * 1e-9, min(b_ns, end_ns) * 1e-9))
     phys = list((summary or {}).get("physical_events", []))
     if not wins and not dut.events and not phys:
         return False
-    end_s = run.duration_ns * 1e-9
     fig, ax = plt.subplots(figsize=(12, 4.6))
     for i, (fid, a, b) in enumerate(wins):
         y = 2.0 + 0.25 * (i % 3) - 0.25
