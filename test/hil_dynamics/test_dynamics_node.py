@@ -82,6 +82,18 @@ class Graph:
         return bool(cond())
 
 
+def count_ticks(timer: Any) -> list[int]:
+    """``[n]``: how many times ``timer``'s callback has run from now on (the executor calls ``timer.callback``)."""
+    ticks, inner = [0], timer.callback
+
+    def counted() -> None:
+        ticks[0] += 1
+        inner()
+
+    timer.callback = counted
+    return ticks
+
+
 @pytest.fixture
 def make_graph():
     graphs: list[Graph] = []
@@ -100,7 +112,9 @@ def test_lockstep_with_the_builtin_controller_publishes_every_step_and_the_clock
     g = make_graph(mode="lockstep", max_speed_factor=1.0, duration_s=0.3, odom_rate_hz=100.0, wait_for_subscribers=1,
                    task="type: circle\nalt_m: 10\nradius_m: 5\nspeed_mps: 2\n")
     assert g.spin_until(lambda: len(g.truth) >= 300, timeout=20.0)
-    g.spin_until(lambda: False, timeout=0.2)  # nothing after duration_s
+    ticks = count_ticks(g.node.timer)
+    assert g.spin_until(lambda: ticks[0] >= 25)  # nothing after duration_s, however often the timer runs
+    assert g.node.steps == 300
     t = [m.t_ns for m in g.truth]
     assert t == list(range(0, 300 * 1_000_000, 1_000_000))  # every physics step, in order, none twice
     assert g.clock[-1].clock.sec * 10**9 + g.clock[-1].clock.nanosec == t[-1]
@@ -131,11 +145,14 @@ def test_lockstep_with_an_external_autopilot_waits_for_each_command(make_graph) 
         g.cmd.publish(ActuatorCommand(controls=[float(v) for v in hover], armed=True, t_ns=t,
                                       source=ActuatorCommand.SOURCE_MAVLINK, lockstep=True))
         assert g.spin_until(lambda t=t: g.node.sim.t_ns == t + 1_000_000), f"step after {t}"
-    t = g.node.sim.t_ns
-    g.spin_until(lambda: False, timeout=0.1)
-    assert g.node.sim.t_ns == t  # waits for the answer to the newest state
+    # no command for the newest state: it waits (only a command, or lockstep_timeout_s = 30 s, releases a step).
+    # Not a short window: every state so far received, then 25 runs of the node's timer, and no step taken
+    t, steps = g.node.sim.t_ns, g.node.steps
     assert g.spin_until(lambda: len(g.truth) == t // 1_000_000 + 1)
-    assert [m.t_ns for m in g.truth] == [k * 1_000_000 for k in range(len(g.truth))]
+    ticks = count_ticks(g.node.timer)
+    assert g.spin_until(lambda: ticks[0] >= 25)
+    assert g.node.steps == steps and g.node.sim.t_ns == t
+    assert [m.t_ns for m in g.truth] == [k * 1_000_000 for k in range(t // 1_000_000 + 1)]
     assert g.node.timeouts == 0
 
 
@@ -167,21 +184,18 @@ def test_realtime_mode_is_paced_by_the_wall_clock(make_graph) -> None:
 
 
 def test_bad_parameters_are_refused_with_a_named_error(ros_context) -> None:
-    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
-    try:
-        with pytest.raises(DynamicsError, match="mode"):
-            DynamicsNode(context=ctx, parameter_overrides=[Parameter("mode", value="fast")])
-        with pytest.raises(DynamicsError, match="task"):
-            DynamicsNode(context=ctx, parameter_overrides=[Parameter("task", value="type: loop")])
-        node = DynamicsNode(context=ctx, parameter_overrides=[Parameter("mode", value="lockstep"),
-                                                              Parameter("max_speed_factor", value=1.0)])
-        res = node.set_parameters([Parameter("odom_rate_hz", value=5000.0)])
-        assert not res[0].successful
-        res = node.set_parameters([Parameter("odom_rate_hz", value=10.0)])
-        assert res[0].successful and node.odom_rate_hz == 10.0
-        node.destroy_node()
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    ctx = ros_context  # a fresh context on a private domain, shut down by the fixture (test/conftest.py)
+    with pytest.raises(DynamicsError, match="mode"):
+        DynamicsNode(context=ctx, parameter_overrides=[Parameter("mode", value="fast")])
+    with pytest.raises(DynamicsError, match="task"):
+        DynamicsNode(context=ctx, parameter_overrides=[Parameter("task", value="type: loop")])
+    node = DynamicsNode(context=ctx, parameter_overrides=[Parameter("mode", value="lockstep"),
+                                                          Parameter("max_speed_factor", value=1.0)])
+    res = node.set_parameters([Parameter("odom_rate_hz", value=5000.0)])
+    assert not res[0].successful
+    res = node.set_parameters([Parameter("odom_rate_hz", value=10.0)])
+    assert res[0].successful and node.odom_rate_hz == 10.0
+    node.destroy_node()
 
 
 def test_vehicle_state_round_trip_and_odometry_frames() -> None:

@@ -165,14 +165,11 @@ def test_each_node_publishes_the_right_types_frames_stamps_and_units(graph):
 
 
 def test_a_chip_of_the_wrong_kind_is_refused(ros_context):
-    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
-    try:
-        with pytest.raises(SensorError, match="is a 'baro' chip, this node needs kind 'imu'"):
-            ImuNode(context=ctx, parameter_overrides=[Parameter("chip", value="ms5611")])
-        with pytest.raises(SensorError, match="parameter 'qos': unknown profile 'fast'"):
-            MagNode(context=ctx, parameter_overrides=[Parameter("qos", value="fast")])
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    ctx = ros_context  # a fresh context on a private domain, shut down by the fixture (test/conftest.py)
+    with pytest.raises(SensorError, match="is a 'baro' chip, this node needs kind 'imu'"):
+        ImuNode(context=ctx, parameter_overrides=[Parameter("chip", value="ms5611")])
+    with pytest.raises(SensorError, match="parameter 'qos': unknown profile 'fast'"):
+        MagNode(context=ctx, parameter_overrides=[Parameter("qos", value="fast")])
 
 
 def _imu_run(batch_size: int, n_truth: int) -> list:
@@ -222,9 +219,6 @@ def test_a_partial_batch_is_published_when_the_truth_stream_goes_quiet_with_the_
 
 
 def test_a_bad_batch_flush_is_refused_naming_the_parameter(ros_context):
-    ctx = ros_context  # a fresh context on a private domain (test/conftest.py)
-    try:
-        with pytest.raises(SensorError, match="batch_flush_s"):
-            ImuNode(context=ctx, parameter_overrides=[Parameter("batch_flush_s", value=0.0)])
-    finally:
-        rclpy.try_shutdown(context=ctx)
+    ctx = ros_context  # a fresh context on a private domain, shut down by the fixture (test/conftest.py)
+    with pytest.raises(SensorError, match="batch_flush_s"):
+        ImuNode(context=ctx, parameter_overrides=[Parameter("batch_flush_s", value=0.0)])
