@@ -70,3 +70,15 @@ def test_a_named_campaign_file_is_found_in_the_library():
                                                                   "gnss0": "gnss"}
     with pytest.raises(FaultError, match="campaign file 'nope.yaml' not found"):
         load_fault_file("nope.yaml")
+
+
+def test_a_fault_file_is_named_by_its_own_name_key_else_its_stem(tmp_path):
+    (tmp_path / "base.yaml").write_text("name: the-base\nsensors: {imu0: {}}\n")
+    (tmp_path / "named.yaml").write_text("base: base.yaml\nname: my-run\n"
+                                         "faults: [{target: imu0, mode: bias, onset_s: 1}]\n")
+    (tmp_path / "plain.yaml").write_text("base: base.yaml\nfaults: [{target: imu0, mode: bias, onset_s: 1}]\n")
+    (tmp_path / "list.yaml").write_text("- {target: imu0, mode: bias, onset_s: 1}\n")
+    got = {n: load_fault_file(tmp_path / f"{n}.yaml") for n in ("named", "plain", "list")}
+    assert {n: g[2] for n, g in got.items()} == {"named": "my-run", "plain": "plain", "list": "list"}
+    assert got["named"][1] == {"imu0": "imu"} and got["list"][1] is None
+    assert [f.fault_id for f in got["plain"][0]] == ["f1-bias"]

@@ -16,11 +16,11 @@ generous physical span; ``factor``, ``gain``, ``prob``...), so one table covers 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
 
-from hil_common.config import allowed as _allowed
+from hil_common.config import allowed  # re-exported: the allowed values of a field, for messages
 from hil_faults.errors import FaultError
 
 __all__ = [
@@ -245,11 +245,6 @@ MODES: Mapping[str, Mapping[str, ModeSpec]] = MappingProxyType({
     "communication": MappingProxyType({s.mode: s for s in _COMMUNICATION}),
     "receiver": MappingProxyType({s.mode: s for s in _RECEIVER}),
 })
-
-
-def allowed(values: Iterable[object]) -> str:
-    """Comma-separated allowed values for error messages (hil_common.config.allowed)."""
-    return _allowed(values)
 
 
 def modes(layer: str) -> tuple[str, ...]:

@@ -143,6 +143,14 @@ def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[st
     read as <kind><n>). ``roots`` limits where ``base:`` files may be read from (None: anywhere).
     ``auto_ids`` (when given) receives the ids derived for id-less faults (``f<n>-<mode>``).
     """
+    faults, found, _ = _parse_named(text, source, targets, base_dir, seed, roots, auto_ids)
+    return faults, found
+
+
+def _parse_named(text: str, source: str, targets: Mapping[str, str] | None, base_dir: Path | str | None,
+                 seed: int, roots: Sequence[Path] | None, auto_ids: set[str] | None
+                 ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None, str | None]:
+    """parse_fault_source and the text's own ``name`` (a non-empty string, else None), from one parse."""
     try:
         return _parse_fault_source(text, source, targets, base_dir, seed, roots, auto_ids)
     except FaultError:
@@ -154,16 +162,16 @@ def parse_fault_source(text: str, *, source: str = "<text>", targets: Mapping[st
 
 def _parse_fault_source(text: str, source: str, targets: Mapping[str, str] | None, base_dir: Path | str | None,
                         seed: int, roots: Sequence[Path] | None, auto_ids: set[str] | None
-                        ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None]:
+                        ) -> tuple[tuple[FaultCase, ...], dict[str, str] | None, str | None]:
     doc = Doc(text, source, FaultError)
     fix_null_modes(doc)
     data = doc.data
     ctx = Ctx(doc.marks, source, FaultError)
     if isinstance(data, list):
-        return fault_items(ctx, data, (), seed, targets, None, auto_ids), None
+        return fault_items(ctx, data, (), seed, targets, None, auto_ids), None, None
     if isinstance(data, dict) and set(data) <= {"faults", "seed"}:
         return (fault_items(ctx, data.get("faults"), ("faults",), _seed(ctx, data, seed), targets, None, auto_ids),
-                None)
+                None, None)
     if not isinstance(data, dict):
         raise ctx.fail((), "must be a campaign mapping, a mapping with 'faults', or a list of faults")
     bdir = Path(base_dir) if base_dir is not None else None
@@ -182,7 +190,8 @@ def _parse_fault_source(text: str, source: str, targets: Mapping[str, str] | Non
     duration_s = float(dur) if isinstance(dur, int | float) and not isinstance(dur, bool) else None
     faults = fault_items(ctx, merged.get("faults"), ("faults",), _seed(ctx, merged, seed),
                          found if found is not None else targets, duration_s, auto_ids)
-    return faults, found
+    name = data.get("name")  # this file's own name (a base's is not inherited)
+    return faults, found, name if isinstance(name, str) and name else None
 
 
 def parse_faults(text: str, *, source: str = "<text>", targets: Mapping[str, str] | None = None,
@@ -212,7 +221,5 @@ def load_fault_file(path: str | Path, roots: Sequence[Path] | None = None
     """The faults, targets and name of a fault or campaign file: a path, or a name in config/campaigns
     (``default``, ``modes/imu0_bias``). The name is the file's ``name`` key, else its stem."""
     p, text = read_campaign_file(path)
-    faults, targets = parse_fault_source(text, source=str(p), base_dir=p.parent, roots=roots)
-    doc = Doc(text, str(p), FaultError)
-    name = doc.data.get("name") if isinstance(doc.data, dict) else None
-    return faults, targets, name if isinstance(name, str) and name else p.stem
+    faults, targets, name = _parse_named(text, str(p), None, p.parent, 0, roots, None)
+    return faults, targets, name or p.stem

@@ -271,10 +271,6 @@ class TickQueue:
     def discard(self, fault_id: str) -> None:
         self._when.pop(fault_id, None)
 
-    def clear(self) -> None:
-        self._heap.clear()
-        self._when.clear()
-
     def next_ns(self) -> int | None:
         while self._heap and self._when.get(self._heap[0][2]) != self._heap[0][0]:
             heapq.heappop(self._heap)
