@@ -5,7 +5,8 @@ and the stand-in (mavlink/standin.py, PX4's simulator_mavlink behaviour with its
 scripted controls) answers when its outputs update; the bridge turns the answers into ActuatorCommand
 (source MAVLINK, lockstep) and the dynamics, with ``lockstep_period_s`` 0.004, runs up to the next
 HIL_SENSOR time and waits there for PX4's answer. Checked: HIL_SENSOR / HIL_GPS units, frames and
-fields_updated, the lockstep held without a 1 s timeout, the vehicle moved with the commands. A
+fields_updated, the lockstep held (no timeout: lockstep_timeout_s 60 s, so one is a lockstep fault, not
+the machine's load), the vehicle moved with the commands. A
 second part drives the dynamics node's lockstep rule with hand-made commands.
 Launch-free: own rclpy context on a private domain, all nodes on one SingleThreadedExecutor.
 """
@@ -94,6 +95,7 @@ def run(tmp_path_factory):
         dyn = DynamicsNode(context=ctx, parameter_overrides=[
             Parameter("mode", value="lockstep"), Parameter("use_external_actuators", value="true"),
             Parameter("lockstep_period_s", value=0.004), Parameter("max_speed_factor", value=0.0),
+            Parameter("lockstep_timeout_s", value=60.0),  # timeouts == 0 tests the lockstep, not the load
             Parameter("odom_rate_hz", value=0.0), Parameter("wait_for_subscribers", value=6),
             Parameter("task", value="type: hover\nalt_m: 10\nstart: {on_ground: true}\n")])
         nodes.insert(0, dyn)

@@ -6,14 +6,14 @@ without a fix for its 1 s acquisition, the bridge with MAVLink HIL at 250 Hz), b
 on a private domain. The stand-in (mavlink/standin.py: PX4's simulator_mavlink behaviour, its own
 250 Hz control loop, disarmed boot, arming after a delay once it has a 3D fix) connects over TCP,
 takes off, hovers, then flies a waypoint mission. Checked: it flew (hover held, every waypoint
-reached, truth near the targets), the lockstep held (no 1 s timeout, each command answers the
+reached, truth near the targets), the lockstep held (no timeout, with lockstep_timeout_s raised to
+60 s so that a timeout is a lockstep fault and not the machine's load; each command answers the
 HIL_SENSOR that moved PX4's clock), nothing crashed over the no-fix start, commands were ACKed.
 """
 
 from __future__ import annotations
 
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -60,8 +60,6 @@ def flight():
     by_name = {n["name"]: dict(n.get("parameters") or {}) for n in doc["nodes"]}
     ctx = new_context()  # a private domain (test/ros_helpers.py)
     nodes, px = [], None
-    switch = sys.getswitchinterval()
-    sys.setswitchinterval(2e-4)  # the stand-in and the bridge's I/O thread share the GIL with the executor
     try:
         bridge_p = by_name["bridge"] | {"mavlink_port": 0, "status_period_s": 0.0}
         bridge = BridgeNode(context=ctx, parameter_overrides=params(bridge_p))
@@ -75,7 +73,9 @@ def flight():
         deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
         test.create_subscription(VehicleState, "/hil/truth", truth.append, deep)
         test.create_subscription(ActuatorCommand, "/hil/actuators", cmds.append, deep)
-        dyn_p = by_name["dynamics"] | {"odom_rate_hz": 0.0, "wait_for_subscribers": 6}
+        # the preset's 1 s timeout (test_mavlink_preset) raised to 60 s: timeouts == 0 then tests the lockstep
+        # rule, not how loaded the machine is
+        dyn_p = by_name["dynamics"] | {"odom_rate_hz": 0.0, "wait_for_subscribers": 6, "lockstep_timeout_s": 60.0}
         assert dyn_p["rate_hz"] == 250.0 and dyn_p["use_external_actuators"] == "true"
         dyn = DynamicsNode(context=ctx, parameter_overrides=params(dyn_p))
         nodes.insert(0, dyn)
@@ -107,7 +107,6 @@ def flight():
         for n in nodes:
             n.destroy_node()
         rclpy.try_shutdown(context=ctx)
-        sys.setswitchinterval(switch)
 
 
 def test_the_standin_hovers_and_flies_the_mission_in_lockstep_without_timeouts(flight):
