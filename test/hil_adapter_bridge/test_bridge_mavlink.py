@@ -6,7 +6,7 @@ scripted controls) answers when its outputs update; the bridge turns the answers
 (source MAVLINK, lockstep) and the dynamics, with ``lockstep_period_s`` 0.004, runs up to the next
 HIL_SENSOR time and waits there for PX4's answer. Checked: HIL_SENSOR / HIL_GPS units, frames and
 fields_updated, the lockstep held (no timeout: lockstep_timeout_s 60 s, so one is a lockstep fault, not
-the machine's load), the vehicle moved with the commands. A
+the machine's load; no state more than 4 ms past PX4's newest answer), the vehicle moved with the commands. A
 second part drives the dynamics node's lockstep rule with hand-made commands.
 Launch-free: own rclpy context on a private domain, all nodes on one SingleThreadedExecutor.
 """
@@ -47,6 +47,7 @@ pytestmark = [pytest.mark.ros,
 
 STEPS = 600
 THROTTLE = 0.9
+HELD_NS = 100_000_000  # sim time run in lockstep after the paced start, at least
 
 
 @pytest.fixture(scope="module")
@@ -74,9 +75,17 @@ def run(tmp_path_factory):
             ex.add_node(n)
         truth: list[VehicleState] = []
         cmds: list[ActuatorCommand] = []
+        sent_ns: dict[int, list[int]] = {id(truth): [], id(cmds): []}  # each message's source timestamp
+
+        def keep(into: list):  # type: ignore[no-untyped-def]
+            def cb(msg, info) -> None:  # type: ignore[no-untyped-def]
+                into.append(msg)
+                sent_ns[id(into)].append(info["source_timestamp"])
+            return cb
+
         deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
-        test.create_subscription(VehicleState, "/hil/truth", truth.append, deep)
-        test.create_subscription(ActuatorCommand, "/hil/actuators", cmds.append, deep)
+        test.create_subscription(VehicleState, "/hil/truth", keep(truth), deep)
+        test.create_subscription(ActuatorCommand, "/hil/actuators", keep(cmds), deep)
         fixes: list[NavSatFix] = []
         test.create_subscription(NavSatFix, "/hil/gnss0/fix", fixes.append, deep)
 
@@ -98,13 +107,26 @@ def run(tmp_path_factory):
             Parameter("lockstep_timeout_s", value=60.0),  # timeouts == 0 tests the lockstep, not the load
             Parameter("odom_rate_hz", value=0.0), Parameter("wait_for_subscribers", value=6),
             Parameter("task", value="type: hover\nalt_m: 10\nstart: {on_ground: true}\n")])
+        paced_to_ns: list[int] = []  # where the paced start stood when the dynamics took PX4's first answer
+        take = dyn.sub_cmd.callback
+
+        def first_take(msg: ActuatorCommand) -> None:
+            if not paced_to_ns:
+                paced_to_ns.append(dyn.sim.t_ns)
+            take(msg)
+
+        dyn.sub_cmd.callback = first_take
         nodes.insert(0, dyn)
         ex.add_node(dyn)
         t_start = time.monotonic()
-        assert spin_until(lambda: len(truth) >= STEPS, 120.0), (f"only {len(truth)} steps", bridge.mavlink.stats,
+        def done() -> bool:
+            return len(truth) >= STEPS and bool(paced_to_ns) and truth[-1].t_ns >= paced_to_ns[0] + HELD_NS
+
+        assert spin_until(done, 120.0), (f"only {len(truth)} steps", bridge.mavlink.stats,
                                                                 bridge.server.stats, px.answered, dyn.timeouts)
         wall = time.monotonic() - t_start
-        yield dict(truth=truth, cmds=cmds, px=px, bridge=bridge, dyn=dyn, wall=wall, fixes=fixes)
+        yield dict(truth=truth, cmds=cmds, px=px, bridge=bridge, dyn=dyn, wall=wall, fixes=fixes,
+                   truth_sent_ns=sent_ns[id(truth)], cmds_sent_ns=sent_ns[id(cmds)], paced_to_ns=paced_to_ns[0])
     finally:
         if px is not None:
             px.close()
@@ -131,8 +153,18 @@ def test_hil_sensor_at_250_hz_and_answers_at_px4s_rate_hold_the_1khz_physics_in_
     first = next(i for i, c in enumerate(mav) if c.armed)
     assert first > 0 and all(max(c.controls) == 0.0 for c in mav[:first])  # disarmed boot: zero controls
     assert list(mav[-1].controls[:4]) == pytest.approx([THROTTLE] * 4)
-    # the dynamics never ran more than one PX4 period past the step PX4 had answered
-    assert dyn.lockstep_lead_ns == 4_000_000
+    # the dynamics never ran more than one PX4 period past the step PX4 had answered: each state stepped
+    # after the paced start is at most 4 ms past the newest answer published (source timestamp) before it
+    answers = [(at, c.t_ns) for at, c in zip(run["cmds_sent_ns"], cmds, strict=True)
+               if c.source == ActuatorCommand.SOURCE_MAVLINK]
+    held = [(at, m.t_ns) for at, m in zip(run["truth_sent_ns"], truth, strict=True) if m.t_ns > run["paced_to_ns"]]
+    assert len(held) >= HELD_NS // 1_000_000, (run["paced_to_ns"], len(held))
+    ahead = []
+    for at, t_ns in held:
+        newest = max((a_ns for a_at, a_ns in answers if a_at < at), default=None)
+        if newest is None or t_ns > newest + 4_000_000:
+            ahead.append((t_ns, newest))
+    assert not ahead, ahead[:5]
 
 
 def test_hil_sensor_carries_px4_units_frames_and_complete_field_groups(run):
