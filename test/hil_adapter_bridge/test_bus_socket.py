@@ -15,14 +15,14 @@ from hil_adapter_bridge.errors import BridgeError
 MS = 1_000_000
 
 
-def make_server(address):
+def make_server(address, **limits):  # type: ignore[no-untyped-def]
     imu, baro, mag = Icm20689(), Ms5611(), Ist8310()
     spi = SpiBus(mode=3)
     spi.attach(0, imu, target='imu0')
     spi.attach(1, baro, target='baro0')
     i2c = I2cBus()
     i2c.attach(0x0E, mag, target='mag0')
-    return VirtualBusServer(spi={0: spi}, i2c={1: i2c}, address=address), imu, mag
+    return VirtualBusServer(spi={0: spi}, i2c={1: i2c}, address=address, **limits), imu, mag
 
 
 @pytest.mark.parametrize('kind', ['tcp', 'unix'])
@@ -109,17 +109,38 @@ def test_clients_that_reset_with_replies_unread_leave_the_server_serving_the_oth
         for k in range(20):
             reset_with_unread_replies(server.address)
             assert who_am_i(driver, (k + 1) * MS) == b'\x00\x98'   # the driver's traffic keeps flowing
+        # each close with replies unread is an RST, and an RST is ECONNRESET on the next recv or send
         assert wait_for(lambda: server.stats.resets + server.stats.closed == 20 and server.clients == 1)
-        assert server.stats.resets >= 10                          # most closes with unread replies are RSTs
+        assert (server.stats.resets, server.stats.closed) == (20, 0)
         with VirtualBusClient(server.address) as later:           # and a later client is served
             assert who_am_i(later, 30 * MS) == b'\x00\x98'
         assert server._thread is not None and server._thread.is_alive()
         assert server.stats.internal_errors == 0
 
 
+class FakeMono:
+    """The server's monotonic clock [s], advanced by hand."""
+
+    def __init__(self) -> None:
+        self.now_s = 0.0
+
+    def __call__(self) -> float:
+        return self.now_s
+
+
+def make_timed_server(**limits: float) -> tuple[VirtualBusServer, FakeMono]:
+    mono = FakeMono()
+    server, _, _ = make_server(('127.0.0.1', 0), mono_s=mono, **limits)
+    return server, mono
+
+
+def synced(c: VirtualBusClient, t_ns: int) -> None:
+    """Two round trips: the serving loop has then finished a whole round at the current fake time."""
+    assert who_am_i(c, t_ns) == b'\x00\x98' and who_am_i(c, t_ns) == b'\x00\x98'
+
+
 def test_a_client_that_stops_reading_is_not_read_and_is_closed_after_the_stall_timeout():
-    server, _, _ = make_server(('127.0.0.1', 0))
-    server.stall_timeout_s = 0.5
+    server, mono = make_timed_server(stall_timeout_s=0.5, idle_timeout_s=0.0)
     with server, VirtualBusClient(server.address, timeout_s=2.0) as driver:
         hog = socket.create_connection(server.address, timeout=5)
         hog.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
@@ -133,18 +154,23 @@ def test_a_client_that_stops_reading_is_not_read_and_is_closed_after_the_stall_t
             except BlockingIOError:
                 break
         assert sent > 0 and time.monotonic() < deadline
-        t0 = time.monotonic()
-        for k in range(50):                         # meanwhile the driver is answered at once
-            assert who_am_i(driver, k * MS) == b'\x00\x98'
-        assert time.monotonic() - t0 < 1.0
-        assert wait_for(lambda: server.stats.timeouts == 1 and server.clients == 1)
+        for k in range(50):                         # meanwhile the driver is answered (the server's clock stands
+            assert who_am_i(driver, k * MS) == b'\x00\x98'   # still: no timeout frees the server for it)
+        mono.now_s = 0.5                            # not yet past the stall timeout
+        synced(driver, 50 * MS)
+        assert server.stats.timeouts == 0 and server.clients == 2
+
+        def stalled_out() -> bool:                  # the server sends to the hog until the socket buffers are
+            mono.now_s += 0.1                       # full; 0.5 s after its last byte it is closed
+            return server.stats.timeouts == 1
+
+        assert wait_for(stalled_out) and server.clients == 1
         hog.close()
         assert who_am_i(driver, 60 * MS) == b'\x00\x98'
 
 
 def test_half_open_and_idle_peers_time_out_and_free_their_slot():
-    server, _, _ = make_server(('127.0.0.1', 0))
-    server.stall_timeout_s, server.idle_timeout_s, server.max_clients = 0.3, 0.6, 3
+    server, mono = make_timed_server(stall_timeout_s=0.3, idle_timeout_s=0.6, max_clients=3)
     with server:
         half = socket.create_connection(server.address, timeout=5)
         half.sendall(raw_request(OP['SPI_TRANSFER'], t_ns=0, payload=b'\xf5\x00')[:11])  # a request cut off
@@ -154,16 +180,21 @@ def test_half_open_and_idle_peers_time_out_and_free_their_slot():
         extra = socket.create_connection(server.address, timeout=5)   # a 4th peer: refused at once
         assert extra.recv(1) == b'' and wait_for(lambda: server.stats.refused == 1)
         extra.close()
-        assert wait_for(lambda: server.stats.timeouts == 1)           # the cut-off request first
-        assert half.recv(1) == b''
-        k = 0
-        while server.stats.timeouts < 2:                               # the idle one later; the driver,
-            k += 1                                                     # busy all along, stays
-            assert who_am_i(driver, k * MS) == b'\x00\x98'
-            assert k < 100_000
-        assert idle.recv(1) == b'' and server.clients == 1
+        mono.now_s = 0.3
+        synced(driver, MS)
+        assert server.stats.timeouts == 0 and server.clients == 3
+        mono.now_s = 0.36                         # the cut-off request first (looked for every 0.05 s)
+        assert wait_for(lambda: server.stats.timeouts == 1) and half.recv(1) == b''
+        for k in range(4, 7):                     # the idle one later (quiet > 0.6 s); the driver, busy all
+            mono.now_s = k / 10                   # along, stays
+            synced(driver, k * MS)
+            assert server.stats.timeouts == 1 and server.clients == 2, k
+        mono.now_s = 0.66
+        assert wait_for(lambda: server.stats.timeouts == 2) and idle.recv(1) == b''
+        synced(driver, 8 * MS)
+        assert server.stats.timeouts == 2 and server.clients == 1
         with VirtualBusClient(server.address) as later:
-            assert who_am_i(later, (k + 1) * MS) == b'\x00\x98'
+            assert who_am_i(later, 9 * MS) == b'\x00\x98'
         driver.close()
         half.close()
         idle.close()
