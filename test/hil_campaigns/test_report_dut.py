@@ -11,6 +11,7 @@ import pytest
 
 from hil_autopilot.conversions import odometry_fields
 from hil_campaigns.campaign import load_campaign, parse_campaign
+from hil_campaigns.outcome import RUN_SUMMARY_KEY
 from hil_campaigns.report import load_run, main
 from hil_campaigns.report_dut import _enu_flu_to_ned_frd, estimate_errors, headline, load_dut, run_summary
 from hil_campaigns.runner import run_campaign
@@ -80,7 +81,7 @@ def test_the_estimate_of_a_nominal_hover_is_close_to_truth(closed_loop_bag):
     # a frame mix-up (ENU vs NED, FLU vs FRD) shows as tens of degrees or metres
     assert e["att_rms_deg"] < 3.0 and e["tilt_rms_deg"] < 3.0 and e["heading_rms_deg"] < 10.0 and e["pos_rms_m"] < 2.0
     whole = estimate_errors(run, dut)
-    summary = json.loads(run.bag.custom_data["hil.run_summary"])
+    summary = json.loads(run.bag.custom_data[RUN_SUMMARY_KEY])
     # one definition (outcome.estimate_error_series): the report's maxima over the whole run are the summary's
     # (the estimate went through the bag's ENU/FLU Odometry and back: rounding only)
     assert whole["att_max_deg"] == pytest.approx(summary["max_est_att_err_deg"], rel=1e-9, abs=1e-6)

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -34,11 +34,13 @@ from numpy.typing import NDArray
 from hil_dynamics.models.frames import quat_rotate, quat_to_euler
 from hil_faults.models.fault import FaultCase
 
-__all__ = ["OUTCOMES", "RunSummary", "classify", "estimate_error_series", "quat_angle_deg"]
+__all__ = ["OUTCOMES", "RUN_SUMMARY_KEY", "RunSummary", "classify", "estimate_error_series", "parse_run_summary",
+           "quat_angle_deg"]
 
 OUTCOMES = ("nominal", "degraded", "failsafe-landed", "lost-control", "crashed")
 _FAILSAFE_KINDS = ("failsafe_estimator", "failsafe_gnss_loss", "failsafe_motor_cut")
 _DETECT_KINDS = ("ekf_flag", "imu_failover")
+RUN_SUMMARY_KEY = "hil.run_summary"  # the bag custom_data key of a closed-loop run's RunSummary.to_json()
 
 
 @dataclass
@@ -59,7 +61,21 @@ class RunSummary:
     dut_events: list[dict[str, Any]] = field(default_factory=list)
 
     def to_json(self) -> str:
+        """The text stored under :data:`RUN_SUMMARY_KEY` in the bag's custom data."""
         return json.dumps(asdict(self), sort_keys=True, allow_nan=False, default=float)
+
+
+def parse_run_summary(custom_data: Mapping[str, str]) -> dict[str, Any] | None:
+    """The run summary a bag's ``custom_data`` holds under :data:`RUN_SUMMARY_KEY` (the dict of
+    :meth:`RunSummary.to_json`), None for an open-loop bag or text that is not a JSON object."""
+    text = custom_data.get(RUN_SUMMARY_KEY)
+    if not text:
+        return None
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return None
+    return data if isinstance(data, dict) else None
 
 
 def quat_angle_deg(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -48,6 +48,7 @@ from hil_campaigns.bag import BagData, read_bag
 from hil_campaigns.bag.writer import incomplete_mark
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import LabelTable, read_labels
+from hil_campaigns.outcome import RUN_SUMMARY_KEY
 from hil_common.errors import HilError
 from hil_dynamics.models.frames import enu_to_ned, frd_to_flu, quat_to_dcm
 from hil_faults.models import catalog
@@ -656,7 +657,7 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows:
         return ""
     errors = report_dut.estimate_errors(run, dut) if dut is not None else dict.fromkeys(report_dut.ERROR_KEYS, math.nan)
     if summary is None:
-        summary = {"outcome": "unknown (no hil.run_summary in the bag metadata)"}
+        summary = {"outcome": f"unknown (no {RUN_SUMMARY_KEY} in the bag metadata)"}
     # the reference DUT reads the sensor messages (dut path: message): a bus or receiver fault that leaves
     # them untouched (peak deviation 0) cannot change the flight until the chip-level DUT path exists
     notes = [f"fault {r.fault_id} ({r.layer} layer, {r.mode}): the DUT reads the sensor messages (dut path: "

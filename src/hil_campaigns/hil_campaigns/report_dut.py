@@ -27,7 +27,6 @@ against the truth sample at or after it.
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -37,7 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_campaigns.outcome import estimate_error_series
+from hil_campaigns.outcome import estimate_error_series, parse_run_summary
 from hil_campaigns.report import _fmt, _shade, _stamps, _window_ns
 from hil_dynamics.models.frames import (
     Q_ENU_NED,
@@ -92,15 +91,9 @@ class DutData:
 
 
 def run_summary(run: Any) -> dict[str, Any] | None:
-    """The bag's ``hil.run_summary`` (a dict), None for an open-loop bag or unreadable JSON."""
-    text = run.bag.custom_data.get("hil.run_summary")
-    if not text:
-        return None
-    try:
-        data = json.loads(text)
-    except ValueError:
-        return None
-    return data if isinstance(data, dict) else None
+    """The bag's ``hil.run_summary`` (a dict, :func:`hil_campaigns.outcome.parse_run_summary`), None for
+    an open-loop bag or unreadable JSON."""
+    return parse_run_summary(run.bag.custom_data)
 
 
 def _enu_flu_to_ned_frd(q_xyzw: NDArray[np.float64]) -> NDArray[np.float64]:

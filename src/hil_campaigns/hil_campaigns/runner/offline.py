@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from hil_campaigns.bag import BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign, SensorSpec
 from hil_campaigns.closedloop import ClosedLoopFlight, fly, write_dut_topics
-from hil_campaigns.outcome import RunSummary, classify
+from hil_campaigns.outcome import RUN_SUMMARY_KEY, RunSummary, classify
 from hil_campaigns.runner.faults import write_faults
 from hil_campaigns.runner.messages import SensorTopics, layout
 from hil_campaigns.runner.models import custom_data, sensor_with_stream, sim_kwargs, truth_cache
@@ -118,7 +118,7 @@ def run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | 
     bag = BagWriter(bag_path, storage=storage, custom_data=custom_data(c, "offline")).open()
     try:
         if flight is not None:
-            bag.set_custom_data("hil.run_summary", summary.to_json())
+            bag.set_custom_data(RUN_SUMMARY_KEY, summary.to_json())
             with clock("dut messages"):
                 write_dut_topics(bag, flight)
         with clock("faults"):

@@ -17,6 +17,7 @@ from typing import Any
 
 from hil_campaigns.bag.metadata import bag_custom_data
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.outcome import parse_run_summary
 from hil_campaigns.sweep.files import CAMPAIGN_FILE, MANIFEST, bag_digest, message_count, run_dir_of
 from hil_campaigns.sweep.plan import RunPlan
 from hil_campaigns.sweep.spec import plain
@@ -58,11 +59,10 @@ def run_summary_of(bag: Path) -> dict[str, Any] | None:
     """The scalars of a closed-loop bag's ``hil.run_summary`` (outcome class, stage times, errors; the
     event lists left out), None for an open-loop bag or one without readable metadata."""
     try:
-        text = bag_custom_data(bag).get("hil.run_summary")
-        data = json.loads(text) if text else None
-    except (OSError, ValueError, KeyError, TypeError):
+        data = parse_run_summary(bag_custom_data(bag))
+    except (OSError, ValueError, KeyError, TypeError):  # no metadata.yaml (CampaignError) or unreadable
         return None
-    if not isinstance(data, dict):
+    if data is None:
         return None
     return {k: v for k, v in data.items() if isinstance(v, str | int | float | type(None)) and not isinstance(v, bool)}
 
