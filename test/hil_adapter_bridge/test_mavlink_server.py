@@ -64,13 +64,12 @@ def test_a_lockstep_run_delivers_px4_units_and_waits_for_answers_only_after_the_
             hil.on_gnss(GnssSolution(t_ns=t, lat_deg=47.5, lon_deg=8.5, height_m=520.0, hmsl_m=470.0,
                                      vel_ned_mps=(3.0, 4.0, -1.0), h_acc_m=0.8, v_acc_m=1.2, num_sv=14))
         hil.on_imu(chunk(t))
-        n = len(controls)
-        # gazebo-classic's rule: wait for the answer only once PX4 has answered at all
-        got = until(lambda n=n: bool(controls.extend(hil.poll()) or len(controls) > n), standin=px,
-                    timeout_s=3.0 if first_reply is not None else 0.05)
-        if got and first_reply is None:
+        # whether PX4 answers is PX4's to decide: wait until it has taken this HIL_SENSOR, then for its answer
+        assert until(lambda t=t: bool(controls.extend(hil.poll())) or px.clock_usec == t // 1000, standin=px), k
+        if px.answered and first_reply is None:
             first_reply = k
-        assert got or first_reply is None, k
+        assert until(lambda: bool(controls.extend(hil.poll())) or len(controls) == px.answered, standin=px), k
+        assert first_reply is None or px.answered == k - first_reply + 1, k  # once it answers, every step
     sensors = [m for m in px.received if m.get_type() == "HIL_SENSOR"]
     gps = [m for m in px.received if m.get_type() == "HIL_GPS"]
     assert len(sensors) == 200 and first_reply == 2  # PX4's loop first runs on its second clock tick
