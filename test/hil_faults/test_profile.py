@@ -83,3 +83,32 @@ def test_the_compiled_hash_is_splitmix64_of_time_key_and_lane():
         assert [int(x) for x in h[i]] == [_splitmix_reference((kt + (lane + 1) * 0x9E3779B97F4A7C15) & m)
                                           for lane in range(3)]
     assert profile.stream_key(7, "noise") == _splitmix_reference(7 ^ zlib.crc32(b"noise"))
+
+
+@pytest.mark.parametrize("kw", [dict(intermittency="periodic", period_s=0.3, duty=0.4),
+                                dict(intermittency="random", rate_hz=4.0)])
+def test_next_switch_is_the_next_change_of_the_intermittency_mask(kw):
+    """Each returned time is a switch (the mask differs 1 ns before), and the mask is constant on a
+    1 ms grid between two returned times: no switch is skipped."""
+    f = fault(**kw)
+    t = np.arange(0, 6_000) * MS  # from before the onset
+    m = profile.intermittency_mask(f, t)
+    after, n = 0, 0
+    while after < int(t[-1]):
+        nxt = profile.next_switch_ns(f, after)
+        assert nxt is not None and nxt > after
+        inside = (t > after) & (t < nxt)
+        assert (m[inside] == profile.intermittency_mask(f, [after])[0]).all(), (after, nxt)
+        if nxt < int(t[-1]):
+            assert bool(profile.intermittency_mask(f, [nxt])[0]) != bool(profile.intermittency_mask(f, [nxt - 1])[0])
+            n += 1
+        after = nxt
+    assert n >= 8
+
+
+def test_periodic_ns_clamps_period_and_duty():
+    assert profile.periodic_ns(fault(intermittency="periodic", period_s=0.3, duty=0.4)) == (300_000_000, 120_000_000)
+    assert profile.periodic_ns(fault(intermittency="periodic", period_s=1e300, duty=2.0)) == (profile.NS_NEVER,) * 2
+    assert profile.periodic_ns(fault(intermittency="periodic", period_s=0.0, duty=float("nan"))) == (1, 0)
+    assert profile.next_switch_ns(fault(intermittency="periodic", period_s=1.0, duty=1.0), 0) is None
+    assert profile.next_switch_ns(fault(), 0) is None

@@ -42,6 +42,8 @@ __all__ = [
     "hash_u64",
     "intermittency_mask",
     "mix64",
+    "next_switch_ns",
+    "periodic_ns",
     "stream_key",
     "uniform01",
     "standard_normal",
@@ -151,10 +153,15 @@ def window_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
     return m
 
 
+def _draw_counts(seed: int, rate_hz: float, chunk: int) -> NDArray[np.int64]:
+    """The Poisson switch counts of the ``_CHUNK_BLOCKS`` blocks of one chunk (uncached: the one draw)."""
+    rng = np.random.default_rng([seed & _MASK64, 0x7E1E, chunk])
+    return rng.poisson(rate_hz * RANDOM_BLOCK_NS * 1e-9, _CHUNK_BLOCKS).astype(np.int64)
+
+
 @lru_cache(maxsize=4096)
 def _chunk_counts(seed: int, rate_hz: float, chunk: int) -> NDArray[np.int64]:
-    rng = np.random.default_rng([seed & _MASK64, 0x7E1E, chunk])
-    counts = rng.poisson(rate_hz * RANDOM_BLOCK_NS * 1e-9, _CHUNK_BLOCKS).astype(np.int64)
+    counts = _draw_counts(seed, rate_hz, chunk)
     counts.setflags(write=False)
     return counts
 
@@ -173,9 +180,7 @@ def _chunk_prefix_parity(seed: int, rate_hz: float, chunk: int) -> int:
             _PREFIX.clear()
         pre = _PREFIX[key] = [0]
     while len(pre) <= chunk:
-        c = len(pre) - 1
-        rng = np.random.default_rng([seed & _MASK64, 0x7E1E, c])  # the draw of _chunk_counts, uncached
-        n = int(rng.poisson(rate_hz * RANDOM_BLOCK_NS * 1e-9, _CHUNK_BLOCKS).sum())
+        n = int(_draw_counts(seed, rate_hz, len(pre) - 1).sum())  # not cached: each chunk is summed once
         pre.append((pre[-1] + n) & 1)
     return pre[chunk]
 
@@ -192,6 +197,48 @@ def _block_switches(seed: int, rate_hz: float, block: int) -> tuple[int, NDArray
     return parity, offsets
 
 
+def periodic_ns(fault: FaultCase) -> tuple[int, int]:
+    """``(period_ns, on_ns)`` of the periodic schedule, clamped so nothing overflows: the period in
+    [1, NS_NEVER] ns, the duty in [0, 1] (NaN: 0, never on)."""
+    period_ns = min(max(s_to_ns(fault.period_s), 1), NS_NEVER)
+    duty = fault.duty if 0.0 <= fault.duty <= 1.0 else (1.0 if fault.duty > 1.0 else 0.0)
+    return period_ns, int(round(duty * period_ns))
+
+
+def _random_rate(fault: FaultCase) -> float:
+    """The random schedule's switching rate; 0 (no switching) when out of range or NaN."""
+    return fault.rate_hz if 0.0 <= fault.rate_hz <= MAX_RATE_HZ else 0.0
+
+
+def next_switch_ns(fault: FaultCase, after_ns: int, scan_blocks: int = 64) -> int | None:
+    """The earliest time > ``after_ns`` at which the intermittency schedule alone (window ignored, times
+    before the onset as at the onset) may switch: the next periodic edge, the next random switch, or,
+    with no random switch in ``scan_blocks`` blocks, the start of the block after them (a time to look
+    again); None when it never switches again (no intermittency, always or never on, past the last
+    evaluated random block). Never later than the true switch."""
+    kind = fault.intermittency or "none"
+    onset = fault.onset_ns
+    dt = max(int(after_ns) - onset, 0)
+    if kind == "periodic":
+        period, on = periodic_ns(fault)
+        if on <= 0 or on >= period:  # never or always on: no edges
+            return None
+        phase = dt % period
+        return onset + dt - phase + (on if phase < on else period)
+    rate = _random_rate(fault) if kind == "random" else 0.0
+    if rate == 0.0:
+        return None
+    block, off = divmod(dt, RANDOM_BLOCK_NS)
+    if block > _LAST_BLOCK:  # the schedule stopped switching (intermittency_mask)
+        return None
+    for b in range(block, block + scan_blocks):
+        _, switches = _block_switches(int(fault.seed), float(rate), int(b))
+        k = int(np.searchsorted(switches, off, side="right")) if b == block else 0
+        if k < len(switches):
+            return onset + b * RANDOM_BLOCK_NS + int(switches[k])
+    return onset + (block + scan_blocks) * RANDOM_BLOCK_NS
+
+
 def intermittency_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
     """The on/off schedule alone (True = on); times before the onset count as on."""
     t = _as_t_ns(t_ns)
@@ -200,12 +247,10 @@ def intermittency_mask(fault: FaultCase, t_ns: ArrayLike) -> NDArray[np.bool_]:
         return np.ones(t.shape, dtype=bool)
     dt = np.maximum(t - fault.onset_ns, 0)
     if kind == "periodic":
-        period_ns = min(max(s_to_ns(fault.period_s), 1), NS_NEVER)  # clamped: never an int64 overflow
-        duty = fault.duty if 0.0 <= fault.duty <= 1.0 else (1.0 if fault.duty > 1.0 else 0.0)  # NaN: off
-        on_ns = int(round(duty * period_ns))
+        period_ns, on_ns = periodic_ns(fault)
         return (dt % period_ns) < on_ns
     out = np.ones(t.shape, dtype=bool)
-    rate = fault.rate_hz if 0.0 <= fault.rate_hz <= MAX_RATE_HZ else 0.0  # out of range: no switching
+    rate = _random_rate(fault)
     if rate == 0.0:
         return out
     blocks = dt // RANDOM_BLOCK_NS

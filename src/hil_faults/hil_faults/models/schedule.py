@@ -213,31 +213,7 @@ def next_transition_ns(f: FaultCase, after_ns: int) -> int | None:
         return onset
     if end is not None and after_ns >= end:
         return None
-    nxt: int | None
-    inter = f.intermittency or "none"
-    dt = after_ns - onset
-    if inter == "periodic":
-        period = min(max(profile.s_to_ns(f.period_s), 1), profile.NS_NEVER)
-        duty = f.duty if 0.0 <= f.duty <= 1.0 else (1.0 if f.duty > 1.0 else 0.0)
-        on = int(round(duty * period))
-        if on <= 0 or on >= period:  # never or always on: no edges
-            nxt = None
-        else:
-            phase = dt % period
-            nxt = after_ns - phase + (on if phase < on else period)
-    elif inter == "random" and 0.0 < f.rate_hz <= profile.MAX_RATE_HZ:
-        block, off = divmod(dt, profile.RANDOM_BLOCK_NS)
-        if block > profile._LAST_BLOCK:  # the schedule stopped switching (intermittency_mask)
-            return end if end is not None else None
-        nxt = onset + (block + _SCAN_BLOCKS) * profile.RANDOM_BLOCK_NS  # re-check if no switch is near
-        for b in range(block, block + _SCAN_BLOCKS):
-            _, switches = profile._block_switches(int(f.seed), float(f.rate_hz), int(b))
-            k = int(np.searchsorted(switches, off, side="right")) if b == block else 0
-            if k < len(switches):
-                nxt = onset + b * profile.RANDOM_BLOCK_NS + int(switches[k])
-                break
-    else:
-        nxt = None
+    nxt = profile.next_switch_ns(f, after_ns, _SCAN_BLOCKS)  # None: the schedule never switches again
     if end is not None:
         nxt = end if nxt is None else min(nxt, end)
     return nxt
