@@ -105,9 +105,8 @@ def test_100k_bad_frames_and_reconnecting_clients_do_not_stop_the_controls():
         server.close()
 
 
-def test_a_second_client_is_refused_and_takes_over_only_from_a_silent_owner():
-    now = [0.0]
-    server = HilServer("127.0.0.1", 0, owner_idle_s=2.0, clock_s=lambda: now[0])
+def test_a_second_client_is_refused_while_the_owner_is_connected_and_owns_the_link_once_it_closed():
+    server = HilServer("127.0.0.1", 0)
     try:
         a = socket.create_connection(server.address)
         deadline = time.monotonic() + 3.0
@@ -117,13 +116,15 @@ def test_a_second_client_is_refused_and_takes_over_only_from_a_silent_owner():
         while server.stats.refused < 1 and time.monotonic() < deadline:
             server.poll(0.01)
         assert server.stats.refused == 1 and server.peer == a.getsockname()  # the owner keeps the link
-        assert b.recv(10) == b""  # refused: closed by the server
-        now[0] = 2.5  # the owner has sent nothing for longer than owner_idle_s: half-open
-        c = socket.create_connection(server.address)
-        while server.stats.taken_over < 1 and time.monotonic() < deadline:
+        assert b.recv(10) == b""  # refused: closed by the server, however long the owner has been silent
+        a.close()  # the owner's connection ends: the next client owns the link
+        while server.connected and time.monotonic() < deadline:
             server.poll(0.01)
-        assert server.stats.taken_over == 1 and server.peer == c.getsockname()
-        for s in (a, b, c):
+        c = socket.create_connection(server.address)
+        while not server.connected and time.monotonic() < deadline:
+            server.poll(0.01)
+        assert server.peer == c.getsockname() and server.stats.connections == 2 and server.stats.refused == 1
+        for s in (b, c):
             s.close()
     finally:
         server.close()

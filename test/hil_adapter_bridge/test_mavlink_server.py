@@ -121,7 +121,7 @@ def test_the_first_client_owns_the_session_a_second_one_is_refused(server):
     hil = MavlinkHil(server, CommFaults(), use_chips=False)
     hil.on_imu(chunk(1_000_000, 8))
     assert owner.wait_for("HIL_SENSOR", 1, 2.0)  # the owner still has the link
-    assert server.stats.connections == 1 and server.stats.taken_over == 0
+    assert server.stats.connections == 1
     intruder.close()
     owner.close()
     assert until(lambda: not server.connected, server)
@@ -155,8 +155,6 @@ def test_a_configured_peer_is_the_only_owner():
         right.close()
     finally:
         server.close()
-    with pytest.raises(BridgeError, match="owner_idle_s"):
-        HilServer("127.0.0.1", 0, owner_idle_s=0.0)
 
 
 def test_every_command_long_is_acknowledged(server):

@@ -8,9 +8,9 @@ address). A second connection while the owner is active is accepted, closed at o
 (``refused``): it never replaces the owner, so a stray client cannot take a running PX4's link. An
 owner whose connection ends (FIN, reset, error) is dropped and the next client becomes the owner (a
 restarted PX4 is picked up). A half-open owner (its host died without closing: nothing more will
-arrive) is detected two ways: TCP keep-alive on the owner's socket (probes after 2 s idle, 3 x 1 s),
-and a newcomer is let in when the owner has sent nothing for ``owner_idle_s`` (``taken_over``).
-Incoming bytes go through pymavlink's parser in
+arrive) is found by TCP keep-alive on the owner's socket (probes after 2 s idle, 3 x 1 s) and dropped
+like any other; silence alone never lets a newcomer in (PX4 in lockstep is silent while the
+simulation pauses). Incoming bytes go through pymavlink's parser in
 robust mode; bad frames (CRC, unknown message ids, garbage) are counted and dropped. Outgoing bytes
 are queued and flushed without blocking; a client that stops reading for more than
 ``max_out_bytes`` is dropped rather than stalling the simulation. The caller drives it (``poll``);
@@ -23,8 +23,6 @@ import errno
 import select
 import socket
 import threading
-import time
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mavlink2
@@ -44,7 +42,6 @@ class ServerStats:
     connections: int = 0
     disconnects: int = 0
     refused: int = 0
-    taken_over: int = 0
     rx_bytes: int = 0
     rx_messages: int = 0
     bad_data: int = 0
@@ -72,17 +69,11 @@ class HilServer:
     """The simulator side of PX4's MAVLink HIL link (see module docstring)."""
 
     def __init__(self, host: str = "127.0.0.1", port: int = DEFAULT_PORT, *, system_id: int = 1,
-                 component_id: int = 51, max_out_bytes: int = 1 << 20, peer_host: str | None = None,
-                 owner_idle_s: float = 5.0, clock_s: Callable[[], float] = time.monotonic) -> None:
+                 component_id: int = 51, max_out_bytes: int = 1 << 20, peer_host: str | None = None) -> None:
         host, port = check_address(host, port, field_name="mavlink address")
-        if not owner_idle_s > 0.0:
-            raise BridgeError(f"mavlink owner_idle_s = {owner_idle_s} not allowed (allowed: > 0 s)")
         if peer_host:
             check_address(peer_host, 1, field_name="mavlink peer")
         self.peer_host = peer_host or None
-        self.owner_idle_s = float(owner_idle_s)
-        self._clock = clock_s
-        self._last_rx_s = 0.0
         self.stats = ServerStats()
         self._lock = threading.RLock()
         self._listen = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
@@ -167,20 +158,13 @@ class HilServer:
                 if exc.errno in (errno.EAGAIN, errno.ECONNABORTED, errno.EMFILE, errno.ENFILE):
                     return
                 raise
-            if self.peer_host is not None and addr[0] != self.peer_host:
+            if self._client is not None or (self.peer_host is not None and addr[0] != self.peer_host):
                 self._refuse(conn)
                 continue
-            if self._client is not None:
-                if self._clock() - self._last_rx_s < self.owner_idle_s:
-                    self._refuse(conn)
-                    continue
-                self.stats.taken_over += 1  # the owner went silent: half-open, its host is gone
-                self._drop_client()
             conn.setblocking(False)
             conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             _keepalive(conn)
             self._client, self._peer = conn, addr
-            self._last_rx_s = self._clock()
             self._rx = self._new_parser()
             self.heartbeat_seen = False
             self.stats.connections += 1
@@ -207,7 +191,6 @@ class HilServer:
                 self._drop_client()
                 break
             self.stats.rx_bytes += len(data)
-            self._last_rx_s = self._clock()
             try:
                 msgs = self._rx.parse_buffer(data) or []
             except Exception:  # pymavlink raises assorted errors on some garbage; drop and resync

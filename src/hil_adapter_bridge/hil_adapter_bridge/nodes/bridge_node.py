@@ -108,9 +108,6 @@ class BridgeNode(Node):
                                                           integer_range=_irange(0, 255)))
         self.declare_parameter("mavlink_peer_host", "", _d(
             "the only client address that may own the MAVLink session ('' = the first client)", ro))
-        self.declare_parameter("mavlink_owner_idle_s", 5.0, _d(
-            "a new MAVLink client may take over from an owner silent this long [s] (half-open) [0.1..600]", ro,
-            floating_point_range=_frange(0.1, 600.0)))
         self.declare_parameter("mavlink_rate_hz", 0.0, _d(
             "HIL_SENSOR rate [Hz] (PX4 SITL: 250); 0 = one per IMU message [0..10000]", ro,
             floating_point_range=_frange(0.0, 1e4)))
@@ -194,8 +191,7 @@ class BridgeNode(Node):
         if bool(g("mavlink_enabled").value):
             port = int(g("mavlink_port").value) + int(g("mavlink_instance").value)
             self.server = HilServer(str(g("mavlink_host").value), port,
-                                    peer_host=str(g("mavlink_peer_host").value) or None,
-                                    owner_idle_s=float(g("mavlink_owner_idle_s").value))
+                                    peer_host=str(g("mavlink_peer_host").value) or None)
             self.mavlink = MavlinkHil(self.server, self.faults, imu=self.imus[:MAX_IMUS], mag=self.mags[:MAX_MAGS],
                                       baro=self.baros[:MAX_BAROS], gnss=self.gnss[:MAX_GPS],
                                       use_chips=bool(g("mavlink_use_chips").value),
@@ -371,7 +367,7 @@ class BridgeNode(Node):
             parts.append(f"mavlink {'connected ' + str(self.server.peer) if self.server.connected else 'waiting'} "
                          f"steps {m.steps} controls {m.controls} commands {m.commands} "
                          f"(unsupported {m.commands_unsupported}) bad {s.bad_data + s.unknown}; sessions "
-                         f"{s.connections} refused {s.refused} taken over {s.taken_over} dropped {s.disconnects}")
+                         f"{s.connections} refused {s.refused} dropped {s.disconnects}")
         return "; ".join(parts) or "no output enabled"
 
     def _io_loop(self) -> None:
