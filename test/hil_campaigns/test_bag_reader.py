@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from hil_campaigns.bag import QOS_LATCHED, BagWriter, blank, read_bag
+from hil_campaigns.errors import CampaignError
 
 
 @pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
@@ -33,3 +34,15 @@ def test_a_written_bag_reads_back_with_the_same_payloads_times_and_metadata(tmp_
         np.stack([table[f"linear_acceleration.{a}"] for a in "xyz"], axis=1), acc)
     assert data["/hil/imu0/temperature"].messages()[0].temperature == 31.5
     assert data["/hil/faults/set"].table() is not None or len(data["/hil/faults/set"]) == 1
+
+
+def test_a_cut_bag_raises_one_campaign_error_naming_it_and_the_repair(tmp_path, imu_block):
+    t, buf, _ = imu_block(200)
+    with BagWriter(tmp_path / "bag") as bag:
+        bag.add_topic("/hil/imu0/imu", "sensor_msgs/msg/Imu")
+        bag.write_block("/hil/imu0/imu", t, buf)
+    mcap = tmp_path / "bag" / "bag.mcap"
+    mcap.write_bytes(mcap.read_bytes()[:-100])  # the footer and part of the summary gone
+    with pytest.raises(CampaignError, match=r"bag: not a readable bag \(.*`hil bag repair`") as info:
+        read_bag(tmp_path / "bag")
+    assert str(info.value).startswith(str(tmp_path / "bag") + ": ")

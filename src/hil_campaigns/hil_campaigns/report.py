@@ -607,13 +607,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print(f"sensitivity of {args.bag}: {len({r.param for r in rows_s})} parameters, {len(rows_s)} levels; "
                   "wrote " + ", ".join(str(p) for p in paths))
             return 0
-        try:
-            run = load_run(args.bag)
-        except HilError:
-            raise
-        except Exception as exc:  # rosbags' ReaderError, a cut MCAP, an OSError: one line naming the path
-            raise CampaignError(f"{args.bag}: not a readable bag ({type(exc).__name__}: {str(exc)[:200]}); "
-                                "`hil bag repair` rebuilds the summary of a cut MCAP") from None
+        run = load_run(args.bag)  # an unreadable bag: read_bag's CampaignError naming it
         mark = incomplete_mark(run.bag.custom_data)
         if mark is not None:  # first line of the report: results past the time reached mean nothing
             print(f"INCOMPLETE bag: the run stopped at t = {mark.get('t_reached_s')} s ({mark.get('reason')}); "

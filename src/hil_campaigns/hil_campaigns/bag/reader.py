@@ -4,6 +4,8 @@ An indexed, uncompressed-by-file MCAP bag (what :class:`~hil_campaigns.bag.write
 writes) is read by :func:`~hil_campaigns.bag.storage_mcap.read_mcap_messages`; anything else, or
 ``engine='rosbags'``, by rosbags' ``Reader``. Messages come back per topic in log-time order as raw
 CDR; :meth:`TopicData.table` decodes a fixed-layout topic in bulk (:class:`~hil_campaigns.bag.cdr.CdrLayout`).
+A bag that cannot be read (a cut MCAP, bad metadata.yaml, an OSError) raises one ``CampaignError``
+naming the path and pointing to ``hil bag repair``.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ from hil_campaigns.bag.metadata import bag_custom_data
 from hil_campaigns.bag.storage_mcap import McapUnsupported, read_mcap_messages
 from hil_campaigns.bag.types import typestore as default_typestore
 from hil_campaigns.errors import CampaignError
+from hil_common.errors import HilError
 
 __all__ = ["BagData", "TopicData", "read_bag"]
 
@@ -82,10 +85,22 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *, engine: s
     """Read a rosbag2 (MCAP or sqlite3) into memory, messages in log-time order per topic.
 
     ``engine``: ``auto`` (the fast MCAP reader for indexed MCAP files, else rosbags) or ``rosbags``.
+    Raises ``CampaignError`` naming ``path`` when the bag cannot be read (rosbags' errors, a cut
+    MCAP, an OSError are translated here).
     """
     if engine not in ("auto", "rosbags"):
         raise CampaignError(f"engine: {engine!r} is not one of auto, rosbags")
     path = Path(path)
+    try:
+        return _read_bag(path, topics, engine)
+    except HilError:
+        raise
+    except Exception as exc:  # rosbags' ReaderError, a cut MCAP, a bad metadata.yaml, an OSError
+        raise CampaignError(f"{path}: not a readable bag ({type(exc).__name__}: {exc}); "
+                            "`hil bag repair` rebuilds the summary of a cut MCAP") from None
+
+
+def _read_bag(path: Path, topics: Iterable[str] | None, engine: str) -> BagData:
     custom = bag_custom_data(path)
     info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
     storage = str(info.get("storage_identifier", ""))
