@@ -53,7 +53,7 @@ from hil_adapter_bridge.link.protocol import Role
 from hil_adapter_bridge.link.samples import ImuChunk
 from hil_adapter_bridge.mavlink.hil_bridge import MAX_BAROS, MAX_GPS, MAX_IMUS, MAX_MAGS, MavlinkHil
 from hil_adapter_bridge.mavlink.server import HilServer
-from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_NAMES, QOS_RELIABLE, qos_named
+from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_RELIABLE, qos_named
 from hil_common.rosenv import run_node
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
@@ -153,10 +153,7 @@ class BridgeNode(Node):
         src = str(g("imu_source").value)
         if src not in ("batch", "imu"):
             raise BridgeError(f"parameter 'imu_source' = {src!r} not allowed (allowed: batch, imu)")
-        qname = str(g("sensor_qos").value)
-        if qname not in QOS_NAMES:
-            raise BridgeError(f"parameter 'sensor_qos' = {qname!r} not allowed (allowed: {', '.join(QOS_NAMES)})",
-                              field="sensor_qos")
+        q = qos_named(str(g("sensor_qos").value), "sensor_qos", BridgeError)
         try:
             utc = datetime.fromisoformat(str(g("utc_start").value))
         except ValueError:
@@ -196,7 +193,6 @@ class BridgeNode(Node):
                                       baro=self.baros[:MAX_BAROS], gnss=self.gnss[:MAX_GPS],
                                       use_chips=bool(g("mavlink_use_chips").value),
                                       rate_hz=float(g("mavlink_rate_hz").value), utc_start=utc)
-        q = qos_named(qname, "sensor_qos", BridgeError)
         for name in self.imus:
             if src == "batch":
                 self.create_subscription(ImuBatch, f"/hil/{name}/batch", partial(self._on_batch, name), q)
