@@ -120,3 +120,42 @@ def test_a_small_vertical_accel_bias_is_absorbed_by_the_bias_state():
     assert summary.max_pos_err_vs_twin_m is not None and summary.max_pos_err_vs_twin_m < 3.0
     bias = flight.log.est[-1].accel_bias_frd_mps2[2]
     assert bias == pytest.approx(0.3, abs=0.12)  # the EKF learned the bias it was given
+
+
+def test_the_offline_bag_carries_the_node_s_dut_messages_byte_for_byte(nominal, tmp_path):
+    """/hil/actuators and /hil/dut/* of the offline runner are the autopilot node's messages (one field
+    builder, hil_autopilot.conversions): the CDR the node would publish for the same log (padding
+    zeroed: Fast CDR leaves it uninitialised, the recorder canonicalises it)."""
+    rclpy_serialization = pytest.importorskip("rclpy.serialization")
+    from hil_autopilot.nodes.autopilot_node import command_msg, estimate_msg, event_msg, status_msg
+    from hil_campaigns.bag import BagWriter, canonical_cdr, read_bag
+    from hil_campaigns.closedloop import write_dut_topics
+    from hil_common.frames import quat_to_dcm
+
+    _, flight = nominal
+    log = flight.log
+    with BagWriter(tmp_path / "dut") as bag:
+        write_dut_topics(bag, flight)
+    data = read_bag(tmp_path / "dut")
+    want = {
+        "/hil/actuators": [command_msg(t, u, a) for t, u, a in zip(log.cmd_t_ns, log.cmd_controls, log.cmd_armed,
+                                                                     strict=True)],
+        "/hil/dut/estimate": [estimate_msg(e, e.t_ns) for e in log.est],
+        "/hil/dut/status": [status_msg(st, st.t_ns) for st in log.status],
+        "/hil/dut/events": [event_msg(ev) for ev in log.events],
+    }
+    for topic, msgs in want.items():
+        td = data.topics[topic]
+        assert len(td.raw) == len(msgs) > 0, topic
+        for k, (raw, m) in enumerate(zip(td.raw, msgs, strict=True)):
+            node_cdr = canonical_cdr(rclpy_serialization.serialize_message(m), td.msgtype)
+            assert bytes(raw) == node_cdr, f"{topic}[{k}] differs from the node's message"
+    # the REP-103 choices: twist in base_link FLU, the EKF's variances, lockstep as the node sends it
+    est = data.topics["/hil/dut/estimate"].messages()[-1]
+    q = est.pose.pose.orientation
+    v_enu = np.array([log.est[-1].vel_ned_mps[1], log.est[-1].vel_ned_mps[0], -log.est[-1].vel_ned_mps[2]])
+    v_flu = quat_to_dcm([q.w, q.x, q.y, q.z]).T @ v_enu
+    lin = est.twist.twist.linear
+    np.testing.assert_allclose([lin.x, lin.y, lin.z], v_flu, atol=1e-12)
+    assert est.child_frame_id == "base_link" and est.pose.covariance[0] > 0.0 and est.twist.covariance[21] == -1.0
+    assert all(m.lockstep and m.source == 3 for m in data.topics["/hil/actuators"].messages())

@@ -10,6 +10,12 @@ in floating point) and the attitude conversion are hil_common.frames', as the pl
 (absent without a fix) and the hil_msgs/GnssStatus of one solution, as a u-blox driver reports it:
 fix type, position, NED velocity, the receiver's own accuracy estimates and satellites used. A
 no-fix epoch is passed on (fix type 0, NaN position): the estimator times the GNSS out itself.
+
+The outputs' field values (``estimate_fields``, ``status_fields``, ``event_fields``,
+``command_fields``: plain numbers keyed by message field name, headers aside) are built here once,
+for the node's rclpy messages and for the offline runner's bag (hil_campaigns.closedloop), so both
+publish the same /hil/actuators and /hil/dut/* payloads. ``lockstep`` is True in both: the offline
+bag records what the node sends in lockstep (it answers every step only after its samples).
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_common.frames import flu_to_frd, ned_to_enu, quat_ned_frd_to_enu_flu
+from hil_common.frames import flu_to_frd, ned_to_enu, quat_ned_frd_to_enu_flu, quat_to_dcm
 from hil_common.stamps import stamp_to_ns
 
 __all__ = [
@@ -31,10 +37,20 @@ __all__ = [
     "imu_inputs",
     "mag_from_msg",
     "mag_inputs",
+    "ESTIMATE_CHILD_FRAME",
+    "ESTIMATE_FRAME",
+    "SOURCE_EXTERNAL",
+    "command_fields",
+    "estimate_fields",
+    "event_fields",
     "odometry_fields",
+    "status_fields",
 ]
 
 GAUSS_PER_TESLA = 1.0e4
+ESTIMATE_FRAME = "map"  # nav_msgs/Odometry header.frame_id: the pose in map ENU (REP-103)
+ESTIMATE_CHILD_FRAME = "base_link"  # child_frame_id: the twist in base_link FLU (as nav_msgs/Odometry says)
+SOURCE_EXTERNAL = 3  # hil_msgs/ActuatorCommand.SOURCE_EXTERNAL: a device under test wrote the command
 
 
 def _f32(x: float) -> float:
@@ -95,3 +111,55 @@ def odometry_fields(pos_ned_m: NDArray[np.float64], vel_ned_mps: NDArray[np.floa
     as REP-103 wants it: pose in the map frame ENU, orientation of base_link FLU; w >= 0)."""
     w, x, y, z = quat_ned_frd_to_enu_flu(quat_wxyz)
     return ned_to_enu(pos_ned_m), ned_to_enu(vel_ned_mps), np.array([x, y, z, w])
+
+
+def estimate_fields(e: Any) -> dict[str, Any]:
+    """nav_msgs/Odometry field values of an ``Estimate``: ``frame_id`` (map, ENU), ``child_frame_id``
+    (base_link, FLU), ``position`` (3,) ENU, ``orientation`` (x, y, z, w) FLU->ENU, ``linear`` (3,) the
+    velocity in base_link FLU, ``pose_covariance`` and ``twist_covariance`` (36,) row-major.
+
+    Covariances: the EKF's diagonal (dtheta_ned, dv_ned, dp_ned, ...) with NED -> ENU swapping north
+    and east; the velocity variances are the world axes' (a small-tilt approximation in base_link);
+    the angular rate is not estimated (its first variance -1)."""
+    pos, vel, q = odometry_fields(e.pos_ned_m, e.vel_ned_mps, e.quat_wxyz)
+    v_flu = quat_to_dcm([q[3], q[0], q[1], q[2]]).T @ vel  # R(q_enu_flu)^T v_enu
+    c = e.cov_diag
+    pc = [0.0] * 36
+    for k, var in enumerate((c[7], c[6], c[8], c[1], c[0], c[2])):
+        pc[7 * k] = float(var)
+    tc = [0.0] * 36
+    for k, var in enumerate((c[4], c[3], c[5])):
+        tc[7 * k] = float(var)
+    tc[21] = -1.0
+    return {"frame_id": ESTIMATE_FRAME, "child_frame_id": ESTIMATE_CHILD_FRAME,
+            "position": tuple(float(x) for x in pos), "orientation": tuple(float(x) for x in q),
+            "linear": tuple(float(x) for x in v_flu), "pose_covariance": pc, "twist_covariance": tc}
+
+
+def status_fields(st: Any) -> dict[str, Any]:
+    """hil_msgs/EstimatorStatus field values (all but the header, whose frame_id is '') of an
+    ``EstimatorStatus``."""
+    return {"t_ns": max(int(st.t_ns), 0), "instance": int(st.instance), "selected": int(st.selected),
+            "innov_vel_ned_mps": [float(x) for x in st.innov_vel_ned_mps],
+            "innov_pos_ne_m": [float(x) for x in st.innov_pos_ne_m], "innov_hgt_m": float(st.innov_hgt_m),
+            "innov_heading_rad": float(st.innov_heading_rad), "test_ratio_vel": float(st.test_ratio_vel),
+            "test_ratio_pos": float(st.test_ratio_pos), "test_ratio_hgt": float(st.test_ratio_hgt),
+            "test_ratio_heading": float(st.test_ratio_heading),
+            "combined_test_ratio": float(st.combined_test_ratio), "fault_flags": int(st.fault_flags),
+            "control_mode_flags": int(st.control_mode_flags),
+            "solution_status_flags": int(st.solution_status_flags),
+            "imu_consistency_gyro_radps": float(st.imu_consistency_gyro_radps),
+            "imu_consistency_accel_mps2": float(st.imu_consistency_accel_mps2),
+            "fault_names": list(st.fault_names), "mode": str(st.mode), "armed": bool(st.armed)}
+
+
+def event_fields(ev: Any) -> dict[str, Any]:
+    """hil_msgs/AutopilotEvent field values of an ``Event`` (t_ns >= 0, instance within int16)."""
+    return {"t_ns": max(int(ev.t_ns), 0), "kind": str(ev.kind), "reason": str(ev.reason),
+            "instance": max(-1, min(int(ev.instance), 32767)), "value": float(ev.value)}
+
+
+def command_fields(t_ns: int, controls: Any, armed: bool) -> dict[str, Any]:
+    """hil_msgs/ActuatorCommand field values of one command (the node's, answering step ``t_ns``)."""
+    return {"t_ns": int(t_ns), "controls": [float(x) for x in controls], "armed": bool(armed),
+            "source": SOURCE_EXTERNAL, "lockstep": True}

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from hil_autopilot.conversions import odometry_fields
+from hil_autopilot.conversions import command_fields, estimate_fields, event_fields, status_fields
 from hil_campaigns.bag import BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign
 from hil_campaigns.dut import DutLog, DutSpec, ReferenceDut
@@ -125,43 +125,48 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
 
 
 def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
-    """The DUT's outputs as the autopilot node publishes them: /hil/actuators (every control period),
-    /hil/dut/estimate (nav_msgs/Odometry, map ENU -> base_link FLU), /hil/dut/status (one
-    hil_msgs/EstimatorStatus per estimator instance) at the status rate, /hil/dut/events."""
+    """The DUT's outputs as the autopilot node publishes them, field for field (hil_autopilot.conversions'
+    builders, the node's): /hil/actuators (every control period; ``lockstep`` True, what the node sends
+    in lockstep), /hil/dut/estimate (nav_msgs/Odometry: pose in map ENU, twist in base_link FLU, the
+    EKF's variances), /hil/dut/status (one hil_msgs/EstimatorStatus per estimator instance) at the
+    status rate, /hil/dut/events."""
     s = bag.store
     log = flight.log
     bag.add_topic("/hil/actuators", "hil_msgs/msg/ActuatorCommand")
     bag.add_topic("/hil/dut/estimate", "nav_msgs/msg/Odometry")
     bag.add_topic("/hil/dut/status", "hil_msgs/msg/EstimatorStatus")
     bag.add_topic("/hil/dut/events", "hil_msgs/msg/AutopilotEvent")
+
+    def vec3(v: Any) -> Any:
+        return blank("geometry_msgs/msg/Vector3", s, x=v[0], y=v[1], z=v[2])
+
     for t, u, armed in zip(log.cmd_t_ns, log.cmd_controls, log.cmd_armed, strict=True):
-        bag.write("/hil/actuators", t, blank(
-            "hil_msgs/msg/ActuatorCommand", s, header=header_msg(t, "", s), t_ns=np.uint64(t),
-            controls=np.asarray(u, dtype=np.float32), source=3, armed=bool(armed), lockstep=False))
+        f = command_fields(t, u, armed)
+        f["t_ns"] = np.uint64(f["t_ns"])
+        f["controls"] = np.asarray(f["controls"], dtype=np.float32)
+        bag.write("/hil/actuators", t, blank("hil_msgs/msg/ActuatorCommand", s, header=header_msg(t, "", s), **f))
     for e in log.est:
-        pos, vel, q = odometry_fields(e.pos_ned_m, e.vel_ned_mps, e.quat_wxyz)
+        f = estimate_fields(e)
+        (px, py, pz), (qx, qy, qz, qw) = f["position"], f["orientation"]
         pose = blank("geometry_msgs/msg/PoseWithCovariance", s, pose=blank(
-            "geometry_msgs/msg/Pose", s, position=blank("geometry_msgs/msg/Point", s, x=pos[0], y=pos[1], z=pos[2]),
-            orientation=blank("geometry_msgs/msg/Quaternion", s, x=q[0], y=q[1], z=q[2], w=q[3])))
+            "geometry_msgs/msg/Pose", s, position=blank("geometry_msgs/msg/Point", s, x=px, y=py, z=pz),
+            orientation=blank("geometry_msgs/msg/Quaternion", s, x=qx, y=qy, z=qz, w=qw)),
+            covariance=np.asarray(f["pose_covariance"], dtype=np.float64))
         twist = blank("geometry_msgs/msg/TwistWithCovariance", s, twist=blank(
-            "geometry_msgs/msg/Twist", s, linear=blank("geometry_msgs/msg/Vector3", s, x=vel[0], y=vel[1], z=vel[2])))
-        bag.write("/hil/dut/estimate", e.t_ns, blank("nav_msgs/msg/Odometry", s, header=header_msg(e.t_ns, "map", s),
-                                                     child_frame_id="base_link", pose=pose, twist=twist))
+            "geometry_msgs/msg/Twist", s, linear=vec3(f["linear"])),
+            covariance=np.asarray(f["twist_covariance"], dtype=np.float64))
+        bag.write("/hil/dut/estimate", e.t_ns, blank(
+            "nav_msgs/msg/Odometry", s, header=header_msg(e.t_ns, f["frame_id"], s),
+            child_frame_id=f["child_frame_id"], pose=pose, twist=twist))
     for st in log.status:
-        bag.write("/hil/dut/status", st.t_ns, blank(
-            "hil_msgs/msg/EstimatorStatus", s, header=header_msg(st.t_ns, "", s), t_ns=np.uint64(st.t_ns),
-            instance=int(st.instance), selected=int(st.selected),
-            innov_vel_ned_mps=np.asarray(st.innov_vel_ned_mps, dtype=np.float32),
-            innov_pos_ne_m=np.asarray(st.innov_pos_ne_m, dtype=np.float32), innov_hgt_m=float(st.innov_hgt_m),
-            innov_heading_rad=float(st.innov_heading_rad), test_ratio_vel=float(st.test_ratio_vel),
-            test_ratio_pos=float(st.test_ratio_pos), test_ratio_hgt=float(st.test_ratio_hgt),
-            test_ratio_heading=float(st.test_ratio_heading), combined_test_ratio=float(st.combined_test_ratio),
-            fault_flags=int(st.fault_flags), control_mode_flags=int(st.control_mode_flags),
-            solution_status_flags=int(st.solution_status_flags),
-            imu_consistency_gyro_radps=float(st.imu_consistency_gyro_radps),
-            imu_consistency_accel_mps2=float(st.imu_consistency_accel_mps2), fault_names=list(st.fault_names),
-            mode=st.mode, armed=bool(st.armed)))
+        f = status_fields(st)
+        f["t_ns"] = np.uint64(f["t_ns"])
+        f["innov_vel_ned_mps"] = np.asarray(f["innov_vel_ned_mps"], dtype=np.float32)
+        f["innov_pos_ne_m"] = np.asarray(f["innov_pos_ne_m"], dtype=np.float32)
+        bag.write("/hil/dut/status", st.t_ns, blank("hil_msgs/msg/EstimatorStatus", s,
+                                                    header=header_msg(st.t_ns, "", s), **f))
     for ev in log.events:
-        bag.write("/hil/dut/events", ev.t_ns, blank(
-            "hil_msgs/msg/AutopilotEvent", s, header=header_msg(ev.t_ns, "", s), t_ns=np.uint64(ev.t_ns), kind=ev.kind,
-            reason=ev.reason, instance=int(ev.instance), value=float(ev.value)))
+        f = event_fields(ev)
+        f["t_ns"] = np.uint64(f["t_ns"])
+        bag.write("/hil/dut/events", ev.t_ns, blank("hil_msgs/msg/AutopilotEvent", s,
+                                                    header=header_msg(ev.t_ns, "", s), **f))

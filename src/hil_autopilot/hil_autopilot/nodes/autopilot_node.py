@@ -54,23 +54,26 @@ from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, Temper
 
 from hil_autopilot.conversions import (
     baro_from_msg,
+    command_fields,
+    estimate_fields,
+    event_fields,
     gnss_from_msgs,
     imu_from_msg,
     mag_from_msg,
-    odometry_fields,
+    status_fields,
 )
 from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import Params, load_params
 from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
-from hil_common.frames import quat_to_dcm
 from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
 from hil_common.rosenv import run_node
 from hil_common.stamps import stamp_from_ns, stamp_to_ns
 from hil_msgs.msg import ActuatorCommand, AutopilotEvent, EstimatorStatus, FaultLabel, GnssStatus
 
-__all__ = ["AutopilotNode", "load_airborne_start", "load_mission", "main", "resolve_params"]
+__all__ = ["AutopilotNode", "command_msg", "estimate_msg", "event_msg", "load_airborne_start", "load_mission", "main",
+           "resolve_params", "status_msg"]
 
 KINDS = ("imu", "mag", "baro", "gnss")
 DEFAULT_RATES_HZ = {"imu": 1000.0, "mag": 50.0, "baro": 100.0, "gnss": 5.0}  # the default chips' grids
@@ -289,9 +292,6 @@ class AutopilotNode(Node):
         self._next_period_ns = 0
         self._u = np.zeros(self.n_act)
         self._armed = True
-        self._cmd = ActuatorCommand()
-        self._cmd.source = ActuatorCommand.SOURCE_EXTERNAL
-        self._cmd.lockstep = True
 
         self.pub_cmd = self.create_publisher(ActuatorCommand, "/hil/actuators", QOS_COMMAND)
         self.pub_est = self.create_publisher(Odometry, "/hil/dut/estimate", QOS_COMMAND)
@@ -452,80 +452,58 @@ class AutopilotNode(Node):
                 self._publish_status(t)
             self.periods += 1
             self._publish_events()
-        c = self._cmd
-        c.header.stamp = stamp_from_ns(t)
-        c.t_ns = t
-        c.controls = self._u.tolist()
-        c.armed = self._armed
-        self.pub_cmd.publish(c)
+        self.pub_cmd.publish(command_msg(t, self._u, self._armed))
         self.steps_answered += 1
 
     # ------------------------------------------------------------------ telemetry
     def _publish_status(self, t: int) -> None:
-        stamp = stamp_from_ns(t)
-        e = self.ap.estimate()
-        pos, vel, q = odometry_fields(e.pos_ned_m, e.vel_ned_mps, e.quat_wxyz)
-        m = Odometry()
-        m.header.stamp = stamp
-        m.header.frame_id = "map"
-        m.child_frame_id = "base_link"
-        pp, o = m.pose.pose.position, m.pose.pose.orientation
-        pp.x, pp.y, pp.z = float(pos[0]), float(pos[1]), float(pos[2])
-        o.x, o.y, o.z, o.w = float(q[0]), float(q[1]), float(q[2]), float(q[3])
-        # nav_msgs: twist in the child frame (base_link FLU): R(q_enu_flu)^T v_enu
-        v_flu = quat_to_dcm([q[3], q[0], q[1], q[2]]).T @ vel
-        lin = m.twist.twist.linear
-        lin.x, lin.y, lin.z = float(v_flu[0]), float(v_flu[1]), float(v_flu[2])
-        c = e.cov_diag  # dtheta_ned, dv_ned, dp_ned, ...: NED -> ENU swaps north and east, keeps the sign of var
-        pc = [0.0] * 36
-        for k, var in enumerate((c[7], c[6], c[8], c[1], c[0], c[2])):
-            pc[7 * k] = float(var)
-        m.pose.covariance = pc
-        tc = [0.0] * 36
-        for k, var in enumerate((c[4], c[3], c[5])):  # velocity variances (world axes; small-tilt approx.)
-            tc[7 * k] = float(var)
-        tc[21] = -1.0  # angular rate: not estimated
-        m.twist.covariance = tc
-        self.pub_est.publish(m)
+        self.pub_est.publish(estimate_msg(self.ap.estimate(), t))
         for i in range(self.ap.n_imu):
-            st = self.ap.status(i)
-            sm = EstimatorStatus()
-            sm.header.stamp = stamp
-            sm.header.frame_id = "map"
-            sm.t_ns = t
-            sm.instance = i
-            sm.selected = st.selected
-            sm.innov_vel_ned_mps = [float(x) for x in st.innov_vel_ned_mps]
-            sm.innov_pos_ne_m = [float(x) for x in st.innov_pos_ne_m]
-            sm.innov_hgt_m = float(st.innov_hgt_m)
-            sm.innov_heading_rad = float(st.innov_heading_rad)
-            sm.test_ratio_vel = float(st.test_ratio_vel)
-            sm.test_ratio_pos = float(st.test_ratio_pos)
-            sm.test_ratio_hgt = float(st.test_ratio_hgt)
-            sm.test_ratio_heading = float(st.test_ratio_heading)
-            sm.combined_test_ratio = float(st.combined_test_ratio)
-            sm.fault_flags = int(st.fault_flags)
-            sm.control_mode_flags = int(st.control_mode_flags)
-            sm.solution_status_flags = int(st.solution_status_flags)
-            sm.imu_consistency_gyro_radps = float(st.imu_consistency_gyro_radps)
-            sm.imu_consistency_accel_mps2 = float(st.imu_consistency_accel_mps2)
-            sm.fault_names = st.fault_names
-            sm.mode = st.mode
-            sm.armed = st.armed
-            self.pub_status.publish(sm)
+            self.pub_status.publish(status_msg(self.ap.status(i), t))
             self.status_published += 1
 
     def _publish_events(self) -> None:
         for ev in self.ap.drain_events():
-            m = AutopilotEvent()
-            m.header.stamp = stamp_from_ns(ev.t_ns)
-            m.t_ns = max(int(ev.t_ns), 0)
-            m.kind = ev.kind
-            m.reason = ev.reason
-            m.instance = max(-1, min(int(ev.instance), 32767))
-            m.value = float(ev.value)
-            self.pub_events.publish(m)
+            self.pub_events.publish(event_msg(ev))
             self.events_published += 1
+
+
+# ---------------------------------------------------------------------- output messages (the offline bag's too)
+def command_msg(t_ns: int, controls: Any, armed: bool) -> ActuatorCommand:
+    """The ActuatorCommand answering step ``t_ns`` (fields: ``hil_autopilot.conversions.command_fields``)."""
+    c = ActuatorCommand(**command_fields(t_ns, controls, armed))
+    c.header.stamp = stamp_from_ns(t_ns)
+    return c
+
+
+def estimate_msg(e: Any, t_ns: int) -> Odometry:
+    """/hil/dut/estimate of an ``Estimate`` at ``t_ns`` (fields: ``conversions.estimate_fields``)."""
+    f = estimate_fields(e)
+    m = Odometry()
+    m.header.stamp = stamp_from_ns(t_ns)
+    m.header.frame_id = f["frame_id"]
+    m.child_frame_id = f["child_frame_id"]
+    pp, o, lin = m.pose.pose.position, m.pose.pose.orientation, m.twist.twist.linear
+    pp.x, pp.y, pp.z = f["position"]
+    o.x, o.y, o.z, o.w = f["orientation"]
+    lin.x, lin.y, lin.z = f["linear"]
+    m.pose.covariance = f["pose_covariance"]
+    m.twist.covariance = f["twist_covariance"]
+    return m
+
+
+def status_msg(st: Any, t_ns: int) -> EstimatorStatus:
+    """/hil/dut/status of one instance's ``EstimatorStatus`` (fields: ``conversions.status_fields``)."""
+    m = EstimatorStatus(**status_fields(st))
+    m.header.stamp = stamp_from_ns(t_ns)
+    return m
+
+
+def event_msg(ev: Any) -> AutopilotEvent:
+    """/hil/dut/events of one ``Event`` (fields: ``conversions.event_fields``)."""
+    m = AutopilotEvent(**event_fields(ev))
+    m.header.stamp = stamp_from_ns(ev.t_ns)
+    return m
 
 
 def _report(node: Any) -> None:
