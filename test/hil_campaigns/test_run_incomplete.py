@@ -3,7 +3,6 @@ in its first line; a finished run has no such mark (issue 18 item 5)."""
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import signal
@@ -16,6 +15,8 @@ import pytest
 
 pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
+
+from ros_helpers import private_domain  # noqa: E402
 
 from hil_campaigns.bag import read_bag  # noqa: E402
 from hil_campaigns.bag.writer import incomplete_mark  # noqa: E402
@@ -51,7 +52,7 @@ def _report_first_line(bag: Path, tmp_path: Path) -> tuple[int, str]:
 
 def test_a_finished_ros_run_has_no_incomplete_mark(tmp_path):
     c = parse_campaign(CAMPAIGN.format(duration=0.5, onset=0.2))
-    res = run_campaign(c, tmp_path / "run", mode="ros", domain_id=120 + os.getpid() % 80)
+    res = run_campaign(c, tmp_path / "run", mode="ros", domain_id=private_domain())
     data = read_bag(res.bag_path)
     assert incomplete_mark(data.custom_data) is None
     assert check_bag(res.bag_path) == []
@@ -63,7 +64,7 @@ def test_a_finished_ros_run_has_no_incomplete_mark(tmp_path):
 def test_an_interrupted_ros_run_is_marked_incomplete_and_the_report_says_so_first(tmp_path, sig):
     campaign = tmp_path / "stop_early.yaml"
     campaign.write_text(CAMPAIGN.format(duration=30.0, onset=25.0))
-    env = dict(os.environ, ROS_DOMAIN_ID=str(120 + (os.getpid() + int(sig)) % 80),
+    env = dict(os.environ, ROS_DOMAIN_ID=str(private_domain()),
                ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     proc = subprocess.Popen([sys.executable, "-m", "hil_campaigns.cli", "run", str(campaign), "--mode", "ros",
                              "--out", str(tmp_path / "out")], env=env, stdout=subprocess.PIPE,
@@ -92,6 +93,6 @@ def test_an_interrupted_ros_run_is_marked_incomplete_and_the_report_says_so_firs
     assert ("SIGINT" if sig == signal.SIGINT else "SIGTERM") in mark["reason"]
     truth_end_s = data["/hil/truth"].t_ns[-1] * 1e-9
     assert truth_end_s <= mark["t_reached_s"] + 1e-9  # the time reached bounds what the bag holds
+    assert mark["t_reached_s"] == round(mark["t_reached_ns"] * 1e-9, 9)  # the two forms of one time
     status, first = _report_first_line(bag, tmp_path)
-    assert first.startswith("INCOMPLETE bag: the run stopped at t = "), first
-    assert json.loads(data.custom_data["hil.incomplete"])["t_reached_ns"] == mark["t_reached_ns"]
+    assert status == 0 and first.startswith("INCOMPLETE bag: the run stopped at t = "), (status, first)
