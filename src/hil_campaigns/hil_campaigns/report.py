@@ -46,6 +46,7 @@ from numpy.typing import NDArray
 
 from hil_campaigns.bag import BagData, read_bag
 from hil_campaigns.bag.writer import incomplete_mark
+from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.labels import LabelTable, read_labels
 from hil_campaigns.outcome import RUN_SUMMARY_KEY
@@ -630,7 +631,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.compare is not None:
             written += _compare(run, args, out)
     except HilError as exc:
-        print(f"hil report: {exc}", file=sys.stderr)
+        print(f"hil report: {one_line(str(exc))}", file=sys.stderr)
         return 2
     if first:
         print(first)

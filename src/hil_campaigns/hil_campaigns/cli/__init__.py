@@ -12,9 +12,16 @@ from collections.abc import Callable, Sequence
 
 from hil_common.rosenv import ensure_loopback_discovery
 
-__all__ = ["COMMANDS", "main"]
+__all__ = ["COMMANDS", "main", "one_line"]
 
 Main = Callable[[Sequence[str]], int | None]
+
+
+def one_line(text: str, limit: int = 2000) -> str:
+    """``text`` on one line (newlines joined with '; '), at most ``limit`` characters: how every
+    sub-command prints an error or a refusal."""
+    flat = "; ".join(part.strip() for part in text.splitlines() if part.strip()) or text
+    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
 def _run() -> Main:

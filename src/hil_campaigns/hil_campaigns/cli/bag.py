@@ -15,6 +15,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 
 __all__ = ["check_bag", "main"]
@@ -77,7 +78,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 0
         problems = check_bag(args.bag)
     except (CampaignError, OSError) as exc:
-        print(f"hil bag {args.cmd}: {exc}", file=sys.stderr)
+        print(f"hil bag {args.cmd}: {one_line(str(exc))}", file=sys.stderr)
         return 2
     for line in problems:
         print(f"hil bag check: {args.bag}: {line}")

@@ -23,6 +23,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 from hil_common.errors import HilError
 from hil_faults.models import catalog
@@ -101,11 +102,6 @@ def _describe(f: FaultCase, state: str) -> str:
             f"{f.mode:<13} {f.magnitude:<10g} {f.onset_s:>8g} s -> {end}" + (f"  {extra}" if extra else ""))
 
 
-def _flat(text: str) -> str:
-    """A reason on one line."""
-    return " ".join(text.split())
-
-
 def _call(node: Any, srv_type: Any, name: str, request: Any, timeout: float) -> Any:
     import rclpy
 
@@ -132,7 +128,7 @@ def _run(args: argparse.Namespace, node: Any) -> int:
         req.relative_onset = bool(args.relative)
         r = _call(node, InjectFault, "/hil/faults/inject", req, args.timeout)
         if not r.accepted:
-            print(f"hil fault {args.cmd}: refused: {_flat(r.reason)}", file=sys.stderr)
+            print(f"hil fault {args.cmd}: refused: {one_line(r.reason)}", file=sys.stderr)
             return 1
         print(r.fault_id)
         return 0
@@ -143,7 +139,7 @@ def _run(args: argparse.Namespace, node: Any) -> int:
         req = ClearFault.Request(fault_id=args.fault_id, all=bool(args.all))
         r = _call(node, ClearFault, "/hil/faults/clear", req, args.timeout)
         if not r.accepted:
-            print(f"hil fault {args.cmd}: refused: {_flat(r.reason)}", file=sys.stderr)
+            print(f"hil fault {args.cmd}: refused: {one_line(r.reason)}", file=sys.stderr)
             return 1
         print(f"cleared {r.cleared}")
         return 0
@@ -175,7 +171,7 @@ def _run(args: argparse.Namespace, node: Any) -> int:
     if not r.accepted:
         hint = ("; the node reads only its campaign_roots: send the file's text with --text"
                 if "inside the campaign directories" in r.reason and not args.text else "")
-        print(f"hil fault load: refused: {_flat(r.reason)}{hint}", file=sys.stderr)
+        print(f"hil fault load: refused: {one_line(r.reason)}{hint}", file=sys.stderr)
         return 1
     print("\n".join(r.fault_ids) if r.fault_ids else "(no faults in the file)")
     return 0
@@ -187,7 +183,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             build_fault(args)
         except HilError as exc:
-            print(f"hil fault inject: {exc}", file=sys.stderr)
+            print(f"hil fault inject: {one_line(str(exc))}", file=sys.stderr)
             return 2
     import rclpy
 
@@ -201,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return _run(args, node)
     except TimeoutError as exc:
-        print(f"hil fault: {exc}", file=sys.stderr)
+        print(f"hil fault: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TextIO
 
+from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 
 __all__ = ["main"]
@@ -46,12 +47,6 @@ class _Progress:
             self._last = (stage, int(frac * 10))
             self.stream.write(line + "\n")
             self.stream.flush()
-
-
-def one_line(text: str, limit: int = 2000) -> str:
-    """``text`` on one line (newlines joined with '; '), at most ``limit`` characters."""
-    flat = "; ".join(part.strip() for part in text.splitlines() if part.strip()) or text
-    return flat if len(flat) <= limit else flat[: limit - 3] + "..."
 
 
 def os_error_line(exc: OSError, out: Path | None) -> str:

@@ -11,6 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from hil_campaigns.cli import one_line
 from hil_common.errors import HilError
 
 __all__ = ["build_parser", "main"]
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         executor = make_executor(args.executor, workers=args.workers, address=args.address,
                                  transfer=args.bag_transfer, start_method=args.start_method)
     except HilError as exc:
-        print(f"hil sweep: {exc}", file=sys.stderr)
+        print(f"hil sweep: {one_line(str(exc))}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
     tty = sys.stderr.isatty()
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         result = run_sweep(spec, out, executor, run_fn=sweep_mod.DEFAULT_RUN_FN, resume=not args.no_resume,
                            verify=args.verify, only=args.only, progress=progress)
     except HilError as exc:
-        print(f"\nhil sweep: {exc}", file=sys.stderr)
+        print(f"\nhil sweep: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"\nhil sweep: interrupted; finished runs are kept, re-run to resume ({out})", file=sys.stderr)
