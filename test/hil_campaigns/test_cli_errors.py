@@ -63,8 +63,9 @@ def test_control_characters_in_yaml_name_the_file(tmp_path, capsys):
 
 
 def test_a_directory_as_campaign_is_one_line(tmp_path, capsys):
-    assert run_cli.main([str(tmp_path), "--quiet"]) in (1, 2)
-    one_error_line(capsys.readouterr().err, "hil run: ")
+    assert run_cli.main([str(tmp_path), "--quiet"]) == 2  # a bad argument (the loader's CampaignError), not a disk error
+    line = one_error_line(capsys.readouterr().err, "hil run: ")
+    assert str(tmp_path) in line
 
 
 def test_fault_load_text_of_a_binary_file_is_one_line(tmp_path, capsys):
