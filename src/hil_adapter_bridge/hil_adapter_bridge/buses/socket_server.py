@@ -77,7 +77,7 @@ class VirtualBusStats:
 class _Conn:
     """One peer: its socket, the bytes not yet parsed, the replies not yet sent and its own time."""
 
-    __slots__ = ('sock', 'inbuf', 'outbuf', 'last_t_ns', 'last_io', 'stalled_since', 'eof', 'closing')
+    __slots__ = ('sock', 'inbuf', 'outbuf', 'last_t_ns', 'last_io', 'eof', 'closing')
 
     def __init__(self, sock: socket.socket | None, now: float) -> None:
         self.sock = sock
@@ -85,7 +85,6 @@ class _Conn:
         self.outbuf = bytearray()
         self.last_t_ns = 0                 # this connection's latest explicit stamp
         self.last_io = now                 # last byte in or out
-        self.stalled_since: float | None = None
         self.eof = False                   # the peer will send no more
         self.closing = False               # bad request answered: close once the reply is out
 

@@ -100,9 +100,6 @@ class MavlinkStats:
     commands_unsupported: int = 0
     truth_sent: int = 0
 
-    def as_dict(self) -> dict[str, int]:
-        return dict(self.__dict__)
-
 
 @dataclass
 class _SensorId:
@@ -144,6 +141,7 @@ class MavlinkHil:
         self.server, self.faults = server, faults
         self.imus, self.mags, self.baros = imus, mags, baros
         self.use_chips, self.rate_hz = use_chips, rate_hz
+        self._period_ns = int(round(1e9 / rate_hz)) if rate_hz > 0.0 else 0  # the step grid; 0 = every chunk
         self.utc_start = utc_start or datetime.fromisoformat("2025-01-01T00:00:00+00:00")
         self.n_channels = n_channels
         self.stats = MavlinkStats()
@@ -161,12 +159,6 @@ class MavlinkHil:
         self._started = False
         self._gps = {g: Px4UbxGps(faults, g, self.utc_start) for g in self.gnss} if use_chips else {}
         self._last_fix: dict[str, GnssSolution] = {}
-
-    @property
-    def names(self) -> dict[str, str]:
-        """The id-0 instances (the first of each kind)."""
-        return {"imu": self.imus[0], "mag": self.mags[0] if self.mags else "", "baro": self.baros[0] if self.baros else "",
-                "gnss": self.gnss[0] if self.gnss else ""}
 
     # ------------------------------------------------------------------ drivers
     def _start(self, t_ns: int) -> None:
@@ -197,11 +189,6 @@ class MavlinkHil:
                 self.on_mag(m, s.mag)
             for b in baros:
                 self.on_baro(b, s.baro)
-
-    @property
-    def chips(self) -> dict[str, Any]:
-        """The id-0 chip emulators (imu, mag, baro), once started."""
-        return self.ids[0].chips
 
     def driver_counters(self) -> dict[str, dict[str, int]]:
         out = {}
@@ -258,17 +245,16 @@ class MavlinkHil:
             sid.accel_acc.append(chunk.accel_frd_mps2)
         if sid.sid != 0 or not self._is_step(chunk.last_t_ns):
             return None
-        if self.rate_hz > 0.0:  # stamped with the grid point (the physics step), not a chip sample's time
-            period = int(round(1e9 / self.rate_hz))
-            return self.step(chunk.last_t_ns // period * period)
+        if self._period_ns:  # stamped with the grid point (the physics step), not a chip sample's time
+            return self.step(chunk.last_t_ns // self._period_ns * self._period_ns)
         return self.step(chunk.last_t_ns)
 
     def _is_step(self, t_ns: int) -> bool:
         """A step on the sim-time grid ``k / rate_hz``: the first chunk that reaches the next grid point
         (so HIL_SENSOR times coincide with physics steps and PX4's answers with the states)."""
-        if self.rate_hz <= 0.0:
+        period = self._period_ns
+        if not period:
             return True
-        period = int(round(1e9 / self.rate_hz))
         if self._last_step_ns is None:  # the first grid point at or after the first chunk
             if self._grid_next_ns is None:
                 self._grid_next_ns = max(-(-int(t_ns) // period) * period, period)  # never 0

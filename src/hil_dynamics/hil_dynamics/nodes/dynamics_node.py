@@ -180,10 +180,9 @@ class DynamicsNode(Node):
         # an external autopilot starts disarmed with zero controls (PX4 on the ground, before it arms)
         self._u_ext = self.sim.controls if ext == "auto" else np.zeros(self.n_act)
         self._armed_ext = ext == "auto"
-        self._have_cmd = False
         self._t_answered_ns: int | None = None  # step time the newest external command answers
-        dt_ns = int(round(1e9 / self.sim.rate_hz))
-        self.lockstep_lead_ns = max(int(round(float(p("lockstep_period_s")) * 1e9)), dt_ns)
+        self._dt_ns = int(round(1e9 / self.sim.rate_hz))
+        self.lockstep_lead_ns = max(int(round(float(p("lockstep_period_s")) * 1e9)), self._dt_ns)
         self.stale_commands = 0
         start = str(p("lockstep_start"))
         if start not in ("paced", "wait"):
@@ -263,7 +262,6 @@ class DynamicsNode(Node):
             self._publish_current()
         self._u_ext = u
         self._armed_ext = armed
-        self._have_cmd = True
         # the step this command answers (its own stamp in lockstep; the newest state otherwise)
         answered = min(t_cmd_ns, self.sim.t_ns) if msg.lockstep else self.sim.t_ns
         if self._t_answered_ns is not None and answered <= self._t_answered_ns:
@@ -282,8 +280,7 @@ class DynamicsNode(Node):
         """Lockstep with an autopilot: the next step stays within the lead past the answered step."""
         if self._t_answered_ns is None:
             return False
-        dt_ns = int(round(1e9 / self.sim.rate_hz))
-        return self.sim.t_ns + dt_ns <= self._t_answered_ns + self.lockstep_lead_ns
+        return self.sim.t_ns + self._dt_ns <= self._t_answered_ns + self.lockstep_lead_ns
 
     def _advance(self) -> None:
         """Take the steps the newest answer releases (one lead window at most)."""
@@ -294,7 +291,6 @@ class DynamicsNode(Node):
         """Lockstep with an autopilot: one step with the newest command."""
         if self._done():
             return
-        self._have_cmd = False
         row = self.sim.step(self._u_ext, armed=self._armed_ext)
         self.steps += 1
         self._publish(row)
