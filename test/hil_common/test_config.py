@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from hil_common.config import MAX_NODES, MAX_TEXT_BYTES, Ctx, Doc, Fields, load_with_base
+from hil_common.config import MAX_NODES, MAX_TEXT_BYTES, Ctx, Doc, Fields, load_with_base, resolve_config_file
 from hil_common.errors import HilError
 
 
@@ -121,3 +121,38 @@ def test_an_error_about_the_whole_document_names_no_empty_field():
     doc = Doc("- 1\n", "f.yaml", MyError)
     with pytest.raises(MyError, match=r"^f.yaml:1: a vehicle file must be a mapping$"):
         raise Ctx(doc.marks, "f.yaml", MyError).fail((), "a vehicle file must be a mapping")
+
+
+def test_resolve_config_file_is_the_one_name_to_file_rule(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    lib = tmp_path / "lib"
+    (lib / "modes").mkdir(parents=True)
+    (lib / "modes" / "a.yaml").write_text("x: 1\n")
+    (lib / "b.yml").write_text("x: 1\n")
+    (lib / "big.yaml").write_text("x" * 100)
+    (tmp_path / "here.yaml").write_text("x: 1\n")
+    (tmp_path / "out.yaml").write_text("x: 1\n")
+    monkeypatch.chdir(tmp_path)
+
+    def fail(msg: str) -> MyError:
+        return MyError(f"F: {msg}")
+
+    r = dict(fail=fail, default_dir=lib, add_suffix=".yaml")
+    assert resolve_config_file("modes/a", **r) == lib / "modes" / "a.yaml"  # a library name, suffix added
+    assert resolve_config_file(lib / "b.yml", **r) == lib / "b.yml"  # absolute: as given
+    assert resolve_config_file("here.yaml", here_first=True, **r) == Path("here.yaml")  # the working directory
+    with pytest.raises(MyError, match=r"^F: campaign 'here' not found$"):
+        resolve_config_file("here", what="campaign", **r)  # not tried here without here_first
+    roots = dict(r, roots=[lib])
+    msgs = []
+    for name in (str(tmp_path / "out.yaml"), str(tmp_path / "absent.yaml"), "../out.yaml", "a\x00b", "x" * 5000):
+        with pytest.raises(MyError) as exc:
+            resolve_config_file(name, shown=lambda s: "<p>", **roots)
+        msgs.append(str(exc.value))
+    assert set(msgs) == {f"F: <p> is not inside the allowed directories ({lib})"}  # existence unsaid
+    with pytest.raises(MyError, match=r"b.yml' is not a YAML file; allowed: names ending in .yaml$"):
+        resolve_config_file("b.yml", suffixes=(".yaml",), **roots)
+    with pytest.raises(MyError, match=r"^F: 'big' is larger than 99 bytes$"):
+        resolve_config_file("big", max_bytes=99, **roots)
+    assert resolve_config_file("big", max_bytes=100, **roots) == lib / "big.yaml"
+    with pytest.raises(MyError, match=r"^F: gone: .*gone.yaml'$"):
+        resolve_config_file("gone", messages={"missing": "gone: {file}"}, **roots)

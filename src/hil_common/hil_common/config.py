@@ -15,6 +15,8 @@ its aliases: 345 bytes can mean 10^9 values), with an error naming the budget.
 ``load_with_base`` adds ``base: other.yaml`` inheritance (key by key, the base's ``name`` and
 ``description`` dropped), resolving relative names against the including file, and only inside
 the ``roots`` given (a path outside them is refused without saying whether it exists).
+``resolve_config_file`` is the one rule that turns a file name into a file (base files, campaign
+names, fault_injector's LoadCampaign paths).
 """
 
 from __future__ import annotations
@@ -43,6 +45,7 @@ __all__ = [
     "fmt_path",
     "inside_roots",
     "load_with_base",
+    "resolve_config_file",
 ]
 
 FieldPath = tuple[str | int, ...]
@@ -340,6 +343,68 @@ def inside_roots(path: Path, roots: Sequence[Path]) -> bool:
     return False
 
 
+MAX_PATH_CHARS = 4096  # a longer name (or one with a NUL) is no usable path
+FILE_PROBLEMS: dict[str, str] = {  # resolve_config_file's messages; fields {path} {file} {roots} {what} ...
+    "outside": "{path} is not inside the allowed directories ({roots})",
+    "suffix": "{path} is not a YAML file; allowed: names ending in {suffixes}",
+    "missing": "{what} {path} not found",
+    "large": "{path} is larger than {max_bytes} bytes",
+    "unreadable": "{path}: {why}",
+}
+
+
+def _is_file(p: Path) -> bool:
+    try:
+        return p.is_file()
+    except (OSError, ValueError):  # a name too long, ...
+        return False
+
+
+def resolve_config_file(path: str | Path, *, fail: Callable[[str], HilError], roots: Sequence[Path] | None = None,
+                        default_dir: Path | None = None, here_first: bool = False, add_suffix: str = "",
+                        suffixes: Sequence[str] | None = None, max_bytes: int | None = None,
+                        what: str = "file", shown: Callable[[str], str] = repr,
+                        messages: Mapping[str, str] | None = None) -> Path:
+    """The file ``path`` names, or ``fail(message)`` raised (the caller's error, field and prefix).
+
+    An absolute path is taken as it is. A relative one is tried as given (from the working directory)
+    when ``here_first``, then in ``default_dir`` (with ``add_suffix`` appended when the name has no
+    suffix and the bare name is no file). With ``roots`` the file must lie inside one of them
+    (symlinks followed), refused with one message whether or not it exists; ``suffixes`` are the
+    allowed (lower-case) name endings, ``max_bytes`` the largest size. ``messages`` override
+    :data:`FILE_PROBLEMS`; ``{path}`` is ``shown(str(path))``, ``{file}`` the resolved file's repr.
+    """
+    text = str(path)
+    usable = len(text) <= MAX_PATH_CHARS and "\x00" not in text
+    p = Path(text) if usable else Path()
+    if usable and not p.is_absolute() and not (here_first and _is_file(p)) and default_dir is not None:
+        p = Path(default_dir) / p
+        if add_suffix and not p.suffix and not _is_file(p):
+            p = p.with_name(p.name + add_suffix)
+    texts = {**FILE_PROBLEMS, **(messages or {})}
+
+    def problem(key: str, **extra: Any) -> HilError:
+        return fail(texts[key].format(
+            path=shown(text), file=repr(str(p) if usable else text), what=what, max_bytes=max_bytes,
+            roots=", ".join(str(r) for r in roots or ()) or "none",
+            suffixes=", ".join(suffixes or ()), **extra))
+
+    if roots is not None and not (usable and inside_roots(p, roots)):
+        raise problem("outside")
+    if suffixes is not None and p.suffix.lower() not in suffixes:
+        raise problem("suffix")
+    if not usable or not _is_file(p):
+        raise problem("missing")
+    if max_bytes is not None:
+        try:
+            size = p.stat().st_size
+        except OSError as exc:
+            raise problem("unreadable", why=exc.strerror or "unreadable") from None
+        if size > max_bytes:
+            raise problem("large")
+    return p
+
+
 def load_with_base(text: str, source: str, base_dir: Path | None, *, default_dir: Path | None,
                    error: type[HilError] = HilError, top_keys: Sequence[str] | None = None,
                    roots: Sequence[Path] | None = None, what: str = "campaign",
@@ -369,17 +434,11 @@ def load_with_base(text: str, source: str, base_dir: Path | None, *, default_dir
         raise ctx.fail(("base",), f"more than {MAX_BASE_DEPTH} nested base files (a cycle?)")
     if not isinstance(base, str) or not base:
         raise ctx.fail(("base",), f"must be a {what} file path (relative to this file)")
-    bpath = Path(base)
-    if not bpath.is_absolute():
-        d = base_dir or default_dir
-        if d is None:
-            raise ctx.fail(("base",), "a relative base needs the file's directory")
-        bpath = d / bpath
-    if roots is not None and not inside_roots(bpath, roots):
-        raise ctx.fail(("base",), f"{base!r} is not inside the allowed directories "
-                       f"({', '.join(str(r) for r in roots)})")
-    if not bpath.is_file():
-        raise ctx.fail(("base",), f"base {what} {str(bpath)!r} not found")
+    d = base_dir or default_dir
+    if d is None and not Path(base).is_absolute():
+        raise ctx.fail(("base",), "a relative base needs the file's directory")
+    bpath = resolve_config_file(base, fail=lambda msg: ctx.fail(("base",), msg), roots=roots, default_dir=d,
+                                what=f"base {what}", messages={"missing": "{what} {file} not found"})
     try:
         btext = bpath.read_text()
     except (OSError, UnicodeDecodeError) as exc:

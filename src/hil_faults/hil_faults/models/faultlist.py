@@ -19,7 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hil_common.config import Ctx, Doc, FieldPath, config_dir, load_with_base
+from hil_common.config import Ctx, Doc, FieldPath, config_dir, load_with_base, resolve_config_file
 from hil_common.errors import HilError
 from hil_faults.errors import FaultError
 from hil_faults.models import catalog, profile
@@ -202,14 +202,12 @@ def parse_faults(text: str, *, source: str = "<text>", targets: Mapping[str, str
 
 def read_campaign_file(path: str | Path, error: type[HilError] = FaultError) -> tuple[Path, str]:
     """The path and text of a campaign (or fault list) file: a path, or a name in config/campaigns
-    (``default``, ``modes/imu0_bias``); a missing or unreadable file raises ``error`` naming it."""
-    p = Path(path)
-    if not p.is_file():
-        alt = campaigns_dir() / (str(path) if str(path).endswith(".yaml") else f"{path}.yaml")
-        if not p.suffix and alt.is_file():
-            p = alt
-        else:
-            raise error(f"campaign file {str(path)!r} not found", field="path")
+    (``default``, ``modes/imu0_bias``; resolve_config_file's rule); a missing or unreadable file raises
+    ``error`` naming it."""
+    given = Path(path)
+    library = None if given.is_absolute() or given.is_file() else campaigns_dir()
+    p = resolve_config_file(path, fail=lambda msg: error(msg, field="path"), default_dir=library,
+                            here_first=True, add_suffix=".yaml", what="campaign file")
     try:
         return p, p.read_text()
     except (OSError, UnicodeDecodeError) as exc:

@@ -37,7 +37,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hil_common.config import MAX_TEXT_BYTES, inside_roots
+from hil_common.config import MAX_TEXT_BYTES, resolve_config_file
 from hil_common.qos import QOS_EVENTS, QOS_LATCHED
 from hil_common.rosenv import run_node
 from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
@@ -94,39 +94,16 @@ def bounded_copy(m: FaultCaseMsg) -> FaultCaseMsg:
     return out
 
 
-def _is_file(p: Path) -> bool:
-    try:
-        return p.is_file()
-    except (OSError, ValueError):  # a name too long, ...
-        return False
-
-
 def resolve_campaign_path(path: str, roots: list[Path]) -> Path:
     """The campaign file ``path`` names (absolute, or relative to / a library name in the first root),
     checked to lie inside ``roots`` and to be a YAML file of at most MAX_TEXT_BYTES; FaultError
     otherwise, with the same message for a path outside the roots whether or not it exists."""
-    problem = None if len(path) <= 4096 and "\x00" not in path else "not a usable path"
-    p = Path(path) if problem is None else Path()
-    if problem is None and not p.is_absolute() and roots:
-        p = roots[0] / p
-        if not p.suffix and not _is_file(p):
-            p = p.with_name(p.name + ".yaml")
-    outside = f"field 'path': {shown(path, 80)} is not a campaign file inside the campaign directories " \
-              f"({', '.join(str(r) for r in roots) or 'none'}); allowed: .yaml files under them"
-    if problem is not None or not inside_roots(p, roots):
-        raise FaultError(outside, field="path")
-    if p.suffix.lower() not in YAML_SUFFIXES:
-        raise FaultError(f"field 'path': {shown(path, 80)} is not a YAML file; allowed: names ending in "
-                         f"{', '.join(YAML_SUFFIXES)}", field="path")
-    try:
-        if not _is_file(p):
-            raise FaultError(f"field 'path': campaign file {shown(path, 80)} not found", field="path")
-        if p.stat().st_size > MAX_TEXT_BYTES:
-            raise FaultError(f"field 'path': {shown(path, 80)} is larger than {MAX_TEXT_BYTES} bytes",
-                             field="path")
-    except OSError as exc:
-        raise FaultError(f"field 'path': {shown(path, 80)}: {exc.strerror or 'unreadable'}", field="path") from None
-    return p
+    return resolve_config_file(
+        path, fail=lambda msg: FaultError(f"field 'path': {msg}", field="path"), roots=roots,
+        default_dir=roots[0] if roots else None, add_suffix=".yaml", suffixes=YAML_SUFFIXES,
+        max_bytes=MAX_TEXT_BYTES, what="campaign file", shown=lambda s: shown(s, 80),
+        messages={"outside": "{path} is not a campaign file inside the campaign directories ({roots}); "
+                             "allowed: .yaml files under them"})
 
 
 class FaultInjector(Node):
