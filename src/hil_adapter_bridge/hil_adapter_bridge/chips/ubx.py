@@ -8,6 +8,7 @@ Payload builders take a :class:`GnssSolution` and follow the u-blox 8 / M8 proto
 from __future__ import annotations
 
 import dataclasses
+import math
 import struct
 from dataclasses import dataclass, field
 from datetime import UTC, datetime, timedelta
@@ -15,11 +16,13 @@ from typing import Any
 
 import numpy as np
 
+from hil_sensors.models.gnss_constellation.geometry import lla_to_ecef
+
 from ..errors import BridgeError
 
 __all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'NO_FIX_ACC_M', 'NO_FIX_SPEED_ACC_MPS', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
            'nav_sat', 'nav_svinfo', 'nav_posllh', 'nav_sol', 'nav_velned', 'nav_timeutc', 'nav_timegps',
-           'nav_posecef', 'nav_velecef', 'nav_timels', 'nav_eoe', 'ecef_from_lla', 'mon_hw', 'mon_ver', 'ack',
+           'nav_posecef', 'nav_velecef', 'nav_timels', 'nav_eoe', 'mon_hw', 'mon_ver', 'ack',
            'gps_time', 'CLS', 'MSG']
 
 SYNC = b'\xb5\x62'
@@ -122,19 +125,15 @@ NO_FIX_DOP = 99.99
 _POS_FIELDS = ('lat_deg', 'lon_deg', 'height_m', 'hmsl_m')
 
 
-def _finite(*xs: float) -> bool:
-    return all(x == x and x not in (float('inf'), float('-inf')) for x in xs)
-
-
 def receiver_report(sol: GnssSolution, last_fix: GnssSolution | None = None) -> GnssSolution:
     """The solution as a u-blox receiver reports it: unchanged with a valid fix; otherwise (fix type
     below 2D, or a non-finite position / velocity, e.g. NaN lat/lon of an epoch without fix) fixType
     0 (1 = dead reckoning is kept only with a finite position), gnssFixOK 0, the position of the last
     fix (0 before the first one), velocity 0, hAcc/vAcc saturated (4294967 m), sAcc 20 m/s, DOPs
     99.99: what an M8 without fix sends. Never raises; NaN never reaches a payload builder."""
-    pos_ok = _finite(sol.lat_deg, sol.lon_deg, sol.height_m, sol.hmsl_m)
-    vel_ok = _finite(*sol.vel_ned_mps)
-    if sol.fix_type >= 2 and pos_ok and vel_ok and _finite(sol.h_acc_m, sol.v_acc_m, sol.s_acc_mps):
+    pos_ok = all(map(math.isfinite, (sol.lat_deg, sol.lon_deg, sol.height_m, sol.hmsl_m)))
+    vel_ok = all(map(math.isfinite, sol.vel_ned_mps))
+    if sol.fix_type >= 2 and pos_ok and vel_ok and all(map(math.isfinite, (sol.h_acc_m, sol.v_acc_m, sol.s_acc_mps))):
         return sol
     fix_type = 1 if sol.fix_type == 1 and pos_ok else 0
     if fix_type == 1:
@@ -319,17 +318,7 @@ def nav_svinfo(sol: GnssSolution, utc_start: datetime) -> bytes:
     return bytes(out)
 
 
-_WGS84_A = 6378137.0
-_WGS84_E2 = 6.69437999014e-3
 CM = 100.0
-
-
-def ecef_from_lla(lat_deg: float, lon_deg: float, height_m: float) -> tuple[float, float, float]:
-    """WGS84 ECEF [m] of a geodetic position (height above the ellipsoid)."""
-    lat, lon = np.radians(lat_deg), np.radians(lon_deg)
-    n = _WGS84_A / np.sqrt(1.0 - _WGS84_E2 * np.sin(lat) ** 2)
-    return (float((n + height_m) * np.cos(lat) * np.cos(lon)), float((n + height_m) * np.cos(lat) * np.sin(lon)),
-            float((n * (1.0 - _WGS84_E2) + height_m) * np.sin(lat)))
 
 
 def _ecef_vel(sol: GnssSolution) -> tuple[float, float, float]:
@@ -344,7 +333,8 @@ def _ecef(sol: GnssSolution) -> tuple[float, float, float]:
     """ECEF of the solution; (0, 0, 0) for a receiver that never had a fix (LLH reported as 0)."""
     if sol.fix_type < 2 and sol.lat_deg == 0.0 and sol.lon_deg == 0.0 and sol.height_m == 0.0:
         return (0.0, 0.0, 0.0)
-    return ecef_from_lla(sol.lat_deg, sol.lon_deg, sol.height_m)
+    x, y, z = lla_to_ecef(sol.lat_deg, sol.lon_deg, sol.height_m)
+    return (float(x), float(y), float(z))
 
 
 def _gps_fix_flags(sol: GnssSolution) -> int:
