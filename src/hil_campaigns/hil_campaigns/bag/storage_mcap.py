@@ -315,10 +315,7 @@ class McapStorage:
         for cid in sorted(index):
             ts = np.concatenate([x[0] for x in index[cid]])
             offs = np.concatenate([x[1] for x in index[cid]])
-            entries = np.empty(ts.shape[0], dtype=_INDEX_DTYPE)
-            if ts.size > 1 and bool(np.any(ts[1:] < ts[:-1])):  # several blocks of one channel: sort
-                order = np.argsort(ts, kind="stable")
-                ts, offs = ts[order], offs[order]
+            entries = np.empty(ts.shape[0], dtype=_INDEX_DTYPE)  # in log-time order: the records are (above)
             entries["t"] = ts
             entries["off"] = offs
             index_offsets.append((cid, self.bio.tell()))
