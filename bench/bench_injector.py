@@ -3,7 +3,7 @@
 One process, loopback only, on a private ROS domain: the injector (``time_base: start``) and a client
 node on one executor. For each size the faults are loaded with one LoadCampaign (``yaml_text``):
 99 % armed far in the future, 1 % periodic (2 s period, active now: a few transitions per second).
-Figures: LoadCampaign time; mean tick cost (the heap) next to the full scan the timer did before
+Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time) next to the full scan the timer did before
 (``tick_events`` on every fault); the node's process CPU over 2 s of spinning (timer at 100 Hz);
 median and p95 round trip of InjectFault and ListFaults.
 
@@ -77,11 +77,13 @@ def main() -> int:
             c.wait_for_service(timeout_sec=5.0)
         t_load, r = call(load, LoadCampaign.Request(yaml_text=campaign_text(n)))
         assert r.accepted and len(r.fault_ids) == n, r.reason
-        # tick cost: the timer's work, called directly (mean of 200 ticks 10 ms apart in campaign time)
+        # tick cost: the timer's work, called directly (mean of 200 ticks 10 ms apart in campaign time:
+        # each moves the time_base origin back by one timer period instead of waiting for it)
         for _ in range(3):
             node._tick()
         t0 = time.perf_counter()
         for _ in range(200):
+            node._origin_ns -= 10_000_000
             node._tick()
         tick_us = (time.perf_counter() - t0) / 200 * 1e6
         faults, now = node.schedule.faults, node.now_ns()
