@@ -3,9 +3,9 @@
 One process, loopback only, on a private ROS domain: the injector (``time_base: start``) and a client
 node on one executor. For each size the faults are loaded with one LoadCampaign (``yaml_text``):
 99 % armed far in the future, 1 % periodic (2 s period, active now: a few transitions per second).
-Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time) next to the full scan the timer did before
-(``tick_events`` on every fault); the node's process CPU over 2 s of spinning (timer at 100 Hz);
-median and p95 round trip of InjectFault and ListFaults.
+Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time) next to the full scan
+the timer did before (``tick_events`` on every fault); the node's process CPU over 2 s of spinning
+(timer at 100 Hz); median and p95 round trip of InjectFault and ListFaults.
 
     .venv/bin/python bench/bench_injector.py [--sizes 10 600 5000]
 """
