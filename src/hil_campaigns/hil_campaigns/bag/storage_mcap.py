@@ -18,6 +18,7 @@ import time
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from numpy.typing import NDArray
@@ -121,15 +122,23 @@ class McapStorage:
     (a live recorder), when ``flush_period_s`` of wall time (``time.monotonic``) has passed since the
     last flush: on the next write, or from :meth:`flush_due` called by a timer. Each flush ends with
     the file object flushed to the OS, so a process killed with SIGKILL loses at most the messages of
-    the last period (or ``flush_bytes``); :func:`repair_mcap` makes such a file whole again.
+    the last period (or ``flush_bytes``); ``bag.writer.repair_bag`` makes such a file whole again.
     """
 
     CHUNK_BYTES = 4 << 20
     FLUSH_BYTES = 64 << 20
 
     def __init__(self, path: Path, compression: CompressionMode) -> None:
-        self.path = path / f"{path.name}.mcap"
-        self.bio = self.path.open("xb")
+        file = path / f"{path.name}.mcap"
+        self._set_up(file, file.open("xb"), compression)
+        self.bio.write(b"\x89MCAP0\r\n")
+        self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
+
+    def _set_up(self, file: Path, bio: BinaryIO, compression: CompressionMode) -> None:
+        """The state of an empty storage writing to ``bio`` (``file``), shared by :meth:`__init__` and
+        :meth:`reopen_scanned`."""
+        self.path = file
+        self.bio = bio
         self.compression = "zstd" if compression == CompressionMode.STORAGE else ""
         self.chunk_bytes = self.CHUNK_BYTES
         self.flush_bytes = self.FLUSH_BYTES
@@ -137,8 +146,6 @@ class McapStorage:
         self.hold = 0  # > 0: no flush by size or period (a writer's group of blocks of one channel)
         self._last_flush = time.monotonic()
         self.metadata_index: list[bytes] = []  # metadata index bodies of the data section's metadata records
-        self.bio.write(b"\x89MCAP0\r\n")
-        self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
         self.schemas: list[bytes] = []  # schema record bodies
         self.schema_ids: dict[str, int] = {}
         self.channels: list[bytes] = []  # channel record bodies
@@ -148,6 +155,23 @@ class McapStorage:
         self.counts: dict[int, int] = {}
         self.t_min = 2**64 - 1
         self.t_max = 0
+
+    @classmethod
+    def reopen_scanned(cls, file: Path, scan: McapScan) -> McapStorage:
+        """A storage appending to ``file`` at ``scan.good_end`` (the rest cut off) with the schemas,
+        channels, chunks, counts and metadata records :func:`scan_mcap` found in it."""
+        st = cls.__new__(cls)
+        st._set_up(file, file.open("r+b"), CompressionMode.NONE)
+        st.bio.seek(scan.good_end)
+        st.bio.truncate()
+        st.schemas = [body for _, (_, body) in sorted(scan.schemas.items())]
+        st.schema_ids = {name: sid for sid, (name, _) in scan.schemas.items()}
+        st.channels = [ch[3] for _, ch in sorted(scan.channels.items())]
+        st.chunk_index = list(scan.chunk_index)
+        st.counts = dict(scan.counts)
+        st.t_min, st.t_max = scan.t_min, scan.t_max
+        st.metadata_index = list(scan.metadata_index)
+        return st
 
     # the rosbags storage-writer protocol, plus the bulk block path
     def add_msgtype(self, connection: Connection) -> None:
@@ -612,28 +636,10 @@ def _scan_chunk(buf: bytes, pos: int, end: int) -> tuple[dict[int, list[tuple[in
 def finish_scanned(file: Path, scan: McapScan, metadata: str, version: int = 9) -> None:
     """Finish a scanned file in place: cut it at ``scan.good_end``, add the last chunk's message
     indexes if they were cut, then the closing metadata, data end, summary and footer."""
-    st = McapStorage.__new__(McapStorage)
-    st.path = file
-    st.bio = file.open("r+b")
-    st.bio.seek(scan.good_end)
-    st.bio.truncate()
+    st = McapStorage.reopen_scanned(file, scan)
     if scan.tail_index:
         st.bio.write(scan.tail_index)
-        scan.chunk_index.append(_insert_index_len(scan.tail_chunk, len(scan.tail_index)))
-        scan.tail_index = b""
-    st.compression = ""
-    st.schemas = [body for _, (_, body) in sorted(scan.schemas.items())]
-    st.schema_ids = {name: sid for sid, (name, _) in scan.schemas.items()}
-    st.channels = [ch[3] for _, ch in sorted(scan.channels.items())]
-    st.pending = defaultdict(_Pending)
-    st.pending_bytes = 0
-    st.chunk_index = scan.chunk_index
-    st.counts = dict(scan.counts)
-    st.t_min, st.t_max = scan.t_min, scan.t_max
-    st.metadata_index = list(scan.metadata_index)
-    st.flush_period_s = None
-    st.hold = 0
-    st._last_flush = time.monotonic()
+        st.chunk_index.append(_insert_index_len(scan.tail_chunk, len(scan.tail_index)))
     st.close(version, metadata)
 
 
