@@ -116,8 +116,7 @@ class BagWriter:
         self._mcap: McapStorage | None = None
         self._sqlite: Writer | None = None
         self.counts: dict[str, int] = {}
-        self._t_min = 2**63 - 1
-        self._t_max = 0
+        self._t_max = 0  # the last log time written (the time reached of mark_incomplete)
         self._open = False
 
     def set_custom_data(self, key: str, value: str) -> None:
@@ -219,7 +218,7 @@ class BagWriter:
         else:
             assert self._sqlite is not None
             self._sqlite.write(conn, t, data)
-        self._t_min, self._t_max = min(self._t_min, t), max(self._t_max, t)
+        self._t_max = max(self._t_max, t)
         self.counts[topic] += 1
 
     def write_block(self, topic: str, t_ns: ArrayLike, payload: NDArray[np.uint8]) -> None:
@@ -239,7 +238,7 @@ class BagWriter:
             assert self._sqlite is not None
             for ti, row in zip(t.tolist(), payload, strict=True):
                 self._sqlite.write(conn, ti, row.tobytes())
-        self._t_min, self._t_max = min(self._t_min, int(t.min())), max(self._t_max, int(t.max()))
+        self._t_max = max(self._t_max, int(t.max()))
         self.counts[topic] += t.shape[0]
 
     def write_fields(self, topic: str, t_ns: ArrayLike, layout: CdrLayout,
@@ -257,7 +256,7 @@ class BagWriter:
             raise CampaignError(f"write_fields({topic}): t_ns must be >= 0")
         rows, rec = layout.encode_records(values, t.shape[0], MSG_HDR_DTYPE)  # encoded in place
         self._mcap.write_rows(self._conn(topic).id, t, rows, rec)
-        self._t_min, self._t_max = min(self._t_min, int(t.min())), max(self._t_max, int(t.max()))
+        self._t_max = max(self._t_max, int(t.max()))
         self.counts[topic] += t.shape[0]
 
     def flush(self) -> None:
@@ -296,8 +295,7 @@ class BagWriter:
         """Mark the bag as not finished: ``custom_data['hil.incomplete']`` = JSON ``{reason,
         t_reached_ns, t_reached_s}`` (the time reached: sim time of a run, last log time by default)."""
         t = int(t_reached_ns) if t_reached_ns is not None else (self._t_max if sum(self.counts.values()) else 0)
-        self.set_custom_data(INCOMPLETE_KEY, json.dumps(
-            {"reason": str(reason), "t_reached_ns": t, "t_reached_s": round(t * 1e-9, 9)}, sort_keys=True))
+        self.set_custom_data(INCOMPLETE_KEY, _incomplete_json(reason, t))
 
     def _info(self) -> dict[str, Any]:
         """The metadata of the MCAP file as written so far (call after a flush: the chunks' counts)."""
@@ -305,18 +303,16 @@ class BagWriter:
         st = self._mcap
         topics = [(c.topic, c.msgtype, dump_qos_v9(list(c.ext.offered_qos_profiles)), c.digest,  # type: ignore[union-attr]
                    st.counts.get(c.id, 0)) for c in self._conns.values()]
-        return _bag_info(self.path.name, topics, st.t_min, st.t_max, self._custom)
+        return _bag_info(st.path.name, topics, st.t_min, st.t_max, self._custom)
 
     def close(self) -> None:
         """Finish the bag: chunks, index, summary, ``metadata.yaml`` (SIGINT/SIGTERM held off meanwhile)."""
         if not self._open:
             return
         with signals_held():
+            self.file_counts()  # MCAP: flushed; from here on the storage's counts are the file's
             self._open = False
             if self._mcap is not None:
-                self._mcap.flush()  # from here on the storage's counts are the file's
-                for c in self._conns.values():
-                    self.counts[c.topic] = self._mcap.counts.get(c.id, 0)
                 info = self._info()
                 self._mcap.close(self.VERSION, dump_yaml(info).strip())
                 _write_metadata_yaml(self.path, info)
@@ -354,14 +350,13 @@ def signals_held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
 
 
-def _bag_info(name: str, topics: Sequence[tuple[str, str, Any, str, int]], t_min: int, t_max: int,
+def _bag_info(file: str, topics: Sequence[tuple[str, str, Any, str, int]], t_min: int, t_max: int,
               custom: Mapping[str, str]) -> dict[str, Any]:
-    """rosbag2 bag format 9 metadata of one MCAP file; ``topics``: (name, type, offered QoS (the
-    metadata.yaml list), type hash, message count) each."""
+    """rosbag2 bag format 9 metadata of one MCAP file (``file``: its name in the bag directory);
+    ``topics``: (name, type, offered QoS (the metadata.yaml list), type hash, message count) each."""
     total = sum(t[4] for t in topics)
     start = t_min if total else 0
     duration = max(0, t_max - t_min) if total else 0
-    file = f"{name}.mcap"
     return {
         "version": BagWriter.VERSION,
         "storage_identifier": "mcap",
@@ -388,6 +383,12 @@ def _write_metadata_yaml(path: Path, info: Mapping[str, Any]) -> None:
     tmp = path / "metadata.yaml.tmp"
     tmp.write_text(dump_yaml({"rosbag2_bagfile_information": dict(info)}), encoding="utf-8")
     tmp.replace(path / "metadata.yaml")
+
+
+def _incomplete_json(reason: str, t_reached_ns: int) -> str:
+    """The ``hil.incomplete`` text: JSON ``{reason, t_reached_ns, t_reached_s}``."""
+    return json.dumps({"reason": str(reason), "t_reached_ns": int(t_reached_ns),
+                       "t_reached_s": round(int(t_reached_ns) * 1e-9, 9)}, sort_keys=True)
 
 
 def incomplete_mark(custom_data: Mapping[str, str]) -> dict[str, Any] | None:
@@ -444,10 +445,9 @@ def repair_bag(path: str | Path, store: Typestore | None = None) -> RepairResult
     total = sum(scan.counts.values())
     t_reached = scan.t_max if total else 0
     cut = scan.size - scan.good_end
-    custom[INCOMPLETE_KEY] = json.dumps({
-        "reason": f"repaired: the writer stopped without closing the bag ({cut} bytes after the last whole "
-                  "chunk dropped)", "t_reached_ns": t_reached, "t_reached_s": round(t_reached * 1e-9, 9)},
-        sort_keys=True)
+    custom[INCOMPLETE_KEY] = _incomplete_json(
+        f"repaired: the writer stopped without closing the bag ({cut} bytes after the last whole chunk dropped)",
+        t_reached)
     topics = []
     for cid, (topic, sid, qos, _) in sorted(scan.channels.items()):
         msgtype = scan.schemas.get(sid, ("", b""))[0]
@@ -456,10 +456,7 @@ def repair_bag(path: str | Path, store: Typestore | None = None) -> RepairResult
             digest = _type_meta(store, msgtype)[1]
         qos_list = yaml.safe_load(qos) if qos else []
         topics.append((topic, msgtype, qos_list or [], digest, scan.counts.get(cid, 0)))
-    info = _bag_info(bag.name if file.stem == bag.name else file.stem, topics, scan.t_min, scan.t_max, custom)
-    if file.stem != bag.name:
-        info["relative_file_paths"] = [file.name]
-        info["files"][0]["path"] = file.name
+    info = _bag_info(file.name, topics, scan.t_min, scan.t_max, custom)
     finish_scanned(file, scan, dump_yaml(info).strip(), BagWriter.VERSION)
     _write_metadata_yaml(bag, info)
     counts = {t[0]: t[4] for t in topics}
