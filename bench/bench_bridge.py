@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "src" / p) for p in ("hil_adapter_bridge", "hil_faults", "hil_dynamics")]
+sys.path[:0] = [str(p) for p in sorted((ROOT / "src").glob("hil_*")) if p.is_dir()]
 
 from hil_adapter_bridge.chips.ubx import GnssSolution, ubx_frame  # noqa: E402
 from hil_adapter_bridge.link import protocol as p  # noqa: E402

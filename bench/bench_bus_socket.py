@@ -16,10 +16,8 @@ from __future__ import annotations
 import argparse
 import json
 import multiprocessing as mp
-import os
 import socket
 import struct
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -27,26 +25,18 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "src" / p) for p in ("hil_adapter_bridge", "hil_faults", "hil_dynamics")]
+sys.path[:0] = [str(ROOT / "test")] + [str(p) for p in sorted((ROOT / "src").glob("hil_*")) if p.is_dir()]
 
-from hil_adapter_bridge.buses.socket_server import (  # noqa: E402
-    CLOCK_NOW,
-    MAGIC,
-    OP,
-    REQ,
-    VirtualBusClient,
-)
+from soft_fpga_helpers import start_soft_fpga, stop_soft_fpga  # noqa: E402
 
-
-def _req(op: int, t_ns: int = CLOCK_NOW, payload: bytes = b"") -> bytes:
-    return REQ.pack(MAGIC, 1, op, 1, 0, 0, t_ns, 0, len(payload)) + payload
+from hil_adapter_bridge.buses.socket_server import OP, VirtualBusClient, pack_request  # noqa: E402
 
 
 def hostile(address: tuple[str, int], stop: mp.Event, counts: mp.Array) -> None:  # type: ignore[type-arg]
     """Resetting, non-reading, half-open and clock-ahead clients, round robin, until ``stop``."""
     hog = socket.create_connection(address)
     hog.setblocking(False)
-    burst = _req(OP["DESCRIBE"]) * 200
+    burst = pack_request(OP["DESCRIBE"]) * 200
     ahead = VirtualBusClient(address)
     while not stop.is_set():
         s = socket.create_connection(address)                       # reset with replies unread
@@ -59,7 +49,7 @@ def hostile(address: tuple[str, int], stop: mp.Event, counts: mp.Array) -> None:
         except (BlockingIOError, OSError):
             pass
         h = socket.create_connection(address)                       # a request cut off, then gone
-        h.sendall(_req(OP["SPI_TRANSFER"], payload=b"\xf5\x00")[:9])
+        h.sendall(pack_request(OP["SPI_TRANSFER"], payload=b"\xf5\x00")[:9])
         h.close()
         counts[1] += 1
         now = ahead.request(OP["CLOCK"]).t_ns                        # 9.9 s ahead of the FPGA clock
@@ -87,13 +77,9 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seconds", type=float, default=5.0, help="length of each phase [s]")
     args = ap.parse_args()
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join(sys.path[:3] + [os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "hil_adapter_bridge.soft_fpga", "--link-port", "0",
-                             "--bus-port", "0", "--no-pwm", "--no-gps-pty"], stdout=subprocess.PIPE, text=True,
-                            env=env)
+    proc, eps = start_soft_fpga("--no-pwm", "--no-gps-pty")
     try:
-        address = tuple(json.loads(proc.stdout.readline())["bus"])  # type: ignore[union-attr]
+        address = tuple(eps["bus"])
         drive(address, 0.5)  # warm-up (first calls into the chips)
         alone = drive(address, args.seconds)
         stop, counts = mp.Event(), mp.Array("q", 3)
@@ -115,11 +101,7 @@ def main() -> int:
                                           "vbus_resets_survived": counts[0]}))
         return 0 if alive else 1
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            proc.kill()
+        stop_soft_fpga(proc)
 
 
 if __name__ == "__main__":

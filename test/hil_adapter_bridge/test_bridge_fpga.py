@@ -7,18 +7,14 @@ Launch-free: own rclpy context on a private domain, all nodes on one SingleThrea
 
 from __future__ import annotations
 
-import json
-import os
 import socket
 import struct
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from ros_helpers import new_context
+from soft_fpga_helpers import start_soft_fpga, stop_soft_fpga
 
 try:
     import rclpy
@@ -54,25 +50,9 @@ from hil_faults.models.fault import FaultCase
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
 
-ROOT = Path(__file__).resolve().parents[2]
 GYRO = np.array([0.2, -0.1, 0.05])
 ACCEL = np.array([0.3, 0.1, -9.7])
 MAG_FRD_T = np.array([2.1e-5, 1.5e-6, 4.3e-5])
-
-
-def start_soft_fpga() -> tuple[subprocess.Popen, dict]:
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "src" / p) for p in
-                                           ("hil_adapter_bridge", "hil_faults", "hil_dynamics", "hil_sensors")]
-                                          + [os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "hil_adapter_bridge.soft_fpga", "--link-port", "0",
-                             "--bus-port", "0", "--pwm-port", "0", "--no-gps-pty"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    line = proc.stdout.readline()
-    if not line:
-        proc.kill()
-        raise AssertionError(f"soft_fpga did not start: {proc.stderr.read()}")
-    return proc, json.loads(line)
 
 
 class Graph:
@@ -161,7 +141,7 @@ def comm(fid: str, target: str, mode: str, line: str, **params: float) -> FaultC
 
 @pytest.fixture(scope="module")
 def chain():
-    proc, eps = start_soft_fpga()
+    proc, eps = start_soft_fpga("--pwm-port", "0", "--no-gps-pty", stderr=True)
     g = Graph(eps["link"][1])
     bus = VirtualBusClient(tuple(eps["bus"]))
     try:
@@ -170,11 +150,7 @@ def chain():
     finally:
         bus.close()
         g.close()
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            proc.kill()
+        stop_soft_fpga(proc)
 
 
 def fpga_clock(bus: VirtualBusClient) -> int:

@@ -8,7 +8,16 @@ import numpy as np
 import pytest
 
 from hil_adapter_bridge.buses import I2cBus, SpiBus, VirtualBusClient, VirtualBusServer
-from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, MAGIC, OP, REP, REQ, STATUS, TURN_REQUESTS
+from hil_adapter_bridge.buses.socket_server import (
+    CLOCK_NOW,
+    MAGIC,
+    OP,
+    REP,
+    REQ,
+    STATUS,
+    TURN_REQUESTS,
+    pack_request,
+)
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611
 from hil_adapter_bridge.errors import BridgeError
 
@@ -78,7 +87,7 @@ def test_clock_now_uses_the_server_clock():
 
 def raw_request(op: int, seq: int = 1, t_ns: int = CLOCK_NOW, payload: bytes = b'', bus: int = 0, target: int = 0,
                 n_read: int = 0) -> bytes:
-    return REQ.pack(MAGIC, 1, op, seq, bus, target, t_ns, n_read, len(payload)) + payload
+    return pack_request(op, seq, bus, target, t_ns, n_read, payload)
 
 
 def wait_for(cond, timeout_s: float = 5.0) -> bool:  # type: ignore[no-untyped-def]

@@ -7,21 +7,16 @@ Deterministic (seeded generator); bounded in count and time.
 
 from __future__ import annotations
 
-import json
-import os
 import socket
 import struct
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
+from soft_fpga_helpers import start_soft_fpga, stop_soft_fpga
 
-from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, REP, REQ, VirtualBusClient
+from hil_adapter_bridge.buses.socket_server import CLOCK_NOW, REP, REQ, VirtualBusClient, pack_request
 
 N_REQUESTS = 100_000
-ROOT = Path(__file__).resolve().parents[2]
 
 
 class Requests:
@@ -49,8 +44,8 @@ class Requests:
     def request(self, i: int) -> bytes:
         t_ns = (CLOCK_NOW, 0, int(self.t_rand[i]))[int(self.tsel[i])]
         body = self.bytes[64 * i:64 * i + int(self.body_len[i])]
-        return REQ.pack(b"VB", 1, int(self.op[i]), int(self.seq[i]), int(self.bus[i]), int(self.target[i]), t_ns,
-                        int(self.n_read[i]), len(body)) + body
+        return pack_request(int(self.op[i]), int(self.seq[i]), int(self.bus[i]), int(self.target[i]), t_ns,
+                            int(self.n_read[i]), body)
 
     def junk(self, i: int) -> bytes:
         return self.bytes[64 * i:64 * i + 40]
@@ -73,23 +68,8 @@ def read_reply(s: socket.socket) -> bytes | None:
     return head + body
 
 
-def start_soft_fpga() -> tuple[subprocess.Popen, dict]:
-    """The soft_fpga console script's module in its own process (so the fuzzer and the server do not
-    share one interpreter lock)."""
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "src" / n) for n in ("hil_adapter_bridge", "hil_faults",
-                                                                             "hil_dynamics")]
-                                          + [os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "hil_adapter_bridge.soft_fpga", "--link-port", "0",
-                             "--bus-port", "0", "--no-pwm", "--no-gps-pty"], stdout=subprocess.PIPE, text=True,
-                            env=env)
-    line = proc.stdout.readline()
-    assert line, "soft_fpga did not start"
-    return proc, json.loads(line)
-
-
 def test_100k_bad_requests_leave_the_virtual_bus_serving():
-    proc, eps = start_soft_fpga()
+    proc, eps = start_soft_fpga("--no-pwm", "--no-gps-pty")  # its own process: the fuzzer has its own GIL
     addr = tuple(eps["bus"])
     reqs = Requests(np.random.default_rng(777), N_REQUESTS)
     t0 = time.monotonic()
@@ -143,8 +123,4 @@ def test_100k_bad_requests_leave_the_virtual_bus_serving():
             assert c.spi_transfer(1, 0, b"\xa2\x00\x00", t)[1:] == (40127).to_bytes(2, "big")  # MS5611 C1
         assert proc.poll() is None  # still running
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            proc.kill()
+        stop_soft_fpga(proc)

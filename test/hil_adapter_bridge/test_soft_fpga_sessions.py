@@ -7,17 +7,14 @@ once; configured owners are never replaced. Loopback only, bounded waits on cond
 from __future__ import annotations
 
 import json
-import os
 import signal
 import socket
 import struct
-import subprocess
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
+from soft_fpga_helpers import start_soft_fpga, stop_soft_fpga
 
 from hil_adapter_bridge.buses.socket_server import VirtualBusClient
 from hil_adapter_bridge.link import protocol as p
@@ -25,7 +22,6 @@ from hil_adapter_bridge.link.endpoint import LinkEndpoint
 from hil_adapter_bridge.soft_fpga import PWM_MAX_US, SoftFpga, main
 
 T, C = p.FrameType, p.Chip
-ROOT = Path(__file__).resolve().parents[2]
 S = 1_000_000_000
 
 
@@ -166,18 +162,10 @@ def test_configured_owners_are_never_replaced():
 
 
 def test_the_console_script_releases_its_owners_on_sighup():
-    env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join([str(ROOT / "src" / n) for n in ("hil_adapter_bridge", "hil_faults",
-                                                                             "hil_dynamics")]
-                                          + [os.environ.get("PYTHONPATH", "")]))
-    proc = subprocess.Popen([sys.executable, "-m", "hil_adapter_bridge.soft_fpga", "--link-port", "0",
-                             "--bus-port", "0", "--no-pwm", "--no-gps-pty", "--owner-timeout", "0"],
-                            stdout=subprocess.PIPE, text=True, env=env)
+    proc, eps = start_soft_fpga("--no-pwm", "--no-gps-pty", "--owner-timeout", "0")
     a = b = None
     try:
-        line = proc.stdout.readline()  # type: ignore[union-attr]
-        assert line, "soft_fpga did not start"
-        link = tuple(json.loads(line)["link"])
+        link = tuple(eps["link"])
         a, b = LinkEndpoint(("127.0.0.1", 0), link), LinkEndpoint(("127.0.0.1", 0), link)
 
         def heard(ep: LinkEndpoint, other: LinkEndpoint, timeout_s: float = 5.0) -> bool:
@@ -207,11 +195,7 @@ def test_the_console_script_releases_its_owners_on_sighup():
         for ep in (a, b):
             if ep is not None:
                 ep.close()
-        proc.terminate()
-        try:
-            proc.wait(timeout=5)
-        except subprocess.TimeoutExpired:  # pragma: no cover
-            proc.kill()
+        stop_soft_fpga(proc)
 
 
 def test_the_console_script_refuses_a_bad_owner_address(capsys):

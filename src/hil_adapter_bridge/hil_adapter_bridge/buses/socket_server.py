@@ -35,7 +35,7 @@ from .i2c import I2cBus
 from .spi import SpiBus
 
 __all__ = ['VirtualBusServer', 'VirtualBusClient', 'VirtualBusStats', 'Reply', 'OP', 'STATUS', 'CLOCK_NOW',
-           'REQ', 'REP']
+           'REQ', 'REP', 'pack_request']
 
 MAGIC = b'VB'
 VERSION = 1
@@ -48,6 +48,12 @@ OUT_LIMIT_BYTES = 256 * 1024           # replies queued per connection before it
 IN_LIMIT_BYTES = 128 * 1024            # request bytes buffered per connection before it is no longer read
 TURN_REQUESTS = 32                     # requests of one connection answered before the others get a turn
 _RESET_ERRNOS = (errno.ECONNRESET, errno.EPIPE, errno.ECONNABORTED, errno.ENOTCONN, errno.ETIMEDOUT)
+
+
+def pack_request(op: int, seq: int = 1, bus: int = 0, target: int = 0, t_ns: int = CLOCK_NOW, n_read: int = 0,
+                 payload: bytes = b'') -> bytes:
+    """One request on the wire: the header (this protocol's magic and version) and ``payload``."""
+    return REQ.pack(MAGIC, VERSION, op, seq, bus, target, t_ns, n_read, len(payload)) + payload
 
 
 @dataclass(frozen=True)
@@ -422,8 +428,7 @@ class VirtualBusClient:
     def request(self, op: int, bus: int = 0, target: int = 0, t_ns: int = CLOCK_NOW, n_read: int = 0,
                 payload: bytes = b'') -> Reply:
         self._seq = (self._seq + 1) & 0xFFFF
-        self._sock.sendall(REQ.pack(MAGIC, VERSION, op, self._seq, bus, target, t_ns, n_read, len(payload))
-                           + payload)
+        self._sock.sendall(pack_request(op, self._seq, bus, target, t_ns, n_read, payload))
         magic, ver, rop, seq, status, _, t_used, length = REP.unpack(_recv_exact(self._sock, REP.size))
         body = _recv_exact(self._sock, length) if length else b''
         return Reply(rop & 0x7F, seq, status, t_used, body)
