@@ -17,8 +17,8 @@ from mcap.records import Channel, Message
 from mcap.stream_reader import StreamReader
 
 from hil_campaigns.bag import BagWriter, read_bag
+from hil_campaigns.bag.check import check_bag
 from hil_campaigns.bag.storage_mcap import topic_order_violations
-from hil_campaigns.cli.bag import check_bag
 from hil_campaigns.labels import read_labels, write_labels
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -11,9 +11,9 @@ import pytest
 from mcap.reader import make_reader
 
 from hil_campaigns.bag import BagWriter, read_bag
+from hil_campaigns.bag.check import check_bag
 from hil_campaigns.bag.writer import INCOMPLETE_KEY, repair_bag
 from hil_campaigns.cli import main as hil_main
-from hil_campaigns.cli.bag import check_bag
 
 TOPIC = "/hil/imu0/temperature"
 

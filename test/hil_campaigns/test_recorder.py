@@ -176,8 +176,8 @@ def _publish_for(ex, pub, seconds: float, period_s: float = 0.002) -> list[float
 
 
 def test_a_killed_recorder_loses_at_most_the_flush_period(context, tmp_path):
+    from hil_campaigns.bag.check import check_bag
     from hil_campaigns.bag.writer import repair_bag
-    from hil_campaigns.cli.bag import check_bag
 
     topic = f"{PREFIX}/kill/imu"
     proc = _start_recorder(context, tmp_path, topic, "kill", "-p", "flush_period_s:=1.0")
@@ -215,7 +215,7 @@ def test_a_killed_recorder_loses_at_most_the_flush_period(context, tmp_path):
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(context, tmp_path, sig):
-    from hil_campaigns.cli.bag import check_bag
+    from hil_campaigns.bag.check import check_bag
 
     topic = f"{PREFIX}/busy/imu"
     proc = _start_recorder(context, tmp_path, topic, f"busy{int(sig)}")

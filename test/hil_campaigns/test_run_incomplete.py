@@ -19,9 +19,9 @@ pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh
 from ros_helpers import private_domain  # noqa: E402
 
 from hil_campaigns.bag import read_bag  # noqa: E402
+from hil_campaigns.bag.check import check_bag  # noqa: E402
 from hil_campaigns.bag.writer import incomplete_mark  # noqa: E402
 from hil_campaigns.campaign import parse_campaign  # noqa: E402
-from hil_campaigns.cli.bag import check_bag  # noqa: E402
 from hil_campaigns.runner import run_campaign  # noqa: E402
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]

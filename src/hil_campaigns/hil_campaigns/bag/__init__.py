@@ -13,8 +13,10 @@ One module per concern, as rosbags lays out its ``rosbag2`` package:
 * :mod:`~hil_campaigns.bag.writer`: :class:`BagWriter` (MCAP by default, sqlite3 through rosbags),
   ``metadata.yaml`` in rosbag2 bag format 9.
 * :mod:`~hil_campaigns.bag.reader`: :func:`read_bag` into :class:`BagData` / :class:`TopicData`.
-* :mod:`~hil_campaigns.bag.metadata`: the metadata YAML; the run metadata (campaign text, seed,
-  run parameters) is rosbag2 ``custom_data`` (:func:`bag_custom_data`), no sidecar file.
+* :mod:`~hil_campaigns.bag.metadata`: the metadata YAML (:func:`~hil_campaigns.bag.metadata.read_metadata`,
+  the bag's one MCAP file); the run metadata (campaign text, seed, run parameters) is rosbag2
+  ``custom_data`` (:func:`bag_custom_data`), no sidecar file.
+* :mod:`~hil_campaigns.bag.check`: ``check_bag``, what ``hil bag check`` reports.
 * :mod:`~hil_campaigns.bag.qos`: the recorded QoS profiles; :mod:`~hil_campaigns.bag.types`: the
   typestore (Jazzy + hil_msgs).
 

@@ -3,7 +3,8 @@
 Written with PyYAML's C emitter (a run's ``metadata.yaml`` in milliseconds; the pure-Python one
 takes about a second). The run metadata (the campaign file text, the seed, the run parameters) is
 rosbag2 ``custom_data``, which rosbags (``Writer.set_custom_data``) and rosbag2 (bag format >= 6)
-both support; :func:`bag_custom_data` reads it back. No sidecar file is needed.
+both support; :func:`bag_custom_data` reads it back. No sidecar file is needed. :func:`read_metadata`
+is the one reader of ``metadata.yaml``; :func:`single_mcap` the one lookup of a bag's MCAP file.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["bag_custom_data", "dump_yaml", "qos_text"]
+__all__ = ["bag_custom_data", "dump_yaml", "qos_text", "read_metadata", "single_mcap"]
 
 
 class _MetaDumper(yaml.CSafeDumper if hasattr(yaml, "CSafeDumper") else yaml.SafeDumper):  # type: ignore[misc]
@@ -37,10 +38,37 @@ def qos_text(profiles: tuple[Qos, ...]) -> str:
     return dump_yaml(dump_qos_v9(list(profiles))).strip() if profiles else ""
 
 
-def bag_custom_data(path: str | Path) -> dict[str, str]:
-    """The ``custom_data`` map of a rosbag2 directory's ``metadata.yaml`` (empty when absent)."""
+_Loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # the safe loader, libyaml's parser when present
+
+
+def read_metadata(path: str | Path) -> dict[str, Any]:
+    """The ``rosbag2_bagfile_information`` mapping of a rosbag2 directory's ``metadata.yaml``;
+    ``CampaignError`` naming the path when there is none or it cannot be read."""
     meta_path = Path(path) / "metadata.yaml"
     if not meta_path.is_file():
         raise CampaignError(f"bag: {path} is not a rosbag2 directory (no metadata.yaml)")
-    info = (yaml.safe_load(meta_path.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
-    return {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
+    try:
+        doc = yaml.load(meta_path.read_text(encoding="utf-8"), Loader=_Loader)  # noqa: S506 (a SafeLoader)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise CampaignError(f"bag: {meta_path}: not readable ({type(exc).__name__}: {exc})") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    if not isinstance(info, dict):
+        raise CampaignError(f"bag: {meta_path}: no rosbag2_bagfile_information mapping")
+    return info
+
+
+def bag_custom_data(path: str | Path) -> dict[str, str]:
+    """The ``custom_data`` map of a rosbag2 directory's ``metadata.yaml`` (empty when absent)."""
+    return {str(k): str(v) for k, v in (read_metadata(path).get("custom_data") or {}).items()}
+
+
+def single_mcap(path: str | Path) -> Path:
+    """The one ``.mcap`` file of the bag directory ``path`` (what BagWriter writes; repair and check
+    handle one); ``CampaignError`` when there is none or more than one."""
+    bag = Path(path)
+    files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
+    if not files:
+        raise CampaignError(f"bag: {bag} is not a directory holding an .mcap file")
+    if len(files) > 1:
+        raise CampaignError(f"bag: {bag} holds {len(files)} .mcap files; one is handled")
+    return files[0]

@@ -18,13 +18,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import NDArray
 from rosbags.rosbag2 import Reader
 from rosbags.typesys.store import Typestore
 
 from hil_campaigns.bag.cdr import layout_of
-from hil_campaigns.bag.metadata import bag_custom_data
+from hil_campaigns.bag.metadata import read_metadata
 from hil_campaigns.bag.storage_mcap import McapUnsupported, read_mcap_messages
 from hil_campaigns.bag.types import typestore as default_typestore
 from hil_campaigns.errors import CampaignError
@@ -101,8 +100,8 @@ def read_bag(path: str | Path, topics: Iterable[str] | None = None, *, engine: s
 
 
 def _read_bag(path: Path, topics: Iterable[str] | None, engine: str) -> BagData:
-    custom = bag_custom_data(path)
-    info = yaml.safe_load((path / "metadata.yaml").read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
+    info = read_metadata(path)
+    custom = {str(k): str(v) for k, v in (info.get("custom_data") or {}).items()}
     storage = str(info.get("storage_identifier", ""))
     wanted = None if topics is None else set(topics)
     files = [path / Path(f).name for f in info.get("relative_file_paths", [])]

@@ -41,7 +41,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys.store import Typestore
 
 from hil_campaigns.bag.cdr import CdrLayout
-from hil_campaigns.bag.metadata import dump_yaml, qos_text
+from hil_campaigns.bag.metadata import dump_yaml, qos_text, single_mcap
 from hil_campaigns.bag.qos import QOS_RELIABLE
 from hil_campaigns.bag.storage_mcap import (
     MSG_HDR_DTYPE,
@@ -426,12 +426,7 @@ def repair_bag(path: str | Path, store: Typestore | None = None) -> RepairResult
     (footer present and metadata.yaml there) is left as it is.
     """
     bag = Path(path)
-    files = sorted(bag.glob("*.mcap")) if bag.is_dir() else []
-    if not files:
-        raise CampaignError(f"bag: {bag} is not a directory holding an .mcap file")
-    if len(files) > 1:
-        raise CampaignError(f"bag: {bag} holds {len(files)} .mcap files; repair handles one")
-    file = files[0]
+    file = single_mcap(bag)
     try:
         scan = scan_mcap(file)
     except McapUnsupported as exc:

@@ -5,7 +5,8 @@
   chunk, drops the cut-off tail and writes the summary, the closing metadata and metadata.yaml, with
   the bag marked incomplete (``hil.incomplete``). A whole bag is left as it is.
 * ``hil bag check BAG``: every topic's log times non-decreasing through the file (what strict MCAP
-  readers require) and metadata.yaml's counts equal to the file's; exit 1 naming the first problem.
+  readers require) and metadata.yaml's counts equal to the file's; exit 1 naming the first problem
+  (:func:`hil_campaigns.bag.check.check_bag`).
 """
 
 from __future__ import annotations
@@ -18,42 +19,7 @@ from pathlib import Path
 from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["check_bag", "main"]
-
-
-def check_bag(path: Path) -> list[str]:
-    """Problems of an MCAP bag: per-topic log-time order (file order), metadata.yaml counts vs the file."""
-    import yaml
-
-    from hil_campaigns.bag.storage_mcap import McapUnsupported, scan_mcap, topic_order_violations
-
-    files = sorted(Path(path).glob("*.mcap"))
-    if not files:
-        raise CampaignError(f"bag: {path} holds no .mcap file")
-    problems: list[str] = []
-    for file in files:
-        try:
-            scan = scan_mcap(file)
-            bad = topic_order_violations(file)
-        except McapUnsupported as exc:
-            raise CampaignError(f"bag: {exc}") from None
-        for topic, (n, prev, t) in sorted(bad.items()):
-            problems.append(f"{file.name}: {topic}: {n} messages logged before the previous one "
-                            f"(first: {t} ns after {prev} ns)")
-        if not scan.finished:
-            problems.append(f"{file.name}: no summary/footer (a writer that did not close; `hil bag repair`)")
-        meta = Path(path) / "metadata.yaml"
-        if not meta.is_file():
-            problems.append("no metadata.yaml")
-            continue
-        info = (yaml.safe_load(meta.read_text(encoding="utf-8")) or {}).get("rosbag2_bagfile_information", {})
-        in_meta = {t["topic_metadata"]["name"]: int(t["message_count"]) for t in info.get("topics_with_message_count", [])}
-        in_file = {scan.channels[c][0]: n for c, n in scan.counts.items() if c in scan.channels}
-        for topic in sorted(set(in_meta) | set(in_file)):
-            if in_meta.get(topic, 0) != in_file.get(topic, 0):
-                problems.append(f"{topic}: metadata.yaml counts {in_meta.get(topic, 0)}, the file holds "
-                                f"{in_file.get(topic, 0)}")
-    return problems
+__all__ = ["main"]
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -64,6 +30,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     cp = sub.add_parser("check", help="per-topic log-time order and metadata.yaml counts against the file")
     cp.add_argument("bag", type=Path, help="rosbag2 directory")
     args = ap.parse_args(list(argv) if argv is not None else None)
+    from hil_campaigns.bag.check import check_bag
     from hil_campaigns.bag.writer import repair_bag
 
     try:

@@ -12,10 +12,8 @@ import hashlib
 import os
 from pathlib import Path
 
-import yaml
-
+from hil_campaigns.bag.metadata import read_metadata
 from hil_campaigns.errors import CampaignError
-from hil_common.config import YamlLoader
 
 __all__ = ["CAMPAIGN_FILE", "MANIFEST", "bag_digest", "message_count", "run_dir_of", "write_atomic"]
 
@@ -61,9 +59,9 @@ def bag_digest(bag: str | os.PathLike[str], *, checksum: bool = True) -> tuple[s
 
 
 def message_count(bag: Path) -> int:
-    meta = bag / "metadata.yaml" if bag.is_dir() else bag.with_name("metadata.yaml")
+    """The message count of ``metadata.yaml`` of the bag directory ``bag`` (or of a file's directory), -1
+    when it cannot be read."""
     try:
-        info = yaml.load(meta.read_text(encoding="utf-8"), Loader=YamlLoader)  # noqa: S506 (a SafeLoader)
-        return int(info["rosbag2_bagfile_information"]["message_count"])
-    except (OSError, KeyError, TypeError, ValueError, yaml.YAMLError):
+        return int(read_metadata(bag if bag.is_dir() else bag.parent)["message_count"])
+    except (CampaignError, KeyError, TypeError, ValueError):
         return -1
