@@ -100,7 +100,7 @@ def bench(n_imu: int, seconds: float) -> dict[str, tuple[float, float]]:
         t = (k + 1) * PERIOD_NS
         t0 = time.perf_counter_ns()
         for i, s in enumerate(imus):
-            sl = slice(4 * k + 1, 4 * k + 5)
+            sl = slice(4 * k, 4 * k + 4)  # the samples stamped before the period at t
             ap.push_imu(i, s.t_ns[sl], s.faulted.gyro_frd_radps[sl], s.faulted.accel_frd_mps2[sl])  # type: ignore[attr-defined]
         dp[k] = time.perf_counter_ns() - t0
         ap.update(t)

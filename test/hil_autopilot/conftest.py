@@ -116,8 +116,10 @@ def yaw_of(q: np.ndarray) -> np.ndarray:
 class ClosedLoop:
     """hil_dynamics Simulator (1 kHz) + hil_sensors models + the DUT, the DUT stepped every 4 ms.
 
-    Each period: 4 physics steps with the DUT's last command, then every sensor sample that falls in
-    the period is measured from the truth rows and pushed, then ``update``.
+    Each period: 4 physics steps with the DUT's last command, then every sensor sample stamped in
+    the period, before its end, is measured from the truth rows and pushed, then ``update`` at the end
+    (the products' rule, hil_campaigns.closedloop.fly and the node: a sample stamped at the period's
+    time is the next period's).
     """
 
     def __init__(self, vehicle: str, task: dict[str, Any], ap: ReferenceAutopilot, *, seed: int = 7,
@@ -138,7 +140,6 @@ class ClosedLoop:
         self.next_ns = {"mag": 0, "baro": 0, "gnss": 0}
         self.imu_next_ns = 0
         self.log = Log()
-        self._measure_imu(0)
 
     def _window(self, n: int) -> TruthBatch:
         rows = list(self.rows)[-n:]
@@ -146,7 +147,7 @@ class ClosedLoop:
 
     def _measure_imu(self, t_end: int) -> None:
         s = self.sensors
-        t = np.arange(self.imu_next_ns, t_end + 1, 1_000_000, dtype=np.int64)
+        t = np.arange(self.imu_next_ns, t_end, 1_000_000, dtype=np.int64)
         if t.size == 0:
             return
         self.imu_next_ns = int(t[-1]) + 1_000_000
@@ -158,9 +159,9 @@ class ClosedLoop:
         s = self.sensors
         for name, model, n in (("mag", s.mags[0], 30), ("baro", s.baros[0], 30), ("gnss", s.gnss[0], 150)):
             period = model.period_ns
-            if self.next_ns[name] > t_end:
+            if self.next_ns[name] >= t_end:
                 continue
-            t = np.arange(self.next_ns[name], t_end + 1, period, dtype=np.int64)
+            t = np.arange(self.next_ns[name], t_end, period, dtype=np.int64)
             self.next_ns[name] = int(t[-1]) + period
             win = self._window(n)
             if t[0] < win.t_ns[0]:  # the first samples at t = 0

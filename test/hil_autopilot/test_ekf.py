@@ -110,10 +110,10 @@ def test_gnss_outlier_is_rejected_by_the_gate(rig: Any, flight: dict[str, Any]) 
         ap.push_gnss(0, int(g.t_ns[k]), int(f.fix_type[k]), float(f.lat_deg[k]) + dlat, float(f.lon_deg[k]),
                      float(f.alt_m[k]), f.vel_ned_mps[k], float(f.h_acc_m[k]), float(f.v_acc_m[k]),
                      float(f.s_acc_mps[k]), int(f.satellites_used[k]))
-    for t in range(4_000_000, 24_996_000_001, 4_000_000):
+    for t in range(4_000_000, 25_000_000_001, 4_000_000):
         ap.update(t)
     before = ap.estimate().pos_ned_m
-    ap.update(25_000_000_000)
+    ap.update(25_004_000_000)  # the first period after the epoch's stamp takes it
     st = ap.status()
     assert st.fault_flags & C.F_REJ_POS and st.test_ratio_pos > 1.0
     assert abs(st.innov_pos_ne_m[0]) > 40.0

@@ -2,8 +2,8 @@
 
 The caller pushes sensor samples as they are produced (``push_imu`` / ``push_mag`` / ``push_baro``
 / ``push_gnss``: one sample or a block, times in ns on the sim clock) and calls ``update(t_ns)``
-once per control period: the core consumes every pushed sample with ``t <= t_ns`` (later ones wait
-for a later period), runs the estimators, the instance selector, the failsafes, the mission and
+once per control period: the core consumes every pushed sample stamped before the period, ``t <
+t_ns`` (later ones wait for a later period; a sample stamped at ``t_ns`` is the next period's), runs the estimators, the instance selector, the failsafes, the mission and
 the controller in ONE compiled call, and returns the normalised motor commands. The state lives
 in numpy arrays (``arrays``), so a compiled closed loop can call ``core.step(t_ns, *ap.arrays)``
 itself. No clocks, no random numbers: the same inputs give the same outputs.
@@ -211,7 +211,7 @@ class ReferenceAutopilot:
 
     # ------------------------------------------------------------------ the period
     def update(self, t_ns: int) -> NDArray[np.float64]:
-        """Run one control period at ``t_ns`` (inputs up to it); returns the motor commands (n_act,)."""
+        """Run one control period at ``t_ns`` (the inputs stamped before it); returns the motor commands (n_act,)."""
         if t_ns <= self._t_ns:
             raise AutopilotError(f"update: t_ns {t_ns} must increase (last {self._t_ns})")
         self._t_ns = t_ns

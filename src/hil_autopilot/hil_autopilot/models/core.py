@@ -652,7 +652,7 @@ def ekf_align(x, Pc, PRM, mag, has_mag: int, t: float) -> bool:  # noqa: ANN001
 
 @njit(cache=True)
 def imu_ingest(x, IB, q, PRM, t: float) -> int:  # noqa: ANN001
-    """Accumulate the IMU samples of ``IB`` (one instance's ring) up to ``t``; returns the count used.
+    """Accumulate the IMU samples of ``IB`` (one instance's ring) stamped before ``t``; returns the count used.
 
     NaN rows are absent samples. Delta velocity is rotated into the body frame at the start of the
     accumulation interval (first-order coning/sculling correction omitted).
@@ -669,7 +669,7 @@ def imu_ingest(x, IB, q, PRM, t: float) -> int:  # noqa: ANN001
     while q[1] < q[0]:
         row = IB[q[1] % cap]
         ts = row[0]
-        if ts > t:
+        if ts >= t:  # the rule of step(): only samples stamped before the period
             break
         q[1] += 1
         g0, g1, g2, a0, a1, a2 = row[1], row[2], row[3], row[4], row[5], row[6]
@@ -1236,8 +1236,9 @@ def reset_controller(CS) -> None:  # noqa: ANN001
 # ---------------------------------------------------------------- the per-period step
 @njit(cache=True)
 def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, EQ, U, R, M, W) -> None:  # noqa: ANN001
-    """One control period at ``t_ns``: inputs up to ``t_ns`` -> estimate, selection, failsafes, mission,
-    control; writes ``U`` (motor commands and armed flag)."""
+    """One control period at ``t_ns``: the inputs stamped before ``t_ns`` (``t < t_ns``: later ones wait in
+    their rings for a later period; the one place of this rule) -> estimate, selection, failsafes,
+    mission, control; writes ``U`` (motor commands and armed flag)."""
     t = float(t_ns)
     n_imu = X.shape[0]
     dtc = PRM[P_DT]
@@ -1294,7 +1295,7 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     for mi in range(MB.shape[0]):
         q = QI[S_MAG, mi]
         cap = MB.shape[1]
-        while q[1] < q[0] and MB[mi, q[1] % cap, 0] <= t:
+        while q[1] < q[0] and MB[mi, q[1] % cap, 0] < t:
             row = MB[mi, q[1] % cap]
             q[1] += 1
             if math.isnan(row[1]) or math.isnan(row[2]) or math.isnan(row[3]):
@@ -1323,7 +1324,7 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     for bi in range(BB.shape[0]):
         q = QI[S_BARO, bi]
         cap = BB.shape[1]
-        while q[1] < q[0] and BB[bi, q[1] % cap, 0] <= t:
+        while q[1] < q[0] and BB[bi, q[1] % cap, 0] < t:
             row = BB[bi, q[1] % cap]
             q[1] += 1
             if math.isnan(row[1]) or not row[1] > 0.0:
@@ -1354,7 +1355,7 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
     for gi in range(GB.shape[0]):
         q = QI[S_GNSS, gi]
         cap = GB.shape[1]
-        while q[1] < q[0] and GB[gi, q[1] % cap, 0] <= t:
+        while q[1] < q[0] and GB[gi, q[1] % cap, 0] < t:
             row = GB[gi, q[1] % cap]
             q[1] += 1
             if not gnss_usable(row, PRM):

@@ -11,10 +11,11 @@ for every configured sensor instance, the sample of the sensor's grid (``k / rat
 last one stamped BEFORE t_k is complete. A sample is complete when its ``/hil/<inst>/label``
 (hil_msgs/FaultLabel) has arrived: every sensor node publishes a label for every grid sample, after
 the sample's data messages (which a fault may have dropped), so the label is the end marker of a
-sample whether or not data came with it. Samples are held in the node and given to the autopilot
-only when it runs a period at ``t`` and only if stamped before ``t``; a sample stamped at or after
-the step being answered (already there because a sensor node was quicker than this node) waits
-for the next period. So the autopilot sees, at every period, exactly the samples stamped before
+sample whether or not data came with it. Each sample goes to the autopilot as it completes; its
+core takes, at a period at ``t``, only the samples stamped before ``t`` (the rule lives there, for
+the node and the offline runner alike), so a sample stamped at or after the step being answered
+(already there because a sensor node was quicker than this node) waits in the core for the next
+period. So the autopilot sees, at every period, exactly the samples stamped before
 the period's time, whatever the arrival order: the offline runner (hil_campaigns.closedloop) feeds
 the same samples at the same times. The control period runs at the first step at or after each
 ``k / control.rate_hz`` (every 4th step at 1 kHz physics and 250 Hz control); between periods the
@@ -36,7 +37,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from functools import partial
@@ -187,7 +187,7 @@ def load_airborne_start(value: str, n_act: int) -> AirborneStart | None:
 # ---------------------------------------------------------------------- per-sensor input
 @dataclass
 class _Input:
-    """One sensor instance: its parts per stamp, its complete samples not yet pushed, its progress."""
+    """One sensor instance: its parts per stamp (until its label completes the sample), its progress."""
 
     name: str
     kind: str
@@ -195,7 +195,6 @@ class _Input:
     period_ns: int
     last_ns: int = -1  # stamp of the last complete sample (label received)
     parts: dict[int, dict[str, Any]] = field(default_factory=dict)
-    ready: deque[tuple[int, Any]] = field(default_factory=deque)
     subs: list[tuple[str, Any]] = field(default_factory=list)  # (part, data subscription)
     grid_warned: bool = False
 
@@ -341,7 +340,7 @@ class AutopilotNode(Node):
         parts = s.parts.pop(t, {})
         sample = self._sample(s, t, parts)
         if sample is not None:
-            s.ready.append((t, sample))
+            self._push(s, t, sample)
         s.last_ns = t
         self._try_answer()
 
@@ -357,6 +356,19 @@ class AutopilotNode(Node):
                 if got is None:
                     break
                 self._part(s, part, got[0])
+
+    def _push(self, s: _Input, t_ns: int, v: Any) -> None:
+        """A complete sample to the autopilot as it completes: the core takes it at the first period
+        after its stamp (``t < t_ns``), whatever the order of arrival against /clock."""
+        ap = self.ap
+        if s.kind == "imu":
+            ap.push_imu(s.index, t_ns, v[0], v[1])
+        elif s.kind == "mag":
+            ap.push_mag(s.index, t_ns, v)
+        elif s.kind == "baro":
+            ap.push_baro(s.index, t_ns, v[0], v[1])
+        else:
+            ap.push_gnss(s.index, **v)
 
     @staticmethod
     def _sample(s: _Input, t: int, parts: dict[str, Any]) -> Any:
@@ -377,21 +389,6 @@ class AutopilotNode(Node):
         if status is None:
             return None
         return gnss_from_msgs(parts.get("fix"), parts.get("vel"), status)
-
-    def _push_before(self, t_ns: int) -> None:
-        ap = self.ap
-        for s in self.inputs:
-            q = s.ready
-            while q and q[0][0] < t_ns:
-                ts, v = q.popleft()
-                if s.kind == "imu":
-                    ap.push_imu(s.index, ts, v[0], v[1])
-                elif s.kind == "mag":
-                    ap.push_mag(s.index, ts, v)
-                elif s.kind == "baro":
-                    ap.push_baro(s.index, ts, v[0], v[1])
-                else:
-                    ap.push_gnss(s.index, **v)
 
     # ------------------------------------------------------------------ lockstep
     def _on_clock(self, msg: ClockMsg) -> None:
@@ -445,7 +442,6 @@ class AutopilotNode(Node):
         if t >= self._next_period_ns:
             while self._next_period_ns <= t:
                 self._next_period_ns += self.period_ns
-            self._push_before(t)
             self._u = self.ap.update(t)
             self._armed = self.ap.armed
             if self.periods % self.status_every == 0:
