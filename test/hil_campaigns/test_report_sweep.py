@@ -118,3 +118,11 @@ def test_the_index_shows_the_run_summary_scalars_and_leaves_open_loop_rows_empty
     assert [r["s.outcome"] for r in rows] == ["crashed", None]
     assert [r["s.detection_delay_s"] for r in rows] == [0.25, None]
     assert [r["s.time_to_failsafe_s"] for r in rows] == [None, None]
+
+
+def test_a_fault_parameter_is_labelled_by_the_fault_it_selects():
+    from hil_campaigns.report_sweep import _label
+
+    assert _label(STD) == "accel-noise params.std"
+    assert _label("faults[0].magnitude") == "0 magnitude"
+    assert _label("sensors.imu0.rate_hz") == "sensors.imu0.rate_hz"

@@ -33,6 +33,7 @@ import numpy as np
 
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.report_dut import ERROR_KEYS, estimate_errors, load_dut, run_summary
+from hil_campaigns.sweep.paths import parse_path
 
 __all__ = ["LevelRow", "QUANTITIES", "is_sweep_dir", "plot_sensitivity", "run_errors", "sensitivity",
            "sensitivity_rows", "write_sensitivity"]
@@ -118,12 +119,23 @@ def sensitivity_rows(index_rows: Sequence[dict[str, Any]], errors: dict[str, tup
     return out, notes
 
 
+def _split(path: str) -> tuple[str | None, str]:
+    """``faults[fault_id=imu0-noise].params.std`` -> ``('imu0-noise', 'params.std')`` (``faults[0]...``: ``'0'``),
+    from :func:`hil_campaigns.sweep.paths.parse_path`'s tokens; ``(None, path)`` for a path without a
+    bracket selector of a fault."""
+    try:
+        tokens = parse_path(path)
+    except CampaignError:
+        return None, path
+    if len(tokens) > 2 and tokens[0] == ("key", "faults") and tokens[1][0] in ("select", "index"):
+        return str(tokens[1][-1]), ".".join(str(t[-1]) for t in tokens[2:])
+    return None, path
+
+
 def _label(path: str) -> str:
     """``faults[fault_id=imu0-noise].params.std`` -> ``imu0-noise params.std``."""
-    if path.startswith("faults[") and "]" in path:
-        sel, _, rest = path[len("faults["):].partition("]")
-        return f"{sel.partition('=')[2] or sel} {rest.lstrip('.')}"
-    return path
+    item, rest = _split(path)
+    return path if item is None else f"{item} {rest}"
 
 
 def write_sensitivity(rows: Sequence[LevelRow], notes: Sequence[str], out: Path, title: str) -> tuple[Path, Path]:
@@ -143,8 +155,8 @@ def write_sensitivity(rows: Sequence[LevelRow], notes: Sequence[str], out: Path,
         lines.append("(no parameter with 2 or more levels at the reference levels of the others)")
     lines += ["", "Errors of the DUT's estimate against truth from the first fault onset to the end of each run "
               "(or --t0/--t1): att = attitude (rotation angle), tilt = its roll/pitch part, heading = yaw, "
-              "pos = 3-D position, hpos / vpos its horizontal / vertical part; mean over the replicates of a level. A parameter's curve holds the "
-              "runs with every other swept parameter at its smallest value."]
+              "pos = 3-D position, hpos / vpos its horizontal / vertical part; mean over the replicates of a "
+              "level. A parameter's curve holds the runs with every other swept parameter at its smallest value."]
     lines += [f"- note: {n}" for n in notes]
     md_path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return md_path, csv_path
@@ -184,7 +196,7 @@ def plot_sensitivity(rows: Sequence[LevelRow], path: Path, title: str) -> bool:
                 ax.set_ylabel(label)
             if q == 0:
                 ax.set_title(_label(p), fontsize=10)
-        axs[-1, c].set_xlabel(f"level ({p.rsplit(']', 1)[-1].lstrip('.') or p})")
+        axs[-1, c].set_xlabel(f"level ({_split(p)[1]})")
     axs[0, 0].legend(fontsize=7, loc="upper left")
     fig.suptitle(f"{title}: estimate error vs degradation level (one parameter at a time)")
     fig.tight_layout()
