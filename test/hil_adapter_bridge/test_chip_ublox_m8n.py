@@ -278,3 +278,13 @@ def test_cfg_msg_for_a_message_it_does_not_send_is_nakked(link):
     h.send(ubx_frame(0x06, 0x01, bytes([0x01, 0x61, 1])))  # NAV-EOE: produced, ACKed, then sent
     assert h.wait_ack(0x06, 0x01, 2000) is True
     assert any((c, i) == (0x01, 0x61) for c, i, _ in h.wait(1100))
+
+
+def test_a_call_stamped_before_the_chips_clock_is_taken_at_it():
+    chip = UbloxM8n()
+    assert chip.transmit(500 * MS)                          # the power-on banner
+    assert chip.transmit(100 * MS) == []                    # the clock stays at 500 ms: nothing new, no error
+    chip.receive(ubx_frame(0x0A, 0x04, b''), 200 * MS)      # a MON-VER poll stamped behind the chip's clock
+    reply = chip.transmit(1500 * MS)                        # (9600 baud: ~1 ms a byte)
+    assert reply and all(c.t_ns >= 500 * MS for c in reply)  # answered from the chip's time on
+    assert b'\xb5\x62\x0a\x04' in b''.join(c.data for c in reply)  # the MON-VER answer

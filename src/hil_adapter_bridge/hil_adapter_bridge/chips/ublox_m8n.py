@@ -100,7 +100,7 @@ class UbloxM8n:
         self._tx: list[TxChunk] = []
         self._line_free_ns = 0
         self._epoch_index: int | None = None
-        self._t_last_ns: int | None = None
+        self._t_last_ns = 0  # the chip's clock: the latest time it was driven at
         self._banner_sent = False
         self.tx_dropped = 0
         self.log: list[tuple[int, str]] = []        # (t_ns, event) of configuration traffic
@@ -119,8 +119,9 @@ class UbloxM8n:
             del self._solutions[:-64]
 
     def receive(self, data: bytes, t_ns: int) -> None:
-        """Bytes decoded by the chip's UART receiver at ``t_ns`` (UBX frames and NMEA lines)."""
-        self._check_time(t_ns)
+        """Bytes decoded by the chip's UART receiver at ``t_ns`` (UBX frames and NMEA lines); a stamp
+        before the chip's clock is taken at it (the UART is one stream, its clock never goes back)."""
+        t_ns = self._advance(t_ns)
         for cls, mid, payload in self._parser.feed(bytes(data)):
             if self.in_proto & PROTO_UBX:
                 self._on_ubx(cls, mid, payload, t_ns)
@@ -139,8 +140,9 @@ class UbloxM8n:
 
     # ------------------------------------------------------------------ output
     def transmit(self, t_ns: int) -> list[TxChunk]:
-        """Chunks whose transmission ended at or before ``t_ns`` (epochs up to ``t_ns`` included)."""
-        self._check_time(t_ns)
+        """Chunks whose transmission ended at or before ``t_ns`` (epochs up to ``t_ns`` included); a
+        time before the chip's clock is taken at it."""
+        t_ns = self._advance(t_ns)
         if not self._banner_sent:
             self._banner_sent = True
             if self.out_proto & PROTO_NMEA:
@@ -157,11 +159,6 @@ class UbloxM8n:
         return b''.join(c.data for c in self.transmit(t_ns))
 
     @property
-    def last_t_ns(self) -> int:
-        """The latest time the chip was driven at (its clock; 0 before the first call)."""
-        return self._t_last_ns or 0
-
-    @property
     def tx_baud_settled(self) -> bool:
         """No queued output at a baud other than the current one (a baud change has reached the line)."""
         return all(c.baud == self.baud for c in self._tx)
@@ -171,10 +168,10 @@ class UbloxM8n:
         return self.meas_rate_ms * self.nav_rate * 1_000_000
 
     # ------------------------------------------------------------------ internals
-    def _check_time(self, t_ns: int) -> None:
-        if self._t_last_ns is not None and t_ns < self._t_last_ns:
-            raise BridgeError(f't_ns: time went backwards ({t_ns} < {self._t_last_ns})')
-        self._t_last_ns = int(t_ns)
+    def _advance(self, t_ns: int) -> int:
+        """The chip's clock moved to ``t_ns`` (never back): the time the call is taken at."""
+        self._t_last_ns = max(int(t_ns), self._t_last_ns)
+        return self._t_last_ns
 
     def _queue(self, data: bytes, t_ns: int) -> None:
         start = max(t_ns, self._line_free_ns)

@@ -102,7 +102,6 @@ class FeederStats:
     fault_mask_frames: int = 0
     captures: int = 0
     fpga_restarts: int = 0
-    late_gnss: int = 0
     internal_errors: int = 0
 
 
@@ -231,13 +230,8 @@ class FpgaFeeder:
             self.endpoint.send_heartbeat(max(t_ns, 0))
             self.send_fault_masks(t_ns)
         for name, m in self._m8n.items():
-            try:
-                # the chip's clock never goes back: UART_RX stamped by the FPGA may be a little ahead
-                chunks = m.transmit(max(t_ns, m.last_t_ns))
-            except BridgeError:
-                self.stats.late_gnss += 1
-                continue
-            for c in chunks:
+            # the chip's clock never goes back (UART_RX stamped by the FPGA may be a little ahead of t_ns)
+            for c in m.transmit(t_ns):
                 for k in range(0, len(c.data), 1024):
                     self._send(FrameType.UART_TX, UartBytes(c.baud, c.data[k:k + 1024]), name, c.t_ns)
                     self.stats.uart_tx_bytes += len(c.data[k:k + 1024])
@@ -278,10 +272,7 @@ class FpgaFeeder:
                     # UART at its baud makes of that line (garbage, as on hardware)
                     data = uart_resample(data, p.baud, m.baud)
                     self.stats.uart_rx_baud_mismatch += 1
-                try:
-                    m.receive(data, max(f.t_ns, self._t_last_ns, m.last_t_ns))
-                except BridgeError:
-                    self.stats.late_gnss += 1
+                m.receive(data, max(f.t_ns, self._t_last_ns))
                 self.stats.uart_rx_bytes += len(p.data)
         elif isinstance(p, RawTransfer):
             kind = _KIND_OF_CHIP.get(f.chip, "link")
