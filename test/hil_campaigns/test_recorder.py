@@ -34,11 +34,6 @@ RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-@pytest.fixture
-def context(ros_context):
-    return ros_context
-
-
 def _spin_until(executor, condition, timeout_s: float) -> bool:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -58,14 +53,14 @@ def _imu(i: int) -> Imu:
     return m
 
 
-def test_recorded_messages_equal_the_published_ones(context, tmp_path):
-    pub_node = rclpy.create_node("rec_test_pub", context=context)
+def test_recorded_messages_equal_the_published_ones(ros_context, tmp_path):
+    pub_node = rclpy.create_node("rec_test_pub", context=ros_context)
     latched = pub_node.create_publisher(FaultSet, f"{PREFIX}/faults/set", LATCHED)
     fault_set = FaultSet(revision=3, faults=[FaultCase(fault_id="f1", target="imu0", mode="bias", magnitude=0.5)])
     latched.publish(fault_set)  # before the recorder exists: it must still get it (transient local)
     imu_pub = pub_node.create_publisher(Imu, f"{PREFIX}/imu0/imu", RELIABLE)
     temp_pub = pub_node.create_publisher(Temperature, f"{PREFIX}/imu0/temperature", RELIABLE)
-    rec = Recorder(context=context, custom_data={"hil.seed": "5"}, parameter_overrides=[
+    rec = Recorder(context=ros_context, custom_data={"hil.seed": "5"}, parameter_overrides=[
         rclpy.parameter.Parameter("output", value=str(tmp_path / "bag")),
         rclpy.parameter.Parameter("topics", value=[f"{PREFIX}/*"]),
         rclpy.parameter.Parameter("exclude", value=[f"{PREFIX}/imu0/temp*"]),
@@ -74,7 +69,7 @@ def test_recorded_messages_equal_the_published_ones(context, tmp_path):
         rclpy.parameter.Parameter("discovery_period_s", value=0.05),
     ])
     given_pub = pub_node.create_publisher(Temperature, f"{PREFIX}/imu0/temperature_given", RELIABLE)
-    ex = SingleThreadedExecutor(context=context)
+    ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(pub_node)
     ex.add_node(rec)
     try:
@@ -107,30 +102,24 @@ def test_recorded_messages_equal_the_published_ones(context, tmp_path):
     assert json.loads(data.custom_data["hil.recorder.counts"])["messages"] == 409
 
 
-def test_a_bad_parameter_is_refused_with_the_allowed_values(context, tmp_path):
+def test_a_bad_parameter_is_refused_with_the_allowed_values(ros_context, tmp_path):
     with pytest.raises(rclpy.exceptions.InvalidParameterValueException, match="storage"):
-        Recorder(context=context, parameter_overrides=[
+        Recorder(context=ros_context, parameter_overrides=[
             rclpy.parameter.Parameter("output", value=str(tmp_path / "bag")),
             rclpy.parameter.Parameter("storage", value="rosbag1"),
         ])
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(context, tmp_path, sig):
+def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(ros_context, tmp_path, sig):
     topic = f"{PREFIX}/sig/imu"
-    src = [str(ROOT / "src" / p) for p in ("hil_common", "hil_faults", "hil_campaigns")]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(context.get_domain_id()), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               PYTHONPATH=os.pathsep.join([*src, os.environ.get("PYTHONPATH", "")]))
     node_name = f"rec{os.getpid()}_{int(sig)}"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hil_campaigns.nodes.recorder", "--ros-args", "-r", f"__node:={node_name}",
-         "-p", f"output:={tmp_path / 'bag'}", "-p", f"topics:=[{topic}]", "-p", "status_period_s:=0.1"],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    node = rclpy.create_node("rec_sig_pub", context=context)
+    proc = _start_recorder(ros_context, tmp_path, topic, str(int(sig)), "-p", "status_period_s:=0.1")
+    node = rclpy.create_node("rec_sig_pub", context=ros_context)
     pub = node.create_publisher(Imu, topic, RELIABLE)
     status: list[dict] = []
     node.create_subscription(String, f"/{node_name}/counts", lambda m: status.append(json.loads(m.data)), LATCHED)
-    ex = SingleThreadedExecutor(context=context)
+    ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
@@ -175,15 +164,15 @@ def _publish_for(ex, pub, seconds: float, period_s: float = 0.002) -> list[float
     return sent
 
 
-def test_a_killed_recorder_loses_at_most_the_flush_period(context, tmp_path):
+def test_a_killed_recorder_loses_at_most_the_flush_period(ros_context, tmp_path):
     from hil_campaigns.bag.check import check_bag
     from hil_campaigns.bag.writer import repair_bag
 
     topic = f"{PREFIX}/kill/imu"
-    proc = _start_recorder(context, tmp_path, topic, "kill", "-p", "flush_period_s:=1.0")
-    node = rclpy.create_node("rec_kill_pub", context=context)
+    proc = _start_recorder(ros_context, tmp_path, topic, "kill", "-p", "flush_period_s:=1.0")
+    node = rclpy.create_node("rec_kill_pub", context=ros_context)
     pub = node.create_publisher(Imu, topic, RELIABLE)
-    ex = SingleThreadedExecutor(context=context)
+    ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
@@ -214,14 +203,14 @@ def test_a_killed_recorder_loses_at_most_the_flush_period(context, tmp_path):
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(context, tmp_path, sig):
+def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(ros_context, tmp_path, sig):
     from hil_campaigns.bag.check import check_bag
 
     topic = f"{PREFIX}/busy/imu"
-    proc = _start_recorder(context, tmp_path, topic, f"busy{int(sig)}")
-    node = rclpy.create_node("rec_busy_pub", context=context)
+    proc = _start_recorder(ros_context, tmp_path, topic, f"busy{int(sig)}")
+    node = rclpy.create_node("rec_busy_pub", context=ros_context)
     pub = node.create_publisher(Imu, topic, RELIABLE)
-    ex = SingleThreadedExecutor(context=context)
+    ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
@@ -246,11 +235,11 @@ def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(con
     assert "hil.incomplete" not in data.custom_data  # no configured end: a plain stop is not incomplete
 
 
-def test_a_recorder_stopped_before_its_end_marks_the_bag_incomplete(context, tmp_path):
+def test_a_recorder_stopped_before_its_end_marks_the_bag_incomplete(ros_context, tmp_path):
     from hil_campaigns.bag.writer import incomplete_mark
 
     def make(name: str, end_s: float, sim: bool) -> Recorder:
-        return Recorder(context=context, node_name=name, parameter_overrides=[
+        return Recorder(context=ros_context, node_name=name, parameter_overrides=[
             rclpy.parameter.Parameter("output", value=str(tmp_path / name)),
             rclpy.parameter.Parameter("topics", value=[f"{PREFIX}/none/*"]),
             rclpy.parameter.Parameter("use_sim_time", value=sim),
