@@ -94,7 +94,7 @@ class UbloxM8n:
         self.cfg_store: dict[tuple[int, int], bytes] = {MSG['CFG-NAV5']: _NAV5_DEFAULT,
                                                         MSG['CFG-GNSS']: _GNSS_DEFAULT}
         self._solutions: list[GnssSolution] = []
-        self._last_fix: GnssSolution | None = None
+        self._report = ubx.ReceiverReport()
         self._parser = UbxParser()
         self._line = bytearray()
         self._tx: list[TxChunk] = []
@@ -109,9 +109,7 @@ class UbloxM8n:
     def set_solution(self, sol: GnssSolution) -> None:
         """The receiver's latest navigation solution (kept in order; used from its ``t_ns`` on). An
         epoch without fix (NaN lat/lon too) is reported as the receiver does (``ubx.receiver_report``)."""
-        sol = ubx.receiver_report(sol, self._last_fix)
-        if sol.fix_type >= 2:
-            self._last_fix = sol
+        sol = self._report.report(sol)
         if self._solutions and sol.t_ns < self._solutions[-1].t_ns:
             self._solutions = [s for s in self._solutions if s.t_ns <= sol.t_ns]
         self._solutions.append(sol)

@@ -20,7 +20,7 @@ from hil_sensors.models.gnss_constellation.geometry import lla_to_ecef
 
 from ..errors import BridgeError
 
-__all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'NO_FIX_ACC_M', 'NO_FIX_SPEED_ACC_MPS', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
+__all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'ReceiverReport', 'NO_FIX_ACC_M', 'NO_FIX_SPEED_ACC_MPS', 'UbxParser', 'ubx_checksum', 'ubx_frame', 'nav_pvt', 'nav_status', 'nav_dop',
            'nav_sat', 'nav_svinfo', 'nav_posllh', 'nav_sol', 'nav_velned', 'nav_timeutc', 'nav_timegps',
            'nav_posecef', 'nav_velecef', 'nav_timels', 'nav_eoe', 'mon_hw', 'mon_ver', 'ack',
            'gps_time', 'CLS', 'MSG']
@@ -147,6 +147,20 @@ def receiver_report(sol: GnssSolution, last_fix: GnssSolution | None = None) -> 
         h_acc_m=NO_FIX_ACC_M, v_acc_m=NO_FIX_ACC_M, s_acc_mps=NO_FIX_SPEED_ACC_MPS, head_acc_deg=180.0,
         gdop=NO_FIX_DOP, pdop=NO_FIX_DOP, tdop=NO_FIX_DOP, vdop=NO_FIX_DOP, hdop=NO_FIX_DOP, ndop=NO_FIX_DOP,
         edop=NO_FIX_DOP)
+
+
+class ReceiverReport:
+    """One receiver's reports: each solution as :func:`receiver_report` makes it, with the last fix
+    (fix type 2D or better) this receiver reported as the position of its epochs without fix."""
+
+    def __init__(self) -> None:
+        self.last_fix: GnssSolution | None = None
+
+    def report(self, sol: GnssSolution) -> GnssSolution:
+        sol = receiver_report(sol, self.last_fix)
+        if sol.fix_type >= 2:
+            self.last_fix = sol
+        return sol
 
 
 def gps_time(t_ns: int, utc_start: datetime) -> tuple[datetime, int, int, int]:

@@ -39,7 +39,7 @@ from numpy.typing import NDArray
 
 from hil_adapter_bridge.buses import I2cBus, SpiBus
 from hil_adapter_bridge.chips import Icm20689, Ist8310, Ms5611
-from hil_adapter_bridge.chips.ubx import GnssSolution, receiver_report
+from hil_adapter_bridge.chips.ubx import GnssSolution, ReceiverReport
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link.commfaults import CommFaults, split_target
 from hil_adapter_bridge.link.samples import BaroSample, ImuChunk, MagSample
@@ -158,7 +158,7 @@ class MavlinkHil:
         self._by_baro = {s.baro: s for s in self.ids if s.baro}
         self._started = False
         self._gps = {g: Px4UbxGps(faults, g, self.utc_start) for g in self.gnss} if use_chips else {}
-        self._last_fix: dict[str, GnssSolution] = {}
+        self._receivers = {g: ReceiverReport() for g in self.gnss}  # without the chips: the receiver's report
 
     # ------------------------------------------------------------------ drivers
     def _start(self, t_ns: int) -> None:
@@ -339,9 +339,7 @@ class MavlinkHil:
             msg = hil_gps_from_fix(sol.t_ns, pvt.lat_deg, pvt.lon_deg, pvt.hmsl_m, pvt.vel_ned_mps, pvt.h_acc_m,
                                    pvt.v_acc_m, min(fix, 3), pvt.num_sv, gps_id)
         else:
-            sol = receiver_report(sol, self._last_fix.get(name))
-            if sol.fix_type >= 2:
-                self._last_fix[name] = sol
+            sol = self._receivers[name].report(sol)
             msg = hil_gps_from_fix(sol.t_ns, sol.lat_deg, sol.lon_deg, sol.hmsl_m, sol.vel_ned_mps, sol.h_acc_m,
                                    sol.v_acc_m, min(int(sol.fix_type), 3) if sol.fix_ok else 0, sol.num_sv, gps_id)
         if self.server is not None:

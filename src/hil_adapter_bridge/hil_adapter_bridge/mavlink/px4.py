@@ -114,10 +114,8 @@ class HilGps:
                 self.satellites_visible, self.gps_id, 0)
 
 
-def _clip_int(x: float, lo: int, hi: int, nan: int = 0) -> int:
-    """Round and saturate; NaN gives ``nan`` (never lat 90 / lon 180 for a missing value)."""
-    if math.isnan(x):
-        return nan
+def _clip_int(x: float, lo: int, hi: int) -> int:
+    """Round and saturate."""
     if math.isinf(x):
         return hi if x > 0 else lo
     return int(min(max(round(x), lo), hi))
@@ -129,10 +127,10 @@ def hil_gps_from_fix(t_ns: int, lat_deg: float, lon_deg: float, alt_m: float, ve
 
     ``fix_type`` as hil_msgs/GnssStatus (0 none, 1 dead reckoning, 2 2D, 3 3D) -> MAVLink GPS_FIX_TYPE
     (1 no fix for none and dead reckoning, 2, 3). Unsigned fields saturate at 65535 (= unknown for
-    eph/epv), velocities at +-32767 cm/s; a NaN position or velocity gives 0 (a caller without fix
-    passes ``ubx.receiver_report``'s last-fix position), a NaN accuracy 65535.
+    eph/epv), velocities at +-32767 cm/s. The values are finite: a caller without fix passes what
+    ``ubx.receiver_report`` makes of the epoch (the last fix's position, velocity 0).
     """
-    v = np.nan_to_num(np.asarray(vel_ned_mps, dtype=np.float64).reshape(3), nan=0.0, posinf=0.0, neginf=0.0)
+    v = np.asarray(vel_ned_mps, dtype=np.float64).reshape(3)
     speed = math.hypot(v[0], v[1])
     if speed >= COG_MIN_SPEED_MPS:
         cog = _clip_int((math.degrees(math.atan2(v[1], v[0])) % 360.0) * CDEG_PER_DEG, 0, 35999)
@@ -144,7 +142,7 @@ def hil_gps_from_fix(t_ns: int, lat_deg: float, lon_deg: float, alt_m: float, ve
         lat_dege7=_clip_int(lat_deg * DEGE7_PER_DEG, -900_000_000, 900_000_000),
         lon_dege7=_clip_int(lon_deg * DEGE7_PER_DEG, -1_800_000_000, 1_800_000_000),
         alt_mm=_clip_int(alt_m * MM_PER_M, -(2**31), 2**31 - 1),
-        eph_cm=_clip_int(h_acc_m * CM_PER_M, 0, 65535, 65535), epv_cm=_clip_int(v_acc_m * CM_PER_M, 0, 65535, 65535),
+        eph_cm=_clip_int(h_acc_m * CM_PER_M, 0, 65535), epv_cm=_clip_int(v_acc_m * CM_PER_M, 0, 65535),
         vel_cmps=_clip_int(speed * CM_PER_M, 0, 65535),
         vn_cmps=_clip_int(v[0] * CM_PER_M, -32767, 32767), ve_cmps=_clip_int(v[1] * CM_PER_M, -32767, 32767),
         vd_cmps=_clip_int(v[2] * CM_PER_M, -32767, 32767), cog_cdeg=cog,

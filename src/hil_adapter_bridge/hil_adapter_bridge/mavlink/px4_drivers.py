@@ -38,7 +38,7 @@ from numpy.typing import NDArray
 from hil_adapter_bridge.buses import I2cBus, SpiBus
 from hil_adapter_bridge.chips import compensate, crc4
 from hil_adapter_bridge.chips._common import rotation_matrix
-from hil_adapter_bridge.chips.ubx import GnssSolution, UbxParser, nav_pvt, receiver_report, ubx_frame
+from hil_adapter_bridge.chips.ubx import GnssSolution, ReceiverReport, UbxParser, nav_pvt, ubx_frame
 from hil_adapter_bridge.errors import BridgeError
 from hil_adapter_bridge.link.commfaults import CommFaults
 
@@ -368,15 +368,13 @@ class Px4UbxGps:
     utc_start: datetime
     parser: UbxParser = field(default_factory=UbxParser)
     counters: DriverCounters = field(default_factory=DriverCounters)
-    last_fix: GnssSolution | None = None
+    receiver: ReceiverReport = field(default_factory=ReceiverReport)
 
     def decode(self, sol: GnssSolution) -> NavPvt | None:
         """The NAV-PVT PX4 would parse from this solution, or None when the frame was lost. An epoch
         without fix is encoded as the receiver reports it (``ubx.receiver_report``: fixType 0, last
         position, saturated accuracies), never with NaN."""
-        sol = receiver_report(sol, self.last_fix)
-        if sol.fix_type >= 2:
-            self.last_fix = sol
+        sol = self.receiver.report(sol)
         frame = ubx_frame(0x01, 0x07, nav_pvt(sol, self.utc_start))
         wire = self.faults.apply(frame, self.target, sol.t_ns, "tx", bus="uart")
         before = self.parser.bad_checksum
