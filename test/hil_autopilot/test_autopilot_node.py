@@ -9,8 +9,8 @@ SingleThreadedExecutor and bounded waits (spin until a condition or a deadline).
   the status and the events.
 - The lockstep graph (dynamics_node + the four sensor nodes + autopilot_node, airborne hover):
   it hovers on the sensor data within a measured bound, no step is answered late or incomplete;
-  its /hil/actuators stream equals the same loop run offline (sensor models fed the same truth,
-  samples stamped before each period) and a second run of the graph.
+  its /hil/actuators stream equals the offline runner's closed loop (hil_campaigns.closedloop.fly on
+  the same campaign) and a second run of the graph.
 """
 
 from __future__ import annotations
@@ -30,7 +30,6 @@ try:
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
-    from rclpy.serialization import deserialize_message, serialize_message
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import FluidPressure, Imu, MagneticField, NavSatFix, Temperature
 
@@ -49,16 +48,9 @@ if HAVE_ROS:  # the project's modules import unguarded: a broken import fails, n
     from hil_sensors.nodes.mag_node import MagNode
 
 from hil_autopilot.errors import AutopilotError
-from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.params import load_params
 from hil_autopilot.nodes.autopilot_node import load_airborne_start, load_mission, resolve_params
 from hil_dynamics.models.sim import Simulator
-from hil_dynamics.models.state import TruthBatch
-from hil_sensors.models.baro import BaroModel
-from hil_sensors.models.config import load_chip
-from hil_sensors.models.gnss_receivers import make_gnss_receiver
-from hil_sensors.models.imu import ImuModel
-from hil_sensors.models.mag import MagModel
 
 pytestmark = [pytest.mark.ros,
               pytest.mark.skipif(not HAVE_ROS, reason="rclpy or hil_msgs not importable (source scripts/env.sh)")]
@@ -317,60 +309,6 @@ def run_graph(ctx: Any, duration_s: float, wall_s: float = 240.0) -> dict[str, A
             "trim": trim}
 
 
-def wire(msg: Any) -> Any:
-    """A message as a subscriber gets it (serialised and back: float32 fields rounded)."""
-    return None if msg is None else deserialize_message(serialize_message(msg), type(msg))
-
-
-def offline_commands(duration_s: float, trim: list[float]) -> np.ndarray:
-    """The same loop in one process: physics, the four sensor models (the nodes' seeds, one sample at a
-    time from the truth rows as the nodes do), the autopilot fed the samples stamped before each period,
-    commands rounded to float32 as ActuatorCommand carries them, GNSS messages through the wire. One row
-    per physics step."""
-    sim = Simulator("quad_x_f450", TASK, rate_hz=1000.0, seed=1)
-    ap = ReferenceAutopilot(load_params(resolve_params("quad_x_f450")), load_mission(HOVER_MISSION))
-    models = {"imu0": ImuModel(load_chip("icm20689"), "imu0"), "mag0": MagModel(load_chip("ist8310"), "mag0"),
-              "baro0": BaroModel(load_chip("ms5611"), "baro0"),
-              "gnss0": make_gnss_receiver(load_chip("ublox_m8n"), "gnss0")}
-    rngs = {n: np.random.default_rng(s) for n, s in SEEDS.items()}
-    from hil_autopilot.conversions import gnss_from_msgs
-    from hil_sensors.conversions import gnss_msgs
-
-    row = sim.state_row()
-    ap.airborne_start(0, row.pos_ned_m[0], row.vel_ned_mps[0], row.quat_wxyz[0])
-    u = np.asarray(trim, dtype=np.float32).astype(float)
-    armed = True
-    rows = [row]
-    out = []
-    n = int(round(duration_s * 1000))
-    for k in range(n):
-        t = k * MS
-        if k > 0 and t % (4 * MS) == 0:  # the period at t: the samples stamped before t are in
-            u = ap.update(t).astype(np.float32).astype(float)
-            armed = ap.armed
-        out.append(u.copy())
-        truth = TruthBatch.concat(rows) if len(rows) > 1 else rows[0]
-        for name, m in models.items():  # the samples stamped t, from the truth up to t (as the nodes)
-            if t % m.period_ns:
-                continue
-            s = m.measure(truth, np.array([t], dtype=np.int64), rngs[name])
-            if name == "imu0" and (s.accel_valid[0] or s.gyro_valid[0]):
-                ap.push_imu(0, s.t_ns, np.where(s.gyro_valid[:, None], s.faulted.gyro_frd_radps, np.nan),
-                            np.where(s.accel_valid[:, None], s.faulted.accel_frd_mps2, np.nan))
-            elif name == "mag0" and s.valid[0]:
-                ap.push_mag(0, s.t_ns, s.faulted * 1e4)
-            elif name == "baro0" and s.valid[0]:
-                ap.push_baro(0, s.t_ns, s.pressure_pa_faulted, s.temp_degc_faulted)
-            elif name == "gnss0":
-                # through the wire as the node gets them (GnssStatus accuracies are float32)
-                fix, _, vel, st = (wire(m) for m in gnss_msgs(s, name)[0])
-                ep = gnss_from_msgs(fix, vel, st)
-                if ep is not None:
-                    ap.push_gnss(0, **ep)
-        rows = rows[-300:] + [sim.step(u, armed=armed)]
-    return np.array(out)
-
-
 def runner_commands(duration_s: float) -> np.ndarray:
     """The commands per physics step of the offline runner's closed loop (hil_campaigns.closedloop.fly) on
     the graph's campaign: the same vehicle, task, home, epoch, chips and the sensor nodes' seeds."""
@@ -414,12 +352,9 @@ def test_the_lockstep_graph_hovers_closed_loop_with_the_offline_loop_s_commands(
     print(f"graph: 3.0 sim s in {g['wall_s']:.1f} wall s (RTF {3.0 / g['wall_s']:.2f}), hover error max "
           f"{err.max():.3f} m")
     u_graph = np.array([c.controls for c in g["cmds"]], dtype=float)[:3000]
-    u_off = offline_commands(3.0, g["trim"])
-    assert u_graph.shape == u_off.shape
-    first = np.flatnonzero(np.any(u_graph != u_off, axis=1))
-    assert first.size == 0, f"graph and offline commands differ from step {first[0]}"
-    # and what `hil run` flies offline (hil_campaigns.closedloop.fly, the runner's loop) is the same flight
+    # what `hil run` flies offline (hil_campaigns.closedloop.fly, the runner's loop) is the same flight
     u_run = runner_commands(3.0)
+    assert u_graph.shape == u_run.shape
     first = np.flatnonzero(np.any(u_graph != u_run, axis=1))
     assert first.size == 0, f"graph and hil run's closed loop differ from step {first[0]}"
     # measured: 1.37 m after 3 s, 0.23 m in height (the offline loop flies the same: the DUT holds its
