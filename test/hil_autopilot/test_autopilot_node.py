@@ -204,8 +204,16 @@ def test_the_node_answers_each_step_once_only_after_the_samples_before_it(ros_co
                 sc.samples(t)  # a quick sensor: samples at t already in (they wait for the next period)
             sc.tick(t)
             if k == hold_step:  # the IMU sample before this step has no label yet: no answer
-                spin_until(ex, lambda: False, 0.3)
-                assert len(sc.cmds) == k, "answered a step before the IMU sample stamped before it was complete"
+                imu0 = next(s for s in ap.inputs if s.name == "imu0")
+
+                def all_else_in(t: int = t, imu0: Any = imu0) -> bool:
+                    """The step's /clock, the other sensors' samples and imu0's data are in the node."""
+                    return (ap._pending == t and "imu" in imu0.parts.get(t - MS, {}) and
+                            all(s.complete_before(t, ap._t_boot) for s in ap.inputs if s is not imu0))
+
+                assert spin_until(ex, all_else_in, 5.0), "the step's other parts did not arrive"
+                assert ap.steps_answered == k and ap._pending == t, \
+                    "answered a step before the IMU sample stamped before it was complete"
                 sc.imu_label(t - MS)
             assert spin_until(ex, lambda k=k: len(sc.cmds) > k, 5.0), f"step {k} not answered"
         assert spin_until(ex, lambda: len(sc.status) >= 1 and len(sc.events) >= 1, 2.0)
