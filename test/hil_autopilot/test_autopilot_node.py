@@ -99,7 +99,8 @@ def test_mission_and_airborne_start_parse_and_bad_fields_are_named():
     with pytest.raises(AutopilotError, match=r"airborne_start.speed': unknown key"):
         load_airborne_start("{pos_ned_m: [0, 0, -10], speed: 1}", 4)
     assert resolve_params("quad_x_f450").name == "quad_x_f450.yaml"
-    with pytest.raises(AutopilotError, match=r"'params': no autopilot parameter file 'nope'; allowed: \[.*quad_x_f450"):
+    with pytest.raises(AutopilotError, match=r"^parameter 'params': no autopilot parameter file 'nope'; allowed: hexa_x, "
+                                             r"quad_x_f450 \(config/autopilot\)"):
         resolve_params("nope")
 
 

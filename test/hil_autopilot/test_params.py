@@ -10,7 +10,7 @@ import pytest
 from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models import core as C
 from hil_autopilot.models.mission import MissionItem, compile_mission
-from hil_autopilot.models.params import config_dir, effectiveness_matrix, load_params, pack
+from hil_autopilot.models.params import effectiveness_matrix, find_params, load_params, pack, params_dir
 from hil_common.errors import HilError
 
 
@@ -29,8 +29,8 @@ def test_shipped_files_load_with_their_rotor_count(vehicle: str, n: int) -> None
 
 def test_unknown_key_names_the_key_and_the_allowed_ones(tmp_path) -> None:  # noqa: ANN001
     f = tmp_path / "bad.yaml"
-    f.write_text((config_dir() / "quad_x_f450.yaml").read_text().replace("pos_p:", "pos_gain:"))
-    line = 1 + next(i for i, t in enumerate((config_dir() / "quad_x_f450.yaml").read_text().splitlines())
+    f.write_text((params_dir() / "quad_x_f450.yaml").read_text().replace("pos_p:", "pos_gain:"))
+    line = 1 + next(i for i, t in enumerate((params_dir() / "quad_x_f450.yaml").read_text().splitlines())
                     if t.startswith("  pos_p:"))
     with pytest.raises(AutopilotError, match=rf"bad.yaml:{line}: field 'control.pos_gain': unknown key 'pos_gain'; "
                                              r"allowed: .*pos_p") as exc:
@@ -39,7 +39,7 @@ def test_unknown_key_names_the_key_and_the_allowed_ones(tmp_path) -> None:  # no
 
 
 def test_numbers_are_read_as_yaml_1_2_writes_them_and_a_bad_one_names_its_line(tmp_path) -> None:  # noqa: ANN001
-    text = (config_dir() / "quad_x_f450.yaml").read_text()
+    text = (params_dir() / "quad_x_f450.yaml").read_text()
     assert "gyro_bias_noise_radps2: 0.001 " in text
     f = tmp_path / "sci.yaml"
     f.write_text(text.replace("gyro_bias_noise_radps2: 0.001 ", "gyro_bias_noise_radps2: 1e-3 "))
@@ -67,8 +67,20 @@ def test_bad_choice_and_range_are_named() -> None:
         bad = {**base, "airframe": {**base["airframe"], "rotors": [dict(r) for r in base["airframe"]["rotors"]]}}
         bad["airframe"]["rotors"][1]["spin"] = "left"
         load_params(bad)
-    with pytest.raises(AutopilotError, match="neither a file nor a vehicle"):
+    with pytest.raises(AutopilotError, match=r"^params: no autopilot parameter file 'no_such_vehicle'; allowed: "
+                                             r"hexa_x, quad_x_f450 \(config/autopilot\) or a .yaml path$"):
         load_params("no_such_vehicle")
+
+
+def test_the_one_lookup_follows_hil_root(tmp_path, monkeypatch) -> None:  # noqa: ANN001
+    (tmp_path / "config" / "campaigns").mkdir(parents=True)
+    (tmp_path / "config" / "autopilot").mkdir()
+    own = tmp_path / "config" / "autopilot" / "quad_x_f450.yaml"
+    own.write_text((params_dir() / "quad_x_f450.yaml").read_text().replace("vehicle: quad_x_f450", "vehicle: mine"))
+    monkeypatch.setenv("HIL_ROOT", str(tmp_path))
+    assert params_dir() == tmp_path / "config" / "autopilot" and find_params("quad_x_f450") == own
+    assert load_params("quad_x_f450").vehicle == "mine" and find_params("hexa_x") is None
+    assert find_params(own) == own and find_params(tmp_path / "none.yaml") is None
 
 
 def test_mixer_reproduces_the_demand_when_unsaturated() -> None:

@@ -1,4 +1,5 @@
-"""A campaign's ``dut`` key: which device under test flies the vehicle (the schema only; no DUT code).
+"""A campaign's ``dut`` key: which device under test flies the vehicle (the schema; the parameter file
+is found by hil_autopilot's one lookup, ``hil_autopilot.models.params.find_params``).
 
 ``dut: reference`` (the default when config/autopilot has a parameter file for the vehicle, else
 ``none``), ``dut: none`` (open loop: the truth-state controller), or a mapping ``{name, path, params,
@@ -14,8 +15,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hil_autopilot.models.params import find_params, params_names
 from hil_campaigns.errors import CampaignError
-from hil_common.config import Ctx, allowed, config_dir
+from hil_common.config import Ctx, allowed
 from hil_common.errors import HilError
 
 __all__ = ["DUT_NAMES", "DUT_PATHS", "DutSpec", "default_dut", "params_file", "require_params_file"]
@@ -82,33 +84,23 @@ class DutSpec:
         return spec
 
 
-def _params_dir() -> Path | None:
-    cfg = config_dir()
-    return cfg / "autopilot" if cfg is not None else None
-
-
 def params_file(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> Path | None:
     """The autopilot parameter file of ``spec`` for ``vehicle``: ``spec.params`` as a .yaml path, else
-    config/autopilot/<params or vehicle name>.yaml; None when there is none."""
-    name = spec.params or (vehicle if isinstance(vehicle, str) else str(vehicle.get("name", "")))
-    p = Path(name)
-    if p.suffix == ".yaml" and p.is_file():
-        return p
-    d = _params_dir()
-    cand = d / f"{name}.yaml" if d is not None else None
-    return cand if cand is not None and cand.is_file() else None
+    config/autopilot/<params or vehicle name>.yaml; None when there is none (hil_autopilot's lookup)."""
+    return find_params(_params_name(spec, vehicle))
+
+
+def _params_name(spec: DutSpec, vehicle: str | Mapping[str, Any]) -> str:
+    return spec.params or (vehicle if isinstance(vehicle, str) else str(vehicle.get("name", "")))
 
 
 def require_params_file(spec: DutSpec, vehicle: str | Mapping[str, Any], ctx: Ctx | None = None) -> Path:
     """``params_file``, or a ``CampaignError`` (through ``ctx``) naming ``dut.params`` and the files there are."""
     found = params_file(spec, vehicle)
     if found is None:
-        d = _params_dir()
-        names = sorted(q.stem for q in d.glob("*.yaml")) if d is not None else []
-        name = spec.params or (vehicle if isinstance(vehicle, str) else vehicle.get("name", ""))
         raise (ctx or Ctx({}, "dut", CampaignError)).fail(
-            ("dut", "params"), f"no autopilot parameter file {name!r}; allowed: {allowed(names)} (config/autopilot) "
-                               "or a .yaml path")
+            ("dut", "params"), f"no autopilot parameter file {_params_name(spec, vehicle)!r}; allowed: "
+                               f"{allowed(params_names())} (config/autopilot) or a .yaml path")
     return found
 
 

@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models import core as C
-from hil_common.config import Ctx, Doc, Fields, allowed
+from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
 
 __all__ = [
     "AirframeParams",
@@ -33,10 +33,13 @@ __all__ = [
     "HomeParams",
     "Params",
     "Rotor",
-    "config_dir",
     "effectiveness_matrix",
+    "find_params",
     "load_params",
     "pack",
+    "params_dir",
+    "params_names",
+    "resolve_params",
 ]
 
 _WGS84_A_M = 6378137.0
@@ -46,9 +49,41 @@ _SOMIGLIANA_K = 1.931852652458e-3
 _FREE_AIR_PER_M = 3.086e-6  # first-order free-air gradient [1/m] relative
 
 
-def config_dir() -> Path:
-    """The repository's config/autopilot directory (source tree layout)."""
-    return Path(__file__).resolve().parents[4] / "config" / "autopilot"
+def params_dir() -> Path:
+    """The workspace's config/autopilot (hil_common.config.config_dir: env HIL_ROOT, else the source tree)."""
+    cfg = config_dir()
+    if cfg is None:
+        raise AutopilotError("no config/ directory found (set HIL_ROOT to the workspace)")
+    return cfg / "autopilot"
+
+
+def params_names() -> list[str]:
+    """The vehicles with a parameter file in config/autopilot, sorted."""
+    cfg = config_dir()
+    return sorted(p.stem for p in (cfg / "autopilot").glob("*.yaml")) if cfg is not None else []
+
+
+def find_params(name: str | Path) -> Path | None:
+    """The parameter file ``name`` means: a .yaml/.yml path that exists, else
+    config/autopilot/<name>.yaml if it exists; None when there is none (the one lookup: the node,
+    ``load_params`` and hil_campaigns' ``dut.params`` use it)."""
+    p = Path(name)
+    if p.suffix in (".yaml", ".yml"):
+        return p if p.is_file() else None
+    cfg = config_dir()
+    cand = cfg / "autopilot" / f"{name}.yaml" if cfg is not None and str(name) else None
+    return cand if cand is not None and cand.is_file() else None
+
+
+def resolve_params(name: str | Path) -> Path:
+    """:func:`find_params`, or an ``AutopilotError`` naming the files there are."""
+    found = find_params(name)
+    if found is not None:
+        return found
+    if Path(name).suffix in (".yaml", ".yml"):
+        raise AutopilotError(f"file {str(name)!r} not found")
+    raise AutopilotError(f"no autopilot parameter file {str(name)!r}; allowed: {allowed(params_names())} "
+                         f"(config/autopilot) or a .yaml path")
 
 
 @dataclass(frozen=True)
@@ -267,13 +302,11 @@ def load_params(source: str | Path | Mapping[str, Any]) -> Params:
         ctx = Ctx({}, where, AutopilotError)
         data: Any = source
     else:
-        path = Path(source)
-        if path.suffix not in (".yaml", ".yml"):
-            path = config_dir() / f"{source}.yaml"
+        try:
+            path = resolve_params(source)
+        except AutopilotError as exc:
+            raise AutopilotError(f"params: {exc}") from None
         where = str(path)
-        if not path.is_file():
-            names = sorted(p.stem for p in config_dir().glob("*.yaml"))
-            raise AutopilotError(f"params: {source!r} is neither a file nor a vehicle; vehicles: {names}")
         try:
             text = path.read_text()
         except (OSError, UnicodeDecodeError) as exc:

@@ -66,7 +66,8 @@ from hil_autopilot.errors import AutopilotError
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem, compile_mission
 from hil_autopilot.models.params import Params, load_params
-from hil_common.config import Ctx, Doc, Fields, allowed, config_dir
+from hil_autopilot.models.params import resolve_params as resolve_params_file
+from hil_common.config import Ctx, Doc, Fields, allowed
 from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
 from hil_common.rosenv import run_node
 from hil_common.stamps import stamp_from_ns, stamp_to_ns
@@ -107,19 +108,12 @@ def _yaml_value(value: str, name: str) -> tuple[Any, Ctx] | None:
 
 
 def resolve_params(name: str) -> Path:
-    """The autopilot parameter file: a .yaml path, or a name in config/autopilot."""
-    p = Path(name)
-    if p.suffix in (".yaml", ".yml"):
-        if not p.is_file():
-            raise AutopilotError(f"parameter 'params': file {name!r} not found")
-        return p
-    cfg = config_dir()
-    cand = cfg / "autopilot" / f"{name}.yaml" if cfg is not None else None
-    if cand is None or not cand.is_file():
-        names = sorted(q.stem for q in (cfg / "autopilot").glob("*.yaml")) if cfg is not None else []
-        raise AutopilotError(f"parameter 'params': no autopilot parameter file {name!r}; allowed: {names} "
-                             f"(config/autopilot) or a .yaml path")
-    return cand
+    """The autopilot parameter file of the ``params`` parameter: a .yaml path, or a name in
+    config/autopilot (``hil_autopilot.models.params.resolve_params``, the one lookup)."""
+    try:
+        return resolve_params_file(name)
+    except AutopilotError as exc:
+        raise AutopilotError(f"parameter 'params': {exc}") from None
 
 
 def _vec_nan(f: Fields, key: str, n: int) -> tuple[float, ...]:
