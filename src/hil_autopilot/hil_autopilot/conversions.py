@@ -53,11 +53,6 @@ ESTIMATE_CHILD_FRAME = "base_link"  # child_frame_id: the twist in base_link FLU
 SOURCE_EXTERNAL = 3  # hil_msgs/ActuatorCommand.SOURCE_EXTERNAL: a device under test wrote the command
 
 
-def _f32(x: float) -> float:
-    """A float32 message field's value as it arrives (rounding an arrived value changes nothing)."""
-    return float(np.float32(x))
-
-
 def imu_inputs(gyro_flu_radps: Any, accel_flu_mps2: Any) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``(gyro_frd_radps, accel_frd_mps2)`` of sensor_msgs/Imu field values ``(3,)`` or ``(N, 3)`` (NaN: not
     delivered): what the node takes from each message and the offline runner from the message columns."""
@@ -99,8 +94,7 @@ def gnss_from_msgs(fix: Any | None, vel: Any | None, status: Any) -> dict[str, A
         vel_ned = (math.nan, math.nan, math.nan)
     return {"t_ns": stamp_to_ns(fix.header.stamp), "fix_type": fix_type, "lat_deg": float(fix.latitude),
             "lon_deg": float(fix.longitude), "alt_m": float(fix.altitude), "vel_ned_mps": vel_ned,
-            # float32 on the wire: rounded here too, so a message built in-process gives the same numbers
-            "eph_m": _f32(status.h_acc_m), "epv_m": _f32(status.v_acc_m), "sacc_mps": _f32(status.s_acc_mps),
+            "eph_m": float(status.h_acc_m), "epv_m": float(status.v_acc_m), "sacc_mps": float(status.s_acc_mps),
             "num_sats": int(status.satellites_used)}
 
 

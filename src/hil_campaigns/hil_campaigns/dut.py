@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from rclpy.serialization import deserialize_message, serialize_message
 
 from hil_autopilot.conversions import gnss_from_msgs, imu_inputs, mag_inputs
 from hil_autopilot.models.autopilot import ReferenceAutopilot
@@ -39,6 +40,11 @@ from hil_dynamics.models.tasks import CompiledTask
 from hil_sensors.conversions import baro_columns, gnss_msgs, imu_columns, mag_columns
 
 __all__ = ["DutLog", "ReferenceDut", "mission_from_task"]
+
+
+def _wire(msg: Any) -> Any:
+    """``msg`` as a subscriber receives it (CDR and back: float32 fields rounded); None stays None."""
+    return None if msg is None else deserialize_message(serialize_message(msg), type(msg))
 
 def mission_from_task(task: CompiledTask) -> list[MissionItem]:
     """The autopilot's mission items of a compiled flight task (NED metres about home)."""
@@ -123,7 +129,10 @@ class ReferenceDut:
                 temp_of[temp.rows] = temp.fields["temperature"]
                 self.ap.push_baro(i, p.t_ns, p.fields["fluid_pressure"], temp_of[p.rows])
         elif kind == "gnss":
-            for fix, _, vel, status in gnss_msgs(sample, frame_id):
+            for msgs in gnss_msgs(sample, frame_id):
+                # through the wire as the node gets them: serialisation rounds the float32 fields
+                # (GnssStatus accuracies); the offline loop skips the middleware, so it is done here
+                fix, _, vel, status = (_wire(m) for m in msgs)
                 epoch = gnss_from_msgs(fix, vel, status)
                 if epoch is not None:
                     self.ap.push_gnss(i, **epoch)
