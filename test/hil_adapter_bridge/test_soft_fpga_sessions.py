@@ -118,17 +118,17 @@ def test_silent_owners_are_released_after_the_timeout_and_reset_owners_releases_
         s.bind(("127.0.0.1", 0))
     try:
         a.sendto(struct.pack("<H", 1500), pwm)
-        step_until(f, lambda: f._pwm_owner == a.getsockname())
+        step_until(f, lambda: f.pwm_session.owner == a.getsockname())
         mono.t_ns += 2 * S
         b.sendto(struct.pack("<H", 1600), pwm)
         step_until(f, lambda: f.stats.pwm_foreign == 1)
         mono.t_ns += 1_100_000_000                    # 3.1 s since a's last datagram
         b.sendto(struct.pack("<H", 1600), pwm)
-        step_until(f, lambda: f._pwm_owner == b.getsockname())
+        step_until(f, lambda: f.pwm_session.owner == b.getsockname())
         assert f.stats.pwm_owner_changes == 1
         f.reset_owners()                              # (SIGHUP in the console script)
         c.sendto(struct.pack("<H", 1700), pwm)
-        step_until(f, lambda: f._pwm_owner == c.getsockname())
+        step_until(f, lambda: f.pwm_session.owner == c.getsockname())
         b.sendto(struct.pack("<H", 1600), pwm)
         step_until(f, lambda: f.stats.pwm_foreign == 2)
     finally:
@@ -152,7 +152,7 @@ def test_configured_owners_are_never_replaced():
         other.send_heartbeat()
         junk.sendto(struct.pack("<H", 1500), tuple(f.endpoints()["pwm"]))
         step_until(f, lambda: f.endpoint.stats.foreign == 1 and f.stats.pwm_foreign == 1)
-        assert f.endpoint.peer == host.address and f._pwm_owner == src.getsockname()
+        assert f.endpoint.peer == host.address and f.pwm_session.owner == src.getsockname()
     finally:
         for s in (junk, src):
             s.close()

@@ -76,6 +76,7 @@ from hil_adapter_bridge.link.protocol import (
     TimeSync,
     UartBytes,
 )
+from hil_adapter_bridge.link.session import SessionOwner
 from hil_faults.models.fault import FaultCase
 
 __all__ = ["DEFAULT_BUS_PORT", "DEFAULT_FPGA_PORT", "DEFAULT_PWM_PORT", "RemoteI2cBus", "RemoteSpiBus",
@@ -196,9 +197,8 @@ class SoftFpga:
         self.endpoint = LinkEndpoint(link, host, role=Role.FPGA, learn_peer=host is None, clock_ns=mono_ns,
                                      owner_timeout_s=owner_timeout_s)
         self.pwm_source = check_address(*pwm_source, field_name="pwm_source") if pwm_source else None
-        self._pwm_owner: tuple[str, int] | None = self.pwm_source
-        self._pwm_last_rx_ns: int | None = None
-        self._owner_timeout_ns = int(float(owner_timeout_s) * 1e9)
+        self.pwm_session = SessionOwner(self.pwm_source, learn=self.pwm_source is None,
+                                        timeout_ns=self.endpoint.session.timeout_ns)
         self._raw: deque[RawFrameRecord] = deque(maxlen=10_000)
         self.injector = BusFaultInjector((), apply_fn=apply_fn, on_record=self._raw.append)
         self.icm = {i: Icm20689() for i in imus}
@@ -418,8 +418,7 @@ class SoftFpga:
         """Release the link's and the PWM input's learned owners (a configured one stays): the next
         valid sender of each opens a new session."""
         self.endpoint.reset_owner()
-        self._pwm_owner = self.pwm_source
-        self._pwm_last_rx_ns = None
+        self.pwm_session.release()
 
     def _uart_rx_of(self, inst: int) -> Callable[[bytes, int, int], None]:
         def to_host(data: bytes, baud: int, t_ns: int) -> None:
@@ -430,13 +429,6 @@ class SoftFpga:
         for k in range(0, len(data), 1024):
             self.endpoint.send(FrameType.UART_RX, UartBytes(baud, data[k:k + 1024]), chip=Chip.UBX_M8N,
                                instance=inst, t_ns=t_ns)
-
-    def _pwm_owner_released(self, mono: int) -> bool:
-        if self._pwm_owner is None:
-            return True
-        if self.pwm_source is not None or self._owner_timeout_ns == 0:
-            return False
-        return self._pwm_last_rx_ns is None or mono - self._pwm_last_rx_ns > self._owner_timeout_ns
 
     def _read_pwm(self) -> None:
         if self._pwm is None:
@@ -449,7 +441,7 @@ class SoftFpga:
             except OSError:
                 return
             mono = self._mono()
-            if sender != self._pwm_owner and not self._pwm_owner_released(mono):
+            if not self.pwm_session.admits(sender, mono):
                 self.stats.pwm_foreign += 1
                 continue
             if not data or len(data) % 2 or len(data) > 2 * 255:
@@ -459,10 +451,8 @@ class SoftFpga:
             if max(widths) > PWM_MAX_US:
                 self.stats.bad_pwm += 1
                 continue
-            if sender != self._pwm_owner:
-                self.stats.pwm_owner_changes += int(self._pwm_owner is not None)
-                self._pwm_owner = sender
-            self._pwm_last_rx_ns = mono
+            self.stats.pwm_owner_changes += int(self.pwm_session.take(sender)[1])
+            self.pwm_session.heard(mono)
             if self.endpoint.send(FrameType.ACTUATOR_CAPTURE, ActuatorCapture(widths), t_ns=self.clock.now()) is not None:
                 self.stats.captures_sent += 1
 

@@ -40,6 +40,7 @@ from hil_adapter_bridge.link.protocol import (
     decode_payload,
     encode_datagram,
 )
+from hil_adapter_bridge.link.session import SessionOwner
 from hil_adapter_bridge.link.stats import LinkStats
 
 __all__ = ["LinkEndpoint", "Received", "check_address"]
@@ -78,9 +79,9 @@ class LinkEndpoint:
         bind = check_address(*bind, field_name="bind")
         if not 0.0 <= float(owner_timeout_s) <= 86400.0:
             raise BridgeError(f"owner_timeout_s: {owner_timeout_s!r} not allowed (allowed: 0..86400 s, 0 = never)")
-        self.owner_timeout_ns = int(float(owner_timeout_s) * 1e9)
-        self.peer: Address | None = check_address(*peer, field_name="peer") if peer else None
-        self.learn_peer = (peer is None) if learn_peer is None else learn_peer
+        self.session = SessionOwner(check_address(*peer, field_name="peer") if peer else None,
+                                    learn=(peer is None) if learn_peer is None else learn_peer,
+                                    timeout_ns=int(float(owner_timeout_s) * 1e9))
         self.role = Role(role)
         self.session_id = (int.from_bytes(os.urandom(4), "little") if session_id is None
                            else int(session_id) & 0xFFFFFFFF)
@@ -88,11 +89,9 @@ class LinkEndpoint:
         # corrupt(datagram, chip, instance, t_ns) -> datagram as it goes on the wire
         self.corrupt: Callable[[bytes, int, int, int], bytes] | None = None
         self.peer_session: int | None = None
-        self.last_rx_ns: int | None = None
         self._clock_ns = clock_ns
         self._t0_ns = clock_ns()
         self._seq = 0
-        self._released = False
         self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         try:
             self._sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf_bytes)
@@ -124,18 +123,23 @@ class LinkEndpoint:
     def next_seq(self) -> int:
         return self._seq
 
+    @property
+    def peer(self) -> Address | None:
+        """Where frames go: the session's owner (None until a learned one is known)."""
+        return self.session.owner
+
+    @property
+    def last_rx_ns(self) -> int | None:
+        """When the latest valid datagram was taken (this endpoint's clock)."""
+        return self.session.last_rx_ns
+
     def reset_owner(self) -> None:
         """Forget a learned owner: the next valid datagram, from any address, opens the session."""
-        if self.learn_peer:
-            self._released = True
+        self.session.release()
 
     def owner_released(self) -> bool:
         """True when a datagram from another address than the peer may take the session over."""
-        if not self.learn_peer:
-            return False
-        if self.peer is None or self._released or self.last_rx_ns is None:
-            return True
-        return self.owner_timeout_ns > 0 and self._clock_ns() - self.last_rx_ns > self.owner_timeout_ns
+        return self.session.released(self._clock_ns())
 
     def new_session(self, session_id: int | None = None) -> None:
         """Start a new session (as a restarted device would): sequence from 0, a new id."""
@@ -197,8 +201,7 @@ class LinkEndpoint:
                     break
                 raise
             st.rx_datagrams += 1
-            claim = sender != self.peer
-            if claim and self.peer is not None and not self.owner_released():
+            if not self.session.admits(sender, self._clock_ns()):
                 st.reject("sender")   # not the owner: never parsed, never answered
                 continue
             frame, reason = check_datagram(data)
@@ -210,11 +213,9 @@ class LinkEndpoint:
             except BridgeError:
                 st.bad_payload += 1
                 continue
-            if self.learn_peer and (claim or self._released):
-                if self.peer is not None and claim:
-                    st.owner_changes += 1
-                self.peer = sender
-                self._released = False
+            opened, replaced = self.session.take(sender)
+            if opened:
+                st.owner_changes += int(replaced)
                 st.tracker.reset()
                 self.peer_session = None
             if isinstance(payload, Heartbeat) and payload.session_id != self.peer_session:
@@ -227,7 +228,7 @@ class LinkEndpoint:
                 continue
             st.rx_ok += 1
             st.last_seq = frame.seq
-            self.last_rx_ns = self._clock_ns()
+            self.session.heard(self._clock_ns())
             out.append(Received(frame, payload, sender, verdict))
         return out
 
