@@ -3,13 +3,14 @@
 <package format="3">
   <name>hil_common</name>
   <version>0.1.0</version>
-  <description>What every hil-fault-lab node and loader shares: loopback discovery default, the one node main()/spin, the QoS table, stamp helpers, the typed YAML reader and the base error type.</description>
+  <description>What every hil-fault-lab node and loader shares: loopback discovery default, the one node main()/spin, the QoS table, stamp helpers, the typed YAML reader, the frame conversions and the base error type.</description>
   <maintainer email="dev@hil-fault-lab.invalid">hil-fault-lab developers</maintainer>
   <license>Apache-2.0</license>
 
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rclpy</exec_depend>
 
+  <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -7,7 +7,8 @@
   ``run_node``, the one ``main()`` of every node.
 - ``qos``: the QoS profiles of the project's topics, by role.
 - ``stamps``: sim time in ns <-> ``builtin_interfaces/Time``.
+- ``frames``: ENU/NED and FLU/FRD conversions and quaternion helpers (numpy, no numba).
 
-``errors`` and ``config`` are pure Python (no rclpy); ``rosenv``, ``qos`` and ``stamps`` import the
-ROS client libraries.
+``errors``, ``config`` and ``frames`` are pure Python (no rclpy); ``rosenv``, ``qos`` and ``stamps``
+import the ROS client libraries.
 """
