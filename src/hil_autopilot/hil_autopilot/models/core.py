@@ -194,6 +194,26 @@ def baro_height_m(p_pa: float) -> float:
     return ISA_T0_K / ISA_L_KPM * (1.0 - (p_pa / ISA_P0_PA) ** (ISA_R * ISA_L_KPM / ISA_G0))
 
 
+# ---------------------------------------------------------------- quaternion scalars (inlined)
+@njit(inline="always", cache=True)
+def qmul(aw: float, ax: float, ay: float, az: float, bw: float, bx: float, by: float, bz: float
+         ) -> tuple[float, float, float, float]:
+    return (aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw)
+
+
+@njit(inline="always", cache=True)
+def store_unit_quat(x, i: int, w: float, qx: float, qy: float, qz: float) -> None:  # noqa: ANN001
+    """x[i:i+4] <- (w, qx, qy, qz) / |(w, qx, qy, qz)|."""
+    n = math.sqrt(w * w + qx * qx + qy * qy + qz * qz)
+    x[i] = w / n
+    x[i + 1] = qx / n
+    x[i + 2] = qy / n
+    x[i + 3] = qz / n
+
+
 @njit(cache=True)
 def quat_to_dcm(q, R) -> None:  # noqa: ANN001
     """Rotation matrix body -> NED of quaternion ``q`` (w, x, y, z) into ``R (3, 3)``."""
@@ -285,17 +305,8 @@ def ekf_predict(x, Pc, PRM, R, M) -> None:  # noqa: ANN001
     else:
         s = 0.5
         c = 1.0
-    rw, rx, ry, rz = c, dax * s, day * s, daz * s
-    qw, qx, qy, qz = x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3]
-    nw = qw * rw - qx * rx - qy * ry - qz * rz
-    nx = qw * rx + qx * rw + qy * rz - qz * ry
-    ny = qw * ry - qx * rz + qy * rw + qz * rx
-    nz = qw * rz + qx * ry - qy * rx + qz * rw
-    nn = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-    x[X_Q] = nw / nn
-    x[X_Q + 1] = nx / nn
-    x[X_Q + 2] = ny / nn
-    x[X_Q + 3] = nz / nn
+    nw, nx, ny, nz = qmul(x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3], c, dax * s, day * s, daz * s)
+    store_unit_quat(x, X_Q, nw, nx, ny, nz)
     # covariance: F = I + G, G blocks A1 = -R dt (theta<-bg), A2 = -[f]x (v<-theta), A3 = -R dt (v<-ba),
     # dt I (p<-v); P' = P + GP + (GP)^T + GP G^T + Q. M = G P (rows 0..8).
     for j in range(15):
@@ -396,17 +407,8 @@ def ekf_inject(x, PRM) -> None:  # noqa: ANN001
     ang = math.sqrt(ax * ax + ay * ay + az * az)
     if ang > 0.0:
         s = math.sin(0.5 * ang) / ang
-        rw, rx, ry, rz = math.cos(0.5 * ang), ax * s, ay * s, az * s
-        qw, qx, qy, qz = x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3]
-        nw = rw * qw - rx * qx - ry * qy - rz * qz
-        nx = rw * qx + rx * qw + ry * qz - rz * qy
-        ny = rw * qy - rx * qz + ry * qw + rz * qx
-        nz = rw * qz + rx * qy - ry * qx + rz * qw
-        nn = math.sqrt(nw * nw + nx * nx + ny * ny + nz * nz)
-        x[X_Q] = nw / nn
-        x[X_Q + 1] = nx / nn
-        x[X_Q + 2] = ny / nn
-        x[X_Q + 3] = nz / nn
+        nw, nx, ny, nz = qmul(math.cos(0.5 * ang), ax * s, ay * s, az * s, x[X_Q], x[X_Q + 1], x[X_Q + 2], x[X_Q + 3])
+        store_unit_quat(x, X_Q, nw, nx, ny, nz)
     for i in range(3):
         x[X_V + i] += x[X_DX + 3 + i]
         x[X_P + i] += x[X_DX + 6 + i]
@@ -910,16 +912,6 @@ def mix(PRM, ROT, MIX, thrust: float, tx: float, ty: float, tz: float, U, armed:
         w = math.sqrt(w2)
         U[i] = clip((w - ROT[i, R_WB]) / ROT[i, R_CR], 0.0, 1.0)
     U[n] = 1.0
-
-
-# ---------------------------------------------------------------- quaternion scalars (inlined)
-@njit(inline="always", cache=True)
-def qmul(aw: float, ax: float, ay: float, az: float, bw: float, bx: float, by: float, bz: float
-         ) -> tuple[float, float, float, float]:
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
 
 
 @njit(cache=True)
