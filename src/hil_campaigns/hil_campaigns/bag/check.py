@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hil_campaigns.bag.metadata import read_metadata, single_mcap
-from hil_campaigns.bag.storage_mcap import McapUnsupported, scan_mcap, topic_order_violations
+from hil_campaigns.bag.storage_mcap import McapUnsupported, scan_mcap
 from hil_campaigns.errors import CampaignError
 
 __all__ = ["check_bag"]
@@ -20,12 +20,11 @@ def check_bag(path: str | Path) -> list[str]:
     (file order), a missing summary, metadata.yaml counts vs the file."""
     file = single_mcap(path)
     try:
-        scan = scan_mcap(file)
-        bad = topic_order_violations(file)
+        scan = scan_mcap(file)  # one pass over the file: chunks, counts and per-topic order
     except McapUnsupported as exc:
         raise CampaignError(f"bag: {exc}") from None
     problems = [f"{file.name}: {topic}: {n} messages logged before the previous one (first: {t} ns after {prev} ns)"
-                for topic, (n, prev, t) in sorted(bad.items())]
+                for topic, (n, prev, t) in sorted(scan.order_violations().items())]
     if not scan.finished:
         problems.append(f"{file.name}: no summary/footer (a writer that did not close; `hil bag repair`)")
     if not (Path(path) / "metadata.yaml").is_file():

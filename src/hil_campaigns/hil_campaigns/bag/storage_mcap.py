@@ -16,6 +16,7 @@ import math
 import struct
 import time
 from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
@@ -402,6 +403,64 @@ class McapUnsupported(Exception):
     """An MCAP feature the fast reader leaves to rosbags."""
 
 
+# reading: one record walker (:func:`_records`) and one chunk decoder (:func:`_chunk`) serve the
+# reader, the scan and the order check
+_MAGIC = b"\x89MCAP0\r\n"
+_RECORD_HEAD = struct.Struct("<BQ")  # opcode, body length
+# the head of a record in a chunk read as a message: opcode, body length, channel id, (sequence), log
+# time. Every record a chunk may hold (schema, channel, message) has a body at least this long.
+_MESSAGE_HEAD = struct.Struct("<BQH4xQ")
+
+
+def _records(buf: bytes, pos: int, end: int, head: struct.Struct = _RECORD_HEAD
+             ) -> Iterator[tuple[tuple[int, ...], int]]:
+    """``(head fields, record end)`` of the records lying one after the other in ``buf`` from ``pos``, as
+    long as a record's opcode and length fit before ``end``; the body starts at ``record end - length``.
+    ``head`` unpacks the start of each record: opcode and body length first (:data:`_RECORD_HEAD`), or
+    more (:data:`_MESSAGE_HEAD`: one unpack per message on the reader's hot path). A record end past
+    ``end`` (a record cut off) is yielded as it is: the caller decides what that means."""
+    unpack = head.unpack_from
+    while pos + 9 <= end:
+        fields = unpack(buf, pos)
+        pos += 9 + fields[1]
+        yield fields, pos
+
+
+@dataclass(frozen=True)
+class _Chunk:
+    """A chunk record's fields and its records, uncompressed: ``data[start:stop]`` (``data`` is the file
+    itself when the records are stored uncompressed, so nothing is copied)."""
+
+    t_start: int
+    t_end: int
+    size_records: int  # uncompressed, as the chunk says
+    crc: int
+    compression: str
+    size_stored: int
+    stored_end: int  # where the stored records end in the file
+    data: bytes
+    start: int
+    stop: int
+
+
+def _chunk(buf: bytes, body: int) -> _Chunk:
+    """The chunk whose record body starts at ``body`` in ``buf`` (the file), its records decompressed;
+    sizes and CRC are not checked here (:func:`_scan_chunk` does). McapUnsupported for a compression
+    other than none or zstd."""
+    t_start, t_end, usize, crc, clen = struct.unpack_from("<QQQII", buf, body)
+    comp = buf[body + 32:body + 32 + clen].decode()
+    (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
+    rec0 = body + 40 + clen
+    if comp == "":
+        data, start, stop = buf, rec0, rec0 + stored
+    elif comp == "zstd":
+        data = zstd.decompress(memoryview(buf)[rec0:rec0 + stored])
+        start, stop = 0, len(data)
+    else:
+        raise McapUnsupported(f"chunk compression {comp!r}")
+    return _Chunk(t_start, t_end, usize, crc, comp, stored, rec0 + stored, data, start, stop)
+
+
 def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, str], dict[str, list[int]],
                                                                   dict[str, list[bytes]]] | None:
     """Messages of an indexed MCAP file (chunk indexes in the summary), in file order per topic.
@@ -410,8 +469,7 @@ def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, s
     rosbags' reader; None when the file has no summary/chunk index, so the caller falls back.
     """
     buf = file.read_bytes()
-    mv = memoryview(buf)
-    if buf[:8] != b"\x89MCAP0\r\n" or buf[-8:] != b"\x89MCAP0\r\n" or len(buf) < 45:
+    if buf[:8] != _MAGIC or buf[-8:] != _MAGIC or len(buf) < 45:
         return None
     foot = len(buf) - 8 - 29
     if buf[foot] != 0x02:
@@ -422,23 +480,19 @@ def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, s
     schemas: dict[int, str] = {}
     channels: dict[int, tuple[str, int]] = {}
     chunks: list[int] = []
-    pos = summary_start
-    while pos < foot:
-        op = buf[pos]
-        (length,) = struct.unpack_from("<Q", buf, pos + 1)
-        body = pos + 9
+    for (op, length), end in _records(buf, summary_start, foot):
+        body = end - length
         if op == 0x03:
             (sid,) = struct.unpack_from("<H", buf, body)
             (n,) = struct.unpack_from("<I", buf, body + 2)
-            schemas[sid] = bytes(mv[body + 6:body + 6 + n]).decode()
+            schemas[sid] = buf[body + 6:body + 6 + n].decode()
         elif op == 0x04:
             cid, sid = struct.unpack_from("<HH", buf, body)
             (n,) = struct.unpack_from("<I", buf, body + 4)
-            channels[cid] = (bytes(mv[body + 8:body + 8 + n]).decode(), sid)
+            channels[cid] = (buf[body + 8:body + 8 + n].decode(), sid)
         elif op == 0x08:
             (chunk_start,) = struct.unpack_from("<Q", buf, body + 16)
             chunks.append(chunk_start)
-        pos = body + length
     if not chunks:
         return None
     types: dict[str, str] = {}
@@ -449,31 +503,16 @@ def read_mcap_messages(file: Path, wanted: set[str] | None) -> tuple[dict[str, s
             keep[cid] = topic
     times: dict[str, list[int]] = {t: [] for t in types}
     raws: dict[str, list[bytes]] = {t: [] for t in types}
-    unpack = struct.Struct("<BQHIQ").unpack_from
     for chunk_start in chunks:
         if buf[chunk_start] != 0x06:
             raise McapUnsupported("chunk index does not point at a chunk")
-        body = chunk_start + 9
-        (usize,) = struct.unpack_from("<Q", buf, body + 16)
-        (clen,) = struct.unpack_from("<I", buf, body + 28)
-        comp = bytes(mv[body + 32:body + 32 + clen]).decode()
-        (rsize,) = struct.unpack_from("<Q", buf, body + 32 + clen)
-        rec0 = body + 40 + clen
-        if comp == "":
-            records, base, end = mv, rec0, rec0 + rsize
-        elif comp == "zstd":
-            records, base = memoryview(zstd.decompress(bytes(mv[rec0:rec0 + rsize]))), 0
-            end = usize
-        else:
-            raise McapUnsupported(f"chunk compression {comp!r}")
-        pos = base
-        while pos < end:
-            op, length, cid, _seq, log_time = unpack(records, pos)
+        ch = _chunk(buf, chunk_start + 9)
+        records = ch.data  # bytes: a slice is the payload, copied once
+        for (op, length, cid, log_time), end in _records(records, ch.start, ch.stop, _MESSAGE_HEAD):
             if op == 0x05 and cid in keep:
                 topic = keep[cid]
                 times[topic].append(log_time)
-                raws[topic].append(bytes(records[pos + 31:pos + 9 + length]))
-            pos += 9 + length
+                raws[topic].append(records[end - length + 22:end])
     return types, times, raws
 
 
@@ -494,10 +533,22 @@ class McapScan:
     tail_chunk: bytes  # its chunk index body without the index length (added when written)
     finished: bool  # data end, summary and footer present
     size: int
+    # channel id -> (messages logged before the previous one of the channel in file order, the first
+    # offender's predecessor time, its time); over the whole chunks
+    order: dict[int, tuple[int, int, int]] = field(default_factory=dict)
+
+    def order_violations(self) -> dict[str, tuple[int, int, int]]:
+        """:attr:`order` by topic name (the channel id's string for a channel the scan did not see)."""
+        out: dict[str, tuple[int, int, int]] = {}
+        for cid, (n, prev, t) in sorted(self.order.items()):
+            topic = self.channels[cid][0] if cid in self.channels else str(cid)
+            n0, p0, t0 = out.get(topic, (0, prev, t))
+            out[topic] = (n0 + n, p0, t0)
+        return out
 
 
 def _has_footer(buf: bytes) -> bool:
-    return len(buf) >= 45 and buf[-8:] == b"\x89MCAP0\r\n" and buf[len(buf) - 37] == 0x02
+    return len(buf) >= 45 and buf[-8:] == _MAGIC and buf[len(buf) - 37] == 0x02
 
 
 def _map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
@@ -515,17 +566,18 @@ def _map(buf: bytes, pos: int) -> tuple[dict[str, str], int]:
 
 def scan_mcap(file: Path) -> McapScan:
     """Scan an MCAP file record by record (no summary needed): schemas, channels, complete chunks
-    (CRC checked) with their message counts and times. Stops at the first record that is cut off or
-    not valid (a process killed while writing); ``good_end`` is where the whole part ends."""
+    (CRC checked) with their message counts and times, and each channel's log-time order in file
+    order (:attr:`McapScan.order`). Stops at the first record that is cut off or not valid (a process
+    killed while writing); ``good_end`` is where the whole part ends."""
     buf = file.read_bytes()
-    if buf[:8] != b"\x89MCAP0\r\n":
+    if buf[:8] != _MAGIC:
         raise McapUnsupported(f"{file}: not an MCAP file (no magic)")
-    scan = McapScan({}, {}, [], {}, 2**64 - 1, 0, {}, [], 8, b"", b"", False, len(buf))
-    pos, size = 8, len(buf)
-    while pos + 9 <= size:
-        op = buf[pos]
-        (length,) = struct.unpack_from("<Q", buf, pos + 1)
-        body, end = pos + 9, pos + 9 + length
+    size = len(buf)
+    scan = McapScan({}, {}, [], {}, 2**64 - 1, 0, {}, [], 8, b"", b"", False, size)
+    last: dict[int, int] = {}  # channel id -> log time of its last message so far
+    for (op, length), end in _records(buf, 8, size):
+        body = end - length
+        pos = body - 9
         if end > size or op == 0x00:
             break
         if op == 0x0F:  # data end: the summary follows, written at close
@@ -553,84 +605,95 @@ def scan_mcap(file: Path) -> McapScan:
             scan.metadata[name], _ = _map(buf, body + 4 + n)
             scan.metadata_index.append(_u64(pos) + _u64(end - pos) + _str(name))
         elif op == 0x06:
-            got = _scan_chunk(buf, pos, end)
+            got = _scan_chunk(buf, body, end)
             if got is None:
                 break
             entries, t_start, t_end, tail_fields = got
-            index_records = b"".join(
-                _record(0x07, _u16(cid) + _u32(16 * len(e)) + np.asarray(e, dtype=_INDEX_DTYPE).tobytes())
-                for cid, e in sorted(entries.items()))
+            for cid, (t, _) in entries.items():
+                _note_order(scan.order, last, cid, t)
+            for cid, (t, off) in entries.items():  # index entries in log-time order (stable)
+                if t.size > 1 and bool(np.any(t[1:] < t[:-1])):
+                    order = np.argsort(t, kind="stable")
+                    entries[cid] = (t[order], off[order])
+            index_records = b"".join(_record(0x07, _u16(cid) + _u32(16 * t.size) + _index_entries(t, off))
+                                     for cid, (t, off) in sorted(entries.items()))
             nxt, offsets = end, []
-            for cid in sorted(entries):  # the chunk's own message indexes, complete or not
-                if nxt + 9 > size or buf[nxt] != 0x07:
-                    break
-                (ilen,) = struct.unpack_from("<Q", buf, nxt + 1)
-                if nxt + 9 + ilen > size:
+            # the chunk's own message indexes, complete or not (the file may end before the last)
+            for cid, ((iop, _), iend) in zip(sorted(entries), _records(buf, end, size), strict=False):
+                if iop != 0x07 or iend > size:
                     break
                 offsets.append((cid, nxt))
-                nxt += 9 + ilen
-            for cid, e in entries.items():
-                scan.counts[cid] = scan.counts.get(cid, 0) + len(e)
+                nxt = iend
+            for cid, (t, _) in entries.items():
+                scan.counts[cid] = scan.counts.get(cid, 0) + t.size
             scan.t_min, scan.t_max = min(scan.t_min, t_start), max(scan.t_max, t_end)
             head = _u64(t_start) + _u64(t_end) + _u64(pos) + _u64(end - pos)
             if len(offsets) == len(entries):
                 omap = b"".join(_u16(c) + _u64(o) for c, o in offsets)
                 scan.chunk_index.append(head + _u32(len(omap)) + omap + _u64(nxt - end) + tail_fields)
-                scan.good_end, pos = nxt, nxt
+                scan.good_end = nxt  # the index records come next in this loop, as whole records
                 continue
             # the indexes were cut: the file ends after this chunk, whose indexes are written anew
             scan.good_end = end
             scan.tail_index = index_records
             omap = b""
             at = end
-            for cid, e in sorted(entries.items()):
+            for cid, (t, _) in sorted(entries.items()):
                 omap += _u16(cid) + _u64(at)
-                at += 9 + 6 + 16 * len(e)
+                at += 9 + 6 + 16 * t.size
             scan.tail_chunk = head + _u32(len(omap)) + omap + tail_fields
             break
         elif op not in (0x01, 0x07, 0x0D):  # unexpected in a data section this project writes
             break
-        pos = end
-        scan.good_end = pos
+        scan.good_end = end
     return scan
 
 
-def _scan_chunk(buf: bytes, pos: int, end: int) -> tuple[dict[int, list[tuple[int, int]]], int, int, bytes] | None:
-    """The (log time, offset) entries per channel of a complete chunk, its times and the chunk index's
-    trailing fields (compression, stored and record sizes); None when the chunk is damaged."""
-    body = pos + 9
-    t_start, t_end, usize, crc = struct.unpack_from("<QQQI", buf, body)
-    (clen,) = struct.unpack_from("<I", buf, body + 28)
-    comp = buf[body + 32:body + 32 + clen].decode()
-    (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
-    rec0 = body + 40 + clen
-    if rec0 + stored != end:
-        return None
+def _index_entries(t: NDArray[np.uint64], off: NDArray[np.uint64]) -> bytes:
+    entries = np.empty(t.size, dtype=_INDEX_DTYPE)
+    entries["t"] = t
+    entries["off"] = off
+    return entries.tobytes()
+
+
+def _note_order(order: dict[int, tuple[int, int, int]], last: dict[int, int], cid: int,
+                t: NDArray[np.uint64]) -> None:
+    """Count the messages of channel ``cid`` (log times ``t`` in file order, after ``last[cid]``) logged
+    before the previous one into ``order[cid]``: (how many, the first offender's predecessor time, its time)."""
+    prev = last.get(cid)
+    full = t if prev is None else np.concatenate((np.array([prev], dtype=np.uint64), t))
+    down = full[1:] < full[:-1]
+    if bool(down.any()):
+        i = int(np.argmax(down))
+        n, p0, t0 = order.get(cid, (0, int(full[i]), int(full[i + 1])))
+        order[cid] = (n + int(np.count_nonzero(down)), p0, t0)
+    last[cid] = int(t[-1])
+
+
+def _scan_chunk(buf: bytes, body: int, end: int
+                ) -> tuple[dict[int, tuple[NDArray[np.uint64], NDArray[np.uint64]]], int, int, bytes] | None:
+    """Per channel of a complete chunk (record body at ``body``, record end ``end`` in ``buf``): the log
+    times and record offsets of its messages in file order; the chunk's times and the chunk index's
+    trailing fields (compression, stored and record sizes). None when the chunk is damaged."""
     try:
-        if comp == "":
-            records = buf[rec0:rec0 + stored]
-        elif comp == "zstd":
-            records = zstd.decompress(buf[rec0:rec0 + stored])
-        else:
-            return None
-    except Exception:  # a damaged compressed block: the chunk is lost
+        ch = _chunk(buf, body)
+    except (McapUnsupported, zstd.ZstdError):  # an unknown compression, a damaged compressed block: lost
         return None
-    if len(records) != usize or (crc and _crc32(records) != crc):
+    records, start, stop = ch.data, ch.start, ch.stop
+    if (ch.stored_end != end or stop - start != ch.size_records
+            or (ch.crc and _crc32(memoryview(records)[start:stop]) != ch.crc)):
         return None
-    entries: dict[int, list[tuple[int, int]]] = defaultdict(list)
-    p = 0
-    while p + 9 <= len(records):
-        op = records[p]
-        (length,) = struct.unpack_from("<Q", records, p + 1)
+    times: dict[int, list[int]] = defaultdict(list)
+    offs: dict[int, list[int]] = defaultdict(list)
+    p = start  # where the last record ends: ``stop`` when the records fill the chunk exactly
+    for (op, length, cid, log_time), p in _records(records, start, stop, _MESSAGE_HEAD):  # noqa: B007
         if op == 0x05:
-            cid, _seq, log_time = struct.unpack_from("<HIQ", records, p + 9)
-            entries[cid].append((log_time, p))
-        p += 9 + length
-    if p != len(records) or not entries:
+            times[cid].append(log_time)
+            offs[cid].append(p - length - 9 - start)
+    if p != stop or not times:
         return None
-    for e in entries.values():
-        e.sort(key=lambda x: x[0])
-    return entries, t_start, t_end, _str(comp) + _u64(stored) + _u64(usize)
+    entries = {cid: (np.array(t, dtype=np.uint64), np.array(offs[cid], dtype=np.uint64)) for cid, t in times.items()}
+    return entries, ch.t_start, ch.t_end, _str(ch.compression) + _u64(ch.size_stored) + _u64(ch.size_records)
 
 
 def finish_scanned(file: Path, scan: McapScan, metadata: str, version: int = 9) -> None:
@@ -651,49 +714,7 @@ def _insert_index_len(chunk_index_body: bytes, index_len: int) -> bytes:
 
 
 def topic_order_violations(file: Path) -> dict[str, tuple[int, int, int]]:
-    """Channels whose message log times decrease somewhere in file order (the records of every chunk in
-    sequence): topic -> (how many messages, the first offender's predecessor time, its time)."""
-    buf = file.read_bytes()
-    if buf[:8] != b"\x89MCAP0\r\n":
-        raise McapUnsupported(f"{file}: not an MCAP file (no magic)")
-    topics: dict[int, str] = {}
-    last: dict[int, int] = {}
-    bad: dict[str, tuple[int, int, int]] = {}
-
-    def visit(cid: int, log_time: int) -> None:
-        prev = last.get(cid)
-        if prev is not None and log_time < prev:
-            topic = topics.get(cid, str(cid))
-            n, p0, t0 = bad.get(topic, (0, prev, log_time))
-            bad[topic] = (n + 1, p0, t0)
-        last[cid] = log_time
-
-    pos, size = 8, len(buf)
-    while pos + 9 <= size:
-        op = buf[pos]
-        (length,) = struct.unpack_from("<Q", buf, pos + 1)
-        body, end = pos + 9, pos + 9 + length
-        if end > size or op == 0x0F:
-            break
-        if op == 0x04:
-            cid = struct.unpack_from("<H", buf, body)[0]
-            (n,) = struct.unpack_from("<I", buf, body + 4)
-            topics[cid] = buf[body + 8:body + 8 + n].decode()
-        elif op == 0x05:
-            cid, _seq, log_time = struct.unpack_from("<HIQ", buf, body)
-            visit(cid, log_time)
-        elif op == 0x06:
-            (clen,) = struct.unpack_from("<I", buf, body + 28)
-            comp = buf[body + 32:body + 32 + clen].decode()
-            (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
-            raw = buf[body + 40 + clen:body + 40 + clen + stored]
-            records = zstd.decompress(raw) if comp == "zstd" else raw
-            p = 0
-            while p + 9 <= len(records):
-                (rlen,) = struct.unpack_from("<Q", records, p + 1)
-                if records[p] == 0x05:
-                    cid, _seq, log_time = struct.unpack_from("<HIQ", records, p + 9)
-                    visit(cid, log_time)
-                p += 9 + rlen
-        pos = end
-    return bad
+    """Topics whose message log times decrease somewhere in file order (the records of every chunk in
+    sequence, up to where :func:`scan_mcap` finds the file damaged): topic -> (how many messages, the
+    first offender's predecessor time, its time)."""
+    return scan_mcap(file).order_violations()
