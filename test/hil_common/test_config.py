@@ -60,6 +60,19 @@ def test_base_files_merge_key_by_key_and_stay_inside_the_roots(tmp_path: Path):
         load_with_base("base: ../base.yaml\n", "<t>", sub, default_dir=None, error=MyError, roots=[sub])
 
 
+
+def test_a_base_must_be_a_yaml_file_within_the_text_budget(tmp_path: Path):
+    (tmp_path / "notes.txt").write_text("x: 1\n")
+    with pytest.raises(MyError, match=r"^c.yaml:1: field 'base': .*notes.txt' is not a YAML file; "
+                                      r"allowed: names ending in .yaml, .yml$"):
+        load_with_base("base: notes.txt\n", "c.yaml", tmp_path, default_dir=None, error=MyError)
+    big = tmp_path / "big.yml"
+    big.write_bytes(b"x: 1\n" + b"#" * MAX_TEXT_BYTES)
+    with pytest.raises(MyError, match=rf"field 'base': .*big.yml' is larger than {MAX_TEXT_BYTES} bytes$"):
+        load_with_base("base: big.yml\n", "c.yaml", tmp_path, default_dir=None, error=MyError)
+    (tmp_path / "ok.yml").write_text("x: 1\n")
+    assert load_with_base("base: ok.yml\n", "c.yaml", tmp_path, default_dir=None, error=MyError)[0] == {"x": 1}
+
 def _fields(text: str) -> Fields:
     doc = Doc(text, "f.yaml", MyError)
     return Fields(Ctx(doc.marks, "f.yaml", MyError), doc.data)

@@ -35,6 +35,7 @@ from hil_common.errors import HilError
 __all__ = [
     "MAX_NODES",
     "MAX_TEXT_BYTES",
+    "YAML_SUFFIXES",
     "Ctx",
     "Doc",
     "FieldPath",
@@ -50,6 +51,7 @@ __all__ = [
 
 FieldPath = tuple[str | int, ...]
 MAX_TEXT_BYTES = 4 * 1024 * 1024  # the largest config text read (the shipped files are < 20 kB)
+YAML_SUFFIXES = (".yaml", ".yml")  # the name endings a config file (and every base:) may have
 MAX_NODES = 200_000  # values built from one document (aliases count each time they are expanded)
 MAX_BASE_DEPTH = 8
 _T = TypeVar("_T")
@@ -438,7 +440,8 @@ def load_with_base(text: str, source: str, base_dir: Path | None, *, default_dir
     if d is None and not Path(base).is_absolute():
         raise ctx.fail(("base",), "a relative base needs the file's directory")
     bpath = resolve_config_file(base, fail=lambda msg: ctx.fail(("base",), msg), roots=roots, default_dir=d,
-                                what=f"base {what}", messages={"missing": "{what} {file} not found"})
+                                suffixes=YAML_SUFFIXES, max_bytes=MAX_TEXT_BYTES, what=f"base {what}",
+                                messages={"missing": "{what} {file} not found"})
     try:
         btext = bpath.read_text()
     except (OSError, UnicodeDecodeError) as exc:

@@ -37,7 +37,7 @@ from rclpy.exceptions import ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from hil_common.config import MAX_TEXT_BYTES, resolve_config_file
+from hil_common.config import MAX_TEXT_BYTES, YAML_SUFFIXES, resolve_config_file
 from hil_common.qos import QOS_EVENTS, QOS_LATCHED
 from hil_common.rosenv import run_node
 from hil_faults.conversions import event_msg, fault_from_msg, fault_set_msg, fault_to_msg
@@ -69,7 +69,6 @@ __all__ = ["MAX_REASON_CHARS", "FaultInjector", "FaultSchedule", "bounded_copy",
 
 TIME_BASES = ("sim", "start")
 MAX_REASON_CHARS = 200  # longest refusal reason / event detail / log line of a refusal
-YAML_SUFFIXES = (".yaml", ".yml")
 
 
 def cap_reason(text: str, limit: int = MAX_REASON_CHARS) -> str:
