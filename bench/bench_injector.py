@@ -3,11 +3,12 @@
 One process, loopback only, on a private ROS domain: the injector (``time_base: start``) and a client
 node on one executor. For each size the faults are loaded with one LoadCampaign (``yaml_text``):
 99 % armed far in the future, 1 % periodic (2 s period, active now: a few transitions per second).
-Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time) next to the full scan
-the timer did before (``tick_events`` on every fault); the node's process CPU over 2 s of spinning
+Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time), split into the
+median idle tick and the cost per published transition event, next to the full scan the timer did
+before (``tick_events`` on every fault); the node's process CPU over 2 s of spinning
 (timer at 100 Hz); median and p95 round trip of InjectFault and ListFaults.
 
-    .venv/bin/python bench/bench_injector.py [--sizes 10 600 5000]
+    source scripts/env.sh && python bench/bench_injector.py [--sizes 10 600 5000]
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ def main() -> int:
     from hil_faults.nodes.fault_injector import FaultInjector
     from hil_msgs.srv import InjectFault, ListFaults, LoadCampaign
 
-    print(f"{'faults':>6} {'load s':>7} {'tick us':>8} {'scan us':>9} {'idle CPU %':>10} "
-          f"{'inject ms p50/p95':>18} {'list ms p50/p95':>16}")
+    print(f"{'faults':>6} {'load s':>7} {'tick us':>8} {'idle tick us':>12} {'events':>6} {'us/event':>8} "
+          f"{'scan us':>9} {'idle CPU %':>10} {'inject ms p50/p95':>18} {'list ms p50/p95':>16}")
     for k, n in enumerate(args.sizes):
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=150 + (os.getpid() + k) % 60)
@@ -79,13 +80,31 @@ def main() -> int:
         assert r.accepted and len(r.fault_ids) == n, r.reason
         # tick cost: the timer's work, called directly (mean of 200 ticks 10 ms apart in campaign time:
         # each moves the time_base origin back by one timer period instead of waiting for it)
+        # each tick is timed alone and split by whether it published transition events (counted by
+        # wrapping the node's event publisher), so the idle tick and the per-event cost show apart
         for _ in range(3):
             node._tick()
-        t0 = time.perf_counter()
+        published = node._event
+        n_events = [0]
+
+        def counted(*a, _pub=published, _n=n_events, **kw):  # type: ignore[no-untyped-def]
+            _n[0] += 1
+            return _pub(*a, **kw)
+
+        node._event = counted
+        idle_s, busy_s, events = [], [], 0
         for _ in range(200):
             node._origin_ns -= 10_000_000
+            n_events[0] = 0
+            t0 = time.perf_counter()
             node._tick()
-        tick_us = (time.perf_counter() - t0) / 200 * 1e6
+            dt = time.perf_counter() - t0
+            (busy_s if n_events[0] else idle_s).append(dt)
+            events += n_events[0]
+        node._event = published
+        tick_us = (sum(idle_s) + sum(busy_s)) / 200 * 1e6
+        idle_us = statistics.median(idle_s) * 1e6 if idle_s else float("nan")
+        per_event_us = (sum(busy_s) - len(busy_s) * idle_us / 1e6) / events * 1e6 if events else float("nan")
         faults, now = node.schedule.faults, node.now_ns()
         t0 = time.perf_counter()
         for f in faults:  # what the timer did before: every fault, every tick
@@ -106,8 +125,8 @@ def main() -> int:
             xs = sorted(xs)
             return f"{statistics.median(xs):.1f}/{xs[int(0.95 * (len(xs) - 1))]:.1f}"
 
-        print(f"{n:>6} {t_load:>7.2f} {tick_us:>8.1f} {scan_us:>9.0f} {cpu:>10.1f} {p(lat_i):>18} {p(lat_l):>16}",
-              flush=True)
+        print(f"{n:>6} {t_load:>7.2f} {tick_us:>8.1f} {idle_us:>12.1f} {events:>6} {per_event_us:>8.0f} "
+              f"{scan_us:>9.0f} {cpu:>10.1f} {p(lat_i):>18} {p(lat_l):>16}", flush=True)
         ex.shutdown()
         client.destroy_node()
         node.destroy_node()
