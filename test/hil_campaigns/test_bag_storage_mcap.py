@@ -4,8 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinition, MessageDefinitionFormat
+from rosbags.rosbag2.enums import CompressionMode
 
 from hil_campaigns.bag import BagWriter, read_bag
+from hil_campaigns.bag.storage_mcap import McapStorage, scan_mcap
 
 
 def test_mcap_chunks_by_time_and_an_independent_reader_validates_the_file(tmp_path, imu_block):
@@ -53,3 +56,40 @@ def test_no_message_is_lost_at_chunk_edges_with_wall_clock_stamps(tmp_path, imu_
     data = read_bag(tmp_path / "bag")
     assert len(data["/a"]) == 6_000
     np.testing.assert_array_equal(data["/a"].t_ns, np.sort(np.concatenate([t, t + 1])))
+
+
+def test_a_live_storage_flushes_when_its_period_has_passed_and_not_before(tmp_path):
+    now = [1000.0]  # the storage's clock [s], moved by hand
+    (tmp_path / "bag").mkdir()
+    st = McapStorage(tmp_path / "bag", CompressionMode.NONE, clock=lambda: now[0])
+    st.flush_period_s = 1.0
+    conn = Connection(id=1, topic="/a", msgtype="std_msgs/msg/String",
+                      msgdef=MessageDefinition(MessageDefinitionFormat.MSG, "string data"), digest="", msgcount=0,
+                      ext=ConnectionExtRosbag2(serialization_format="cdr", offered_qos_profiles=[]), owner=None)
+    st.add_msgtype(conn)
+    st.add_connection(conn, "")
+    st.write_metadata("early", {})  # as a live BagWriter does: the file's head on disk, the period starts (1000 s)
+    file = st.path
+    size0 = file.stat().st_size
+
+    def on_disk() -> int:  # messages in the file as the OS holds it (no footer: scan_mcap reads it)
+        return sum(scan_mcap(file).counts.values())
+
+    st.write(conn, 1, b"\0\1\0\0\2\0\0\0a\0")
+    now[0] = 1000.999
+    assert st.flush_due() is False
+    st.write(conn, 2, b"\0\1\0\0\2\0\0\0b\0")  # a write before the period's end does not flush either
+    assert file.stat().st_size == size0 and on_disk() == 0
+    now[0] = 1001.0
+    assert st.flush_due() is True  # exactly when the period has passed
+    assert file.stat().st_size > size0 and on_disk() == 2
+    assert st.flush_due() is False  # nothing pending
+    now[0] = 1001.5
+    st.write(conn, 3, b"\0\1\0\0\2\0\0\0c\0")
+    now[0] = 1001.999  # the period restarted at the flush (1001 s)
+    assert st.flush_due() is False and on_disk() == 2
+    now[0] = 1002.0
+    st.write(conn, 4, b"\0\1\0\0\2\0\0\0d\0")  # the write that finds the period over flushes
+    assert on_disk() == 4
+    st.close(9, "")
+    assert scan_mcap(file).finished

@@ -153,15 +153,44 @@ def _start_recorder(context, tmp_path, topic: str, tag: str, *extra: str) -> sub
         env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def _publish_for(ex, pub, seconds: float, period_s: float = 0.002) -> list[float]:
-    """Publish _imu(i) every ``period_s`` for ``seconds`` of wall time; the monotonic time of each."""
-    sent: list[float] = []
+def _publish_for(ex, pub, seconds: float, period_s: float = 0.002, first: int = 0) -> int:
+    """Publish _imu(first), _imu(first + 1), ... every ``period_s`` for ``seconds`` of wall time; the
+    index after the last one published."""
+    i = first
     t_end = time.monotonic() + seconds
     while time.monotonic() < t_end:
-        pub.publish(_imu(len(sent)))
-        sent.append(time.monotonic())
+        pub.publish(_imu(i))
+        i += 1
         ex.spin_once(timeout_sec=period_s)
-    return sent
+    return i
+
+
+def _publish_until(ex, pub, condition, timeout_s: float, period_s: float = 0.002, check_s: float = 0.05) -> int:
+    """Publish _imu(0), _imu(1), ... every ``period_s`` until ``condition()`` (asked every ``check_s``)
+    holds; the number published. Fails after ``timeout_s``."""
+    i = 0
+    deadline = time.monotonic() + timeout_s
+    next_check = time.monotonic()
+    while True:
+        if time.monotonic() >= next_check:
+            if condition():
+                return i
+            assert time.monotonic() < deadline, f"condition not met after {timeout_s} s ({i} published)"
+            next_check = time.monotonic() + check_s
+        pub.publish(_imu(i))
+        i += 1
+        ex.spin_once(timeout_sec=period_s)
+
+
+def _on_disk(file: Path):
+    """What a live recorder's MCAP holds as the OS has it (scan_mcap reads a file without footer and
+    stops at a record cut off); None before the file has its header."""
+    from hil_campaigns.bag.storage_mcap import McapUnsupported, scan_mcap
+
+    try:
+        return scan_mcap(file)
+    except (FileNotFoundError, McapUnsupported):
+        return None
 
 
 def test_a_killed_recorder_loses_at_most_the_flush_period(ros_context, tmp_path):
@@ -174,10 +203,16 @@ def test_a_killed_recorder_loses_at_most_the_flush_period(ros_context, tmp_path)
     pub = node.create_publisher(Imu, topic, RELIABLE)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
+    flushed: list[int] = []  # messages on disk at the last look
+
+    def two_chunks_on_disk() -> bool:  # the live recorder has flushed twice by its period (no size, no close)
+        scan = _on_disk(tmp_path / "bag" / "bag.mcap")
+        flushed[:] = [sum(scan.counts.values())] if scan is not None else []
+        return scan is not None and len(scan.chunk_index) >= 2
+
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
-        sent = _publish_for(ex, pub, 4.0)
-        t_kill = time.monotonic()
+        sent = _publish_until(ex, pub, two_chunks_on_disk, 30.0)
         proc.kill()  # SIGKILL: no handler, no close
         proc.communicate(timeout=30)
     finally:
@@ -193,13 +228,10 @@ def test_a_killed_recorder_loses_at_most_the_flush_period(ros_context, tmp_path)
     got = data[topic].t_ns
     n = len(got)
     np.testing.assert_array_equal(got, [i * 1_000_000 + 7 for i in range(n)])  # a prefix, nothing in between
-    # everything published more than the flush period (1 s) before the kill is in the bag; 0.5 s slack for
-    # delivery on a loaded machine (the timer flushes at least every 0.25 s when nothing arrives)
-    must = sum(1 for t in sent if t < t_kill - 1.0 - 0.5)
-    assert n >= must, (n, must, len(sent))
+    assert n >= flushed[0] > 0, (n, flushed)  # everything the recorder had flushed before the kill is kept
     assert res.messages == n and check_bag(bag) == []
     assert "repaired" in data.custom_data["hil.incomplete"]
-    print(f"SIGKILL after {len(sent)} published in 4 s: {n} kept, {len(sent) - n} lost")
+    print(f"SIGKILL after {sent} published: {flushed[0]} seen on disk, {n} kept, {sent - n} lost")
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -207,16 +239,25 @@ def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(ros
     from hil_campaigns.bag.check import check_bag
 
     topic = f"{PREFIX}/busy/imu"
-    proc = _start_recorder(ros_context, tmp_path, topic, f"busy{int(sig)}")
+    node_name = f"rec{os.getpid()}_busy{int(sig)}"
+    proc = _start_recorder(ros_context, tmp_path, topic, f"busy{int(sig)}", "-p", "status_period_s:=0.1")
     node = rclpy.create_node("rec_busy_pub", context=ros_context)
     pub = node.create_publisher(Imu, topic, RELIABLE)
+    status: list[int] = []  # messages the recorder has written, from its status topic
+    node.create_subscription(String, f"/{node_name}/counts", lambda m: status.append(json.loads(m.data)["messages"]),
+                             LATCHED)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
+
+    def receiving() -> bool:  # the recorder's last two reports (0.1 s apart) count more messages each time
+        return len(status) >= 3 and status[-1] > status[-2] > status[-3] > 100
+
     try:
         assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
-        _publish_for(ex, pub, 1.5, period_s=0.0005)
-        proc.send_signal(sig)  # while messages are still arriving
-        _publish_for(ex, pub, 0.3, period_s=0.0005)
+        sent = _publish_until(ex, pub, receiving, 30.0, period_s=0.0005, check_s=0.0)
+        written = status[-1]
+        proc.send_signal(sig)  # while messages are still arriving (they kept arriving up to the last report)
+        _publish_for(ex, pub, 0.3, period_s=0.0005, first=sent)
         out, _ = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
@@ -229,7 +270,8 @@ def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(ros
     assert check_bag(bag) == []  # metadata.yaml per-topic counts = the MCAP's, per-topic order kept
     data = read_bag(bag)
     n = len(data[topic])
-    assert n > 100
+    assert n >= written > 100  # everything written before the signal is in the bag: close flushed it
+    assert np.all(np.diff(data[topic].t_ns) > 0)  # the stamps of distinct messages, in order
     assert json.loads(data.custom_data["hil.recorder.counts"])["topics"] == {topic: n}
     assert f"closed: {n} messages" in out
     assert "hil.incomplete" not in data.custom_data  # no configured end: a plain stop is not incomplete

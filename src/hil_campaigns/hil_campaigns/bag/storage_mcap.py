@@ -16,7 +16,7 @@ import math
 import struct
 import time
 from collections import defaultdict
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import BinaryIO
@@ -120,32 +120,36 @@ class McapStorage:
     flush's on the same channel.
 
     Pending messages are written when they reach ``flush_bytes``, and, with ``flush_period_s`` set
-    (a live recorder), when ``flush_period_s`` of wall time (``time.monotonic``) has passed since the
-    last flush: on the next write, or from :meth:`flush_due` called by a timer. Each flush ends with
-    the file object flushed to the OS, so a process killed with SIGKILL loses at most the messages of
-    the last period (or ``flush_bytes``); ``bag.writer.repair_bag`` makes such a file whole again.
+    (a live recorder), when ``flush_period_s`` of wall time (``clock``: ``time.monotonic`` unless a test
+    gives its own) has passed since the last flush: on the next write, or from :meth:`flush_due` called
+    by a timer. Each flush ends with the file object flushed to the OS, so a process killed with
+    SIGKILL loses at most the messages of the last period (or ``flush_bytes``);
+    ``bag.writer.repair_bag`` makes such a file whole again.
     """
 
     CHUNK_BYTES = 4 << 20
     FLUSH_BYTES = 64 << 20
 
-    def __init__(self, path: Path, compression: CompressionMode) -> None:
+    def __init__(self, path: Path, compression: CompressionMode,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         file = path / f"{path.name}.mcap"
-        self._set_up(file, file.open("xb"), compression)
+        self._set_up(file, file.open("xb"), compression, clock)
         self.bio.write(b"\x89MCAP0\r\n")
         self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
 
-    def _set_up(self, file: Path, bio: BinaryIO, compression: CompressionMode) -> None:
+    def _set_up(self, file: Path, bio: BinaryIO, compression: CompressionMode,
+                clock: Callable[[], float] = time.monotonic) -> None:
         """The state of an empty storage writing to ``bio`` (``file``), shared by :meth:`__init__` and
         :meth:`reopen_scanned`."""
         self.path = file
+        self.clock = clock  # seconds, for flush_period_s
         self.bio = bio
         self.compression = "zstd" if compression == CompressionMode.STORAGE else ""
         self.chunk_bytes = self.CHUNK_BYTES
         self.flush_bytes = self.FLUSH_BYTES
         self.flush_period_s: float | None = None
         self.hold = 0  # > 0: no flush by size or period (a writer's group of blocks of one channel)
-        self._last_flush = time.monotonic()
+        self._last_flush = clock()
         self.metadata_index: list[bytes] = []  # metadata index bodies of the data section's metadata records
         self.schemas: list[bytes] = []  # schema record bodies
         self.schema_ids: dict[str, int] = {}
@@ -226,7 +230,7 @@ class McapStorage:
             self.flush()
 
     def _period_over(self) -> bool:
-        return self.flush_period_s is not None and time.monotonic() - self._last_flush >= self.flush_period_s
+        return self.flush_period_s is not None and self.clock() - self._last_flush >= self.flush_period_s
 
     def flush_due(self) -> bool:
         """Flush when ``flush_period_s`` has passed since the last flush; True when it did."""
@@ -249,7 +253,7 @@ class McapStorage:
     def flush(self) -> None:
         """Write everything pending as chunks of about ``chunk_bytes`` each, cut by time, and hand the
         bytes to the OS (``flush`` of the file object)."""
-        self._last_flush = time.monotonic()
+        self._last_flush = self.clock()
         if not self.pending_bytes:
             return
         groups: list[tuple[int, NDArray[np.int64], NDArray[np.uint8] | list[bytes]]] = []
