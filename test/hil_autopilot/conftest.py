@@ -16,7 +16,6 @@ import numpy as np
 import pytest
 
 from hil_autopilot.models.autopilot import ReferenceAutopilot
-from hil_common.frames import quat_to_yaw
 from hil_dynamics.models.sim import Simulator
 from hil_dynamics.models.state import TruthBatch
 from hil_sensors.models.baro import BaroModel
@@ -92,25 +91,6 @@ class Log:
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {k: np.asarray(v) for k, v in self.__dict__.items()}
-
-
-def quat_angle_deg(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Rotation angle between quaternion rows (N, 4) [deg]."""
-    d = np.abs(np.sum(qa * qb, axis=1))
-    return np.degrees(2.0 * np.arccos(np.clip(d, -1.0, 1.0)))
-
-
-def tilt_err_deg(qa: np.ndarray, qb: np.ndarray) -> np.ndarray:
-    """Angle between the body z axes of two attitudes (N, 4) [deg]."""
-    def zaxis(q: np.ndarray) -> np.ndarray:
-        w, x, y, z = q.T
-        return np.stack([2 * (x * z + w * y), 2 * (y * z - w * x), 1 - 2 * (x * x + y * y)], axis=1)
-    c = np.sum(zaxis(qa) * zaxis(qb), axis=1)
-    return np.degrees(np.arccos(np.clip(c, -1.0, 1.0)))
-
-
-def yaw_of(q: np.ndarray) -> np.ndarray:
-    return quat_to_yaw(q)
 
 
 class ClosedLoop:

@@ -14,6 +14,7 @@ import pytest
 
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.mission import MissionItem
+from hil_campaigns.outcome import tilt_between_deg
 
 pytestmark = pytest.mark.slow
 
@@ -27,7 +28,7 @@ def test_hover_holds_position_on_the_estimate(rig: Any, vehicle: str, seconds: f
     err = lg["true_pos"] - np.array([0.0, 0.0, -10.0])
     assert np.hypot(err[:, 0], err[:, 1]).max() < bound_h
     assert np.abs(err[:, 2]).max() < 1.0
-    assert rig.tilt_err_deg(lg["est_q"], lg["true_q"]).max() < 3.0
+    assert tilt_between_deg(lg["est_q"], lg["true_q"]).max() < 3.0
     assert set(lg["mode"]) == {"mission"} and ap.armed
     assert not [e for e in ap.drain_events() if e.kind in FAILSAFES]
 

@@ -15,6 +15,8 @@ import pytest
 from hil_autopilot.models import core as C
 from hil_autopilot.models.autopilot import ReferenceAutopilot
 from hil_autopilot.models.params import load_params
+from hil_campaigns.outcome import tilt_between_deg
+from hil_common.frames import quat_to_yaw
 from hil_dynamics.models.sim import simulate
 
 T_S = 40.0
@@ -47,8 +49,8 @@ def test_nominal_errors_against_truth(rig: Any, flight: dict[str, Any]) -> None:
     ap = dut()
     lg = run(rig, flight, ap)
     m = lg["t_s"] > 5.0  # aligned at 1 s, converged after a few seconds
-    tilt = rig.tilt_err_deg(lg["est_q"], lg["true_q"])[m]
-    yaw = rig.wrap_deg(np.degrees(rig.yaw_of(lg["est_q"]) - rig.yaw_of(lg["true_q"])))[m]
+    tilt = tilt_between_deg(lg["est_q"], lg["true_q"])[m]
+    yaw = rig.wrap_deg(np.degrees(quat_to_yaw(lg["est_q"]) - quat_to_yaw(lg["true_q"])))[m]
     vel = np.linalg.norm(lg["est_vel"] - lg["true_vel"], axis=1)[m]
     hor = np.linalg.norm((lg["est_pos"] - lg["true_pos"])[:, :2], axis=1)[m]
     hgt = np.abs((lg["est_pos"] - lg["true_pos"])[:, 2])[m]
@@ -179,7 +181,7 @@ def test_three_imus_fail_over_from_an_inconsistent_gyro(rig: Any, flight: dict[s
     assert ap.status(0).fault_flags & C.F_IMU_INCONS
     assert not ap.status(1).fault_flags & C.F_IMU_INCONS
     m = lg["t_s"] > t_fo + 0.01
-    assert rig.tilt_err_deg(lg["est_q"], lg["true_q"])[m].max() < 2.5  # the estimate in use is good again
+    assert tilt_between_deg(lg["est_q"], lg["true_q"])[m].max() < 2.5  # the estimate in use is good again
 
 
 def test_same_inputs_give_the_same_estimate(rig: Any, flight: dict[str, Any]) -> None:

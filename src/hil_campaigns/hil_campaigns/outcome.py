@@ -86,6 +86,15 @@ def quat_angle_deg(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[
     return np.asarray(np.degrees(2.0 * np.arccos(np.clip(dot, 0.0, 1.0))))
 
 
+
+def tilt_between_deg(qa: NDArray[np.float64], qb: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Angle between the body z axes of attitude quaternions ``(N, 4)`` (wxyz): the roll/pitch part
+    of their difference, blind to heading [deg]."""
+    z_frd = np.array([0.0, 0.0, 1.0])
+    za, zb = quat_rotate(qa, z_frd), quat_rotate(qb, z_frd)
+    cos = np.sum(za * zb, axis=1) / (np.linalg.norm(za, axis=1) * np.linalg.norm(zb, axis=1))
+    return np.asarray(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+
 def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArray[np.float64],
                           truth_quat_wxyz: NDArray[np.float64], est_t_ns: NDArray[np.int64],
                           est_pos_ned_m: NDArray[np.float64], est_quat_wxyz: NDArray[np.float64]
@@ -96,7 +105,7 @@ def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArra
     estimate the same with ``M`` samples. Each estimate sample is compared with the truth sample at
     or after its time (the last one past the end). Keys: ``att_deg`` (the rotation angle between
     the estimated and the true attitude, :func:`quat_angle_deg`), ``tilt_deg`` (the angle between the
-    estimated and the true body z axis: the roll/pitch part), ``heading_deg`` (|wrapped yaw
+    estimated and the true body z axis, :func:`tilt_between_deg`), ``heading_deg`` (|wrapped yaw
     difference|), ``pos_m`` (3-D distance), ``hpos_m`` / ``vpos_m`` (its horizontal / vertical part).
     """
     tt = np.asarray(truth_t_ns, dtype=np.int64)
@@ -105,10 +114,7 @@ def estimate_error_series(truth_t_ns: NDArray[np.int64], truth_pos_ned_m: NDArra
     q_est = np.asarray(est_quat_wxyz, dtype=np.float64)
     d = np.asarray(est_pos_ned_m, dtype=np.float64) - np.asarray(truth_pos_ned_m, dtype=np.float64)[idx]
     dyaw = quat_to_euler(q_est)[:, 2] - quat_to_euler(q_true)[:, 2]
-    z_frd = np.array([0.0, 0.0, 1.0])
-    za, zb = quat_rotate(q_est, z_frd), quat_rotate(q_true, z_frd)
-    cos = np.sum(za * zb, axis=1) / (np.linalg.norm(za, axis=1) * np.linalg.norm(zb, axis=1))
-    return {"att_deg": quat_angle_deg(q_est, q_true), "tilt_deg": np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))),
+    return {"att_deg": quat_angle_deg(q_est, q_true), "tilt_deg": tilt_between_deg(q_est, q_true),
             "heading_deg": np.abs(np.degrees(np.angle(np.exp(1j * dyaw)))),
             "pos_m": np.linalg.norm(d, axis=1), "hpos_m": np.linalg.norm(d[:, :2], axis=1), "vpos_m": np.abs(d[:, 2])}
 
