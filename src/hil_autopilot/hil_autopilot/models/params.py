@@ -16,7 +16,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -251,7 +251,7 @@ def _section(f: Fields, name: str) -> Any:
     f.only([x.name for x in fs])
     out: dict[str, Any] = {}
     for x in fs:
-        key, default = x.name, x.default
+        key, default = x.name, cast(Any, x.default)  # every section field has a default
         lo, hi = _RANGES.get(key, (0.0, 1e6))
         if key in _CHOICES:
             out[key] = f.choice(key, default, _CHOICES[key])
