@@ -68,6 +68,7 @@ def test_a_dask_local_cluster_sweep_equals_the_serial_one_run_for_run_on_loopbac
     # sockets this test process held before (a DDS participant of an earlier in-process ROS test binds
     # 0.0.0.0 by Fast DDS' design, issue 18): the check is about what Dask and the sweep open
     before = set(loopback_only([os.getpid()]))
+    older_children = {c.pid for c in psutil.Process().children(recursive=True)}  # not Dask's
     with LocalCluster(host="127.0.0.1", dashboard_address=None, processes=True, n_workers=2,
                       threads_per_worker=1, silence_logs=40) as cluster:
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
@@ -75,8 +76,8 @@ def test_a_dask_local_cluster_sweep_equals_the_serial_one_run_for_run_on_loopbac
             dask_ex = make_executor("dask", address=cluster.scheduler_address, transfer=transfer)
             try:
                 result = run_sweep(spec, tmp_path / f"dask-{transfer}", dask_ex, run_fn=kit.stand_in)
-                children = psutil.Process().children(recursive=True)
-                assert [b for b in loopback_only([os.getpid()] + [c.pid for c in children]) if b not in before] == []
+                children = [c.pid for c in psutil.Process().children(recursive=True) if c.pid not in older_children]
+                assert [b for b in loopback_only([os.getpid()] + children) if b not in before] == []
             finally:
                 dask_ex.close()
             assert (result.ok, result.failed) == (6, 3)
