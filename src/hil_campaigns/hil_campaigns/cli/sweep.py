@@ -43,6 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--only", nargs="+", metavar="RUN_ID", help="run only these run ids")
     p.add_argument("--dry-run", action="store_true", help="list the expanded runs (id, seed, parameters, campaign-loader check) and exit")
     p.add_argument("--quiet", action="store_true", help="no per-run progress")
+    p.add_argument("--force", action="store_true",
+                   help="start even when the disk-space estimate exceeds the free space of --out's volume")
     return p
 
 
@@ -95,7 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"hil sweep: {spec.name} -> {out} on {executor.describe()}", file=sys.stderr)
     try:
         result = run_sweep(spec, out, executor, run_fn=sweep_mod.DEFAULT_RUN_FN, resume=not args.no_resume,
-                           verify=args.verify, only=args.only, progress=progress)
+                           verify=args.verify, only=args.only, progress=progress, force=args.force,
+                           on_disk=lambda d: print(f"hil sweep: disk: {d.line()}", file=sys.stderr))
     except HilError as exc:
         print(f"\nhil sweep: {one_line(str(exc))}", file=sys.stderr)
         return 2
@@ -109,7 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     speed = result.aggregate_speed
     speed_txt = f", aggregate {speed:.0f}x real time" if speed == speed else ""
     print(f"sweep {spec.name}: {result.total} runs, ok {result.ok}, failed {result.failed}, skipped "
-          f"{result.skipped} in {result.wall_s:.1f} s{speed_txt}; index {result.index_parquet}")
+          f"{result.skipped} in {result.wall_s:.1f} s{speed_txt}; index {result.index_parquet}, outcomes "
+          f"{result.out_dir / 'aggregate.csv'}")
     return 1 if result.failed else 0
 
 

@@ -4,7 +4,7 @@ The calling process hands :class:`~hil_campaigns.sweep.worker.RunTask` s to an e
 (:mod:`~hil_campaigns.sweep.executors`, default a local process pool) and is the only one that
 writes: the bags a ``gather`` executor returns, each run's manifest as it finishes, and the index
 (every ``index_every_s`` and at the end, also on error or Ctrl-C), so an interrupted sweep keeps
-what finished.
+what finished; at the end also the outcome table (:mod:`~hil_campaigns.sweep.aggregate`).
 """
 
 from __future__ import annotations
@@ -20,6 +20,8 @@ from pathlib import Path
 from typing import Any
 
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.sweep.aggregate import write_aggregate
+from hil_campaigns.sweep.disk import DiskEstimate, check_disk
 from hil_campaigns.sweep.executors import LocalPoolExecutor
 from hil_campaigns.sweep.files import CAMPAIGN_FILE, MANIFEST, bag_digest, run_dir_of, write_atomic
 from hil_campaigns.sweep.index import write_index
@@ -81,17 +83,20 @@ class SweepResult:
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = None, *,
               run_fn: str | Callable[..., Any] = DEFAULT_RUN_FN, resume: bool = True, verify: str = "checksum",
               only: Iterable[str] | None = None, progress: Callable[[SweepProgress], None] | None = None,
-              index_every_s: float = 10.0) -> SweepResult:
+              index_every_s: float = 10.0, force: bool = False,
+              on_disk: Callable[[DiskEstimate], None] | None = None) -> SweepResult:
     """Run every planned run not already finished; returns counts and writes the index.
 
     ``executor`` is an object of ``hil_campaigns.sweep.executors`` (default: a local process pool on all
     cores). Runs are recorded as they finish; an interrupted sweep keeps what finished (the index is
     rewritten at the end, also on error or Ctrl-C, and every ``index_every_s`` seconds).
+    Before any run starts, the disk use of the runs to do is estimated
+    (:func:`~hil_campaigns.sweep.disk.check_disk`, given to ``on_disk``); a sweep that does not fit
+    on the output volume is refused unless ``force``.
     """
     if verify not in VERIFY_MODES:
         raise CampaignError(f"verify: unknown {verify!r}; allowed: {', '.join(VERIFY_MODES)}", field="verify")
     out = Path(out_dir).resolve()
-    (out / "runs").mkdir(parents=True, exist_ok=True)
     plans = expand(spec)
     by_id = {p.run_id: p for p in plans}
     if only is not None:
@@ -103,8 +108,6 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
         selected = [by_id[r] for r in wanted]
     else:
         selected = plans
-    write_atomic(out / "sweep.yaml", spec.text.encode("utf-8"))
-    write_atomic(out / "base_campaign.yaml", spec.base_text.encode("utf-8"))
     manifests: dict[str, dict[str, Any]] = {}
     for plan in plans:
         try:
@@ -121,6 +124,12 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
         else:
             manifests.pop(plan.run_id, None)
             todo.append(plan)
+    disk = check_disk(out, todo, [by_id[r] for r in resumed], force=force)
+    if on_disk is not None:
+        on_disk(disk)
+    (out / "runs").mkdir(parents=True, exist_ok=True)  # only now: a refused sweep writes nothing
+    write_atomic(out / "sweep.yaml", spec.text.encode("utf-8"))
+    write_atomic(out / "base_campaign.yaml", spec.base_text.encode("utf-8"))
     transfer = getattr(executor, "transfer", "shared")
     tasks = []
     for plan in todo:
@@ -183,9 +192,11 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = 
             executor.close()
         wall = time.perf_counter() - t0
         pq_path, csv_path = write_index(out, plans, manifests, resumed)
+        write_aggregate(out)
         summary = {"name": spec.name, "seed": spec.seed, "strategy": spec.strategy, "runs": len(plans),
                    "selected": len(selected), "ok": counts["ok"], "failed": counts["failed"],
                    "skipped": len(resumed), "wall_s": wall, "sim_s_total": sim_total,
+                   "disk_estimate_bytes": disk.bytes_needed, "disk_free_bytes": disk.bytes_free,
                    "executor": getattr(executor, "describe", lambda: type(executor).__name__)()}
         write_atomic(out / "sweep.json", json.dumps(summary, indent=1).encode())
     return SweepResult(out_dir=out, total=len(selected), ok=counts["ok"], failed=counts["failed"],

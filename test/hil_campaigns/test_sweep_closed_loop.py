@@ -1,0 +1,117 @@
+"""Closed-loop sweeps: the run summary in the index, the per-sweep outcome table, the disk-space estimate."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import pyarrow.csv as pacsv
+import pyarrow.parquet as pq
+import pytest
+
+from hil_campaigns.errors import CampaignError
+from hil_campaigns.sweep import load_sweep, read_index, run_sweep
+from hil_campaigns.sweep.aggregate import aggregate_rows, fault_type_of, flight_status_of
+from hil_campaigns.sweep.disk import BYTES_PER_SIM_S, estimate_disk
+from hil_campaigns.sweep.executors import SerialExecutor
+from hil_campaigns.sweep.plan import expand
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _row(labels: str, task: str, mag: float, outcome: str | None, status: str = "ok", **s: float | None) -> dict:
+    r = {"status": status, "labels": labels, "p.task": task, "p.faults.0.magnitude": mag, "s.outcome": outcome}
+    r.update({f"s.{k}": v for k, v in s.items()})
+    return r
+
+
+def test_the_outcome_table_groups_by_fault_type_flight_status_and_magnitude() -> None:
+    bias = "imu0/accel[x]/measurement/bias@5.0+0.0"
+    hover, turn = json.dumps({"type": "hover"}), json.dumps({"type": "circle", "radius_m": 5})
+    rows = [
+        _row(bias, hover, 0.5, "nominal", max_pos_err_vs_twin_m=0.2),
+        _row(bias, hover, 0.5, "degraded", detection_delay_s=0.4, max_pos_err_vs_twin_m=3.0),
+        _row(bias, hover, 30.0, "crashed", detection_delay_s=0.2, time_to_failsafe_s=1.2,
+             time_to_loss_of_control_s=1.5),
+        _row(bias, hover, 30.0, "lost-control", time_to_loss_of_control_s=0.9),  # no failsafe before the loss
+        _row(bias, hover, 30.0, None, status="failed"),
+        _row("gnss0/-/receiver/pll_loss@5+0", turn, 0.0, "failsafe-landed", time_to_failsafe_s=2.0),
+    ]
+    table = aggregate_rows(rows)
+    keys = [(r["fault_type"], r["flight_status"], r["magnitude"]) for r in table]
+    assert keys == [("gnss0/receiver/pll_loss", "turn", 0.0), ("imu0/accel[x]/bias", "hover", 0.5),
+                    ("imu0/accel[x]/bias", "hover", 30.0)]
+    _, low, high = table
+    assert (low["runs"], low["ok"], low["n_nominal"], low["n_degraded"], low["n_detected"]) == (2, 2, 1, 1, 1)
+    assert low["max_pos_err_vs_twin_m.mean"] == pytest.approx(1.6)
+    assert low["max_pos_err_vs_twin_m.max"] == 3.0 and low["detection_delay_s.n"] == 1
+    assert (high["runs"], high["ok"], high["failed"], high["n_crashed"], high["n_lost-control"]) == (3, 2, 1, 1, 1)
+    assert high["n_failsafe"] == 1 and high["n_loss_without_failsafe"] == 1
+    assert high["time_to_loss_of_control_s.min"] == 0.9 and high["time_to_failsafe_s.median"] == 1.2
+    assert table[0]["n_failsafe-landed"] == 1 and table[0]["detection_delay_s.mean"] is None
+
+
+def test_fault_type_and_flight_status_names() -> None:
+    assert fault_type_of("") == "none"
+    assert fault_type_of("motors/-/actuator/loe@10+0;imu0/accel/measurement/bias@1+2") == "motors/actuator/loe"
+    assert flight_status_of({"p.task": json.dumps({"type": "waypoints"})}, "hover") == "mission"
+    assert flight_status_of({}, "climb") == "climb"
+
+
+def test_a_sweep_refuses_to_start_when_its_bags_will_not_fit_and_writes_nothing(tmp_path: Path, kit,
+                                                                                 monkeypatch) -> None:
+    spec = load_sweep(kit.write(kit.grid))
+    est = estimate_disk(tmp_path / "out", expand(spec))
+    assert est.sim_s == 6 * 2.0 and est.bytes_needed == pytest.approx(12.0 * BYTES_PER_SIM_S["full"])
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr("hil_campaigns.sweep.disk.shutil.disk_usage",
+                        lambda p: usage._replace(free=int(est.bytes_needed) - 1))
+    out = tmp_path / "out"
+    with pytest.raises(CampaignError, match=r"disk: .*6 runs x 12 sim s.*not enough space.*--force") as exc:
+        run_sweep(spec, out, SerialExecutor(), run_fn=kit.stand_in)
+    assert exc.value.field == "disk" and not out.exists()
+    seen = []
+    result = run_sweep(spec, out, SerialExecutor(), run_fn=kit.stand_in, force=True, on_disk=seen.append)
+    assert result.ok == 6 and not seen[0].fits
+
+
+def test_a_resumed_sweep_estimates_from_its_own_finished_runs(tmp_path: Path, kit) -> None:
+    spec = load_sweep(kit.write(kit.grid))
+    out = tmp_path / "out"
+    plans = expand(spec)
+    run_sweep(spec, out, SerialExecutor(), run_fn=kit.stand_in, only=[plans[0].run_id, plans[1].run_id])
+    seen = []
+    run_sweep(spec, out, SerialExecutor(), run_fn=kit.stand_in, on_disk=seen.append)
+    bag = out / read_index(out)[0]["bag_path"]
+    rate = sum(p.stat().st_size for p in bag.rglob("*") if p.is_file()) / 2.0
+    assert seen[0].runs == 4 and seen[0].rates["full"] == pytest.approx(rate, rel=0.05)
+    assert "measured on this sweep's finished runs" in seen[0].source
+    assert seen[0].bytes_needed == pytest.approx(4 * 2.0 * seen[0].rates["full"])
+
+
+@pytest.mark.slow
+def test_a_real_closed_loop_sweep_indexes_and_aggregates_the_run_summaries(tmp_path: Path) -> None:
+    (tmp_path / "sweep.yaml").write_text(
+        f"name: cl\nbase: {ROOT / 'config' / 'campaigns' / 'sweep_closed_loop.yaml'}\nseed: 3\n"
+        "parameters:\n  duration_s: [8.0]\n  faults.0.onset_s: [3.0]\n  faults.0.magnitude: [0.2, 30.0]\n")
+    out = tmp_path / "out"
+    result = run_sweep(load_sweep(tmp_path / "sweep.yaml"), out, SerialExecutor())
+    assert result.ok == 2
+    rows = read_index(out)
+    small, big = sorted(rows, key=lambda r: r["p.faults.0.magnitude"])
+    assert small["s.outcome"] in ("nominal", "degraded") and big["s.outcome"] in ("lost-control", "crashed")
+    assert big["s.time_to_loss_of_control_s"] > 0 and big["s.max_pos_err_vs_twin_m"] > small["s.max_pos_err_vs_twin_m"]
+    assert small["s.first_fault_onset_s"] == 3.0 and small["s.max_est_att_err_deg"] >= 0
+    agg = pq.read_table(out / "aggregate.parquet").to_pylist()
+    assert [(a["fault_type"], a["flight_status"], a["magnitude"], a["runs"]) for a in agg] == [
+        ("imu0/accel[x]/bias", "hover", 0.2, 1), ("imu0/accel[x]/bias", "hover", 30.0, 1)]
+    assert agg[1][f"n_{big['s.outcome']}"] == 1
+    assert agg[1]["time_to_loss_of_control_s.max"] == pytest.approx(big["s.time_to_loss_of_control_s"])
+    assert pacsv.read_csv(out / "aggregate.csv").num_rows == 2
+    # the table needs only the index: it is rewritten the same with every bag gone
+    for r in rows:
+        shutil.rmtree(out / r["bag_path"])
+    from hil_campaigns.sweep.aggregate import write_aggregate
+
+    assert write_aggregate(out, tmp_path / "again")[2] == agg
