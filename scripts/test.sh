@@ -9,7 +9,7 @@ export MPLBACKEND=Agg
 echo "== ruff"
 python -m ruff check .
 echo "== mypy (pure models)"
-python -m mypy src/hil_common/hil_common/config.py src/hil_common/hil_common/errors.py \
+python -m mypy src/hil_common/hil_common/config.py src/hil_common/hil_common/errors.py src/hil_drivers/hil_drivers \
   src/hil_dynamics/hil_dynamics/models src/hil_sensors/hil_sensors/models \
   src/hil_faults/hil_faults/models src/hil_adapter_bridge/hil_adapter_bridge/chips \
   src/hil_autopilot/hil_autopilot/models src/hil_campaigns/hil_campaigns/campaign.py

@@ -16,6 +16,7 @@
   <exec_depend>hil_dynamics</exec_depend>
   <exec_depend>hil_faults</exec_depend>
   <exec_depend>hil_sensors</exec_depend>
+  <exec_depend>hil_drivers</exec_depend>
 
   <exec_depend>python3-numpy</exec_depend>
   <test_depend>python3-pytest</test_depend>

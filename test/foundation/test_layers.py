@@ -5,7 +5,9 @@ The table is the README's "Layout" table (and DESIGN.md's): bottom up,
 
     hil_msgs -> hil_common -> hil_dynamics, hil_faults -> hil_sensors -> hil_adapter_bridge
              -> hil_autopilot (the device under test: it sees the platform only through hil_msgs
-                and hil_common, as a real autopilot sees topics) -> hil_campaigns (everything).
+                and hil_common, as a real autopilot sees topics) -> hil_campaigns (everything);
+    hil_drivers (PX4-style drivers over bus transactions, numpy only) sits at the bottom, beside
+    hil_msgs: the bridge's MAVLink replay and the DUT's board support both run it.
 
 The walk is over the source (ast), so an import inside a function or under ``if TYPE_CHECKING``
 counts like any other.
@@ -21,17 +23,18 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 SRC = ROOT / "src"
-PROJECT = ("hil_msgs", "hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adapter_bridge",
-           "hil_autopilot", "hil_campaigns")
+PROJECT = ("hil_msgs", "hil_common", "hil_drivers", "hil_dynamics", "hil_faults", "hil_sensors",
+           "hil_adapter_bridge", "hil_autopilot", "hil_campaigns")
 # package -> the project packages it may import (besides itself)
 ALLOWED: dict[str, set[str]] = {
     "hil_common": {"hil_msgs"},
+    "hil_drivers": set(),  # PX4-style drivers over bus transactions: numpy only, below the bridge and the DUT
     "hil_dynamics": {"hil_msgs", "hil_common"},
     "hil_faults": {"hil_msgs", "hil_common"},
     "hil_sensors": {"hil_msgs", "hil_common", "hil_dynamics", "hil_faults"},
-    "hil_adapter_bridge": {"hil_msgs", "hil_common", "hil_dynamics", "hil_faults", "hil_sensors"},
-    "hil_autopilot": {"hil_msgs", "hil_common"},
-    "hil_campaigns": {"hil_msgs", "hil_common", "hil_dynamics", "hil_faults", "hil_sensors",
+    "hil_adapter_bridge": {"hil_msgs", "hil_common", "hil_drivers", "hil_dynamics", "hil_faults", "hil_sensors"},
+    "hil_autopilot": {"hil_msgs", "hil_common", "hil_drivers"},
+    "hil_campaigns": {"hil_msgs", "hil_common", "hil_drivers", "hil_dynamics", "hil_faults", "hil_sensors",
                       "hil_adapter_bridge", "hil_autopilot"},
 }
 # where a function-level import of another project package is the design (a CLI that imports a

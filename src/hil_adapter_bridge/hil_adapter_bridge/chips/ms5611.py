@@ -9,7 +9,8 @@ returns the 24-bit result once, and 0 when no conversion has finished (before it
 The raw values come from :func:`inverse_compensation`: the exact integer D1, D2 that the
 datasheet's first + second order compensation (:func:`compensate`, integer math with floor
 shifts as PX4 does) maps back to the true pressure [Pa] and temperature [0.01 degC]. ArduPilot
-evaluates the same formulas in float; its result is within 1 Pa / 0.01 degC of these integers.
+evaluates the same formulas in float; its result is within 1 Pa / 0.01 degC of these integers. :func:`compensate` and
+:func:`crc4` are the driver's (``hil_drivers.ms5611``), re-exported here.
 """
 
 from __future__ import annotations
@@ -20,34 +21,19 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike
 
+from hil_drivers.ms5611 import DEFAULT_COEFFS, compensate, crc4, temp_off_sens
+
 from ..errors import BridgeError
 from ._common import ScalarSeries, is_scalar
 
 __all__ = ['Ms5611', 'compensate', 'inverse_compensation', 'crc4', 'make_prom',
            'CONVERSION_TIME_NS', 'RESET_TIME_NS', 'DEFAULT_COEFFS']
 
-DEFAULT_COEFFS = (40127, 36924, 23317, 23282, 33464, 28312)
 CONVERSION_TIME_NS = {0: 600_000, 1: 1_170_000, 2: 2_280_000, 3: 4_540_000, 4: 9_040_000}  # OSR 256..4096
 RESET_TIME_NS = 2_800_000
 I2C_ADDRESSES = (0x76, 0x77)
 D_MAX = (1 << 24) - 1
 _D2_CACHE: dict[tuple[int, ...], int] = {}   # pure memo: TEMP target + coeffs -> D2
-
-
-def crc4(prom: Sequence[int]) -> int:
-    """CRC4 of the 8 PROM words (AN520): word 7's low byte (the CRC itself) is cleared first."""
-    if len(prom) != 8:
-        raise BridgeError(f'prom: expected 8 words, got {len(prom)}')
-    words = [int(w) & 0xFFFF for w in prom]
-    words[7] &= 0xFF00
-    rem = 0
-    for cnt in range(16):
-        w = words[cnt >> 1]
-        rem ^= (w & 0xFF) if cnt & 1 else (w >> 8)
-        for _ in range(8):
-            rem = ((rem << 1) ^ 0x3000) if rem & 0x8000 else (rem << 1)
-            rem &= 0xFFFF
-    return (rem >> 12) & 0xF
 
 
 def make_prom(coeffs: Sequence[int] = DEFAULT_COEFFS, word0: int = 0xFFFF, serial: int = 0) -> list[int]:
@@ -59,36 +45,6 @@ def make_prom(coeffs: Sequence[int] = DEFAULT_COEFFS, word0: int = 0xFFFF, seria
     prom = [int(word0) & 0xFFFF, *(int(c) for c in coeffs), (serial << 4) & 0xFFF0]
     prom[7] |= crc4(prom)
     return prom
-
-
-def _temp_off_sens(d2: int, c: Sequence[int]) -> tuple[int, int, int]:
-    c1, c2, c3, c4, c5, c6 = c
-    dt = d2 - (c5 << 8)
-    temp = 2000 + ((dt * c6) >> 23)
-    off = (c2 << 16) + ((c4 * dt) >> 7)
-    sens = (c1 << 15) + ((c3 * dt) >> 8)
-    if temp < 2000:
-        t2 = (dt * dt) >> 31
-        aux = (temp - 2000) ** 2
-        off2 = (5 * aux) >> 1
-        sens2 = (5 * aux) >> 2
-        if temp < -1500:
-            aux2 = (temp + 1500) ** 2
-            off2 += 7 * aux2
-            sens2 += (11 * aux2) >> 1
-        temp -= t2
-        off -= off2
-        sens -= sens2
-    return temp, off, sens
-
-
-def compensate(d1: int, d2: int, c: Sequence[int] = DEFAULT_COEFFS) -> tuple[int, int]:
-    """Datasheet compensation, first and second order: (P [Pa], TEMP [0.01 degC]).
-
-    Integer arithmetic with floor division by the powers of two (arithmetic shifts).
-    """
-    temp, off, sens = _temp_off_sens(int(d2), tuple(int(v) for v in c))
-    return (((int(d1) * sens) >> 21) - off) >> 15, temp
 
 
 def _temp_of_d2(d2: int, c: Sequence[int]) -> int:
@@ -156,7 +112,7 @@ def inverse_compensation(pressure_pa: float, temp_degc: float,
             _D2_CACHE.clear()
         _D2_CACHE[key] = d2
     p_target = int(round(pressure_pa))
-    _, off, sens = _temp_off_sens(d2, (c1, c2, c3, c4, c5, c6))
+    _, off, sens = temp_off_sens(d2, (c1, c2, c3, c4, c5, c6))
     if sens <= 0:
         raise BridgeError('coeffs: calibration gives a non-positive sensitivity at this temperature')
     # P >= target  <=>  (D1 SENS >> 21) >= (target << 15) + OFF  <=>  D1 >= ceil(A 2^21 / SENS)

@@ -2,7 +2,8 @@
 
 Frame: ``B5 62 class id len(u16 LE) payload CK_A CK_B``, 8-bit Fletcher checksum over class..payload.
 Payload builders take a :class:`GnssSolution` and follow the u-blox 8 / M8 protocol specification
-(protocol 18) field by field; scaling is done once here with named factors.
+(protocol 18) field by field; scaling is done once here with named factors. The checksum and
+the parser are the driver's (``hil_drivers.ubx``), re-exported here.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from hil_drivers.ubx import SYNC, UbxParser, ubx_checksum
 from hil_sensors.models.gnss_constellation.geometry import lla_to_ecef
 
 from ..errors import BridgeError
@@ -25,7 +27,6 @@ __all__ = ['GnssSolution', 'solution_from_gnss_sample', 'receiver_report', 'Rece
            'nav_posecef', 'nav_velecef', 'nav_timels', 'nav_eoe', 'mon_hw', 'mon_ver', 'ack',
            'gps_time', 'CLS', 'MSG']
 
-SYNC = b'\xb5\x62'
 CLS = {'NAV': 0x01, 'RXM': 0x02, 'INF': 0x04, 'ACK': 0x05, 'CFG': 0x06, 'MON': 0x0A, 'TIM': 0x0D}
 MSG = {
     'NAV-PVT': (0x01, 0x07), 'NAV-STATUS': (0x01, 0x03), 'NAV-DOP': (0x01, 0x04), 'NAV-SAT': (0x01, 0x35),
@@ -176,63 +177,9 @@ def gps_time(t_ns: int, utc_start: datetime) -> tuple[datetime, int, int, int]:
     return utc.replace(microsecond=0), week, itow_ms, ns_in_s
 
 
-def ubx_checksum(body: bytes) -> bytes:
-    """8-bit Fletcher checksum (CK_A, CK_B) over class, id, length and payload."""
-    a = np.cumsum(np.frombuffer(body, dtype=np.uint8), dtype=np.int64)
-    return bytes([int(a[-1]) & 0xFF, int(a.sum()) & 0xFF]) if len(body) else b'\x00\x00'
-
-
 def ubx_frame(cls: int, msg_id: int, payload: bytes = b'') -> bytes:
     body = struct.pack('<BBH', cls, msg_id, len(payload)) + payload
     return SYNC + body + ubx_checksum(body)
-
-
-class UbxParser:
-    """Streaming parser: ``feed(bytes)`` returns completed (class, id, payload) tuples.
-
-    Frames with a bad checksum are counted in ``bad_checksum`` and dropped. Bytes outside UBX frames
-    are returned by ``take_other()`` (the NMEA parser reads them).
-    """
-
-    MAX_LEN = 4096
-
-    def __init__(self) -> None:
-        self._buf = bytearray()
-        self._other = bytearray()
-        self.bad_checksum = 0
-
-    def feed(self, data: bytes) -> list[tuple[int, int, bytes]]:
-        self._buf += data
-        out: list[tuple[int, int, bytes]] = []
-        while True:
-            i = self._buf.find(SYNC)
-            if i < 0:
-                keep = 1 if self._buf.endswith(b'\xb5') else 0
-                self._other += self._buf[:len(self._buf) - keep]
-                del self._buf[:len(self._buf) - keep]
-                return out
-            self._other += self._buf[:i]
-            del self._buf[:i]
-            if len(self._buf) < 6:
-                return out
-            n = self._buf[4] | (self._buf[5] << 8)
-            if n > self.MAX_LEN:
-                self._other += self._buf[:1]
-                del self._buf[:1]
-                continue
-            if len(self._buf) < 8 + n:
-                return out
-            frame = bytes(self._buf[:8 + n])
-            del self._buf[:8 + n]
-            if ubx_checksum(frame[2:6 + n]) != frame[6 + n:]:
-                self.bad_checksum += 1
-                continue
-            out.append((frame[2], frame[3], frame[6:6 + n]))
-
-    def take_other(self) -> bytes:
-        b = bytes(self._other)
-        self._other.clear()
-        return b
 
 
 # ---------------------------------------------------------------------- payload builders
