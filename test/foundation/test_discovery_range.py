@@ -17,7 +17,12 @@ from pathlib import Path
 
 import pytest
 
-from hil_common.rosenv import ensure_loopback_discovery, loopback_env
+from hil_common.rosenv import (
+    FASTDDS_PROFILE_VARS,
+    ensure_loopback_discovery,
+    fastdds_loopback_profile,
+    loopback_env,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -30,15 +35,23 @@ def _shell(cmd: str, env: dict[str, str]) -> str:
 
 def _env_without_range() -> dict[str, str]:
     env = dict(os.environ)
-    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    for var in ("ROS_AUTOMATIC_DISCOVERY_RANGE", *FASTDDS_PROFILE_VARS):
+        env.pop(var, None)
     return env
 
 
-def test_env_script_defaults_to_localhost_and_keeps_a_user_choice():
+_SHOW = "source scripts/env.sh >/dev/null; echo $ROS_AUTOMATIC_DISCOVERY_RANGE ${FASTRTPS_DEFAULT_PROFILES_FILE:-unset}"
+
+
+def test_env_script_defaults_to_the_loopback_profile_and_keeps_a_user_choice():
     env = _env_without_range()
-    assert _shell("source scripts/env.sh >/dev/null; echo $ROS_AUTOMATIC_DISCOVERY_RANGE", env) == "LOCALHOST"
+    assert _shell(_SHOW, env) == f"SYSTEM_DEFAULT {fastdds_loopback_profile()}"
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"  # what bin/hil and .ci/run export first
+    assert _shell(_SHOW, env) == f"SYSTEM_DEFAULT {fastdds_loopback_profile()}"
+    assert _shell(_SHOW, dict(env, RMW_IMPLEMENTATION="rmw_cyclonedds_cpp")) == "LOCALHOST unset"
+    assert _shell(_SHOW, dict(env, FASTDDS_DEFAULT_PROFILES_FILE="/mine.xml")) == "LOCALHOST unset"
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
-    assert _shell("source scripts/env.sh >/dev/null; echo $ROS_AUTOMATIC_DISCOVERY_RANGE", env) == "OFF"
+    assert _shell(_SHOW, env) == "OFF unset"
 
 
 @pytest.mark.parametrize("entry", ["bin/hil", "scripts/setup.sh", "scripts/test.sh", "scripts/bench.sh", ".ci/run"])
@@ -50,7 +63,17 @@ def test_every_shell_entry_point_sets_the_loopback_default(entry):
 def test_python_entry_points_apply_the_default_before_rclpy_init():
     env: dict[str, str] = {}
     assert ensure_loopback_discovery(env) == "LOCALHOST"
-    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert env == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT",
+                   "FASTRTPS_DEFAULT_PROFILES_FILE": str(fastdds_loopback_profile())}
+    assert ensure_loopback_discovery(env) == "LOCALHOST"  # a child applying it again changes nothing
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    other = {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}
+    assert ensure_loopback_discovery(other) == "LOCALHOST"
+    assert other == {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    mine = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml"}
+    assert ensure_loopback_discovery(mine) == "LOCALHOST"
+    assert mine == {"FASTRTPS_DEFAULT_PROFILES_FILE": "/mine.xml", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    assert ensure_loopback_discovery({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SYSTEM_DEFAULT"}) == "SYSTEM_DEFAULT"
     assert ensure_loopback_discovery({"ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET"}) == "SUBNET"
     with pytest.raises(ValueError, match="ROS_AUTOMATIC_DISCOVERY_RANGE='EVERYWHERE' is not one of"):
         ensure_loopback_discovery({"ROS_AUTOMATIC_DISCOVERY_RANGE": "EVERYWHERE"})
@@ -64,7 +87,8 @@ def test_importing_any_nodes_package_sets_the_default_in_a_fresh_process():
         "    os.environ.pop('ROS_AUTOMATIC_DISCOVERY_RANGE', None)\n"
         "    importlib.import_module(p + '.nodes')\n"
         "    importlib.reload(sys.modules[p + '.nodes'])\n"
-        "    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST', p\n"
+        "    assert os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SYSTEM_DEFAULT', p\n"
+        "    assert os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'].endswith('fastdds_loopback.xml'), p\n"
         "print('ok')\n"
     )
     env = _env_without_range()

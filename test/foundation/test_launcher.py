@@ -30,7 +30,8 @@ _NODE = textwrap.dedent(
         node.declare_parameter('greeting', 'none')
         out = pathlib.Path(os.environ['PROBE_DIR']) / node.get_name()
         out.write_text(node.get_parameter('greeting').value + ' '
-                       + os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'unset'))
+                       + os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'unset') + ' '
+                       + os.path.basename(os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE', 'unset')))
         try:
             rclpy.spin(node)
         except (KeyboardInterrupt, ExternalShutdownException):
@@ -78,7 +79,8 @@ def test_ctrl_c_stops_every_node_cleanly(prefix, tmp_path):
         "  - {package: probe_pkg, executable: probe_node, name: two, parameters: {greeting: world}}\n"
     )
     env = dict(os.environ)
-    env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    for var in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        env.pop(var, None)  # the launcher must apply the loopback default: the project's Fast DDS profile
     env["AMENT_PREFIX_PATH"] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}"
     env["PROBE_DIR"] = str(tmp_path)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src" / "hil_faults"), env.get("PYTHONPATH", "")])
@@ -89,8 +91,8 @@ def test_ctrl_c_stops_every_node_cleanly(prefix, tmp_path):
         assert time.monotonic() < deadline, "nodes did not start"
         assert launcher.poll() is None, launcher.stdout.read()
         time.sleep(0.05)
-    assert (tmp_path / "one").read_text() == "hello LOCALHOST"
-    assert (tmp_path / "two").read_text() == "world LOCALHOST"
+    assert (tmp_path / "one").read_text() == "hello SYSTEM_DEFAULT fastdds_loopback.xml"
+    assert (tmp_path / "two").read_text() == "world SYSTEM_DEFAULT fastdds_loopback.xml"
     launcher.send_signal(signal.SIGINT)
     out, _ = launcher.communicate(timeout=30)
     assert launcher.returncode == 0, out

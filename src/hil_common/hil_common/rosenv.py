@@ -1,10 +1,20 @@
 """Process-wide ROS defaults and the one ``main()`` of every node of the project.
 
-This lab must never send DDS discovery traffic off the machine: every console script calls
-:func:`ensure_loopback_discovery` before ``rclpy.init`` (``run_node`` does, and importing any
-package's ``nodes`` subpackage does) so that, unless the user chose otherwise,
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` holds (Fast DDS then uses loopback locators only and
-opens no multicast discovery socket). Shell entry points get the same default from scripts/env.sh.
+This lab must never send DDS traffic off the machine, nor listen for it on another interface:
+every console script calls :func:`ensure_loopback_discovery` before ``rclpy.init`` (``run_node``
+does, and importing any package's ``nodes`` subpackage does), so that, unless the user chose
+otherwise, discovery is loopback-only. Shell entry points get the same default from scripts/env.sh
+(the same rule, written in shell).
+
+With Fast DDS (``rmw_fastrtps_cpp``, the Jazzy default) the loopback default is the project's
+profile ``config/dds/fastdds_loopback.xml`` (``FASTRTPS_DEFAULT_PROFILES_FILE``: a UDPv4 transport
+allowed only 127.0.0.1, shared memory, built-in transports off, the localhost initial peer, no
+multicast) with ``ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT``, so that rmw leaves the profile's
+locators alone: rmw's own LOCALHOST range adds an any-address metatraffic locator, for which Fast
+DDS opens a second, unrestricted UDP transport (sockets on 0.0.0.0 and on every interface's
+address, measured). A user's own ``FASTRTPS_DEFAULT_PROFILES_FILE``/``FASTDDS_DEFAULT_PROFILES_FILE``,
+another RMW, or a range other than LOCALHOST is kept as it is; with another RMW the default is
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 
 ``run_node(factory)`` is the Jazzy demos' ``main``: init, build the node, spin, exit quietly on
 Ctrl-C / external shutdown, print a package error as one line and exit 2, destroy and shut down.
@@ -15,30 +25,71 @@ from __future__ import annotations
 import os
 import sys
 from collections.abc import Callable, MutableMapping, Sequence
+from pathlib import Path
 from typing import Any
 
-__all__ = ["DISCOVERY_DEFAULT", "ensure_loopback_discovery", "loopback_env", "run_node", "spin"]
+from hil_common.config import config_dir
+from hil_common.errors import HilError
+
+__all__ = ["DISCOVERY_DEFAULT", "FASTDDS_PROFILE_VARS", "PROFILE_RANGE", "ensure_loopback_discovery",
+           "fastdds_loopback_profile", "loopback_env", "run_node", "spin"]
 
 DISCOVERY_DEFAULT = "LOCALHOST"
 _VALID = ("LOCALHOST", "SUBNET", "OFF", "SYSTEM_DEFAULT")
+FASTDDS_RMW = "rmw_fastrtps_cpp"
+# Fast DDS 2.x (the Jazzy wheels: 2.14) reads FASTRTPS_...; 3.x reads FASTDDS_...: either one set
+# by the user means "my profile", and the project's is not applied.
+FASTDDS_PROFILE_VARS = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
+PROFILE_RANGE = "SYSTEM_DEFAULT"  # the range under the profile: rmw adds no locator of its own
+PROFILE_NAME = "fastdds_loopback.xml"
+
+
+def fastdds_loopback_profile() -> Path | None:
+    """The project's loopback-only Fast DDS profile (config/dds/), or None outside a workspace."""
+    root = config_dir()
+    path = root / "dds" / PROFILE_NAME if root is not None else None
+    return path if path is not None and path.is_file() else None
 
 
 def ensure_loopback_discovery(environ: MutableMapping[str, str] | None = None) -> str:
-    """Set ``ROS_AUTOMATIC_DISCOVERY_RANGE`` to LOCALHOST unless already set; return the value.
+    """Apply the loopback-only default to ``environ`` (default: os.environ); return the scope.
 
-    An explicit user choice is kept; an empty value counts as unset. A value rclpy would not
-    understand raises ``ValueError`` naming the variable and the allowed values.
+    Unset (or empty) ``ROS_AUTOMATIC_DISCOVERY_RANGE`` and LOCALHOST both mean loopback: under Fast
+    DDS (``RMW_IMPLEMENTATION`` unset or rmw_fastrtps_cpp) with no profile of the user's (none of
+    ``FASTDDS_PROFILE_VARS``, or the project's own), ``FASTRTPS_DEFAULT_PROFILES_FILE`` becomes the
+    project's profile and the range SYSTEM_DEFAULT (see the module docstring); otherwise the range
+    becomes LOCALHOST. Returns ``"LOCALHOST"`` then, else the user's range, kept as it is. A range
+    rclpy would not understand raises ``HilError`` (a ValueError) naming the variable and the allowed values.
+    Applying it twice changes nothing.
     """
     env = os.environ if environ is None else environ
     value = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip()
-    if not value:
+    if value and value.upper() not in _VALID:
+        raise HilError(f"ROS_AUTOMATIC_DISCOVERY_RANGE={value!r} is not one of {', '.join(_VALID)}",
+                       field="ROS_AUTOMATIC_DISCOVERY_RANGE")
+    profile = fastdds_loopback_profile()
+    fastdds = env.get("RMW_IMPLEMENTATION", "").strip() in ("", FASTDDS_RMW)
+    ours = fastdds and profile is not None and _profile_is_ours(env, profile)
+    applied = ours and bool(env.get("FASTRTPS_DEFAULT_PROFILES_FILE", "").strip())
+    if applied and value.upper() == PROFILE_RANGE:
+        return DISCOVERY_DEFAULT  # applied before (e.g. by the parent process)
+    if value and value.upper() != DISCOVERY_DEFAULT:
+        return value
+    if ours:
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile)
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = PROFILE_RANGE
+    else:
         env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = DISCOVERY_DEFAULT
-        return DISCOVERY_DEFAULT
-    if value.upper() not in _VALID:
-        raise ValueError(
-            f"ROS_AUTOMATIC_DISCOVERY_RANGE={value!r} is not one of {', '.join(_VALID)}"
-        )
-    return value
+    return DISCOVERY_DEFAULT
+
+
+def _profile_is_ours(env: MutableMapping[str, str], profile: Path) -> bool:
+    """Whether no Fast DDS profile of the user's is set (unset, empty, or the project's own)."""
+    for var in FASTDDS_PROFILE_VARS:
+        chosen = env.get(var, "").strip()
+        if chosen and Path(chosen).resolve() != profile.resolve():
+            return False
+    return True
 
 
 def loopback_env(base: MutableMapping[str, str] | None = None) -> dict[str, str]:
