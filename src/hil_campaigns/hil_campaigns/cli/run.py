@@ -6,7 +6,10 @@ only the parent directory's name carries the wall clock, never the bag). Progres
 path, messages, sim s, wall s, faults) goes to stdout. Exit status 0 on success, 2 for a bad
 campaign or argument (the message names the file, line and field), 1 for a file-system error
 (read-only or full disk, ...: ``hil run: <path>: <cause>``, and a bag begun there is said to be
-incomplete). Every error is one line on stderr; a traceback means a bug.
+incomplete). Every error is one line on stderr; a traceback means a bug: only the project's own
+errors (``hil_common.errors.HilError`` and its subclasses: ``CampaignError``, ``FaultError``, ...)
+and file-system errors are bad input, any other exception (a plain ``ValueError`` included)
+propagates with its traceback.
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ from typing import TextIO
 
 from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
+from hil_common.errors import HilError
 
 __all__ = ["main"]
 
@@ -92,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = args.out or Path("runs") / f"{campaign.name}-{time.strftime('%Y%m%d-%H%M%S')}"
         result = run_campaign(campaign, out, mode=args.mode, storage=args.storage,
                               progress=_Progress(sys.stderr, args.quiet))
-    except ValueError as exc:  # HilError (CampaignError, FaultError, DynamicsError, ...): bad input
+    except HilError as exc:  # CampaignError, FaultError, DynamicsError, ...: bad input (a bare ValueError is a bug)
         print(f"hil run: {one_line(str(exc))}", file=sys.stderr)
         return 2
     except OSError as exc:  # read-only or full disk, a directory given as a file, ...
