@@ -4,11 +4,13 @@
 process, control period by control period (the DUT's rate, 250 Hz for the reference autopilot):
 
 1. the dynamics advance one control period with the DUT's last command held (one compiled call,
-   ``Simulator.run_commanded``), giving the truth rows of the period;
+   ``Simulator.run_commanded``), giving the truth rows of the period; the campaign's actuator faults
+   (motor/propeller loss of effectiveness) scale the rotors over the period by their value at its start;
 2. every sensor model measures the samples of its own grid that fall in the period (the models
    carry their state across calls, so these are the numbers of one long call), with the campaign's
    faults applied at the samples whose stamps fall in their windows;
-3. the DUT gets exactly what the sensor nodes publish of those samples and runs its period
+3. the DUT gets exactly what the sensor nodes publish of those samples (``dut: {path: chip}``: the
+   chip emulators get them and the DUT's drivers read the buses, ``closedloop_chip``) and runs its period
    (estimators, selector, failsafes, mission, control) at the end of the period; its command
    applies from then on (one period of latency, as a command written at the end of a PX4 control
    cycle).
@@ -32,11 +34,13 @@ from numpy.typing import NDArray
 from hil_autopilot.conversions import command_fields, estimate_fields, event_fields, status_fields
 from hil_campaigns.bag import BagWriter, blank, header_msg
 from hil_campaigns.campaign import Campaign
+from hil_campaigns.closedloop_chip import ChipDut
 from hil_campaigns.dut import DutLog, DutSpec, ReferenceDut
 from hil_campaigns.errors import CampaignError
 from hil_dynamics.models.outcome import FlightEvent, FlightLimits, flight_events
 from hil_dynamics.models.sim import Simulator
 from hil_dynamics.models.state import TRUTH_FIELDS, TruthBatch
+from hil_faults.models.actuator import actuator_faults, rotor_effectiveness
 
 __all__ = ["ClosedLoopFlight", "fly", "write_dut_topics"]
 
@@ -70,13 +74,17 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
     duration_s = float(kw.pop("duration_s"))
     sim = Simulator(**kw)
     targets = {n: s.kind for n, s in c.sensors.items()}
-    dut = ReferenceDut(spec, c.vehicle, sim.task, targets)
+    if spec.path == "chip":  # the DUT reads the chip emulators through its drivers (closedloop_chip)
+        dut: ReferenceDut = ChipDut(spec, c, sim.task, targets)
+    else:
+        dut = ReferenceDut(spec, c.vehicle, sim.task, targets)
     phys_ns = int(round(1e9 / sim.rate_hz))
     steps = dut.period_ns / phys_ns
     if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
         raise CampaignError(f"field 'physics_rate_hz': {sim.rate_hz:g} Hz is not a multiple of the DUT's control "
                             f"rate {1e9 / dut.period_ns:g} Hz; allowed: an integer number of physics steps per period")
     n_steps = int(round(steps))
+    loe = actuator_faults(c.faults, sim.airframe.n_act)  # motor/propeller loss of effectiveness
     models = {name: sensors(name) for name in c.sensors}
     first = sim.state_row()
     if not sim.task.start.on_ground:
@@ -97,7 +105,8 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
         n = min(n_steps, total_steps - done)
         if n <= 0:
             break
-        part = sim.run_commanded(n, u, armed=armed)
+        eff = rotor_effectiveness(loe, sim.airframe.n_act, k * dut.period_ns) if loe else None  # held a period
+        part = sim.run_commanded(n, u, armed=armed, effectiveness=eff)
         for name in TRUTH_FIELDS:
             store[name][done:done + n] = getattr(part, name)
         lo = max(done - lookback, 0)  # the models look back (the GNSS receiver's latency): as the recording pass
@@ -132,6 +141,8 @@ def write_dut_topics(bag: BagWriter, flight: ClosedLoopFlight) -> None:
     status rate, /hil/dut/events."""
     s = bag.store
     log = flight.log
+    for key, value in getattr(log, "custom_data", dict)().items():  # the chip path's driver counters
+        bag.set_custom_data(key, value)
     bag.add_topic("/hil/actuators", "hil_msgs/msg/ActuatorCommand")
     bag.add_topic("/hil/dut/estimate", "nav_msgs/msg/Odometry")
     bag.add_topic("/hil/dut/status", "hil_msgs/msg/EstimatorStatus")

@@ -77,7 +77,12 @@ def plain(x: Any) -> Any:
 
 
 def sim_kwargs(c: Campaign) -> dict[str, Any]:
-    """Keyword arguments of ``hil_dynamics.models.sim.simulate`` for campaign ``c``."""
+    """Keyword arguments of ``hil_dynamics.models.sim.simulate`` for campaign ``c``; an actuator fault
+    (it acts through the closed loop's rotors) in an open-loop campaign is refused."""
+    for i, f in enumerate(c.faults):
+        if f.layer == "actuator" and not c.dut.closed_loop:
+            raise CampaignError(f"field 'faults[{i}].layer': actuator faults act in the closed loop; allowed "
+                                "with dut: reference (this campaign has dut: none)", field=f"faults[{i}].layer")
     wind = plain(c.data.get("wind") or {})  # the campaign's block as written: one wind schema (WindModel)
     ambient: dict[str, Any] = {}
     if c.ambient.temp_offset_degc:

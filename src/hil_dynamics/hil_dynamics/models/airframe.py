@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from hil_common.config import Ctx, Doc, Fields, allowed
 from hil_dynamics.errors import DynamicsError
@@ -35,6 +35,7 @@ __all__ = [
     "Airframe",
     "list_vehicles",
     "load_airframe",
+    "rotors_with_effectiveness",
     "vehicles_dir",
 ]
 
@@ -132,6 +133,19 @@ def load_airframe(vehicle: str | Path | Mapping[str, Any]) -> Airframe:
             raise DynamicsError(f"vehicle: file {str(path)!r} not found")
         return _load_file(str(path.resolve()), path.stat().st_mtime_ns)
     return _load(vehicle)
+
+
+def rotors_with_effectiveness(act: NDArray[np.float64], effectiveness: ArrayLike) -> NDArray[np.float64]:
+    """A copy of the actuator table ``act`` (``(n_act, core.A_N)``) with each rotor's thrust
+    coefficients (``A_KT``, ``A_KTV``) and drag-torque coefficient (``A_KQ``) times its factor of
+    ``effectiveness`` (``(n_act,)``, each in [0, 1]: a motor or propeller loss of effectiveness)."""
+    eff = np.asarray(effectiveness, dtype=np.float64).reshape(-1)
+    if eff.shape != (act.shape[0],) or not np.all((eff >= 0.0) & (eff <= 1.0)):
+        raise DynamicsError(f"effectiveness: expected {act.shape[0]} factors in [0, 1], got {eff.tolist()}")
+    out = act.copy()
+    for col in (L.A_KT, L.A_KTV, L.A_KQ):
+        out[:, col] *= eff
+    return out
 
 
 @lru_cache(maxsize=32)

@@ -26,7 +26,7 @@ from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models import core as C
 from hil_dynamics.models import environment as env
 from hil_dynamics.models import integrator
-from hil_dynamics.models.airframe import Airframe, load_airframe
+from hil_dynamics.models.airframe import Airframe, load_airframe, rotors_with_effectiveness
 from hil_dynamics.models.frames import euler_to_quat, quat_rotate
 from hil_dynamics.models.state import TruthBatch
 from hil_dynamics.models.tasks import CompiledTask, compile_task
@@ -329,13 +329,14 @@ class Simulator:
     def _t_ns(self, k: int) -> int:
         return int(round(k * 1e9 / self.rate_hz))
 
-    def _advance(self, n: int, external: bool) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                          NDArray[np.float64]]:
+    def _advance(self, n: int, external: bool, act: NDArray[np.float64] | None = None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         af = self.airframe
         out = np.empty((n, C.O_N))  # the core writes every column of every row
         uout = np.empty((n, af.n_act))
         aout = np.empty((n, af.n_act))
-        integrator.run(self._x, self._cs, self._u, self._gust, n, self._k, self.dt_s, self._P, af.ACT, af.CP,
+        integrator.run(self._x, self._cs, self._u, self._gust, n, self._k, self.dt_s, self._P,
+                       af.ACT if act is None else act, af.CP,
                        self._SCHT, self._SCHV, self.task.legs, af.G, af.MIX, self._wind_steady, self._gust_a,
                        self._gust_b, self._noise(self._k, n), external, self._armed_ext, out, uout, aout)
         self._k += n
@@ -368,10 +369,14 @@ class Simulator:
                         armed=out[:, C.O_ARMED] > 0.5)
         return self._truth(out, t_ns), log
 
-    def run_commanded(self, n_steps: int, actuators: ArrayLike, *, armed: bool = True) -> TruthBatch:
+    def run_commanded(self, n_steps: int, actuators: ArrayLike, *, armed: bool = True,
+                      effectiveness: ArrayLike | None = None) -> TruthBatch:
         """Rows of the next ``n_steps`` states with ``actuators`` held (an external DUT's command for
         one control period): the current state first, the simulator ``n_steps`` later, one compiled
-        call (the same numbers as ``n_steps`` calls of ``step`` with the same command)."""
+        call (the same numbers as ``n_steps`` calls of ``step`` with the same command).
+        ``effectiveness`` (``(n_act,)`` in [0, 1], None = all 1): each rotor's thrust and drag torque
+        times its factor over these steps (a motor/propeller loss of effectiveness,
+        ``airframe.rotors_with_effectiveness``)."""
         if not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
             raise DynamicsError(f"n_steps: {n_steps!r} must be a positive integer")
         u = np.asarray(actuators, dtype=float).reshape(-1)
@@ -383,7 +388,8 @@ class Simulator:
         k0 = self._k
         self._u[:] = u
         self._armed_ext = bool(armed)
-        out = self._advance(int(n_steps), external=True)[0]
+        act = None if effectiveness is None else rotors_with_effectiveness(self.airframe.ACT, effectiveness)
+        out = self._advance(int(n_steps), external=True, act=act)[0]
         return self._truth(out, self._times(k0, int(n_steps)))
 
     def step(self, actuators: ArrayLike | None = None, *, armed: bool = True) -> TruthBatch:

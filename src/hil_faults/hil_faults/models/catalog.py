@@ -8,6 +8,9 @@ campaign loader, the injector's service replies, the CLI and the README tables. 
   ``pre`` (before the noise sum of eq. 26), ``post`` (on u* after it), ``valid`` (sample delivery).
 - ``communication`` (eq. 23-25, 27): bit-level faults on one bus transfer (``apply_bus_faults``).
 - ``receiver`` (ADAHRS Table 3 "GNSS receiver faults"): read by both GNSS fidelities.
+- ``actuator``: motor / propeller loss of effectiveness (RflyMAD's motor and propeller faults) on a
+  rotor (``motor<i>``: the airframe's actuator i, or ``motors``: every rotor), applied by the
+  dynamics' rotor model in the closed loop (``hil_faults.models.actuator``).
 
 Magnitude and parameter ranges are given per quantity through a ``kind`` (``span``: +-the quantity's
 generous physical span; ``factor``, ``gain``, ``prob``...), so one table covers every quantity.
@@ -24,6 +27,7 @@ from hil_common.config import allowed  # re-exported: the allowed values of a fi
 from hil_faults.errors import FaultError
 
 __all__ = [
+    "ACTUATOR_TARGETS",
     "INTERMITTENCIES",
     "LAYERS",
     "LINES",
@@ -36,6 +40,7 @@ __all__ = [
     "ModeSpec",
     "ParamSpec",
     "QuantitySpec",
+    "actuator_index",
     "allowed",
     "kind_of_target",
     "line_code",
@@ -48,7 +53,7 @@ __all__ = [
     "quantities_of_kind",
 ]
 
-LAYERS: tuple[str, ...] = ("measurement", "communication", "receiver")
+LAYERS: tuple[str, ...] = ("measurement", "communication", "receiver", "actuator")
 PROFILES: tuple[str, ...] = ("step", "ramp", "sine")
 INTERMITTENCIES: tuple[str, ...] = ("none", "periodic", "random")
 # Bus lines of the communication layer; the ``line`` param holds 1 + the index (0 = every line).
@@ -112,6 +117,7 @@ _RANGE_KINDS: Mapping[str, tuple[float, float, bool, str]] = MappingProxyType({
     "byte": (0.0, 65535.0, False, "byte"),
     "bits": (0.0, 255.0, False, "bit mask"),
     "line": (0.0, float(len(LINES)), False, "line code"),
+    "effectiveness": (0.0, 1.0, False, "1"),
     "ignored": (-math.inf, math.inf, False, "-"),
 })
 
@@ -132,7 +138,7 @@ class ModeSpec:
 
     layer: str
     mode: str
-    stage: str  # measurement: pre | post | valid; communication: bus; receiver: receiver
+    stage: str  # measurement: pre | post | valid; communication: bus; receiver: receiver; actuator: rotor
     magnitude_kind: str
     neutral: float  # the magnitude that means "no fault" (profiles move from it to the magnitude)
     description: str
@@ -240,10 +246,29 @@ _RECEIVER = [
                  "az_max_deg": ParamSpec("az_deg", 360.0, "sector end azimuth [deg] (wraps)")})),
 ]
 
+_ACTUATOR = [
+    ModeSpec("actuator", "loe", "rotor", "effectiveness", 1.0,
+             "rotor loss of effectiveness: thrust and drag torque of the rotor times magnitude "
+             "(1 = healthy, 0.7 = 30 % loss, 0 = rotor lost)",
+             "RflyMAD motor and propeller faults; PX4 SIM motor failure, ArduPilot SIM_ENGINE_MUL"),
+]
+# Targets of the actuator layer: ``motors`` (every rotor) or ``motor<i>`` (the airframe's actuator i).
+ACTUATOR_TARGETS = "motors, motor<i> (i: the airframe's actuator index, from 0)"
+
+
+def actuator_index(target: str) -> int | None:
+    """``motor<i>`` -> i, ``motors`` -> -1 (every rotor), None when ``target`` is no actuator target."""
+    if target == "motors":
+        return -1
+    rest = target.removeprefix("motor")
+    return int(rest) if rest != target and rest.isdigit() and len(rest) <= 3 else None
+
+
 MODES: Mapping[str, Mapping[str, ModeSpec]] = MappingProxyType({
     "measurement": MappingProxyType({s.mode: s for s in _MEASUREMENT}),
     "communication": MappingProxyType({s.mode: s for s in _COMMUNICATION}),
     "receiver": MappingProxyType({s.mode: s for s in _RECEIVER}),
+    "actuator": MappingProxyType({s.mode: s for s in _ACTUATOR}),
 })
 
 

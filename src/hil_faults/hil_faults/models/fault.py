@@ -388,7 +388,12 @@ class FaultCase:
         if not self.target:
             raise self._fail("target", "must name a sensor instance (e.g. imu0, gnss0)")
         kind: str | None
-        if targets is not None:
+        if self.layer == "actuator":  # rotors, not sensor instances: checked against the airframe when flown
+            if catalog.actuator_index(self.target) is None:
+                raise self._fail("target", f"unknown actuator target {shown(self.target)}; allowed: "
+                                 f"{catalog.ACTUATOR_TARGETS}")
+            kind = None
+        elif targets is not None:
             known = dict(targets) if isinstance(targets, Mapping) else {
                 t: catalog.kind_of_target(t) for t in targets}
             if self.target not in known:
