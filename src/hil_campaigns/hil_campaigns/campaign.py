@@ -10,6 +10,7 @@ components, impact factors and flight task). Top-level keys:
     task (the flight task: hil_dynamics' schema, passed through as a mapping),
     sensors {instance: {chip, kind, rate_hz, fidelity}}, faults [FaultCase mappings],
     dut (who flies: reference | none | {name, path, params, status_rate_hz, twin}; hil_campaigns.dut_spec),
+    record (what the bag holds: {profile: full | dataset, truth_rate_hz, compression}; hil_campaigns.record_spec),
     base (optional: another campaign file whose keys this one overrides, key by key).
 
 The YAML is *composed* (not just loaded) so every value keeps its node mark: an error names
@@ -32,6 +33,7 @@ import yaml
 
 from hil_campaigns.dut_spec import DutSpec, default_dut
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.record_spec import RecordSpec
 from hil_common.config import Ctx, FieldPath, Fields, YamlLoader, config_dir, load_with_base
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
@@ -64,7 +66,7 @@ __all__ = [
 
 CAMPAIGN_KEYS: tuple[str, ...] = (
     "name", "description", "seed", "duration_s", "physics_rate_hz", "start_epoch", "vehicle", "home",
-    "wind", "ambient", "task", "sensors", "faults", "dut", "base")
+    "wind", "ambient", "task", "sensors", "faults", "dut", "record", "base")
 _SENSOR_KEYS = ("chip", "kind", "rate_hz", "fidelity")
 _GNSS_FIDELITIES = ("simple", "constellation")
 _DEFAULT_EPOCH = "2025-06-01T12:00:00Z"
@@ -116,6 +118,7 @@ class Campaign:
     sensors: Mapping[str, SensorSpec]
     faults: tuple[FaultCase, ...]
     dut: DutSpec = field(default_factory=DutSpec)  # who flies: the reference autopilot, or none (open loop)
+    record: RecordSpec = field(default_factory=RecordSpec)  # what the bag holds (profile, truth rate, compression)
     source: str = "<text>"  # the file path, or "<text>"
     text: str = ""  # the YAML text (the merged campaign when a base file was used), for bag metadata
     data: Mapping[str, Any] = field(default_factory=dict)  # the merged plain mapping
@@ -240,10 +243,11 @@ def parse_campaign(text: str, *, source: str = "<text>", base_dir: Path | str | 
         dut = DutSpec.from_mapping(data["dut"], ctx, vehicle)
     else:
         dut = default_dut(vehicle)
+    record = RecordSpec.from_mapping(data.get("record"), ctx, physics_rate_hz)
     return Campaign(name=name, description=description, seed=seed, duration_s=duration_s,
                     physics_rate_hz=physics_rate_hz, start_epoch=epoch, vehicle=vehicle, home=home,
                     wind=wind, ambient=ambient, task=MappingProxyType(task),
-                    sensors=MappingProxyType(sensors), faults=faults, dut=dut, source=source, text=text,
+                    sensors=MappingProxyType(sensors), faults=faults, dut=dut, record=record, source=source, text=text,
                     data=MappingProxyType({k: v for k, v in data.items() if k != "base"}))
 
 

@@ -35,6 +35,7 @@ try:  # Python 3.14 has it in the standard library; rosbags depends on the backp
     from compression import zstd  # type: ignore[import-not-found]
 except ImportError:  # pragma: no cover - depends on the interpreter
     from backports import zstd  # type: ignore[no-redef]
+import lz4.frame  # type: ignore[import-untyped]  # a rosbags dependency (its MCAP reader's lz4)
 
 __all__ = ["MSG_HDR_DTYPE", "McapScan", "McapStorage", "McapUnsupported", "finish_scanned", "read_mcap_messages",
            "scan_mcap", "topic_order_violations"]
@@ -59,6 +60,11 @@ def _str(s: str) -> bytes:
 def _record(op: int, body: bytes) -> bytes:
     return bytes((op,)) + _u64(len(body)) + body
 
+
+# MCAP chunk compressions: name -> compress / decompress
+_COMPRESSORS: dict[str, Callable[[bytes], bytes]] = {"zstd": zstd.compress, "lz4": lz4.frame.compress}
+_DECOMPRESSORS: dict[str, Callable[[memoryview], bytes]] = {
+    "zstd": zstd.decompress, "lz4": lambda b: lz4.frame.decompress(bytes(b))}
 
 _MSG_HEADER = 31  # opcode 1 + length 8 + channel 2 + sequence 4 + log_time 8 + publish_time 8
 MSG_HDR_DTYPE = np.dtype({
@@ -113,7 +119,9 @@ class McapStorage:
 
     Implements the rosbags storage-writer protocol (``add_msgtype``, ``add_connection``, ``write``,
     ``close``, ``abort``) plus :meth:`write_block`. Messages are buffered and written as chunks of
-    about ``chunk_bytes`` (cut by time window); chunks carry a CRC32 and optional zstd compression.
+    about ``chunk_bytes`` (cut by time window); chunks carry a CRC32 and optional compression
+    (``compression=CompressionMode.STORAGE``; ``codec`` ``zstd`` or ``lz4``, the LZ4 frame format the
+    MCAP spec names).
     Within a chunk the records of each channel are in log-time order (several blocks of one channel
     are merged), and chunks of one flush are cut by time, so every channel's log times are
     non-decreasing through the file as long as each flush's messages are not older than the previous
@@ -131,9 +139,13 @@ class McapStorage:
     FLUSH_BYTES = 64 << 20
 
     def __init__(self, path: Path, compression: CompressionMode,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, codec: str = "zstd") -> None:
+        if codec not in _COMPRESSORS:
+            raise ValueError(f"codec: {codec!r} is not one of {', '.join(_COMPRESSORS)}")
         file = path / f"{path.name}.mcap"
         self._set_up(file, file.open("xb"), compression, clock)
+        if self.compression:
+            self.compression = codec
         self.bio.write(b"\x89MCAP0\r\n")
         self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
 
@@ -326,8 +338,8 @@ class McapStorage:
         crc = 0
         for blob in blobs:
             crc = _crc32(blob, crc)
-        if self.compression == "zstd":
-            blobs = [zstd.compress(b"".join(bytes(b) for b in blobs))]
+        if self.compression:
+            blobs = [_COMPRESSORS[self.compression](b"".join(bytes(b) for b in blobs))]
         size_stored = sum(len(b) if isinstance(b, bytes) else b.nbytes for b in blobs)
         t_start = min(int(p[1][0]) for p in parts)
         t_end = max(int(p[1][-1]) for p in parts)
@@ -450,15 +462,15 @@ class _Chunk:
 def _chunk(buf: bytes, body: int) -> _Chunk:
     """The chunk whose record body starts at ``body`` in ``buf`` (the file), its records decompressed;
     sizes and CRC are not checked here (:func:`_scan_chunk` does). McapUnsupported for a compression
-    other than none or zstd."""
+    other than none, zstd or lz4."""
     t_start, t_end, usize, crc, clen = struct.unpack_from("<QQQII", buf, body)
     comp = buf[body + 32:body + 32 + clen].decode()
     (stored,) = struct.unpack_from("<Q", buf, body + 32 + clen)
     rec0 = body + 40 + clen
     if comp == "":
         data, start, stop = buf, rec0, rec0 + stored
-    elif comp == "zstd":
-        data = zstd.decompress(memoryview(buf)[rec0:rec0 + stored])
+    elif comp in _DECOMPRESSORS:
+        data = _DECOMPRESSORS[comp](memoryview(buf)[rec0:rec0 + stored])
         start, stop = 0, len(data)
     else:
         raise McapUnsupported(f"chunk compression {comp!r}")
@@ -681,7 +693,7 @@ def _scan_chunk(buf: bytes, body: int, end: int
     trailing fields (compression, stored and record sizes). None when the chunk is damaged."""
     try:
         ch = _chunk(buf, body)
-    except (McapUnsupported, zstd.ZstdError):  # an unknown compression, a damaged compressed block: lost
+    except (McapUnsupported, zstd.ZstdError, RuntimeError):  # lz4.frame raises RuntimeError  # an unknown compression, a damaged compressed block: lost
         return None
     records, start, stop = ch.data, ch.start, ch.stop
     if (ch.stored_end != end or stop - start != ch.size_records

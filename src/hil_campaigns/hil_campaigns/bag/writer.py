@@ -19,7 +19,7 @@ from __future__ import annotations
 import json
 import signal
 import threading
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -53,9 +53,10 @@ from hil_campaigns.bag.storage_mcap import (
 from hil_campaigns.bag.types import typestore as default_typestore
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["INCOMPLETE_KEY", "STORAGES", "BagWriter", "RepairResult", "incomplete_mark", "repair_bag", "signals_held"]
+__all__ = ["COMPRESSIONS", "INCOMPLETE_KEY", "STORAGES", "BagWriter", "RepairResult", "incomplete_mark", "repair_bag", "signals_held"]
 
 STORAGES = ("mcap", "sqlite3")
+COMPRESSIONS = ("zstd", "lz4")  # MCAP chunk compression (sqlite3: zstd per message, rosbags')
 INCOMPLETE_KEY = "hil.incomplete"
 EARLY_METADATA = "hil.custom_data"  # the MCAP metadata record of a live writer's custom data at open
 
@@ -81,6 +82,9 @@ class BagWriter:
     object, ``write_raw`` serialised CDR, ``write_block`` N fixed-size CDR messages at once and
     ``write_fields`` encodes N messages from arrays with a :class:`CdrLayout` first. ``counts``
     holds the messages written per topic. An exception inside the ``with`` block aborts the bag.
+    ``keep(topic)``, when given, chooses the topics recorded (a campaign's record profile): a topic it
+    refuses is not added and writes to it are dropped (:meth:`records` says which are kept).
+    ``compression``: MCAP chunk compression ``zstd`` or ``lz4`` (sqlite3: ``zstd`` per message).
 
     MCAP goes through :class:`McapStorage` with this class writing ``metadata.yaml`` (rosbag2 bag
     format 9) itself; sqlite3 goes through rosbags' ``Writer``.
@@ -91,11 +95,13 @@ class BagWriter:
     def __init__(self, path: str | Path, *, storage: str = "mcap", store: Typestore | None = None,
                  custom_data: Mapping[str, str] | None = None, compression: str | None = None,
                  chunk_bytes: int | None = None, flush_period_s: float | None = None,
-                 flush_bytes: int | None = None) -> None:
+                 flush_bytes: int | None = None, keep: Callable[[str], bool] | None = None) -> None:
         if storage not in STORAGES:
             raise CampaignError(f"storage: {storage!r} is not one of {', '.join(STORAGES)}")
-        if compression not in (None, "zstd"):
-            raise CampaignError(f"compression: {compression!r} is not one of None, 'zstd'")
+        if compression is not None and compression not in COMPRESSIONS:
+            raise CampaignError(f"compression: {compression!r} is not one of None, {', '.join(COMPRESSIONS)}")
+        if storage == "sqlite3" and compression not in (None, "zstd"):
+            raise CampaignError(f"compression: {compression!r} with sqlite3 storage; allowed there: None, zstd")
         self.path = Path(path)
         if self.path.exists():
             raise CampaignError(f"bag path: {self.path} exists already; choose a new directory")
@@ -113,6 +119,8 @@ class BagWriter:
         self._flush_period_s = flush_period_s
         self._flush_bytes = flush_bytes
         self._conns: dict[str, Connection] = {}
+        self._keep = keep
+        self._dropped: set[str] = set()  # topics the keep filter refused
         self._mcap: McapStorage | None = None
         self._sqlite: Writer | None = None
         self.counts: dict[str, int] = {}
@@ -132,7 +140,7 @@ class BagWriter:
             except FileExistsError:
                 raise CampaignError(f"bag path: {self.path} exists already; choose a new directory") from None
             mode = CompressionMode.STORAGE if self.compression else CompressionMode.NONE
-            self._mcap = McapStorage(self.path, mode)
+            self._mcap = McapStorage(self.path, mode, codec=self.compression or "zstd")
             if self._chunk_bytes:
                 self._mcap.chunk_bytes = int(self._chunk_bytes)
             if self._flush_bytes:
@@ -167,6 +175,9 @@ class BagWriter:
         """Declare a topic (idempotent for the same type); ``msgtype`` like ``sensor_msgs/msg/Imu``."""
         if not self._open:
             raise CampaignError("BagWriter: open the bag (with-block or open()) before add_topic")
+        if self._keep is not None and not self._keep(topic):
+            self._dropped.add(topic)
+            return
         if topic in self._conns:
             if self._conns[topic].msgtype != msgtype:
                 raise CampaignError(f"topic {topic}: already added as {self._conns[topic].msgtype}, not {msgtype}")
@@ -196,6 +207,10 @@ class BagWriter:
             self._conns[topic] = conn
         self.counts[topic] = 0
 
+    def records(self, topic: str) -> bool:
+        """Whether messages written to ``topic`` go into the bag (False: the keep filter drops them)."""
+        return topic not in self._dropped and (self._keep is None or self._keep(topic))
+
     def _conn(self, topic: str) -> Connection:
         try:
             return self._conns[topic]
@@ -204,11 +219,15 @@ class BagWriter:
 
     def write(self, topic: str, t_ns: int, msg: object) -> None:
         """Serialise a rosbags message object with the typestore and write it."""
+        if topic in self._dropped:
+            return
         conn = self._conn(topic)
         self.write_raw(topic, t_ns, self.store.serialize_cdr(msg, conn.msgtype))
 
     def write_raw(self, topic: str, t_ns: int, data: bytes | memoryview) -> None:
         """Write one serialised (CDR) message with log time ``t_ns``."""
+        if topic in self._dropped:
+            return
         conn = self._conn(topic)
         t = int(t_ns)
         if t < 0:
@@ -223,6 +242,8 @@ class BagWriter:
 
     def write_block(self, topic: str, t_ns: ArrayLike, payload: NDArray[np.uint8]) -> None:
         """Write N messages of S bytes each: ``payload (N, S)`` uint8, log times ``t_ns (N,)``."""
+        if topic in self._dropped:
+            return
         conn = self._conn(topic)
         t = np.ascontiguousarray(t_ns, dtype=np.int64).reshape(-1)
         payload = np.ascontiguousarray(payload, dtype=np.uint8)
@@ -244,6 +265,8 @@ class BagWriter:
     def write_fields(self, topic: str, t_ns: ArrayLike, layout: CdrLayout,
                      values: Mapping[str, ArrayLike]) -> None:
         """Encode ``len(t_ns)`` messages with ``layout`` from ``values`` and write them as a block."""
+        if topic in self._dropped:
+            return
         if layout.msgtype != self._conn(topic).msgtype:
             raise CampaignError(f"write_fields({topic}): layout is {layout.msgtype}, topic is {self._conn(topic).msgtype}")
         t = np.ascontiguousarray(t_ns, dtype=np.int64).reshape(-1)

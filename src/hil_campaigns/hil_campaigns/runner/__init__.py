@@ -89,6 +89,10 @@ def run_campaign(campaign: Campaign | str | Path, out_dir: str | Path, mode: str
         raise CampaignError(f"dut: {c.dut.name!r} over the graph: start it with `hil launch "
                             "config/launch/closed_loop.yaml` (the autopilot node in the graph); `hil run --mode ros` "
                             "records open-loop campaigns (dut: none)")
+    if mode == "ros" and not c.record.is_default:
+        raise CampaignError(f"record: profile {c.record.profile!r}, compression {c.record.compression!r} over the graph: the recorder node records every /hil topic "
+                            "uncompressed; record profiles are for offline runs (allowed with --mode ros: "
+                            "profile full, compression none)")
     if mode == "offline":
         bag = run_offline(c, bag_path, storage, progress, segment_s, clock, frames)
     else:

@@ -68,7 +68,8 @@ class SensorTopics:
     The message content (which samples are published, NaN and covariance ``[-1, 0, ...]`` for
     undelivered quantities, frames, variances, the IMU temperature decimation) is the column
     builders' of ``hil_sensors.conversions``, the functions the nodes build their messages with;
-    this class only lays the columns out as CDR blocks.
+    this class only lays the columns out as CDR blocks. A topic the bag does not record (a record
+    profile's choice, ``BagWriter.records``) is not built at all.
     """
 
     def __init__(self, name: str, kind: str, model: Any, bag: BagWriter, temperature_decimation: int = 10) -> None:
@@ -100,6 +101,8 @@ class SensorTopics:
                      quantity=LABEL_QUANTITY[self.kind], frame_id=self.name)
 
     def _put(self, sfx: str, layout: CdrLayout, cols: Columns) -> None:
+        if not self.bag.records(f"{self.base}/{sfx}"):
+            return
         fields = {k: v for k, v in cols.fields.items() if not isinstance(v, Ragged)}
         self.bag.write_fields(f"{self.base}/{sfx}", cols.t_ns, layout,
                               {**stamp_fields(cols.t_ns), **cols.const, **fields})
@@ -108,7 +111,8 @@ class SensorTopics:
         m = self.model
         imu, clean = imu_columns(sample, m.accel_variance, m.gyro_variance)
         self._put("imu", self.imu, imu)
-        self._write_batch(imu_batch_columns(sample, imu.rows, m.gyro_dt_ns, m.accel_dt_ns))
+        if self.bag.records(f"{self.base}/batch"):
+            self._write_batch(imu_batch_columns(sample, imu.rows, m.gyro_dt_ns, m.accel_dt_ns))
         self._put("imu_clean", self.imu, clean)
         self._put("temperature", self.temp, imu_temperature_columns(sample, m.period_ns, self.temp_every,
                                                                     self.temp_var))

@@ -4,7 +4,9 @@ The dynamics fly the task (``hil_dynamics.models.sim.simulate``, through the tru
 sensor model of the campaign measures the whole flight with the campaign's faults, in segments of
 ``segment_s`` sim seconds (the models carry their state, so segments give the numbers of one
 call), and each segment's messages are serialised in bulk (:mod:`hil_campaigns.runner.messages`)
-and written as blocks, then the bag is flushed, so chunks are in time order.
+and written as blocks, then the bag is flushed, so chunks are in time order. The campaign's
+``record`` key (:mod:`hil_campaigns.record_spec`) chooses the topics (the bag writer's ``keep``
+filter; the sensor topics skip building what it drops), the truth rate and the chunk compression.
 """
 
 from __future__ import annotations
@@ -115,7 +117,10 @@ def run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | 
             truth = truth_cache.simulate(sim_kwargs(c))
     if progress:
         progress("dynamics", c.duration_s, c.duration_s)
-    bag = BagWriter(bag_path, storage=storage, custom_data=custom_data(c, "offline")).open()
+    rec = c.record
+    bag = BagWriter(bag_path, storage=storage, custom_data=custom_data(c, "offline"),
+                    compression=rec.chunk_compression, keep=None if rec.profile == "full" else rec.keeps).open()
+    truth_step = rec.truth_step(c.physics_rate_hz)
     try:
         if flight is not None:
             bag.set_custom_data(RUN_SUMMARY_KEY, summary.to_json())
@@ -134,7 +139,12 @@ def run_offline(c: Campaign, bag_path: Path, storage: str, progress: Progress | 
             s1 = min(s0 + seg_ns, duration_ns)
             i0, i1 = np.searchsorted(truth.t_ns, [s0, s1])
             with clock("truth messages"):
-                bag.write_block("/hil/truth", truth.t_ns[i0:i1], truth_cache.encoded(truth, i0, i1, truth_layout))
+                payload = truth_cache.encoded(truth, i0, i1, truth_layout)
+                if truth_step == 1:
+                    bag.write_block("/hil/truth", truth.t_ns[i0:i1], payload)
+                else:  # every truth_step-th physics step, counted from t = 0
+                    sel = np.flatnonzero(np.arange(i0, i1) % truth_step == 0)
+                    bag.write_block("/hil/truth", truth.t_ns[i0:i1][sel], payload[sel])
             lo = int(np.searchsorted(truth.t_ns, s0 - 2_000_000_000))  # truth margin for the models' look-back
             hi = int(np.searchsorted(truth.t_ns, s1, side="right"))
             part = truth.slice(lo, hi)
