@@ -47,8 +47,9 @@ def test_the_dut_is_the_default_for_the_quad_and_none_is_open_loop():
     assert not parse_campaign(HOVER.replace("dut: {twin: false}", "dut: none")).dut.closed_loop
     with pytest.raises(CampaignError, match=r"field 'dut.name': unknown DUT 'px5'; allowed: reference, none"):
         parse_campaign(HOVER.replace("dut: {twin: false}", "dut: px5"))
-    with pytest.raises(CampaignError, match=r"field 'dut.path': 'chip'"):
-        parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {path: chip}"))
+    assert parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {path: chip}")).dut.path == "chip"
+    with pytest.raises(CampaignError, match=r"field 'dut.path': 'chip' needs the reference DUT"):
+        parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {name: none, path: chip}"))
     with pytest.raises(CampaignError, match=r"^<text>:11: field 'dut.params': no autopilot parameter file 'nope'; "
                                             r"allowed: hexa_x, quad_x_f450"):
         parse_campaign(HOVER.replace("dut: {twin: false}", "dut: {params: nope}"))

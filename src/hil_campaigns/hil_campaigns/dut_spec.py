@@ -3,8 +3,9 @@ is found by hil_autopilot's one lookup, ``hil_autopilot.models.params.find_param
 
 ``dut: reference`` (the default when config/autopilot has a parameter file for the vehicle, else
 ``none``), ``dut: none`` (open loop: the truth-state controller), or a mapping ``{name, path, params,
-status_rate_hz, twin}``. ``path: message`` feeds the DUT the sensor messages; ``path: chip`` (drivers
-over the emulated buses) is refused until the chip-path DUT exists. ``twin`` flies the fault-free twin
+status_rate_hz, twin}``. ``path: message`` (the default) feeds the DUT the sensor messages; ``path: chip``
+feeds the chip emulators and the DUT reads them through its drivers over the emulated buses, with the
+communication faults on the bytes (``hil_campaigns.closedloop_chip``). ``twin`` flies the fault-free twin
 (same campaign and seed, no faults) for the run summary's errors against it.
 """
 
@@ -67,8 +68,8 @@ class DutSpec:
         path = value.get("path", "message")
         if path not in DUT_PATHS:
             raise fail("path", f"unknown path {path!r}; allowed: {allowed(DUT_PATHS)}")
-        if path == "chip":
-            raise fail("path", "'chip' (drivers over the emulated buses) is not built yet; allowed now: message")
+        if path == "chip" and name != "reference":
+            raise fail("path", f"'chip' needs the reference DUT (its board support reads the buses), not {name!r}")
         params = value.get("params")
         if params is not None and (not isinstance(params, str) or not params):
             raise fail("params", "must be a parameter file name or path")

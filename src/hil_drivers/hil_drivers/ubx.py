@@ -118,8 +118,11 @@ class Px4UbxGpsDriver:
     counters: DriverCounters = field(default_factory=DriverCounters)
 
     def read(self, data: bytes) -> NavPvt | None:
-        """The newest NAV-PVT of ``data`` (one read of the port), None when it held none; every call
-        is one cycle, a failed checksum a CRC error, a cycle without NAV-PVT a ``no_data``."""
+        """The newest NAV-PVT of ``data`` (one read of the port), None when it held none; every read
+        with bytes is one cycle, a failed checksum a CRC error, a cycle without NAV-PVT a ``no_data``
+        (a read that found no bytes is no cycle: the receiver had not sent yet)."""
+        if not data:
+            return None
         before = self.parser.bad_checksum
         msgs = self.parser.feed(data)
         self.parser.take_other()
