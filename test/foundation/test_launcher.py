@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -99,3 +100,48 @@ def test_ctrl_c_stops_every_node_cleanly(prefix, tmp_path):
     assert (tmp_path / "one.stopped").read_text() == "clean"
     assert (tmp_path / "two.stopped").read_text() == "clean"
     assert "[launch] one stopped (code 0)" in out
+
+
+_DYING = "#!{python}\nimport sys, time\ntime.sleep(1.0)\nsys.exit(3)\n"
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_a_node_that_dies_is_an_event_in_the_bag_and_the_report(prefix, tmp_path):
+    pytest.importorskip("rclpy")
+    if not (ROOT / "install" / "hil_campaigns" / "lib" / "hil_campaigns" / "recorder").exists():
+        pytest.skip("workspace not built (bin/hil setup)")
+    from hil_campaigns.bag import read_bag
+    from hil_campaigns.graph_events import GRAPH_EVENTS_TOPIC, graph_events
+
+    dying = prefix / "lib" / "probe_pkg" / "dying_node"
+    dying.write_text(_DYING.format(python=sys.executable))
+    dying.chmod(0o755)
+    bag_dir = tmp_path / "bag"
+    launch = tmp_path / "graph.yaml"
+    launch.write_text(
+        "nodes:\n"
+        f"  - {{package: hil_campaigns, executable: recorder, name: recorder, parameters: {{output: '{bag_dir}'}}}}\n"
+        "  - {package: probe_pkg, executable: dying_node, name: probe}\n"
+    )
+    env = dict(os.environ, ROS_DOMAIN_ID="64")
+    env["AMENT_PREFIX_PATH"] = f"{prefix}{os.pathsep}{env.get('AMENT_PREFIX_PATH', '')}"
+    out = subprocess.run([sys.executable, "-m", "hil_campaigns.cli", "launch", str(launch)], env=env,
+                         capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    log = out.stdout + out.stderr
+    assert out.returncode == 1, log  # a node exited on its own
+    assert "[launch] probe exited with code 3; stopping the graph" in log
+    assert "not confirmed" not in log, log
+    bag = read_bag(bag_dir)
+    [msg] = list(bag[GRAPH_EVENTS_TOPIC].messages())
+    event = json.loads(msg.data)
+    assert (event["event"], event["node"], event["executable"], event["exit_code"]) == \
+        ("node_exited", "probe", "dying_node", 3)
+    [noted] = graph_events(bag.custom_data)  # the metadata has it, with the bag's log time
+    assert noted["node"] == "probe" and noted["exit_code"] == 3 and noted["t_s"] > 0
+    report = subprocess.run([sys.executable, "-m", "hil_campaigns.cli", "report", str(bag_dir), "--no-plots",
+                             "--out", str(tmp_path / "report")], env=env, capture_output=True, text=True,
+                            timeout=120)
+    assert report.returncode == 0, report.stderr
+    first = report.stdout.splitlines()[0]
+    assert first.startswith("GRAPH EVENT: node probe (probe_pkg/dying_node) exited with code 3 at t = "), first

@@ -14,6 +14,13 @@ Executables are found on AMENT_PREFIX_PATH exactly where ``ros2 run`` looks. Out
 prefixed with the node name. Ctrl-C (SIGINT) or SIGTERM stops every node: SIGINT first (the nodes'
 ``main`` closes cleanly: the recorder finishes its bag), then SIGTERM, then SIGKILL after bounded
 waits. Every child gets the loopback discovery default.
+
+A node that exits on its own stops the graph, and first becomes an event in the bag: the launcher
+publishes it on ``/hil/graph/events`` (hil_campaigns.graph_events: node, exit code or signal, wall
+time; reliable, transient local) and, when the graph has a recorder (hil_campaigns/recorder), waits
+(bounded, ``event_timeout_s``) until the recorder's ``~/counts`` shows it has written the event,
+then stops the nodes. The recorder puts the events into the bag's ``hil.graph.events`` metadata,
+and ``hil report`` names them first. Without rclpy (or ``events=False``) there is no event.
 """
 
 from __future__ import annotations
@@ -33,7 +40,8 @@ from typing import Any
 
 import yaml
 
-from hil_common.rosenv import loopback_env
+from hil_campaigns.graph_events import GRAPH_EVENTS_TOPIC, node_exited
+from hil_common.rosenv import ensure_loopback_discovery, loopback_env
 
 __all__ = ["LaunchError", "NodeSpec", "find_executable", "load_launch_file", "main", "run_graph"]
 
@@ -123,9 +131,11 @@ def _pump(name: str, stream: Any, out: Any) -> None:
 
 
 def run_graph(specs: Sequence[NodeSpec], *, duration_s: float | None = None,
-              stop_timeout_s: float = 5.0, out: Any = None) -> int:
+              stop_timeout_s: float = 5.0, out: Any = None, events: bool = True,
+              event_timeout_s: float = 5.0) -> int:
     """Start every node, wait for Ctrl-C / SIGTERM / ``duration_s`` / a node exiting, stop them all.
 
+    A node exiting on its own is first published as a graph event (see the module docstring).
     Returns 0 when the graph was stopped on request, 1 when a node exited on its own.
     """
     out = sys.stdout if out is None else out
@@ -133,6 +143,8 @@ def run_graph(specs: Sequence[NodeSpec], *, duration_s: float | None = None,
     old = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
     procs: list[tuple[NodeSpec, subprocess.Popen[str]]] = []
     status = 0
+    reporter = _EventReporter.open([s.name for s in specs if _is_recorder(s)], out) if events else None
+    t0 = time.monotonic()
     try:
         with tempfile.TemporaryDirectory(prefix="hil-launch-") as tmp:
             env = loopback_env()
@@ -148,16 +160,102 @@ def run_graph(specs: Sequence[NodeSpec], *, duration_s: float | None = None,
                 if dead:
                     for s, p in dead:
                         out.write(f"[launch] {s.name} exited with code {p.returncode}; stopping the graph\n")
+                    if reporter is not None:
+                        reporter.report([node_exited(s.name, s.package, s.executable, int(p.returncode),
+                                                     time.monotonic() - t0) for s, p in dead],
+                                        event_timeout_s, alive=[s.name for s, p in procs if p.poll() is None])
                     status = 1
                     break
                 if deadline is not None and time.monotonic() >= deadline:
                     break
                 stop.wait(0.1)
-            _stop_all(procs, stop_timeout_s, out)
     finally:
+        _stop_all(procs, stop_timeout_s, out)  # whatever happened above, no node is left running
+        if reporter is not None:
+            reporter.close()
         for sig, handler in old.items():
             signal.signal(sig, handler)
     return status
+
+
+def _is_recorder(spec: NodeSpec) -> bool:
+    return (spec.package, spec.executable) == ("hil_campaigns", "recorder")
+
+
+class _EventReporter:
+    """The launcher's own ROS participant (own context, no signal handlers: the launcher's stay):
+    a latched publisher of graph events, and the recorders' ``~/counts`` to see them written."""
+
+    def __init__(self, recorders: Sequence[str], out: Any) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        self._String = String
+        self.out = out
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("hil_launch", context=self.context, start_parameter_services=False)
+        latched = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self.pub = self.node.create_publisher(String, GRAPH_EVENTS_TOPIC, latched)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.written: dict[str, int] = {}  # recorder name -> graph events it has written
+        self.published = 0
+        self.recorders = list(recorders)
+        for name in self.recorders:
+            self.node.create_subscription(String, f"/{name}/counts", lambda m, n=name: self._on_counts(n, m.data),
+                                          QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                                     durability=DurabilityPolicy.TRANSIENT_LOCAL))
+
+    @classmethod
+    def open(cls, recorders: Sequence[str], out: Any) -> _EventReporter | None:
+        ensure_loopback_discovery()  # this process joins the graph too
+        try:
+            return cls(recorders, out)
+        except ImportError:  # no ROS client library: a graph without events
+            return None
+
+    def _on_counts(self, name: str, text: str) -> None:
+        import json
+
+        try:
+            self.written[name] = int(json.loads(text).get("topics", {}).get(GRAPH_EVENTS_TOPIC, 0))
+        except (ValueError, AttributeError, TypeError):
+            pass
+
+    def report(self, events: Sequence[str], timeout_s: float, alive: Sequence[str]) -> None:
+        """Publish ``events``; wait until every live recorder has written them (at most ``timeout_s``).
+        A failure here is said and swallowed: the graph is stopped all the same."""
+        try:
+            self._report(events, timeout_s, alive)
+        except Exception as exc:  # noqa: BLE001 - the event is lost, the stop must not be
+            self.out.write(f"[launch] could not publish the graph event: {type(exc).__name__}: {exc}\n")
+
+    def _report(self, events: Sequence[str], timeout_s: float, alive: Sequence[str]) -> None:
+        waiting = [n for n in self.recorders if n in alive]
+        deadline = time.monotonic() + timeout_s
+        while waiting and self.pub.get_subscription_count() < len(waiting) and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        for text in events:
+            self.pub.publish(self._String(data=text))
+        self.published += len(events)
+        while waiting and time.monotonic() < deadline:
+            if all(self.written.get(n, 0) >= self.published for n in waiting):
+                return
+            self.executor.spin_once(timeout_sec=0.05)
+        if waiting:
+            self.out.write(f"[launch] graph event not confirmed by {', '.join(waiting)} within {timeout_s:g} s\n")
+
+    def close(self) -> None:
+        try:
+            self.executor.shutdown()
+            self.node.destroy_node()
+        finally:
+            self.context.try_shutdown()
 
 
 def _stop_all(procs: Sequence[tuple[NodeSpec, subprocess.Popen[str]]], timeout_s: float, out: Any) -> None:

@@ -48,6 +48,7 @@ from hil_campaigns.bag import BagData, read_bag
 from hil_campaigns.bag.writer import incomplete_mark
 from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.graph_events import describe, graph_events
 from hil_campaigns.labels import LabelTable, read_labels
 from hil_campaigns.outcome import RUN_SUMMARY_KEY
 from hil_common.errors import HilError
@@ -613,6 +614,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         if mark is not None:  # first line of the report: results past the time reached mean nothing
             print(f"INCOMPLETE bag: the run stopped at t = {mark.get('t_reached_s')} s ({mark.get('reason')}); "
                   "faults after that time were not run")
+        for event in graph_events(run.bag.custom_data):  # a node of the launched graph died: say so first too
+            print(f"GRAPH EVENT: {describe(event)}; data after that time lack that node")
         out = args.out or args.bag.with_name(args.bag.name + "_report")
         out.mkdir(parents=True, exist_ok=True)
         if args.n_consec < 1 or not args.k > 0:

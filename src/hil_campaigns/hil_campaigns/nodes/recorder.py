@@ -24,6 +24,9 @@ stamped earlier than the previous one on its topic (``stamp_source: header``) is
 previous log time and counted (``hil.recorder.clamped``). With ``end_s`` > 0 (node clock, sim time
 with ``use_sim_time``) a recorder stopped before that time marks the bag incomplete
 (``hil.incomplete``: the time reached and the reason), which ``hil report`` states first.
+A graph event (``/hil/graph/events``: ``hil launch`` saw a node die; hil_campaigns.graph_events) is
+recorded like any topic, logged, collected into ``hil.graph.events`` with its log time, and
+answered at once on ``~/counts``, so the launcher knows the bag has it before it stops the graph.
 """
 
 from __future__ import annotations
@@ -49,6 +52,7 @@ from hil_campaigns.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, ca
 from hil_campaigns.bag.types import ensure_type, typestore
 from hil_campaigns.bag.writer import signals_held
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.graph_events import GRAPH_EVENTS_KEY, GRAPH_EVENTS_TOPIC, describe, string_of_cdr
 from hil_common.rosenv import run_node
 
 __all__ = ["Recorder", "main"]
@@ -92,6 +96,7 @@ class Recorder(Node):
         self._incomplete: tuple[str, int | None] | None = None
         self._subs: dict[str, Any] = {}
         self._header_first: dict[str, bool] = {}
+        self.graph_events: list[dict[str, Any]] = []  # hil.graph.events, with the log time t_s
         self._closed = False
         self._status_pub = self.create_publisher(
             String, "~/counts", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -229,6 +234,20 @@ class Recorder(Node):
             return
         self.bag.write_raw(topic, t_ns, data)
         self.counts[topic] += 1
+        if topic == GRAPH_EVENTS_TOPIC:
+            self._graph_event(raw, t_ns)
+
+    def _graph_event(self, raw: bytes, t_ns: int) -> None:
+        try:
+            event = json.loads(string_of_cdr(raw))
+        except ValueError:
+            event = None
+        if not isinstance(event, dict):
+            event = {"event": "unreadable", "text": string_of_cdr(raw)[:200]}
+        event["t_s"] = t_ns * 1e-9
+        self.graph_events.append(event)
+        self.get_logger().warning(f"graph event: {describe(event)}")
+        self.publish_counts()  # the launcher waits for this before it stops the graph
 
     def _discover(self) -> None:
         if self._closed:
@@ -270,6 +289,8 @@ class Recorder(Node):
                 self.bag.set_custom_data("hil.recorder.counts", self.counts_json())
                 if self.clamped:
                     self.bag.set_custom_data("hil.recorder.clamped", json.dumps(self.clamped, sort_keys=True))
+                if self.graph_events:
+                    self.bag.set_custom_data(GRAPH_EVENTS_KEY, json.dumps(self.graph_events, sort_keys=True))
                 now_ns = self._now_ns()
                 if self._incomplete is None and self._end_ns and now_ns < self._end_ns:
                     self._incomplete = (f"the recorder stopped at {now_ns * 1e-9:.3f} s, before its configured "
