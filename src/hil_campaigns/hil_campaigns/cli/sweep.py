@@ -68,6 +68,37 @@ def _dry_run(spec, plans) -> int:  # type: ignore[no-untyped-def]
     return 2 if bad else 0
 
 
+def _boundary(spec, out, executor, args, progress) -> int:  # type: ignore[no-untyped-def]
+    """``strategy: boundary``: the search's rounds, then one line per bracket found."""
+    from hil_campaigns import sweep as sweep_mod
+    from hil_campaigns.sweep.boundary import run_boundary
+
+    def on_round(k: int, new: int, total: int) -> None:
+        print(f"hil sweep: boundary round {k}: {new} new points, {total} in all", file=sys.stderr, flush=True)
+
+    try:
+        res = run_boundary(spec, out, executor, run_fn=sweep_mod.DEFAULT_RUN_FN, resume=not args.no_resume,
+                           verify=args.verify, progress=progress, force=args.force, on_round=on_round)
+    except HilError as exc:
+        print(f"\nhil sweep: {one_line(str(exc))}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\nhil sweep: interrupted; finished runs are kept, re-run to resume the search ({out})",
+              file=sys.stderr)
+        return 130
+    finally:
+        executor.close()
+    b = spec.boundary
+    print(f"boundary {spec.name}: {res.points} points in {res.rounds} rounds ({res.runs_executed} runs executed"
+          f"{', stopped by max_runs' if res.stopped_by_budget else ''}); {len(res.brackets)} class changes of {b.path}:")
+    for br in res.brackets:
+        at = f" at {b.onset_path} = {br.onset_s:g}" if br.onset_s is not None else ""
+        r = br.row()
+        print(f"  {r['class_lo']} -> {r['class_hi']}{at}: between {br.lo:.6g} and {br.hi:.6g} (~{br.estimate:.6g})")
+    print("wrote " + ", ".join(str(p) for p in res.written))
+    return 1 if res.sweep.failed else 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     from hil_campaigns import sweep as sweep_mod
@@ -95,6 +126,8 @@ def main(argv: list[str] | None = None) -> int:
             print(state.line(), file=sys.stderr, flush=True)
 
     print(f"hil sweep: {spec.name} -> {out} on {executor.describe()}", file=sys.stderr)
+    if spec.strategy == "boundary":
+        return _boundary(spec, out, executor, args, progress)
     try:
         result = run_sweep(spec, out, executor, run_fn=sweep_mod.DEFAULT_RUN_FN, resume=not args.no_resume,
                            verify=args.verify, only=args.only, progress=progress, force=args.force,

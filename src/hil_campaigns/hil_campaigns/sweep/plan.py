@@ -87,7 +87,7 @@ def _fault_labels(doc: Any) -> tuple[str, int]:
 
 
 def _points(spec: SweepSpec) -> list[dict[str, Any]]:
-    if spec.strategy == "grid":
+    if spec.strategy in ("grid", "boundary"):  # boundary: its current round's points, one linked axis
         axes = [p.grid_values() for p in spec.parameters]
         combos: list[list[tuple[Any, ...]]] = [[]]
         for axis in axes:

@@ -25,14 +25,15 @@ import yaml
 from hil_campaigns.campaign import load_campaign
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.runner.models import plain
-from hil_campaigns.sweep.paths import location
+from hil_campaigns.sweep.paths import get_path, location
 from hil_common.config import Doc, YamlLoader
 from hil_common.errors import HilError
 
-__all__ = ["GRID_KINDS", "MAX_RUNS", "RANDOM_KINDS", "SEED_POLICIES", "STRATEGIES", "Param", "SweepSpec",
+__all__ = ["GRID_KINDS", "MAX_RUNS", "RANDOM_KINDS", "SCALES", "SEED_POLICIES", "STRATEGIES", "BoundarySpec",
+           "Param", "SweepSpec",
            "load_sweep", "load_sweep_text", "plain"]
 
-STRATEGIES: tuple[str, ...] = ("grid", "random")
+STRATEGIES: tuple[str, ...] = ("grid", "random", "boundary")
 SEED_POLICIES: tuple[str, ...] = ("per_run", "common")
 GRID_KINDS: tuple[str, ...] = ("values", "linspace", "logspace", "integers")
 RANDOM_KINDS: tuple[str, ...] = ("values", "choice", "uniform", "loguniform", "normal", "integers",
@@ -40,7 +41,9 @@ RANDOM_KINDS: tuple[str, ...] = ("values", "choice", "uniform", "loguniform", "n
 MAX_RUNS = 1_000_000
 
 _TOP_KEYS = ("name", "description", "base", "seed", "strategy", "samples", "replicates", "timeout_s",
-             "seed_path", "seed_policy", "mode", "report", "parameters")
+             "seed_path", "seed_policy", "mode", "report", "parameters", "boundary")
+_BOUNDARY_KEYS = ("parameter", "range", "initial", "tolerance", "scale", "onset", "max_runs")
+SCALES = ("linear", "log")
 
 
 @dataclass(frozen=True)
@@ -110,6 +113,42 @@ class Param:
 
 
 @dataclass(frozen=True)
+class BoundarySpec:
+    """``strategy: boundary``: the magnitude path searched over ``[lo, hi]`` (``initial`` evenly spaced
+    points, then bisection of every bracket whose outcome classes differ until narrower than
+    ``tolerance``), optionally at each of ``onsets`` (values of ``onset_path``), at most ``max_runs``
+    runs (see :mod:`hil_campaigns.sweep.boundary`)."""
+
+    path: str
+    lo: float
+    hi: float
+    initial: int = 5
+    tolerance: float = 0.0
+    scale: str = "linear"
+    onset_path: str | None = None
+    onsets: tuple[float, ...] = ()
+    max_runs: int = 200
+
+    @property
+    def paths(self) -> tuple[str, ...]:
+        return (self.path,) if self.onset_path is None else (self.path, self.onset_path)
+
+    def initial_points(self) -> list[float]:
+        if self.scale == "log":
+            pts = np.geomspace(self.lo, self.hi, self.initial)
+        else:
+            pts = np.linspace(self.lo, self.hi, self.initial)
+        return [float(f"{v:.12g}") for v in pts]
+
+    def initial_param(self) -> Param:
+        """The first round's points as one linked ``values`` axis (magnitude, onset)."""
+        if self.onset_path is None:
+            return Param(paths=self.paths, kind="values", args=tuple(self.initial_points()))
+        return Param(paths=self.paths, kind="values",
+                     args=tuple((m, o) for o in self.onsets for m in self.initial_points()))
+
+
+@dataclass(frozen=True)
 class SweepSpec:
     """A validated sweep file (see the module docstring and ``docs/sweeps.md``)."""
 
@@ -129,6 +168,7 @@ class SweepSpec:
     text: str = ""
     report: bool = False
     timeout_s: float = 0.0  # per run, wall seconds; 0 = no limit
+    boundary: BoundarySpec | None = None  # strategy boundary: the search; parameters end with its first round
 
     def base_doc(self) -> Any:
         """A fresh copy of the base campaign document."""
@@ -160,7 +200,7 @@ def _parse_param(key: Any, value: Any, strategy: str, source: str, lines: dict[t
             raise _err(source, line, fld, f"{exc} (in the base campaign)") from None
     if len(set(paths)) != len(paths):
         raise _err(source, line, fld, "a path is repeated in a linked parameter")
-    allowed = GRID_KINDS if strategy == "grid" else RANDOM_KINDS
+    allowed = RANDOM_KINDS if strategy == "random" else GRID_KINDS
     round_digits: int | None = None
     if isinstance(value, list):
         kind, args = "values", value
@@ -225,6 +265,68 @@ def _parse_param(key: Any, value: Any, strategy: str, source: str, lines: dict[t
         if kind == "normal" and nums[1] < 0:
             raise _err(source, line, f"{fld}.{kind}", "std must be >= 0")
     return Param(paths=paths, kind=kind, args=tuple(args), line=line or 0, round_digits=round_digits)
+
+
+def _parse_boundary(value: Any, source: str, lines: dict[tuple[Any, ...], int], base_doc: Any) -> BoundarySpec:
+    def line(*k: Any) -> int | None:
+        return lines.get(("boundary",) + k) or lines.get(("boundary",))
+
+    if not isinstance(value, Mapping):
+        raise _err(source, line(), "boundary", "strategy boundary needs boundary: {parameter, range, ...}; keys: "
+                   + ", ".join(_BOUNDARY_KEYS))
+    for k in value:
+        if k not in _BOUNDARY_KEYS:
+            raise _err(source, line(k), f"boundary.{k}", f"unknown key; allowed: {', '.join(_BOUNDARY_KEYS)}")
+
+    def path_of(key: str, v: Any) -> str:
+        if not isinstance(v, str) or not v:
+            raise _err(source, line(key), f"boundary.{key}", f"must be a dotted path into the base campaign, got {v!r}")
+        try:
+            current = get_path(base_doc, v)
+        except HilError as exc:
+            raise _err(source, line(key), f"boundary.{key}", f"{exc} (in the base campaign)") from None
+        if isinstance(current, bool) or not isinstance(current, int | float):
+            raise _err(source, line(key), f"boundary.{key}", f"{v} holds {current!r} in the base campaign; "
+                                                              "allowed: a numeric field")
+        return v
+
+    if "parameter" not in value or "range" not in value:
+        raise _err(source, line(), "boundary", "needs parameter (the magnitude path) and range: [lo, hi]")
+    path = path_of("parameter", value["parameter"])
+    rng = value["range"]
+    if not isinstance(rng, list) or len(rng) != 2:
+        raise _err(source, line("range"), "boundary.range", f"must be [lo, hi], got {rng!r}")
+    lo, hi = (_number(v, source, line("range"), "boundary.range") for v in rng)
+    if not lo < hi:
+        raise _err(source, line("range"), "boundary.range", f"needs lo < hi, got {rng!r}")
+    scale = value.get("scale", "linear")
+    if scale not in SCALES:
+        raise _err(source, line("scale"), "boundary.scale", f"unknown {scale!r}; allowed: {', '.join(SCALES)}")
+    if scale == "log" and lo <= 0:
+        raise _err(source, line("range"), "boundary.range", "scale log needs lo > 0")
+    initial = value.get("initial", 5)
+    if isinstance(initial, bool) or not isinstance(initial, int) or not 2 <= initial <= 1000:
+        raise _err(source, line("initial"), "boundary.initial", f"must be an integer 2..1000, got {initial!r}")
+    tol = _number(value.get("tolerance", (hi - lo) / 32.0), source, line("tolerance"), "boundary.tolerance")
+    if not tol > 0:
+        raise _err(source, line("tolerance"), "boundary.tolerance", f"must be > 0, got {tol!r}")
+    max_runs = value.get("max_runs", 200)
+    if isinstance(max_runs, bool) or not isinstance(max_runs, int) or not 1 <= max_runs <= MAX_RUNS:
+        raise _err(source, line("max_runs"), "boundary.max_runs", f"must be an integer 1..{MAX_RUNS}, got {max_runs!r}")
+    onset_path, onsets = None, ()
+    if value.get("onset") is not None:
+        onset = value["onset"]
+        if not isinstance(onset, Mapping) or set(onset) != {"path", "values"} or not isinstance(onset["values"], list) \
+                or not onset["values"]:
+            raise _err(source, line("onset"), "boundary.onset", "must be {path: <onset path>, values: [t_s, ...]}")
+        onset_path = path_of("onset", onset["path"])
+        onsets = tuple(_number(v, source, line("onset"), "boundary.onset.values") for v in onset["values"])
+        if len(set(onsets)) != len(onsets):
+            raise _err(source, line("onset"), "boundary.onset.values", "a value is repeated")
+        if onset_path == path:
+            raise _err(source, line("onset"), "boundary.onset.path", "must differ from boundary.parameter")
+    return BoundarySpec(path=path, lo=lo, hi=hi, initial=initial, tolerance=tol, scale=scale,
+                        onset_path=onset_path, onsets=onsets, max_runs=max_runs)
 
 
 def _base_document(path: Path, source: str, line: int | None) -> dict[str, Any]:
@@ -312,6 +414,18 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     if not isinstance(params_raw, Mapping):
         raise _err(source, line("parameters"), "parameters", "must be a mapping of dotted path -> values")
     params = tuple(_parse_param(k, v, strategy, source, lines, base_doc) for k, v in params_raw.items())
+    boundary = None
+    if strategy == "boundary":
+        boundary = _parse_boundary(data.get("boundary"), source, lines, base_doc)
+        for p in params:
+            if len(p.grid_values()) != 1:
+                raise _err(source, p.line, f"parameters.{p.key}", "a boundary search varies only boundary.parameter "
+                                                                  "and boundary.onset; other parameters take one value")
+            if set(p.paths) & set(boundary.paths):
+                raise _err(source, p.line, f"parameters.{p.key}", "is searched by boundary: remove it here")
+        params = params + (boundary.initial_param(),)
+    elif "boundary" in data:
+        raise _err(source, line("boundary"), "boundary", "only used with strategy: boundary")
     seen: dict[tuple[Any, ...], tuple[str, Param]] = {}
     seed_loc = location(base_doc, seed_path)
     for p in params:
@@ -331,7 +445,8 @@ def load_sweep_text(text: str, source: str = "<sweep>", base_dir: str | os.PathL
     return SweepSpec(name=name, source=source, base_path=base_path, base_text=base_text, seed=seed,
                      strategy=strategy, parameters=params, samples=samples if strategy == "random" else 0,
                      replicates=replicates, seed_path=seed_path, seed_policy=seed_policy, mode=mode,
-                     description=description, text=text, report=report, timeout_s=float(timeout_s))
+                     description=description, text=text, report=report, timeout_s=float(timeout_s),
+                     boundary=boundary)
 
 
 def load_sweep(path: str | os.PathLike[str]) -> SweepSpec:
