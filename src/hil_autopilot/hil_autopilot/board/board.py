@@ -148,12 +148,17 @@ class Board:
             return
         ap, period = self.ap, self.imu_period_ns
         t = self._t_imu + period
+        watch = self._watch["imu"]
         while t <= t_ns:  # one FIFO read per IMU period, each its own sample
             for i, drv in enumerate(self._imu):
                 g, a = drv.run_until(t).mean()
                 if g is not None and a is not None:
                     ap.push_imu(i, t, g, a)
                     self._delivered("imu", i, t)
+                else:
+                    if drv.counters.resets > watch[i].resets:
+                        self._reset(watch[i], drv.counters.resets, t)
+                    self._gap(watch[i], t)
             t += period
         self._t_imu = t - period
         for i, mdrv in enumerate(self._mag):
@@ -182,20 +187,25 @@ class Board:
             w.timed_out = False
             self._events.append(Event(t_ns, "sensor_recovered", f"{w.name}: the driver delivers again", i, 0.0))
 
+    def _reset(self, w: _Watch, resets: int, t_ns: int) -> None:
+        if not w.timed_out:  # the resets of an instance that timed out are in its counters
+            self._events.append(Event(t_ns, "driver_reset", f"{w.name}: register read-back mismatch, chip reset "
+                                      f"and reconfigured", w.instance, float(resets)))
+        w.resets = resets
+
     def _check(self, t_ns: int) -> None:
         for w, c in self._counted:
-            resets = c.resets
-            if resets > w.resets:
-                if not w.timed_out:  # the resets of an instance that timed out are in its counters
-                    self._events.append(Event(self._t_imu, "driver_reset", f"{w.name}: register read-back "
-                                              f"mismatch, chip reset and reconfigured", w.instance, float(resets)))
-                w.resets = resets
-            gap = t_ns - w.last_ns
-            if not w.timed_out and gap > w.timeout_ns:
-                w.timed_out = True
-                self._events.append(Event(w.last_ns + w.timeout_ns, "sensor_timeout",
-                                          f"{w.name}: no sample from the driver for {w.timeout_ns * 1e-6:g} ms",
-                                          w.instance, gap * 1e-9))
+            if c.resets > w.resets:
+                self._reset(w, c.resets, t_ns)
+            self._gap(w, t_ns)
+
+    def _gap(self, w: _Watch, t_ns: int) -> None:
+        gap = t_ns - w.last_ns
+        if not w.timed_out and gap > w.timeout_ns:
+            w.timed_out = True
+            self._events.append(Event(w.last_ns + w.timeout_ns, "sensor_timeout",
+                                      f"{w.name}: no sample from the driver for {w.timeout_ns * 1e-6:g} ms",
+                                      w.instance, gap * 1e-9))
 
     # ------------------------------------------------------------------ reports
     def drain_events(self) -> list[Event]:
