@@ -49,6 +49,11 @@ def _sweep() -> Main:
     return sweep.main
 
 
+def _dataset() -> Main:
+    from hil_campaigns.cli import dataset
+    return dataset.main
+
+
 def _bag() -> Main:
     from hil_campaigns.cli import bag
     return bag.main
@@ -76,6 +81,7 @@ COMMANDS: dict[str, tuple[Callable[[], Main], str]] = {
     "fault": (_fault, "inject / clear / list faults, load a campaign into a running graph"),
     "launch": (_launch, "start the node graph, each node its own process (Ctrl-C stops it)"),
     "sweep": (_sweep, "expand a sweep file into many labelled runs (process pool or Dask)"),
+    "dataset": (_dataset, "export a sweep as a labelled data set (Parquet, HDF5, CSV) with splits and a card"),
     "bag": (_bag, "repair a bag whose recorder was killed; check a bag's per-topic time order"),
     "fit-noise": (_fit_noise, "fit the AR background-noise model (Burg) from a static log"),
     "gnss-ins": (_gnss_ins, "loosely coupled GNSS/INS analysis of a bag (ADAHRS Table 5)"),
