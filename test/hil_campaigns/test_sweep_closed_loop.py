@@ -115,3 +115,40 @@ def test_a_real_closed_loop_sweep_indexes_and_aggregates_the_run_summaries(tmp_p
     from hil_campaigns.sweep.aggregate import write_aggregate
 
     assert write_aggregate(out, tmp_path / "again")[2] == agg
+
+
+@pytest.mark.slow
+def test_on_a_dask_cluster_the_workers_write_the_outputs_and_the_outcome_table_needs_no_bags(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch, kit) -> None:
+    pytest.importorskip("distributed")
+    import os
+
+    from distributed import LocalCluster
+
+    from hil_campaigns.sweep.aggregate import write_aggregate
+    from hil_campaigns.sweep.executors import make_executor
+
+    monkeypatch.setenv("DASK_DISTRIBUTED__DIAGNOSTICS__NVML", "False")
+    stand_in = f"{Path(__file__).with_name('test_sweep_boundary.py')}:threshold_run"  # known outcome classes
+    spec = load_sweep(kit.write("name: d\nbase: base.yaml\nseed: 1\nparameters:\n  faults.0.magnitude: [1.0, 5.0, 9.0]\n"))
+    with LocalCluster(host="127.0.0.1", dashboard_address=None, processes=True, n_workers=2,
+                      threads_per_worker=1, silence_logs=40) as cluster:
+        for transfer in ("shared", "gather"):
+            out = tmp_path / transfer
+            seen = []
+            ex = make_executor("dask", address=cluster.scheduler_address, transfer=transfer)
+            try:
+                result = run_sweep(spec, out, ex, run_fn=stand_in, progress=seen.append)
+            finally:
+                ex.close()
+            assert result.ok == 3
+            outcomes = [s.last for s in seen if s.last is not None]
+            # each run's summary was read on its worker, next to the bag it wrote
+            assert all(o.run_summary is not None and o.worker.split(":")[1] != str(os.getpid()) for o in outcomes)
+            assert sorted(o.run_summary["outcome"] for o in outcomes) == ["crashed", "failsafe-landed", "nominal"]
+            table = pq.read_table(out / "aggregate.parquet").to_pylist()
+            assert [(r["magnitude"], r["n_nominal"], r["n_failsafe-landed"], r["n_crashed"]) for r in table] == [
+                (1.0, 1, 0, 0), (5.0, 0, 1, 0), (9.0, 0, 0, 1)]
+            for r in read_index(out):  # the bags gone (elsewhere): the index and the table need only manifests
+                shutil.rmtree(out / r["bag_path"])
+            assert write_aggregate(out, tmp_path / f"again-{transfer}")[2] == table

@@ -4,7 +4,8 @@ A run is skipped on resume when its manifest says ``ok``, its expanded campaign 
 (``spec_sha256``) and its bag verifies: files present, the message count in ``metadata.yaml`` and
 the stored SHA-256 of the bag files, or their sizes with ``verify='quick'``. A closed-loop run's manifest
 also holds ``run_summary``: the scalars of the bag's ``hil.run_summary`` (outcome class, stage times,
-max errors), which the index shows as ``s.<key>`` columns.
+max errors), read by the worker next to the bag (``RunOutcome.run_summary``), so the index (``s.<key>``
+columns) and the outcome table never need the bags where the manifests are.
 """
 
 from __future__ import annotations
@@ -15,13 +16,11 @@ from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
-from hil_campaigns.bag.metadata import bag_custom_data
 from hil_campaigns.errors import CampaignError
-from hil_campaigns.outcome import parse_run_summary
 from hil_campaigns.sweep.files import CAMPAIGN_FILE, MANIFEST, bag_digest, message_count, run_dir_of
 from hil_campaigns.sweep.plan import RunPlan
 from hil_campaigns.sweep.spec import plain
-from hil_campaigns.sweep.worker import RunOutcome
+from hil_campaigns.sweep.worker import RunOutcome, run_summary_of
 
 __all__ = ["VERIFY_MODES", "manifest_of", "run_summary_of", "verify_run"]
 
@@ -55,27 +54,16 @@ def verify_run(out: str | os.PathLike[str], plan: RunPlan, verify: str = "checks
     return manifest if digest == manifest.get("bag_sha256") else None
 
 
-def run_summary_of(bag: Path) -> dict[str, Any] | None:
-    """The scalars of a closed-loop bag's ``hil.run_summary`` (outcome class, stage times, errors; the
-    event lists left out), None for an open-loop bag or one without readable metadata."""
-    try:
-        data = parse_run_summary(bag_custom_data(bag))
-    except (OSError, ValueError, KeyError, TypeError):  # no metadata.yaml (CampaignError) or unreadable
-        return None
-    if data is None:
-        return None
-    return {k: v for k, v in data.items() if isinstance(v, str | int | float | type(None)) and not isinstance(v, bool)}
-
-
 def manifest_of(plan: RunPlan, outcome: RunOutcome, out: Path) -> dict[str, Any]:
     run_dir = run_dir_of(out, plan.run_id)
     bag_path = (run_dir / outcome.bag_relpath).relative_to(out).as_posix() if outcome.bag_relpath else ""
     d = asdict(outcome)
     d.pop("files", None)
-    if bag_path and outcome.status == "ok":
-        summary = run_summary_of(out / bag_path)
-        if summary is not None:
-            d["run_summary"] = summary
+    summary = d.pop("run_summary", None)  # read on the worker, next to the bag
+    if summary is None and bag_path and outcome.status == "ok" and (out / bag_path).exists():
+        summary = run_summary_of(out / bag_path)  # an outcome of an older worker
+    if summary is not None:
+        d["run_summary"] = summary
     d.update(index=plan.index, replicate=plan.replicate, seed=plan.seed, params=plain(dict(plan.params)),
              labels=plan.labels, n_faults=plan.n_faults, spec_sha256=plan.spec_sha256, bag_path=bag_path,
              campaign_path=(run_dir / CAMPAIGN_FILE).relative_to(out).as_posix())

@@ -4,7 +4,7 @@ An executor (:mod:`~hil_campaigns.sweep.executors`) hands tasks to workers; a wo
 function (default ``hil_campaigns.runner.run_campaign``, or any ``module:function`` /
 ``/path/file.py:function``) under the sweep's ``timeout_s`` and returns a :class:`RunOutcome`: the
 bag's digest, the result's numeric fields as metrics (plus the report's per-fault figures with
-``report: true``). Any exception becomes a failed outcome, so one bad run never stops the sweep.
+``report: true``) and a closed-loop bag's run summary (read here, so the caller needs no bag). Any exception becomes a failed outcome, so one bad run never stops the sweep.
 """
 
 from __future__ import annotations
@@ -26,13 +26,16 @@ from typing import Any
 
 import numpy as np
 
+from hil_campaigns.bag.metadata import bag_custom_data
 from hil_campaigns.campaign import parse_campaign
 from hil_campaigns.errors import CampaignError
+from hil_campaigns.outcome import parse_run_summary
 from hil_campaigns.report import fault_rows, load_run
 from hil_campaigns.sweep.deadline import deadline
 from hil_campaigns.sweep.files import CAMPAIGN_FILE, bag_digest
 
-__all__ = ["DEFAULT_RUN_FN", "REPORT_FIELDS", "RunOutcome", "RunTask", "execute_run", "resolve_run_fn"]
+__all__ = ["DEFAULT_RUN_FN", "REPORT_FIELDS", "RunOutcome", "RunTask", "execute_run", "resolve_run_fn",
+           "run_summary_of"]
 
 _RUNNER = "hil_campaigns.runner:run_campaign"
 DEFAULT_RUN_FN = _RUNNER
@@ -72,6 +75,7 @@ class RunOutcome:
     bag_sha256: str = ""
     bag_sizes: dict[str, int] = field(default_factory=dict)
     metrics: dict[str, float] = field(default_factory=dict)
+    run_summary: dict[str, Any] | None = None  # the scalars of a closed-loop bag's hil.run_summary
     worker: str = ""
     files: dict[str, bytes] | None = None
 
@@ -146,6 +150,18 @@ def _result_metrics(result: Any) -> dict[str, float]:
     return out
 
 
+def run_summary_of(bag: Path) -> dict[str, Any] | None:
+    """The scalars of a closed-loop bag's ``hil.run_summary`` (outcome class, stage times, errors; the
+    event lists left out), None for an open-loop bag or one without readable metadata."""
+    try:
+        data = parse_run_summary(bag_custom_data(bag))
+    except (OSError, ValueError, KeyError, TypeError):  # no metadata.yaml (CampaignError) or unreadable
+        return None
+    if data is None:
+        return None
+    return {k: v for k, v in data.items() if isinstance(v, str | int | float | type(None)) and not isinstance(v, bool)}
+
+
 def _report_metrics(bag: Path) -> dict[str, float]:
     """``fault.<fault_id>.<field>`` per fault from the report's summary table (peak deviation of
     faulted vs clean, detection by the residual check and its delay, false alarms, labelled samples)."""
@@ -186,6 +202,7 @@ def execute_run(task: RunTask) -> RunOutcome:
         outcome.bag_sha256, outcome.bag_sizes, outcome.message_count = bag_digest(
             bag, checksum=task.checksum or gather)  # gather: the caller re-checks the transferred bytes
         outcome.metrics = _result_metrics(result)
+        outcome.run_summary = run_summary_of(bag)  # here, next to the bag: the caller may never see it
         try:
             outcome.bag_relpath = bag.resolve().relative_to(work.resolve()).as_posix()
         except ValueError:
