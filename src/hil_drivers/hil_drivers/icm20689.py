@@ -45,9 +45,16 @@ class ImuReading:
     accel_frd_mps2: NDArray[np.float64]  # (M, 3)
 
     def mean(self) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
-        g = self.gyro_frd_radps.mean(axis=0) if len(self.gyro_frd_radps) else None
-        a = self.accel_frd_mps2.mean(axis=0) if len(self.accel_frd_mps2) else None
+        n_g, n_a = len(self.gyro_frd_radps), len(self.accel_frd_mps2)  # np.mean's own sum and division
+        g = np.add.reduce(self.gyro_frd_radps, axis=0) / n_g if n_g else None
+        a = np.add.reduce(self.accel_frd_mps2, axis=0) / n_a if n_a else None
         return g, a
+
+
+def _stack(parts: list[NDArray[np.float64]]) -> NDArray[np.float64]:
+    if len(parts) == 1:
+        return parts[0]
+    return np.vstack(parts) if parts else np.zeros((0, 3))
 
 
 class Px4Icm20689Driver(DriverLoop):
@@ -114,8 +121,7 @@ class Px4Icm20689Driver(DriverLoop):
             g, a = self._cycle(t)
             gyro += g
             accel += a
-        return ImuReading(np.vstack(gyro) if gyro else np.zeros((0, 3)),
-                          np.vstack(accel) if accel else np.zeros((0, 3)))
+        return ImuReading(_stack(gyro), _stack(accel))
 
     def _fifo_reset(self, t: int) -> None:
         self._xfer(b"\x23\x00", t)
@@ -140,12 +146,12 @@ class Px4Icm20689Driver(DriverLoop):
         burst = self._xfer(b"\xf4" + bytes(FIFO_RECORD * samples), t)[1:]
         raw = np.frombuffer(burst, dtype=">i2").reshape(samples, 6).astype(np.float64)
         gyro = (raw[:, 3:6] * _FLIP_YZ) @ self._rot.T * GYRO_RADPS_PER_LSB
-        acc_bytes = np.frombuffer(burst, dtype=np.uint8).reshape(samples, FIFO_RECORD)[:, :6]
         first = 1
-        if samples >= 4:
-            if np.array_equal(acc_bytes[0], acc_bytes[1]) and np.array_equal(acc_bytes[2], acc_bytes[3]):
+        if samples >= 4:  # the accel bytes (first 6 of a record) of records 0..3
+            a0, a1, a2, a3 = (burst[k * FIFO_RECORD:k * FIFO_RECORD + 6] for k in range(4))
+            if a0 == a1 and a2 == a3:
                 first = 1
-            elif np.array_equal(acc_bytes[1], acc_bytes[2]):
+            elif a1 == a2:
                 first = 0
             else:
                 self.counters.bad_transfer += 1  # PX4 still publishes, then reports the failure
