@@ -37,7 +37,7 @@ from hil_campaigns.dut_spec import DutSpec, require_params_file
 from hil_campaigns.errors import CampaignError
 from hil_dynamics.models import core as dyn
 from hil_dynamics.models.tasks import CompiledTask
-from hil_sensors.conversions import baro_columns, gnss_msgs, imu_columns, mag_columns
+from hil_sensors.conversions import baro_columns, gnss_msgs, imu_message_columns, mag_columns
 
 __all__ = ["DutLog", "ReferenceDut", "mission_from_task"]
 
@@ -114,7 +114,7 @@ class ReferenceDut:
         samples, which values), through the autopilot's own message conversions."""
         kind, i = self.kinds[name], self.index[name]
         if kind == "imu":
-            imu, _ = imu_columns(sample, 0.0, 0.0)
+            imu = imu_message_columns(sample, 0.0, 0.0)  # the published messages only (no clean twin)
             if len(imu):
                 gyro, accel = imu_inputs(imu.fields["angular_velocity"], imu.fields["linear_acceleration"])
                 self.ap.push_imu(i, imu.t_ns, gyro, accel)

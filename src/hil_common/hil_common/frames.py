@@ -46,7 +46,10 @@ Q_FLU_FRD: FloatArray = np.array([0.0, 1.0, 0.0, 0.0])
 def ned_to_enu(v_ned: ArrayLike) -> FloatArray:
     """NED vector(s) ``(3,)``/``(N, 3)`` to ENU."""
     v = np.asarray(v_ned, dtype=float)
-    return np.stack([v[..., 1], v[..., 0], -v[..., 2]], axis=-1)
+    out = np.negative(v)  # then x and y swapped in (no np.stack: 5x the cost on a few rows); same bits
+    out[..., 0] = v[..., 1]
+    out[..., 1] = v[..., 0]
+    return out
 
 
 def enu_to_ned(v_enu: ArrayLike) -> FloatArray:
@@ -57,7 +60,9 @@ def enu_to_ned(v_enu: ArrayLike) -> FloatArray:
 def frd_to_flu(v_frd: ArrayLike) -> FloatArray:
     """Body FRD vector(s) ``(3,)``/``(N, 3)`` to FLU."""
     v = np.asarray(v_frd, dtype=float)
-    return np.stack([v[..., 0], -v[..., 1], -v[..., 2]], axis=-1)
+    out = np.negative(v)  # negation (not * -1: the same bits, NaN signs included), x copied back
+    out[..., 0] = v[..., 0]
+    return out
 
 
 def flu_to_frd(v_flu: ArrayLike) -> FloatArray:
@@ -144,8 +149,20 @@ def quat_rotate(q: ArrayLike, v: ArrayLike) -> FloatArray:
     v = np.asarray(v, dtype=float)
     u = q[..., 1:]
     w = q[..., :1]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    t = 2.0 * _cross(u, v)
+    return v + w * t + _cross(u, t)
+
+
+def _cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross(a, b)`` of float vectors ``(..., 3)``, element for element the same operations
+    (``a1 b2 - a2 b1``, ...), without its axis moves (5x faster on a few rows)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    out = np.empty(a.shape if a.shape == b.shape else np.broadcast_shapes(a.shape, b.shape))
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
 
 
 def euler_to_quat(roll_rad: ArrayLike, pitch_rad: ArrayLike, yaw_rad: ArrayLike) -> FloatArray:

@@ -55,6 +55,7 @@ __all__ = [
     "gnss_msgs",
     "imu_batch_columns",
     "imu_columns",
+    "imu_message_columns",
     "imu_temperature_columns",
     "label_msg",
     "mag_columns",
@@ -149,27 +150,37 @@ def _all(n: int) -> NDArray[np.intp]:
 
 
 # ---------------------------------------------------------------------------------------- columns
+_IMU_CONST = {"orientation.w": 1.0, "orientation_covariance": NOT_PROVIDED}  # of every Imu message here
+
+
 def imu_columns(sample: ImuSample, accel_var: Any, gyro_var: Any) -> tuple[Columns, Columns]:
-    """``(imu, imu_clean)`` (sensor_msgs/Imu, FLU): the faulted message of every sample on which the
-    faults deliver accel or gyro (an undelivered one NaN with covariance "not provided"), the clean
-    message of every sample; orientation not provided."""
+    """``(imu, imu_clean)`` (sensor_msgs/Imu, FLU): :func:`imu_message_columns`, and the clean message
+    of every sample; orientation not provided."""
+    t = sample.t_ns
+    c = sample.clean
+    clean = Columns(_all(t.shape[0]), t, {
+        "linear_acceleration": frd_to_flu(c.accel_frd_mps2), "angular_velocity": frd_to_flu(c.gyro_frd_radps)},
+        {**_IMU_CONST, "linear_acceleration_covariance": diag9(accel_var), "angular_velocity_covariance": diag9(gyro_var)})
+    return imu_message_columns(sample, accel_var, gyro_var), clean
+
+
+
+def imu_message_columns(sample: ImuSample, accel_var: Any, gyro_var: Any) -> Columns:
+    """The published sensor_msgs/Imu (FLU) of a batch: the faulted message of every sample on which the
+    faults deliver accel or gyro (an undelivered one NaN with covariance "not provided"), what the
+    IMU node publishes and a DUT reads; orientation not provided."""
     t = sample.t_ns
     cov_a, cov_g = diag9(accel_var), diag9(gyro_var)
-    const = {"orientation.w": 1.0, "orientation_covariance": NOT_PROVIDED}
+    const = dict(_IMU_CONST)
     a_ok, g_ok = sample.accel_valid, sample.gyro_valid
-    f, c = sample.faulted, sample.clean
+    f = sample.faulted
     n_all = t.shape[0]
     if a_ok.all() and g_ok.all():  # the usual case: everything delivered (the same values, no masking)
-        imu = Columns(_all(n_all), t, {
+        return Columns(_all(n_all), t, {
             "linear_acceleration": frd_to_flu(f.accel_frd_mps2), "angular_velocity": frd_to_flu(f.gyro_frd_radps),
             "linear_acceleration_covariance": cov_a[None][np.zeros(n_all, np.intp)],
             "angular_velocity_covariance": cov_g[None][np.zeros(n_all, np.intp)]}, const)
-    else:
-        imu = _imu_faulted(sample, cov_a, cov_g, const)
-    clean = Columns(_all(n_all), t, {
-        "linear_acceleration": frd_to_flu(c.accel_frd_mps2), "angular_velocity": frd_to_flu(c.gyro_frd_radps)},
-        {**const, "linear_acceleration_covariance": cov_a, "angular_velocity_covariance": cov_g})
-    return imu, clean
+    return _imu_faulted(sample, cov_a, cov_g, const)
 
 
 def _imu_faulted(sample: ImuSample, cov_a: NDArray[np.float64], cov_g: NDArray[np.float64],

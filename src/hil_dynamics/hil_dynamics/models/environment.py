@@ -74,7 +74,7 @@ _WGS84_M = WGS84_OMEGA_RADPS**2 * WGS84_A_M**2 * WGS84_B_M / WGS84_GM_M3PS2
 
 
 def _check_lat(lat_deg: FloatArray, name: str = "lat_deg") -> None:
-    if np.any(~np.isfinite(lat_deg)) or np.any(np.abs(lat_deg) > 90.0):
+    if not bool((np.abs(lat_deg) <= 90.0).all()):  # NaN and inf fail the comparison
         raise DynamicsError(f"{name}: must be finite and within [-90, 90] deg")
 
 
@@ -380,6 +380,8 @@ class MagneticField:
         self._nodes: dict[tuple[int, int, int], FloatArray] = _NODE_CACHE.setdefault(key, {})
         self._last_cell: tuple[int, int, int] | None = None
         self._last_corners: list[tuple[float, ...]] = []
+        self._block_cell: tuple[int, int, int] | None = None  # the batch path's last cell and its corners
+        self._block_corners = np.empty((1, 8, 3))
 
     @property
     def model(self) -> str:
@@ -439,10 +441,15 @@ class MagneticField:
         if lat.size == 1:
             return self._one_nt(float(lat[0]), float(lon[0]), float(alt[0])).reshape(1, 3)
         cell, cells, frac = _grid_cells(lat, lon, alt, self.grid_deg, self.grid_alt_m)
+        listed = cells.tolist()
+        if len(listed) == 1 and tuple(listed[0]) == self._block_cell:  # a short batch in the last cell
+            return _grid_interp(frac, cell, self._block_corners)
         corners = np.empty((cells.shape[0], 8, 3))
-        for c, (i, j, k) in enumerate(cells.tolist()):
+        for c, (i, j, k) in enumerate(listed):
             for n, (di, dj, dk) in enumerate(_CORNERS):
                 corners[c, n] = self._node(i + di, j + dj, k + dk)
+        if len(listed) == 1:
+            self._block_cell, self._block_corners = tuple(listed[0]), corners
         return _grid_interp(frac, cell, corners)
 
     def field_ned_t(self, lat_deg: ArrayLike, lon_deg: ArrayLike, alt_m: ArrayLike) -> FloatArray:
@@ -459,12 +466,12 @@ class MagneticField:
                 raise DynamicsError("MagneticField: lat_deg within [-90, 90], lon_deg finite, alt_m within "
                                     "[-1000, 850000] m")
             return (self._one_nt(la, (lo + 180.0) % 360.0 - 180.0, al) * 1e-9).reshape(1, 3)
-        lat, lon, alt = np.broadcast_arrays(
-            np.asarray(lat_deg, dtype=float), np.asarray(lon_deg, dtype=float), np.asarray(alt_m, dtype=float)
-        )
+        lat, lon, alt = np.asarray(lat_deg, dtype=float), np.asarray(lon_deg, dtype=float), np.asarray(alt_m, dtype=float)
+        if not lat.shape == lon.shape == alt.shape:
+            lat, lon, alt = np.broadcast_arrays(lat, lon, alt)
         _check_lat(lat)
-        bad_alt = np.any(~np.isfinite(alt)) or np.any(alt < -1000.0) or np.any(alt > 850e3)
-        if np.any(~np.isfinite(lon)) or bad_alt:
+        bad_alt = not bool(((alt >= -1000.0) & (alt <= 850e3)).all())  # NaN fails the comparisons
+        if not bool(np.isfinite(lon).all()) or bad_alt:
             raise DynamicsError("MagneticField: lon_deg must be finite and alt_m within [-1000, 850000] m")
         shape = lat.shape
         lat, lon, alt = lat.ravel(), _wrap_lon_deg(np.ascontiguousarray(lon.ravel())), alt.ravel()

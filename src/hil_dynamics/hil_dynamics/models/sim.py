@@ -461,7 +461,7 @@ class Simulator:
 
     def _truth(self, out: NDArray[np.float64], t_ns: NDArray[np.int64]) -> TruthBatch:
         """TruthBatch from core output rows; only the magnetic field is added here (WMM on the grid)."""
-        out.flags.writeable = False  # every view below inherits it
+        out.setflags(write=False)  # every view below inherits it
         lla = out[:, C.O_LLA : C.O_LLA + 3]
         grav = np.zeros((out.shape[0], 3))
         grav[:, 2] = out[:, C.O_G]

@@ -112,11 +112,12 @@ class TruthBatch:
         the arrays are still made read-only.
         """
         obj = object.__new__(cls)
+        fields = obj.__dict__  # the frozen dataclass's attributes, written as object.__setattr__ would
         for name in TRUTH_FIELDS:
             arr = arrays[name]
             if arr.flags.writeable:
-                arr.flags.writeable = False
-            object.__setattr__(obj, name, arr)
+                arr.setflags(write=False)  # (half the cost of assigning flags.writeable)
+            fields[name] = arr
         return obj
 
     # ----------------------------------------------------------------- basic container

@@ -57,12 +57,29 @@ class PreEffects:
     temp_offset_degc: FloatArray  # (N,) added to the die temperature [degC]
 
 
+def _frozen(a: FloatArray) -> FloatArray:
+    a.flags.writeable = False
+    return a
+
+
 def _key(f: FaultCase, use: str) -> int:
     return profile.stream_key(f.seed, use, f.layer, f.mode, f.target, f.quantity, f.onset_ns)
 
 
 _NO_END = np.iinfo(np.int64).max
 _STAGE = {m: i for i, m in enumerate(POST_ORDER)}
+
+
+def _times(t_ns: ArrayLike) -> NDArray[np.int64]:
+    """``t_ns`` as a 1-D int64 array (itself when it is one: the chain hands its times over so, per call)."""
+    if type(t_ns) is np.ndarray and t_ns.dtype == np.int64 and t_ns.ndim == 1:
+        return t_ns
+    return np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+
+
+def _unsorted(t: NDArray[np.int64]) -> bool:
+    """True when the times ``t (N,)`` go backwards somewhere."""
+    return t.shape[0] > 1 and bool((t[1:] < t[:-1]).any())
 
 
 @dataclass(slots=True, eq=False)
@@ -138,6 +155,10 @@ class MeasurementFaults:
         self._post: list[tuple[str, list[_Prep]]] = []
         self._valid: list[_Prep] = []
         self._delayed: list[_Prep] = []
+        self._ids: tuple[str, ...] = ()
+        self._modes: tuple[str, ...] = ()
+        k = n_axes
+        self._neutral = PreEffects(*(_frozen(np.zeros((0, k))) for _ in range(4)), _frozen(np.zeros(0)))
         self._last_t: int | None = None
         self._stuck_last_in: FloatArray | None = None
         self._hist_t = np.zeros(0, dtype=np.int64)
@@ -163,6 +184,24 @@ class MeasurementFaults:
         self._post = [(m, ps) for m, ps in self._post if ps and m != "delayed"]
         self._delayed = [p for p in self._preps if p.mode == "delayed"]
         self._valid = [p for p in self._preps if p.mode in VALID_MODES]
+        self._ids = tuple(f.label() for f in mine)
+        self._modes = tuple(f.mode for f in mine)
+        self._spans = tuple((p.onset, p.end) for p in self._preps)
+
+    def _meets(self, t0: int, t1: int) -> bool:
+        """True when some fault's window ``[onset, end)`` meets the span ``[t0, t1]`` (Python ints)."""
+        return any(t1 >= on and t0 < end for on, end in self._spans)
+
+    def untouched(self, t0: int, t1: int) -> bool:
+        """True when no fault's window meets a batch spanning ``[t0, t1]`` ns and no delay line runs: then
+        :meth:`pre_window` is ``(0, 0, neutral)``, :meth:`quiet` holds and :meth:`labels` are all False
+        (the chain's fast path for the batches between faults, most of a flight)."""
+        return not self._delayed and not self._meets(t0, t1)
+
+    @property
+    def label_modes(self) -> tuple[str, ...]:
+        """The mode of each fault id :meth:`labels` returns, in its order."""
+        return self._modes
 
     def reset(self) -> None:
         """Forget the carried state (a new run)."""
@@ -176,9 +215,9 @@ class MeasurementFaults:
     # -- pre stage (stateless) -------------------------------------------------------------
     def pre(self, t_ns: ArrayLike) -> PreEffects:
         """Pre-stage effects at the sample times t_ns (N,)."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        t = _times(t_ns)
         n, k = t.shape[0], self.n_axes
-        if n > 1 and np.any(t[1:] < t[:-1]):  # the window search needs sorted times
+        if _unsorted(t):  # the window search needs sorted times
             return self._pre_effects(t)
         i0, i1, part = self.pre_window(t)
         if i0 == 0 and i1 == n:
@@ -199,10 +238,11 @@ class MeasurementFaults:
         """``(i0, i1, effects of t_ns[i0:i1])`` for sorted t_ns (N,): outside ``[i0, i1)`` no pre-stage
         fault is in its window, so the effects there are the neutral values (scale and gain 1, the rest 0).
         ``pre(t)`` is these effects with the neutral values around them (the same numbers: every effect
-        is a function of the sample time alone)."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        is a function of the sample time alone). With no pre-stage fault in the span: ``(0, 0, e)``, ``e``
+        the neutral effects of no sample (shared, read-only)."""
+        t = _times(t_ns)
         n = t.shape[0]
-        if n > 1 and np.any(t[1:] < t[:-1]):
+        if _unsorted(t):
             raise FaultError("field 't_ns': sample times must be non-decreasing", field="t_ns")
         lo, hi = n, 0
         for p in self._pre:
@@ -210,7 +250,7 @@ class MeasurementFaults:
                 lo = min(lo, int(np.searchsorted(t, p.onset, side="left")))
                 hi = max(hi, n if p.end == _NO_END else int(np.searchsorted(t, p.end, side="left")))
         if lo >= hi:
-            lo = hi = 0
+            return 0, 0, self._neutral
         return lo, hi, self._pre_effects(t[lo:hi])
 
     def _pre_effects(self, t: NDArray[np.int64]) -> PreEffects:
@@ -328,7 +368,7 @@ class MeasurementFaults:
     def quiet(self, t_ns: ArrayLike) -> bool:
         """True when ``post(t_ns, u)`` returns ``u`` unchanged with every sample valid, whatever ``u``: no
         delay line and no post-stage or validity fault in its window during the batch."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        t = _times(t_ns)
         if self._delayed or t.shape[0] == 0:
             return not self._delayed
         return all(p.outside(t) for _, ps in self._post for p in ps) and all(p.outside(t) for p in self._valid)
@@ -336,15 +376,15 @@ class MeasurementFaults:
     def skip_post(self, t_ns: ArrayLike, u_last: ArrayLike) -> None:
         """For a :meth:`quiet` batch: the checks of :meth:`post` and the state it carries on, given only the
         last row ``u_last (k,)`` of ``u*`` (``post`` would return ``u*`` itself and all valid)."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        t = _times(t_ns)
         if t.shape[0] == 0:
             return
-        if t.shape[0] > 1 and np.any(t[1:] < t[:-1]):
+        if _unsorted(t):
             raise FaultError("field 't_ns': sample times must be non-decreasing", field="t_ns")
         if self._last_t is not None and t[0] < self._last_t:
             raise FaultError(f"field 't_ns': batch starts at {int(t[0])} ns, before the previous batch "
                              f"ended ({self._last_t} ns); call reset() for a new run", field="t_ns")
-        if not self.quiet(t):
+        if (self._delayed or self._meets(int(t[0]), int(t[-1]))) and not self.quiet(t):
             raise FaultError("skip_post: a post-stage fault acts in this batch; call post()", field="t_ns")
         self._last_t = int(t[-1])
         for _, preps in self._post:
@@ -352,7 +392,10 @@ class MeasurementFaults:
                 p.idle()
         for p in self._valid:
             p.idle()
-        self._stuck_last_in = np.array(u_last, dtype=np.float64).reshape(self.n_axes)
+        last = np.array(u_last, dtype=np.float64)
+        if last.shape != (self.n_axes,):
+            last = last.reshape(self.n_axes)
+        self._stuck_last_in = last
 
     def _delay_line(self, t: NDArray[np.int64], u: FloatArray) -> None:
         """Apply 'delayed' in place on u and keep the history the delays need."""
@@ -463,12 +506,15 @@ class MeasurementFaults:
 
     # -- labels ---------------------------------------------------------------------------
     def labels(self, t_ns: ArrayLike) -> tuple[list[str], NDArray[np.bool_]]:
-        """(fault ids, active (F, N) bool): which faults act on each sample time."""
-        t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
+        """(fault ids, active (F, N) bool): which faults act on each sample time (ids: the
+        :attr:`label_modes` order)."""
+        t = _times(t_ns)
         n = t.shape[0]
-        ids = [f.label() for f in self._faults]
+        ids = list(self._ids)
         active = np.zeros((len(self._preps), n), dtype=bool)
-        ordered = n < 2 or not np.any(t[1:] < t[:-1])
+        ordered = not _unsorted(t)
+        if n == 0 or (ordered and not self._meets(int(t[0]), int(t[-1]))):
+            return ids, active
         for row, p in zip(active, self._preps, strict=True):
             if n == 0 or (ordered and p.outside(t)):
                 continue

@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,6 +64,9 @@ _NO_TIMES = np.zeros(1, dtype=np.int64)
 _NO_TIMES.flags.writeable = False  # inputs of the pass are read-only (one compiled version)
 _NO_TEMPS = np.zeros(0)
 _NO_TEMPS.flags.writeable = False
+_NO_ROWS = {k: np.zeros((0, k)) for k in (1, 3)}  # the fused pass's pre effects of no sample (read-only, as rows())
+for _a in _NO_ROWS.values():
+    _a.flags.writeable = False
 
 
 class FaultsLike(Protocol):
@@ -111,6 +114,13 @@ class Labels:
         ids: list[str] = []
         modes: list[str] = []
         rows: list[NDArray[np.bool_]] = []
+        if not any(p.active.any() for p in parts):  # no fault acts on these samples (the usual batch)
+            for p in parts:
+                for fid, mode in zip(p.fault_ids, p.modes, strict=True):
+                    if fid not in ids:
+                        ids.append(fid)
+                        modes.append(mode)
+            return cls(tuple(ids), tuple(modes), np.zeros((len(ids), n), dtype=bool))
         for p in parts:
             for fid, mode, row in zip(p.fault_ids, p.modes, p.active, strict=True):
                 if fid in ids:
@@ -165,9 +175,12 @@ def fault_labels(faults: FaultsLike | None, t_ns: NDArray[np.int64]) -> Labels:
     if faults is None:
         return Labels.none(t_ns.shape[0])
     ids, active = faults.labels(t_ns)
-    by_id = {f.label(): f.mode for f in getattr(faults, "faults", ())}
-    modes = tuple(by_id.get(i, "") for i in ids)
-    return Labels(tuple(ids), modes, np.asarray(active, dtype=bool).reshape(len(ids), t_ns.shape[0]))
+    modes = getattr(faults, "label_modes", None)  # MeasurementFaults: the modes in the ids' order, kept
+    if modes is None or len(modes) != len(ids):
+        by_id = {f.label(): f.mode for f in getattr(faults, "faults", ())}
+        modes = tuple(by_id.get(i, "") for i in ids)
+    a = np.asarray(active, dtype=bool)
+    return Labels(tuple(ids), modes, a if a.shape == (len(ids), t_ns.shape[0]) else a.reshape(len(ids), t_ns.shape[0]))
 
 
 # Full scale handed to MeasurementFaults (short/open/garbage) when the chain itself does not saturate.
@@ -408,11 +421,14 @@ class MeasurementChain:
         if self.faults is None:
             clean, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, clean_buf=clean_buf)
             return ChainOutput(clean, clean, np.ones(n, dtype=bool), np.zeros(n), Labels.none(n))
+        untouched = getattr(self.faults, "untouched", None)
+        if untouched is not None and n and untouched(int(t[0]), int(t[-1])):  # no fault near the batch
+            return self._run_fused(t, ts, xs, resample, tt, temps, resample_t, nz, 0, 0, None, True, clean_buf)
         window = getattr(self.faults, "pre_window", None)
         quiet = getattr(self.faults, "quiet", None)
         if window is not None and quiet is not None:
             p0, p1, part = window(t)
-            if not np.any(np.asarray(part.temp_offset_degc) != 0.0):
+            if not np.asarray(part.temp_offset_degc).any():  # (NaN counts as non-zero, as != 0.0)
                 return self._run_fused(t, ts, xs, resample, tt, temps, resample_t, nz, p0, p1, part, bool(quiet(t)),
                                        clean_buf)
         clean_out, y, temp_kept, b = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=True,
@@ -447,10 +463,13 @@ class MeasurementChain:
         n, k = t.shape[0], self.n_axes
 
         def rows(a: Any) -> FloatArray:
-            return np.ascontiguousarray(np.broadcast_to(np.asarray(a, dtype=np.float64), (p1 - p0, k)))
+            return readonly_input(np.broadcast_to(np.asarray(a, dtype=np.float64), (p1 - p0, k)))
 
-        fused = _FusedFaults(p0, p1, rows(part.scale), rows(part.bias), rows(part.noise_gain), rows(part.extra_noise),
-                             np.empty((n, k)), quiet, np.empty(k), np.zeros(1, dtype=np.int64))
+        if p1 == p0:  # no pre-stage fault in the batch: no rows (the read-only empties of _NO_ROWS)
+            sc = bi = ga = ex = _NO_ROWS[k]
+        else:
+            sc, bi, ga, ex = rows(part.scale), rows(part.bias), rows(part.noise_gain), rows(part.extra_noise)
+        fused = _FusedFaults(p0, p1, sc, bi, ga, ex, np.empty((n, k)), quiet, np.empty(k), np.zeros(1, dtype=np.int64))
         clean_out, _, _, _ = self._front(t, ts, xs, resample, tt, temps, resample_t, nz, keep=False, fault=fused,
                                          clean_buf=clean_buf)
         if quiet:
@@ -465,8 +484,7 @@ class MeasurementChain:
                            fault_labels(self.faults, t))
 
 
-@dataclass(frozen=True)
-class _FusedFaults:
+class _FusedFaults(NamedTuple):
     """The compiled pass's fault inputs: pre effects ``(p1 - p0, k)`` of samples ``[p0, p1)``, the
     output ``faulted (n, k)`` (``u*``, or its tail with ``tail``), ``last (k,)`` (the last ``u*`` row) and
     ``count (1,)`` (samples outside ``[p0, p1)`` whose faulted value was computed apart from the clean one)."""

@@ -196,6 +196,8 @@ def _segment_any(active: NDArray[np.bool_], offsets: NDArray[np.int64]) -> NDArr
     chip sample marks the segment holding it; samples past ``offsets[-1]`` belong to none)."""
     n = offsets.shape[0] - 1
     out = np.zeros((active.shape[0], n), dtype=bool)
+    if not active.any():  # the usual batch: no fault acts
+        return out
     for row, hit in zip(out, active, strict=True):
         idx = np.flatnonzero(hit)
         if idx.size:
@@ -215,6 +217,7 @@ class ImuModel:
         self.gyro_dt_ns = int(round(1e9 / cfg.gyro.odr_hz))
         self.accel_dt_ns = int(round(1e9 / cfg.accel.odr_hz))
         self.lever_arm_frd_m = np.asarray(cfg.lever_arm_frd_m, dtype=float)
+        self._lever = bool(np.any(self.lever_arm_frd_m != 0.0))  # eq. 11's lever-arm terms needed
         t = cfg.temperature
         self._temp_cfg = ChainConfig.ideal("temperature", 1, noise_density=(t.noise_degc / np.sqrt(cfg.rate_hz),),
                                            lsb=(t.lsb_degc,))
@@ -266,7 +269,10 @@ class ImuModel:
         """CSR offsets (N+1,): chip samples (grid ``i dt``) at or before each publish time."""
         out = np.zeros(t.shape[0] + 1, dtype=np.int64)
         if tc.shape[0]:
-            out[1:] = np.clip(t // dt - tc[0] // dt + 1, 0, tc.shape[0])
+            tail = out[1:]
+            np.add(t // dt, 1 - int(tc[0]) // dt, out=tail)  # then clipped to [0, len(tc)] (np.clip's wrappers cost more)
+            np.maximum(tail, 0, out=tail)
+            np.minimum(tail, tc.shape[0], out=tail)
         return out
 
     def measure(self, truth: Any, t_ns: ArrayLike, rng: np.random.Generator) -> ImuSample:
@@ -276,7 +282,7 @@ class ImuModel:
         t = np.atleast_1d(np.asarray(t_ns, dtype=np.int64))
         if t.shape[0] == 0:
             raise SensorError("t_ns: give at least one publish time")
-        if np.any(np.diff(t) <= 0) or (self._last_t is not None and t[0] <= self._last_t):
+        if bool((t[1:] <= t[:-1]).any()) or (self._last_t is not None and t[0] <= self._last_t):
             raise SensorError("t_ns: publish times must be strictly increasing across calls")
         if len(truth) == 0 or t[-1] > truth.t_ns[-1]:
             raise SensorError(f"truth: must cover the sample times up to {int(t[-1])} ns "
@@ -301,14 +307,17 @@ class ImuModel:
         w = truth.omega_frd_radps
         d = self.lever_arm_frd_m
         accel_imu = truth.specific_force_frd_mps2
-        if np.any(d != 0.0):
+        if self._lever:
             accel_imu = accel_imu + np.cross(w, np.cross(w, d)) + np.cross(truth.alpha_frd_radps2, d)
         # die temperature at the publish times (exact lag for any spacing), interpolated to the chip times
         ambient = interp_columns(t, truth.t_ns, truth.ambient_temp_degc)
         die_pub = self._die.true(ambient, t)
-        if self._last_die is not None:
-            t_ext = np.concatenate([[self._last_die[0]], t])
-            d_ext = np.concatenate([[self._last_die[1]], die_pub])
+        if self._last_die is not None:  # the last publish time of the previous call, then this call's
+            t_ext = np.empty(t.shape[0] + 1, dtype=np.int64)
+            d_ext = np.empty(t.shape[0] + 1)
+            t_ext[0], d_ext[0] = self._last_die
+            t_ext[1:] = t
+            d_ext[1:] = die_pub
         else:
             t_ext, d_ext = t, die_pub
         self._last_die = (int(t[-1]), float(die_pub[-1]))
