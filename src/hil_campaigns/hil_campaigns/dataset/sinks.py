@@ -6,8 +6,8 @@ Every table is handed over as pyarrow tables of one schema, one per case:
   dictionary-encoded, so pandas reads them as categoricals);
 * ``csv``: ``<table>.csv`` with a header line (pyarrow ``CSVWriter``);
 * ``hdf5``: one file ``dataset.h5``, a group per table, a chunked, growing 1-D dataset per column
-  (h5py; strings variable-length UTF-8), each dataset's ``unit``, ``frame`` and ``description`` as
-  attributes.
+  (h5py; chunks of 16384 rows, gzip level 1 with shuffle, the filter every HDF5 reader has; strings
+  variable-length UTF-8), each dataset's ``unit``, ``frame`` and ``description`` as attributes.
 """
 
 from __future__ import annotations
@@ -43,6 +43,8 @@ def arrow_schema(columns: Sequence[Column], dictionary: bool = True) -> pa.Schem
 class Sinks:
     """The open writers of one export (``fmt`` one of :data:`FORMATS`) in ``out``."""
 
+    H5_BLOCK_ROWS = 1 << 18
+
     def __init__(self, out: Path, fmt: str) -> None:
         if fmt not in FORMATS:
             raise CampaignError(f"--format: {fmt!r}; allowed: {', '.join(FORMATS)}", field="format")
@@ -51,6 +53,7 @@ class Sinks:
         self._columns: dict[str, Sequence[Column]] = {}
         self.rows: dict[str, int] = {}
         self._h5: Any = None
+        self._pending: dict[str, list[pa.Table]] = {}
         if fmt == "hdf5":
             import h5py
 
@@ -70,19 +73,29 @@ class Sinks:
             self._writers[name].write_table(table)
         elif self.fmt == "csv":
             self._writers[name].write_table(table.cast(arrow_schema(columns, dictionary=False)))
-        else:
-            group = self._writers[name]
-            n0 = group.attrs["rows"]
-            for c in columns:
-                ds = group[c.name]
-                col = table.column(c.name)
-                if c.dtype == "str":
-                    values: Any = np.asarray(col.cast(pa.string()).to_pylist(), dtype=object)
-                else:
-                    values = col.to_numpy()
-                ds.resize((n0 + table.num_rows,))
-                ds[n0:] = values
-            group.attrs["rows"] = n0 + table.num_rows
+        else:  # HDF5: cases are gathered into blocks of H5_BLOCK_ROWS rows (few, large writes)
+            pend = self._pending.setdefault(name, [])
+            pend.append(table)
+            if sum(t.num_rows for t in pend) >= self.H5_BLOCK_ROWS:
+                self._write_h5(name)
+
+    def _write_h5(self, name: str) -> None:
+        pend = self._pending.pop(name, [])
+        if not pend:
+            return
+        table = pa.concat_tables(pend, promote_options="permissive")
+        group = self._writers[name]
+        n0 = int(group.attrs["rows"])
+        for c in self._columns[name]:
+            ds = group[c.name]
+            col = table.column(c.name)
+            if c.dtype == "str":
+                values: Any = np.asarray(col.cast(pa.string()).to_pylist(), dtype=object)
+            else:
+                values = col.to_numpy()
+            ds.resize((n0 + table.num_rows,))
+            ds[n0:] = values
+        group.attrs["rows"] = n0 + table.num_rows
 
     def _open(self, name: str, columns: Sequence[Column], schema: pa.Schema) -> None:
         self._columns[name] = columns
@@ -101,13 +114,16 @@ class Sinks:
             group.attrs["rows"] = 0
             for c in columns:
                 dtype = h5py.string_dtype("utf-8") if c.dtype == "str" else np.dtype(c.dtype)
-                ds = group.create_dataset(c.name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(65536,))
+                ds = group.create_dataset(c.name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(16384,),
+                                          compression="gzip", compression_opts=1, shuffle=c.dtype != "str")
                 ds.attrs.update({"unit": c.unit, "frame": c.frame, "description": c.description})
             self._writers[name] = group
 
     def close(self) -> None:
         if self.fmt == "hdf5":
             if self._h5 is not None:
+                for name in list(self._pending):
+                    self._write_h5(name)
                 self._h5.close()
                 self._h5 = None
             return
