@@ -109,6 +109,11 @@ def test_a_real_closed_loop_sweep_indexes_and_aggregates_the_run_summaries(tmp_p
     assert agg[1][f"n_{big['s.outcome']}"] == 1
     assert agg[1]["time_to_loss_of_control_s.max"] == pytest.approx(big["s.time_to_loss_of_control_s"])
     assert pacsv.read_csv(out / "aggregate.csv").num_rows == 2
+    from hil_campaigns.report import main as report_main
+
+    assert report_main([str(out), "--out", str(tmp_path / "report"), "--no-plots"]) == 0  # hil report SWEEP_DIR
+    assert pq.read_table(tmp_path / "report" / "aggregate.parquet").to_pylist() == agg
+    assert (tmp_path / "report" / "sensitivity.csv").is_file()
     # the table needs only the index: it is rewritten the same with every bag gone
     for r in rows:
         shutil.rmtree(out / r["bag_path"])

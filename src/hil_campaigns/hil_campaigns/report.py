@@ -608,6 +608,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                                      plots=not args.no_plots)
             print(f"sensitivity of {args.bag}: {len({r.param for r in rows_s})} parameters, {len(rows_s)} levels; "
                   "wrote " + ", ".join(str(p) for p in paths))
+            line, table = report_sweep.outcome_table(args.bag, args.out)  # from the index alone
+            print(f"{line}; wrote " + ", ".join(str(p) for p in table))
             return 0
         run = load_run(args.bag)  # an unreadable bag: read_bag's CampaignError naming it
         mark = incomplete_mark(run.bag.custom_data)

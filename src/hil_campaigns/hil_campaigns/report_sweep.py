@@ -16,7 +16,9 @@ levels (a one-factor-at-a-time sweep written with linked paths, or any full grid
 Replicates (several seeds per level) are averaged and their spread kept (min/max).
 
 Writes ``sensitivity.csv`` / ``.md`` (parameter, level, runs, outcomes, mean errors) and
-``sensitivity.png`` (rows: attitude, heading, position RMS error; columns: parameters).
+``sensitivity.png`` (rows: attitude, heading, position RMS error; columns: parameters); before
+them, :func:`outcome_table` writes the sweep's outcome table (``aggregate.parquet`` / ``.csv``,
+:mod:`hil_campaigns.sweep.aggregate`: from the index only, so it needs no bag).
 """
 
 from __future__ import annotations
@@ -35,8 +37,8 @@ from hil_campaigns.errors import CampaignError
 from hil_campaigns.report_dut import ERROR_KEYS, estimate_errors, load_dut, run_summary
 from hil_campaigns.sweep.paths import parse_path
 
-__all__ = ["LevelRow", "QUANTITIES", "is_sweep_dir", "plot_sensitivity", "run_errors", "sensitivity",
-           "sensitivity_rows", "write_sensitivity"]
+__all__ = ["LevelRow", "QUANTITIES", "is_sweep_dir", "outcome_table", "plot_sensitivity", "run_errors",
+           "sensitivity", "sensitivity_rows", "write_sensitivity"]
 
 # (error key of the RMS curve, error key of the max, panel label)
 QUANTITIES = (("tilt_rms_deg", "tilt_max_deg", "attitude (tilt) error [deg]"),
@@ -222,6 +224,9 @@ def sensitivity(sweep_dir: str | Path, out: str | Path | None = None, *, t0_s: f
         if r.get("status") != "ok" or not r.get("bag_path"):
             notes.append(f"run {r.get('run_id')}: status {r.get('status')}, left out")
             continue
+        if not (sweep_dir / r["bag_path"]).exists():
+            notes.append(f"run {r.get('run_id')}: its bag is not here ({r['bag_path']}), left out")
+            continue
         errors[r["run_id"]] = run_errors(sweep_dir / r["bag_path"], t0_s, t1_s)
     rows, more = sensitivity_rows(index, errors)
     notes += more
@@ -230,3 +235,21 @@ def sensitivity(sweep_dir: str | Path, out: str | Path | None = None, *, t0_s: f
     if plots and plot_sensitivity(rows, out_dir / "sensitivity.png", title):
         written.append(out_dir / "sensitivity.png")
     return rows, written
+
+
+def outcome_table(sweep_dir: str | Path, out: str | Path | None = None) -> tuple[str, list[Path]]:
+    """The sweep's outcome table (``aggregate.parquet`` / ``.csv``) into ``out`` (default
+    ``<sweep_dir>/report``) from the index alone; returns a one-line summary and the paths."""
+    from hil_campaigns.outcome import OUTCOMES
+    from hil_campaigns.sweep.aggregate import write_aggregate
+
+    sweep_dir = Path(sweep_dir)
+    if not is_sweep_dir(sweep_dir):
+        raise CampaignError(f"{sweep_dir}: not a sweep directory (no index.parquet; run hil sweep first)", field="sweep")
+    pq_path, csv_path, rows = write_aggregate(sweep_dir, Path(out) if out is not None else sweep_dir / "report")
+    counts = {o: sum(r[f"n_{o}"] for r in rows) for o in OUTCOMES}
+    runs = sum(r["runs"] for r in rows)
+    line = (f"outcomes of {runs} runs in {len(rows)} cases (fault type x flight status x magnitude): "
+            + ", ".join(f"{o} {n}" for o, n in counts.items())
+            + f"; loss of control without a failsafe first: {sum(r['n_loss_without_failsafe'] for r in rows)}")
+    return line, [pq_path, csv_path]
