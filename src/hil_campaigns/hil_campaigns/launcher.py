@@ -9,11 +9,16 @@ A launch file is YAML::
         parameters: {rate_hz: 1000}  # written to a params file in the /name: ros__parameters layout
         params_file: path.yaml       # optional, passed before the inline parameters
         args: []                     # extra --ros-args arguments
+        stop_first: false            # stopped before the others (the clock master / source of the data)
 
 Executables are found on AMENT_PREFIX_PATH exactly where ``ros2 run`` looks. Output lines are
 prefixed with the node name. Ctrl-C (SIGINT) or SIGTERM stops every node: SIGINT first (the nodes'
 ``main`` closes cleanly: the recorder finishes its bag), then SIGTERM, then SIGKILL after bounded
-waits. Every child gets the loopback discovery default.
+waits. The stop is staged so that a bag holds everything the nodes published: first the
+``stop_first`` nodes (the dynamics: no new state), then, once each recorder (hil_campaigns/recorder)
+has written what they sent (its ``~/counts`` steady; at most ``drain_timeout_s``), the other nodes
+(idle by then: nothing is cut in the middle of a batch), then again after the recorders have
+drained, the recorders. Every child gets the loopback discovery default.
 
 A node that exits on its own stops the graph, and first becomes an event in the bag: the launcher
 publishes it on ``/hil/graph/events`` (hil_campaigns.graph_events: node, exit code or signal, wall
@@ -58,6 +63,7 @@ class NodeSpec:
     parameters: Mapping[str, Any] = field(default_factory=dict)
     params_file: str | None = None
     args: tuple[str, ...] = ()
+    stop_first: bool = False
 
 
 def find_executable(package: str, executable: str, prefixes: Sequence[str] | None = None) -> Path:
@@ -90,10 +96,12 @@ def load_launch_file(path: str | Path) -> list[NodeSpec]:
         where = f"{path}: nodes[{i}]"
         if not isinstance(entry, dict):
             raise LaunchError(f"{where}: expected a mapping with package, executable, name")
-        unknown = set(entry) - {"package", "executable", "name", "parameters", "params_file", "args"}
+        unknown = set(entry) - {"package", "executable", "name", "parameters", "params_file", "args", "stop_first"}
         if unknown:
             raise LaunchError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: package, executable, "
-                              "name, parameters, params_file, args")
+                              "name, parameters, params_file, args, stop_first")
+        if not isinstance(entry.get("stop_first", False), bool):
+            raise LaunchError(f"{where}.stop_first: expected true or false")
         for key in ("package", "executable"):
             if not isinstance(entry.get(key), str) or not entry[key]:
                 raise LaunchError(f"{where}.{key}: required, a non-empty string")
@@ -108,7 +116,8 @@ def load_launch_file(path: str | Path) -> list[NodeSpec]:
         if params_file is not None:
             params_file = str((path.parent / params_file).resolve())
         specs.append(NodeSpec(entry["package"], entry["executable"], name, params, params_file,
-                              tuple(str(a) for a in entry.get("args", []) or [])))
+                              tuple(str(a) for a in entry.get("args", []) or []),
+                              bool(entry.get("stop_first", False))))
     return specs
 
 
@@ -170,7 +179,7 @@ def run_graph(specs: Sequence[NodeSpec], *, duration_s: float | None = None,
                     break
                 stop.wait(0.1)
     finally:
-        _stop_all(procs, stop_timeout_s, out)  # whatever happened above, no node is left running
+        _stop_all(procs, stop_timeout_s, out, reporter)  # whatever happened above, no node is left running
         if reporter is not None:
             reporter.close()
         for sig, handler in old.items():
@@ -204,6 +213,7 @@ class _EventReporter:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.written: dict[str, int] = {}  # recorder name -> graph events it has written
+        self.totals: dict[str, list[int]] = {}  # recorder name -> message totals of its ~/counts, in order
         self.published = 0
         self.recorders = list(recorders)
         for name in self.recorders:
@@ -223,9 +233,26 @@ class _EventReporter:
         import json
 
         try:
-            self.written[name] = int(json.loads(text).get("topics", {}).get(GRAPH_EVENTS_TOPIC, 0))
+            counts = json.loads(text)
+            self.written[name] = int(counts.get("topics", {}).get(GRAPH_EVENTS_TOPIC, 0))
+            self.totals.setdefault(name, []).append(int(counts.get("messages", 0)))
         except (ValueError, AttributeError, TypeError):
             pass
+
+    def wait_drained(self, names: Sequence[str], timeout_s: float) -> None:
+        """Wait until each recorder of ``names`` reported the same message total twice in a row after
+        this call (it has written what the stopped nodes published), at most ``timeout_s``."""
+        try:
+            start = {n: len(self.totals.get(n, [])) for n in names}
+            deadline = time.monotonic() + timeout_s
+            while time.monotonic() < deadline:
+                fresh = {n: self.totals.get(n, [])[start[n]:] for n in names}
+                if all(len(t) >= 2 and t[-1] == t[-2] for t in fresh.values()):
+                    return
+                self.executor.spin_once(timeout_sec=0.05)
+            self.out.write(f"[launch] {', '.join(names)} still writing after {timeout_s:g} s; stopping it\n")
+        except Exception as exc:  # noqa: BLE001 - the stop goes on
+            self.out.write(f"[launch] could not follow the recorder: {type(exc).__name__}: {exc}\n")
 
     def report(self, events: Sequence[str], timeout_s: float, alive: Sequence[str]) -> None:
         """Publish ``events``; wait until every live recorder has written them (at most ``timeout_s``).
@@ -258,7 +285,23 @@ class _EventReporter:
             self.context.try_shutdown()
 
 
-def _stop_all(procs: Sequence[tuple[NodeSpec, subprocess.Popen[str]]], timeout_s: float, out: Any) -> None:
+def _stop_all(procs: Sequence[tuple[NodeSpec, subprocess.Popen[str]]], timeout_s: float, out: Any,
+              reporter: _EventReporter | None = None, drain_timeout_s: float = 10.0) -> None:
+    """Stop the graph in stages (see the module docstring): ``stop_first`` nodes, the others, the
+    recorders; before each stage after the first, the recorders drain (``~/counts`` steady, bounded)."""
+    recorders = [(s, p) for s, p in procs if _is_recorder(s)]
+    stages = [[(s, p) for s, p in procs if s.stop_first and not _is_recorder(s)],
+              [(s, p) for s, p in procs if not s.stop_first and not _is_recorder(s)], recorders]
+    for i, stage in enumerate(stages):
+        if i > 0 and stages[i - 1] and recorders and reporter is not None:
+            reporter.wait_drained([s.name for s, p in recorders if p.poll() is None], drain_timeout_s)
+        _signal_all(stage, timeout_s, out)
+    for s, p in procs:
+        out.write(f"[launch] {s.name} stopped (code {p.returncode})\n")
+
+
+def _signal_all(procs: Sequence[tuple[NodeSpec, subprocess.Popen[str]]], timeout_s: float, out: Any) -> None:
+    """SIGINT, then SIGTERM, then SIGKILL, each with a bounded wait, until every process ended."""
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
         alive = [(s, p) for s, p in procs if p.poll() is None]
         if not alive:
@@ -274,8 +317,6 @@ def _stop_all(procs: Sequence[tuple[NodeSpec, subprocess.Popen[str]]], timeout_s
                 p.wait(max(0.0, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 out.write(f"[launch] {s.name} ignored {signal.Signals(sig).name}\n")
-    for s, p in procs:
-        out.write(f"[launch] {s.name} stopped (code {p.returncode})\n")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -27,6 +27,22 @@ with ``use_sim_time``) a recorder stopped before that time marks the bag incompl
 A graph event (``/hil/graph/events``: ``hil launch`` saw a node die; hil_campaigns.graph_events) is
 recorded like any topic, logged, collected into ``hil.graph.events`` with its log time, and
 answered at once on ``~/counts``, so the launcher knows the bag has it before it stops the graph.
+
+Flow control (issue 16: a recorder that loses nothing): ``~/progress`` (std_msgs/Int64, latched) is
+the oldest of the newest log times [ns] written on the ``progress_topics`` (default ``/hil/truth``;
+-1 while one has none), published each time it has advanced by ``progress_period_s`` (so a
+dynamics ``recorder_lead_s`` must exceed that plus the largest batch of a progress topic, e.g. the
+IMU's 10 samples: 0.05 > 0.01 + 0.01 s by default); -1 first means
+"ready": published once the first progress topic has a matched publisher and at least
+``ready_subscribers`` subscriptions (the graph's sensor nodes and the recorder: their publishers
+exist by then) and no new topic appeared for ``ready_settle_s``, so every topic of the graph is
+subscribed before the first sample. A lockstep dynamics_node with
+``recorder_progress`` set does not run more than ``recorder_lead_s`` of sim time past it: the
+simulation slows down to the recorder's pace instead of the recorder dropping samples. Loss is
+counted, not assumed away: for every topic whose log times lie on one grid (every step between
+messages a multiple of the smallest, e.g. a 1 kHz sensor with header stamps), the messages missing
+from that grid between its first and last are ``hil.recorder.lost`` (topic -> count, all topics
+on a grid listed, 0 included) with the grid steps in ``hil.recorder.grid_ns``.
 """
 
 from __future__ import annotations
@@ -34,6 +50,7 @@ from __future__ import annotations
 import fnmatch
 import importlib
 import json
+import math
 import struct
 import sys
 import time
@@ -42,11 +59,12 @@ from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Nodetype, Qos, QosDurability, QosReliability
-from std_msgs.msg import String
+from std_msgs.msg import Int64, String
 
 from hil_campaigns.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, canonical_cdr
 from hil_campaigns.bag.types import ensure_type, typestore
@@ -98,18 +116,31 @@ class Recorder(Node):
         self._header_first: dict[str, bool] = {}
         self.graph_events: list[dict[str, Any]] = []  # hil.graph.events, with the log time t_s
         self._closed = False
-        self._status_pub = self.create_publisher(
-            String, "~/counts", QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                                           durability=DurabilityPolicy.TRANSIENT_LOCAL))
-        self._own = {self.resolve_topic_name("~/counts")}
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._status_pub = self.create_publisher(String, "~/counts", latched)
+        self._progress_pub = self.create_publisher(Int64, "~/progress", latched)
+        self._own = {self.resolve_topic_name("~/counts"), self.resolve_topic_name("~/progress")}
+        self._progress_topics = list(p["progress_topics"])
+        self._progress_topic = self._progress_topics[0] if self._progress_topics else ""
+        self._progress_set = frozenset(self._progress_topics)
+        self._ready_subscribers = int(p["ready_subscribers"])
+        self._progress_period_ns = int(round(float(p["progress_period_s"]) * 1e9))
+        self._progress_sent = -1
+        self._ready_settle_s = float(p["ready_settle_s"])
+        self._ready = False
+        self._last_new_topic = time.monotonic()
+        self._grid: dict[str, list[int]] = {}  # topic -> [first t, last t, gcd of steps, smallest step]
         for entry in p["types"]:
             topic, _, msgtype = entry.partition("=")
             self.record(topic.strip(), msgtype.strip())
         self._discover()
-        self.create_timer(p["discovery_period_s"], self._discover)
+        # the recorder's own timers run on wall time (steady), also with use_sim_time: sim time may stand
+        # still until the recorder is ready (flow control), and a chunk is due every flush_period_s of wall time
+        wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(p["discovery_period_s"], self._discover, clock=wall)
         if p["status_period_s"] > 0:
-            self.create_timer(p["status_period_s"], self.publish_counts)
-        self.create_timer(min(0.25, float(p["flush_period_s"]) / 2), self._flush_due)
+            self.create_timer(p["status_period_s"], self.publish_counts, clock=wall)
+        self.create_timer(min(0.25, float(p["flush_period_s"]) / 2), self._flush_due, clock=wall)
         self.get_logger().info(f"recording to {self.path} ({p['storage']})")
 
     # ------------------------------------------------------------------ parameters
@@ -135,6 +166,14 @@ class Recorder(Node):
         self.declare_parameter("flush_period_s", 1.0, desc(
             "a chunk is written at least this often [s of wall time], 0.05..60: what SIGKILL can lose"))
         self.declare_parameter("flush_mb", 4.0, desc("a chunk is written when this much is buffered [MiB], 0.01..1024"))
+        self.declare_parameter("progress_topics", ["/hil/truth"], desc(
+            "~/progress is the oldest of the newest log times written on these topics ([''] = no progress)"))
+        self.declare_parameter("ready_subscribers", 0, desc(
+            "ready once the first progress topic has this many subscriptions (this recorder's included), 0..1000"))
+        self.declare_parameter("progress_period_s", 0.01, desc(
+            "~/progress is published when it advanced by this much [s of log time], 0..60"))
+        self.declare_parameter("ready_settle_s", 1.0, desc(
+            "~/progress says ready (-1) once no new topic appeared for this long [s of wall time], 0..60"))
         self.declare_parameter("end_s", 0.0, desc(
             "time [s, node clock] at which the recording is complete; stopped before it, the bag is marked "
             "incomplete; 0 = no configured end, 0..1e9"))
@@ -142,9 +181,9 @@ class Recorder(Node):
     def _params(self) -> dict[str, Any]:
         names = ("output", "storage", "compression", "topics", "exclude", "types", "latched", "qos_depth",
                  "discovery_period_s", "status_period_s", "stamp_source", "canonical", "flush_period_s",
-                 "flush_mb", "end_s")
+                 "flush_mb", "end_s", "progress_topics", "progress_period_s", "ready_settle_s", "ready_subscribers")
         out = {n: self.get_parameter(n).value for n in names}
-        for key in ("topics", "exclude", "types", "latched"):
+        for key in ("topics", "exclude", "types", "latched", "progress_topics"):
             out[key] = [v for v in (out[key] or []) if v]
         return out
 
@@ -161,6 +200,9 @@ class Recorder(Node):
             "flush_period_s": lambda: 0.05 <= v <= 60 or f"flush_period_s: {v} outside 0.05..60 s",
             "flush_mb": lambda: 0.01 <= v <= 1024 or f"flush_mb: {v} outside 0.01..1024 MiB",
             "end_s": lambda: 0 <= v <= 1e9 or f"end_s: {v} outside 0..1e9 s",
+            "progress_period_s": lambda: 0 <= v <= 60 or f"progress_period_s: {v} outside 0..60 s",
+            "ready_settle_s": lambda: 0 <= v <= 60 or f"ready_settle_s: {v} outside 0..60 s",
+            "ready_subscribers": lambda: 0 <= v <= 1000 or f"ready_subscribers: {v} outside 0..1000",
             "types": lambda: all(not e or ("=" in e and e.count("/") >= 3) for e in v)
             or f"types: entries must read 'topic=pkg/msg/Type', got {list(v)}",
         }
@@ -212,6 +254,7 @@ class Recorder(Node):
             self._write(topic, msgtype, raw, canonical, by_header)
 
         self._subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        self._last_new_topic = time.monotonic()
         self.get_logger().info(f"recording {topic} [{msgtype}] {'latched' if latched else ''}".rstrip())
 
     def _write(self, topic: str, msgtype: str, raw: bytes, canonical: bool, by_header: bool) -> None:
@@ -234,6 +277,19 @@ class Recorder(Node):
             return
         self.bag.write_raw(topic, t_ns, data)
         self.counts[topic] += 1
+        grid = self._grid.get(topic)
+        if grid is None:
+            self._grid[topic] = [t_ns, t_ns, 0, 0]
+        elif t_ns > grid[1]:
+            step = t_ns - grid[1]
+            grid[1] = t_ns
+            grid[2] = math.gcd(grid[2], step)
+            grid[3] = step if grid[3] == 0 else min(grid[3], step)
+        if self._ready and topic in self._progress_set:
+            mark = min(self._last_t.get(t, -1) for t in self._progress_topics)
+            if mark >= 0 and (self._progress_sent < 0 or mark >= self._progress_sent + self._progress_period_ns):
+                self._progress_sent = mark
+                self._progress_pub.publish(Int64(data=mark))
         if topic == GRAPH_EVENTS_TOPIC:
             self._graph_event(raw, t_ns)
 
@@ -261,6 +317,35 @@ class Recorder(Node):
             if any(fnmatch.fnmatchcase(topic, pat) for pat in p["exclude"]):
                 continue
             self.record(topic, types[0], publishers=self.get_publishers_info_by_topic(topic))
+        self._check_ready()
+
+    def _check_ready(self) -> None:
+        """Say ready (``~/progress`` -1) once the progress topic has a publisher matched and the topic set
+        has settled."""
+        if self._ready or not self._progress_topic:
+            return
+        sub = self._subs.get(self._progress_topic)
+        if sub is None or sub.get_publisher_count() < 1:
+            return
+        if self.count_subscribers(self._progress_topic) < self._ready_subscribers:
+            return
+        if time.monotonic() - self._last_new_topic < self._ready_settle_s:
+            return
+        self._ready = True
+        self._progress_pub.publish(Int64(data=-1))
+        self.get_logger().info(f"ready: {len(self._subs)} topics subscribed; progress on {self._progress_topic}")
+
+    def lost(self) -> tuple[dict[str, int], dict[str, int]]:
+        """(lost, grid_ns): per topic on a grid (every step a multiple of the smallest), the messages
+        missing from it between the first and the last written, and the grid step [ns]."""
+        lost: dict[str, int] = {}
+        grid_ns: dict[str, int] = {}
+        for topic, (first, last, gcd, smallest) in self._grid.items():
+            if smallest <= 0 or gcd != smallest:
+                continue  # fewer than two distinct times, or not on one grid: loss unknown
+            lost[topic] = (last - first) // smallest + 1 - self.counts.get(topic, 0)
+            grid_ns[topic] = smallest
+        return lost, grid_ns
 
     # ------------------------------------------------------------------ status and close
     def counts_json(self) -> str:
@@ -289,6 +374,9 @@ class Recorder(Node):
                 self.bag.set_custom_data("hil.recorder.counts", self.counts_json())
                 if self.clamped:
                     self.bag.set_custom_data("hil.recorder.clamped", json.dumps(self.clamped, sort_keys=True))
+                lost, grid_ns = self.lost()
+                self.bag.set_custom_data("hil.recorder.lost", json.dumps(lost, sort_keys=True))
+                self.bag.set_custom_data("hil.recorder.grid_ns", json.dumps(grid_ns, sort_keys=True))
                 if self.graph_events:
                     self.bag.set_custom_data(GRAPH_EVENTS_KEY, json.dumps(self.graph_events, sort_keys=True))
                 now_ns = self._now_ns()

@@ -24,6 +24,13 @@ Modes:
   ``lockstep_timeout_s`` of waiting one step is taken with the last command and counted as a
   timeout (logged).
 ``wait_for_subscribers`` holds the start until that many /hil/truth subscriptions are matched.
+Recorder flow control (lockstep): with ``recorder_progress`` (the recorder's ``~/progress`` topic,
+e.g. ``/recorder/progress``: the newest /hil/truth time it has written, -1 when ready) the dynamics
+does not start before the recorder is ready (it waits, saying so every ``recorder_timeout_s``) and
+never runs more than ``recorder_lead_s`` of sim time past what it has written, so a recorder that
+falls behind slows the simulation instead of losing samples. Once started, if no progress comes for
+``recorder_timeout_s`` of wall time (the recorder died) one lead is stepped anyway and counted
+(``recorder_timeouts``, logged).
 External commands: ``use_external_actuators`` = ``auto`` (the first command from a source other
 than INTERNAL takes over for good), ``true`` (from the start) or ``false`` (ignored).
 """
@@ -42,8 +49,9 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Int64
 
-from hil_common.qos import QOS_COMMAND, QOS_RELIABLE
+from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_RELIABLE
 from hil_common.rosenv import run_node
 from hil_dynamics.conversions import (
     actuators_from_msg,
@@ -151,6 +159,14 @@ class DynamicsNode(Node):
         self.declare_parameter("wait_for_subscribers", 0, ParameterDescriptor(
             description="do not start stepping before /hil/truth has this many subscriptions (0 = start at once)",
             integer_range=[IntegerRange(from_value=0, to_value=1000, step=1)], **ro))
+        self.declare_parameter("recorder_progress", "", ParameterDescriptor(
+            description="lockstep: the recorder's ~/progress topic to wait for ('' = no flow control)", **ro))
+        self.declare_parameter("recorder_lead_s", 0.05, ParameterDescriptor(
+            description="lockstep flow control: sim time [s] the dynamics may run past the recorder's progress",
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=10.0)], **ro))
+        self.declare_parameter("recorder_timeout_s", 5.0, ParameterDescriptor(
+            description="lockstep flow control: wall time [s] without progress before stepping one lead anyway",
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=600.0)], **ro))
         self.declare_parameter("duration_s", 0.0, ParameterDescriptor(
             description="stop stepping after this sim time [s]; 0 = run until shut down",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e7)], **ro))
@@ -195,6 +211,14 @@ class DynamicsNode(Node):
         self.duration_ns = int(round(float(p("duration_s")) * 1e9))
         self.wait_for_subscribers = int(p("wait_for_subscribers"))
         self._started = self.wait_for_subscribers == 0
+        progress_topic = str(p("recorder_progress")) if mode == "lockstep" else ""
+        self._recorder_lead_ns = max(int(round(float(p("recorder_lead_s")) * 1e9)), self._dt_ns)
+        self.recorder_timeout_s = float(p("recorder_timeout_s"))
+        self._recorder_ns: int | None = None  # the recorder's progress (None: not heard yet)
+        self._recorder_heard = time.monotonic()
+        self.recorder_timeouts = 0
+        self.recorder_waits = 0  # ticks on which the recorder held the dynamics
+        self.states_published = 0  # /hil/truth messages (said at exit, to compare with a bag)
         self.overruns = 0
         self.timeouts = 0
         self.rejected_commands = 0
@@ -209,6 +233,9 @@ class DynamicsNode(Node):
         if self.pub_tf is None:
             self.get_logger().warning("tf2_msgs is not installed: /tf is not published (/hil/odom carries the pose)")
         self.pub_clock = self.create_publisher(Clock, "/clock", QOS_COMMAND) if mode == "lockstep" else None
+        self.sub_progress = None
+        if progress_topic:
+            self.sub_progress = self.create_subscription(Int64, progress_topic, self._on_progress, QOS_LATCHED)
         self.sub_cmd = None
         if ext != "false":
             self.sub_cmd = self.create_subscription(ActuatorCommand, "/hil/actuators", self._on_command, QOS_COMMAND)
@@ -273,6 +300,40 @@ class DynamicsNode(Node):
             self._advance()
 
     # ------------------------------------------------------------------ stepping
+    def _on_progress(self, msg: Int64) -> None:
+        now = time.monotonic()
+        if self._recorder_ns is None:  # the recorder is ready: the paced clock starts now, not at launch
+            self._wall0, self._k0 = now, self.sim.step_index
+            self.get_logger().info(f"flow control: the recorder is ready ({self.sub_progress.topic_name})")
+        self._recorder_ns = int(msg.data) if self._recorder_ns is None else max(self._recorder_ns, int(msg.data))
+        self._recorder_heard = now
+
+    def _recorder_allows(self, n: int) -> int:
+        """How many of ``n`` steps the recorder's progress allows (flow control; all without it)."""
+        if self.sub_progress is None:
+            return n
+        now = time.monotonic()
+        if self._recorder_ns is None:  # not ready yet: no step before it is (nothing recorded is lost)
+            self.recorder_waits += 1
+            if now - self._recorder_heard > self.recorder_timeout_s:
+                self._recorder_heard = now
+                self.get_logger().warning(f"flow control: waiting for the recorder to be ready on "
+                                          f"{self.sub_progress.topic_name}", throttle_duration_sec=5.0)
+            return 0
+        limit = self._recorder_ns + self._recorder_lead_ns
+        allowed = max(0, (limit - self.sim.t_ns) // self._dt_ns)
+        if allowed == 0 and now - self._recorder_heard > self.recorder_timeout_s:
+            self.recorder_timeouts += 1
+            self._recorder_heard = now
+            self.get_logger().warning(
+                f"flow control: no recorder progress for {self.recorder_timeout_s:g} s at t={self.sim.t_ns / 1e9:.3f} s;"
+                f" stepping one lead ({self.recorder_timeouts} timeouts)", throttle_duration_sec=2.0)
+            self._recorder_ns = max(self._recorder_ns, self.sim.t_ns - self._recorder_lead_ns)
+            return min(n, max(1, self._recorder_lead_ns // self._dt_ns))
+        if allowed < n:
+            self.recorder_waits += 1
+        return min(n, int(allowed))
+
     def _done(self) -> bool:
         return self.duration_ns > 0 and self.sim.t_ns >= self.duration_ns
 
@@ -280,7 +341,8 @@ class DynamicsNode(Node):
         """Lockstep with an autopilot: the next step stays within the lead past the answered step."""
         if self._t_answered_ns is None:
             return False
-        return self.sim.t_ns + self._dt_ns <= self._t_answered_ns + self.lockstep_lead_ns
+        return (self.sim.t_ns + self._dt_ns <= self._t_answered_ns + self.lockstep_lead_ns
+                and self._recorder_allows(1) == 1)
 
     def _advance(self) -> None:
         """Take the steps the newest answer releases (one lead window at most)."""
@@ -348,6 +410,8 @@ class DynamicsNode(Node):
                 self._run(50)
 
     def _run(self, n: int) -> None:
+        if self.mode == "lockstep":
+            n = self._recorder_allows(n)
         if n <= 0:
             return
         if self.duration_ns > 0:
@@ -376,6 +440,7 @@ class DynamicsNode(Node):
         # one message object reused: publish() serialises at once, and building a VehicleState costs more
         # than filling one
         self.pub_truth.publish(truth_to_msg(truth, i, self._msg))
+        self.states_published += 1
         if self.pub_clock is not None:
             self.pub_clock.publish(Clock(clock=stamp_from_ns(t_ns)))
         if self.odom_rate_hz > 0.0 and t_ns >= self._next_odom_ns:
@@ -386,8 +451,15 @@ class DynamicsNode(Node):
             self._next_odom_ns = (t_ns // period + 1) * period
 
 
+def _report_counts(node: DynamicsNode) -> None:
+    import sys
+
+    print(f"{node.get_name()}: {node.states_published} states published on /hil/truth "
+          f"({node.recorder_timeouts} flow-control timeouts)", file=sys.stderr)
+
+
 def main(args: list[str] | None = None) -> None:
-    status = run_node(DynamicsNode, args, errors=(DynamicsError,))
+    status = run_node(DynamicsNode, args, errors=(DynamicsError,), on_exit=_report_counts)
     if status:
         raise SystemExit(status)
 
