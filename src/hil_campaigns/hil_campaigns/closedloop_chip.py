@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from typing import Any
 
@@ -60,8 +60,13 @@ DEFAULT_UTC_START = datetime(2025, 1, 1, tzinfo=UTC)
 class ChipDutLog(DutLog):
     """The DUT's log of a chip-path run: the message path's, plus the drivers' counters per instance."""
 
-    drivers: dict[str, dict[str, int]] = field(default_factory=dict)
+    board: Board | None = None
     late_samples: int = 0  # physical samples a chip refused (stamped before its clock): should stay 0
+
+    @property
+    def drivers(self) -> dict[str, dict[str, int]]:
+        """The drivers' perf counters and samples delivered per sensor instance, as of now."""
+        return self.board.counters() if self.board is not None else {}
 
     def custom_data(self) -> dict[str, str]:
         """The bag custom_data entry of this log (``hil.chip_path``: counters and late samples)."""
@@ -132,6 +137,7 @@ class ChipDut(ReferenceDut):
         self.buses = {"spi0": imu_bus, "spi1": baro_bus}
         self.board = Board(self.ap, imus=imus, mags=mags, baros=baros,
                            gnss=[self._uarts[n] for n in names["gnss"]], t0_ns=0, names=names)
+        self.log.board = self.board
         self._last_imu: dict[str, tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]] = {}
 
     # ------------------------------------------------------------------ physical samples into the chips
@@ -186,5 +192,4 @@ class ChipDut(ReferenceDut):
             new = self.log.events[n_before:] + board_events
             new.sort(key=lambda e: e.t_ns)
             self.log.events[n_before:] = new
-        self.log.drivers = self.board.counters()
         return u, armed
