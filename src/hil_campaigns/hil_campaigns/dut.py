@@ -5,7 +5,8 @@ A campaign's ``dut`` key picks it:
 - ``reference`` (the default): hil_autopilot's reference autopilot (EKF per IMU, selector,
   failsafes, mission, cascaded control) flies the vehicle on the sensor data, so faults change
   flights. ``path: message`` feeds it the sensor samples the sensor nodes publish (the message
-  path); ``path: chip`` (drivers over the emulated buses) is the chip-level issue's, refused here.
+  path); ``path: chip``: its subclass
+  ``closedloop_chip.ChipDut`` feeds chip emulators and the autopilot reads them through its drivers.
 - ``none``: the truth-state controller of hil_dynamics flies the task (open loop: the flight does
   not depend on the faults; for data generation).
 
