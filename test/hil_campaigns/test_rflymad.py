@@ -97,6 +97,17 @@ def test_an_actuator_fault_in_an_open_loop_campaign_is_refused() -> None:
     assert sim_kwargs(load_campaign(ROOT / "config" / "campaigns" / "sweep_closed_loop.yaml"))["duration_s"] == 30.0
 
 
+def test_an_actuator_fault_is_refused_in_mode_ros_before_anything_starts(tmp_path: Path) -> None:
+    from hil_campaigns.runner.graph import run_ros
+    from hil_campaigns.runner.result import StageClock
+
+    c = parse_campaign("base: sweep_closed_loop.yaml\nfaults:\n  - {fault_id: f1, target: motors, layer: actuator, "
+                       "mode: loe, magnitude: 0.5, onset_s: 5.0}\n", base_dir=ROOT / "config" / "campaigns")
+    with pytest.raises(CampaignError, match=r"faults\[0\].layer.*offline only"):
+        run_ros(c, tmp_path / "bag", "mcap", None, StageClock())
+    assert not (tmp_path / "bag").exists()
+
+
 @pytest.mark.slow
 def test_a_small_subset_of_the_rflymad_sweep_runs_closed_loop(tmp_path: Path) -> None:
     text = SWEEP.read_text().replace("duration_s: [60.0]", "duration_s: [6.0]").replace(

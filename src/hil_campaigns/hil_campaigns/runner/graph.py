@@ -98,6 +98,10 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
     """
     ensure_loopback_discovery()
     kw = sim_kwargs(c)
+    for i, f in enumerate(c.faults):  # dynamics_node has no rotor-effectiveness input (yet)
+        if f.layer == "actuator":
+            raise CampaignError(f"field 'faults[{i}].layer': actuator faults run offline only (mode 'ros': the "
+                                "dynamics node cannot apply them); allowed: --mode offline", field=f"faults[{i}].layer")
     if not isinstance(kw["vehicle"], str):
         raise CampaignError("vehicle: mode 'ros' needs a vehicle name from config/vehicles (dynamics_node takes a name)")
     for name, spec in c.sensors.items():

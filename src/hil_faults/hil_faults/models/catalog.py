@@ -1,7 +1,7 @@
 """The fault catalogue: the single source of truth for layers, modes, quantities, units and ranges.
 
 Everything that validates or documents a fault reads this module: ``FaultCase.validate``, the
-campaign loader, the injector's service replies, the CLI and the README tables. Three layers:
+campaign loader, the injector's service replies, the CLI and the README tables. Four layers:
 
 - ``measurement`` (FPGA paper eq. 18-22, 26; ADAHRS Table 3 "ADAHRS faults"; PX4 and ArduPilot
   names): applied inside a sensor's measurement chain by ``MeasurementFaults``. ``stage`` says where:
