@@ -143,20 +143,18 @@ class McapStorage:
         if codec not in _COMPRESSORS:
             raise ValueError(f"codec: {codec!r} is not one of {', '.join(_COMPRESSORS)}")
         file = path / f"{path.name}.mcap"
-        self._set_up(file, file.open("xb"), compression, clock)
-        if self.compression:
-            self.compression = codec
+        self._set_up(file, file.open("xb"), compression, clock, codec)
         self.bio.write(b"\x89MCAP0\r\n")
         self.bio.write(_record(0x01, _str("ros2") + _str("hil_campaigns.bag")))
 
     def _set_up(self, file: Path, bio: BinaryIO, compression: CompressionMode,
-                clock: Callable[[], float] = time.monotonic) -> None:
+                clock: Callable[[], float] = time.monotonic, codec: str = "zstd") -> None:
         """The state of an empty storage writing to ``bio`` (``file``), shared by :meth:`__init__` and
         :meth:`reopen_scanned`."""
         self.path = file
         self.clock = clock  # seconds, for flush_period_s
         self.bio = bio
-        self.compression = "zstd" if compression == CompressionMode.STORAGE else ""
+        self.compression: str = codec if compression == CompressionMode.STORAGE else ""
         self.chunk_bytes = self.CHUNK_BYTES
         self.flush_bytes = self.FLUSH_BYTES
         self.flush_period_s: float | None = None
