@@ -15,6 +15,7 @@ from hil_campaigns.bag import read_bag
 from hil_campaigns.campaign import parse_campaign
 from hil_campaigns.closedloop_chip import CHIP_PATH_KEY
 from hil_campaigns.outcome import RUN_SUMMARY_KEY
+from hil_campaigns.report import main as report_main
 from hil_campaigns.runner import run_campaign
 from hil_campaigns.runner.offline import fly_campaign
 
@@ -93,9 +94,10 @@ def test_the_message_path_does_not_see_the_bus_fault():
 
 
 @pytest.mark.slow
-def test_the_bag_records_the_board_events_and_the_driver_counters(tmp_path):
+def test_the_bag_records_the_board_events_and_the_driver_counters_and_the_report_names_them(tmp_path, capsys):
     c = _campaign("fpga_fig10_chip_redundant", extra=SHORT.replace("15.0", "6.0"))
-    bag = read_bag(run_campaign(c, tmp_path).bag_path)
+    path = run_campaign(c, tmp_path / "run").bag_path
+    bag = read_bag(path)
     counters = json.loads(bag.custom_data[CHIP_PATH_KEY])
     assert counters["drivers"]["imu0"]["resets"] >= 5 and counters["drivers"]["imu1"]["resets"] == 0
     kinds = [m.kind for m in bag["/hil/dut/events"].messages()]
@@ -103,3 +105,6 @@ def test_the_bag_records_the_board_events_and_the_driver_counters(tmp_path):
     summary = json.loads(bag.custom_data[RUN_SUMMARY_KEY])
     assert {"kind": "sensor_timeout"}.items() <= next(e for e in summary["dut_events"]
                                                       if e["kind"] == "sensor_timeout").items()
+    assert report_main([str(path), "--out", str(tmp_path / "report"), "--no-plots"]) == 0
+    note = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("note: fault bus-open"))
+    assert "drivers read (dut path: chip)" in note and "imu0 " in note and "resets" in note

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import math
 import sys
 from collections.abc import Sequence
@@ -658,12 +659,18 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows:
     errors = report_dut.estimate_errors(run, dut) if dut is not None else dict.fromkeys(report_dut.ERROR_KEYS, math.nan)
     if summary is None:
         summary = {"outcome": f"unknown (no {RUN_SUMMARY_KEY} in the bag metadata)"}
-    # the reference DUT reads the sensor messages (dut path: message): a bus or receiver fault that leaves
-    # them untouched (peak deviation 0) cannot change the flight until the chip-level DUT path exists
-    notes = [f"fault {r.fault_id} ({r.layer} layer, {r.mode}): the DUT reads the sensor messages (dut path: "
-             f"message) and they carry no trace of it (peak deviation 0 in its window); its effect on the "
-             f"flight needs the chip-level DUT path (dut path: chip, a separate issue)"
-             for r in rows if r.layer != "measurement" and r.peak_deviation == 0.0]
+    # dut path message: the reference DUT reads the sensor messages, so a bus or receiver fault that leaves
+    # them untouched (peak deviation 0) cannot change the flight; dut path chip (the bag has the drivers'
+    # counters, closedloop_chip.CHIP_PATH_KEY): a bus fault acts on the bytes the DUT's drivers read
+    chip = run.bag.custom_data.get("hil.chip_path")
+    if chip is None:
+        notes = [f"fault {r.fault_id} ({r.layer} layer, {r.mode}): the DUT reads the sensor messages (dut path: "
+                 f"message) and they carry no trace of it (peak deviation 0 in its window); its effect on the "
+                 f"flight needs the chip-level DUT path (dut path: chip)"
+                 for r in rows if r.layer != "measurement" and r.peak_deviation == 0.0]
+    else:
+        notes = [f"fault {r.fault_id} ({r.layer} layer, {r.mode}): acts on the bus bytes the DUT's drivers read "
+                 f"(dut path: chip); drivers: {_driver_note(chip)}" for r in rows if r.layer == "communication"]
     written += report_dut.write_summary_tables(summary, errors, out, title, notes)
     if plots and dut is not None:
         plt = _plt()
@@ -673,6 +680,19 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows:
         if report_dut.plot_timeline(run, dut, summary, out / "dut_timeline.png", plt):
             written.append(out / "dut_timeline.png")
     return "\n".join([report_dut.headline(summary)] + [f"note: {n}" for n in notes])
+
+
+def _driver_note(text: str) -> str:
+    """The non-zero driver counters of a chip-path bag's ``hil.chip_path`` entry, one instance after another."""
+    try:
+        drivers = json.loads(text).get("drivers", {})
+    except (ValueError, AttributeError):
+        return "counters unreadable"
+    parts = []
+    for name, c in drivers.items():
+        errs = ", ".join(f"{k} {v}" for k, v in c.items() if v and k not in ("cycles", "delivered"))
+        parts.append(f"{name} {c.get('delivered', 0)}/{c.get('cycles', 0)} delivered" + (f" ({errs})" if errs else ""))
+    return "; ".join(parts)
 
 
 def _compare(run: RunData, args: argparse.Namespace, out: Path) -> list[Path]:

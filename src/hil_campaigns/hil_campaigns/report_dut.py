@@ -9,7 +9,8 @@ this module writes:
 * the headline: the outcome class and the stage times (fault onset -> detection, -> failsafe, ->
   loss of control), the first line ``hil report`` prints and the first line of ``run_summary.md``,
   then a note per bus / receiver fault that left the DUT's sensor messages untouched (the reference
-  DUT reads messages; such a fault needs the chip-level DUT path to act on the flight);
+  DUT reads messages; such a fault needs the chip-level DUT path to act on the flight; a chip-path bag
+  gets a note per bus fault with the drivers' counters instead);
 * ``run_summary.md`` / ``.csv``: every scalar of the run summary, the estimate's errors against
   truth (:func:`estimate_errors`), then the physical and DUT events;
 * ``dut_estimate.png``: estimated vs true roll/pitch/yaw and N/E/D position with the fault windows;
