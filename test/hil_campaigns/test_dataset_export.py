@@ -201,3 +201,21 @@ def test_bad_input_is_refused_with_the_reason_and_writes_nothing(tmp_path: Path,
     assert dataset_cli.main(["export", str(tmp_path), "--split", "0.7,0.7,0.1", "--quiet"]) == 2
     assert "--split: '0.7,0.7,0.1'; allowed: three fractions >= 0 summing to 1" in capsys.readouterr().err
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.slow
+def test_downsampled_truth_is_the_latest_truth_at_or_before_each_sample(tmp_path: Path) -> None:
+    from hil_campaigns.bag import read_bag
+    from hil_campaigns.campaign import parse_campaign
+    from hil_campaigns.dataset.columns import sensor_rows
+    from hil_campaigns.runner import run_campaign
+
+    c = parse_campaign(BASE.replace("truth_rate_hz: 0", "truth_rate_hz: 100"), source="t.yaml")
+    bag = read_bag(run_campaign(c, tmp_path).bag_path)
+    rows = sensor_rows(bag, "imu0", "imu", lambda topic: bag.topics[topic].table() if topic in bag.topics else None)
+    assert rows is not None
+    t = rows["t_ns"]
+    np.testing.assert_array_equal(rows["truth_t_ns"], t // 10_000_000 * 10_000_000)  # 100 Hz truth, held
+    truth = dict(_bag_messages(bag.path, "/hil/truth"))
+    k = int(np.flatnonzero(t == 1_234_000_000)[0])
+    assert rows["truth_pos_d_ned_m"][k] == truth[1_230_000_000].pos_ned_m[2]
