@@ -33,7 +33,7 @@ import numpy as np
 import yaml
 
 from hil_campaigns.outcome import OUTCOMES
-from hil_campaigns.sweep.files import write_atomic
+from hil_campaigns.sweep.files import write_parquet_csv
 from hil_campaigns.sweep.paths import parse_path
 
 __all__ = ["AGGREGATE_KEYS", "METRICS", "STATUS_NAMES", "aggregate_rows", "case_keys", "fault_type_of",
@@ -168,8 +168,6 @@ def write_aggregate(sweep_dir: str | os.PathLike[str], out_dir: str | os.PathLik
     """Write ``aggregate.parquet`` / ``aggregate.csv`` of a sweep directory (into ``out_dir``, default
     the sweep directory) from its index; returns the paths and the rows."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
 
     from hil_campaigns.sweep.index import read_index
 
@@ -183,12 +181,5 @@ def write_aggregate(sweep_dir: str | os.PathLike[str], out_dir: str | os.PathLik
     schema = pa.schema([(n, pa.string() if n in ("fault_type", "flight_status") else
                          pa.float64() if n == "magnitude" or ("." in n and not n.endswith(".n")) else pa.int64())
                         for n in names])
-    table = pa.table(cols, schema=schema)
-    pq_path, csv_path = out / "aggregate.parquet", out / "aggregate.csv"
-    tmp = out / "aggregate.parquet.tmp"
-    pq.write_table(table, tmp)
-    os.replace(tmp, pq_path)
-    sink = pa.BufferOutputStream()
-    pacsv.write_csv(table, sink)
-    write_atomic(csv_path, sink.getvalue().to_pybytes())
+    pq_path, csv_path = write_parquet_csv(pa.table(cols, schema=schema), out, "aggregate")
     return pq_path, csv_path, rows

@@ -11,11 +11,13 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 from hil_campaigns.bag.metadata import read_metadata
 from hil_campaigns.errors import CampaignError
 
-__all__ = ["CAMPAIGN_FILE", "MANIFEST", "bag_digest", "message_count", "run_dir_of", "write_atomic"]
+__all__ = ["CAMPAIGN_FILE", "MANIFEST", "bag_digest", "message_count", "run_dir_of", "write_atomic",
+           "write_parquet_csv"]
 
 MANIFEST = "run.json"
 CAMPAIGN_FILE = "campaign.yaml"
@@ -29,6 +31,22 @@ def write_atomic(path: Path, data: bytes) -> None:
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_bytes(data)
     os.replace(tmp, path)
+
+
+def write_parquet_csv(table: Any, out: Path, stem: str) -> tuple[Path, Path]:
+    """``<stem>.parquet`` and ``<stem>.csv`` of a pyarrow table in ``out``, each written atomically."""
+    import pyarrow as pa
+    import pyarrow.csv as pacsv
+    import pyarrow.parquet as pq
+
+    pq_path, csv_path = out / f"{stem}.parquet", out / f"{stem}.csv"
+    tmp = out / f"{stem}.parquet.tmp"
+    pq.write_table(table, tmp)
+    os.replace(tmp, pq_path)
+    sink = pa.BufferOutputStream()
+    pacsv.write_csv(table, sink)
+    write_atomic(csv_path, sink.getvalue().to_pybytes())
+    return pq_path, csv_path
 
 
 def bag_digest(bag: str | os.PathLike[str], *, checksum: bool = True) -> tuple[str, dict[str, int], int]:

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from hil_campaigns.sweep.files import CAMPAIGN_FILE, write_atomic
+from hil_campaigns.sweep.files import CAMPAIGN_FILE, write_parquet_csv
 from hil_campaigns.sweep.plan import RunPlan, canonical_json
 from hil_campaigns.sweep.spec import plain
 
@@ -93,19 +93,8 @@ def write_index(out: str | os.PathLike[str], plans: Sequence[RunPlan],
                 manifests: Mapping[str, Mapping[str, Any]], resumed: set[str] | None = None) -> tuple[Path, Path]:
     """Write ``index.parquet`` and ``index.csv`` (one row per planned run) atomically."""
     import pyarrow as pa
-    import pyarrow.csv as pacsv
-    import pyarrow.parquet as pq
 
-    out = Path(out)
-    table = pa.table(_index_rows(plans, manifests, resumed or set()))
-    pq_path, csv_path = out / "index.parquet", out / "index.csv"
-    tmp = out / "index.parquet.tmp"
-    pq.write_table(table, tmp)
-    os.replace(tmp, pq_path)
-    sink = pa.BufferOutputStream()
-    pacsv.write_csv(table, sink)
-    write_atomic(csv_path, sink.getvalue().to_pybytes())
-    return pq_path, csv_path
+    return write_parquet_csv(pa.table(_index_rows(plans, manifests, resumed or set())), Path(out), "index")
 
 
 def read_index(out: str | os.PathLike[str]) -> list[dict[str, Any]]:
