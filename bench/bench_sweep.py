@@ -18,6 +18,13 @@ faults, an MCAP bag per run). Figures are simulated seconds per wall second:
 The one-run figure is a warm run of the flight the warm-up flew (a truth-cache hit); the cold
 figure flies it.
 
+``--closed-loop``: the RflyMAD-style sweep instead (``config/sweeps/rflymad_style.yaml``: the
+reference autopilot flies each 60 s case, plus its fault-free twin for the run summary): ``--runs``
+cases spread evenly over its 930 (every fault type, flight status and seed), on a 1-worker pool, a
+2-worker pool and a 2-worker local Dask cluster (127.0.0.1), each warmed first (one 3 s case per
+worker), each writing its figures to ``--json`` as it ends; aggregate real-time factor = the cases'
+sim seconds over the batch's wall time, and the extrapolation to RflyMAD's 5,629 cases.
+
 The last line is ``BENCH_JSON {...}`` for bench/suite.py.
 """
 
@@ -37,8 +44,8 @@ for pkg in ("hil_common", "hil_dynamics", "hil_faults", "hil_sensors", "hil_adap
     if p not in sys.path:
         sys.path.insert(0, p)
 
-from hil_campaigns.sweep import load_sweep, run_sweep  # noqa: E402
-from hil_campaigns.sweep.executors import LocalPoolExecutor, SerialExecutor  # noqa: E402
+from hil_campaigns.sweep import expand, load_sweep, load_sweep_text, run_sweep  # noqa: E402
+from hil_campaigns.sweep.executors import DaskExecutor, LocalPoolExecutor, SerialExecutor  # noqa: E402
 
 BASE = ROOT / "config" / "campaigns" / "default.yaml"
 
@@ -72,14 +79,84 @@ def batch(executor, directory: Path, name: str, runs: int, duration_s: float, se
             "cpu_speed": result.sim_s_total / sum(cpus), "messages_per_run": sum(msgs) / len(msgs)}
 
 
+RFLYMAD = ROOT / "config" / "sweeps" / "rflymad_style.yaml"
+RFLYMAD_CASES = 5629
+
+
+def _cl_batch(executor, spec, out: Path, only: list[str]) -> dict:
+    t0 = time.perf_counter()
+    result = run_sweep(spec, out, executor, resume=False, only=only, force=True)
+    wall = time.perf_counter() - t0
+    done = [result.manifests[r] for r in only if r in result.manifests]
+    ok = [m for m in done if m.get("status") == "ok"]
+    if result.failed:
+        errors = {m["error"] for m in done if m.get("status") == "failed"}
+        print(f"bench_sweep: {result.failed} of {len(only)} cases failed: {'; '.join(sorted(errors))[:500]}")
+    cpu = sum(m["cpu_s"] for m in ok)
+    sim = sum(m["sim_s"] for m in ok)
+    outcomes: dict[str, int] = {}
+    for m in ok:
+        o = (m.get("run_summary") or {}).get("outcome", "?")
+        outcomes[o] = outcomes.get(o, 0) + 1
+    return {"cases": len(only), "ok": len(ok), "sim_s": sim, "wall_s": wall, "speed": sim / wall,
+            "cpu_speed": sim / cpu if cpu else float("nan"), "run_cpu_s_mean": cpu / max(len(ok), 1),
+            "hours_for_rflymad": RFLYMAD_CASES * 60.0 / (sim / wall) / 3600.0, "outcomes": outcomes,
+            "bag_mb_per_case": sum(sum(m.get("bag_sizes", {}).values()) for m in ok) / max(len(ok), 1) / 1e6}
+
+
+def closed_loop(args, d: Path) -> dict:
+    spec = load_sweep(RFLYMAD)
+    plans = expand(spec)
+    step = max(len(plans) // args.runs, 1)
+    only = [plans[(i * step + i) % len(plans)].run_id for i in range(args.runs)]  # spread: types, statuses, seeds
+    short = load_sweep_text(RFLYMAD.read_text().replace("duration_s: [60.0]", "duration_s: [3.0]").replace(
+        "faults.0.onset_s: [20.0]", "faults.0.onset_s: [1.0]"), source=str(RFLYMAD), base_dir=RFLYMAD.parent)
+    short_ids = [p.run_id for p in expand(short)]
+    figures: dict = {"cases": args.runs, "duration_s": 60.0, "profile": "full (MCAP)", "configs": {}}
+    configs = [("pool 2 workers", lambda: LocalPoolExecutor(workers=2), 2),
+               ("dask local cluster, 2 workers", lambda: DaskExecutor(workers=2), 2),
+               ("pool 1 worker", lambda: LocalPoolExecutor(workers=1), 1)]
+    for name, make, w in configs:
+        if args.configs and name.split()[0] + str(w) not in args.configs:
+            continue
+        ex = make()
+        try:
+            _cl_batch(ex, short, d / f"warm-{w}-{name[:4]}", short_ids[:w])
+            res = _cl_batch(ex, spec, d / f"cl-{w}-{name[:4]}", only)
+        finally:
+            ex.close()
+        res["workers"] = w
+        figures["configs"][name] = res
+        print(f"closed loop, {name}: {res['speed']:.2f}x real time aggregate ({res['ok']}/{res['cases']} cases x "
+              f"60 s in {res['wall_s']:.0f} s; {res['run_cpu_s_mean']:.1f} s CPU per case = {res['cpu_speed']:.2f}x "
+              f"per core; {res['bag_mb_per_case']:.0f} MB per bag; outcomes {res['outcomes']}); 5,629 cases "
+              f"would take {res['hours_for_rflymad']:.1f} h", flush=True)
+        try:
+            figures["load_avg"] = os.getloadavg()[0]
+        except OSError:
+            pass
+        if args.json:
+            Path(args.json).write_text(json.dumps(figures, indent=1, sort_keys=True))
+    return figures
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--duration", type=float, default=60.0, help="simulated seconds per run (default 60)")
     ap.add_argument("--runs", type=int, default=6, help="runs per sweep batch (default 6)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="pool sizes (default 1 2)")
     ap.add_argument("--target", type=float, default=1000.0, help="aggregate target, x real time (default 1000)")
+    ap.add_argument("--closed-loop", action="store_true",
+                    help="the RflyMAD-style closed-loop sweep on 1/2 workers and a 2-worker Dask cluster")
+    ap.add_argument("--configs", nargs="*", help="closed loop: only these of pool2 dask2 pool1")
+    ap.add_argument("--json", help="closed loop: write the figures here after each configuration")
     args = ap.parse_args(argv)
-    figures: dict = {"duration_s": args.duration}
+    if args.closed_loop:
+        with tempfile.TemporaryDirectory(prefix="hil-bench-sweep-cl-") as tmp:
+            figures = closed_loop(args, Path(tmp))
+        print("BENCH_JSON " + json.dumps(figures, sort_keys=True))
+        return 0
+    figures = {"duration_s": args.duration}
     with tempfile.TemporaryDirectory(prefix="hil-bench-sweep-") as tmp:
         d = Path(tmp)
         serial = SerialExecutor()
