@@ -108,3 +108,29 @@ def test_the_bag_records_the_board_events_and_the_driver_counters_and_the_report
     assert report_main([str(path), "--out", str(tmp_path / "report"), "--no-plots"]) == 0
     note = next(line for line in capsys.readouterr().out.splitlines() if line.startswith("note: fault bus-open"))
     assert "drivers read (dut path: chip)" in note and "imu0 " in note and "resets" in note
+
+
+@pytest.mark.slow
+def test_faults_on_the_i2c_uart_and_baro_spi_buses_reach_the_estimator_through_the_drivers():
+    """SDA open on the magnetometer (3 s), bit noise on the GNSS TX line (6 s), MISO short on the
+    barometer (10 s): each shows in the drivers' counters and then in the estimator's flags."""
+    extra = """\
+duration_s: 13.0
+faults:
+  - {fault_id: mag-open, target: mag0, layer: communication, mode: open, params: {line: sda}, onset_s: 3.0,
+     duration_s: 0.0}
+  - {fault_id: gps-noise, target: gnss0, layer: communication, mode: noise, params: {line: tx, ber: 0.002},
+     onset_s: 6.0, duration_s: 0.0}
+  - {fault_id: baro-short, target: baro0, layer: communication, mode: short, params: {line: miso},
+     onset_s: 10.0, duration_s: 0.0}
+"""
+    flight, _ = fly_campaign(_campaign("fpga_fig10_chip", extra=extra))
+    d = flight.log.drivers
+    assert d["mag0"]["bad_transfer"] > 0 and d["mag0"]["delivered"] == 150 - 1  # 20 ms cycles up to 3 s
+    assert d["gnss0"]["crc_errors"] > 0 and d["gnss0"]["delivered"] < d["gnss0"]["cycles"]
+    assert d["imu0"]["delivered"] == 13_000 - 1
+    mag_to = [e for e in _events(flight, "sensor_timeout") if e.reason.startswith("mag0")]
+    assert len(mag_to) == 1 and 3.0e9 < mag_to[0].t_ns <= 3.4e9
+    flags = {e.reason: e.t_ns for e in reversed(_events(flight, "ekf_flag"))}  # the first of each
+    assert flags["mag_timeout"] > mag_to[0].t_ns
+    assert flags["reject_baro_hgt"] >= 10.0e9  # 0xFFFFFF ADC words pass PX4's check as a wild pressure

@@ -11,8 +11,9 @@ FRD, SI, gauss), so the estimator, the selector and the failsafes see what the d
   record (FIFO empty, overflow reset, chip reset downtime) gives no sample: the estimator's own IMU
   timeout and the selector's failover act on the gap.
 - magnetometer every 20 ms (only a set DRDY gives a sample), barometer every 10 ms (D2, D1, D1, D1;
-  a zero ADC word or a bad PROM CRC gives none), GNSS: the UART is read at each call and the newest
-  NAV-PVT with a valid checksum is one epoch (``fix_type`` 0 unless gnssFixOK).
+  a zero ADC word or a bad PROM CRC gives none), GNSS: the UART is read at each call, at the last IMU
+  read time, and the newest NAV-PVT with a valid checksum is one epoch stamped then (``fix_type`` 0
+  unless gnssFixOK).
 
 PX4's reactions are the drivers' (drop the sample, count the error, reset the chip); the board adds
 the sensor timeout: an instance that delivered nothing for its :class:`SensorTimeouts` time is
@@ -169,15 +170,16 @@ class Board:
             for tb, p_pa, temp_degc in bdrv.run_until(t_ns):
                 ap.push_baro(i, tb, p_pa, temp_degc)
                 self._delivered("baro", i, tb)
+        t_read = self._t_imu  # the board's clock: the last IMU read (GNSS reads, timeouts, reports)
         for i, (port, gdrv) in enumerate(zip(self._gnss_ports, self._gnss, strict=True)):
-            pvt = gdrv.read(port.host_read(t_ns))
+            pvt = gdrv.read(port.host_read(t_read))
             if pvt is not None:
                 fix = pvt.fix_type if pvt.gnss_fix_ok else 0
-                ap.push_gnss(i, t_ns, fix, pvt.lat_deg, pvt.lon_deg, pvt.height_m, pvt.vel_ned_mps, pvt.h_acc_m,
+                ap.push_gnss(i, t_read, fix, pvt.lat_deg, pvt.lon_deg, pvt.height_m, pvt.vel_ned_mps, pvt.h_acc_m,
                              pvt.v_acc_m, pvt.s_acc_mps, pvt.num_sv)
-                self._delivered("gnss", i, t_ns)
+                self._delivered("gnss", i, t_read)
         self._t_ns = t_ns
-        self._check(t_ns)
+        self._check(t_read)
 
     def _delivered(self, kind: str, i: int, t_ns: int) -> None:
         w = self._watch[kind][i]
