@@ -134,3 +134,20 @@ faults:
     flags = {e.reason: e.t_ns for e in reversed(_events(flight, "ekf_flag"))}  # the first of each
     assert flags["mag_timeout"] > mag_to[0].t_ns
     assert flags["reject_baro_hgt"] >= 10.0e9  # 0xFFFFFF ADC words pass PX4's check as a wild pressure
+
+
+@pytest.mark.slow
+def test_without_faults_the_chip_path_flies_as_the_message_path():
+    """The default hover (its sensor faults act on the physical samples, so on both paths): the drivers'
+    quantisation and 1 ms FIFO reads leave the flight where the message path puts it."""
+    runs = {}
+    for path in ("message", "chip"):
+        c = parse_campaign(f"base: default.yaml\nname: d\nduration_s: 20.0\n"
+                           f"dut: {{name: reference, path: {path}, twin: false}}\n", base_dir=CAMPAIGNS)
+        runs[path] = fly_campaign(c)
+    (_, sm), (fc, sc) = runs["message"], runs["chip"]
+    assert sm.outcome == sc.outcome == "nominal"
+    assert np.linalg.norm(np.subtract(sm.final_pos_ned_m, sc.final_pos_ned_m)) < 0.5
+    assert abs(sm.max_est_pos_err_m - sc.max_est_pos_err_m) < 0.3
+    assert abs(sm.max_est_att_err_deg - sc.max_est_att_err_deg) < 1.0
+    assert all(c["resets"] == c["bad_transfer"] == c["crc_errors"] == 0 for c in fc.log.drivers.values())
