@@ -90,3 +90,17 @@ def test_progress_and_the_loss_count(ros_context, tmp_path):
     assert lost == {f"{PREFIX}/fast": 4, f"{PREFIX}/slow": 1}  # /odd: steps 3, 7, 14 ms are on no grid
     assert json.loads(bag.custom_data["hil.recorder.grid_ns"]) == {f"{PREFIX}/fast": 1_000_000,
                                                                     f"{PREFIX}/slow": 10_000_000}
+
+
+def test_hil_report_names_a_lossy_bag_first(tmp_path, capsys):
+    from hil_campaigns.bag import BagWriter
+    from hil_campaigns.bag.types import typestore
+    from hil_campaigns.report import main as report_main
+
+    bag = tmp_path / "bag"
+    writer = BagWriter(bag, store=typestore(), custom_data={
+        "hil.recorder.lost": json.dumps({"/hil/imu0/imu": 7, "/hil/truth": 0, "/hil/mag0/mag": 2})}).open()
+    writer.close()
+    assert report_main([str(bag), "--no-plots", "--out", str(tmp_path / "report")]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == "LOSSY bag: 9 samples missing from their topics' grids (/hil/imu0/imu: 7, /hil/mag0/mag: 2)"

@@ -10,7 +10,9 @@ which ``hil report`` prints before anything else. An event::
      "exit_code": 1, "signal": "", "wall_time_utc": "2026-...Z", "wall_s": 12.3}
 
 ``signal`` names the signal that ended the process ('' when it exited; ``exit_code`` is then its
-status); ``wall_s`` is seconds since the launch started. Pure Python (no rclpy).
+status); ``wall_s`` is seconds since the launch started. The recorder's other word on how the
+recording went, ``hil.recorder.lost`` (samples missing from each topic's grid), is read here too
+(:func:`recorder_loss`), for ``hil report``. Pure Python (no rclpy).
 """
 
 from __future__ import annotations
@@ -22,10 +24,12 @@ import time
 from collections.abc import Mapping
 from typing import Any
 
-__all__ = ["GRAPH_EVENTS_KEY", "GRAPH_EVENTS_TOPIC", "describe", "graph_events", "node_exited", "string_of_cdr"]
+__all__ = ["GRAPH_EVENTS_KEY", "GRAPH_EVENTS_TOPIC", "LOST_KEY", "describe", "graph_events", "node_exited",
+           "recorder_loss", "string_of_cdr"]
 
 GRAPH_EVENTS_TOPIC = "/hil/graph/events"
 GRAPH_EVENTS_KEY = "hil.graph.events"
+LOST_KEY = "hil.recorder.lost"  # topic -> samples missing from its grid (written by the recorder)
 _U32 = struct.Struct("<I")
 
 
@@ -77,3 +81,14 @@ def describe(event: Mapping[str, Any]) -> str:
     at = f" at t = {t:.3f} s" if isinstance(t, (int, float)) else ""
     wall = event.get("wall_time_utc")
     return f"node {event.get('node')}{where} {how}{at}" + (f" ({wall})" if wall else "")
+
+
+def recorder_loss(custom_data: Mapping[str, str]) -> dict[str, int]:
+    """The topics with samples missing from their grid (``hil.recorder.lost``, the zeros left out)."""
+    try:
+        lost = json.loads(custom_data.get(LOST_KEY) or "{}")
+    except ValueError:
+        return {}
+    if not isinstance(lost, dict):
+        return {}
+    return {str(t): int(n) for t, n in lost.items() if isinstance(n, int) and n > 0}

@@ -49,7 +49,7 @@ from hil_campaigns.bag import BagData, read_bag
 from hil_campaigns.bag.writer import incomplete_mark
 from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
-from hil_campaigns.graph_events import describe, graph_events
+from hil_campaigns.graph_events import describe, graph_events, recorder_loss
 from hil_campaigns.labels import LabelTable, read_labels
 from hil_campaigns.outcome import RUN_SUMMARY_KEY
 from hil_common.errors import HilError
@@ -619,6 +619,10 @@ def main(argv: Sequence[str] | None = None) -> int:
                   "faults after that time were not run")
         for event in graph_events(run.bag.custom_data):  # a node of the launched graph died: say so first too
             print(f"GRAPH EVENT: {describe(event)}; data after that time lack that node")
+        lost = recorder_loss(run.bag.custom_data)
+        if lost:  # the recorder could not keep up (no flow control): the data have holes
+            print(f"LOSSY bag: {sum(lost.values())} samples missing from their topics' grids ("
+                  + ", ".join(f"{t}: {n}" for t, n in sorted(lost.items())) + ")")
         out = args.out or args.bag.with_name(args.bag.name + "_report")
         out.mkdir(parents=True, exist_ok=True)
         if args.n_consec < 1 or not args.k > 0:

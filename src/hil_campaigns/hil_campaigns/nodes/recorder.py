@@ -70,7 +70,7 @@ from hil_campaigns.bag import QOS_LATCHED, QOS_RELIABLE, STORAGES, BagWriter, ca
 from hil_campaigns.bag.types import ensure_type, typestore
 from hil_campaigns.bag.writer import signals_held
 from hil_campaigns.errors import CampaignError
-from hil_campaigns.graph_events import GRAPH_EVENTS_KEY, GRAPH_EVENTS_TOPIC, describe, string_of_cdr
+from hil_campaigns.graph_events import GRAPH_EVENTS_KEY, GRAPH_EVENTS_TOPIC, LOST_KEY, describe, string_of_cdr
 from hil_common.rosenv import run_node
 
 __all__ = ["Recorder", "main"]
@@ -375,7 +375,7 @@ class Recorder(Node):
                 if self.clamped:
                     self.bag.set_custom_data("hil.recorder.clamped", json.dumps(self.clamped, sort_keys=True))
                 lost, grid_ns = self.lost()
-                self.bag.set_custom_data("hil.recorder.lost", json.dumps(lost, sort_keys=True))
+                self.bag.set_custom_data(LOST_KEY, json.dumps(lost, sort_keys=True))
                 self.bag.set_custom_data("hil.recorder.grid_ns", json.dumps(grid_ns, sort_keys=True))
                 if self.graph_events:
                     self.bag.set_custom_data(GRAPH_EVENTS_KEY, json.dumps(self.graph_events, sort_keys=True))
