@@ -157,3 +157,29 @@ def test_on_a_dask_cluster_the_workers_write_the_outputs_and_the_outcome_table_n
             for r in read_index(out):  # the bags gone (elsewhere): the index and the table need only manifests
                 shutil.rmtree(out / r["bag_path"])
             assert write_aggregate(out, tmp_path / f"again-{transfer}")[2] == table
+
+
+@pytest.mark.slow
+def test_runs_that_differ_only_in_their_faults_share_one_fault_free_twin_flight(tmp_path: Path) -> None:
+    import dataclasses
+
+    import numpy as np
+
+    from hil_campaigns.campaign import load_campaign
+    from hil_campaigns.closedloop import fly
+    from hil_campaigns.runner import offline
+    from hil_campaigns.runner.models import sim_kwargs
+
+    c = load_campaign(ROOT / "config" / "campaigns" / "sweep_closed_loop.yaml")
+    c = dataclasses.replace(c, duration_s=3.0, faults=(c.faults[0].replace(onset_s=1.0),))
+    offline._TWINS.clear()
+    twin = offline.fault_free_twin(c)
+    other = dataclasses.replace(c, name="other", faults=(c.faults[0].replace(magnitude=3.0),))
+    assert offline.fault_free_twin(other) is twin and len(offline._TWINS) == 1  # cached: not flown again
+    clean = dataclasses.replace(c, faults=())
+    fresh = fly(clean, c.dut, sim_kwargs(clean), offline.sensor_factory(clean))
+    assert np.array_equal(fresh.truth.pos_ned_m, twin.truth.pos_ned_m)  # the cached twin is the twin
+    reseeded = dataclasses.replace(c, seed=c.seed + 1)
+    assert offline.fault_free_twin(reseeded) is not twin and len(offline._TWINS) == 2  # another seed: its own
+    longer = dataclasses.replace(c, duration_s=4.0)
+    assert len(offline.fault_free_twin(longer).truth) > len(twin.truth)  # another flight: its own

@@ -12,6 +12,8 @@ filter; the sensor topics skip building what it drops), the truth rate and the c
 from __future__ import annotations
 
 import dataclasses
+import json
+from collections import OrderedDict
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -91,13 +93,34 @@ def sensor_factory(c: Campaign) -> Callable[[str], tuple[Any, np.random.Generato
     return make
 
 
+_TWINS: OrderedDict[str, ClosedLoopFlight] = OrderedDict()  # per process: a sweep's runs share their twins
+_TWINS_KEPT = 8
+
+
+def fault_free_twin(c: Campaign) -> ClosedLoopFlight:
+    """The closed-loop flight of ``c`` without its faults (same seed, task, sensors, DUT), flown once per
+    process for every campaign that differs from it only in faults, name, description or record
+    profile (the last ``_TWINS_KEPT``; the flight is deterministic, so a cached twin is the same twin)."""
+    clean = dataclasses.replace(c, faults=())
+    key = json.dumps([sim_kwargs(clean), {n: dataclasses.asdict(s) for n, s in c.sensors.items()},
+                      dataclasses.asdict(c.dut)], sort_keys=True, default=str)
+    twin = _TWINS.get(key)
+    if twin is None:
+        twin = fly(clean, c.dut, sim_kwargs(clean), sensor_factory(clean))
+        _TWINS[key] = twin
+        while len(_TWINS) > _TWINS_KEPT:
+            _TWINS.popitem(last=False)
+    else:
+        _TWINS.move_to_end(key)
+    return twin
+
+
 def fly_campaign(c: Campaign, progress: Progress | None = None) -> tuple[ClosedLoopFlight, RunSummary]:
     """The closed-loop flight of ``c`` and its summary (against the fault-free twin when asked)."""
     flight = fly(c, c.dut, sim_kwargs(c), sensor_factory(c), progress=progress)
     twin = None
     if c.dut.twin and c.faults:
-        clean = dataclasses.replace(c, faults=())
-        twin = fly(clean, c.dut, sim_kwargs(clean), sensor_factory(clean))
+        twin = fault_free_twin(c)
     elif c.dut.twin:
         twin = flight
     return flight, classify(flight, twin, c.faults)
