@@ -24,6 +24,8 @@ cases spread evenly over its 930 (every fault type, flight status and seed), on 
 2-worker pool and a 2-worker local Dask cluster (127.0.0.1), each warmed first (one 3 s case per
 worker), each writing its figures to ``--json`` as it ends; aggregate real-time factor = the cases'
 sim seconds over the batch's wall time, and the extrapolation to RflyMAD's 5,629 cases.
+``--configs twin``: three cases of one task and seed in one process, the first flying the fault-free
+twin, the others finding it cached (``runner.offline.fault_free_twin``).
 
 The last line is ``BENCH_JSON {...}`` for bench/suite.py.
 """
@@ -116,6 +118,17 @@ def closed_loop(args, d: Path) -> dict:
     configs = [("pool 2 workers", lambda: LocalPoolExecutor(workers=2), 2),
                ("dask local cluster, 2 workers", lambda: DaskExecutor(workers=2), 2),
                ("pool 1 worker", lambda: LocalPoolExecutor(workers=1), 1)]
+    if args.configs and "twin" in args.configs:  # two cases sharing task and seed, one after the other, in one process
+        same = [p for p in plans if p.replicate == 0 and p.params["task"]["type"] == "hover"][:3]
+        ex = SerialExecutor()
+        steps = []
+        for i, plan in enumerate(same):
+            res = _cl_batch(ex, spec, d / f"twin-{i}", [plan.run_id])
+            steps.append(res)
+            print(f"closed loop, serial, case {i + 1} of 3 sharing one fault-free twin: {res['run_cpu_s_mean']:.1f} s CPU "
+                  f"({res['cpu_speed']:.2f}x per core){' (flies the twin)' if i == 0 else ' (twin cached)'}", flush=True)
+        figures["twin_cache"] = {"first_cpu_s": steps[0]["run_cpu_s_mean"],
+                                 "cached_cpu_s": sum(r["run_cpu_s_mean"] for r in steps[1:]) / 2}
     for name, make, w in configs:
         if args.configs and name.split()[0] + str(w) not in args.configs:
             continue
@@ -148,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--target", type=float, default=1000.0, help="aggregate target, x real time (default 1000)")
     ap.add_argument("--closed-loop", action="store_true",
                     help="the RflyMAD-style closed-loop sweep on 1/2 workers and a 2-worker Dask cluster")
-    ap.add_argument("--configs", nargs="*", help="closed loop: only these of pool2 dask2 pool1")
+    ap.add_argument("--configs", nargs="*", help="closed loop: only these of pool2 dask2 pool1, and twin (3 cases "
+                                                 "sharing one fault-free twin, serially)")
     ap.add_argument("--json", help="closed loop: write the figures here after each configuration")
     args = ap.parse_args(argv)
     if args.closed_loop:

@@ -140,3 +140,22 @@ def test_a_small_real_closed_loop_search_finds_where_an_accel_bias_crashes(tmp_p
     crash = [br for br in res.brackets if br.level_hi == 3 or br.level_lo == 3]
     assert crash and crash[0].hi - crash[0].lo <= 6.0
     assert all(levels[m] < 3 for m in levels if m <= crash[0].lo) and all(levels[m] == 3 for m in levels if m >= crash[0].hi)
+
+
+def test_the_cli_runs_a_boundary_search_and_prints_the_brackets(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                                 monkeypatch: pytest.MonkeyPatch, kit) -> None:
+    import hil_campaigns.sweep as sweep_mod
+    from hil_campaigns.cli import sweep as sweep_cli
+
+    monkeypatch.setattr(sweep_mod, "DEFAULT_RUN_FN", STAND_IN)
+    sweep = kit.write(SEARCH.replace("values: [0.5, 1.5]", "values: [1.0]").replace("tolerance: 0.05", "tolerance: 0.5"))
+    assert sweep_cli.main([str(sweep), "--dry-run"]) == 0
+    assert capsys.readouterr().out.count("\tok\n") == 5  # the first round
+    assert sweep_cli.main([str(sweep), "--out", str(tmp_path / "b"), "--executor", "serial", "--quiet"]) == 0
+    text = capsys.readouterr()
+    assert "hil sweep: boundary round 0: 5 new points, 5 in all" in text.err
+    lines = [ln for ln in text.out.splitlines() if "->" in ln]
+    assert [ln.split(":")[0].strip() for ln in lines] == ["absorbed -> degraded at faults.0.onset_s = 1",
+                                                         "degraded -> failsafe at faults.0.onset_s = 1",
+                                                         "failsafe -> crash at faults.0.onset_s = 1"]
+    assert "between 1.875 and 2.1875" in lines[0] and "boundary.png" in text.out

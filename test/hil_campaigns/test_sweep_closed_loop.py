@@ -183,3 +183,22 @@ def test_runs_that_differ_only_in_their_faults_share_one_fault_free_twin_flight(
     assert offline.fault_free_twin(reseeded) is not twin and len(offline._TWINS) == 2  # another seed: its own
     longer = dataclasses.replace(c, duration_s=4.0)
     assert len(offline.fault_free_twin(longer).truth) > len(twin.truth)  # another flight: its own
+
+
+def test_the_cli_prints_the_disk_estimate_refuses_what_does_not_fit_and_force_overrides(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch, kit) -> None:
+    import hil_campaigns.sweep as sweep_mod
+    from hil_campaigns.cli import sweep as sweep_cli
+
+    monkeypatch.setattr(sweep_mod, "DEFAULT_RUN_FN", kit.stand_in)
+    sweep, out = kit.write(kit.grid), tmp_path / "cli"
+    usage = shutil.disk_usage(tmp_path)
+    monkeypatch.setattr("hil_campaigns.sweep.disk.shutil.disk_usage", lambda p: usage._replace(free=1000))
+    assert sweep_cli.main([str(sweep), "--out", str(out), "--executor", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert "hil sweep: disk: " in err and "1000 B" not in err and "not enough space" in err and "--force" in err
+    assert not out.exists()
+    assert sweep_cli.main([str(sweep), "--out", str(out), "--executor", "serial", "--force", "--quiet"]) == 0
+    text = capsys.readouterr()
+    assert "hil sweep: disk: 6 runs x 12 sim s in all need about 21.0 MB" in text.err
+    assert "ok 6" in text.out and "aggregate.csv" in text.out and (out / "aggregate.csv").is_file()
