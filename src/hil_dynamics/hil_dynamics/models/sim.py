@@ -302,7 +302,7 @@ class Simulator:
 
     def _noise(self, k0: int, n: int) -> NDArray[np.float64]:
         """Gust white noise for steps k0 .. k0+n-1, a pure function of (seed, step index)."""
-        if not np.any(self._gust_b):
+        if not self._gust_b.any():
             return np.zeros((n, 3))
         out = np.empty((n, 3))
         b0, b1 = k0 // _NOISE_BLOCK, (k0 + n - 1) // _NOISE_BLOCK

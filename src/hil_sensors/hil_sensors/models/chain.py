@@ -258,6 +258,7 @@ class MeasurementChain:
         self._dead = DeadZone(cfg.threshold, k)
         self._sat = Saturation(cfg.full_scale_low, cfg.full_scale_high, k)
         self._quant = Quantiser(cfg.lsb, k)
+        self._pass_lsb = self._quant.lsb if self._quant.enabled else np.ones_like(self._quant.lsb)  # the pass's LSB
         self.faults = faults
         self.input_is_temperature = bool(input_is_temperature)
         if self.input_is_temperature and not (getattr(self._dynamics, "passthrough", False) and self._delay is None):
@@ -311,7 +312,7 @@ class MeasurementChain:
         win = bi.gm_window(n) if n else None
         bbuf, bd, bn0, bj0 = win if win is not None else (_NO_STATE, 1, 0, 0)
         dead, sat, quant = self._dead, self._sat, self._quant
-        lsb = quant.lsb if quant.enabled else np.ones_like(quant.lsb)
+        lsb = self._pass_lsb
         fz = fault if fault is not None else _NO_FAULTS
         clean = chain_loop(readonly_input(t, np.int64), readonly_input(ts, np.int64), readonly_input(xs), resample,
                            readonly_input(tt, np.int64), readonly_input(temps), resample_t, use_temp, fb, fa, zi,
