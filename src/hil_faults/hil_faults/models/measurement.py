@@ -158,7 +158,8 @@ class MeasurementFaults:
         self._ids: tuple[str, ...] = ()
         self._modes: tuple[str, ...] = ()
         k = n_axes
-        self._neutral = PreEffects(*(_frozen(np.zeros((0, k))) for _ in range(4)), _frozen(np.zeros(0)))
+        self._neutral = PreEffects(_frozen(np.ones((0, k))), _frozen(np.zeros((0, k))), _frozen(np.ones((0, k))),
+                                   _frozen(np.zeros((0, k))), _frozen(np.zeros(0)))
         self._last_t: int | None = None
         self._stuck_last_in: FloatArray | None = None
         self._hist_t = np.zeros(0, dtype=np.int64)

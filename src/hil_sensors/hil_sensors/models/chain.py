@@ -322,7 +322,7 @@ class MeasurementChain:
                            bd, bn0, bj0, bi.temp_coeff, bi.reference_temp_degc, bi.temperature_dependent, nz,
                            dead.threshold, sat.low, sat.high, lsb, dead.enabled, quant.enabled, y_out, temp_out,
                            b_out, keep, fault is not None, fz.p0, fz.p1, fz.scale, fz.bias, fz.gain, fz.extra,
-                           fz.faulted, fz.tail, fz.last, fz.count, np.empty((n, k)) if clean_buf is None else clean_buf)
+                           fz.faulted, fz.tail, fz.last, fz.apart, np.empty((n, k)) if clean_buf is None else clean_buf)
         bi.skip(n)
         return clean, y_out, temp_out, b_out
 
@@ -476,7 +476,7 @@ class MeasurementChain:
         if quiet:
             self.faults.skip_post(t, fused.last)  # type: ignore[attr-defined]
             # no fault touched the batch and no value was computed apart: the clean batch itself
-            same = p0 == p1 and int(fused.count[0]) == 0
+            same = p0 == p1 and int(fused.apart[0]) == 0
             out, valid = (clean_out if same else fused.faulted), np.ones(n, dtype=bool)
         else:
             u, valid = self.faults.post(t, fused.faulted)
@@ -488,7 +488,7 @@ class MeasurementChain:
 class _FusedFaults(NamedTuple):
     """The compiled pass's fault inputs: pre effects ``(p1 - p0, k)`` of samples ``[p0, p1)``, the
     output ``faulted (n, k)`` (``u*``, or its tail with ``tail``), ``last (k,)`` (the last ``u*`` row) and
-    ``count (1,)`` (samples outside ``[p0, p1)`` whose faulted value was computed apart from the clean one)."""
+    ``apart (1,)`` (samples outside ``[p0, p1)`` whose faulted value was computed apart from the clean one)."""
 
     p0: int
     p1: int
@@ -499,7 +499,7 @@ class _FusedFaults(NamedTuple):
     faulted: FloatArray
     tail: bool
     last: FloatArray
-    count: NDArray[np.int64]
+    apart: NDArray[np.int64]
 
 
 _NO_FAULTS = _FusedFaults(0, 0, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, _NO_STATE, False, _ZERO,
