@@ -10,6 +10,8 @@ real-time factor (flow control turns a slow recorder into a slow simulation, not
 
     python bench/bench_recorder.py --wall 30            # flow control (the default graph)
     python bench/bench_recorder.py --wall 30 --no-flow  # without
+    python bench/bench_recorder.py --alone 20000        # the recorder node alone, one process: N queued
+                                                        # sensor_msgs/Imu on 4 topics, messages per CPU s
 
 Run it under scripts/env.sh, with the workspace built.
 """
@@ -78,11 +80,63 @@ def run(wall_s: float, flow: bool, workdir: Path) -> dict[str, object]:
             "published_recorded": pub, "stop_s": round(stop_s, 1)}
 
 
+def alone(n: int) -> dict[str, object]:
+    """The Recorder node in this process: ``n`` sensor_msgs/Imu queued on each of 4 topics, then timed
+    while it takes and writes them all (wall and process CPU)."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Imu
+
+    from hil_campaigns.nodes.recorder import Recorder
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=int(os.environ.get("ROS_DOMAIN_ID", "69")))
+    with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
+        pub_node = rclpy.create_node("bench_pub", context=ctx)
+        qos = QoSProfile(depth=n, reliability=ReliabilityPolicy.RELIABLE)
+        pubs = [pub_node.create_publisher(Imu, f"/hil/bench{i}/imu", qos) for i in range(4)]
+        rec = Recorder(context=ctx, parameter_overrides=[
+            rclpy.parameter.Parameter("output", value=str(Path(tmp) / "bag")),
+            rclpy.parameter.Parameter("stamp_source", value="header"),
+            rclpy.parameter.Parameter("qos_depth", value=min(n, 100_000))])
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(rec)
+        deadline = time.monotonic() + 30
+        while not all(p.get_subscription_count() for p in pubs) and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        msg = Imu()
+        msg.orientation.w = 1.0
+        msg.header.frame_id = "imu0"
+        for k in range(n):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 1_000_000_000)
+            for p in pubs:
+                p.publish(msg)
+        t0, c0 = time.perf_counter(), time.process_time()
+        while sum(rec.counts.values()) < 4 * n and time.perf_counter() - t0 < 120:
+            ex.spin_once(timeout_sec=0.1)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        got = sum(rec.counts.values())
+        rec.destroy_node()
+        pub_node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return {"messages": got, "queued": 4 * n, "wall_s": round(wall, 3), "cpu_s": round(cpu, 3),
+            "msg_per_wall_s": round(got / wall), "msg_per_cpu_s": round(got / cpu)}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--wall", type=float, default=30.0, help="wall seconds the graph records (default 30)")
     ap.add_argument("--no-flow", action="store_true", help="the dynamics does not wait for the recorder")
+    ap.add_argument("--alone", type=int, default=0, metavar="N",
+                    help="instead: the recorder alone, N queued messages on each of 4 topics")
     args = ap.parse_args()
+    if args.alone:
+        res_alone = alone(args.alone)
+        print(json.dumps(res_alone))
+        print(f"recorder alone: {res_alone['messages']}/{res_alone['queued']} messages, "
+              f"{res_alone['msg_per_wall_s']}/s wall, {res_alone['msg_per_cpu_s']} per CPU s")
+        return
     with tempfile.TemporaryDirectory(prefix="bench-recorder-") as tmp:
         res = run(args.wall, not args.no_flow, Path(tmp))
     print(json.dumps(res, indent=1))

@@ -18,7 +18,7 @@ nodes:
       rate_hz: 1000.0
       task: "type: hover\nalt_m: 10\n"
       seed: 1
-      recorder_progress: /recorder/progress  # flow control: never more than 50 ms of sim time past the bag
+      recorder_progress: /recorder/progress  # flow control: never more than recorder_lead_s (0.05 s) past the bag
   - package: hil_sensors
     executable: imu_node
     name: imu0

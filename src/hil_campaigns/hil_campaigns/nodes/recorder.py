@@ -78,6 +78,7 @@ __all__ = ["Recorder", "main"]
 _STAMP_SOURCES = ("receive", "header")
 _COMPRESSION = ("none", "zstd")
 _HEADER_STAMP = struct.Struct("<iI")  # header.stamp right after the 4-byte CDR header
+_DRAIN_MAX = 256  # messages taken from one subscription per executor callback (see Recorder._drain)
 
 
 def _message_class(msgtype: str) -> Any:
@@ -252,6 +253,7 @@ class Recorder(Node):
 
         def on_message(raw: bytes, topic: str = topic, msgtype: str = msgtype) -> None:
             self._write(topic, msgtype, raw, canonical, by_header)
+            self._drain(topic, msgtype, canonical, by_header)
 
         self._subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
         self._last_new_topic = time.monotonic()
@@ -292,6 +294,26 @@ class Recorder(Node):
                 self._progress_pub.publish(Int64(data=mark))
         if topic == GRAPH_EVENTS_TOPIC:
             self._graph_event(raw, t_ns)
+
+    def _drain(self, topic: str, msgtype: str, canonical: bool, by_header: bool) -> None:
+        """Take what else is waiting on ``topic`` now, up to ``_DRAIN_MAX`` messages, without a round
+        through the executor: rclpy rebuilds its wait set for every message it hands out, which costs
+        more than writing one (bench_recorder.py --alone: 10,700 messages per CPU s with one message per
+        wait, 62,000-78,000 with the drain)."""
+        sub = self._subs.get(topic)
+        if sub is None:
+            return
+        for _ in range(_DRAIN_MAX):
+            if self._closed:
+                return
+            try:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+            except Exception:  # noqa: BLE001 - a subscription destroyed at shutdown: the executor's turn again
+                return
+            if got is None:
+                return
+            self._write(topic, msgtype, got[0], canonical, by_header)
 
     def _graph_event(self, raw: bytes, t_ns: int) -> None:
         try:
