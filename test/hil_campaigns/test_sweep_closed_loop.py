@@ -13,7 +13,7 @@ import pytest
 from hil_campaigns.errors import CampaignError
 from hil_campaigns.sweep import load_sweep, read_index, run_sweep
 from hil_campaigns.sweep.aggregate import aggregate_rows, fault_type_of, flight_status_of
-from hil_campaigns.sweep.disk import BYTES_PER_SIM_S, estimate_disk
+from hil_campaigns.sweep.disk import estimate_disk, table_rate
 from hil_campaigns.sweep.executors import SerialExecutor
 from hil_campaigns.sweep.plan import expand
 
@@ -63,7 +63,7 @@ def test_a_sweep_refuses_to_start_when_its_bags_will_not_fit_and_writes_nothing(
                                                                                  monkeypatch) -> None:
     spec = load_sweep(kit.write(kit.grid))
     est = estimate_disk(tmp_path / "out", expand(spec))
-    assert est.sim_s == 6 * 2.0 and est.bytes_needed == pytest.approx(12.0 * BYTES_PER_SIM_S["full"])
+    assert est.sim_s == 6 * 2.0 and est.bytes_needed == pytest.approx(12.0 * 101.9e6 / 60 * 1.05)  # full, 5 % margin
     usage = shutil.disk_usage(tmp_path)
     monkeypatch.setattr("hil_campaigns.sweep.disk.shutil.disk_usage",
                         lambda p: usage._replace(free=int(est.bytes_needed) - 1))
@@ -76,6 +76,17 @@ def test_a_sweep_refuses_to_start_when_its_bags_will_not_fit_and_writes_nothing(
     assert result.ok == 6 and not seen[0].fits
 
 
+def test_the_table_rate_follows_the_record_profile_truth_rate_and_compression(kit) -> None:
+    kit.write(kit.base_text + "record: {profile: dataset, truth_rate_hz: 100.0, compression: none}\n", "rec.yaml")
+    spec = load_sweep(kit.write(kit.grid.replace("base: base.yaml", "base: rec.yaml").replace(
+        "parameters:\n", "parameters:\n  record.truth_rate_hz: [50.0]\n  record.compression: [zstd]\n")))
+    est = estimate_disk("/nonexistent/out", expand(spec))  # a missing --out: the free space of its volume
+    assert est.rates == {"dataset/100/zstd": pytest.approx(8.2e6 / 60 * 1.05)}
+    assert table_rate("dataset/step/none") > table_rate("dataset/100/zstd")
+    assert table_rate("dataset/10/brotli") == table_rate("dataset/step/none")  # unmeasured: an upper bound
+    assert table_rate("tiny/step/none") == table_rate("full/step/none")
+
+
 def test_a_resumed_sweep_estimates_from_its_own_finished_runs(tmp_path: Path, kit) -> None:
     spec = load_sweep(kit.write(kit.grid))
     out = tmp_path / "out"
@@ -85,9 +96,9 @@ def test_a_resumed_sweep_estimates_from_its_own_finished_runs(tmp_path: Path, ki
     run_sweep(spec, out, SerialExecutor(), run_fn=kit.stand_in, on_disk=seen.append)
     bag = out / read_index(out)[0]["bag_path"]
     rate = sum(p.stat().st_size for p in bag.rglob("*") if p.is_file()) / 2.0
-    assert seen[0].runs == 4 and seen[0].rates["full"] == pytest.approx(rate, rel=0.05)
+    assert seen[0].runs == 4 and seen[0].rates["full/step/none"] == pytest.approx(rate, rel=0.05)
     assert "measured on this sweep's finished runs" in seen[0].source
-    assert seen[0].bytes_needed == pytest.approx(4 * 2.0 * seen[0].rates["full"])
+    assert seen[0].bytes_needed == pytest.approx(4 * 2.0 * seen[0].rates["full/step/none"])
 
 
 @pytest.mark.slow
@@ -200,5 +211,5 @@ def test_the_cli_prints_the_disk_estimate_refuses_what_does_not_fit_and_force_ov
     assert not out.exists()
     assert sweep_cli.main([str(sweep), "--out", str(out), "--executor", "serial", "--force", "--quiet"]) == 0
     text = capsys.readouterr()
-    assert "hil sweep: disk: 6 runs x 12 sim s in all need about 21.0 MB" in text.err
+    assert "hil sweep: disk: 6 runs x 12 sim s in all need about 21.4 MB (full/step/none 1.78 MB/sim-s" in text.err
     assert "ok 6" in text.out and "aggregate.csv" in text.out and (out / "aggregate.csv").is_file()

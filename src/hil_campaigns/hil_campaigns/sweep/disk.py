@@ -1,11 +1,10 @@
 """The disk-space estimate a sweep makes before it starts (:func:`estimate_disk`, :func:`check_disk`).
 
-Bytes a run's bag takes per simulated second, per record profile (the campaign's
-``record.profile``, ``full`` when absent), times the planned sim seconds (each run's
+Bytes a run's bag takes per simulated second, per record setting (the campaign's ``record``:
+profile, truth rate, compression; ``full`` when absent), times the planned sim seconds (each run's
 ``duration_s``) of the runs still to do. The rate comes from the sweep's own finished runs when it
 has some (their bag sizes over their sim seconds: the measured figure of this very campaign), else
-from :data:`BYTES_PER_SIM_S`, measured on this project's bags (an unknown profile counts as
-``full``, the largest). :func:`check_disk` refuses with a ``CampaignError`` naming the numbers when
+from :data:`MB_PER_MIN`, measured on this project's bags (upper bounds where not measured). :func:`check_disk` refuses with a ``CampaignError`` naming the numbers when
 the estimate exceeds the free space of the output volume, unless ``force``.
 """
 
@@ -23,12 +22,29 @@ from hil_campaigns.errors import CampaignError
 from hil_campaigns.sweep.files import MANIFEST
 from hil_campaigns.sweep.plan import RunPlan
 
-__all__ = ["BYTES_PER_SIM_S", "DiskEstimate", "check_disk", "estimate_disk", "measured_rate"]
+__all__ = ["BYTES_PER_SIM_S", "MB_PER_MIN", "DiskEstimate", "check_disk", "estimate_disk", "measured_rate",
+           "table_rate"]
 
-# Bag bytes per simulated second, MCAP, the default sensor set (imu 1 kHz, mag 100 Hz, baro 50 Hz,
-# GNSS 5 Hz): `full` measured on the closed-loop default campaign (20.0 MB for 12 s, with the DUT
-# topics; open loop 98 MB per minute), rounded up. Profiles not listed count as `full`.
-BYTES_PER_SIM_S: Mapping[str, float] = {"full": 1.75e6}
+# Bag sizes of the default campaign, 60 s closed loop (imu 1 kHz, mag 100 Hz, baro 50 Hz, GNSS 5 Hz),
+# MB per minute, per (profile, truth, compression): the README's record-profile table
+# (bench/bench_record_profiles.py). truth "step": every physics step; "100": 100 Hz, an upper bound
+# for any lower rate. A cell not measured falls back to the same profile's every-step uncompressed
+# size, an unknown profile to full's: upper bounds, which the sweep's finished runs then correct.
+MB_PER_MIN: Mapping[tuple[str, str, str], float] = {
+    ("full", "step", "none"): 101.9, ("full", "step", "zstd"): 31.0, ("full", "step", "lz4"): 42.3,
+    ("dataset", "step", "none"): 63.5, ("dataset", "step", "zstd"): 24.0, ("dataset", "step", "lz4"): 29.5,
+    ("dataset", "100", "none"): 39.5, ("dataset", "100", "zstd"): 8.2, ("dataset", "100", "lz4"): 11.3,
+}
+MARGIN = 1.05  # the table's bags are one campaign's; sensors at other rates write more or less
+BYTES_PER_SIM_S: Mapping[str, float] = {
+    "/".join(k): v * 1e6 / 60.0 * MARGIN for k, v in MB_PER_MIN.items()}  # "profile/truth/compression"
+
+
+def table_rate(key: str) -> float:
+    """Bytes per sim second of a ``profile/truth/compression`` key from :data:`BYTES_PER_SIM_S`."""
+    profile, _, _ = key.split("/")
+    fallback = f"{profile}/step/none" if f"{profile}/step/none" in BYTES_PER_SIM_S else "full/step/none"
+    return BYTES_PER_SIM_S.get(key, BYTES_PER_SIM_S[fallback])
 
 
 @dataclass(frozen=True)
@@ -57,12 +73,15 @@ def _gb(n: float) -> str:
 
 
 def _plan_profile(plan: RunPlan) -> tuple[str, float]:
-    """(record profile, duration_s) of an expanded campaign."""
+    """(``profile/truth/compression`` key, duration_s) of an expanded campaign."""
     doc = yaml.safe_load(plan.campaign_text)
-    record = doc.get("record") if isinstance(doc, Mapping) else None
-    profile = record.get("profile", "full") if isinstance(record, Mapping) else "full"
-    duration = doc.get("duration_s", 0.0) if isinstance(doc, Mapping) else 0.0
-    return str(profile), float(duration) if isinstance(duration, int | float) else 0.0
+    doc = doc if isinstance(doc, Mapping) else {}
+    record = doc.get("record") if isinstance(doc.get("record"), Mapping) else {}
+    truth_hz = record.get("truth_rate_hz") or 0.0
+    truth = "100" if isinstance(truth_hz, int | float) and 0 < truth_hz <= 100.0 else "step"
+    key = f"{record.get('profile', 'full')}/{truth}/{record.get('compression', 'none')}"
+    duration = doc.get("duration_s", 0.0)
+    return key, float(duration) if isinstance(duration, int | float) else 0.0
 
 
 def measured_rate(out: Path, plans: Sequence[RunPlan]) -> dict[str, float]:
@@ -98,7 +117,7 @@ def estimate_disk(out: str | Path, todo: Sequence[RunPlan], finished: Sequence[R
             rates[profile] = measured[profile]
             sources.add("measured on this sweep's finished runs")
         else:
-            rates[profile] = BYTES_PER_SIM_S.get(profile, BYTES_PER_SIM_S["full"])
+            rates[profile] = table_rate(profile)
             sources.add("the measured table of hil_campaigns.sweep.disk")
     needed = sum(rates[p] * s for p, s in sim_by_profile.items())
     probe = out
