@@ -89,3 +89,39 @@ def test_a_board_needs_one_device_per_autopilot_instance_and_a_positive_imu_peri
 
 def test_motor_commands_become_pwm_widths_clipped_to_1000_2000_us():
     assert pwm_us([0.0, 0.5, 1.0, 1.4, -0.2, np.nan]).tolist() == [1000.0, 1500.0, 2000.0, 2000.0, 1000.0, 1000.0]
+
+
+def _two_imus_turning_apart(cut_imu0: bool) -> ReferenceAutopilot:
+    """Two IMUs at rest; imu1's gyro reads 0.5 rad/s about z from 1 s on (imu0 keeps 0); imu0's MISO cut
+    at 0.5 s when asked. The autopilot runs its 250 Hz periods on what the board delivers."""
+    ap = ReferenceAutopilot(PARAMS, n_imu=2, n_mag=0, n_baro=0, n_gnss=0)
+    ap.airborne_start(0, [0.0, 0.0, -10.0], [0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0])
+    bus = SpiBus(3, 8e6)
+    rng = np.random.default_rng(3)
+    ports = []
+    for i in range(2):
+        chip = Icm20689()
+        bus.attach(i, chip, "icm20689", i, f"imu{i}")
+        g = rng.normal(0.0, 0.003, (24_001, 3))  # sensor noise: a constant output would be "stuck"
+        if i == 1:
+            g[8_000:, 2] += 0.5
+        a = rng.normal(0.0, 0.03, (12_001, 3)) + [0.0, 0.0, -9.80665]
+        chip.push_samples(0, g, a, 30.0)
+        ports.append(Cuttable(bus))
+    board = Board(ap, imus=[SpiDevice(p, i) for i, p in enumerate(ports)])
+    for k in range(1, 751):  # 3 s
+        t = k * 4 * MS
+        ports[0].cut = cut_imu0 and t > 500 * MS
+        board.run_until(t - 1)
+        ap.update(t)
+    return ap
+
+
+def test_a_timed_out_imu_is_no_reference_for_the_consistency_check_of_the_other():
+    from hil_autopilot.models import core as C
+
+    both = _two_imus_turning_apart(cut_imu0=False)  # both deliver: the check sees them disagree
+    assert (both.status(0).fault_flags | both.status(1).fault_flags) & C.F_IMU_INCONS
+    cut = _two_imus_turning_apart(cut_imu0=True)  # imu0 timed out: imu1 is not judged against its stale means
+    assert cut.status(0).fault_flags & C.F_IMU_TIMEOUT
+    assert not cut.status(1).fault_flags & C.F_IMU_INCONS

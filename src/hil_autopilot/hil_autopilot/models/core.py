@@ -1249,16 +1249,27 @@ def step(t_ns: int, PRM, ROT, MIX, MIS, X, PC, IB, MB, BB, GB, QI, AUX, CS, EV, 
         else:
             for k in range(7):
                 x[X_DANG + k] = 0.0
-    # ---- IMU-to-IMU consistency (median of three, or the pair)
+    # ---- IMU-to-IMU consistency (median of three, or the pair) among the IMUs that deliver: a timed-out
+    # IMU's last means are no reference (PX4's voter drops a stale sensor), and it is not judged itself
     if n_imu >= 2:
         a = dtc / (0.5 + dtc)
+        n_live = 0
+        for j in range(n_imu):
+            if (int(X[j, X_FLAGS]) & F_IMU_TIMEOUT) == 0:
+                W[16 + n_live] = j
+                n_live += 1
         for i in range(n_imu):
+            if n_live < 2 or (int(X[i, X_FLAGS]) & F_IMU_TIMEOUT) != 0:
+                X[i, X_T_CONS0] = -1.0
+                X[i, X_FLAGS] = int(X[i, X_FLAGS]) & ~F_IMU_INCONS
+                continue
             eg = 0.0
             ea = 0.0
             for ax in range(3):
-                if n_imu == 2:
-                    rg = X[1 - i, X_GMEAN + ax]
-                    ra = X[1 - i, X_AMEAN + ax]
+                if n_live == 2:
+                    o = int(W[16]) if int(W[17]) == i else int(W[17])
+                    rg = X[o, X_GMEAN + ax]
+                    ra = X[o, X_AMEAN + ax]
                 else:
                     for j in range(n_imu):
                         W[j] = X[j, X_GMEAN + ax]
