@@ -407,10 +407,16 @@ def readonly_input(a: ArrayLike, dtype: type = np.float64) -> NDArray[Any]:
     A compiled kernel is compiled once per argument type, and numba types a read-only array (truth
     arrays are read-only) apart from a writeable one; handing every input over read-only keeps one
     compiled version of each kernel (a fresh cache compiles the chain's pass once, not three times)."""
-    if isinstance(a, np.ndarray) and a.dtype == dtype and a.flags.c_contiguous and not a.flags.writeable:
-        return a
-    v: NDArray[Any] = np.ascontiguousarray(a, dtype=dtype).view()
-    v.flags.writeable = False
+    if isinstance(a, np.ndarray) and a.dtype == dtype:
+        flags = a.flags  # (one flags object: each .flags makes a new one)
+        if flags.c_contiguous:
+            if not flags.writeable:
+                return a
+            v: NDArray[Any] = a.view()
+            v.setflags(write=False)
+            return v
+    v = np.ascontiguousarray(a, dtype=dtype).view()
+    v.setflags(write=False)
     return v
 
 
