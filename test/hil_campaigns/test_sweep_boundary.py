@@ -79,7 +79,7 @@ def test_the_search_brackets_every_known_threshold_within_the_tolerance_in_few_r
     # bisection: ~log2(10 / 0.05) = 8 midpoints per change, far fewer than a 0.05-step grid (2 x 201)
     assert res.points == res.runs_executed <= 10 + 2 * 3 * 8
     rows = read_index(tmp_path / "out")
-    assert len(rows) == res.points and all(r["status"] == "ok" for r in rows)
+    assert len(rows) == res.points and all(r["status"] == "ok" for r in rows) and res.failed == 0
     table = (tmp_path / "out" / "boundary.csv").read_text().splitlines()
     assert table[0].startswith("onset_s,class_lo,class_hi,magnitude_lo") and len(table) == 1 + 6
     assert (tmp_path / "out" / "boundary.png").stat().st_size > 10_000

@@ -90,13 +90,14 @@ def _boundary(spec, out, executor, args, progress) -> int:  # type: ignore[no-un
         executor.close()
     b = spec.boundary
     print(f"boundary {spec.name}: {res.points} points in {res.rounds} rounds ({res.runs_executed} runs executed"
-          f"{', stopped by max_runs' if res.stopped_by_budget else ''}); {len(res.brackets)} class changes of {b.path}:")
+          f"{f', {res.failed} failed' if res.failed else ''}{', stopped by max_runs' if res.stopped_by_budget else ''}); "
+          f"{len(res.brackets)} class changes of {b.path}:")
     for br in res.brackets:
         at = f" at {b.onset_path} = {br.onset_s:g}" if br.onset_s is not None else ""
         r = br.row()
         print(f"  {r['class_lo']} -> {r['class_hi']}{at}: between {br.lo:.6g} and {br.hi:.6g} (~{br.estimate:.6g})")
     print("wrote " + ", ".join(str(p) for p in res.written))
-    return 1 if res.sweep.failed else 0
+    return 1 if res.failed else 0
 
 
 def main(argv: list[str] | None = None) -> int:

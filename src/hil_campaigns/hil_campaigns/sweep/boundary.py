@@ -143,6 +143,7 @@ class BoundaryResult:
     sweep: SweepResult
     written: tuple[Path, ...]
     stopped_by_budget: bool
+    failed: int = 0  # evaluated points whose run failed (left out of the brackets)
 
 
 def run_boundary(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any = None, *,
@@ -182,7 +183,8 @@ def run_boundary(spec: SweepSpec, out_dir: str | os.PathLike[str], executor: Any
     found = tuple(brackets(b, rows))
     written = write_boundary(out, spec, found, rows, plots=plots)
     return BoundaryResult(brackets=found, rounds=round_no + 1, points=len(points), runs_executed=executed,
-                          sweep=result, written=written, stopped_by_budget=budget_hit)
+                          sweep=result, written=written, stopped_by_budget=budget_hit,
+                          failed=sum(r.get("status") == "failed" for r in rows))
 
 
 def write_boundary(out: Path, spec: SweepSpec, found: Sequence[Bracket], rows: Sequence[Mapping[str, Any]], *,
