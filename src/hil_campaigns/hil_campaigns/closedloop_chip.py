@@ -108,14 +108,20 @@ class ChipDut(ReferenceDut):
     def __init__(self, spec: DutSpec, c: Campaign, task: CompiledTask, sensors: Mapping[str, str]) -> None:
         super().__init__(spec, c.vehicle, task, sensors)
         self.log: ChipDutLog = ChipDutLog()
-        faults = tuple(c.faults)
+        comm_faults = tuple(f for f in c.faults if f.layer == "communication")
+
+        def on(targets: list[str]) -> tuple[Any, ...]:
+            """The communication faults that can act on a bus with these chips (an empty target: all);
+            a bus without any keeps the injector's clean fast path."""
+            return tuple(f for f in comm_faults if not f.target or f.target in targets)
+
         self._utc = datetime.fromisoformat(c.start_epoch) if c.start_epoch else DEFAULT_UTC_START
         names: dict[str, list[str]] = {"imu": [], "mag": [], "baro": [], "gnss": []}
         for name, kind in sensors.items():
             names[kind].append(name)
         self.chips: dict[str, Any] = {}
-        imu_bus = SpiBus(3, 8e6, BusFaultInjector(faults))
-        baro_bus = SpiBus(3, 20e6, BusFaultInjector(faults))
+        imu_bus = SpiBus(3, 8e6, BusFaultInjector(on(names["imu"])))
+        baro_bus = SpiBus(3, 20e6, BusFaultInjector(on(names["baro"])))
         imus, mags, baros = [], [], []
         for i, name in enumerate(names["imu"]):
             chip = self.chips[name] = Icm20689()
@@ -123,7 +129,7 @@ class ChipDut(ReferenceDut):
             imus.append(SpiDevice(imu_bus, i))
         for i, name in enumerate(names["mag"]):
             chip = self.chips[name] = Ist8310()
-            bus = I2cBus(400e3, BusFaultInjector(faults))
+            bus = I2cBus(400e3, BusFaultInjector(on([name])))
             bus.attach(IST8310_ADDRESS, chip, "ist8310", i, name)
             mags.append(I2cDevice(bus, IST8310_ADDRESS))
         for i, name in enumerate(names["baro"]):
@@ -131,7 +137,7 @@ class ChipDut(ReferenceDut):
             baro_bus.attach(i, chip, "ms5611", i, name)
             baros.append(SpiDevice(baro_bus, i))
         comm = CommFaults()
-        comm.set_faults(faults)
+        comm.set_faults(on(names["gnss"]))
         self._gnss_tx = {name: NavPvtTx(comm, name, self._utc) for name in names["gnss"]}
         self._uarts = {name: UartQueue() for name in names["gnss"]}
         self.buses = {"spi0": imu_bus, "spi1": baro_bus}
