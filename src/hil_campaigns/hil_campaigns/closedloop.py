@@ -97,6 +97,9 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
     # the flight's truth in one preallocated block; each period's window is a view of it (no copies)
     store = {name: np.empty((total_steps,) + getattr(first, name).shape[1:], getattr(first, name).dtype)
              for name in TRUTH_FIELDS}
+    frozen = {name: a.view() for name, a in store.items()}  # read-only views: a window's slices need no flag set
+    for a in frozen.values():
+        a.setflags(write=False)
     seen: dict[str, list[Any]] = {n: [] for n in c.sensors} if keep_samples else {}
     next_t = {n: 0 for n in c.sensors}
     done = 0
@@ -111,7 +114,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
             store[name][done:done + n] = getattr(part, name)
         lo = max(done - lookback, 0)  # the models look back (the GNSS receiver's latency): as the recording pass
         done += n
-        window = TruthBatch._trusted(**{name: store[name][lo:done] for name in TRUTH_FIELDS})
+        window = TruthBatch._trusted(**{name: frozen[name][lo:done] for name in TRUTH_FIELDS})
         t_end = k * dut.period_ns + n * phys_ns  # this period's samples: the grid points before t_end
         for name, (model, rng, period) in models.items():
             t_first = next_t[name]
@@ -129,7 +132,7 @@ def fly(c: Campaign, spec: DutSpec, sim_kwargs: Mapping[str, Any], sensors: Sens
             u = u.astype(np.float32).astype(np.float64)
         if progress is not None and k % 250 == 0:
             progress("closed loop", t_end * 1e-9, duration_s)
-    truth = TruthBatch._trusted(**{name: store[name][:done] for name in TRUTH_FIELDS})
+    truth = TruthBatch._trusted(**{name: frozen[name][:done] for name in TRUTH_FIELDS})
     return ClosedLoopFlight(truth, dut.log, flight_events(truth, limits), seen)
 
 
