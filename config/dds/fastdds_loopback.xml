@@ -59,5 +59,13 @@
         <useBuiltinTransports>false</useBuiltinTransports>
       </rtps>
     </participant>
+    <!-- reliable repair within 50 ms (Fast DDS default: a heartbeat every 3 s): a sample dropped on the
+         way to a CPU-starved recorder is resent while the writer's KEEP_LAST history (100 at 1 kHz:
+         0.1 s of sim time) still holds it -->
+    <data_writer profile_name="hil_default_writer" is_default_profile="true">
+      <times>
+        <heartbeatPeriod><sec>0</sec><nanosec>50000000</nanosec></heartbeatPeriod>
+      </times>
+    </data_writer>
   </profiles>
 </dds>

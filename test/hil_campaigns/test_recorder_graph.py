@@ -80,7 +80,7 @@ def test_the_launched_graph_records_exactly_what_was_published(tmp_path):
     assert re.search(r"dynamics: \d+ states published on /hil/truth \(0 flow-control timeouts\)", log)
     lost = json.loads(bag.custom_data["hil.recorder.lost"])
     assert {"/hil/truth", "/hil/imu0/imu", "/hil/imu0/label", "/hil/baro0/pressure"} <= set(lost)
-    assert all(n == 0 for n in lost.values()), lost
+    assert {t: n for t, n in lost.items() if n} == {}
     truth = bag["/hil/truth"]
     assert truth.t_ns[0] == 0  # nothing lost at the start either
     assert check_bag(bag_dir) == []  # per-topic time order, summary, metadata counts == file counts

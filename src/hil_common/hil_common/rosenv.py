@@ -17,7 +17,9 @@ another RMW, or a range other than LOCALHOST is kept as it is; with another RMW 
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 
 ``run_node(factory)`` is the Jazzy demos' ``main``: init, build the node, spin, exit quietly on
-Ctrl-C / external shutdown, print a package error as one line and exit 2, destroy and shut down.
+Ctrl-C / external shutdown (with ``between_callbacks`` at a callback boundary: Python's own SIGINT
+handler is then a no-op, rclpy's shuts the context down), print a package error as one line and
+exit 2, destroy and shut down.
 """
 
 from __future__ import annotations
@@ -135,9 +137,13 @@ def _shutting_down(node: Any, grace_s: float = 0.5) -> bool:
     return True
 
 
+def _stop_requested(signum: int, frame: Any) -> None:
+    """Python's SIGINT handler under ``run_node``: nothing; rclpy's own handler has begun the stop."""
+
+
 def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None, *,
              errors: tuple[type[BaseException], ...] = (ValueError,),
-             on_exit: Callable[[Any], None] | None = None) -> int:
+             on_exit: Callable[[Any], None] | None = None, between_callbacks: bool = False) -> int:
     """The ``main()`` of a node: init, ``node = factory()``, spin until Ctrl-C or shutdown.
 
     An error of ``errors`` (the package's bad-input errors: a bad parameter, a bad file) while
@@ -146,9 +152,18 @@ def run_node(factory: Callable[[], Any], args: Sequence[str] | None = None, *,
     destroyed (e.g. to print a count). Returns the process exit status.
     """
     ensure_loopback_discovery()
+    import signal
+
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    if between_callbacks:
+        # SIGINT stops the node between two callbacks, never inside one: rclpy's handler shuts the
+        # context down (spin then ends with ExternalShutdownException) and chains to Python's handler,
+        # which would also raise KeyboardInterrupt wherever the interpreter is, e.g. between a publish
+        # and its count (a bag then held one message more than the node said it sent; issue 16). The
+        # node must then check ``context.ok()`` in a long callback and not publish once it is false.
+        signal.signal(signal.SIGINT, _stop_requested)
     rclpy.init(args=list(args) if args is not None else None)
     node = None
     status = 0

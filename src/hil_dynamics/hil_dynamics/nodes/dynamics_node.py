@@ -412,7 +412,7 @@ class DynamicsNode(Node):
     def _run(self, n: int) -> None:
         if self.mode == "lockstep":
             n = self._recorder_allows(n)
-        if n <= 0:
+        if n <= 0 or not self.context.ok():  # asked to stop (SIGINT): no state nobody will receive
             return
         if self.duration_ns > 0:
             left = int(math.ceil((self.duration_ns - self.sim.t_ns) * self.sim.rate_hz / 1e9))
@@ -439,6 +439,8 @@ class DynamicsNode(Node):
         self._published_k = int(round(t_ns * self.sim.rate_hz / 1e9))
         # one message object reused: publish() serialises at once, and building a VehicleState costs more
         # than filling one
+        if not self.context.ok():  # stopping: a state published now would be counted but never delivered
+            return
         self.pub_truth.publish(truth_to_msg(truth, i, self._msg))
         self.states_published += 1
         if self.pub_clock is not None:
@@ -459,7 +461,8 @@ def _report_counts(node: DynamicsNode) -> None:
 
 
 def main(args: list[str] | None = None) -> None:
-    status = run_node(DynamicsNode, args, errors=(DynamicsError,), on_exit=_report_counts)
+    # stopped between callbacks: its count of /hil/truth is then exactly what it sent (issue 16)
+    status = run_node(DynamicsNode, args, errors=(DynamicsError,), on_exit=_report_counts, between_callbacks=True)
     if status:
         raise SystemExit(status)
 
