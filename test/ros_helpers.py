@@ -25,3 +25,15 @@ def new_context() -> Any:
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=private_domain())
     return ctx
+
+
+def spin_until(executor: Any, condition: Any, timeout_s: float) -> bool:
+    """Spin ``executor`` until ``condition()`` holds or ``timeout_s`` passed; the last ``condition()``."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if condition():
+            return True
+        executor.spin_once(timeout_sec=0.02)
+    return bool(condition())

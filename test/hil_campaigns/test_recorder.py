@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from ros_helpers import spin_until
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
@@ -32,15 +33,6 @@ ROOT = Path(__file__).resolve().parents[2]
 PREFIX = f"/rectest{os.getpid()}"
 RELIABLE = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def _spin_until(executor, condition, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
 
 
 def _imu(i: int) -> Imu:
@@ -73,7 +65,7 @@ def test_recorded_messages_equal_the_published_ones(ros_context, tmp_path):
     ex.add_node(pub_node)
     ex.add_node(rec)
     try:
-        assert _spin_until(ex, lambda: imu_pub.get_subscription_count() > 0
+        assert spin_until(ex, lambda: imu_pub.get_subscription_count() > 0
                            and given_pub.get_subscription_count() > 0
                            and rec.counts.get(f"{PREFIX}/faults/set") == 1, 10.0)
         sent = [_imu(i) for i in range(400)]
@@ -83,8 +75,8 @@ def test_recorded_messages_equal_the_published_ones(ros_context, tmp_path):
             if i % 50 == 0:
                 given_pub.publish(Temperature(temperature=20.0 + i))
             if i % 50 == 49:  # bursts within the QoS depth (100): reliable KEEP_LAST loses nothing
-                assert _spin_until(ex, lambda i=i: rec.counts.get(f"{PREFIX}/imu0/imu") == i + 1, 10.0)
-        assert _spin_until(ex, lambda: rec.counts.get(f"{PREFIX}/imu0/imu") == 400
+                assert spin_until(ex, lambda i=i: rec.counts.get(f"{PREFIX}/imu0/imu") == i + 1, 10.0)
+        assert spin_until(ex, lambda: rec.counts.get(f"{PREFIX}/imu0/imu") == 400
                            and rec.counts.get(f"{PREFIX}/imu0/temperature_given") == 8, 10.0), rec.counts
         counts = rec.close()
     finally:
@@ -122,12 +114,12 @@ def test_the_recorder_process_closes_its_bag_cleanly_on_a_signal(ros_context, tm
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(node)
     try:
-        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
         for i in range(200):
             pub.publish(_imu(i))
             if i % 50 == 49:  # bursts within the QoS depth (100)
-                assert _spin_until(ex, lambda i=i: bool(status) and status[-1]["messages"] == i + 1, 15.0)
-        assert _spin_until(ex, lambda: bool(status) and status[-1]["messages"] == 200, 15.0), status[-1:]
+                assert spin_until(ex, lambda i=i: bool(status) and status[-1]["messages"] == i + 1, 15.0)
+        assert spin_until(ex, lambda: bool(status) and status[-1]["messages"] == 200, 15.0), status[-1:]
         proc.send_signal(sig)
         out, _ = proc.communicate(timeout=30)
     finally:
@@ -211,7 +203,7 @@ def test_a_killed_recorder_loses_at_most_the_flush_period(ros_context, tmp_path)
         return scan is not None and len(scan.chunk_index) >= 2
 
     try:
-        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
         sent = _publish_until(ex, pub, two_chunks_on_disk, 30.0)
         proc.kill()  # SIGKILL: no handler, no close
         proc.communicate(timeout=30)
@@ -253,7 +245,7 @@ def test_metadata_counts_equal_the_files_when_a_signal_stops_a_busy_recorder(ros
         return len(status) >= 3 and status[-1] > status[-2] > status[-3] > 100
 
     try:
-        assert _spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
+        assert spin_until(ex, lambda: pub.get_subscription_count() > 0, 30.0), "recorder never subscribed"
         sent = _publish_until(ex, pub, receiving, 30.0, period_s=0.0005, check_s=0.0)
         written = status[-1]
         proc.send_signal(sig)  # while messages are still arriving (they kept arriving up to the last report)

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import json
 import os
-import time
 
 import pytest
+from ros_helpers import spin_until
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
@@ -31,13 +31,6 @@ RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def _spin_until(executor, condition, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        executor.spin_once(timeout_sec=0.02)
-    return condition()
 
 
 def _imu(t_ns: int) -> Imu:
@@ -67,7 +60,7 @@ def test_progress_and_the_loss_count(ros_context, tmp_path):
     ex.add_node(pub_node)
     ex.add_node(rec)
     try:
-        assert _spin_until(ex, lambda: progress == [-1], 15.0), progress  # ready, nothing written yet
+        assert spin_until(ex, lambda: progress == [-1], 15.0), progress  # ready, nothing written yet
         assert all(p.get_subscription_count() == 1 for p in (fast, slow, odd))
         skipped = {17, 18, 19, 250}
         for k in range(400):
@@ -77,10 +70,10 @@ def test_progress_and_the_loss_count(ros_context, tmp_path):
                 slow.publish(_imu(k * 1_000_000))
         for t_ms in (0, 3, 10, 24):
             odd.publish(_imu(t_ms * 1_000_000))
-        assert _spin_until(ex, lambda: rec.counts.get(f"{PREFIX}/fast") == 396
+        assert spin_until(ex, lambda: rec.counts.get(f"{PREFIX}/fast") == 396
                            and rec.counts.get(f"{PREFIX}/slow") == 39 and rec.counts.get(f"{PREFIX}/odd") == 4, 15.0)
         # the watermark is the slower topic's newest time: 390 ms
-        assert _spin_until(ex, lambda: progress[-1] == 390_000_000, 5.0), progress[-5:]
+        assert spin_until(ex, lambda: progress[-1] == 390_000_000, 5.0), progress[-5:]
         assert progress == sorted(progress)
     finally:
         rec.destroy_node()

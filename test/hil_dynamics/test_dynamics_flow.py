@@ -4,10 +4,8 @@ sim time past the recorder's progress, even as fast as possible (``max_speed_fac
 
 from __future__ import annotations
 
-import time
-
 import pytest
-from ros_helpers import new_context
+from ros_helpers import new_context, spin_until
 
 rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source scripts/env.sh)")
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
@@ -23,13 +21,6 @@ pytestmark = pytest.mark.ros
 LEAD_S = 0.02
 
 
-def _spin(ex, condition, timeout_s: float) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if condition():
-            return True
-        ex.spin_once(timeout_sec=0.01)
-    return condition()
 
 
 def test_the_dynamics_waits_for_the_recorder():
@@ -46,14 +37,14 @@ def test_the_dynamics_waits_for_the_recorder():
         ex.add_node(dyn)
         ex.add_node(test)
         # not ready: no step, however long the executor runs (0.5 s is 500 steps at this rate unheld)
-        assert not _spin(ex, lambda: dyn.sim.t_ns > 0, 0.5)
+        assert not spin_until(ex, lambda: dyn.sim.t_ns > 0, 0.5)
         assert dyn.recorder_waits > 0
         lead_ns = int(LEAD_S * 1e9)
         for progress_ns in (-1, 0, 5_000_000, 300_000_000):
             pub.publish(Int64(data=progress_ns))
             limit = progress_ns + lead_ns
-            assert _spin(ex, lambda limit=limit: dyn.sim.t_ns + dyn._dt_ns > limit, 10.0), dyn.sim.t_ns
-            _spin(ex, lambda: False, 0.2)  # as fast as possible for 0.2 s more: still held at the limit
+            assert spin_until(ex, lambda limit=limit: dyn.sim.t_ns + dyn._dt_ns > limit, 10.0), dyn.sim.t_ns
+            spin_until(ex, lambda: False, 0.2)  # as fast as possible for 0.2 s more: still held at the limit
             assert limit - dyn._dt_ns < dyn.sim.t_ns <= limit, (progress_ns, dyn.sim.t_ns)
         assert dyn.recorder_timeouts == 0
         dyn.destroy_node()
