@@ -18,19 +18,17 @@ rclpy = pytest.importorskip("rclpy", reason="rclpy not importable (source script
 pytest.importorskip("hil_msgs.msg", reason="hil_msgs not built (scripts/setup.sh) or not sourced")
 
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import Imu  # noqa: E402
 from std_msgs.msg import Int64  # noqa: E402
 
 from hil_campaigns.bag import read_bag  # noqa: E402
 from hil_campaigns.nodes.recorder import Recorder  # noqa: E402
+from hil_common.qos import QOS_LATCHED as LATCHED  # noqa: E402
 
 pytestmark = pytest.mark.ros
 PREFIX = f"/recflow{os.getpid()}"
 RELIABLE = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
 
 
 def _imu(t_ns: int) -> Imu:
