@@ -305,3 +305,94 @@ def test_the_injector_process_survives_the_fuzz(ros_context):
             proc.kill()
             proc.wait(timeout=5)
         log.close()
+
+
+@pytest.mark.slow
+def test_the_launched_graph_survives_the_fuzz(tmp_path):
+    """Issue 18's "Must show", on the launched default graph (dynamics, four sensors, injector,
+    recorder: `hil launch config/launch/default.yaml`): 80 fuzzed InjectFault requests and the hostile
+    LoadCampaign texts and paths reach the graph's injector while the flight runs. No node exits (the
+    launcher reports every exit), ListFaults equals the accepted set, and imu0, the node the
+    1e12-period fault used to kill with the injector, keeps publishing afterwards."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    from ros_helpers import private_domain
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Imu
+
+    from hil_common.qos import QOS_SENSOR_DATA
+
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "install" / "hil_dynamics" / "lib" / "hil_dynamics" / "dynamics_node").exists():
+        pytest.skip("workspace not built (bin/hil setup)")
+    domain = private_domain()
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    log_path = tmp_path / "launch.log"
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    with log_path.open("w") as log_file:
+        launcher = subprocess.Popen(
+            [sys.executable, "-m", "hil_campaigns.cli", "launch", str(root / "config" / "launch" / "default.yaml")],
+            cwd=tmp_path, env=env, stdout=log_file, stderr=subprocess.STDOUT, text=True)
+        client = rclpy.create_node("graph_fuzz_client", context=ctx)
+        ex = SingleThreadedExecutor(context=ctx)
+        ex.add_node(client)
+        try:
+            cli = {"inject": client.create_client(InjectFault, "/hil/faults/inject"),
+                   "list": client.create_client(ListFaults, "/hil/faults/list"),
+                   "load": client.create_client(LoadCampaign, "/hil/faults/load_campaign")}
+            imu_stamps: list[int] = []
+            clock_s = [0.0]  # the graph's sim time: the injector's campaign time (time_base sim)
+            client.create_subscription(Clock, "/clock", lambda m: clock_s.__setitem__(
+                0, m.clock.sec + m.clock.nanosec * 1e-9), QOS_SENSOR_DATA)
+            client.create_subscription(Imu, "/hil/imu0/imu", lambda m: imu_stamps.append(
+                m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec), QOS_SENSOR_DATA)
+            deadline = time.monotonic() + 180
+            while "the recorder is ready" not in log_path.read_text() or not cli["inject"].service_is_ready():
+                assert launcher.poll() is None and time.monotonic() < deadline, log_path.read_text()[-3000:]
+                ex.spin_once(timeout_sec=0.1)
+
+            def call(name: str, req):  # type: ignore[no-untyped-def]
+                fut = cli[name].call_async(req)
+                end = time.monotonic() + 30.0
+                while not fut.done() and time.monotonic() < end:
+                    ex.spin_once(timeout_sec=0.02)
+                assert fut.done(), f"{name}: no answer; launch log:\n{log_path.read_text()[-3000:]}"
+                return fut.result()
+
+            rng = np.random.default_rng(1801)
+            accepted: set[str] = set()
+            for _ in range(80):
+                req, bad = random_request(rng)
+                req.fault.onset_s += clock_s[0] + 2.0  # valid onsets ahead of the flight (forbid_past_onset)
+                r = call("inject", req)
+                assert r.accepted == (bad is None), (bad, r.reason)
+                if r.accepted:
+                    accepted.add(r.fault_id)
+            for text in (BOMB, "faults:\n  - {target: imu0, mode: bias, onset_s: 1, intermittency: periodic, "
+                         "period_s: 1.0e12, duty: 0.5}\n"):
+                assert not call("load", LoadCampaign.Request(yaml_text=text)).accepted
+            assert not call("load", LoadCampaign.Request(path="/etc/shadow")).accepted
+            assert accepted, "the stream accepted no fault: nothing reached the sensors"
+            assert {m.fault_id for m in call("list", ListFaults.Request()).faults} == accepted
+            seen = len(imu_stamps)
+            end = time.monotonic() + 60
+            while len(imu_stamps) < seen + 50:  # imu0 still samples, faults and all
+                assert time.monotonic() < end, f"imu0 stopped publishing:\n{log_path.read_text()[-3000:]}"
+                ex.spin_once(timeout_sec=0.05)
+            log = log_path.read_text()
+            assert launcher.poll() is None and "exited with code" not in log, log[-3000:]
+            launcher.send_signal(signal.SIGINT)
+            launcher.wait(timeout=120)
+        finally:
+            ex.shutdown()
+            client.destroy_node()
+            rclpy.try_shutdown(context=ctx)
+            if launcher.poll() is None:
+                launcher.terminate()
+                launcher.wait(timeout=60)
+    log = log_path.read_text()
+    assert launcher.returncode == 0 and "exited with code" not in log, log[-3000:]
