@@ -20,7 +20,11 @@ fix (NaN lat/lon) goes out as a receiver without fix reports it (``ubx.receiver_
 
 From PX4: HIL_ACTUATOR_CONTROLS are returned by ``poll``/``handle``; every COMMAND_LONG gets a
 COMMAND_ACK (ACCEPTED for SET_MESSAGE_INTERVAL of HIL_STATE_QUATERNION, DENIED for one with unusable
-parameters, UNSUPPORTED for any other command); ground truth (HIL_STATE_QUATERNION) is sent on the
+parameters, UNSUPPORTED for any other command). MAV_CMD_INJECT_FAILURE (420, PX4's ``failure``
+command, QGC, MAVSDK) is planned with ``hil_faults.models.px4_failure`` on the served instances and
+handed to ``inject_failure(plan, done)`` (the bridge node: the fault injector's services); its ACK is
+sent when ``done(result, reason)`` is called, from any thread, with a STATUSTEXT carrying the reason
+of a refusal (as PX4 does); without ``inject_failure`` it is UNSUPPORTED. Ground truth (HIL_STATE_QUATERNION) is sent on the
 sim-time grid of the interval PX4 asked for (``k * interval``, at the first truth at or after each
 grid point), independent of the physics step. The server object does the sockets; this class holds
 no clock (time comes with the samples).
@@ -29,7 +33,7 @@ no clock (time comes with the samples).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime
 from typing import Any
@@ -63,6 +67,7 @@ from hil_adapter_bridge.mavlink.px4_drivers import (
     Px4UbxGps,
 )
 from hil_adapter_bridge.mavlink.server import HilServer
+from hil_faults.models import px4_failure
 
 __all__ = ["MAX_BAROS", "MAX_GPS", "MAX_IMUS", "MAX_MAGS", "MavlinkHil", "MavlinkStats"]
 
@@ -98,6 +103,8 @@ class MavlinkStats:
     bad_messages: int = 0
     commands: int = 0
     commands_unsupported: int = 0
+    failures_injected: int = 0
+    failures_refused: int = 0
     truth_sent: int = 0
 
 
@@ -130,7 +137,9 @@ class MavlinkHil:
     def __init__(self, server: HilServer | None, faults: CommFaults, *, imu: str | Sequence[str] = "imu0",
                  mag: str | Sequence[str] | None = "mag0", baro: str | Sequence[str] | None = "baro0",
                  gnss: str | Sequence[str] | None = "gnss0", use_chips: bool = True, rate_hz: float = 0.0,
-                 utc_start: datetime | None = None, n_channels: int = 16) -> None:
+                 utc_start: datetime | None = None, n_channels: int = 16, motors: Sequence[str] | None = None,
+                 inject_failure: Callable[[px4_failure.Plan, Callable[[int, str], None]], None] | None = None
+                 ) -> None:
         if rate_hz < 0.0 or not np.isfinite(rate_hz):
             raise BridgeError(f"mavlink rate_hz = {rate_hz} not allowed (allowed: 0 = every IMU chunk, or > 0 Hz)")
         imus = _names(imu, "imus", MAX_IMUS)
@@ -144,6 +153,10 @@ class MavlinkHil:
         self._period_ns = int(round(1e9 / rate_hz)) if rate_hz > 0.0 else 0  # the step grid; 0 = every chunk
         self.utc_start = utc_start or datetime.fromisoformat("2025-01-01T00:00:00+00:00")
         self.n_channels = n_channels
+        self.inject_failure = inject_failure
+        self.failure_instances: dict[str, list[str]] = {"imu": imus, "mag": mags, "baro": baros, "gnss": self.gnss}
+        if motors is not None:
+            self.failure_instances["motor"] = list(motors)
         self.stats = MavlinkStats()
         self.gt_interval_ns: int | None = None
         self._gt_next_ns = 0
@@ -360,8 +373,35 @@ class MavlinkHil:
                                                      tuple(specific_force_frd_mps2))
 
     # ------------------------------------------------------------------ from PX4
-    def _command(self, m: Any) -> int:
-        """The MAV_RESULT of one COMMAND_LONG (SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION handled)."""
+    def _failure_done(self, m: Any, result: int, reason: str) -> None:
+        """The ACK of one MAV_CMD_INJECT_FAILURE, and a STATUSTEXT with the reason of a refusal."""
+        if result == px4_failure.RESULT_ACCEPTED:
+            self.stats.failures_injected += 1
+        else:
+            self.stats.failures_refused += 1
+        if self.server is None:
+            return
+        if result != px4_failure.RESULT_ACCEPTED and reason:
+            self.server.send_statustext(f"failure: {reason}")
+        self.server.send_command_ack(int(m.command), result, m.get_srcSystem(), m.get_srcComponent())
+
+    def _inject_failure(self, m: Any) -> int | None:
+        """MAV_CMD_INJECT_FAILURE: a refusal at once, else None (``inject_failure`` answers later)."""
+        p = px4_failure.plan(float(m.param1), float(m.param2), float(m.param3), self.failure_instances)
+        if p.result == px4_failure.RESULT_ACCEPTED and self.inject_failure is None:
+            p = px4_failure.Plan(px4_failure.RESULT_UNSUPPORTED, "no fault injector connected to this bridge")
+        if p.result != px4_failure.RESULT_ACCEPTED:
+            self._failure_done(m, p.result, p.reason)
+            return None
+        assert self.inject_failure is not None
+        self.inject_failure(p, lambda result, reason: self._failure_done(m, result, reason))
+        return None
+
+    def _command(self, m: Any) -> int | None:
+        """The MAV_RESULT of one COMMAND_LONG (SET_MESSAGE_INTERVAL for HIL_STATE_QUATERNION handled);
+        None when the ACK was or will be sent by the command's own handler (INJECT_FAILURE)."""
+        if int(m.command) == px4_failure.MAV_CMD_INJECT_FAILURE:
+            return self._inject_failure(m)
         if int(m.command) != MAV_CMD_SET_MESSAGE_INTERVAL:
             return MAV_RESULT_UNSUPPORTED
         p1, p2 = float(m.param1), float(m.param2)
@@ -389,6 +429,8 @@ class MavlinkHil:
                         result = self._command(m)
                     except (TypeError, ValueError, OverflowError):
                         result = MAV_RESULT_DENIED
+                    if result is None:
+                        continue
                     if result == MAV_RESULT_UNSUPPORTED:
                         self.stats.commands_unsupported += 1
                     if self.server is not None:

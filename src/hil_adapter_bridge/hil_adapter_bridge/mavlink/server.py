@@ -93,6 +93,7 @@ class HilServer:
         self._tx = mavlink2.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
         self._rx = self._new_parser()
         self.heartbeat_seen = False
+        self._text_id = 0
 
     @staticmethod
     def _new_parser() -> mavlink2.MAVLink:
@@ -248,6 +249,21 @@ class HilServer:
     def send_command_ack(self, command: int, result: int, target_system: int = 0, target_component: int = 0) -> bool:
         return self.send_message(self._tx.command_ack_encode(int(command) & 0xFFFF, int(result), 0, 0,
                                                              int(target_system) & 0xFF, int(target_component) & 0xFF))
+
+    def send_statustext(self, text: str, severity: int = mavlink2.MAV_SEVERITY_WARNING, max_chunks: int = 4) -> bool:
+        """``text`` as STATUSTEXT: 50-byte chunks of one ``id`` (MAVLink 2; a text that fills its last
+        chunk gets an empty one, the end mark), at most ``max_chunks`` (the rest is cut)."""
+        data = text.encode("utf-8")[:50 * max_chunks]
+        with self._lock:
+            self._text_id = self._text_id % 0xFFFF + 1
+            text_id = self._text_id
+        chunks = [data[i:i + 50] for i in range(0, len(data), 50)] or [b""]
+        if len(chunks[-1]) == 50 and len(chunks) < max_chunks:
+            chunks.append(b"")
+        ok = True
+        for seq, chunk in enumerate(chunks):
+            ok = self.send_message(self._tx.statustext_encode(int(severity), chunk, text_id, seq)) and ok
+        return ok
 
     def send_heartbeat(self) -> bool:
         return self.send_message(self._tx.heartbeat_encode(mavlink2.MAV_TYPE_GENERIC, mavlink2.MAV_AUTOPILOT_INVALID,

@@ -13,13 +13,16 @@ Threads: the executor runs the subscriptions and a tick timer (TIME_SYNC, heartb
 output, raw frames, status log); one I/O thread waits on the sockets (MAVLink client, UDP link) and
 publishes actuator commands the moment PX4 or the FPGA answers, so lockstep is not paced by a
 timer. One lock guards the feeder and the MAVLink core. All sockets bind 127.0.0.1 unless the
-address parameters say otherwise.
+address parameters say otherwise. MAV_CMD_INJECT_FAILURE from PX4 or a ground station runs on one
+worker thread (in order) through the fault injector's services (``/hil/faults/list``, ``inject``,
+``clear``; ``hil_faults.models.px4_failure.execute``), each call bounded by ``FAILURE_TIMEOUT_S``.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from datetime import datetime
 from functools import partial
 from typing import Any
@@ -57,10 +60,14 @@ from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_RELIABLE, qos_named
 from hil_common.rosenv import run_node
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
-from hil_faults.conversions import faults_from_set
+from hil_faults.conversions import fault_to_msg, faults_from_set
+from hil_faults.models import px4_failure
 from hil_msgs.msg import ActuatorCommand, FaultSet, GnssStatus, ImuBatch, RawFrame, VehicleState
+from hil_msgs.srv import ClearFault, InjectFault, ListFaults
 
-__all__ = ["BridgeNode", "main"]
+__all__ = ["FAILURE_TIMEOUT_S", "BridgeNode", "main"]
+
+FAILURE_TIMEOUT_S = 3.0  # per fault injector service call of one MAV_CMD_INJECT_FAILURE [s]
 
 
 
@@ -192,7 +199,13 @@ class BridgeNode(Node):
             self.mavlink = MavlinkHil(self.server, self.faults, imu=self.imus[:MAX_IMUS], mag=self.mags[:MAX_MAGS],
                                       baro=self.baros[:MAX_BAROS], gnss=self.gnss[:MAX_GPS],
                                       use_chips=bool(g("mavlink_use_chips").value),
-                                      rate_hz=float(g("mavlink_rate_hz").value), utc_start=utc)
+                                      rate_hz=float(g("mavlink_rate_hz").value), utc_start=utc,
+                                      motors=[f"motor{i}" for i in airframe.motor_indices()],
+                                      inject_failure=self._inject_failure)
+            self._failure_pool = ThreadPoolExecutor(1, thread_name_prefix="bridge-failure")
+            self._fault_clients = (self.create_client(ListFaults, "/hil/faults/list"),
+                                   self.create_client(InjectFault, "/hil/faults/inject"),
+                                   self.create_client(ClearFault, "/hil/faults/clear"))
         for name in self.imus:
             if src == "batch":
                 self.create_subscription(ImuBatch, f"/hil/{name}/batch", partial(self._on_batch, name), q)
@@ -410,6 +423,43 @@ class BridgeNode(Node):
         for m in cmds:
             self.pub_cmd.publish(m)
 
+    # ------------------------------------------------------------------ PX4 failure command
+    def _inject_failure(self, plan: px4_failure.Plan, done: Any) -> None:
+        self._failure_pool.submit(self._run_failure, plan, done)
+
+    def _call(self, client: Any, request: Any) -> Any:
+        """One service call from the worker thread (the executor delivers the answer)."""
+        if not client.wait_for_service(timeout_sec=FAILURE_TIMEOUT_S):
+            raise TimeoutError(f"no {client.srv_name} service within {FAILURE_TIMEOUT_S:g} s (is fault_injector "
+                               "running?)")
+        answered = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _f: answered.set())
+        if not answered.wait(FAILURE_TIMEOUT_S) or future.result() is None:
+            raise TimeoutError(f"{client.srv_name}: no answer within {FAILURE_TIMEOUT_S:g} s")
+        return future.result()
+
+    def _run_failure(self, plan: px4_failure.Plan, done: Any) -> None:
+        lst, inj, clr = self._fault_clients
+
+        def inject(f: Any) -> tuple[bool, str]:
+            r = self._call(inj, InjectFault.Request(fault=fault_to_msg(f), relative_onset=True))
+            return bool(r.accepted), r.fault_id if r.accepted else r.reason
+
+        def clear(fault_id: str) -> tuple[bool, str]:
+            r = self._call(clr, ClearFault.Request(fault_id=fault_id))
+            return bool(r.accepted), r.reason
+
+        try:
+            out = px4_failure.execute(plan, lambda: [m.fault_id for m in self._call(lst, ListFaults.Request()).faults],
+                                      inject, clear)
+            result, reason = out.result, out.reason
+        except Exception as exc:  # noqa: BLE001 - the command gets an answer whatever happened
+            result, reason = px4_failure.RESULT_FAILED, str(exc)
+        self.get_logger().info(f"MAV_CMD_INJECT_FAILURE {plan.unit} {plan.ftype} on {', '.join(plan.targets)}: "
+                               f"result {result}: {reason}")
+        done(result, reason)
+
     def _channels(self, controls: Any) -> list[float]:
         """The first ``n_channels`` outputs (zero-padded): the airframe's channel order."""
         c = [float(x) for x in controls][:self.n_channels]
@@ -419,6 +469,9 @@ class BridgeNode(Node):
         if hasattr(self, "_stop"):
             self._stop.set()
             self._io.join(timeout=2.0)
+        pool = getattr(self, "_failure_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False, cancel_futures=True)
         server, feeder = getattr(self, "server", None), getattr(self, "feeder", None)
         if server is not None:
             server.close()

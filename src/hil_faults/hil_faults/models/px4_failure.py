@@ -220,7 +220,7 @@ def plan(unit: Any, ftype: Any, instance: Any, instances: Mapping[str, Sequence[
         return _refuse(RESULT_UNSUPPORTED, f"{fld}: {exc}")
     row = mapping(u, t)
     if row.unsupported:
-        return _refuse(RESULT_UNSUPPORTED, f"failure {u} {t}: {row.unsupported}")
+        return _refuse(RESULT_UNSUPPORTED, f"{u} {t}: {row.unsupported}")
     if isinstance(instance, bool) or not (isinstance(instance, int | float) and math.isfinite(instance)
                                           and instance == int(instance) and 0 <= instance <= 255):
         return _refuse(RESULT_DENIED, f"param3 instance {shown(instance, 20)}: allowed: an integer 0..255 "
@@ -239,7 +239,7 @@ def plan(unit: Any, ftype: Any, instance: Any, instances: Mapping[str, Sequence[
         names = ", ".join(f"{i + 1} = {k}" for i, k in enumerate(known)) or "none configured"
         return _refuse(RESULT_DENIED, f"param3 instance {n}: no {u} instance {n}; allowed: 0 = all, {names}")
     if not targets:
-        return _refuse(RESULT_DENIED, f"failure {u}: no {kind} instance found")
+        return _refuse(RESULT_DENIED, f"{u}: no {kind} instance found")
     faults = tuple(c.replace(target=tg, fault_id=owned_prefix(u, tg) + t + (
         f"-{c.quantity}" if len(row.cases) > 1 else "")) for tg in targets for c in row.cases)
     return Plan(RESULT_ACCEPTED, "", u, t, targets, faults, row.clear)
