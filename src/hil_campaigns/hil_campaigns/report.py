@@ -17,6 +17,9 @@ checksum stay untouched):
   ``dut_timeline.png`` (fault windows, DUT and physical events);
 * over a sweep directory (``index.parquet`` in it; :mod:`hil_campaigns.report_sweep`): the
   sensitivity of the estimate's errors to each swept parameter, ``sensitivity.png`` / ``.md`` / ``.csv``;
+* with two or more bags (``hil report BAG_A BAG_B``; :mod:`hil_campaigns.report_compare`): the closed-loop
+  runs side by side, ``compare.md`` / ``.csv`` (a summary column and a stage timeline per run) and
+  ``compare.png`` (altitude, estimate errors, attitude, IMU in use on one time axis);
 * with ``--compare BAG2 --topic T``: ``credibility.md`` / ``.csv``, the performance credibility index
   of FPGA paper eq. 28 per axis between a simulated trace (BAG) and a measured one (BAG2).
 
@@ -586,8 +589,9 @@ def _safe(name: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hil report", description=__doc__.split("\n\n")[0])
-    ap.add_argument("bag", type=Path, help="rosbag2 directory written by hil run (or any bag with /hil topics), "
-                    "or a sweep directory written by hil sweep (the sensitivity report)")
+    ap.add_argument("bag", type=Path, nargs="+", help="rosbag2 directory written by hil run (or any bag with /hil "
+                    "topics), or a sweep directory written by hil sweep (the sensitivity report); two or more "
+                    "closed-loop bags: the runs side by side (hil_campaigns.report_compare)")
     ap.add_argument("--out", type=Path, default=None, help="output directory (default: <BAG>_report)")
     ap.add_argument("--compare", type=Path, default=None, metavar="BAG2",
                     help="measured/experimental bag for the credibility index (eq. 28)")
@@ -601,6 +605,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--n-consec", type=int, default=1, help="out-of-band samples in a row for a detection (default 1)")
     ap.add_argument("--no-plots", action="store_true", help="tables only")
     args = ap.parse_args(list(argv) if argv is not None else None)
+    if len(args.bag) > 1:
+        return _side_by_side(args)
+    args.bag = args.bag[0]
     try:
         from hil_campaigns import report_sweep
 
@@ -650,6 +657,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
+def _side_by_side(args: argparse.Namespace) -> int:
+    """``hil report BAG_A BAG_B [...]``: :func:`hil_campaigns.report_compare.compare`, the table printed."""
+    from hil_campaigns import report_compare
+
+    if args.compare is not None or args.topic is not None:
+        print("hil report: --compare/--topic take one bag (BAG --compare BAG2); several bags are put side by side",
+              file=sys.stderr)
+        return 2
+    try:
+        table, written = report_compare.compare(args.bag, args.out, plots=not args.no_plots)
+    except HilError as exc:
+        print(f"hil report: {one_line(str(exc))}", file=sys.stderr)
+        return 2
+    print(table)
+    print(f"side by side: {len(args.bag)} runs; wrote " + ", ".join(str(p) for p in written))
+    return 0
+
+
 def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows: Sequence[FaultRow], *,
                  plots: bool) -> str:
     """The closed-loop part (``hil_campaigns.report_dut``): the headline ('' for an open-loop bag) and the
@@ -686,17 +711,28 @@ def _closed_loop(run: RunData, out: Path, title: str, written: list[Path], rows:
     return "\n".join([report_dut.headline(summary)] + [f"note: {n}" for n in notes])
 
 
-def _driver_note(text: str) -> str:
-    """The non-zero driver counters of a chip-path bag's ``hil.chip_path`` entry, one instance after another."""
+def driver_counters(text: str | None) -> dict[str, str] | None:
+    """Per driver instance of a chip-path bag's ``hil.chip_path`` entry, its non-zero counters as text
+    (``'999/15000 delivered (resets 60, timeouts 1)'``); None for a message-path bag or unreadable JSON."""
+    if text is None:
+        return None
     try:
         drivers = json.loads(text).get("drivers", {})
     except (ValueError, AttributeError):
-        return "counters unreadable"
-    parts = []
+        return None
+    rows = {}
     for name, c in drivers.items():
         errs = ", ".join(f"{k} {v}" for k, v in c.items() if v and k not in ("cycles", "delivered"))
-        parts.append(f"{name} {c.get('delivered', 0)}/{c.get('cycles', 0)} delivered" + (f" ({errs})" if errs else ""))
-    return "; ".join(parts)
+        rows[str(name)] = f"{c.get('delivered', 0)}/{c.get('cycles', 0)} delivered" + (f" ({errs})" if errs else "")
+    return rows
+
+
+def _driver_note(text: str) -> str:
+    """The non-zero driver counters of a chip-path bag's ``hil.chip_path`` entry, one instance after another."""
+    rows = driver_counters(text)
+    if rows is None:
+        return "counters unreadable"
+    return "; ".join(f"{name} {counts}" for name, counts in rows.items())
 
 
 def _compare(run: RunData, args: argparse.Namespace, out: Path) -> list[Path]:

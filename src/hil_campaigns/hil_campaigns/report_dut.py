@@ -50,7 +50,7 @@ from hil_dynamics.models.frames import (
 )
 
 __all__ = ["DutData", "ERROR_KEYS", "StatusTrace", "estimate_errors", "headline", "load_dut", "plot_estimate",
-           "plot_status", "plot_timeline", "run_summary", "write_summary_tables"]
+           "plot_status", "plot_timeline", "run_summary", "summary_events", "summary_scalars", "write_summary_tables"]
 
 # what estimate_errors returns (RMS and max over the window) [deg, deg, deg, deg, m, m, m]
 ERROR_KEYS = ("att_rms_deg", "att_max_deg", "tilt_rms_deg", "tilt_max_deg", "heading_rms_deg", "heading_max_deg",
@@ -178,14 +178,25 @@ def headline(summary: dict[str, Any]) -> str:
             f"{_t(summary.get('time_to_loss_of_control_s'))}{tail}")
 
 
+def summary_scalars(summary: dict[str, Any], errors: dict[str, float]) -> list[tuple[str, Any]]:
+    """The rows of the run summary table: every scalar of the run summary (its events left out), then the
+    estimate's errors against truth as ``est_<key>``."""
+    scalars = [(k, v) for k, v in summary.items() if k not in ("physical_events", "dut_events")]
+    return scalars + [(f"est_{k}", v) for k, v in errors.items()]
+
+
+def summary_events(summary: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    """The run summary's physical and DUT events as ``(source, event)`` in time order."""
+    return sorted([("physical", e) for e in summary.get("physical_events", [])]
+                  + [("dut", e) for e in summary.get("dut_events", [])], key=lambda x: float(x[1].get("t_s", 0.0)))
+
+
 def write_summary_tables(summary: dict[str, Any], errors: dict[str, float], out: Path, title: str,
                          notes: Sequence[str] = ()) -> tuple[Path, Path]:
     """``run_summary.md`` (headline first, then the scalars, the errors and the events) and ``run_summary.csv``
     (``key,value`` rows, then ``event,t_s,source,kind,reason/detail,instance,value`` rows)."""
-    scalars = [(k, v) for k, v in summary.items() if k not in ("physical_events", "dut_events")]
-    scalars += [(f"est_{k}", v) for k, v in errors.items()]
-    events = sorted([("physical", e) for e in summary.get("physical_events", [])]
-                    + [("dut", e) for e in summary.get("dut_events", [])], key=lambda x: float(x[1].get("t_s", 0.0)))
+    scalars = summary_scalars(summary, errors)
+    events = summary_events(summary)
     md_path, csv_path = out / "run_summary.md", out / "run_summary.csv"
     with csv_path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
