@@ -6,9 +6,16 @@ A small rclpy client of the fault_injector services::
                      [--param k=v ...] [--id ID] [--profile ramp --profile-time 2]
                      [--intermittency periodic --period 1 --duty 0.3 | random --rate 2] [--seed N]
                      [--relative]
+    hil fault px4 UNIT TYPE [--instance N]
     hil fault clear ID | --all
     hil fault list
     hil fault load FILE [--replace] [--text]
+
+``px4`` is PX4's ``failure`` command (MAV_CMD_INJECT_FAILURE) through the same table as the bridge's
+MAVLink server (``hil_faults.models.px4_failure``): UNIT gyro, accel, mag, baro, gps, motor, ...,
+TYPE ok, off, stuck, garbage, wrong, slow, delayed, intermittent; ``--instance`` 1-based (1 = imu0),
+0 (default) = every instance of the kind whose sensor topics (``/hil/<kind><n>/...``) the graph has.
+The fault starts now and lasts until ``ok``, which clears what this front end scheduled there.
 
 ``--at`` is the onset in campaign seconds (with ``--relative``: seconds from now), ``--for`` the
 duration (0 = permanent). Exit status: 0 accepted, 1 refused (``hil fault <cmd>: refused: <the
@@ -26,7 +33,7 @@ from typing import Any
 from hil_campaigns.cli import one_line
 from hil_campaigns.errors import CampaignError
 from hil_common.errors import HilError
-from hil_faults.models import catalog
+from hil_faults.models import catalog, px4_failure
 from hil_faults.models.fault import FaultCase, Params, axes_mask_from, axes_names
 
 __all__ = ["build_fault", "build_parser", "main", "parse_param"]
@@ -72,6 +79,10 @@ def build_parser() -> argparse.ArgumentParser:
     inj.add_argument("--duty", type=float, default=0.0, help="periodic: on fraction (0, 1]")
     inj.add_argument("--rate", type=float, default=0.0, help="random: mean switching rate [1/s]")
     inj.add_argument("--seed", type=int, default=0)
+    px4 = sub.add_parser("px4", help="PX4's failure command: failure UNIT TYPE [-i N]")
+    px4.add_argument("unit", help="FAILURE_UNIT: " + ", ".join(px4_failure.UNITS))
+    px4.add_argument("type", help="FAILURE_TYPE: " + ", ".join(px4_failure.TYPES))
+    px4.add_argument("--instance", "-i", type=int, default=0, help="1 = first instance, 0 = all [0]")
     clr = sub.add_parser("clear", help="remove one fault or all")
     clr.add_argument("fault_id", nargs="?", default="")
     clr.add_argument("--all", action="store_true")
@@ -132,6 +143,8 @@ def _run(args: argparse.Namespace, node: Any) -> int:
             return 1
         print(r.fault_id)
         return 0
+    if args.cmd == "px4":
+        return _px4(args, node)
     if args.cmd == "clear":
         if bool(args.fault_id) == bool(args.all):
             print("hil fault clear: give a fault id or --all", file=sys.stderr)
@@ -177,8 +190,67 @@ def _run(args: argparse.Namespace, node: Any) -> int:
     return 0
 
 
+def graph_instances(topics: list[str]) -> dict[str, list[str]]:
+    """kind -> the sensor instances named by ``/hil/<kind><n>/...`` topics, in instance order."""
+    found: dict[str, set[str]] = {}
+    for t in topics:
+        parts = t.split("/")
+        if len(parts) > 3 and parts[1] == "hil":
+            kind = catalog.kind_of_target(parts[2])
+            if kind is not None and parts[2][len(kind):].isdigit():
+                found.setdefault(kind, set()).add(parts[2])
+    return {k: sorted(v, key=lambda n: int(n[len(k):])) for k, v in found.items()}
+
+
+def _px4(args: argparse.Namespace, node: Any) -> int:
+    from hil_faults.conversions import fault_to_msg
+    from hil_msgs.srv import ClearFault, InjectFault, ListFaults
+
+    def call(srv: Any, name: str, req: Any) -> Any:
+        return _call(node, srv, name, req, args.timeout)
+
+    instances: dict[str, list[str]] = {}
+    if args.instance == 0:  # every instance: the ones the graph publishes (after the injector is found)
+        call(ListFaults, "/hil/faults/list", ListFaults.Request())
+        instances = graph_instances([n for n, _ in node.get_topic_names_and_types()])
+        instances.pop("motor", None)
+    plan = px4_failure.plan(args.unit, args.type, args.instance, instances)
+
+    def inject(f: FaultCase) -> tuple[bool, str]:
+        r = call(InjectFault, "/hil/faults/inject", InjectFault.Request(fault=fault_to_msg(f), relative_onset=True))
+        return bool(r.accepted), r.fault_id if r.accepted else r.reason
+
+    def clear(fault_id: str) -> tuple[bool, str]:
+        r = call(ClearFault, "/hil/faults/clear", ClearFault.Request(fault_id=fault_id))
+        return bool(r.accepted), r.reason
+
+    out = px4_failure.execute(plan, lambda: [m.fault_id for m in call(ListFaults, "/hil/faults/list",
+                                                                         ListFaults.Request()).faults],
+                              inject, clear)
+    if out.result != px4_failure.RESULT_ACCEPTED:
+        word = {px4_failure.RESULT_UNSUPPORTED: "unsupported", px4_failure.RESULT_DENIED: "refused"}.get(
+            out.result, "failed")
+        print(f"hil fault px4: {word}: {one_line(out.reason)}", file=sys.stderr)
+        return 1
+    print("\n".join(out.fault_ids) if out.fault_ids else f"(no px4 {plan.unit} faults on {', '.join(plan.targets)})")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    if args.cmd == "px4":
+        try:
+            px4_failure.unit_code(args.unit)
+            px4_failure.type_code(args.type)
+        except ValueError as exc:
+            print(f"hil fault px4: {one_line(str(exc))}", file=sys.stderr)
+            return 2
+        p = px4_failure.plan(args.unit, args.type, args.instance, {})
+        if p.result == px4_failure.RESULT_UNSUPPORTED or (p.result != px4_failure.RESULT_ACCEPTED
+                                                           and "param3" in p.reason):
+            word = "unsupported" if p.result == px4_failure.RESULT_UNSUPPORTED else "--instance"
+            print(f"hil fault px4: {word}: {one_line(p.reason)}", file=sys.stderr)
+            return 2 if word == "--instance" else 1
     if args.cmd == "inject":
         try:
             build_fault(args)
