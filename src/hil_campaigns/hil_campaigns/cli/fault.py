@@ -212,8 +212,8 @@ def _px4(args: argparse.Namespace, node: Any) -> int:
     instances: dict[str, list[str]] = {}
     if args.instance == 0:  # every instance: the ones the graph publishes (after the injector is found)
         call(ListFaults, "/hil/faults/list", ListFaults.Request())
-        instances = graph_instances([n for n, _ in node.get_topic_names_and_types()])
-        instances.pop("motor", None)
+        instances = {k: [] for k in catalog.SENSOR_KINDS}  # a kind without topics: refused, not guessed
+        instances.update(graph_instances([n for n, _ in node.get_topic_names_and_types()]))
     plan = px4_failure.plan(args.unit, args.type, args.instance, instances)
 
     def inject(f: FaultCase) -> tuple[bool, str]:
