@@ -74,3 +74,14 @@ def test_fault_load_text_of_a_binary_file_is_one_line(tmp_path, capsys):
     assert fault_cli.main(["load", str(f), "--text"]) == 2
     line = one_error_line(capsys.readouterr().err, "hil fault load: ")
     assert str(f) in line and "not UTF-8 text" in line
+
+
+def test_a_bad_discovery_range_is_one_line_and_starts_nothing(tmp_path, monkeypatch, capsys):
+    from hil_campaigns.cli import main
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "bogus")
+    out = tmp_path / "out"
+    assert main(["run", DEFAULT, "--duration", "0.1", "--out", str(out)]) == 2
+    line = one_error_line(capsys.readouterr().err, "hil: ")
+    assert "ROS_AUTOMATIC_DISCOVERY_RANGE" in line and "LOCALHOST" in line
+    assert not out.exists()

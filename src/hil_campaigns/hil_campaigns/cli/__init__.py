@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable, Sequence
 
+from hil_common.errors import HilError
 from hil_common.rosenv import ensure_loopback_discovery
 
 __all__ = ["COMMANDS", "main", "one_line"]
@@ -106,7 +107,11 @@ def main(argv: list[str] | None = None) -> int:
     if name not in COMMANDS:
         print(f"hil: unknown command {name!r}; one of: {', '.join(COMMANDS)}", file=sys.stderr)
         return 2
-    ensure_loopback_discovery()
+    try:
+        ensure_loopback_discovery()
+    except HilError as exc:  # e.g. ROS_AUTOMATIC_DISCOVERY_RANGE=bogus: one line, nothing started
+        print(f"hil: {exc}", file=sys.stderr)
+        return 2
     return int(COMMANDS[name][0]()(rest) or 0)
 
 
