@@ -22,7 +22,6 @@ from ros_helpers import new_context
 from hil_adapter_bridge.link.commfaults import CommFaults
 from hil_adapter_bridge.mavlink.hil_bridge import MavlinkHil
 from hil_adapter_bridge.mavlink.server import HilServer
-from hil_faults.errors import FaultError
 from hil_faults.models import px4_failure as px4
 from hil_faults.models.schedule import FaultSchedule
 
@@ -98,30 +97,20 @@ def wait_ack(gcs: Gcs, pump, timeout_s: float = 5.0):  # type: ignore[no-untyped
 
 
 class _Schedule:
-    """The injector's three calls over a real FaultSchedule (validation, duplicate ids)."""
+    """The injector as a real FaultSchedule (validation, duplicate ids), now = 3 s, behind a lock (the
+    answers come from other threads)."""
 
     def __init__(self) -> None:
         self.s = FaultSchedule(TARGETS)
         self.lock = threading.Lock()
+        calls = px4.schedule_calls(self.s, lambda: 3.0)
+        self.ids, self.inject, self.clear = (self._locked(c) for c in calls)
 
-    def ids(self) -> list[str]:
-        with self.lock:
-            return [f.fault_id for f in self.s.faults]
-
-    def inject(self, f):  # type: ignore[no-untyped-def]
-        with self.lock:
-            try:
-                return True, self.s.inject(f, 3.0, relative_onset=True).fault_id
-            except FaultError as exc:
-                return False, str(exc)
-
-    def clear(self, fid: str) -> tuple[bool, str]:
-        with self.lock:
-            try:
-                self.s.clear(fid)
-                return True, ""
-            except FaultError as exc:
-                return False, str(exc)
+    def _locked(self, fn):  # type: ignore[no-untyped-def]
+        def call(*args):  # type: ignore[no-untyped-def]
+            with self.lock:
+                return fn(*args)
+        return call
 
 
 @pytest.fixture

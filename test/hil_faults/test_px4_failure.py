@@ -9,7 +9,6 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
-from hil_faults.errors import FaultError
 from hil_faults.models import px4_failure as px4
 from hil_faults.models.schedule import FaultSchedule
 
@@ -83,26 +82,11 @@ def test_unknown_codes_are_unsupported_and_unusable_numbers_denied():
 
 
 class _Injector:
-    """The injector's three calls over a real FaultSchedule (its validation, its duplicate-id rule)."""
+    """The injector as a real FaultSchedule (its validation, its duplicate-id rule), now = 12.5 s."""
 
     def __init__(self) -> None:
         self.s = FaultSchedule(TARGETS)
-
-    def ids(self) -> list[str]:
-        return [f.fault_id for f in self.s.faults]
-
-    def inject(self, f):  # type: ignore[no-untyped-def]
-        try:
-            return True, self.s.inject(f, 12.5, relative_onset=True).fault_id
-        except FaultError as exc:
-            return False, str(exc)
-
-    def clear(self, fid: str) -> tuple[bool, str]:
-        try:
-            self.s.clear(fid)
-            return True, ""
-        except FaultError as exc:
-            return False, str(exc)
+        self.ids, self.inject, self.clear = px4.schedule_calls(self.s, lambda: 12.5)
 
     def run(self, *args):  # type: ignore[no-untyped-def]
         return px4.execute(px4.plan(*args, INSTANCES), self.ids, self.inject, self.clear)

@@ -60,10 +60,10 @@ from hil_common.qos import QOS_COMMAND, QOS_LATCHED, QOS_RELIABLE, qos_named
 from hil_common.rosenv import run_node
 from hil_dynamics.errors import DynamicsError
 from hil_dynamics.models.airframe import load_airframe
-from hil_faults.conversions import fault_to_msg, faults_from_set
+from hil_faults.conversions import faults_from_set
 from hil_faults.models import px4_failure
+from hil_faults.px4_services import SERVICES, injector_calls
 from hil_msgs.msg import ActuatorCommand, FaultSet, GnssStatus, ImuBatch, RawFrame, VehicleState
-from hil_msgs.srv import ClearFault, InjectFault, ListFaults
 
 __all__ = ["FAILURE_TIMEOUT_S", "BridgeNode", "main"]
 
@@ -203,9 +203,7 @@ class BridgeNode(Node):
                                       motors=[f"motor{i}" for i in airframe.motor_indices()],
                                       inject_failure=self._inject_failure)
             self._failure_pool = ThreadPoolExecutor(1, thread_name_prefix="bridge-failure")
-            self._fault_clients = (self.create_client(ListFaults, "/hil/faults/list"),
-                                   self.create_client(InjectFault, "/hil/faults/inject"),
-                                   self.create_client(ClearFault, "/hil/faults/clear"))
+            self._fault_clients = {name: self.create_client(t, name) for t, name in SERVICES.items()}
         for name in self.imus:
             if src == "batch":
                 self.create_subscription(ImuBatch, f"/hil/{name}/batch", partial(self._on_batch, name), q)
@@ -440,19 +438,9 @@ class BridgeNode(Node):
         return future.result()
 
     def _run_failure(self, plan: px4_failure.Plan, done: Any) -> None:
-        lst, inj, clr = self._fault_clients
-
-        def inject(f: Any) -> tuple[bool, str]:
-            r = self._call(inj, InjectFault.Request(fault=fault_to_msg(f), relative_onset=True))
-            return bool(r.accepted), r.fault_id if r.accepted else r.reason
-
-        def clear(fault_id: str) -> tuple[bool, str]:
-            r = self._call(clr, ClearFault.Request(fault_id=fault_id))
-            return bool(r.accepted), r.reason
-
+        calls = injector_calls(lambda _t, name, req: self._call(self._fault_clients[name], req))
         try:
-            out = px4_failure.execute(plan, lambda: [m.fault_id for m in self._call(lst, ListFaults.Request()).faults],
-                                      inject, clear)
+            out = px4_failure.execute(plan, *calls)
             result, reason = out.result, out.reason
         except Exception as exc:  # noqa: BLE001 - the command gets an answer whatever happened
             result, reason = px4_failure.RESULT_FAILED, str(exc)

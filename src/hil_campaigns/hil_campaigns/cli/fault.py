@@ -203,30 +203,19 @@ def graph_instances(topics: list[str]) -> dict[str, list[str]]:
 
 
 def _px4(args: argparse.Namespace, node: Any) -> int:
-    from hil_faults.conversions import fault_to_msg
-    from hil_msgs.srv import ClearFault, InjectFault, ListFaults
+    from hil_faults.px4_services import injector_calls
 
     def call(srv: Any, name: str, req: Any) -> Any:
         return _call(node, srv, name, req, args.timeout)
 
+    list_ids, inject, clear = injector_calls(call)
     instances: dict[str, list[str]] = {}
     if args.instance == 0:  # every instance: the ones the graph publishes (after the injector is found)
-        call(ListFaults, "/hil/faults/list", ListFaults.Request())
+        list_ids()
         instances = {k: [] for k in catalog.SENSOR_KINDS}  # a kind without topics: refused, not guessed
         instances.update(graph_instances([n for n, _ in node.get_topic_names_and_types()]))
     plan = px4_failure.plan(args.unit, args.type, args.instance, instances)
-
-    def inject(f: FaultCase) -> tuple[bool, str]:
-        r = call(InjectFault, "/hil/faults/inject", InjectFault.Request(fault=fault_to_msg(f), relative_onset=True))
-        return bool(r.accepted), r.fault_id if r.accepted else r.reason
-
-    def clear(fault_id: str) -> tuple[bool, str]:
-        r = call(ClearFault, "/hil/faults/clear", ClearFault.Request(fault_id=fault_id))
-        return bool(r.accepted), r.reason
-
-    out = px4_failure.execute(plan, lambda: [m.fault_id for m in call(ListFaults, "/hil/faults/list",
-                                                                         ListFaults.Request()).faults],
-                              inject, clear)
+    out = px4_failure.execute(plan, list_ids, inject, clear)
     if out.result != px4_failure.RESULT_ACCEPTED:
         word = {px4_failure.RESULT_UNSUPPORTED: "unsupported", px4_failure.RESULT_DENIED: "refused"}.get(
             out.result, "failed")

@@ -29,8 +29,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from hil_faults.errors import FaultError
 from hil_faults.models import catalog
 from hil_faults.models.fault import FaultCase, shown
+from hil_faults.models.schedule import FaultSchedule
 
 __all__ = [
     "MAV_CMD_INJECT_FAILURE",
@@ -48,6 +50,7 @@ __all__ = [
     "markdown_table",
     "owned_prefix",
     "plan",
+    "schedule_calls",
     "type_code",
     "unit_code",
 ]
@@ -287,6 +290,27 @@ def execute(p: Plan, list_ids: Callable[[], Sequence[str]], inject: Callable[[Fa
     for fid in old:
         clear(fid)
     return Outcome(RESULT_ACCEPTED, f"scheduled {', '.join(done)}", done)
+
+
+def schedule_calls(schedule: FaultSchedule, now_s: Callable[[], float]) -> tuple[
+        Callable[[], list[str]], Callable[[FaultCase], tuple[bool, str]], Callable[[str], tuple[bool, str]]]:
+    """``execute``'s three calls on an in-process ``FaultSchedule`` (offline use, tests); ``now_s()``
+    is the sim time a relative onset counts from."""
+
+    def inject(f: FaultCase) -> tuple[bool, str]:
+        try:
+            return True, schedule.inject(f, now_s(), relative_onset=True).fault_id
+        except FaultError as exc:
+            return False, str(exc)
+
+    def clear(fault_id: str) -> tuple[bool, str]:
+        try:
+            schedule.clear(fault_id)
+            return True, ""
+        except FaultError as exc:
+            return False, str(exc)
+
+    return (lambda: [f.fault_id for f in schedule.faults]), inject, clear
 
 
 def _describe(c: FaultCase) -> str:
