@@ -231,7 +231,7 @@ def main(argv: list[str] | None = None) -> int:
         try:
             px4_failure.unit_code(args.unit)
             px4_failure.type_code(args.type)
-        except ValueError as exc:
+        except HilError as exc:
             print(f"hil fault px4: {one_line(str(exc))}", file=sys.stderr)
             return 2
         p = px4_failure.plan(args.unit, args.type, args.instance, {})

@@ -164,20 +164,20 @@ def _code(value: str | int | float, table: Mapping[str, int], what: str) -> int:
     if isinstance(value, str):
         if value in table:
             return table[value]
-        raise ValueError(f"field '{what}': unknown {what} {shown(value, 40)}; allowed: {names}")
+        raise FaultError(f"field '{what}': unknown {what} {shown(value, 40)}; allowed: {names}", field=what)
     if isinstance(value, bool) or not (isinstance(value, int | float) and math.isfinite(value)
                                        and value == int(value) and int(value) in table.values()):
-        raise ValueError(f"field '{what}': unknown {what} code {shown(value, 40)}; allowed: {names}")
+        raise FaultError(f"field '{what}': unknown {what} code {shown(value, 40)}; allowed: {names}", field=what)
     return int(value)
 
 
 def unit_code(value: str | int | float) -> int:
-    """FAILURE_UNIT code of a name or a code; ValueError naming the allowed units otherwise."""
+    """FAILURE_UNIT code of a name or a code; FaultError naming the allowed units otherwise."""
     return _code(value, UNITS, "unit")
 
 
 def type_code(value: str | int | float) -> int:
-    """FAILURE_TYPE code of a name or a code; ValueError naming the allowed types otherwise."""
+    """FAILURE_TYPE code of a name or a code; FaultError naming the allowed types otherwise."""
     return _code(value, TYPES, "type")
 
 
@@ -203,10 +203,6 @@ class Plan:
         return tuple(owned_prefix(self.unit, t) for t in self.targets)
 
 
-def _refuse(result: int, reason: str) -> Plan:
-    return Plan(result, reason)
-
-
 def plan(unit: Any, ftype: Any, instance: Any, instances: Mapping[str, Sequence[str]]) -> Plan:
     """The plan of one command. ``unit``/``ftype``: codes (MAVLink floats) or names; ``instance``:
     1-based, 0 = every instance; ``instances``: kind (imu, mag, baro, gnss, motor) -> the instance
@@ -214,19 +210,19 @@ def plan(unit: Any, ftype: Any, instance: Any, instances: Mapping[str, Sequence[
     (motors: ``motor<i>``; instance 0 then means ``motors``)."""
     for fld, v in (("param1 FAILURE_UNIT", unit), ("param2 FAILURE_TYPE", ftype)):
         if isinstance(v, float) and not (math.isfinite(v) and v == int(v)):
-            return _refuse(RESULT_DENIED, f"{fld} {shown(v, 20)}: allowed: an integer code")
+            return Plan(RESULT_DENIED, f"{fld} {shown(v, 20)}: allowed: an integer code")
     try:
         u = _UNIT_NAME[unit_code(unit)]
         t = _TYPE_NAME[type_code(ftype)]
-    except ValueError as exc:
-        fld = "param1 FAILURE_UNIT" if "'unit'" in str(exc) else "param2 FAILURE_TYPE"
-        return _refuse(RESULT_UNSUPPORTED, f"{fld}: {exc}")
+    except FaultError as exc:
+        fld = "param1 FAILURE_UNIT" if exc.field == "unit" else "param2 FAILURE_TYPE"
+        return Plan(RESULT_UNSUPPORTED, f"{fld}: {exc}")
     row = mapping(u, t)
     if row.unsupported:
-        return _refuse(RESULT_UNSUPPORTED, f"{u} {t}: {row.unsupported}")
+        return Plan(RESULT_UNSUPPORTED, f"{u} {t}: {row.unsupported}")
     if isinstance(instance, bool) or not (isinstance(instance, int | float) and math.isfinite(instance)
                                           and instance == int(instance) and 0 <= instance <= 255):
-        return _refuse(RESULT_DENIED, f"param3 instance {shown(instance, 20)}: allowed: an integer 0..255 "
+        return Plan(RESULT_DENIED, f"param3 instance {shown(instance, 20)}: allowed: an integer 0..255 "
                                       "(1 = the first instance, 0 = all)")
     n = int(instance)
     kind = _UNIT_TARGET[u][0]
@@ -240,9 +236,9 @@ def plan(unit: Any, ftype: Any, instance: Any, instances: Mapping[str, Sequence[
         targets = (known[n - 1],)
     else:
         names = ", ".join(f"{i + 1} = {k}" for i, k in enumerate(known)) or "none configured"
-        return _refuse(RESULT_DENIED, f"param3 instance {n}: no {u} instance {n}; allowed: 0 = all, {names}")
+        return Plan(RESULT_DENIED, f"param3 instance {n}: no {u} instance {n}; allowed: 0 = all, {names}")
     if not targets:
-        return _refuse(RESULT_DENIED, f"{u}: no {kind} instance found")
+        return Plan(RESULT_DENIED, f"{u}: no {kind} instance found")
     faults = tuple(c.replace(target=tg, fault_id=owned_prefix(u, tg) + t + (
         f"-{c.quantity}" if len(row.cases) > 1 else "")) for tg in targets for c in row.cases)
     return Plan(RESULT_ACCEPTED, "", u, t, targets, faults, row.clear)
