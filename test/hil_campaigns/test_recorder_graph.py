@@ -4,9 +4,11 @@ holds exactly what the nodes say they published (dynamics /hil/truth, each senso
 sample missing from any topic's grid (``hil.recorder.lost`` all 0), counts in metadata.yaml equal to
 the file's, and every topic's log times in order (``hil bag check``).
 
-How long: ``HIL_RECORDER_TEST_S`` seconds of wall time (default 15; the issue asks for 60: run with
-HIL_RECORDER_TEST_S=60). The sim time reached depends on the machine's load: flow control slows the
-simulation to what the recorder can write.
+How long: ``HIL_RECORDER_TEST_S`` seconds of wall time (default 60, as the issue asks; shorter for a
+quick local check). The sim time reached depends on the machine's load: flow control slows the
+simulation to what the recorder can write. Every topic of a sensor that carries one message per
+sample (its measurement, clean twin, label, batch, status) must hold exactly the count the sensor
+says it published; the rest are checked against their grids by ``hil.recorder.lost``.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-WALL_S = float(os.environ.get("HIL_RECORDER_TEST_S", "15"))
+WALL_S = float(os.environ.get("HIL_RECORDER_TEST_S", "60"))
 # what each node says it published at exit -> the bag topic that carries one message per unit
 PUBLISHED = {
     "dynamics": (r"dynamics: (\d+) states published on /hil/truth", "/hil/truth"),
@@ -35,6 +37,9 @@ PUBLISHED = {
     "baro0": (r"baro0: (\d+) samples published", "/hil/baro0/pressure"),
     "gnss0": (r"gnss0: (\d+) samples published", "/hil/gnss0/fix"),
 }
+# sensor topics that do not carry one message per sample (covered by hil.recorder.lost's grid check below):
+# the IMU's die temperature every 10th sample, GNSS velocity only for epochs with a fix
+PER_SAMPLE_EXCEPT = {"/hil/imu0/temperature", "/hil/gnss0/vel"}
 
 
 def test_the_launched_graph_records_exactly_what_was_published(tmp_path):
@@ -77,9 +82,12 @@ def test_the_launched_graph_records_exactly_what_was_published(tmp_path):
         m = re.search(pattern, log)
         assert m, f"{node} did not say what it published:\n{log[-3000:]}"
         assert len(bag[topic]) == int(m.group(1)) > 0, f"{topic}: recorded {len(bag[topic])}, published {m.group(1)}"
+        if node != "dynamics":  # every topic of the sensor that carries one message per sample, not only the main one
+            family = {t for t in bag.topics if t.startswith(f"/hil/{node}/")} - PER_SAMPLE_EXCEPT
+            assert topic in family and {t: len(bag[t]) for t in family} == dict.fromkeys(family, int(m.group(1)))
     assert re.search(r"dynamics: \d+ states published on /hil/truth \(0 flow-control timeouts\)", log)
     lost = json.loads(bag.custom_data["hil.recorder.lost"])
-    assert {"/hil/truth", "/hil/imu0/imu", "/hil/imu0/label", "/hil/baro0/pressure"} <= set(lost)
+    assert {"/hil/truth", "/hil/imu0/imu", "/hil/imu0/label", "/hil/baro0/pressure"} | PER_SAMPLE_EXCEPT <= set(lost)
     assert {t: n for t, n in lost.items() if n} == {}
     truth = bag["/hil/truth"]
     assert truth.t_ns[0] == 0  # nothing lost at the start either
