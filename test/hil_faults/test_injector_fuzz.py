@@ -125,6 +125,39 @@ def random_request(rng: np.random.Generator) -> tuple[InjectFault.Request, str |
     return InjectFault.Request(fault=m), bad
 
 
+def service_caller(ex, clients, timeout_s: float, why):  # type: ignore[no-untyped-def]
+    """``call(name, request)`` on ``clients[name]``, spinning ``ex`` until the answer; ``why()`` says
+    what to look at when none came within ``timeout_s``."""
+    def call(name: str, req):  # type: ignore[no-untyped-def]
+        fut = clients[name].call_async(req)
+        end = time.monotonic() + timeout_s
+        while not fut.done() and time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+        assert fut.done(), f"{name}: no answer ({why()})"
+        return fut.result()
+    return call
+
+
+def fuzz_stream(call, seed: int, n: int, onset_shift_s=lambda: 0.0) -> set[str]:  # type: ignore[no-untyped-def]
+    """``n`` fuzzed InjectFault requests, then the hostile LoadCampaign texts and an outside path; each
+    answer as expected. Returns the accepted fault ids. ``onset_shift_s()`` moves every onset (a
+    graph whose injector forbids past onsets)."""
+    rng = np.random.default_rng(seed)
+    accepted: set[str] = set()
+    for _ in range(n):
+        req, bad = random_request(rng)
+        req.fault.onset_s += onset_shift_s()
+        r = call("inject", req)
+        assert r.accepted == (bad is None), (bad, r.reason)
+        if r.accepted:
+            accepted.add(r.fault_id)
+    for text in (BOMB, "faults:\n  - {target: imu0, mode: bias, onset_s: 30, intermittency: periodic, "
+                 "period_s: 1.0e12, duty: 0.5}\n"):
+        assert not call("load", LoadCampaign.Request(yaml_text=text)).accepted
+    assert not call("load", LoadCampaign.Request(path="/etc/shadow")).accepted
+    return accepted
+
+
 def test_fuzzed_requests_never_stop_the_node_and_listing_equals_the_accepted(ros_context, tmp_path):
     root = tmp_path / "lib"
     root.mkdir()
@@ -268,26 +301,8 @@ def test_the_injector_process_survives_the_fuzz(ros_context):
                "load": client.create_client(LoadCampaign, "/hil/faults/load_campaign")}
         assert cli["inject"].wait_for_service(timeout_sec=30.0), "fault_injector did not come up"
 
-        def call(name: str, req):  # type: ignore[no-untyped-def]
-            fut = cli[name].call_async(req)
-            end = time.monotonic() + 10.0
-            while not fut.done() and time.monotonic() < end:
-                ex.spin_once(timeout_sec=0.02)
-            assert fut.done(), f"{name}: no answer (process alive: {proc.poll() is None})"
-            return fut.result()
-
-        rng = np.random.default_rng(1800)
-        accepted: set[str] = set()
-        for _ in range(120):
-            req, bad = random_request(rng)
-            r = call("inject", req)
-            assert r.accepted == (bad is None), (bad, r.reason)
-            if r.accepted:
-                accepted.add(r.fault_id)
-        for text in (BOMB, "faults:\n  - {target: imu0, mode: bias, onset_s: 30, intermittency: periodic, "
-                     "period_s: 1.0e12, duty: 0.5}\n"):
-            assert not call("load", LoadCampaign.Request(yaml_text=text)).accepted
-        assert not call("load", LoadCampaign.Request(path="/etc/shadow")).accepted
+        call = service_caller(ex, cli, 10.0, lambda: f"process alive: {proc.poll() is None}")
+        accepted = fuzz_stream(call, 1800, 120)
         end = time.monotonic() + 0.5
         while time.monotonic() < end:
             ex.spin_once(timeout_sec=0.02)
@@ -355,27 +370,9 @@ def test_the_launched_graph_survives_the_fuzz(tmp_path):
                 assert launcher.poll() is None and time.monotonic() < deadline, log_path.read_text()[-3000:]
                 ex.spin_once(timeout_sec=0.1)
 
-            def call(name: str, req):  # type: ignore[no-untyped-def]
-                fut = cli[name].call_async(req)
-                end = time.monotonic() + 30.0
-                while not fut.done() and time.monotonic() < end:
-                    ex.spin_once(timeout_sec=0.02)
-                assert fut.done(), f"{name}: no answer; launch log:\n{log_path.read_text()[-3000:]}"
-                return fut.result()
-
-            rng = np.random.default_rng(1801)
-            accepted: set[str] = set()
-            for _ in range(80):
-                req, bad = random_request(rng)
-                req.fault.onset_s += clock_s[0] + 2.0  # valid onsets ahead of the flight (forbid_past_onset)
-                r = call("inject", req)
-                assert r.accepted == (bad is None), (bad, r.reason)
-                if r.accepted:
-                    accepted.add(r.fault_id)
-            for text in (BOMB, "faults:\n  - {target: imu0, mode: bias, onset_s: 1, intermittency: periodic, "
-                         "period_s: 1.0e12, duty: 0.5}\n"):
-                assert not call("load", LoadCampaign.Request(yaml_text=text)).accepted
-            assert not call("load", LoadCampaign.Request(path="/etc/shadow")).accepted
+            call = service_caller(ex, cli, 30.0, lambda: "launch log:\n" + log_path.read_text()[-3000:])
+            # valid onsets 2 s ahead of the flight: the graph's injector forbids past onsets
+            accepted = fuzz_stream(call, 1801, 80, lambda: clock_s[0] + 2.0)
             assert accepted, "the stream accepted no fault: nothing reached the sensors"
             assert {m.fault_id for m in call("list", ListFaults.Request()).faults} == accepted
             seen = len(imu_stamps)
