@@ -5,8 +5,10 @@ node on one executor. For each size the faults are loaded with one LoadCampaign 
 99 % armed far in the future, 1 % periodic (2 s period, active now: a few transitions per second).
 Figures: LoadCampaign time; mean tick cost (the heap, over 2 s of campaign time), split into the
 median idle tick and the cost per published transition event, next to the full scan the timer did
-before (``tick_events`` on every fault); the node's process CPU over 2 s of spinning
-(timer at 100 Hz); median and p95 round trip of InjectFault and ListFaults.
+before (``tick_events`` on every fault); the node's process CPU over 2 s of spinning with the
+1 % periodic faults switching ("busy CPU"), and with the same number of faults none of which is
+due ("idle CPU": the timer sleeps until the next transition, at most IDLE_PERIOD_S); median and
+p95 round trip of InjectFault and ListFaults.
 
     source scripts/env.sh && python bench/bench_injector.py [--sizes 10 600 5000]
 """
@@ -25,10 +27,10 @@ for pkg in ("hil_common", "hil_faults", "hil_campaigns"):
     sys.path.insert(0, str(ROOT / "src" / pkg))
 
 
-def campaign_text(n: int) -> str:
+def campaign_text(n: int, periodic: bool = True) -> str:
     lines = ["faults:"]
     for i in range(n):
-        if i % 100 == 99:
+        if periodic and i % 100 == 99:
             lines.append(f"  - {{target: imu0, mode: bias, magnitude: 0.1, onset_s: 0.0, intermittency: periodic, "
                          f"period_s: 2.0, duty: 0.{1 + i % 8}}}")
         else:
@@ -52,7 +54,7 @@ def main() -> int:
     from hil_msgs.srv import InjectFault, ListFaults, LoadCampaign
 
     print(f"{'faults':>6} {'load s':>7} {'tick us':>8} {'idle tick us':>12} {'events':>6} {'us/event':>8} "
-          f"{'scan us':>9} {'idle CPU %':>10} {'inject ms p50/p95':>18} {'list ms p50/p95':>16}")
+          f"{'scan us':>9} {'busy CPU %':>10} {'idle CPU %':>10} {'inject ms p50/p95':>18} {'list ms p50/p95':>16}")
     for k, n in enumerate(args.sizes):
         ctx = rclpy.Context()
         rclpy.init(context=ctx, domain_id=150 + (os.getpid() + k) % 60)
@@ -125,14 +127,45 @@ def main() -> int:
             xs = sorted(xs)
             return f"{statistics.median(xs):.1f}/{xs[int(0.95 * (len(xs) - 1))]:.1f}"
 
-        print(f"{n:>6} {t_load:>7.2f} {tick_us:>8.1f} {idle_us:>12.1f} {events:>6} {per_event_us:>8.0f} "
-              f"{scan_us:>9.0f} {cpu:>10.1f} {p(lat_i):>18} {p(lat_l):>16}", flush=True)
         ex.shutdown()
         client.destroy_node()
         node.destroy_node()
         rclpy.try_shutdown(context=ctx)
+        idle_cpu = idle_cpu_percent(n, 210 + (os.getpid() + k) % 20)
+        print(f"{n:>6} {t_load:>7.2f} {tick_us:>8.1f} {idle_us:>12.1f} {events:>6} {per_event_us:>8.0f} "
+              f"{scan_us:>9.0f} {cpu:>10.1f} {idle_cpu:>10.2f} {p(lat_i):>18} {p(lat_l):>16}", flush=True)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}")
     return 0
+
+
+def idle_cpu_percent(n: int, domain: int) -> float:
+    """Process CPU [% of one core] of spinning the injector alone for 2 s with ``n`` faults, none due."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from hil_faults.nodes.fault_injector import FaultInjector
+    from hil_msgs.srv import LoadCampaign
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = FaultInjector(context=ctx, parameter_overrides=[
+        Parameter("time_base", value="start"), Parameter("targets", value=["imu0"])])
+    r = node._on_load(LoadCampaign.Request(yaml_text=campaign_text(n, periodic=False)), LoadCampaign.Response())
+    assert r.accepted and len(r.fault_ids) == n, r.reason
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    end = time.perf_counter() + 0.5
+    while time.perf_counter() < end:  # the first tick evaluates the new faults
+        ex.spin_once(timeout_sec=0.05)
+    c0, w0 = time.process_time(), time.perf_counter()
+    while time.perf_counter() - w0 < 2.0:
+        ex.spin_once(timeout_sec=0.05)
+    cpu = (time.process_time() - c0) / (time.perf_counter() - w0) * 100.0
+    ex.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+    return cpu
 
 
 if __name__ == "__main__":

@@ -309,7 +309,9 @@ def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
     for t, n_edges in ((1.6, 0), (1.7, 0), (2.1, 1), (2.2, 1), (2.3, 2), (2.6, 2), (3.05, 3)):
         h.set_time(t)
         t_ns = int(round(t * S))
-        assert h.spin_until(lambda t_ns=t_ns: h.node._last_tick_ns == t_ns), f"no tick at {t} s"
+        # the timer sleeps until the next transition: at t it has ticked, or its next tick lies beyond t
+        assert h.spin_until(lambda t_ns=t_ns: h.node._last_tick_ns == t_ns or
+                            h.node._last_tick_ns + h.node._timer.timer_period_ns > t_ns), f"no tick due at {t} s"
         assert h.spin_until(lambda n=n_edges: len(edges()) >= n), (t, edges())
         assert len(edges()) == n_edges, (t, edges())
     assert set(evaluated) == {"per"} and len(evaluated) <= 6, evaluated
@@ -317,6 +319,33 @@ def test_the_timer_looks_only_at_faults_whose_transition_is_due(h, monkeypatch):
     monkeypatch.setattr(fi.FaultSchedule, "faults", all_faults)
     assert edges() == [(2 * S, FaultEvent.ACTIVE), (2 * S + S // 4, FaultEvent.INACTIVE), (3 * S, FaultEvent.ACTIVE)]
 
+
+
+def test_an_idle_injector_sleeps_until_the_next_transition(h):
+    """5,000 faults, none due for 100 s: while sim time runs 2 s in 20 ms steps the timer wakes at most
+    every IDLE_PERIOD_S (not at every 10 ms tick period); a fault injected then is still evaluated at
+    once, and its window opens with an event at its exact onset."""
+    import hil_faults.nodes.fault_injector as fi
+
+    lines = ["faults:"] + [f"  - {{target: imu0, mode: bias, magnitude: 0.1, onset_s: {100 + i}.0}}"
+                           for i in range(5000)]
+    h.set_time(1.0)
+    assert h.call("load_campaign", LoadCampaign.Request(yaml_text="\n".join(lines) + "\n")).accepted
+    h.set_time(1.02)
+    assert h.spin_until(lambda: h.node._queue.next_ns() == 100 * S)  # the first tick saw every new fault
+    ticks = set()
+    for k in range(2, 102):
+        h.set_time(1.0 + 0.02 * k)
+        h.spin_until(lambda: False, timeout=0.005)
+        ticks.add(h.node._last_tick_ns)
+    assert h.node._timer.timer_period_ns == fi.IDLE_PERIOD_NS
+    assert len(ticks) <= 2.0 / fi.IDLE_PERIOD_S + 2, sorted(ticks)  # 100 ticks with a fixed 10 ms timer
+    assert h.inject(bias(fault_id="soon", onset_s=3.05, duration_s=1.0)).accepted
+    assert h.node._timer.timer_period_ns == h.node._tick_ns  # re-armed for one tick period
+    h.set_time(3.1)
+    assert h.spin_until(lambda: any(e.fault_id == "soon" and e.event == FaultEvent.ACTIVE for e in h.events))
+    [active] = [e for e in h.events if e.fault_id == "soon" and e.event == FaultEvent.ACTIVE]
+    assert active.t_ns == int(round(3.05 * S))
 
 def test_a_refused_fault_travels_cut_to_the_fault_limits_and_reasons_end_in_dots():
     m = fault_to_msg(bias())

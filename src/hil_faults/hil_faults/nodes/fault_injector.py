@@ -17,7 +17,10 @@ FaultEvent, and leaves the schedule untouched. A timer on the node clock (sim ti
 Services sit in their own callback group so they never wait behind the timer.
 
 The timer looks only at the faults whose next transition is due (``schedule.TickQueue``, a heap by
-``next_transition_ns``): an idle injector with 5,000 faults costs one heap peek per tick. LoadCampaign
+``next_transition_ns``), and sleeps until the next one: after each tick it is re-armed for the
+earliest due transition, at least ``tick_period_s`` and at most ``IDLE_PERIOD_S`` ahead (the cap
+bounds how late a clock that went back, a new run, is noticed); a new fault re-arms it for one
+tick period. An idle injector with 5,000 faults wakes ``1 / IDLE_PERIOD_S`` times a second. LoadCampaign
 (``path``, and ``base:`` inside a path or ``yaml_text``) reads only ``.yaml``/``.yml`` files inside the
 ``campaign_roots`` directories; a path outside them is refused with one message whether or not it
 exists, and no refusal echoes a file's text. Every reason is at most ``MAX_REASON_CHARS``.
@@ -69,6 +72,8 @@ __all__ = ["MAX_REASON_CHARS", "FaultInjector", "FaultSchedule", "bounded_copy",
 
 TIME_BASES = ("sim", "start")
 MAX_REASON_CHARS = 200  # longest refusal reason / event detail / log line of a refusal
+IDLE_PERIOD_S = 0.25  # longest sleep of the event timer between ticks [s, node clock]
+IDLE_PERIOD_NS = int(IDLE_PERIOD_S * 1e9)
 
 
 def cap_reason(text: str, limit: int = MAX_REASON_CHARS) -> str:
@@ -178,8 +183,8 @@ class FaultInjector(Node):
                 self._event("armed", f, f"from campaign {name}")
             self.get_logger().info(f"campaign {name}: {len(added)} faults scheduled")
         self._publish_set()
-        self.create_timer(float(self.get_parameter("tick_period_s").value), self._tick,
-                          callback_group=self._tick_group)
+        self._tick_ns = int(round(float(self.get_parameter("tick_period_s").value) * 1e9))
+        self._timer = self.create_timer(self._tick_ns * 1e-9, self._tick, callback_group=self._tick_group)
 
     # -- time --------------------------------------------------------------------------------
     def now_ns(self) -> int:
@@ -232,6 +237,21 @@ class FaultInjector(Node):
         """A new fault: state armed, evaluated at the next tick (its onset may already be past)."""
         self._states[f.fault_id] = "armed"
         self._queue.push(f.fault_id, self._last_tick_ns)
+        if hasattr(self, "_timer"):  # (not yet while the constructor loads its campaign)
+            self._rearm(self._tick_ns)
+
+    def _rearm(self, period_ns: int) -> None:
+        """The next tick ``period_ns`` from now (rcl applies a new period from the next reset)."""
+        if self._timer.timer_period_ns != period_ns:
+            self._timer.timer_period_ns = period_ns
+        self._timer.reset()
+
+    def _sleep_ns(self, now_ns: int) -> int:
+        """How long the timer may sleep after a tick at ``now_ns``: until the earliest due transition,
+        within [tick_period_s, IDLE_PERIOD_S]."""
+        nxt = self._queue.next_ns()
+        wait = IDLE_PERIOD_NS if nxt is None else nxt - now_ns
+        return min(max(wait, self._tick_ns), max(IDLE_PERIOD_NS, self._tick_ns))
 
     def _forget(self, f: FaultCase) -> None:
         self._states.pop(f.fault_id, None)
@@ -266,6 +286,7 @@ class FaultInjector(Node):
         for t, _, name, f, detail in sorted(pending, key=lambda e: (e[0], e[1])):
             self._event(name, f, detail, t)
         self._last_tick_ns = now
+        self._rearm(self._sleep_ns(now))
 
     # -- services (never raise) --------------------------------------------------------------
     def _reject(self, detail: str, fault: Any = None, fault_id: str = "") -> None:
