@@ -118,9 +118,18 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
 
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain_id)
-    # rclpy's own SIGTERM handler only shuts its default context down: this run would go on to its end
-    old_term = signal.signal(signal.SIGTERM, _raise_terminated) \
-        if threading.current_thread() is threading.main_thread() else None
+    # rclpy's own SIGTERM handler only shuts its default context down: this run would go on to its end.
+    # Both stop signals raise at once (to leave a blocking wait) AND are remembered: a raise that lands
+    # in a __del__ (rclpy's Future.__del__) is swallowed by Python, so the run loop raises it again.
+    stop_signals: list[int] = []
+
+    def on_stop_signal(signum: int, frame: Any) -> None:
+        stop_signals.append(signum)
+        _raise_stop(signum)
+
+    main_thread = threading.current_thread() is threading.main_thread()
+    old_term = signal.signal(signal.SIGTERM, on_stop_signal) if main_thread else None
+    old_int = signal.signal(signal.SIGINT, on_stop_signal) if main_thread else None
     nodes: list[Any] = []
     executor = SingleThreadedExecutor(context=context)
     recorder = None
@@ -196,6 +205,8 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
             last_report = -1.0
             while True:
                 executor.spin_once(timeout_sec=0.001)  # one callback, then the backlog check
+                if stop_signals:
+                    _raise_stop(stop_signals[0])
                 backlog = lag()
                 if not held and backlog > _MAX_LAG:
                     dyn.timer.cancel()
@@ -233,6 +244,8 @@ def run_ros(c: Campaign, bag_path: Path, storage: str, progress: Progress | None
     finally:
         if old_term is not None:
             signal.signal(signal.SIGTERM, old_term)
+        if old_int is not None:
+            signal.signal(signal.SIGINT, old_int)
         executor.shutdown()
         for node in reversed(nodes):
             node.destroy_node()
@@ -243,8 +256,8 @@ class _Terminated(BaseException):
     """SIGTERM during a ROS-mode run (a BaseException, like KeyboardInterrupt: no handler swallows it)."""
 
 
-def _raise_terminated(signum: int, frame: Any) -> None:
-    raise _Terminated()
+def _raise_stop(signum: int) -> None:
+    raise KeyboardInterrupt() if signum == signal.SIGINT else _Terminated()
 
 
 def _stop_reason(exc: BaseException, context: Any) -> str:
